@@ -33,12 +33,16 @@ def port_is_free(host: str, port: int) -> bool:
     return True
 
 
-def episodes(cfg, replay, trajectory: int | None, predictor=None):
-    """Yield ``(name, result)`` for each recording of ``replay`` (or one), run as an episode."""
+def episodes(cfg, replay, trajectory: int | None, predictor=None, robot_factory=None):
+    """Yield ``(name, result)`` for each recording of ``replay`` (or one), run as an episode.
+
+    ``robot_factory()``, if given, makes the robot each episode commands (a fresh one at the pick pose).
+    """
     indices = range(len(replay)) if trajectory is None else [trajectory]
     for j in indices:
+        robot = robot_factory() if robot_factory else None
         yield f"trajectory {j} ({replay.class_names[replay.labels[j]]})", run_episode(
-            cfg, human_slot=int(replay.labels[j]), hand=replay.trajectory(j), predictor=predictor
+            cfg, human_slot=int(replay.labels[j]), hand=replay.trajectory(j), predictor=predictor, robot=robot
         )
 
 
@@ -55,19 +59,25 @@ def load_predictor(path: Path, n_slots: int):
 def serve(cfg, port: int, replay, predictor) -> None:
     import viser
 
+    from hrc_viz.robot import Panda, Pose, SimulatedPanda, taught_motions
+    from hrc_viz.ui.robot_view import RobotView
     from hrc_viz.ui.scene import WorkcellScene
     from hrc_viz.workcell import Workcell
 
+    panda = Panda.from_config(cfg)
+    motions = taught_motions(cfg)
+    start = Pose(motions.pick_position, motions.pick_orientation)
     server = viser.ViserServer(host=cfg.app.host, port=port, label="hrc_viz")
     scene = WorkcellScene(server, Workcell.from_config(cfg.workcell))
+    robot_view = RobotView(server, panda, SimulatedPanda(cfg, start, panda=panda).state().q)
     print(f"hrc_viz: open http://localhost:{port} (Ctrl+C to stop)", flush=True)
     while True:
-        for _, result in episodes(cfg, replay, None, predictor):
-            play(scene, result, cfg.camera.rate_hz)
+        for _, result in episodes(cfg, replay, None, predictor, lambda: SimulatedPanda(cfg, start, panda=panda)):
+            play(scene, robot_view, result, cfg.camera.rate_hz)
             time.sleep(1.0)
 
 
-def play(scene, result, rate_hz: float) -> None:
+def play(scene, robot_view, result, rate_hz: float) -> None:
     """Show one episode in real time."""
     from hrc_viz.policy import Occupant
 
@@ -81,6 +91,7 @@ def play(scene, result, rate_hz: float) -> None:
     for i, (tcp, hand) in enumerate(zip(result.tcp, result.hand)):
         goal = [g for tg, g in goal_changes if tg <= i * period][-1]
         scene.update(tcp, hand, goal, free)
+        robot_view.update(result.joints[i])
         time.sleep(period)
 
 

@@ -24,6 +24,21 @@ workcell:
     size: [0.12, 0.12, 0.10]     # m
   robot_home: [0.55, 0.15, 0.35] # m, TCP position where the robot waits when no slot is free
 
+robot:                           # the simulated Franka Panda (example-robot-data URDF, pinocchio), section 4.4
+  tcp_offset: 0.1034             # m, TCP along the hand's z axis: between the fingertips
+  q_rest: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]  # rad, posture the IK's null space pulls towards
+  joint_limit_margin: 0.05       # rad, kept from every joint limit by the IK
+  taught_duration: 2.5           # s, duration of each taught pick-to-slot demonstration
+  approach_height: 0.05          # m, above the slot (and the pick point) where a taught motion ends (starts)
+  lift: 0.12                     # m, how far the taught motion rises mid-way
+  ik:                            # damped least squares, one call per 1 kHz control step
+    max_iterations: 3            # Newton steps per control step (warm-started; one is usually enough)
+    tolerance: 1.0e-5            # m and rad, stop iterating below this pose error
+    damping: 0.05                # 1, largest damping lambda, reached at zero manipulability
+    manipulability_threshold: 0.03  # 1, damping starts below this sqrt(det(J J^T))
+    null_space_gain: 0.5         # 1/s, pull of the redundant joint towards q_rest
+    velocity_scale: 1.0          # 1, share of the URDF's joint velocity limits a step may use
+
 dmp:                             # third-order Cartesian DMPs, eqs. 2-9; D = 2 sqrt(K), H = sqrt(K)
   K_p: 100.0                     # 1 (stiffness in phase-normalised time, position)
   K_o: 100.0                     # 1 (stiffness in phase-normalised time, orientation)

@@ -87,6 +87,31 @@ class WorkcellConfig:
 
 
 @dataclass(frozen=True)
+class IKConfig:
+    """Damped-least-squares IK, one call per control step (see ``hrc_viz.robot.ik``)."""
+
+    max_iterations: int = spec("count", ge=1, le=100)
+    tolerance: float = spec("m and rad", gt=0.0)
+    damping: float = spec("1", ge=0.0, le=10.0)
+    manipulability_threshold: float = spec("1", gt=0.0)
+    null_space_gain: float = spec("1/s", ge=0.0, le=1000.0)
+    velocity_scale: float = spec("1 (share of the URDF velocity limits)", gt=0.0, le=1.0)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The simulated Franka Panda and its taught motions (see ``hrc_viz.robot``)."""
+
+    tcp_offset: float = spec("m", ge=0.0, le=0.5)
+    q_rest: tuple[float, float, float, float, float, float, float] = spec("rad")
+    joint_limit_margin: float = spec("rad", ge=0.0, le=0.5)
+    taught_duration: float = spec("s", gt=0.0, le=60.0)
+    approach_height: float = spec("m", ge=0.0, le=0.5)
+    lift: float = spec("m", ge=0.0, le=1.0)
+    ik: IKConfig = spec()
+
+
+@dataclass(frozen=True)
 class DMPConfig:
     """Third-order Cartesian DMP parameters (eqs. 2-9); D = 2 sqrt(K), H = sqrt(K)."""
 
@@ -238,6 +263,7 @@ class Config:
     """All tunables of hrc_viz."""
 
     workcell: WorkcellConfig = spec()
+    robot: RobotConfig = spec()
     dmp: DMPConfig = spec()
     safety: SafetyConfig = spec()
     onset: OnsetConfig = spec()

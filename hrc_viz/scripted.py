@@ -19,27 +19,14 @@ import numpy as np
 
 from hrc_viz import quaternion as quat
 from hrc_viz.config import Config
-from hrc_viz.dmp import CartesianDMP, DMPState
+from hrc_viz.dmp import DMPState
 from hrc_viz.dmp.demos import reach_demo
 from hrc_viz.onset import OnsetDetector
 from hrc_viz.policy import SlotOccupancy, choose_robot_goal
+from hrc_viz.robot.interface import Pose, RobotInterface
+from hrc_viz.robot.taught import taught_motions
 from hrc_viz.safety import speed_factor
 from hrc_viz.workcell import Workcell
-
-# Gripper pointing down (tool z along world -z).
-GRIPPER_DOWN = quat.from_axis_angle([1.0, 0.0, 0.0], np.pi)
-
-
-def taught_dmps(cell: Workcell, cfg: Config, duration: float = 2.5) -> list[CartesianDMP]:
-    """One DMP per slot, from the robot's pick pose above its loading area to the slot (lifted reach)."""
-    pick = cell.loading_area.center + np.array([0.0, 0.0, 0.05])
-    dmps = []
-    for slot in cell.slot_positions:
-        approach = slot + np.array([0.0, 0.0, 0.05])
-        demo = reach_demo(pick, approach, GRIPPER_DOWN, GRIPPER_DOWN, duration, rate_hz=100.0, lift=0.12)
-        dmps.append(CartesianDMP.fit(*demo, config=cfg.dmp))
-    return dmps
-
 
 def hand_path(cell: Workcell, slot: int, rate_hz: float, duration: float = 1.6) -> np.ndarray:
     """A scripted worker reach (n, 3) from the start area to ``slot``, with rest samples at both ends."""
@@ -56,6 +43,7 @@ class EpisodeResult:
 
     events: list[dict] = field(default_factory=list)
     tcp: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    joints: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
     hand: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     min_distance: float = float("inf")
 
@@ -74,6 +62,7 @@ def run_episode(
     hand: np.ndarray | None = None,
     max_time: float = 8.0,
     predictor=None,
+    robot: RobotInterface | None = None,
 ) -> EpisodeResult:
     """Simulate one concurrent reach of worker and robot on a simulated clock.
 
@@ -81,13 +70,15 @@ def run_episode(
     ``human_slot``.  With a ``predictor`` (a :class:`~hrc_viz.intent.streaming.StreamingPredictor`)
     the worker's slot is the model's running prediction from onset to the end
     of the motion; without one it is announced ``reveal_after`` s after onset.
+    A ``robot`` (starting at the taught pick pose) is commanded the DMP's pose
+    at every control step; its joints are kept once per hand sample.
     The episode runs until the robot has arrived (phase below 0.01 and within
     5 mm of its goal) after the hand's samples end, or ``max_time``.
     """
     cell = Workcell.from_config(cfg.workcell)
     if not 0 <= human_slot < cell.n_slots:
         raise ValueError(f"human_slot {human_slot} out of range 0..{cell.n_slots - 1}")
-    dmps = taught_dmps(cell, cfg)
+    dmps = taught_motions(cfg, cell).to_slot
     occupancy = SlotOccupancy(cell.n_slots)
     detector = OnsetDetector.from_config(cell, cfg.onset)
     hand = hand_path(cell, human_slot, cfg.camera.rate_hz) if hand is None else np.asarray(hand, float)
@@ -102,7 +93,7 @@ def run_episode(
     result.events.append({"t": 0.0, "event": "robot_goal", "slot": goal})
     onset_t: float | None = None
     predicted: int | None = None
-    tcp, seen, slowed = [], [], False
+    tcp, joints, seen, slowed = [], [], [], False
     for i in range(n_samples):
         c = hand[min(i, len(hand) - 1)]
         t = i / cfg.camera.rate_hz
@@ -144,10 +135,15 @@ def run_episode(
         result.min_distance = min(result.min_distance, distance)
         for _ in range(steps_per_sample):
             state = dmp.step(state, dt, tau_scale=k)
+            if robot is not None:
+                robot.command(Pose(state.y, state.q))
         tcp.append(state.y)
+        if robot is not None:
+            joints.append(robot.state().q)
     result.events.append({"t": len(seen) / cfg.camera.rate_hz, "event": "robot_at", "slot": goal,
                           "error_m": float(np.linalg.norm(state.y - dmp.g_))})
     result.tcp = np.array(tcp)
+    result.joints = np.array(joints).reshape(-1, 7)
     result.hand = np.array(seen)
     return result
 

@@ -197,7 +197,7 @@ def train(
         "arch": arch,
         "epochs_run": len(log),
         "best_epoch": best[2],
-        "budget": {"max_epochs": max_epochs, "patience": patience},
+        "budget": {"max_epochs": max_epochs, "patience": patience, "prefixes_per_trajectory": k or "all"},
         "stopped_early": len(log) < max_epochs,
         "train_trajectories": len(train_ds),
         "val_trajectories": len(val_ds),

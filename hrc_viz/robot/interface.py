@@ -1,0 +1,80 @@
+"""The boundary between the supervisor and a robot: ``command(pose)`` once per control step, ``state()``.
+
+The supervisor only talks to a ``RobotInterface``.  ``SimulatedPanda`` is the
+default implementation: it tracks each commanded TCP pose with the IK on the
+pinocchio model and advances a simulated clock by one control period.  A real
+cell's driver (the paper uses the Panda's Cartesian impedance controller at
+1 kHz) implements the same two methods and nothing in the supervisor changes.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrc_viz.config import Config
+from hrc_viz.robot.ik import IKSolver
+from hrc_viz.robot.panda import Panda
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A TCP pose in the world: ``position`` (3,) m, ``orientation`` (4,) wxyz."""
+
+    position: np.ndarray
+    orientation: np.ndarray
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """What the robot reports: time s, joints (7,) rad, TCP pose, and how far it is from the last command (m, rad)."""
+
+    time: float
+    q: np.ndarray
+    tcp: Pose
+    position_error: float
+    orientation_error: float
+
+
+class RobotInterface(ABC):
+    """A robot that follows Cartesian TCP poses, one per control period ``1 / rate_hz``."""
+
+    rate_hz: float
+
+    @abstractmethod
+    def command(self, pose: Pose) -> None:
+        """Move towards ``pose`` for one control period."""
+
+    @abstractmethod
+    def state(self) -> RobotState:
+        """The robot's state after the last command."""
+
+
+class SimulatedPanda(RobotInterface):
+    """The pinocchio Panda driven by damped-least-squares IK on a simulated clock."""
+
+    def __init__(self, cfg: Config, start: Pose, panda: Panda | None = None):
+        self.panda = panda or Panda.from_config(cfg)
+        self.ik = IKSolver(self.panda, cfg.robot)
+        self.rate_hz = cfg.control.rate_hz
+        solved = self.ik.solve(self.panda.q_rest, start.position, start.orientation)
+        if solved.position_error > 1e-4 or solved.orientation_error > 1e-3:
+            raise ValueError(
+                f"start pose {start.position} m is not reachable: IK ends {solved.position_error * 1e3:.1f} mm, "
+                f"{np.degrees(solved.orientation_error):.2f} deg away"
+            )
+        self._time = 0.0
+        self._q = solved.q
+        self._errors = (solved.position_error, solved.orientation_error)
+
+    def command(self, pose: Pose) -> None:
+        result = self.ik.step(self._q, pose.position, pose.orientation, 1.0 / self.rate_hz)
+        self._q = result.q
+        self._errors = (result.position_error, result.orientation_error)
+        self._time += 1.0 / self.rate_hz
+
+    def state(self) -> RobotState:
+        position, orientation = self.panda.tcp_pose(self._q)
+        return RobotState(self._time, self._q.copy(), Pose(position, orientation), *self._errors)
