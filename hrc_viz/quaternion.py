@@ -32,21 +32,47 @@ IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 _SMALL = 1e-12
 
 
+# ---------------------------------------------------------------- float kernels
+# The scalar paths below and the DMP's multi-step kernel (hrc_viz.dmp.cartesian)
+# work on plain float 4-tuples: numpy's per-call overhead would dominate a 1 kHz loop.
+
+
+def mul_floats(a, b) -> tuple[float, float, float, float]:
+    """Hamilton product of two wxyz float 4-sequences."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+def log_floats(q, shortest: bool = True) -> tuple[float, float, float]:
+    """:func:`log` of one wxyz float 4-sequence."""
+    w, x, y, z = q
+    if shortest and w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    norm_u = math.sqrt(x * x + y * y + z * z)
+    scale = math.acos(max(-1.0, min(1.0, w))) / norm_u if norm_u > _SMALL else 1.0
+    return (x * scale, y * scale, z * scale)
+
+
+def exp_floats(v) -> tuple[float, float, float, float]:
+    """:func:`exp` of one float 3-sequence."""
+    x, y, z = v
+    n = math.sqrt(x * x + y * y + z * z)
+    sinc = math.sin(n) / n if n > _SMALL else 1.0
+    return (math.cos(n), x * sinc, y * sinc, z * sinc)
+
+
 def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a * b`` of quaternions ``(..., 4)``, wxyz."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     if a.ndim == 1 and b.ndim == 1:
-        aw, ax, ay, az = a.tolist()
-        bw, bx, by, bz = b.tolist()
-        return np.array(
-            [
-                aw * bw - ax * bx - ay * by - az * bz,
-                aw * bx + ax * bw + ay * bz - az * by,
-                aw * by - ax * bz + ay * bw + az * bx,
-                aw * bz + ax * by - ay * bx + az * bw,
-            ]
-        )
+        return np.array(mul_floats(a.tolist(), b.tolist()))
     aw, ax, ay, az = np.moveaxis(a, -1, 0)
     bw, bx, by, bz = np.moveaxis(b, -1, 0)
     return np.stack(
@@ -108,12 +134,7 @@ def log(q: np.ndarray, shortest: bool = True) -> np.ndarray:
     """
     q = np.asarray(q, dtype=float)
     if q.ndim == 1:
-        w, x, y, z = q.tolist()
-        if shortest and w < 0.0:
-            w, x, y, z = -w, -x, -y, -z
-        norm_u = math.sqrt(x * x + y * y + z * z)
-        scale = math.acos(max(-1.0, min(1.0, w))) / norm_u if norm_u > _SMALL else 1.0
-        return np.array([x * scale, y * scale, z * scale])
+        return np.array(log_floats(q.tolist(), shortest))
     if shortest:
         q = np.where(q[..., :1] < 0.0, -q, q)
     w = np.clip(q[..., 0], -1.0, 1.0)
@@ -129,10 +150,7 @@ def exp(v: np.ndarray) -> np.ndarray:
     """Inverse of :func:`log`: ``[cos|v|, sin|v| v/|v|]`` for half-angle vectors ``(..., 3)``."""
     v = np.asarray(v, dtype=float)
     if v.ndim == 1:
-        x, y, z = v.tolist()
-        n = math.sqrt(x * x + y * y + z * z)
-        sinc = math.sin(n) / n if n > _SMALL else 1.0
-        return np.array([math.cos(n), x * sinc, y * sinc, z * sinc])
+        return np.array(exp_floats(v.tolist()))
     norm_v = np.linalg.norm(v, axis=-1)
     # sin(n)/n -> 1 as n -> 0.
     sinc = np.where(norm_v > _SMALL, np.sin(norm_v) / np.maximum(norm_v, _SMALL), 1.0)

@@ -288,3 +288,33 @@ def test_bad_step_arguments_get_clear_errors(dmp_1):
         CartesianDMP(-1.0, dmp_1.y0_, dmp_1.g_, dmp_1.q0_, dmp_1.go_, dmp_1.weights_, dmp_1.params)
     with pytest.raises(ValueError, match="NaN"):
         dmp_1.switch_state(dataclasses.replace(s, y=np.full(3, np.nan)), dmp_1)
+
+
+def _fields(state: DMPState) -> np.ndarray:
+    return np.concatenate([np.ravel(getattr(state, f.name)) for f in dataclasses.fields(state)])
+
+
+@pytest.mark.parametrize("start_steps, n_steps, tau_scale", [(0, 1, 1.0), (0, 33, 1.0), (700, 33, 0.4), (1500, 100, 0.05)])
+def test_advance_equals_repeated_steps(dmp_1, dmp_4, start_steps, n_steps, tau_scale):
+    state = dmp_1.initial_state()
+    for _ in range(start_steps):
+        state = dmp_1.step(state, 1e-3)
+    if start_steps:
+        state = dmp_1.switch_state(state, dmp_4)  # mid-motion, so r, o and y0 are not at their defaults
+    ref, path = state, []
+    for _ in range(n_steps):
+        ref = dmp_4.step(ref, 1e-3, tau_scale=tau_scale)
+        path.append(np.concatenate([ref.y, ref.q]))
+    final, ys, qs = dmp_4.advance(state, 1e-3, n_steps, tau_scale=tau_scale)
+    np.testing.assert_allclose(_fields(final), _fields(ref), atol=1e-12)
+    np.testing.assert_allclose(np.hstack([ys, qs]), path, atol=1e-12)
+    # the tolerance is tight enough to see an off-by-one step (a wrong phase or filter index)
+    if n_steps > 1:
+        assert np.abs(np.hstack([ys, qs])[1:] - np.array(path)[:-1]).max() > 1e-9
+
+
+def test_advance_rejects_bad_arguments(dmp_1):
+    with pytest.raises(ValueError, match="n_steps"):
+        dmp_1.advance(dmp_1.initial_state(), 1e-3, 0)
+    with pytest.raises(ValueError, match="tau_scale"):
+        dmp_1.advance(dmp_1.initial_state(), 1e-3, 5, tau_scale=0.0)

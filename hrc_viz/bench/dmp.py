@@ -24,11 +24,13 @@ def dmp_rows() -> list[Row]:
         state = a.step(state, 1e-3)
     step = median_time(lambda: a.step(state, 1e-3), number=2000)
     switch = median_time(lambda: a.switch_state(state, b), number=500)
+    advance = median_time(lambda: a.advance(state, 1e-3, 33), number=50) / 33
     t = np.linspace(0.0, 2.0, 201)
     y, q = a.rollout(0.01)[1:]
     fit = median_time(lambda: CartesianDMP.fit(t, y, q), number=5, repeat=7)
     return [
         Row("dmp_step (position + orientation)", step * 1e6, "us", "<= 50 us"),
+        Row("dmp_advance (33 steps in one call, per step)", advance * 1e6, "us", baseline=step * 1e6, ratio=step / advance),
         Row("dmp_switch_state", switch * 1e6, "us"),
         Row("dmp_fit (201 samples, 30 basis)", fit * 1e3, "ms"),
     ]

@@ -214,6 +214,67 @@ class CartesianDMP:
             y0=state.y0,
         )
 
+    def advance(
+        self, state: DMPState, dt: float, n_steps: int, tau_scale: float = 1.0
+    ) -> tuple[DMPState, np.ndarray, np.ndarray]:
+        """``n_steps`` calls of :meth:`step` with one ``dt`` and ``tau_scale``, in one go.
+
+        Returns the final state and the positions ``(n_steps, 3)`` m and
+        orientations ``(n_steps, 4)`` wxyz after each step.  The same
+        equations as ``step`` (tested equal within 1e-12), arranged for speed:
+        the phase, the goal filters ``r`` and ``o`` (each step moves a fixed
+        share of the remaining way, so ``r_i = g + (r_0 - g) e^{-H h i}`` and
+        ``o_i = exp((1 - e^{-H h i}) log(g_o o_bar_0)) o_0`` along one
+        geodesic) and the forcing terms of all steps are computed with numpy
+        up front; the coupled ``y, v, q, eta`` recurrence runs on floats.
+        The supervisor calls this once per hand sample (``k_tau`` is constant
+        between hand samples).
+        """
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ValueError(f"dt must be a positive finite time step in seconds, got {dt}")
+        if not (tau_scale > 0.0 and math.isfinite(tau_scale)):
+            raise ValueError(f"tau_scale (k_tau) must be positive and finite, got {tau_scale}")
+        if n_steps < 1:
+            raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+        h = dt / (self.tau_ / tau_scale)
+        i = np.arange(n_steps + 1, dtype=float)
+        x = state.x * np.exp(-self.params.alpha_x * h * i)
+        forcing = forcing_features(x[:-1], self.centres_, self.widths_) @ self.weights_
+        r = self.g_ + (state.r - self.g_) * np.exp(-self.H_p * h * i)[:, None]
+        turn = quat.log(quat.multiply(self.go_, quat.conjugate(state.o)))
+        o = quat.multiply(quat.exp((1.0 - np.exp(-self.H_o * h * i))[:, None] * turn), state.o)
+
+        K_p, D_p, K_o, D_o = self.K_p, self.D_p, self.K_o, self.D_o
+        y1, y2, y3 = state.y.tolist()
+        v1, v2, v3 = state.v.tolist()
+        e1, e2, e3 = state.eta.tolist()
+        q = tuple(state.q.tolist())
+        b1, b2, b3 = state.y0.tolist()
+        ys, qs = np.empty((n_steps, 3)), np.empty((n_steps, 4))
+        mul, log, exp, sqrt = quat.mul_floats, quat.log_floats, quat.exp_floats, math.sqrt
+        rows = zip(x[:-1].tolist(), forcing.tolist(), r[:-1].tolist(), o[:-1].tolist())
+        for k, (xk, (f1, f2, f3, f4, f5, f6), (r1, r2, r3), ok) in enumerate(rows):
+            # eq. 2 (tau~ v') and eq. 7 (tau~ eta') at the old state, then explicit Euler as in step()
+            a1 = K_p * (r1 - y1) - D_p * v1 - xk * K_p * (r1 - b1) + K_p * f1
+            a2 = K_p * (r2 - y2) - D_p * v2 - xk * K_p * (r2 - b2) + K_p * f2
+            a3 = K_p * (r3 - y3) - D_p * v3 - xk * K_p * (r3 - b3) + K_p * f3
+            w1, w2, w3 = log(mul(ok, (q[0], -q[1], -q[2], -q[3])))  # log(o * q_bar)
+            y1, y2, y3 = y1 + h * v1, y2 + h * v2, y3 + h * v3
+            v1, v2, v3 = v1 + h * a1, v2 + h * a2, v3 + h * a3
+            q = mul(exp((0.5 * h * e1, 0.5 * h * e2, 0.5 * h * e3)), q)
+            n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+            q = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+            e1 += h * (K_o * 2.0 * w1 - D_o * e1 + K_o * f4)
+            e2 += h * (K_o * 2.0 * w2 - D_o * e2 + K_o * f5)
+            e3 += h * (K_o * 2.0 * w3 - D_o * e3 + K_o * f6)
+            ys[k] = (y1, y2, y3)
+            qs[k] = q
+        v, eta = (v1, v2, v3), (e1, e2, e3)
+        final = DMPState(
+            y=ys[-1].copy(), v=np.array(v), r=r[-1], q=qs[-1].copy(), eta=np.array(eta), o=o[-1], x=float(x[-1]), y0=state.y0
+        )
+        return final, ys, qs
+
     def rollout(
         self, dt: float, duration: float | None = None, state: DMPState | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
