@@ -22,7 +22,6 @@ workcell:
   loading_area:                  # where the robot picks up rings
     center: [0.60, 0.05, 0.05]   # m
     size: [0.12, 0.12, 0.10]     # m
-  robot_home: [0.55, 0.15, 0.35] # m, TCP position where the robot waits when no slot is free
 
 robot:                           # the simulated Franka Panda (example-robot-data URDF, pinocchio), section 4.4
   tcp_offset: 0.1034             # m, TCP along the hand's z axis: between the fingertips
@@ -38,6 +37,23 @@ robot:                           # the simulated Franka Panda (example-robot-dat
     manipulability_threshold: 0.03  # 1, damping starts below this sqrt(det(J J^T))
     null_space_gain: 0.5         # 1/s, pull of the redundant joint towards q_rest
     velocity_scale: 1.0          # 1, share of the URDF's joint velocity limits a step may use
+
+supervisor:                      # the loop of Figure 2 (hrc_viz/supervisor.py)
+  prediction_confidence: 0.5     # 1, a new predicted slot needs at least this probability ...
+  prediction_hold_samples: 2     # samples, ... for this many hand samples in a row before the robot reacts
+  pick_time: 0.5                 # s, the robot picks a part at its loading area
+  place_time: 0.5                # s, the robot places a part in a slot
+  arrive_tolerance: 0.005        # m, the robot has arrived within this distance of its DMP goal ...
+  arrive_speed: 0.02             # m/s, ... moving slower than this
+  lost_tracking:                 # fail-safe when the hand is not seen (e.g. the robot hides it from the camera)
+    slow_after: 0.3              # s, hand missing this long: k_tau at most safe_speed
+    stop_after: 1.0              # s, hand missing this long: the robot stops
+    safe_speed: 0.3              # 1, k_tau cap while slowed
+    resume_time: 0.5             # s, once the hand is back the cap rises from 0 to 1 over this time (smooth restart)
+  worker:                        # the replayed worker (dataset replay, collaboration benchmark)
+    place_time: 0.5              # s, the hand rests at the slot after a reach
+    return_time: 1.2             # s, from the slot back to the start area
+    approach_time: 0.3           # s, within the start area to the next recording's first sample
 
 dmp:                             # third-order Cartesian DMPs, eqs. 2-9; D = 2 sqrt(K), H = sqrt(K)
   K_p: 100.0                     # 1 (stiffness in phase-normalised time, position)

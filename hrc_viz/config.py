@@ -83,7 +83,39 @@ class WorkcellConfig:
     slots: list[SlotConfig] = spec(doc="in order: neighbours in this list are adjacent")
     robot_base: RobotBaseConfig = spec()
     loading_area: BoxConfig = spec()
-    robot_home: Vec3 = spec("m", doc="TCP position where the robot waits")
+
+
+@dataclass(frozen=True)
+class LostTrackingConfig:
+    """Fail-safe of the supervisor while the hand is not seen."""
+
+    slow_after: float = spec("s", ge=0.0)
+    stop_after: float = spec("s", ge=0.0)
+    safe_speed: float = spec("1", ge=0.0, le=1.0)
+    resume_time: float = spec("s", ge=0.0)
+
+
+@dataclass(frozen=True)
+class WorkerConfig:
+    """The replayed worker's motions between recorded reaches."""
+
+    place_time: float = spec("s", ge=0.0)
+    return_time: float = spec("s", gt=0.0)
+    approach_time: float = spec("s", gt=0.0)
+
+
+@dataclass(frozen=True)
+class SupervisorConfig:
+    """The headless loop (see ``hrc_viz.supervisor``)."""
+
+    prediction_confidence: float = spec("1", ge=0.0, le=1.0)
+    prediction_hold_samples: int = spec("samples", ge=1, le=1000)
+    pick_time: float = spec("s", ge=0.0)
+    place_time: float = spec("s", ge=0.0)
+    arrive_tolerance: float = spec("m", gt=0.0)
+    arrive_speed: float = spec("m/s", gt=0.0)
+    lost_tracking: LostTrackingConfig = spec()
+    worker: WorkerConfig = spec()
 
 
 @dataclass(frozen=True)
@@ -264,6 +296,7 @@ class Config:
 
     workcell: WorkcellConfig = spec()
     robot: RobotConfig = spec()
+    supervisor: SupervisorConfig = spec()
     dmp: DMPConfig = spec()
     safety: SafetyConfig = spec()
     onset: OnsetConfig = spec()
@@ -298,6 +331,11 @@ def _check_cross_fields(cfg: Config) -> None:
         raise ConfigError(
             f"splits: {sp.test_recordings} test plus {sp.val_recordings} validation recordings leave no "
             f"training recordings out of synthetic.n_recordings = {n_rec}"
+        )
+    lost = cfg.supervisor.lost_tracking
+    if not lost.slow_after <= lost.stop_after:
+        raise ConfigError(
+            f"supervisor.lost_tracking.slow_after = {lost.slow_after} must not exceed stop_after = {lost.stop_after}"
         )
     names = [s.name for s in slots]
     if len(set(names)) != len(names):

@@ -10,7 +10,8 @@ Where the paper is silent, this module decides, and tests each rule:
 * "Farthest" is the Euclidean distance between slot positions.  Ties keep the
   current goal if it is among them, else take the lowest slot index.
 * The worker's predicted slot is never a candidate; if no other slot is free
-  the robot gets no goal (``None``) and waits at its safe home pose.
+  the robot gets no goal (``None``) and waits at its pick pose above the
+  loading area (the supervisor turns a moving robot back there).
 * Without a prediction and without a goal the robot takes the lowest free slot.
 * When every slot is full a new casting model arrives: occupancy resets.
 """

@@ -52,7 +52,6 @@ class Workcell:
     slot_positions: np.ndarray  # (m, 3) metres
     robot_base: np.ndarray  # (4, 4) homogeneous transform world <- base
     loading_area: Box
-    robot_home: np.ndarray  # (3,) metres
 
     @classmethod
     def from_config(cls, cfg: WorkcellConfig) -> Workcell:
@@ -68,7 +67,6 @@ class Workcell:
             slot_positions=np.array([s.position for s in cfg.slots], dtype=float),
             robot_base=base,
             loading_area=Box.from_config(cfg.loading_area),
-            robot_home=np.array(cfg.robot_home, dtype=float),
         )
 
     @property

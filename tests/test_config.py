@@ -63,8 +63,8 @@ def test_out_of_range_names_allowed_range(tmp_path):
 def test_choice_and_vector_errors(tmp_path):
     with pytest.raises(ConfigError, match=r"safety\.mode = 'fast': must be one of 'paper', 'iso_ts_15066'"):
         load_config(write(tmp_path, "safety:\n  mode: fast\n"))
-    with pytest.raises(ConfigError, match=r"workcell\.robot_home = \[1, 2\]: must be a list of 3 numbers \(m\)"):
-        load_config(write(tmp_path, "workcell:\n  robot_home: [1, 2]\n"))
+    with pytest.raises(ConfigError, match=r"workcell\.robot_base\.position = \[1, 2\]: must be a list of 3 numbers \(m\)"):
+        load_config(write(tmp_path, "workcell:\n  robot_base:\n    position: [1, 2]\n"))
     with pytest.raises(ConfigError, match=r"workcell\.start_area\.size\[0\] = -0\.1"):
         load_config(write(tmp_path, "workcell:\n  start_area: {center: [0, 0, 0], size: [-0.1, 1, 1]}\n"))
 

@@ -1,0 +1,218 @@
+"""Hand sources behind one interface: ``read(t)`` gives the hand's world position at time ``t``, or ``None`` if missing.
+
+* :class:`WorkerReplay` replays recorded reaches at their own rate as a
+  worker's day: reach (a recording) -> rest at the slot -> back to the start
+  area -> the next recording.  Which recording comes next is asked from a
+  callback, so the benchmark's worker can pick a free slot; a NaN sample of a
+  recording (a lost detection) is read as missing.
+* :class:`VirtualHand` is set from outside (the UI's gizmo, a thread) or
+  follows a scripted path; ``hide()`` makes it missing.
+* The camera (``hrc_viz.perception``) implements the same interface.
+
+A source also tells what only a simulation knows, for the oracle policy and
+the benchmark's bookkeeping: ``target`` (the slot the worker is reaching for
+or placing in, else ``None``) and ``busy`` (``False`` while the worker waits
+for a free slot).
+"""
+
+from __future__ import annotations
+
+import threading
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrc_viz.config import WorkerConfig
+from hrc_viz.data import Dataset
+from hrc_viz.safety import minimum_jerk
+
+
+class HandSource(ABC):
+    """Timestamped hand positions in the world frame (m), sampled at ``rate_hz``."""
+
+    rate_hz: float
+    target: int | None = None
+    busy: bool = True
+
+    @abstractmethod
+    def read(self, t: float) -> np.ndarray | None:
+        """The hand position (3,) m at time ``t`` s (non-decreasing between calls), or ``None`` if not seen."""
+
+    def finished(self, t: float) -> bool:
+        """Whether the source has nothing more to give after ``t`` (a live source never finishes)."""
+        return False
+
+
+@dataclass(frozen=True)
+class _Piece:
+    """A stretch of the worker's timeline: samples (n, 3) (NaN = missing), what the worker is doing."""
+
+    positions: np.ndarray
+    kind: str  # reach | place | return | approach | wait
+    target: int | None
+
+
+class WorkerReplay(HandSource):
+    """Recorded reaches strung into a continuous worker at the recordings' rate.
+
+    ``next_reach()`` returns the dataset index of the next reach, or ``None``:
+    the worker then waits in the start area (not ``busy``) and asks again at
+    the next sample; :meth:`from_order` ends the replay instead after the last
+    index.  Between reaches the worker rests ``place_time`` at the slot,
+    returns to the start area's centre in ``return_time`` (minimum jerk,
+    lifted 5 cm) and moves to the next recording's first sample in
+    ``approach_time``, so that motion onset is re-armed before each reach.
+    """
+
+    LIFT = 0.05  # m, of the return path at mid-way
+
+    def __init__(
+        self,
+        dataset: Dataset,
+        next_reach: Callable[[], int | None],
+        start_centre: np.ndarray,
+        worker: WorkerConfig,
+        end_when_exhausted: bool = False,
+    ) -> None:
+        if len(dataset) == 0:
+            raise ValueError("WorkerReplay needs a dataset with at least one trajectory")
+        self.dataset = dataset
+        self.rate_hz = float(dataset.rate_hz)
+        self.next_reach = next_reach
+        self.start_centre = np.asarray(start_centre, float)
+        self.worker = worker
+        self.end_when_exhausted = end_when_exhausted
+        self._pieces: list[_Piece] = []
+        self._piece_start = 0  # sample index of the first sample of self._pieces[0]
+        self._position = self.start_centre.copy()  # where the timeline built so far ends
+        self._ended = False
+        self.reaches: list[tuple[float, float, int, int]] = []  # (t_start, t_end, dataset index, label)
+        self.target, self.busy = None, True
+
+    @classmethod
+    def from_order(cls, dataset: Dataset, order: Iterable[int], start_centre, worker: WorkerConfig) -> WorkerReplay:
+        """Replay the reaches ``order`` (dataset indices) once, then finish."""
+        queue = iter(list(order))
+        return cls(dataset, lambda: next(queue, None), start_centre, worker, end_when_exhausted=True)
+
+    # ------------------------------------------------------------------ timeline
+
+    def _samples(self, seconds: float) -> int:
+        return max(1, int(round(seconds * self.rate_hz)))
+
+    def _move(self, start: np.ndarray, goal: np.ndarray, seconds: float, lift: float) -> np.ndarray:
+        n = self._samples(seconds)
+        s = minimum_jerk(np.arange(1, n + 1) / n)
+        path = start + (goal - start) * s[:, None]
+        path[:, 2] += lift * np.sin(np.pi * s)
+        return path
+
+    def _extend(self, index: int) -> None:
+        """Append pieces until the timeline covers sample ``index`` (or the replay ends)."""
+        end = self._piece_start + sum(len(p.positions) for p in self._pieces)
+        while end <= index and not self._ended:
+            j = self.next_reach()
+            if j is None:
+                if self.end_when_exhausted:
+                    self._ended = True
+                    break
+                self._append(_Piece(self._position[None].copy(), "wait", None))
+            else:
+                if not 0 <= j < len(self.dataset):
+                    raise ValueError(f"next reach {j} out of range 0..{len(self.dataset) - 1}")
+                reach = self.dataset.trajectory(j).astype(float)
+                seen = reach[np.all(np.isfinite(reach), axis=1)]
+                if len(seen) == 0:
+                    raise ValueError(f"trajectory {j} has no valid sample")
+                label = int(self.dataset.labels[j])
+                self._append(_Piece(self._move(self._position, seen[0], self.worker.approach_time, 0.0), "approach", None))
+                start = self._piece_start + sum(len(p.positions) for p in self._pieces)
+                self._append(_Piece(reach, "reach", label))
+                self.reaches.append((start / self.rate_hz, (start + len(reach)) / self.rate_hz, j, label))
+                self._append(_Piece(np.repeat(seen[-1:], self._samples(self.worker.place_time), 0), "place", label))
+                self._append(_Piece(self._move(seen[-1], self.start_centre, self.worker.return_time, self.LIFT), "return", None))
+            end = self._piece_start + sum(len(p.positions) for p in self._pieces)
+
+    def _append(self, piece: _Piece) -> None:
+        self._pieces.append(piece)
+        last = piece.positions[np.all(np.isfinite(piece.positions), axis=1)]
+        if len(last):
+            self._position = last[-1].copy()
+
+    def read(self, t: float) -> np.ndarray | None:
+        index = int(round(t * self.rate_hz))
+        if index < self._piece_start:
+            raise ValueError(f"read({t}) goes back in time: samples before {self._piece_start / self.rate_hz} s are gone")
+        self._extend(index)
+        # drop pieces entirely in the past
+        while self._pieces and index >= self._piece_start + len(self._pieces[0].positions):
+            self._piece_start += len(self._pieces[0].positions)
+            self._pieces.pop(0)
+        if not self._pieces:
+            self.target, self.busy = None, False
+            return None
+        piece = self._pieces[0]
+        self.target, self.busy = piece.target, piece.kind != "wait"
+        sample = piece.positions[index - self._piece_start]
+        return sample.copy() if np.all(np.isfinite(sample)) else None
+
+    def finished(self, t: float) -> bool:
+        index = int(round(t * self.rate_hz))
+        self._extend(index)
+        return self._ended and index >= self._piece_start + sum(len(p.positions) for p in self._pieces)
+
+
+class VirtualHand(HandSource):
+    """A hand whose position is set from outside (thread-safe) or follows a scripted path.
+
+    ``set(position)`` moves it (the UI's gizmo), ``hide()`` makes it missing
+    until the next ``set``.  ``VirtualHand.scripted(path, rate_hz)`` plays a
+    path (n, 3) and then holds its last sample.
+    """
+
+    def __init__(self, position: np.ndarray, rate_hz: float) -> None:
+        if not rate_hz > 0.0:
+            raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+        self.rate_hz = float(rate_hz)
+        self._lock = threading.Lock()
+        self._position: np.ndarray | None = self._checked(position)
+        self._path: np.ndarray | None = None
+
+    @staticmethod
+    def _checked(position) -> np.ndarray:
+        position = np.array(position, dtype=float)
+        if position.shape != (3,) or not np.all(np.isfinite(position)):
+            raise ValueError(f"hand position must be 3 finite numbers (m), got {position}")
+        return position
+
+    @classmethod
+    def scripted(cls, path: np.ndarray, rate_hz: float) -> VirtualHand:
+        path = np.asarray(path, float)
+        if path.ndim != 2 or path.shape[1] != 3 or len(path) == 0:
+            raise ValueError(f"a scripted path must have shape (n, 3), got {path.shape}")
+        first = path[np.all(np.isfinite(path), axis=1)]
+        if len(first) == 0:
+            raise ValueError("a scripted path needs at least one finite sample")
+        hand = cls(first[0], rate_hz)
+        hand._path = path
+        return hand
+
+    def set(self, position) -> None:
+        position = self._checked(position)
+        with self._lock:
+            self._path = None
+            self._position = position
+
+    def hide(self) -> None:
+        with self._lock:
+            self._path = None
+            self._position = None
+
+    def read(self, t: float) -> np.ndarray | None:
+        with self._lock:
+            if self._path is not None:
+                sample = self._path[min(int(round(t * self.rate_hz)), len(self._path) - 1)]
+                return sample.copy() if np.all(np.isfinite(sample)) else None
+            return None if self._position is None else self._position.copy()

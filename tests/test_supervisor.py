@@ -1,0 +1,278 @@
+"""The headless supervisor: the whole loop, placements and occupancy, hysteresis, retreat, lost-tracking fail-safe."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from hrc_viz.config import default_config
+from hrc_viz.data import load
+from hrc_viz.policy import Occupant
+from hrc_viz.robot import Pose, SimulatedPanda, taught_motions
+from hrc_viz.sources import VirtualHand, WorkerReplay
+from hrc_viz.supervisor import OracleIntent, RobotPhase, Supervisor, event_lines, run
+
+CFG = default_config()
+RATE = 30.0
+PERIOD = 1.0 / RATE
+START = np.array(CFG.workcell.start_area.center)
+DEMO = "assets/demo_recordings.npz"
+
+
+@functools.lru_cache(maxsize=1)
+def motions():
+    return taught_motions(CFG)
+
+
+def supervisor(cfg=CFG, **kwargs) -> Supervisor:
+    return Supervisor(cfg, motions=motions(), **kwargs)
+
+
+def placements_are_unique(events: list[dict]) -> bool:
+    """No slot receives two parts within one casting model."""
+    filled: set[int] = set()
+    for e in events:
+        if e["event"] in ("human_place", "robot_place"):
+            if e["slot"] in filled:
+                return False
+            filled.add(e["slot"])
+        elif e["event"] == "new_casting_model":
+            filled = set()
+    return True
+
+
+class FixedIntent:
+    """A scripted 'model': returns the given probability rows in turn (then the last)."""
+
+    def __init__(self, rows):
+        self.rows = [np.asarray(r, float) for r in rows]
+        self.i = 0
+
+    def reset(self):
+        self.i = 0
+
+    def update(self, c):
+        row = self.rows[min(self.i, len(self.rows) - 1)]
+        self.i += 1
+        return row
+
+
+def test_replay_with_the_oracle_fills_casting_models_without_double_placements(tmp_path):
+    ds = load(DEMO)
+    source = WorkerReplay.from_order(ds, range(len(ds)), START, CFG.supervisor.worker)
+    sup = run(supervisor(predictor=None), source, 200.0)
+    sup_oracle = supervisor()
+    source = WorkerReplay.from_order(ds, range(len(ds)), START, CFG.supervisor.worker)
+    sup_oracle.predictor = OracleIntent(source, 4)
+    run(sup_oracle, source, 200.0)
+    for s in (sup, sup_oracle):
+        m = s.metrics
+        human_conflicts = sum(e["event"] == "conflict" and e["by"] == "human" for e in s.events)
+        assert m.robot_parts >= 4 and m.human_parts + human_conflicts == len(ds)  # every reach: a placement or a conflict
+        assert m.casting_models >= 2
+        assert placements_are_unique(s.events)
+        assert all(np.isfinite(s._state.y)) and s._state.is_finite()
+        for line in event_lines(s.events).splitlines():
+            json.loads(line)
+    # knowing the worker's slot keeps the robot farther away than not knowing it
+    assert sup_oracle.metrics.min_distance > sup.metrics.min_distance
+    assert sup_oracle.metrics.time_below_d_u <= sup.metrics.time_below_d_u
+
+
+def test_worker_replay_strings_reaches_and_reports_truth():
+    ds = load(DEMO)
+    src = WorkerReplay.from_order(ds, [0, 1], START, CFG.supervisor.worker)
+    targets, t = [], 0.0
+    while not src.finished(t):
+        src.read(t)
+        targets.append(src.target)
+        t += 1.0 / src.rate_hz
+    labels = [int(ds.labels[0]), int(ds.labels[1])]
+    seen = [x for i, x in enumerate(targets) if x is not None and (i == 0 or targets[i - 1] != x)]
+    assert seen == labels or seen == labels[:1] * (labels[0] == labels[1])
+    expected = sum(len(ds.trajectory(j)) for j in (0, 1)) / ds.rate_hz
+    assert t > expected  # plus rest, return and approach
+    assert [r[2] for r in src.reaches] == [0, 1]
+    with pytest.raises(ValueError, match="back in time"):
+        src.read(0.0)
+
+
+def hand_path(slot: int, seconds: float = 1.5) -> np.ndarray:
+    """The worker's hand from the start area's centre to ``slot`` and back (minimum jerk)."""
+    from hrc_viz.safety import minimum_jerk
+
+    goal = np.array(CFG.workcell.slots[slot].position) + [0, 0, 0.02]
+    n = int(seconds * RATE)
+    s = minimum_jerk(np.linspace(0, 1, n))[:, None]
+    rest = np.repeat(START[None], 10, 0)
+    out, back = START + (goal - START) * s, goal + (START - goal) * s
+    return np.concatenate([rest, out, np.repeat(goal[None], 15, 0), back, rest])
+
+
+def test_hysteresis_ignores_a_flicker_and_follows_a_held_prediction():
+    unsure = [[0.25] * 4] * 10  # below the confidence threshold, also what the onset catch-up consumes
+    flicker = unsure + [[0.1, 0.1, 0.1, 0.7]] + [[0.7, 0.1, 0.1, 0.1]] * 2 + [[0.1, 0.1, 0.1, 0.7]] + [[0.1, 0.7, 0.1, 0.1]] * 40
+    sup = supervisor(predictor=FixedIntent(flicker))
+    hand = VirtualHand.scripted(hand_path(1), RATE)
+    run(sup, hand, 3.0)
+    predictions = [e["slot"] for e in sup.events if e["event"] == "prediction"]
+    assert predictions == [0, 1]  # the one-sample 3s are ignored (hold = 2 samples)
+    naive = dataclasses.replace(CFG, supervisor=dataclasses.replace(CFG.supervisor, prediction_hold_samples=1))
+    sup_naive = supervisor(cfg=naive, predictor=FixedIntent(flicker))
+    run(sup_naive, VirtualHand.scripted(hand_path(1), RATE), 3.0)
+    assert [e["slot"] for e in sup_naive.events if e["event"] == "prediction"] == [3, 0, 3, 1]
+
+
+def test_the_worker_placing_where_the_robot_aims_makes_it_switch():
+    sup = supervisor(predictor=FixedIntent([[0.9, 0.05, 0.03, 0.02]]))
+    run(sup, VirtualHand.scripted(hand_path(0), RATE), 0.6)  # robot picked, heads for slot 1 (index 0)
+    assert sup.goal == 0
+    run(sup, VirtualHand.scripted(hand_path(0)[18:], RATE), 4.0)
+    switches = [e for e in sup.events if e["event"] == "switch"]
+    assert switches and switches[0]["from"] == 0 and switches[0]["to"] == 3  # farthest from the worker's slot
+    assert [e["slot"] for e in sup.events if e["event"] == "human_place"] == [0]
+    assert sup.occupancy.slots[0] is Occupant.HUMAN
+
+
+def test_no_free_slot_but_the_workers_turns_the_robot_back_to_pick():
+    sup = supervisor(predictor=FixedIntent([[0.25] * 4] * 10 + [[0.02, 0.03, 0.05, 0.9]]))
+    for slot in (0, 1, 2):
+        sup.occupancy.place(slot, Occupant.HUMAN)
+    run(sup, VirtualHand(START, RATE), 1.0)  # the robot picks and heads for the only free slot
+    assert sup.goal == 3 and sup.phase is RobotPhase.TO_SLOT
+    run(sup, VirtualHand.scripted(hand_path(3), RATE), 8.0)
+    events = [e["event"] for e in sup.events]
+    order = [events.index(k) for k in ("retreat", "human_place", "new_casting_model", "robot_place")]
+    assert order == sorted(order)  # back off, the worker fills slot 4, a new model, then the robot places
+    retreat = sup.events[events.index("retreat")]
+    assert retreat["slot"] == 3
+    assert placements_are_unique(sup.events)
+
+
+def test_the_robot_stops_short_of_a_hand_on_its_path_and_would_not_without_speed_scaling(monkeypatch):
+    path = motions().to_slot[0].rollout(1e-3)[1]
+    on_path = path[len(path) // 2]  # the worker's hand held still on the robot's way to slot 1
+    sup = supervisor()
+    run_more(sup, VirtualHand(on_path, RATE), 6.0)
+    d_u = CFG.safety.d_u
+    assert sup.metrics.min_distance >= d_u - 1e-3 and sup.metrics.max_speed_below_d_u <= 1e-6
+    assert sup.phase is RobotPhase.TO_SLOT  # still waiting there
+    import hrc_viz.supervisor as module
+
+    monkeypatch.setattr(module, "speed_factor", lambda *args: 1.0)  # a supervisor that ignores the hand
+    blind = supervisor()
+    run_more(blind, VirtualHand(on_path, RATE), 6.0)
+    assert blind.metrics.min_distance < 0.01 and blind.metrics.max_speed_below_d_u > 0.01
+
+
+def tcp_moved(sup: Supervisor, hand: VirtualHand, seconds: float) -> float:
+    before = sup._tcp[0].copy()
+    run_more(sup, hand, seconds)
+    return float(np.linalg.norm(sup._tcp[0] - before))
+
+
+def run_more(sup: Supervisor, hand, seconds: float) -> None:
+    for _ in range(int(round(seconds * RATE))):
+        sup.tick(hand.read(0.0), PERIOD)
+
+
+def test_lost_tracking_slows_then_stops_then_resumes_smoothly():
+    lost = CFG.supervisor.lost_tracking
+    far = np.array([-0.5, -0.6, 0.3])  # far from the robot: only the fail-safe slows it
+    hand = VirtualHand(far, RATE)
+    sup = supervisor()
+    run_more(sup, hand, 0.7)  # picking done, moving to a slot
+    assert sup.phase is RobotPhase.TO_SLOT and sup.k_tau == 1.0
+    hand.hide()
+    ks = []
+    for _ in range(int((lost.stop_after + 0.5) * RATE)):
+        sup.tick(hand.read(0.0), PERIOD)
+        ks.append(sup.k_tau)
+    ks = np.array(ks)
+    missing = (np.arange(len(ks)) + 1) * PERIOD  # the hand was last seen one sample before the first hidden one
+    assert np.all(ks[missing < lost.slow_after - 1e-9] == 1.0)
+    slow = (missing >= lost.slow_after + 1e-9) & (missing < lost.stop_after - 1e-9)
+    assert np.all(ks[slow] <= lost.safe_speed) and np.all(ks[slow] > 0)
+    assert np.all(ks[missing >= lost.stop_after + 1e-9] == 0.0)
+    assert tcp_moved(sup, hand, 1.0) == 0.0  # stopped while the hand stays unseen
+    hand.set(far)
+    ramp = []
+    for _ in range(int(lost.resume_time * RATE) + 3):
+        sup.tick(hand.read(0.0), PERIOD)
+        ramp.append(sup.k_tau)
+    assert np.all(np.diff(ramp) <= PERIOD / lost.resume_time + 1e-9)  # no jump back to full speed
+    assert ramp[0] <= PERIOD / lost.resume_time + 1e-9 and ramp[-1] == 1.0
+    kinds = [e["event"] for e in sup.events]
+    assert kinds.index("tracking_slow") < kinds.index("tracking_stop") < kinds.index("tracking_back")
+
+
+def test_without_the_fail_safe_the_robot_would_keep_moving_blind():
+    """The control case of the test above: with the timeouts pushed out, the hidden hand changes nothing."""
+    off = dataclasses.replace(
+        CFG.supervisor, lost_tracking=dataclasses.replace(CFG.supervisor.lost_tracking, slow_after=1e9, stop_after=1e9)
+    )
+    sup = supervisor(cfg=dataclasses.replace(CFG, supervisor=off))
+    hand = VirtualHand(np.array([-0.5, -0.6, 0.3]), RATE)
+    run_more(sup, hand, 0.7)
+    hand.hide()
+    assert tcp_moved(sup, hand, 1.0) > 0.05
+
+
+def test_a_hand_never_seen_counts_as_lost_from_the_start():
+    sup = supervisor()
+    hidden = VirtualHand(START, RATE)
+    hidden.hide()
+    run_more(sup, hidden, CFG.supervisor.lost_tracking.stop_after + 0.2)
+    assert sup.k_tau == 0.0
+
+
+def test_the_simulated_panda_follows_the_supervisor():
+    panda_robot = SimulatedPanda(CFG, Pose(motions().pick_position, motions().pick_orientation))
+    sup = supervisor(robot=panda_robot)
+    run_more(sup, VirtualHand(np.array([-0.5, -0.6, 0.3]), RATE), 3.5)
+    state = panda_robot.state()
+    assert state.position_error < 1e-3 and state.orientation_error < np.radians(1)
+    np.testing.assert_allclose(state.tcp.position, sup._state.y, atol=1e-3)
+    assert sup.view().joints.shape == (7,)
+
+
+def test_bad_period_is_refused():
+    with pytest.raises(ValueError, match="period"):
+        supervisor().tick(START, 0.0)
+
+
+# -------------------------------------------------------------- properties over random hand paths
+
+box_lo = np.array([-0.45, -0.40, 0.0])
+box_hi = np.array([0.70, 0.65, 0.45])
+waypoint = st.tuples(*(st.floats(float(lo), float(hi)) for lo, hi in zip(box_lo, box_hi)))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    waypoints=st.lists(waypoint, min_size=2, max_size=6),
+    seconds=st.lists(st.floats(0.2, 1.5), min_size=6, max_size=6),
+    dropout=st.floats(0.0, 0.3),
+    seed=st.integers(0, 1000),
+)
+def test_property_stop_within_d_u_finite_states_unique_placements(waypoints, seconds, dropout, seed):
+    rng = np.random.default_rng(seed)
+    points = [START] + [np.array(w) for w in waypoints]
+    path = [np.repeat(START[None], 10, 0)]
+    for a, b, s in zip(points[:-1], points[1:], seconds):
+        n = max(2, int(s * RATE))
+        path.append(a + (b - a) * np.linspace(0, 1, n)[:, None])
+    path = np.concatenate(path)
+    path[rng.random(len(path)) < dropout] = np.nan
+    sup = supervisor(predictor=FixedIntent([rng.dirichlet(np.ones(4)) for _ in range(20)]))
+    run(sup, VirtualHand.scripted(path, RATE), len(path) / RATE + 1.0)
+    # the TCP speed over every control step with the hand within d_u: zero up to the paper's epsilon
+    assert sup.metrics.max_speed_below_d_u <= 1e-6
+    assert sup._state is None or sup._state.is_finite()
+    assert placements_are_unique(sup.events)
