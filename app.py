@@ -1,9 +1,11 @@
 """hrc_viz entry point: ``python app.py [--config FILE] [--headless] [--replay FILE] [--port N]`` -> http://localhost:8080.
 
-Until the supervisor lands, the loop is the episode of ``hrc_viz.scripted``:
-the shipped LSTM (``intent.model_path``) predicts the worker's slot as the
-hand moves, and the robot's DMPs switch and slow down; the web page plays the
-episodes of the replay file (the shipped demo recordings by default).
+The supervisor (``hrc_viz.supervisor``) runs the worker of the replay file
+(the shipped demo recordings by default) against the simulated Panda: the
+shipped LSTM (``intent.model_path``) predicts the worker's slot as the hand
+moves, the robot's DMPs switch away and slow down near the hand, and both
+fill the casting model.  ``--headless`` prints what happened instead of
+serving the web page.
 """
 
 from __future__ import annotations
@@ -12,12 +14,14 @@ import argparse
 import socket
 import sys
 import time
-
 from pathlib import Path
+
+import numpy as np
 
 from hrc_viz.config import ConfigError, load_config
 from hrc_viz.data import DatasetError, load
-from hrc_viz.scripted import event_lines, run_episode
+from hrc_viz.sources import WorkerReplay
+from hrc_viz.supervisor import OracleIntent, Supervisor, event_lines, finish, run, summary
 
 ROOT = Path(__file__).resolve().parent
 DEMO = ROOT / "assets" / "demo_recordings.npz"
@@ -33,19 +37,6 @@ def port_is_free(host: str, port: int) -> bool:
     return True
 
 
-def episodes(cfg, replay, trajectory: int | None, predictor=None, robot_factory=None):
-    """Yield ``(name, result)`` for each recording of ``replay`` (or one), run as an episode.
-
-    ``robot_factory()``, if given, makes the robot each episode commands (a fresh one at the pick pose).
-    """
-    indices = range(len(replay)) if trajectory is None else [trajectory]
-    for j in indices:
-        robot = robot_factory() if robot_factory else None
-        yield f"trajectory {j} ({replay.class_names[replay.labels[j]]})", run_episode(
-            cfg, human_slot=int(replay.labels[j]), hand=replay.trajectory(j), predictor=predictor, robot=robot
-        )
-
-
 def load_predictor(path: Path, n_slots: int):
     """The streaming intention model at ``path``; raises ``ValueError`` if it does not fit the workcell."""
     from hrc_viz.intent.streaming import StreamingPredictor
@@ -54,6 +45,31 @@ def load_predictor(path: Path, n_slots: int):
     if predictor.n_classes != n_slots:
         raise ValueError(f"{path} predicts {predictor.n_classes} classes but the workcell has {n_slots} slots")
     return predictor
+
+
+def replay_session(cfg, replay, indices, predictor=None, oracle: bool = False, robot=None):
+    """The worker replaying ``indices`` of ``replay`` once, with a supervisor; returns (supervisor, source)."""
+    source = WorkerReplay.from_order(replay, indices, np.array(cfg.workcell.start_area.center), cfg.supervisor.worker)
+    supervisor = Supervisor(cfg, predictor=OracleIntent(source, replay.n_classes) if oracle else predictor, robot=robot)
+    return supervisor, source
+
+
+def reach_report(supervisor, source, replay) -> list[str]:
+    """One line per replayed reach: the worker's slot, the last prediction during it, where each agent placed."""
+    lines = []
+    for k, (t0, t1, j, label) in enumerate(source.reaches):
+        t_next = source.reaches[k + 1][0] if k + 1 < len(source.reaches) else float("inf")
+        window = [e for e in supervisor.events if t0 <= e["t"] < t_next]
+        predicted = [e["slot"] for e in window if e["event"] == "prediction" and e["t"] <= t1]
+        placed = [e for e in window if e["event"] in ("human_place", "conflict") and e.get("by", "human") == "human"]
+        robot = [e["slot"] for e in window if e["event"] == "robot_place"]
+        names = replay.class_names
+        lines.append(
+            f"trajectory {j} ({names[label]}): predicted {names[predicted[-1]] if predicted else 'nothing'}; "
+            f"worker {'placed in ' + names[placed[0]['slot']] if placed and placed[0]['event'] == 'human_place' else 'found its slot taken' if placed else 'did not place'}; "
+            f"robot placed in {', '.join(names[s] for s in robot) or 'nothing'}"
+        )
+    return lines
 
 
 def serve(cfg, port: int, replay, predictor) -> None:
@@ -66,33 +82,24 @@ def serve(cfg, port: int, replay, predictor) -> None:
 
     panda = Panda.from_config(cfg)
     motions = taught_motions(cfg)
-    start = Pose(motions.pick_position, motions.pick_orientation)
     server = viser.ViserServer(host=cfg.app.host, port=port, label="hrc_viz")
     scene = WorkcellScene(server, Workcell.from_config(cfg.workcell))
+    start = Pose(motions.pick_position, motions.pick_orientation)
     robot_view = RobotView(server, panda, SimulatedPanda(cfg, start, panda=panda).state().q)
     print(f"hrc_viz: open http://localhost:{port} (Ctrl+C to stop)", flush=True)
     while True:
-        for _, result in episodes(cfg, replay, None, predictor, lambda: SimulatedPanda(cfg, start, panda=panda)):
-            play(scene, robot_view, result, cfg.camera.rate_hz)
-            time.sleep(1.0)
-
-
-def play(scene, robot_view, result, rate_hz: float) -> None:
-    """Show one episode in real time."""
-    from hrc_viz.policy import Occupant
-
-    goal_changes = [
-        (e["t"], e["to"] if e["event"] == "switch" else e["slot"])
-        for e in result.events
-        if e["event"] in ("robot_goal", "switch")
-    ]
-    period = 1.0 / rate_hz
-    free = [Occupant.FREE] * scene.cell.n_slots  # occupancy arrives with the supervisor
-    for i, (tcp, hand) in enumerate(zip(result.tcp, result.hand)):
-        goal = [g for tg, g in goal_changes if tg <= i * period][-1]
-        scene.update(tcp, hand, goal, free)
-        robot_view.update(result.joints[i])
-        time.sleep(period)
+        robot = SimulatedPanda(cfg, start, panda=panda)
+        supervisor, source = replay_session(cfg, replay, range(len(replay)), predictor, robot=robot)
+        period = 1.0 / source.rate_hz
+        i = 0
+        while not source.finished(i * period):
+            t_wall = time.perf_counter()
+            supervisor.tick(source.read(i * period), period)
+            view = supervisor.view()
+            scene.update(view.tcp, view.hand if view.hand is not None else np.full(3, np.nan), view.goal, list(view.occupancy))
+            robot_view.update(view.joints)
+            i += 1
+            time.sleep(max(0.0, period - (time.perf_counter() - t_wall)))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,7 +110,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--replay", metavar="FILE", help=f"dataset file to replay (default: {DEMO.relative_to(DEMO.parents[1])})")
     parser.add_argument("--trajectory", type=int, help="headless: replay only this trajectory index")
     parser.add_argument("--model", metavar="MODEL.pt", help="intention model (default: intent.model_path in config)")
-    parser.add_argument("--no-model", action="store_true", help="announce the recorded slot instead of predicting it")
+    parser.add_argument("--no-model", action="store_true", help="no intention recognition: a fixed plan, slow-down only")
+    parser.add_argument("--oracle", action="store_true", help="intention known from onset (the recorded slot), for comparison")
     args = parser.parse_args(argv)
     try:
         cfg = load_config(args.config)
@@ -123,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --trajectory {args.trajectory} out of range 0..{len(replay) - 1}", file=sys.stderr)
         return 2
     predictor = None
-    if not args.no_model:
+    if not (args.no_model or args.oracle):
         model_path = Path(args.model) if args.model else ROOT / cfg.intent.model_path
         try:
             predictor = load_predictor(model_path, len(cfg.workcell.slots))
@@ -131,10 +139,14 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {exc} (use --no-model to run without intention recognition)", file=sys.stderr)
             return 2
     if args.headless:
-        for name, result in episodes(cfg, replay, args.trajectory, predictor):
-            if args.trajectory is not None:
-                print(event_lines(result))
-            print(f"{name}: {result.summary()}")
+        indices = range(len(replay)) if args.trajectory is None else [args.trajectory]
+        supervisor, source = replay_session(cfg, replay, indices, predictor, oracle=args.oracle)
+        run(supervisor, source, duration=1e9)
+        finish(supervisor, np.array(cfg.workcell.start_area.center), 1.0 / source.rate_hz)  # the robot's last cycle
+        if args.trajectory is not None:
+            print(event_lines(supervisor.events))
+        print("\n".join(reach_report(supervisor, source, replay)))
+        print(summary(supervisor))
         return 0
     port = args.port or cfg.app.port
     if not port_is_free(cfg.app.host, port):

@@ -436,6 +436,15 @@ def run(supervisor: Supervisor, source: HandSource, duration: float) -> Supervis
     return supervisor
 
 
+def finish(supervisor: Supervisor, hand: np.ndarray, period: float, max_time: float = 20.0) -> Supervisor:
+    """After a source ends: the worker's hand rests at ``hand`` until the robot has ended its cycle (or ``max_time``)."""
+    for _ in range(int(round(max_time / period))):
+        if supervisor.phase in (RobotPhase.PICKING, RobotPhase.WAITING):
+            break
+        supervisor.tick(hand, period)
+    return supervisor
+
+
 def event_lines(events: list[dict]) -> str:
     """The event log as JSON lines."""
     return "\n".join(json.dumps(e) for e in events)

@@ -16,7 +16,7 @@ def run(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
 
 def test_headless_replay_switches_away_from_the_worker():
     # Demo trajectory 0 goes to slot 2; the robot starts for slot 1 (adjacent) and must take slot 4.
-    proc = run("app.py", "--headless", "--no-model", "--replay", "assets/demo_recordings.npz", "--trajectory", "0")
+    proc = run("app.py", "--headless", "--oracle", "--replay", "assets/demo_recordings.npz", "--trajectory", "0")
     assert proc.returncode == 0, proc.stderr
     events = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
     kinds = [e["event"] for e in events]
@@ -24,35 +24,40 @@ def test_headless_replay_switches_away_from_the_worker():
     assert events[kinds.index("prediction")]["slot"] == 1
     switch = events[kinds.index("switch")]
     assert (switch["from"], switch["to"]) == (0, 3)
-    arrived = events[-1]
-    assert arrived["event"] == "robot_at" and arrived["slot"] == 3 and arrived["error_m"] < 0.005
+    assert [e["slot"] for e in events if e["event"] == "robot_place"] == [3]
+    assert [e["slot"] for e in events if e["event"] == "human_place"] == [1]
+    assert "trajectory 0 (slot_2): predicted slot_2; worker placed in slot_2; robot placed in slot_4" in proc.stdout
 
 
 def test_headless_replays_every_demo_trajectory():
     proc = run("app.py", "--headless", "--no-model")
     assert proc.returncode == 0, proc.stderr
     lines = [line for line in proc.stdout.splitlines() if line.startswith("trajectory")]
-    assert len(lines) == 12 and all("onset" in line and "cessation" in line for line in lines)
+    assert len(lines) == 12 and all("predicted nothing" in line for line in lines)
+    assert "robot placed" in proc.stdout.splitlines()[-1]
 
 
-def test_shipped_lstm_predicts_the_slot_and_the_robot_goes_elsewhere():
+def test_shipped_lstm_predicts_the_slot_and_the_robot_keeps_out_of_the_workers_way():
     sys.path.insert(0, str(ROOT))
     import app
 
     from hrc_viz.config import load_config
     from hrc_viz.data import load
+    from hrc_viz.supervisor import run as run_supervisor
 
     cfg = load_config()
     demo = load(app.DEMO)
     predictor = app.load_predictor(ROOT / cfg.intent.model_path, len(cfg.workcell.slots))
-    right, apart = 0, 0
-    for j, (_, result) in enumerate(app.episodes(cfg, demo, None, predictor)):
-        predictions = [e for e in result.events if e["event"] == "prediction"]
-        assert predictions and all(e["source"] == "model" for e in predictions)
-        right += predictions[-1]["slot"] == demo.labels[j]
-        apart += result.events[-1]["slot"] != demo.labels[j]
-    # The final prediction is right (one miss allowed); the robot never ends in the worker's slot.
-    assert right >= len(demo) - 1 and apart == len(demo)
+    supervisor, source = app.replay_session(cfg, demo, range(len(demo)), predictor)
+    run_supervisor(supervisor, source, 1e9)
+    right = 0
+    for k, (t0, t1, j, label) in enumerate(source.reaches):
+        predictions = [e["slot"] for e in supervisor.events if e["event"] == "prediction" and t0 <= e["t"] <= t1]
+        right += bool(predictions) and predictions[-1] == label
+        # while the worker reaches for a slot, the robot never starts placing a part there
+        placing = [e for e in supervisor.events if e["event"] == "robot_phase" and e["phase"] == "placing" and t0 <= e["t"] <= t1]
+        assert all(e["slot"] != label for e in placing)
+    assert right >= len(demo) - 1  # the final prediction is right (one miss allowed)
 
 
 def test_headless_bad_model_is_a_clear_error(tmp_path):
