@@ -140,6 +140,7 @@ class RobotConfig:
     taught_duration: float = spec("s", gt=0.0, le=60.0)
     approach_height: float = spec("m", ge=0.0, le=0.5)
     lift: float = spec("m", ge=0.0, le=1.0)
+    approach_from: float = spec("m", ge=0.0, le=1.0)
     ik: IKConfig = spec()
 
 

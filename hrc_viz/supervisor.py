@@ -458,3 +458,48 @@ def summary(supervisor: Supervisor) -> str:
         f"{m.min_distance:.3f} m, {m.time_below_d_u:.2f} s within d_u; slowed {m.slowed_time:.1f} s, "
         f"stopped {m.stopped_time:.1f} s, waiting {m.waiting_time:.1f} s"
     )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI: ``python -m hrc_viz.supervisor benchmark [--test FILE] [--duration S] [--policies ...] [--out DIR]``."""
+    import argparse
+    import sys
+    from pathlib import Path
+
+    from hrc_viz.collaboration import POLICIES, benchmark, write
+    from hrc_viz.config import ConfigError, load_config
+    from hrc_viz.data import DatasetError, load
+
+    parser = argparse.ArgumentParser(prog="python -m hrc_viz.supervisor", description="the headless supervisor")
+    parser.add_argument("--config", metavar="FILE", help="YAML laid over the shipped config.yaml")
+    sub = parser.add_subparsers(dest="command", required=True)
+    bm = sub.add_parser("benchmark", help="collaboration benchmark: safety and fluency per intention policy")
+    bm.add_argument("--test", default="data/split_1/test.npz", metavar="FILE",
+                    help="the worker's recordings (default: split 1's test set from python -m hrc_viz.data generate)")
+    bm.add_argument("--duration", type=float, default=300.0, help="simulated seconds per policy (default 300)")
+    bm.add_argument("--policies", nargs="+", choices=POLICIES, default=list(POLICIES))
+    bm.add_argument("--models", default="models", metavar="DIR", help="where lstm.pt, transformer.pt, pf.pt are")
+    bm.add_argument("--seed", type=int, default=0)
+    bm.add_argument("--out", default="runs/collaboration", metavar="DIR")
+    args = parser.parse_args(argv)
+    if not args.duration > 0:
+        parser.error(f"--duration must be > 0 s, got {args.duration}")
+    try:
+        cfg = load_config(args.config)
+        test = load(args.test)
+    except (ConfigError, DatasetError) as exc:
+        hint = "; make it with: python -m hrc_viz.data generate --out data --seed 0" if "not found" in str(exc) else ""
+        print(f"error: {exc}{hint}", file=sys.stderr)
+        return 2
+    try:
+        results = benchmark(cfg, test, args.policies, args.duration, args.seed, Path(args.models))
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(write(results, Path(args.out), args.test, args.seed))
+    print(f"wrote {args.out}/collaboration.md and collaboration.json")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -80,9 +80,12 @@ def test_replay_with_the_oracle_fills_casting_models_without_double_placements(t
         assert all(np.isfinite(s._state.y)) and s._state.is_finite()
         for line in event_lines(s.events).splitlines():
             json.loads(line)
-    # knowing the worker's slot keeps the robot farther away than not knowing it
-    assert sup_oracle.metrics.min_distance > sup.metrics.min_distance
-    assert sup_oracle.metrics.time_below_d_u <= sup.metrics.time_below_d_u
+    # the robot stands still whenever the hand is within d_u, with or without intention recognition
+    assert sup.metrics.max_speed_below_d_u <= 1e-6 and sup_oracle.metrics.max_speed_below_d_u <= 1e-6
+    # knowing the worker's slot, the robot never starts placing where the worker is reaching
+    for t0, t1, _, label in source.reaches:
+        placing = [e for e in sup_oracle.events if e["event"] == "robot_phase" and e["phase"] == "placing" and t0 <= e["t"] <= t1]
+        assert all(e["slot"] != label for e in placing)
 
 
 def test_worker_replay_strings_reaches_and_reports_truth():
@@ -276,3 +279,32 @@ def test_property_stop_within_d_u_finite_states_unique_placements(waypoints, sec
     assert sup.metrics.max_speed_below_d_u <= 1e-6
     assert sup._state is None or sup._state.is_finite()
     assert placements_are_unique(sup.events)
+
+
+def test_collaboration_benchmark_cli_writes_table_and_json(tmp_path):
+    import subprocess
+    import sys
+
+    test = tmp_path / "test.npz"
+    ds = load(DEMO)
+    ds.save(test)
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, "-m", "hrc_viz.supervisor", "benchmark", "--test", str(test), "--duration", "20",
+         "--policies", "none", "oracle", "--out", str(out)],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    results = json.loads((out / "collaboration.json").read_text())["results"]
+    assert [r["policy"] for r in results] == ["none", "oracle"]
+    for r in results:
+        assert r["duration_s"] == pytest.approx(20.0)
+        assert r["robot_parts"] >= 1 and r["worker_parts"] >= 3
+        assert 0.0 <= r["h_idle"] <= 1.0 and 0.0 <= r["c_act"] <= 1.0
+        assert r["c_act"] <= 1.0 - max(r["h_idle"], r["r_idle"]) + 1e-9  # both active excludes either idle
+        assert r["max_speed_within_d_u_m_s"] <= 1e-6
+    table = (out / "collaboration.md").read_text()
+    assert "| slot conflicts |" in table and "F-DEL" in table and "20 simulated seconds" in table
+    proc = subprocess.run([sys.executable, "-m", "hrc_viz.supervisor", "benchmark", "--test", str(tmp_path / "no.npz")],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "python -m hrc_viz.data generate" in proc.stderr
