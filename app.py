@@ -72,34 +72,18 @@ def reach_report(supervisor, source, replay) -> list[str]:
     return lines
 
 
-def serve(cfg, port: int, replay, predictor) -> None:
-    import viser
+def serve(cfg, port: int, replay_path: Path, replay, model_files: dict[str, Path], model: str) -> None:
+    from hrc_viz.ui.web import WebApp
 
-    from hrc_viz.robot import Panda, Pose, SimulatedPanda, taught_motions
-    from hrc_viz.ui.robot_view import RobotView
-    from hrc_viz.ui.scene import WorkcellScene
-    from hrc_viz.workcell import Workcell
+    def shown(path: Path) -> str:  # paths under the project as the README writes them
+        path = path.resolve()
+        return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
 
-    panda = Panda.from_config(cfg)
-    motions = taught_motions(cfg)
-    server = viser.ViserServer(host=cfg.app.host, port=port, label="hrc_viz")
-    scene = WorkcellScene(server, Workcell.from_config(cfg.workcell))
-    start = Pose(motions.pick_position, motions.pick_orientation)
-    robot_view = RobotView(server, panda, SimulatedPanda(cfg, start, panda=panda).state().q)
+    candidates = [replay_path, DEMO, *sorted((ROOT / "data").glob("split_*/test.npz"))]
+    files = list(dict.fromkeys(shown(p) for p in candidates))
+    app = WebApp(cfg, port, replay, shown(replay_path), model_files, files, model=model)
     print(f"hrc_viz: open http://localhost:{port} (Ctrl+C to stop)", flush=True)
-    while True:
-        robot = SimulatedPanda(cfg, start, panda=panda)
-        supervisor, source = replay_session(cfg, replay, range(len(replay)), predictor, robot=robot)
-        period = 1.0 / source.rate_hz
-        i = 0
-        while not source.finished(i * period):
-            t_wall = time.perf_counter()
-            supervisor.tick(source.read(i * period), period)
-            view = supervisor.view()
-            scene.update(view.tcp, view.hand if view.hand is not None else np.full(3, np.nan), view.goal, list(view.occupancy))
-            robot_view.update(view.joints)
-            i += 1
-            time.sleep(max(0.0, period - (time.perf_counter() - t_wall)))
+    app.serve_forever()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -152,8 +136,14 @@ def main(argv: list[str] | None = None) -> int:
     if not port_is_free(cfg.app.host, port):
         print(f"error: port {port} is already in use; pick another with --port N", file=sys.stderr)
         return 2
+    model_files = {name: ROOT / "models" / f"{name}.pt" for name in ("lstm", "transformer", "pf")}
+    model_files = {name: path for name, path in model_files.items() if path.is_file()}
+    model = "none" if args.no_model else "oracle" if args.oracle else "lstm"
+    if args.model:
+        model_files = {Path(args.model).stem: Path(args.model), **model_files}
+        model = Path(args.model).stem
     try:
-        serve(cfg, port, replay, predictor)
+        serve(cfg, port, Path(args.replay) if args.replay else DEMO, replay, model_files, model)
     except KeyboardInterrupt:
         pass
     return 0

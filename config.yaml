@@ -30,6 +30,7 @@ robot:                           # the simulated Franka Panda (example-robot-dat
   taught_duration: 2.5           # s, duration of each taught pick-to-slot demonstration
   approach_height: 0.05          # m, above the slot (and the pick point) where a taught motion ends (starts)
   lift: 0.12                     # m, how far the taught motion rises mid-way
+  display_mesh_cell: 0.006       # m, the browser's robot meshes merge vertices within cubes this size (0: full 135 k triangles)
   approach_from: 0.20            # m, the taught path comes to a slot from this far behind it (the robot's side of the row)
   ik:                            # damped least squares, one call per 1 kHz control step
     max_iterations: 3            # Newton steps per control step (warm-started; one is usually enough)

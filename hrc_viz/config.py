@@ -141,6 +141,7 @@ class RobotConfig:
     approach_height: float = spec("m", ge=0.0, le=0.5)
     lift: float = spec("m", ge=0.0, le=1.0)
     approach_from: float = spec("m", ge=0.0, le=1.0)
+    display_mesh_cell: float = spec("m", ge=0.0, le=0.05)
     ik: IKConfig = spec()
 
 

@@ -168,6 +168,8 @@ class Supervisor:
         self.p: np.ndarray | None = None
         self.human_slot: int | None = None
         self._candidate: tuple[int, int] | None = None  # (slot, samples in a row)
+        self._pending_motions: TaughtMotions | None = None
+        self._pending_predictor: tuple | None = None
         self._slowed = False
         # robot
         self.goal: int | None = None
@@ -206,6 +208,14 @@ class Supervisor:
             human_slot=self.human_slot, onset_phase=self.detector.phase.value, k_tau=self.k_tau,
             distance=self.distance, hand_missing_for=missing,
         )
+
+    def set_motions(self, motions: TaughtMotions) -> None:
+        """Use re-fitted taught motions (UI: alpha_x, K_p) from the robot's next reach on; the current one ends as fitted."""
+        self._pending_motions = motions
+
+    def set_predictor(self, predictor) -> None:
+        """Use another intention model (or ``None``) from the next motion onset on."""
+        self._pending_predictor = (predictor,)
 
     def set_safety(self, safety: SafetyConfig) -> None:
         """Replace the speed-scaling parameters (UI sliders); d_u < d_s is checked."""
@@ -249,6 +259,8 @@ class Supervisor:
             if event.kind == "onset":
                 self._log("onset")
                 self._candidate = None
+                if self._pending_predictor is not None:
+                    (self.predictor,), self._pending_predictor = self._pending_predictor, None
                 if self.predictor is not None:
                     self.predictor.reset()
                     for sample in event.positions[:-1]:
@@ -322,6 +334,9 @@ class Supervisor:
         self.phase = phase
 
     def _start_reach(self) -> None:
+        if self._pending_motions is not None:
+            self.motions, self._pending_motions = self._pending_motions, None
+            self._log("motions_refitted")
         goal = choose_robot_goal(None, self.human_slot, self.occupancy, self.cell)
         if goal is None:
             if self.phase is not RobotPhase.WAITING:

@@ -3,7 +3,11 @@
 Each COLLADA file holds several coloured parts; they are merged into one
 ``trimesh.Trimesh`` per link with per-vertex colours from each part's
 material, so a viewer adds one node per link once and afterwards only sets
-its pose (``Panda.visual_poses``).
+its pose (``Panda.visual_poses``).  The full meshes have 400 k vertices, too
+many for a browser without a GPU (WebGL in software stalls the page), so
+:func:`cluster_vertices` merges the vertices within each ``cell``-sized cube
+(vertex clustering); at 4 mm the arm keeps its shape with a tenth of the
+triangles.
 """
 
 from __future__ import annotations
@@ -53,9 +57,32 @@ def load_mesh(path: str, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) ->
     return mesh
 
 
-def link_meshes(panda: Panda) -> list[LinkMesh]:
-    """The visual meshes of ``panda`` in the order of ``Panda.visual_poses`` rows."""
+def cluster_vertices(mesh: trimesh.Trimesh, cell: float) -> trimesh.Trimesh:
+    """Merge the vertices within each cube of edge ``cell`` (m) into their mean; drop faces that collapse."""
+    if cell <= 0.0:
+        return mesh
+    keys = np.floor(mesh.vertices / cell).astype(np.int64)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    counts = np.bincount(inverse)
+    vertices = np.stack([np.bincount(inverse, weights=mesh.vertices[:, d]) / counts for d in range(3)], axis=1)
+    faces = inverse[mesh.faces]
+    keep = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    faces = np.unique(faces[keep], axis=0)
+    colours = mesh.visual.vertex_colors[first]
+    out = trimesh.Trimesh(vertices, faces, process=False)
+    out.visual = trimesh.visual.ColorVisuals(out, vertex_colors=colours)
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def _display_mesh(path: str, scale: tuple[float, float, float], cell: float) -> trimesh.Trimesh:
+    return cluster_vertices(load_mesh(path, scale), cell)
+
+
+def link_meshes(panda: Panda, cell: float = 0.0) -> list[LinkMesh]:
+    """The visual meshes of ``panda`` in the order of ``Panda.visual_poses`` rows; ``cell`` > 0 m simplifies them."""
     return [
-        LinkMesh(g.name, load_mesh(g.meshPath, tuple(float(s) for s in g.meshScale)))
+        LinkMesh(g.name, _display_mesh(g.meshPath, tuple(float(s) for s in g.meshScale), cell))
         for g in panda.visual_model.geometryObjects
     ]

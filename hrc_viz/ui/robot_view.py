@@ -12,13 +12,13 @@ from hrc_viz.robot.panda import Panda
 class RobotView:
     """Owns the scene handles of the robot's links (``/robot/panda_link3_0`` ...)."""
 
-    def __init__(self, server: viser.ViserServer, panda: Panda, q: np.ndarray) -> None:
+    def __init__(self, server: viser.ViserServer, panda: Panda, q: np.ndarray, mesh_cell: float = 0.0) -> None:
         self.server = server
         self.panda = panda
         positions, orientations = panda.visual_poses(q)
         self.links = [
             server.scene.add_mesh_trimesh(f"/robot/{link.name}", link.mesh, position=p, wxyz=o)
-            for link, p, o in zip(link_meshes(panda), positions, orientations)
+            for link, p, o in zip(link_meshes(panda, mesh_cell), positions, orientations)
         ]
 
     def update(self, q: np.ndarray) -> None:

@@ -1,0 +1,230 @@
+"""The app's loop thread: the supervisor on the wall clock, fed by the virtual hand or a replay, commanded through a queue.
+
+GUI callbacks run in viser's thread pool; they never touch the supervisor.
+They put commands on :attr:`AppLoop.commands` (a ``queue.Queue``), and the
+loop thread applies them between two hand samples, so the loop never waits on
+the UI and the supervisor is only ever used from one thread.  After each
+sample the loop publishes a :class:`~hrc_viz.supervisor.SupervisorView` (under
+a lock) and calls the ``on_tick`` observer (the scene update).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hrc_viz.config import Config
+from hrc_viz.data import Dataset, load
+from hrc_viz.robot import Pose, SimulatedPanda, taught_motions
+from hrc_viz.sources import HandSource, VirtualHand, WorkerReplay
+from hrc_viz.supervisor import OracleIntent, Supervisor, SupervisorView
+
+MODES = ("virtual hand", "replay")
+
+
+@dataclass
+class LoopState:
+    """What the loop thread publishes after each sample (read under ``AppLoop.lock``)."""
+
+    view: SupervisorView | None = None
+    mode: str = "replay"
+    playing: bool = True
+    speed: float = 1.0
+    model: str = "lstm"
+    replay_file: str = ""
+    trajectory: int | None = None
+    target: int | None = None  # the replayed reach's recorded slot, if any
+    trail: list = field(default_factory=list)  # [(position or None, colour key)] of the current motion
+    probabilities: list = field(default_factory=list)  # p rows of the current motion
+    path: np.ndarray | None = None  # remaining DMP path of the robot
+    message: str = ""
+
+
+class AppLoop:
+    """Runs the supervisor for the web app; ``start()`` spawns the thread, ``stop()`` ends it."""
+
+    def __init__(
+        self,
+        cfg: Config,
+        replay: Dataset,
+        replay_file: str,
+        predictors: dict[str, Callable[[], object] | None],
+        model: str = "lstm",
+        on_tick: Callable[[AppLoop], None] | None = None,
+        with_robot: bool = True,
+    ) -> None:
+        self.cfg = cfg
+        self.commands: queue.Queue = queue.Queue()
+        self.lock = threading.Lock()
+        self.state = LoopState(model=model, replay_file=replay_file)
+        self.predictors = predictors
+        self.on_tick = on_tick
+        self.with_robot = with_robot
+        self._replay = replay
+        self._motions = taught_motions(cfg)
+        self._panda = None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.virtual_hand = VirtualHand(np.array(cfg.workcell.start_area.center), cfg.camera.rate_hz)
+        self._reset()
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._run, name="hrc_viz-loop", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+
+    def send(self, command: str, *args) -> None:
+        """Queue a command for the loop thread (safe from any thread)."""
+        self.commands.put((command, args))
+
+    # ------------------------------------------------------------------ loop thread
+
+    def _predictor(self, name: str, source: HandSource):
+        if name == "oracle":
+            return OracleIntent(source, len(self.cfg.workcell.slots))
+        make = self.predictors.get(name)
+        return make() if make is not None else None
+
+    def _reset(self) -> None:
+        """A fresh supervisor and source for the current mode (an empty casting model, the robot at pick)."""
+        cfg, st = self.cfg, self.state
+        if st.mode == "replay":
+            indices = range(len(self._replay)) if st.trajectory is None else [st.trajectory]
+            self.source: HandSource = WorkerReplay.from_order(
+                self._replay, indices, np.array(cfg.workcell.start_area.center), cfg.supervisor.worker
+            )
+        else:
+            self.source = self.virtual_hand
+        robot = None
+        if self.with_robot:
+            from hrc_viz.robot import Panda
+
+            self._panda = self._panda or Panda.from_config(cfg)
+            robot = SimulatedPanda(cfg, Pose(self._motions.pick_position, self._motions.pick_orientation), panda=self._panda)
+        self.supervisor = Supervisor(cfg, predictor=self._predictor(st.model, self.source), robot=robot, motions=self._motions)
+        self._t_source = 0.0
+        self._dmp_key = None
+        self._was_active = False
+        with self.lock:
+            st.trail, st.probabilities, st.path, st.target = [], [], None, None
+            st.view = self.supervisor.view()
+
+    def _apply(self, command: str, args: tuple) -> None:
+        st, sup = self.state, self.supervisor
+        if command == "safety":
+            d_s, d_u = args
+            sup.set_safety(dataclasses.replace(sup.safety, d_s=float(d_s), d_u=float(d_u)))
+        elif command == "dmp":
+            alpha_x, k_p = args
+            dmp = dataclasses.replace(self.cfg.dmp, alpha_x=float(alpha_x), K_p=float(k_p))
+            self.cfg = dataclasses.replace(self.cfg, dmp=dmp)
+            self._motions = taught_motions(self.cfg)
+            sup.set_motions(self._motions)
+        elif command == "model":
+            st.model = args[0]
+            sup.set_predictor(self._predictor(st.model, self.source))
+        elif command == "mode":
+            st.mode = args[0]
+            self._reset()
+        elif command == "replay_file":
+            path = Path(args[0])
+            self._replay = load(path)
+            st.replay_file, st.trajectory = str(path), None
+            self._reset()
+        elif command == "trajectory":
+            j = args[0]
+            st.trajectory = None if j is None or j < 0 else int(j)
+            self._reset()
+        elif command == "play":
+            st.playing = bool(args[0])
+        elif command == "speed":
+            st.speed = float(args[0])
+        elif command == "step":
+            self._tick()
+        elif command == "reset":
+            self._reset()
+        elif command == "hand":
+            self.virtual_hand.set(args[0])
+        else:
+            raise ValueError(f"unknown command {command!r}")
+
+    def _drain(self) -> None:
+        while True:
+            try:
+                command, args = self.commands.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                self._apply(command, args)
+                message = ""
+            except Exception as exc:  # a bad value from the UI is shown there, it never kills the loop
+                message = f"{command}: {exc}"
+            with self.lock:
+                self.state.message = message
+
+    def _tick(self) -> None:
+        source, sup, st = self.source, self.supervisor, self.state
+        period = 1.0 / source.rate_hz
+        if source.finished(self._t_source):
+            self._reset()  # the replay starts again
+            source, sup = self.source, self.supervisor
+        hand = source.read(self._t_source)
+        target = source.target
+        sup.tick(hand, period)
+        self._t_source += period
+        view = sup.view()
+        with self.lock:
+            if sup.detector.active:
+                if not self._was_active:  # a new motion: its trail and plot start afresh (the last one stays until then)
+                    st.trail, st.probabilities = [], []
+                key = "unknown"
+                if view.p is not None:
+                    predicted = int(np.argmax(view.p))
+                    key = ("right" if predicted == target else "wrong") if target is not None else ("slot", predicted)
+                    st.probabilities.append(view.p.copy())
+                st.trail.append((None if hand is None else np.asarray(hand, float), key))
+            self._was_active = sup.detector.active
+            dmp_key = (id(sup._dmp), sup.goal, sup.phase)
+            if dmp_key != self._dmp_key:
+                self._dmp_key = dmp_key
+                st.path = self._remaining_path(sup)
+            st.view, st.target = view, target
+        if self.on_tick is not None:
+            self.on_tick(self)
+
+    @staticmethod
+    def _remaining_path(sup: Supervisor) -> np.ndarray | None:
+        if sup._dmp is None or sup.phase.value not in ("to_slot", "returning"):
+            return None
+        n = int(1.2 * sup._dmp.tau_ / 0.01)  # 10 ms samples, a little past the nominal end
+        _, positions, _ = sup._dmp.advance(sup._state, 0.01, n)
+        return positions
+
+    def _run(self) -> None:
+        next_time = time.perf_counter()
+        while not self._stop.is_set():
+            self._drain()
+            period = 1.0 / self.source.rate_hz
+            if self.state.playing:
+                self._tick()
+                next_time += period / max(self.state.speed, 1e-3)
+            else:
+                next_time = time.perf_counter() + period
+            delay = next_time - time.perf_counter()
+            if delay > 0:
+                self._stop.wait(delay)
+            else:
+                next_time = time.perf_counter()  # fell behind: do not try to catch up in a burst

@@ -1,0 +1,195 @@
+"""The web app: the viser scene and GUI over the app loop (``python app.py`` -> http://localhost:8080).
+
+Panels (``server.gui`` is shared by every browser tab, so all tabs show and
+steer the same session; closing a tab changes nothing for the others):
+
+* **Status**: onset state, the worker's predicted slot and confidence, the
+  robot's phase and goal, k_tau, hand-TCP distance, tracking; p(slot) bars and
+  a uPlot of p(slot) over the current motion.
+* **Hand**: mode (virtual hand: drag the orange gizmo; replay), the replay
+  file, trajectory (-1: all, in order), play / pause, speed, step, reset.
+* **Safety**: d_s and d_u (d_u < d_s is kept: a d_u at or above d_s is
+  lowered to just below it).
+* **Robot DMPs**: alpha_x and K_p; the taught motions are re-fitted and used
+  from the robot's next reach on.
+* **Model**: LSTM, transformer, P&F, none (fixed plan) or the oracle, from the
+  next motion onset on.
+"""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import numpy as np
+import viser
+from viser import uplot
+
+from hrc_viz.config import Config
+from hrc_viz.data import Dataset
+from hrc_viz.ui.loop import MODES, AppLoop
+from hrc_viz.ui.robot_view import RobotView
+from hrc_viz.ui.scene import RIGHT, SLOT_COLOURS, UNKNOWN, WRONG, WorkcellScene, slot_colour
+from hrc_viz.workcell import Workcell
+
+PLOT_SAMPLES = 120  # samples of p(slot) kept in the plot
+
+
+def _hex(rgb) -> str:
+    return "#%02x%02x%02x" % tuple(rgb)
+
+
+class WebApp:
+    """Scene, GUI and loop of one viser server; ``loop`` is the thread-safe boundary to the supervisor."""
+
+    def __init__(self, cfg: Config, port: int, replay: Dataset, replay_file: str, model_files: dict[str, Path],
+                 replay_files: list[str], model: str = "lstm") -> None:
+        from hrc_viz.intent.streaming import StreamingPredictor
+
+        self.cfg = cfg
+        self.server = viser.ViserServer(host=cfg.app.host, port=port, label="hrc_viz")
+        self.server.gui.configure_theme(control_width="medium")
+        cell = Workcell.from_config(cfg.workcell)
+        self.scene = WorkcellScene(self.server, cell)
+        predictors = {name: (lambda p=path: StreamingPredictor.from_checkpoint(p)) for name, path in model_files.items()}
+        predictors["none"] = None
+        self._ticks = 0
+        self._shown_path = None
+        self.model_choices = (*model_files, "none", "oracle")
+        self._gui_lock = threading.Lock()
+        self.loop = AppLoop(cfg, replay, replay_file, predictors, model=model, on_tick=self._on_tick)
+        self.robot_view = RobotView(self.server, self.loop._panda, self.loop.supervisor.view().joints, cfg.robot.display_mesh_cell)
+        self._build_gui(replay_files, len(replay))
+        self.hand_gizmo = self.server.scene.add_transform_controls(
+            "/virtual_hand", scale=0.12, disable_rotations=True, position=tuple(cfg.workcell.start_area.center), visible=False
+        )
+
+        @self.hand_gizmo.on_update
+        def _(_event) -> None:
+            self.loop.send("hand", np.array(self.hand_gizmo.position, float))
+
+    # ------------------------------------------------------------------ GUI
+
+    def _build_gui(self, replay_files: list[str], n_trajectories: int) -> None:
+        gui, loop, cfg = self.server.gui, self.loop, self.cfg
+        with gui.add_folder("Status"):
+            self.status = gui.add_markdown("starting ...")
+            self.bars = [gui.add_progress_bar(0.0, color=_hex(SLOT_COLOURS[i])) for i in range(len(cfg.workcell.slots))]
+            self.bar_labels = gui.add_markdown("")
+            x = np.arange(PLOT_SAMPLES, dtype=float)
+            self.plot = gui.add_uplot(
+                data=(x, *[np.full(PLOT_SAMPLES, np.nan) for _ in self.bars]),
+                series=(uplot.Series(label="sample"),
+                        *[uplot.Series(label=f"slot {i + 1}", stroke=_hex(c), width=2) for i, c in enumerate(SLOT_COLOURS[: len(self.bars)])]),
+                scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(range=(0.0, 1.0))},
+                title="p(slot) over the motion",
+                aspect=1.6,
+            )
+        with gui.add_folder("Hand"):
+            mode = gui.add_dropdown("Mode", MODES, initial_value=loop.state.mode)
+            replay_file = gui.add_dropdown("Replay file", replay_files, initial_value=loop.state.replay_file)
+            self.trajectory = gui.add_number("Trajectory (-1: all)", -1, min=-1, max=n_trajectories - 1, step=1)
+            playing = gui.add_checkbox("Playing", True)
+            speed = gui.add_slider("Speed", 0.25, 4.0, 0.25, 1.0)
+            step = gui.add_button("Step one sample")
+            reset = gui.add_button("Reset")
+        with gui.add_folder("Safety"):
+            self.d_s = gui.add_slider("d_s (m)", 0.06, 0.8, 0.01, cfg.safety.d_s, hint="full speed beyond this hand-TCP distance")
+            self.d_u = gui.add_slider("d_u (m)", 0.01, 0.5, 0.01, cfg.safety.d_u, hint="stop below this distance; kept below d_s")
+        with gui.add_folder("Robot DMPs"):
+            alpha = gui.add_slider("alpha_x", 1.0, 12.0, 0.5, cfg.dmp.alpha_x, hint="phase decay; the DMPs are re-fitted")
+            k_p = gui.add_slider("K_p", 20.0, 400.0, 10.0, cfg.dmp.K_p, hint="stiffness; the DMPs are re-fitted")
+        with gui.add_folder("Model"):
+            model = gui.add_dropdown("Intention model", self.model_choices, initial_value=loop.state.model)
+        self.message = gui.add_markdown("")
+
+        @mode.on_update
+        def _(_e) -> None:
+            self.hand_gizmo.visible = mode.value == "virtual hand"
+            loop.send("mode", mode.value)
+
+        @replay_file.on_update
+        def _(_e) -> None:
+            loop.send("replay_file", replay_file.value)
+
+        @self.trajectory.on_update
+        def _(_e) -> None:
+            loop.send("trajectory", int(self.trajectory.value))
+
+        playing.on_update(lambda _e: loop.send("play", playing.value))
+        speed.on_update(lambda _e: loop.send("speed", speed.value))
+        step.on_click(lambda _e: loop.send("step"))
+        reset.on_click(lambda _e: loop.send("reset"))
+        model.on_update(lambda _e: loop.send("model", model.value))
+
+        @self.d_s.on_update
+        def _(_e) -> None:
+            self._safety_changed()
+
+        @self.d_u.on_update
+        def _(_e) -> None:
+            self._safety_changed()
+
+        def dmp_changed(_e) -> None:
+            loop.send("dmp", alpha.value, k_p.value)
+
+        alpha.on_update(dmp_changed)
+        k_p.on_update(dmp_changed)
+
+    def _safety_changed(self) -> None:
+        with self._gui_lock:
+            d_s, d_u = float(self.d_s.value), float(self.d_u.value)
+            if d_u >= d_s:  # keep d_u < d_s
+                d_u = round(d_s - 0.01, 2)
+                self.d_u.value = d_u
+            self.loop.send("safety", d_s, d_u)
+
+    # ------------------------------------------------------------------ per tick
+
+    def _on_tick(self, loop: AppLoop) -> None:
+        with loop.lock:
+            st = loop.state
+            view, trail, probabilities, path, message = st.view, list(st.trail), list(st.probabilities), st.path, st.message
+        self._ticks += 1
+        self.scene.update(view.hand, view.goal, view.occupancy)
+        if view.joints is not None:
+            self.robot_view.update(view.joints)
+        if path is not self._shown_path:
+            self.scene.set_path(path)
+            self._shown_path = path
+        if self._ticks % 3 == 0:  # 10 Hz is enough for the trail, the bars and the plot
+            points = np.array([p if p is not None else np.full(3, np.nan) for p, _ in trail]).reshape(-1, 3)
+            colours = [RIGHT if k == "right" else WRONG if k == "wrong" else slot_colour(k[1]) if isinstance(k, tuple)
+                       else UNKNOWN for _, k in trail]
+            self.scene.set_trail(points, colours)
+            self._update_status(view, probabilities, message)
+
+    def _update_status(self, view, probabilities, message: str) -> None:
+        p = view.p if view.p is not None else np.zeros(len(self.bars))
+        for bar, value in zip(self.bars, p):
+            bar.value = float(100.0 * value)
+        self.bar_labels.content = " ".join(f"**{i + 1}**: {v:.2f}" for i, v in enumerate(p))
+        predicted = "-" if view.p is None else f"slot {int(np.argmax(view.p)) + 1} (p = {float(np.max(view.p)):.2f})"
+        worker = "-" if view.human_slot is None else f"slot {view.human_slot + 1}"
+        goal = "-" if view.goal is None else f"slot {view.goal + 1}"
+        tracking = "seen" if view.hand_missing_for < 1e-9 else f"missing {view.hand_missing_for:.1f} s"
+        self.status.content = (
+            f"t = {view.t:.1f} s &nbsp; onset: **{view.onset_phase}** &nbsp; hand: {tracking}  \n"
+            f"prediction: **{predicted}** &nbsp; robot reacts to: {worker}  \n"
+            f"robot: **{view.phase}**, goal {goal} &nbsp; k_tau = {view.k_tau:.3f} &nbsp; "
+            f"hand-TCP = {view.distance:.3f} m"
+        )
+        rows = probabilities[-PLOT_SAMPLES:]
+        columns = [np.full(PLOT_SAMPLES, np.nan) for _ in self.bars]
+        for i, row in enumerate(rows):
+            for c in range(len(columns)):
+                columns[c][i] = row[c]
+        self.plot.data = (np.arange(PLOT_SAMPLES, dtype=float), *columns)
+        self.message.content = f"**{message}**" if message else ""
+
+    def serve_forever(self) -> None:
+        self.loop.start()
+        try:
+            threading.Event().wait()
+        finally:
+            self.loop.stop()
