@@ -96,6 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--model", metavar="MODEL.pt", help="intention model (default: intent.model_path in config)")
     parser.add_argument("--no-model", action="store_true", help="no intention recognition: a fixed plan, slow-down only")
     parser.add_argument("--oracle", action="store_true", help="intention known from onset (the recorded slot), for comparison")
+    parser.add_argument("--export-viser", metavar="OUT.viser",
+                        help="record the replay (or --trajectory J) as a .viser file and a self-contained OUT.html, then exit")
     args = parser.parse_args(argv)
     try:
         cfg = load_config(args.config)
@@ -132,16 +134,27 @@ def main(argv: list[str] | None = None) -> int:
         print("\n".join(reach_report(supervisor, source, replay)))
         print(summary(supervisor))
         return 0
-    port = args.port or cfg.app.port
-    if not port_is_free(cfg.app.host, port):
-        print(f"error: port {port} is already in use; pick another with --port N", file=sys.stderr)
-        return 2
     model_files = {name: ROOT / "models" / f"{name}.pt" for name in ("lstm", "transformer", "pf")}
     model_files = {name: path for name, path in model_files.items() if path.is_file()}
     model = "none" if args.no_model else "oracle" if args.oracle else "lstm"
     if args.model:
         model_files = {Path(args.model).stem: Path(args.model), **model_files}
         model = Path(args.model).stem
+    if args.export_viser:
+        from hrc_viz.ui.export import export_replay
+
+        try:
+            out, html, seconds = export_replay(cfg, replay, str(args.replay or DEMO.relative_to(ROOT)), args.trajectory,
+                                               model_files, model, Path(args.export_viser))
+        except ValueError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB, {seconds:.1f} s) and {html}: open {html} in a browser")
+        return 0
+    port = args.port or cfg.app.port
+    if not port_is_free(cfg.app.host, port):
+        print(f"error: port {port} is already in use; pick another with --port N", file=sys.stderr)
+        return 2
     try:
         serve(cfg, port, Path(args.replay) if args.replay else DEMO, replay, model_files, model)
     except KeyboardInterrupt:

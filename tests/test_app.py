@@ -86,3 +86,17 @@ def test_bench_writes_rows_with_the_documented_fields(tmp_path):
         assert set(r) == {"name", "value", "unit", "target", "baseline", "ratio"}
         assert r["value"] > 0
     assert "| dmp_step" in proc.stdout
+
+
+def test_export_viser_writes_a_recording_and_a_self_contained_page(tmp_path):
+    out = tmp_path / "demo.viser"
+    proc = run("app.py", "--export-viser", str(out), "--trajectory", "0", "--oracle")
+    assert proc.returncode == 0, proc.stderr
+    assert out.stat().st_size > 100_000  # the Panda's meshes and the poses of every sample
+    html = out.with_suffix(".html").read_text()
+    from hrc_viz.ui.export import CLIENT_PAGE
+
+    assert "window.__VISER_EMBED_DATA__" in html and html.count("<script") == CLIENT_PAGE.read_text().count("<script") + 1
+    assert "wrote" in proc.stdout and "open" in proc.stdout
+    proc = run("app.py", "--export-viser", str(tmp_path / "demo.mp4"), "--trajectory", "0")
+    assert proc.returncode == 2 and "must end in .viser" in proc.stderr

@@ -1,11 +1,9 @@
-"""The web page in a real browser (Debian's chromium via playwright): it loads, connects and draws the scene."""
+"""The web page in a real browser (Debian's chromium via playwright), checked through the supervisor's state."""
 
 from __future__ import annotations
 
 import shutil
 import socket
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -31,39 +29,126 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture
-def app():
-    port = free_port()
-    proc = subprocess.Popen([sys.executable, "app.py", "--port", str(port)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    deadline = time.time() + 60
+def wait_for(condition, timeout: float, what: str) -> None:
+    deadline = time.time() + timeout
     while time.time() < deadline:
-        with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                break
+        if condition():
+            return
         time.sleep(0.2)
-    else:
-        proc.kill()
-        pytest.fail("app.py did not open its port within 60 s")
-    yield port
-    proc.terminate()
-    proc.wait(timeout=10)
+    pytest.fail(f"timed out after {timeout} s waiting for {what}")
 
 
-def test_page_loads_connects_and_draws(app, tmp_path):
+@pytest.fixture(scope="module")
+def web():
+    from hrc_viz.config import load_config
+    from hrc_viz.data import load
+    from hrc_viz.ui.web import WebApp
+
+    demo = "assets/demo_recordings.npz"
+    app = WebApp(load_config(), free_port(), load(ROOT / demo), demo, {"lstm": ROOT / "models" / "lstm.pt"}, [demo])
+    app.loop.start()
+    yield app
+    app.loop.stop()
+    app.server.stop()
+
+
+@pytest.fixture(scope="module")
+def browser():
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
-        page = browser.new_page(viewport={"width": 1000, "height": 700})
-        page.goto(f"http://127.0.0.1:{app}")
-        page.get_by_text("/workcell").wait_for(timeout=30_000)  # the scene tree arrived over the websocket
-        time.sleep(2.0)
-        shot = tmp_path / "page.png"
-        page.screenshot(path=str(shot))
-        browser.close()
+        b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        yield b
+        b.close()
+
+
+def open_page(browser, web):
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    page.goto(f"http://127.0.0.1:{web.server.get_port()}")
+    page.get_by_text("d_s (m)").wait_for(timeout=60_000)  # the GUI arrived over the websocket
+    return page
+
+
+def test_page_loads_connects_and_shows_the_panels(browser, web):
+    page = open_page(browser, web)
+    for label in ("Status", "Hand", "Safety", "Robot DMPs", "Model", "d_u (m)", "alpha_x", "K_p", "Intention model"):
+        assert page.get_by_text(label, exact=True).count() >= 1, label
+    assert page.get_by_role("slider").count() == 5  # speed, d_s, d_u, alpha_x, K_p
+    page.close()
+
+
+def test_moving_the_d_s_slider_changes_the_supervisor(browser, web):
+    page = open_page(browser, web)
+    before = web.loop.supervisor.safety.d_s
+    thumb = page.get_by_role("slider").nth(1)
+    assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(before)
+    thumb.evaluate("element => element.focus()")
+    for _ in range(3):
+        page.keyboard.press("ArrowRight")
+    wait_for(lambda: web.loop.supervisor.safety.d_s > before + 0.005, 15, "d_s to change in the supervisor")
+    page.close()
+
+
+def test_replay_moves_the_robot_fills_slots_and_draws(browser, web, tmp_path):
+    from hrc_viz.policy import Occupant
+
+    web.loop.send("speed", 4.0)
+    page = open_page(browser, web)
+    sup = lambda: web.loop.supervisor  # noqa: E731 (the loop may start a fresh supervisor on reset)
+    goals = set()
+
+    def progressed() -> bool:
+        goals.add(sup().goal)
+        kinds = {e["event"] for e in sup().events}
+        return "robot_place" in kinds and "human_place" in kinds and len(goals - {None}) >= 2
+
+    wait_for(progressed, 90, "robot goal changes and placements")
+    web.loop.send("play", False)
+    time.sleep(0.5)  # the loop thread has applied the pause
+    expected = [Occupant.FREE] * 4  # occupancy as the events since the last new casting model tell it
+    for e in sup().events:
+        if e["event"] == "new_casting_model":
+            expected = [Occupant.FREE] * 4
+        elif e["event"] in ("robot_place", "human_place"):
+            expected[e["slot"]] = Occupant.ROBOT if e["event"] == "robot_place" else Occupant.HUMAN
+    assert list(sup().occupancy.slots) == expected
+    time.sleep(1.0)  # the page catches up with the paused scene
+    shot = tmp_path / "page.png"
+    page.screenshot(path=str(shot))
     import cv2
 
-    img = cv2.imread(str(shot))
-    canvas = img[100:650, 50:600]  # left of the control panel
-    # Not blank: the grid, boxes and spheres give many distinct colours.
-    assert len(np.unique(canvas.reshape(-1, 3), axis=0)) > 50
+    canvas = cv2.imread(str(shot))[80:850, 40:900]  # left of the control panel
+    assert len(np.unique(canvas.reshape(-1, 3), axis=0)) > 200  # robot, table, boxes, trail: not blank
+    page.close()
+    web.loop.send("speed", 1.0)
+    web.loop.send("play", True)
+
+
+def test_two_tabs_share_the_session_and_closing_one_leaves_the_other(browser, web):
+    first, second = open_page(browser, web), open_page(browser, web)
+    first.close()
+    status = second.get_by_text("onset:").first
+    before = status.inner_text()
+    wait_for(lambda: status.inner_text() != before, 20, "the remaining tab's status to keep updating")
+    assert web.loop._thread.is_alive()
+    second.close()
+
+
+def test_exported_page_plays_offline(browser, tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "demo.viser"
+    proc = subprocess.run([sys.executable, "app.py", "--export-viser", str(out), "--trajectory", "0"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    page = browser.new_page(viewport={"width": 1000, "height": 700})
+    page.goto(out.with_suffix(".html").as_uri())
+    time.sleep(6.0)  # the embedded recording plays from the file: no server, no network
+    shot = tmp_path / "play.png"
+    page.screenshot(path=str(shot))
+    page.close()
+    import cv2
+
+    canvas = cv2.imread(str(shot))[100:640, 100:900]
+    assert len(np.unique(canvas.reshape(-1, 3), axis=0)) > 200

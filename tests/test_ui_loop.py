@@ -1,0 +1,96 @@
+"""The web app's loop thread without a browser: commands through the queue, the virtual hand, replay controls."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from hrc_viz.config import default_config
+from hrc_viz.data import load
+from hrc_viz.safety import minimum_jerk
+from hrc_viz.ui.loop import AppLoop
+
+CFG = default_config()
+DEMO = "assets/demo_recordings.npz"
+
+
+def make_loop(**kwargs) -> AppLoop:
+    from hrc_viz.intent.streaming import StreamingPredictor
+
+    predictors = {"lstm": lambda: StreamingPredictor.from_checkpoint("models/lstm.pt")}
+    return AppLoop(CFG, load(DEMO), DEMO, predictors, with_robot=False, **kwargs)
+
+
+def drain_and_tick(loop: AppLoop, n: int = 1) -> None:
+    loop._drain()
+    for _ in range(n):
+        loop._tick()
+
+
+def test_slider_commands_reach_the_supervisor_and_bad_values_are_reported_not_fatal():
+    loop = make_loop()
+    loop.send("safety", 0.4, 0.08)
+    drain_and_tick(loop)
+    assert (loop.supervisor.safety.d_s, loop.supervisor.safety.d_u) == (0.4, 0.08)
+    loop.send("safety", 0.1, 0.2)  # d_u >= d_s: refused with a message, the old values stay
+    drain_and_tick(loop)
+    assert loop.supervisor.safety.d_s == 0.4 and "d_u" in loop.state.message
+    loop.send("dmp", 6.0, 150.0)
+    drain_and_tick(loop)
+    assert loop.cfg.dmp.alpha_x == 6.0 and loop._motions.to_slot[0].K_p == 150.0
+
+
+def drag_path(slot: int) -> np.ndarray:
+    start = np.array(CFG.workcell.start_area.center)
+    goal = np.array(CFG.workcell.slots[slot].position) + [0.0, 0.0, 0.03]
+    s = minimum_jerk(np.linspace(0.0, 1.0, 45))[:, None]
+    return np.concatenate([np.repeat(start[None], 10, 0), start + (goal - start) * s, np.repeat(goal[None], 20, 0)])
+
+
+def test_dragging_the_virtual_hand_gives_onset_predictions_and_a_switch():
+    loop = make_loop()
+    loop.send("mode", "virtual hand")
+    drain_and_tick(loop, 18)  # the robot picks (0.5 s) and heads for slot 1
+    assert loop.supervisor.goal == 0
+    for position in drag_path(1):  # the user drags the hand towards slot 2
+        loop.send("hand", position)
+        drain_and_tick(loop)
+    kinds = [e["event"] for e in loop.supervisor.events]
+    assert "onset" in kinds and "prediction" in kinds and "switch" in kinds
+    assert loop.state.probabilities and loop.state.trail
+    # live mode: the trail is coloured by the predicted slot
+    assert all(k == "unknown" or (isinstance(k, tuple) and k[0] == "slot") for _, k in loop.state.trail)
+
+
+def test_replay_controls_pause_step_trajectory_and_reset():
+    loop = make_loop()
+    loop.send("trajectory", 3)
+    drain_and_tick(loop, 60)
+    assert [r[2] for r in loop.source.reaches] == [3]
+    kinds = {k for _, k in loop.state.trail}
+    assert kinds <= {"right", "wrong", "unknown"} and kinds & {"right", "wrong"}  # replay: coloured by correctness
+    t = loop.supervisor.t
+    loop.send("play", False)
+    loop.send("step")
+    loop._drain()
+    assert loop.supervisor.t == pytest.approx(t + 1 / 30.0) and not loop.state.playing
+    loop.send("reset")
+    loop._drain()
+    assert loop.supervisor.t == 0.0 and loop.state.trail == []
+    loop.send("model", "none")
+    loop.send("nonsense")
+    loop._drain()
+    assert "unknown command" in loop.state.message
+
+
+def test_the_thread_runs_at_the_wall_clock_pace_and_stops():
+    loop = make_loop()
+    loop.send("speed", 4.0)
+    loop.start()
+    time.sleep(1.0)
+    loop.stop()
+    t = loop.supervisor.t
+    assert 1.5 < t < 6.0  # about 4 simulated seconds per wall second (loose: shared machine)
+    assert not loop._thread.is_alive()
