@@ -4,8 +4,10 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 STAMP_TEST := $(VENV)/.installed-test
+STAMP_CAMERA := $(VENV)/.installed-camera
+MEDIAPIPE := mediapipe==0.10.14
 
-.PHONY: run test bench install clean
+.PHONY: run test bench install camera clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -19,12 +21,20 @@ $(STAMP_TEST): pyproject.toml | $(PY)
 	$(PY) -m pip install -e '.[test]'
 	touch $(STAMP) $@
 
+# The camera extra: MediaPipe Hands without its unneeded declared dependencies (see pyproject.toml).
+$(STAMP_CAMERA): pyproject.toml | $(STAMP)
+	$(PY) -m pip install -e '.[camera]'
+	$(PY) -m pip install --no-deps $(MEDIAPIPE)
+	touch $@
+
 install: $(STAMP)
+
+camera: $(STAMP_CAMERA)
 
 run: $(STAMP)
 	$(PY) app.py
 
-test: $(STAMP_TEST)
+test: $(STAMP_TEST) $(STAMP_CAMERA)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)

@@ -1,0 +1,1 @@
+"""Perception: the camera model and Zhang calibration (OpenCV), MediaPipe fingertip tracking on RGB-D, camera sources."""

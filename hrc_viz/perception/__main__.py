@@ -1,0 +1,96 @@
+"""CLI: ``python -m hrc_viz.perception {calibrate,track}``.
+
+calibrate IMAGES... --board 9x6 --square 0.025 --out camera.yaml   (the last image's board is the world frame)
+track RECORDING --out traj.npz [--label SLOT]                      (an RGB-D recording -> a dataset trajectory)
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import cv2
+
+
+def _board(text: str) -> tuple[int, int]:
+    try:
+        cols, rows = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--board must be COLSxROWS inner corners, e.g. 9x6; got {text!r}") from None
+    if cols < 2 or rows < 2:
+        raise argparse.ArgumentTypeError(f"--board needs at least 2x2 inner corners, got {text!r}")
+    return cols, rows
+
+
+def cmd_calibrate(args) -> int:
+    from hrc_viz.perception.calibration import calibrate
+
+    images = []
+    for name in args.images:
+        image = cv2.imread(name)
+        if image is None:
+            print(f"error: {name}: not an image file OpenCV can read", file=sys.stderr)
+            return 2
+        images.append(image)
+    result = calibrate(images, args.board, args.square, names=list(args.images))
+    result.save(args.out)
+    A = result.camera.A
+    print(f"{result.n_images} boards; reprojection error {result.rms:.3f} px (RMS)")
+    print(f"alpha {A[0, 0]:.2f} px, beta {A[1, 1]:.2f} px, u0 {A[0, 2]:.2f} px, v0 {A[1, 2]:.2f} px")
+    print(f"world origin in the camera frame: {result.camera.t.round(4).tolist()} m; wrote {args.out}")
+    return 0
+
+
+def cmd_track(args) -> int:
+    import numpy as np
+
+    from hrc_viz.config import load_config
+    from hrc_viz.data import from_trajectories
+    from hrc_viz.perception.hand import HandTracker
+    from hrc_viz.perception.recording import load_recording, track_recording
+
+    cfg = load_config(args.config)
+    names = [s.name for s in cfg.workcell.slots]
+    if not 0 <= args.label < len(names):
+        print(f"error: --label {args.label} out of range 0..{len(names) - 1}", file=sys.stderr)
+        return 2
+    recording = load_recording(args.recording)
+    tracker = HandTracker(recording.camera)
+    positions = track_recording(recording, tracker)
+    found = int(np.all(np.isfinite(positions), axis=1).sum())
+    if found < 2:
+        print(f"error: {args.recording}: the fingertip was found in {found} of {len(recording)} frames; need 2", file=sys.stderr)
+        return 2
+    from_trajectories([positions], [args.label], names, recording.rate_hz).save(args.out)
+    print(f"fingertip found in {found} of {len(recording)} frames (the rest are missing samples, NaN); wrote {args.out}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    from hrc_viz.perception.calibration import CalibrationError
+    from hrc_viz.perception.hand import PerceptionError
+    from hrc_viz.perception.recording import RecordingError
+
+    parser = argparse.ArgumentParser(prog="python -m hrc_viz.perception", description=__doc__.splitlines()[0])
+    parser.add_argument("--config", metavar="FILE", help="YAML laid over the shipped config.yaml")
+    sub = parser.add_subparsers(dest="command", required=True)
+    cal = sub.add_parser("calibrate", help="Zhang calibration from chessboard images")
+    cal.add_argument("images", nargs="+", metavar="IMAGE")
+    cal.add_argument("--board", type=_board, default=(9, 6), help="inner corners COLSxROWS (default 9x6)")
+    cal.add_argument("--square", type=float, default=0.025, help="square edge in metres (default 0.025)")
+    cal.add_argument("--out", required=True, metavar="camera.yaml")
+    tr = sub.add_parser("track", help="an RGB-D recording -> a trajectory in the dataset format")
+    tr.add_argument("recording", metavar="RECORDING.npz")
+    tr.add_argument("--out", required=True, metavar="traj.npz")
+    tr.add_argument("--label", type=int, default=0, help="slot index of the reach (default 0)")
+    args = parser.parse_args(argv)
+    try:
+        return {"calibrate": cmd_calibrate, "track": cmd_track}[args.command](args)
+    except (CalibrationError, PerceptionError, RecordingError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

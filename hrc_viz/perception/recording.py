@@ -1,0 +1,153 @@
+"""RGB-D recordings (colour, depth, camera, timestamps) and the camera hand sources.
+
+A recording is an ``.npz`` (``allow_pickle=False``):
+
+=============  ========  =============  ============================================
+key            dtype     shape          meaning
+=============  ========  =============  ============================================
+color          uint8     (n, H, W, 3)   BGR frames
+depth          uint16    (n, H, W)      depth aligned to the colour frames; 0 = none
+depth_scale    float64   ()             metres per depth unit (RealSense: 0.001)
+A              float64   (3, 3)         intrinsics (see ``camera.py``)
+R, t           float64   (3, 3), (3,)   world -> camera
+timestamps     float64   (n,)           s, strictly increasing
+=============  ========  =============  ============================================
+
+:class:`RecordingSource` replays one as a hand source (each frame through
+the :class:`~hrc_viz.perception.hand.HandTracker`); :class:`RealSenseSource`
+reads a live Intel RealSense camera (the ``realsense`` extra) behind the same
+interface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hrc_viz.data.format import save_npz
+from hrc_viz.perception.camera import Camera
+from hrc_viz.perception.hand import HandTracker, PerceptionError
+from hrc_viz.sources import HandSource
+
+
+class RecordingError(ValueError):
+    """An RGB-D recording that does not follow the format, named."""
+
+
+@dataclass(frozen=True)
+class Recording:
+    color: np.ndarray
+    depth: np.ndarray
+    depth_scale: float
+    camera: Camera
+    timestamps: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.timestamps)
+
+    def depth_m(self, i: int) -> np.ndarray:
+        """Frame ``i``'s depth in metres (NaN where the camera gave none)."""
+        d = self.depth[i].astype(float) * self.depth_scale
+        d[self.depth[i] == 0] = np.nan
+        return d
+
+    @property
+    def rate_hz(self) -> float:
+        return float(1.0 / np.median(np.diff(self.timestamps))) if len(self) > 1 else 30.0
+
+    def save(self, path: str | Path) -> None:
+        save_npz(path, {"color": self.color, "depth": self.depth, "depth_scale": np.float64(self.depth_scale),
+                        "A": self.camera.A, "R": self.camera.R, "t": self.camera.t, "timestamps": self.timestamps})
+
+
+def load_recording(path: str | Path) -> Recording:
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(f"recording not found: {path}")
+    with np.load(path, allow_pickle=False) as f:
+        missing = {"color", "depth", "depth_scale", "A", "R", "t", "timestamps"} - set(f.files)
+        if missing:
+            raise RecordingError(f"{path}: missing {', '.join(sorted(missing))} (see hrc_viz/perception/recording.py)")
+        color, depth, ts = f["color"], f["depth"], f["timestamps"].astype(float)
+        if color.dtype != np.uint8 or color.ndim != 4 or color.shape[3] != 3:
+            raise RecordingError(f"{path}: color must be uint8 (n, H, W, 3) BGR, got {color.dtype} {color.shape}")
+        if depth.shape != color.shape[:3]:
+            raise RecordingError(f"{path}: depth shape {depth.shape} does not match the colour frames {color.shape[:3]}")
+        if ts.shape != (len(color),) or not np.all(np.diff(ts) > 0):
+            raise RecordingError(f"{path}: timestamps must be ({len(color)},) and strictly increasing")
+        scale = float(f["depth_scale"])
+        if not scale > 0:
+            raise RecordingError(f"{path}: depth_scale must be > 0 m per unit, got {scale}")
+        try:
+            camera = Camera(f["A"], f["R"], f["t"])
+        except ValueError as exc:
+            raise RecordingError(f"{path}: {exc}") from None
+        return Recording(color, depth, scale, camera, ts)
+
+
+def track_recording(recording: Recording, tracker: HandTracker) -> np.ndarray:
+    """World fingertip positions (n, 3), NaN where the hand or its depth was not found."""
+    out = np.full((len(recording), 3), np.nan)
+    for i in range(len(recording)):
+        point = tracker.track(recording.color[i], recording.depth_m(i))
+        if point is not None:
+            out[i] = point
+    return out
+
+
+class RecordingSource(HandSource):
+    """Replays a recording at its timestamps: ``read(t)`` tracks the latest frame at or before ``t``."""
+
+    def __init__(self, recording: Recording, tracker: HandTracker) -> None:
+        self.recording = recording
+        self.tracker = tracker
+        self.rate_hz = recording.rate_hz
+        self._t0 = float(recording.timestamps[0])
+        self._cache: tuple[int, np.ndarray | None] | None = None
+
+    def read(self, t: float) -> np.ndarray | None:
+        i = int(np.searchsorted(self.recording.timestamps - self._t0, t + 1e-9, side="right")) - 1
+        i = max(0, min(i, len(self.recording) - 1))
+        if self._cache is None or self._cache[0] != i:
+            self._cache = (i, self.tracker.track(self.recording.color[i], self.recording.depth_m(i)))
+        return None if self._cache[1] is None else self._cache[1].copy()
+
+    def finished(self, t: float) -> bool:
+        return t > self.recording.timestamps[-1] - self._t0
+
+
+class RealSenseSource(HandSource):
+    """A live Intel RealSense colour + aligned depth stream (the ``realsense`` extra: ``pip install -e '.[realsense]'``)."""
+
+    def __init__(self, camera: Camera, width: int = 640, height: int = 480, fps: int = 30, depth_window: int = 2) -> None:
+        try:
+            import pyrealsense2 as rs
+        except ImportError:
+            raise PerceptionError("pyrealsense2 is not installed: pip install -e '.[realsense]'") from None
+        if not rs.context().query_devices():
+            raise PerceptionError("no Intel RealSense camera is attached (pyrealsense2 finds no device)")
+        self._rs = rs
+        self.rate_hz = float(fps)
+        self.pipeline = rs.pipeline()
+        config = rs.config()
+        config.enable_stream(rs.stream.color, width, height, rs.format.bgr8, fps)
+        config.enable_stream(rs.stream.depth, width, height, rs.format.z16, fps)
+        profile = self.pipeline.start(config)
+        self.depth_scale = profile.get_device().first_depth_sensor().get_depth_scale()
+        self.align = rs.align(rs.stream.color)
+        self.tracker = HandTracker(camera, depth_window)
+
+    def read(self, t: float) -> np.ndarray | None:
+        frames = self.align.process(self.pipeline.wait_for_frames())
+        color, depth = frames.get_color_frame(), frames.get_depth_frame()
+        if not color or not depth:
+            return None
+        depth_m = np.asanyarray(depth.get_data()).astype(float) * self.depth_scale
+        depth_m[depth_m == 0] = np.nan
+        return self.tracker.track(np.asanyarray(color.get_data()), depth_m)
+
+    def close(self) -> None:
+        self.pipeline.stop()
+        self.tracker.close()

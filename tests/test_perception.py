@@ -1,0 +1,223 @@
+"""Perception: the camera model against OpenCV, Zhang calibration on rendered boards, depth lookup, tracking."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from hrc_viz.perception.calibration import CalibrationError, board_points, calibrate, load_camera, render_board
+from hrc_viz.perception.camera import Camera, intrinsic_matrix
+from hrc_viz.perception.hand import depth_at
+
+ROOT = Path(__file__).resolve().parent.parent
+HAND_PHOTO = ROOT.parent / "shared" / "test-data" / "hand.jpg"
+RNG = np.random.default_rng(0)
+
+
+def rotation(rvec) -> np.ndarray:
+    return cv2.Rodrigues(np.asarray(rvec, float))[0]
+
+
+def test_deprojection_inverts_cv2_projectpoints_with_skew():
+    A = intrinsic_matrix(612.0, 618.0, 322.0, 238.0, gamma=4.5)
+    cam = Camera(A, rotation([2.6, 0.3, -0.4]), np.array([0.05, -0.1, 0.9]))
+    world = RNG.uniform([-0.3, -0.3, 0.0], [0.3, 0.3, 0.3], size=(200, 3))
+    c_c = world @ cam.R.T + cam.t
+    # OpenCV has no skew: fold it into a shear of the camera-frame points (x + gamma/alpha y), which is exact
+    shear = np.array([[1.0, A[0, 1] / A[0, 0], 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    A0 = A.copy()
+    A0[0, 1] = 0.0
+    uv, _ = cv2.projectPoints(c_c @ shear.T, np.zeros(3), np.zeros(3), A0, None)
+    uv = uv.reshape(-1, 2)
+    back = cam.pixel_to_world(uv[:, 0], uv[:, 1], c_c[:, 2])
+    assert np.abs(back - world).max() < 1e-9
+    # the skew term matters: dropping it is off by millimetres, far beyond the tolerance
+    no_skew = Camera(A0, cam.R, cam.t).pixel_to_world(uv[:, 0], uv[:, 1], c_c[:, 2])
+    assert np.abs(no_skew - world).max() > 1e-3
+    np.testing.assert_allclose(cam.project(world)[0], uv, atol=1e-9)
+
+
+def test_deproject_is_vectorised_and_bad_cameras_are_refused():
+    cam = Camera.identity_pose(intrinsic_matrix(600, 600, 320, 240))
+    grid = cam.deproject(np.full((4, 5), 320.0), np.full((4, 5), 240.0), np.full((4, 5), 0.7))
+    assert grid.shape == (4, 5, 3) and np.allclose(grid, [0, 0, 0.7])
+    with pytest.raises(ValueError, match="rotation"):
+        Camera(np.eye(3), np.diag([1.0, 1.0, -1.0]), np.zeros(3))
+    with pytest.raises(ValueError, match="scale factors"):
+        intrinsic_matrix(0.0, 600, 320, 240)
+
+
+def scene(n_images: int = 11):
+    """A camera 0.7 m above the world origin looking down; boards in n_images - 1 random poses, the last on the world."""
+    A = intrinsic_matrix(612.0, 618.0, 322.0, 238.0)
+    board, square = (9, 6), 0.025
+    centre = np.array([4 * square, 2.5 * square, 0.0])
+    R = rotation([np.pi, 0.0, 0.0])
+    cam = Camera(A, R, -R @ (centre + [0.0, 0.0, 0.7]))
+    rng = np.random.default_rng(1)
+    images = []
+    for i in range(n_images):
+        if i < n_images - 1:
+            Rb = rotation(rng.normal(0.0, [0.3, 0.3, 0.5]))
+            pose = (Rb, centre - Rb @ centre + rng.normal(0.0, 0.05, 3))
+        else:
+            pose = None
+        images.append(render_board(cam, board, square, (640, 480), pose))
+    return cam, images, board, square
+
+
+def test_calibration_recovers_intrinsics_within_1_percent_and_the_world_origin_within_5_mm():
+    cam, images, board, square = scene()
+    result = calibrate(images, board, square)
+    A, true = result.camera.A, cam.A
+    for (i, j) in ((0, 0), (1, 1), (0, 2), (1, 2)):
+        assert abs(A[i, j] - true[i, j]) / true[i, j] < 0.01, (i, j, A[i, j], true[i, j])
+    assert np.linalg.norm(result.camera.t - cam.t) < 0.005  # the world origin in the camera frame
+    assert np.degrees(np.arccos(np.clip((np.trace(result.camera.R.T @ cam.R) - 1) / 2, -1, 1))) < 1.0
+    assert result.rms < 0.5 and result.n_images == len(images)
+    # corners re-projected through the calibrated world pose land on the rendered corners
+    uv, _ = result.camera.project(board_points(board, square).astype(float))
+    uv_true, _ = cam.project(board_points(board, square).astype(float))
+    assert np.abs(uv - uv_true).max() < 1.0
+
+
+def test_calibration_errors_name_the_problem():
+    _, images, board, square = scene(4)
+    with pytest.raises(CalibrationError, match="at least 3"):
+        calibrate(images[:2], board, square)
+    blank = np.full_like(images[0], 128)
+    with pytest.raises(CalibrationError, match="last image defines the world frame"):
+        calibrate(images[:3] + [blank], board, square, names=["a", "b", "c", "blank.png"])
+
+
+def test_calibrate_cli_writes_camera_yaml_and_prints_the_error(tmp_path):
+    cam, images, board, square = scene(8)
+    names = []
+    for i, image in enumerate(images):
+        names.append(str(tmp_path / f"board_{i:02d}.png"))
+        cv2.imwrite(names[-1], image)
+    out = tmp_path / "camera.yaml"
+    proc = subprocess.run([sys.executable, "-m", "hrc_viz.perception", "calibrate", *names, "--board", "9x6",
+                           "--square", "0.025", "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "reprojection error" in proc.stdout
+    loaded = load_camera(out)
+    assert abs(loaded.A[0, 0] - cam.A[0, 0]) / cam.A[0, 0] < 0.01
+    proc = subprocess.run([sys.executable, "-m", "hrc_viz.perception", "calibrate", names[0], "--board", "nine",
+                           "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "COLSxROWS" in proc.stderr
+
+
+def test_depth_lookup_takes_the_median_of_valid_pixels_and_never_invents_a_zero():
+    depth = np.full((48, 64), 0.8)
+    depth[20, 30] = 5.0  # a flying pixel
+    depth[21, 31] = np.nan  # a hole
+    depth[19, 29] = 0.0  # no return
+    assert depth_at(depth, 30.2, 20.4, 2) == pytest.approx(0.8)
+    holes = np.full((48, 64), np.nan)
+    holes[0, 0] = 0.0
+    assert depth_at(holes, 30, 20, 2) is None and depth_at(holes, 0, 0, 1) is None
+    assert depth_at(depth, -5, 10, 2) is None  # outside the image
+    with pytest.raises(ValueError, match="depth image"):
+        depth_at(np.zeros((2, 2, 2)), 0, 0, 1)
+
+
+needs_mediapipe = pytest.mark.skipif(importlib.util.find_spec("mediapipe") is None,
+                                     reason="MediaPipe is not installed (the camera extra: make camera)")
+needs_photo = pytest.mark.skipif(not HAND_PHOTO.is_file(), reason=f"{HAND_PHOTO} is absent (it lives in the project's shared/ folder)")
+
+
+class _NoHandTracker:
+    """A stand-in that finds no hand in any frame (to check the missing-sample policy without MediaPipe)."""
+
+    def track(self, color, depth):
+        return None
+
+
+def test_a_recording_without_hands_gives_missing_samples_not_zeros(tmp_path):
+    from hrc_viz.perception.recording import Recording, RecordingSource, load_recording, track_recording
+
+    cam = Camera.identity_pose(intrinsic_matrix(600, 600, 32, 24))
+    rec = Recording(np.zeros((5, 48, 64, 3), np.uint8), np.full((5, 48, 64), 800, np.uint16), 0.001, cam,
+                    np.arange(5) / 30.0)
+    rec.save(tmp_path / "rec.npz")
+    loaded = load_recording(tmp_path / "rec.npz")
+    assert loaded.rate_hz == pytest.approx(30.0)
+    positions = track_recording(loaded, _NoHandTracker())
+    assert np.isnan(positions).all()
+    source = RecordingSource(loaded, _NoHandTracker())
+    assert source.read(0.0) is None and not source.finished(0.1) and source.finished(0.2)
+
+
+@needs_mediapipe
+@needs_photo
+def test_mediapipe_finds_the_index_fingertip_in_the_real_photo_and_lifts_it_to_the_world():
+    from hrc_viz.perception.hand import HandTracker
+
+    image = cv2.imread(str(HAND_PHOTO))
+    A = intrinsic_matrix(500.0, 505.0, 223.0, 224.0, gamma=2.0)
+    cam = Camera(A, rotation([np.pi, 0.0, 0.3]), np.array([0.1, -0.05, 0.9]))
+    depth = np.full(image.shape[:2], 0.62)
+    tracker = HandTracker(cam, static_image_mode=True)
+    u, v = tracker.fingertip_pixel(image)
+    assert abs(u - 303) < 4 and abs(v - 98) < 4  # the README beside the photo: about (303, 98)
+    world = tracker.track(image, depth)
+    expected = cam.pixel_to_world(303.0, 98.0, 0.62)
+    assert np.linalg.norm(world - expected) < 0.006  # 4 px at 0.62 m and f = 500 px
+    holes = np.zeros(image.shape[:2])
+    assert tracker.track(image, holes) is None  # no valid depth: missing, never a zero depth point
+    tracker.close()
+
+
+@needs_mediapipe
+@needs_photo
+def test_track_cli_turns_a_recording_into_a_trajectory_with_missing_samples(tmp_path):
+    from hrc_viz.data import load
+    from hrc_viz.perception.recording import Recording
+
+    photo = cv2.imread(str(HAND_PHOTO))
+    frames = np.stack([photo, np.full_like(photo, 255), photo])  # the middle frame has no hand
+    depth = np.full(frames.shape[:3], 620, np.uint16)
+    cam = Camera(intrinsic_matrix(500.0, 505.0, 223.0, 224.0), rotation([np.pi, 0.0, 0.0]), np.array([0.0, 0.0, 0.9]))
+    Recording(frames, depth, 0.001, cam, np.array([0.0, 1 / 30, 2 / 30])).save(tmp_path / "rec.npz")
+    out = tmp_path / "traj.npz"
+    proc = subprocess.run([sys.executable, "-m", "hrc_viz.perception", "track", str(tmp_path / "rec.npz"), "--out",
+                           str(out), "--label", "2"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    ds = load(out)
+    positions = ds.trajectory(0)
+    assert ds.labels.tolist() == [2] and ds.rate_hz == pytest.approx(30.0)
+    assert np.isnan(positions[1]).all() and np.isfinite(positions[[0, 2]]).all()
+    np.testing.assert_allclose(positions[0], cam.pixel_to_world(303.0, 98.0, 0.62), atol=0.006)
+    assert "found in 2 of 3 frames" in proc.stdout
+
+
+def test_without_mediapipe_the_tracker_says_how_to_install_it(monkeypatch):
+    import builtins
+
+    from hrc_viz.perception.hand import HandTracker, PerceptionError
+
+    real_import = builtins.__import__
+
+    def no_mediapipe(name, *args, **kwargs):
+        if name == "mediapipe":
+            raise ImportError("No module named 'mediapipe'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_mediapipe)
+    with pytest.raises(PerceptionError, match="make camera"):
+        HandTracker(Camera.identity_pose(intrinsic_matrix(600, 600, 320, 240)))
+
+
+def test_realsense_source_without_the_package_or_a_camera_is_a_clear_error():
+    from hrc_viz.perception.hand import PerceptionError
+    from hrc_viz.perception.recording import RealSenseSource
+
+    with pytest.raises(PerceptionError, match="pyrealsense2 is not installed|no Intel RealSense camera"):
+        RealSenseSource(Camera.identity_pose(intrinsic_matrix(600, 600, 320, 240)))
