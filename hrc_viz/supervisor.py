@@ -298,20 +298,24 @@ class Supervisor:
         if self._place_point is None:
             self._log("human_place_unknown")
         else:
-            slot = self.cell.nearest_slot(self._place_point)
-            if self.occupancy.is_free(slot):
-                self.metrics.human_parts += 1
-                self._log("human_place", slot=slot)
-                self._place(slot, Occupant.HUMAN)
-            else:
-                self.metrics.conflicts += 1
-                self._log("conflict", slot=slot, by="human", holder=self.occupancy.slots[slot].name.lower())
+            self._try_place(self.cell.nearest_slot(self._place_point), Occupant.HUMAN)
         self.human_slot = self.p = None
 
-    def _place(self, slot: int, who: Occupant) -> None:
+    def _try_place(self, slot: int, who: Occupant) -> bool:
+        """Put ``who``'s part in ``slot`` if it is free (a full model is replaced); else log a conflict."""
+        if not self.occupancy.is_free(slot):
+            self.metrics.conflicts += 1
+            self._log("conflict", slot=slot, by=who.name.lower(), holder=self.occupancy.slots[slot].name.lower())
+            return False
+        if who is Occupant.HUMAN:
+            self.metrics.human_parts += 1
+        else:
+            self.metrics.robot_parts += 1
+        self._log(f"{who.name.lower()}_place", slot=slot)
         if self.occupancy.place(slot, who):
             self.metrics.casting_models += 1
             self._log("new_casting_model", completed=self.occupancy.models_completed)
+        return True
 
     def _decide(self) -> None:
         if self.phase is RobotPhase.TO_SLOT:
@@ -420,14 +424,8 @@ class Supervisor:
             self._set_phase(RobotPhase.PLACING, slot=self.goal)
         elif self.phase is RobotPhase.PLACING and self._timer >= sup.place_time:
             slot = self.goal
-            if self.occupancy.is_free(slot):
+            if self._try_place(slot, Occupant.ROBOT):
                 self.carrying = False
-                self.metrics.robot_parts += 1
-                self._log("robot_place", slot=slot)
-                self._place(slot, Occupant.ROBOT)
-            else:
-                self.metrics.conflicts += 1
-                self._log("conflict", slot=slot, by="robot", holder=self.occupancy.slots[slot].name.lower())
             self._dmp = self.motions.back[slot]
             self._state = self._dmp.initial_state()
             self.goal = None
