@@ -86,6 +86,7 @@ class WorkerReplay(HandSource):
         self.end_when_exhausted = end_when_exhausted
         self._pieces: list[_Piece] = []
         self._piece_start = 0  # sample index of the first sample of self._pieces[0]
+        self._end = 0  # sample index just after the timeline built so far
         self._position = self.start_centre.copy()  # where the timeline built so far ends
         self._ended = False
         self.reaches: list[tuple[float, float, int, int]] = []  # (t_start, t_end, dataset index, label)
@@ -111,8 +112,7 @@ class WorkerReplay(HandSource):
 
     def _extend(self, index: int) -> None:
         """Append pieces until the timeline covers sample ``index`` (or the replay ends)."""
-        end = self._piece_start + sum(len(p.positions) for p in self._pieces)
-        while end <= index and not self._ended:
+        while self._end <= index and not self._ended:
             j = self.next_reach()
             if j is None:
                 if self.end_when_exhausted:
@@ -128,15 +128,15 @@ class WorkerReplay(HandSource):
                     raise ValueError(f"trajectory {j} has no valid sample")
                 label = int(self.dataset.labels[j])
                 self._append(_Piece(self._move(self._position, seen[0], self.worker.approach_time, 0.0), "approach", None))
-                start = self._piece_start + sum(len(p.positions) for p in self._pieces)
+                start = self._end
                 self._append(_Piece(reach, "reach", label))
                 self.reaches.append((start / self.rate_hz, (start + len(reach)) / self.rate_hz, j, label))
                 self._append(_Piece(np.repeat(seen[-1:], self._samples(self.worker.place_time), 0), "place", label))
                 self._append(_Piece(self._move(seen[-1], self.start_centre, self.worker.return_time, self.LIFT), "return", None))
-            end = self._piece_start + sum(len(p.positions) for p in self._pieces)
 
     def _append(self, piece: _Piece) -> None:
         self._pieces.append(piece)
+        self._end += len(piece.positions)
         last = piece.positions[np.all(np.isfinite(piece.positions), axis=1)]
         if len(last):
             self._position = last[-1].copy()
@@ -161,7 +161,7 @@ class WorkerReplay(HandSource):
     def finished(self, t: float) -> bool:
         index = int(round(t * self.rate_hz))
         self._extend(index)
-        return self._ended and index >= self._piece_start + sum(len(p.positions) for p in self._pieces)
+        return self._ended and index >= self._end
 
 
 class VirtualHand(HandSource):
