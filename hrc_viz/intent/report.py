@@ -111,7 +111,7 @@ def summarise(out_dir: Path, archs, splits) -> str:
 
 def box_plot(results: dict[str, np.ndarray], path, title: str) -> None:
     """Figure 5 style: per fraction, a bar of the mean and a box-and-whisker plot over splits per model."""
-    W, H, left, bottom, top = 1100, 560, 70, 60, 60
+    W, H, left, bottom, top = 1100, 560, 70, 60, 70
     img = np.full((H, W, 3), 255, np.uint8)
     plot_w, plot_h = W - left - 30, H - bottom - top
     y_of = lambda v: int(round(H - bottom - v * plot_h))  # noqa: E731
@@ -137,10 +137,12 @@ def box_plot(results: dict[str, np.ndarray], path, title: str) -> None:
             cv2.rectangle(img, (xa + 2, y_of(q3)), (xb - 2, y_of(q1)), colour, 1)
             cv2.line(img, (xa + 2, y_of(med)), (xb - 2, y_of(med)), (0, 0, 0), 2)
     cv2.putText(img, title, (left, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
+    x = left + 40  # the legend in one row above the plot, clear of the bars that reach 1.0
     for mi, arch in enumerate(results):
-        cv2.rectangle(img, (W - 230, 50 + 22 * mi), (W - 212, 64 + 22 * mi), class_colour(mi)[::-1], -1)
-        cv2.putText(img, NAMES[arch], (W - 205, 63 + 22 * mi), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
-    cv2.putText(img, "accuracy", (5, top - 15), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.rectangle(img, (x, 38), (x + 18, 52), class_colour(mi)[::-1], -1)
+        cv2.putText(img, NAMES[arch], (x + 24, 51), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+        x += 24 + cv2.getTextSize(NAMES[arch], cv2.FONT_HERSHEY_SIMPLEX, 0.45, 1)[0][0] + 30
+    cv2.putText(img, "accuracy", (5, 51), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
     ok, buf = cv2.imencode(".png", img)
     Path(path).write_bytes(buf.tobytes())
 
