@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import pytest
 import yaml
 
 from conftest import SMALL
+from hrc_viz.data.format import load
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -66,3 +68,40 @@ def test_benchmark_splits_is_resumable(data, tmp_path):
     assert proc.returncode == 0
     assert (out / "split_1" / "pf" / "model.pt").stat().st_mtime_ns == stamp  # nothing retrained
     assert (out / "fig5a.png").is_file() and (out / "fig5b.png").is_file() and (out / "table.md").is_file()
+
+
+def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatch):
+    """Each fold trains on the other subjects only (augmented copies included) and tests on the held-out one."""
+    from hrc_viz.data.synthetic import generate_recordings
+    from hrc_viz.intent import training
+    from hrc_viz.intent.report import leave_one_subject_out
+    from hrc_viz.workcell import Workcell
+
+    cfg = dataclasses.replace(small_cfg, synthetic=dataclasses.replace(small_cfg.synthetic, n_recordings=24, n_subjects=3),
+                              augment=dataclasses.replace(small_cfg.augment, train=30, val=10))
+    data = tmp_path / "data"
+    data.mkdir()
+    generate_recordings(Workcell.from_config(cfg.workcell), cfg.synthetic, cfg.camera.rate_hz, seed=4).save(data / "recordings.npz")
+    seen = {}
+    real_train = training.train
+
+    def spy(train_ds, val_ds, arch, icfg, out, epochs, patience):
+        seen[Path(out).parent.name] = set(train_ds.subject.tolist())
+        return real_train(train_ds, val_ds, arch, icfg, out, epochs, patience)
+
+    monkeypatch.setattr(training, "train", spy)
+    out = tmp_path / "loso"
+    icfg = dataclasses.replace(cfg.intent, train=dataclasses.replace(cfg.intent.train, prefixes_per_trajectory=2))
+    summary = leave_one_subject_out(cfg, icfg, data, out, "lstm-noprep", 1, 1)
+    assert set(summary["per_subject"]) == {0, 1, 2}
+    for s in range(3):
+        assert seen[f"subject_{s}"] == {0, 1, 2} - {s}  # the held-out subject never trains
+        assert set(load(out / f"subject_{s}" / "test.npz").subject.tolist()) == {s}
+    assert summary["budget"]["max_epochs"] == 1 and summary["budget"]["prefixes_per_trajectory"] == "all"
+    assert len(summary["accuracy_at_mean"]) == 10 and set(summary["settle_median_per_subject"]) == {0, 1, 2}
+    # Resumable: the command finds every fold done and only re-summarises.
+    stamp = (out / "subject_0" / "model.pt").stat().st_mtime_ns
+    proc = cli("loso", "--data", str(data), "--out", str(out), "--arch", "lstm-noprep")
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "subject_0" / "model.pt").stat().st_mtime_ns == stamp
+    assert json.loads(proc.stdout)["accuracy_at_mean"] == summary["accuracy_at_mean"]

@@ -159,7 +159,7 @@ def leave_one_subject_out(cfg: Config, icfg: IntentConfig, data_dir: Path, out_d
         raise ValueError(f"{data_dir / 'recordings.npz'} has no subject field")
     out_dir.mkdir(parents=True, exist_ok=True)
     encodings = [encode(t, recordings.rate_hz, cfg.augment.smoothing, cfg.dmp) for t in recordings.trajectories()]
-    per_subject = {}
+    per_subject, settle, budget = {}, {}, None
     for s in np.unique(recordings.subject):
         path = out_dir / f"subject_{s}" / "eval.json"
         if not path.is_file():
@@ -171,11 +171,14 @@ def leave_one_subject_out(cfg: Config, icfg: IntentConfig, data_dir: Path, out_d
             train(grown, None, arch, icfg, str(model_path), epochs, patience)
             test = recordings.subset(np.flatnonzero(recordings.subject == s))
             evaluate_file(model_path, _save(test, out_dir / f"subject_{s}" / "test.npz"), path, None, cfg)
-        per_subject[int(s)] = json.loads(path.read_text())["accuracy_at"]
+        result = json.loads(path.read_text())
+        per_subject[int(s)] = result["accuracy_at"]
+        settle[int(s)] = result["settle"]["median"]
+        budget = result.get("train_budget")  # as trained, prefix count included (also for folds of an earlier run)
     acc = np.array(list(per_subject.values()))
     summary = {"arch": arch, "normalisation": icfg.normalisation, "fractions": FRACTIONS.tolist(),
                "accuracy_at_mean": acc.mean(axis=0).round(4).tolist(), "accuracy_at_min": acc.min(axis=0).round(4).tolist(),
-               "per_subject": per_subject, "budget": {"max_epochs": epochs, "patience": patience}}
+               "settle_median_per_subject": settle, "per_subject": per_subject, "budget": budget}
     (out_dir / "loso.json").write_text(json.dumps(summary, indent=1) + "\n")
     return summary
 
