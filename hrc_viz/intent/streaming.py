@@ -46,9 +46,12 @@ class NumpyFrontEnd:
         self.causal = front.causal
         self.k = cfg.conv_kernel
         self.convs = [(np.ascontiguousarray(_np(c.weight).reshape(c.weight.shape[0], -1).T), _np(c.bias)) for c in (front.conv1, front.conv2)]
-        self.pool_kernels = cfg.pool_kernels
         self.bypass = (np.ascontiguousarray(_np(front.bypass.weight).T), _np(front.bypass.bias))
         self.out = (np.ascontiguousarray(_np(front.out.weight).T), _np(front.out.bias))
+        self._out_w = torch.from_numpy(self.out[0])
+        kernels = np.array(cfg.pool_kernels)
+        self.pool_left = kernels - 1 if self.causal else kernels // 2  # window extent each side, per kernel
+        self.pool_right = np.zeros_like(kernels) if self.causal else kernels // 2
         half, biggest = self.k // 2, max(cfg.pool_kernels)
         # Inputs left of a position that its feature depends on, with a margin for the window's own edge.
         self.left_context = (2 * (self.k - 1) + biggest - 1 if self.causal else 2 * half + biggest // 2) + 2
@@ -60,13 +63,16 @@ class NumpyFrontEnd:
         cols = np.stack([xp[j : j + len(x)] for j in range(self.k)], axis=2).reshape(len(x), -1)  # (T, C*k)
         return np.maximum(cols @ w + b, 0.0)
 
-    def _window_mean(self, h: np.ndarray, left: int, right: int, first: int = 0) -> np.ndarray:
-        """Window means at positions ``first .. T-1`` (as ``hrc_viz.intent.models.window_mean``)."""
-        T = len(h)
-        cs = np.concatenate([np.zeros((1, h.shape[1]), h.dtype), np.cumsum(h, axis=0)])
-        t = np.arange(first, T)
-        lo, hi = np.maximum(t - left, 0), np.minimum(t + right + 1, T)
-        return (cs[hi] - cs[lo]) / (hi - lo)[:, None].astype(h.dtype)
+    def _pooled(self, h: np.ndarray, last: int) -> np.ndarray:
+        """Every pooling kernel's window means at the last ``last`` positions, concatenated as the
+        torch module does (kernel-major channels): one cumulative sum and one gather for all kernels."""
+        T, C = h.shape
+        cs = np.concatenate([np.zeros((1, C), h.dtype), np.cumsum(h, axis=0)])
+        t = np.arange(T - last, T)
+        lo = np.maximum(t[None] - self.pool_left[:, None], 0)  # (kernels, last)
+        hi = np.minimum(t[None] + self.pool_right[:, None] + 1, T)
+        means = (cs[hi] - cs[lo]) / (hi - lo)[..., None].astype(h.dtype)  # (kernels, last, C)
+        return means.transpose(1, 0, 2).reshape(last, -1)
 
     def __call__(self, x: np.ndarray, last: int | None = None) -> np.ndarray:
         """Features of the last ``last`` positions (all by default) of inputs ``(T, 3)`` taken as a sequence."""
@@ -74,56 +80,82 @@ class NumpyFrontEnd:
         if not self.is_prep:
             return np.maximum(x[-last:] @ self.w + self.b, 0.0)
         h = self._conv(self._conv(x, *self.convs[0]), *self.convs[1])
-        T = len(h)
-        pooled = [self._window_mean(h, k - 1, 0, T - last) if self.causal else self._window_mean(h, k // 2, k // 2, T - last) for k in self.pool_kernels]
-        z = np.concatenate(pooled, axis=1) + np.maximum(x[-last:] @ self.bypass[0] + self.bypass[1], 0.0)
-        return np.maximum(z @ self.out[0] + self.out[1], 0.0)
+        z = self._pooled(h, last)
+        z += np.maximum(x[-last:] @ self.bypass[0] + self.bypass[1], 0.0)
+        # torch's GEMM is about twice as fast as numpy's for this (a few rows, 960 x 256).
+        out = torch.mm(torch.from_numpy(z), self._out_w).numpy()
+        out += self.out[1]
+        return np.maximum(out, 0.0, out=out)
 
 
 class NumpyLSTM:
-    """The stacked LSTM and output layer of :class:`LSTMNet` in numpy (gate order i, f, g, o as torch)."""
+    """The stacked LSTM and output layer of :class:`LSTMNet` in numpy.
+
+    Per step, numpy's per-call overhead costs about as much as the arithmetic, so the cell is laid
+    out for few calls and no allocations: the gates are reordered from torch's i, f, g, o to
+    i, f, o, g, so that one slice holds the three sigmoid gates, and sigmoid(z) = (1 + tanh(z / 2)) / 2
+    with those rows pre-scaled by 1/2, so one tanh serves all four gates.  (Folding each position's
+    input projection into the recurrent product as an extra one-hot row was tried: slower.)
+    """
 
     def __init__(self, model: LSTMNet) -> None:
         lstm = model.lstm
-        self.layers = []
-        H = lstm.hidden_size
-        # sigmoid(z) = (1 + tanh(z / 2)) / 2: with the i, f, o rows pre-scaled by 1/2, one tanh over
-        # all 4H gate values serves every gate (fewer numpy calls per step, the cost that dominates).
+        H = self.hidden = lstm.hidden_size
+        order = np.r_[0 : 2 * H, 3 * H : 4 * H, 2 * H : 3 * H]  # torch's i, f, g, o -> i, f, o, g
         scale = np.ones(4 * H, np.float32)
-        scale[: 2 * H] = 0.5
-        scale[3 * H :] = 0.5
+        scale[: 3 * H] = 0.5
+        self.layers = []
         for layer in range(lstm.num_layers):
             # Contiguous (in, 4H) copies: matrix-vector products on transposed views are several times slower.
-            w_ih = np.ascontiguousarray(_np(getattr(lstm, f"weight_ih_l{layer}")).T * scale)
-            w_hh = np.ascontiguousarray(_np(getattr(lstm, f"weight_hh_l{layer}")).T * scale)
-            bias = (_np(getattr(lstm, f"bias_ih_l{layer}")) + _np(getattr(lstm, f"bias_hh_l{layer}"))) * scale
+            w_ih = np.ascontiguousarray(_np(getattr(lstm, f"weight_ih_l{layer}")).T[:, order] * scale)
+            w_hh = np.ascontiguousarray(_np(getattr(lstm, f"weight_hh_l{layer}")).T[:, order] * scale)
+            bias = (_np(getattr(lstm, f"bias_ih_l{layer}")) + _np(getattr(lstm, f"bias_hh_l{layer}")))[order] * scale
             self.layers.append((w_ih, w_hh, bias))
-        self.hidden = H
+        self._w_ih_torch = [torch.from_numpy(w_ih) for w_ih, _, _ in self.layers]
         self.head = (np.ascontiguousarray(_np(model.head.weight).T), _np(model.head.bias))
 
     def zero_state(self) -> list[tuple[np.ndarray, np.ndarray]]:
         z = np.zeros(self.hidden, np.float32)
         return [(z, z) for _ in self.layers]
 
-    def run(self, feats: np.ndarray, state) -> tuple[np.ndarray, list]:
-        """Run positions ``feats`` ``(T, 256)`` from ``state``; return the last layer's outputs ``(T, H)`` and the state."""
-        x, new_state, H = feats, [], self.hidden
-        for (w_ih, w_hh, bias), (h, c) in zip(self.layers, state):
-            pre = x @ w_ih + bias  # all positions' input projections at once
-            out = np.empty((len(x), H), np.float32)
-            for t in range(len(x)):
-                z = h @ w_hh
+    def run(self, feats: np.ndarray, state, keep: int = 0) -> tuple[np.ndarray, list, list]:
+        """Run positions ``feats`` ``(T, 256)`` from ``state``.
+
+        Returns the last layer's outputs ``(T, H)``, the state after all ``T`` positions and the
+        state after the first ``keep`` of them (both of new arrays; ``state`` is not modified).
+        """
+        T, H = len(feats), self.hidden
+        if not 0 <= keep <= T:
+            raise ValueError(f"keep must be within 0..{T}, got {keep}")
+        z, ig, tanh_c = np.empty(4 * H, np.float32), np.empty(H, np.float32), np.empty(H, np.float32)
+        sig, i, f, o, g = z[: 3 * H], z[:H], z[H : 2 * H], z[2 * H : 3 * H], z[3 * H :]
+        x, end_state, kept_state = feats, [], []
+        for layer, ((_, w_hh, bias), (h0, c0)) in enumerate(zip(self.layers, state)):
+            # All positions' input projections in one product: torch's GEMM is about twice as fast
+            # as numpy's at these shapes (a few rows, 256 x 1024) and shares the arrays' memory.
+            pre = torch.mm(torch.from_numpy(x), self._w_ih_torch[layer]).numpy()
+            pre += bias
+            out = np.empty((T, H), np.float32)
+            h, c = h0, c0.copy()
+            if keep == 0:
+                kept_state.append((h0, c0))
+            for t in range(T):
+                np.dot(h, w_hh, out=z)
                 z += pre[t]
-                np.tanh(z, out=z)  # i, f, o: tanh(z/2) (pre-scaled); g: tanh(z)
-                gate = z[2 * H : 3 * H].copy()
-                z += 1.0
-                z *= 0.5  # i, f, o: sigmoid(z)
-                c = z[H : 2 * H] * c + z[:H] * gate
-                h = z[3 * H :] * np.tanh(c)
-                out[t] = h
-            new_state.append((h, c))
+                np.tanh(z, out=z)
+                sig *= 0.5
+                sig += 0.5  # i, f, o: sigmoid; g: tanh
+                c *= f
+                np.multiply(i, g, out=ig)
+                c += ig
+                np.tanh(c, out=tanh_c)
+                h = out[t]
+                np.multiply(o, tanh_c, out=h)
+                if t + 1 == keep:
+                    kept_state.append((h.copy(), c.copy()))
             x = out
-        return x, new_state
+            end_state.append((h.copy(), c))
+        return x, end_state, kept_state
 
     def logits(self, y: np.ndarray, feat: np.ndarray) -> np.ndarray:
         return (y + feat) @ self.head[0] + self.head[1]
@@ -183,11 +215,11 @@ class StreamingPredictor:
         newly = stable_now - self.stable
         if self.look == 0:
             # Causal: the new position is final at once, and its output is the answer.
-            y, self.state = self.rnn.run(feats, self.state)
+            y, self.state, _ = self.rnn.run(feats, self.state)
         else:
-            if newly > 0:
-                _, self.state = self.rnn.run(feats[:newly], self.state)
-            y, _ = self.rnn.run(feats[newly:], self.state)  # the last min(n, lookahead) positions
+            # One pass over positions stable .. n-1: the state after the newly final ones is kept,
+            # the last min(n, lookahead) are recomputed from it at every update.
+            y, _, self.state = self.rnn.run(feats, self.state, keep=newly)
         self.stable = stable_now
         return _softmax(self.rnn.logits(y[-1], feats[-1]).astype(np.float64))
 
