@@ -7,6 +7,8 @@ import json
 import os
 import sys
 
+import torch
+
 from hrc_viz.bench import BENCHES, Row
 from hrc_viz.bench import dmp as _dmp  # noqa: F401  (registers its rows)
 from hrc_viz.bench import intent as _intent  # noqa: F401
@@ -18,7 +20,11 @@ def _pin_one_core() -> str:
     if hasattr(os, "sched_setaffinity"):
         cpu = min(os.sched_getaffinity(0))
         os.sched_setaffinity(0, {cpu})
-        return f"pinned to CPU {cpu}"
+        # torch sized its thread pool from the affinity at import (before the pinning); two threads on
+        # one core spin against each other in every parallel region (measured: the supervisor with the
+        # LSTM ran 10x slower), so one thread, as a process started pinned (taskset) would have.
+        torch.set_num_threads(1)
+        return f"pinned to CPU {cpu}, 1 torch thread"
     return "not pinned (no sched_setaffinity)"
 
 

@@ -49,6 +49,16 @@ def intent_rows() -> list[Row]:
     rows.append(Row("intent_stream_lstm (paper W=16 scheme, n=90)", lstm_t * 1e3, "ms", "<= 1 ms"))
     rows.append(Row("intent_full_prefix_lstm (torch, n=90)", full * 1e3, "ms", None))
     rows.append(Row("intent_stream_lstm speed-up over full recompute", full / lstm_t, "x", ">= 10x", full * 1e3, full / lstm_t))
+    # The scheme's floor: its 16 steps x 3 layers of recurrent matrix-vector products, nothing else.
+    w_hh = np.ascontiguousarray(np.random.default_rng(1).normal(0.0, 0.05, (256, 1024)).astype(np.float32))
+    h = np.zeros(256, np.float32)
+
+    def matvecs() -> None:
+        for _ in range(48):
+            h @ w_hh
+
+    floor = median_time(matvecs, number=5)
+    rows.append(Row("intent_stream_lstm floor (its 48 bare 256x1024 matvecs, numpy)", floor * 1e3, "ms", None, lstm_t * 1e3, lstm_t / floor))
     causal_t, _ = _streaming_at("lstm", {"prep_mode": "causal"}, traj, norm)
     rows.append(Row("intent_stream_lstm (causal preprocessing, n=90)", causal_t * 1e3, "ms", None, full * 1e3, full / causal_t))
     tf_t, _ = _streaming_at("transformer", {}, traj, norm)
