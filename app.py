@@ -40,10 +40,7 @@ def load_predictor(path: Path, n_slots: int):
     """The streaming intention model at ``path``; raises ``ValueError`` if it does not fit the workcell."""
     from hrc_viz.intent.streaming import StreamingPredictor
 
-    predictor = StreamingPredictor.from_checkpoint(path)
-    if predictor.n_classes != n_slots:
-        raise ValueError(f"{path} predicts {predictor.n_classes} classes but the workcell has {n_slots} slots")
-    return predictor
+    return StreamingPredictor.from_checkpoint(path, n_slots)
 
 
 def replay_session(cfg, replay, indices, predictor=None, oracle: bool = False, robot=None):

@@ -116,7 +116,7 @@ def run_policy(
         path = models_dir / MODEL_FILES[policy]
         if not path.is_file():
             raise FileNotFoundError(f"{path}: model file not found (the shipped models live in models/)")
-        predictor = StreamingPredictor.from_checkpoint(path)
+        predictor = StreamingPredictor.from_checkpoint(path, len(cfg.workcell.slots))
     sup = Supervisor(cfg, predictor=predictor, motions=motions)
     holder["supervisor"] = sup
     period = 1.0 / source.rate_hz

@@ -175,9 +175,13 @@ class StreamingPredictor:
         self.reset()
 
     @classmethod
-    def from_checkpoint(cls, path) -> StreamingPredictor:
+    def from_checkpoint(cls, path, n_slots: int | None = None) -> StreamingPredictor:
+        """The model at ``path``; with ``n_slots``, a ``ValueError`` unless it predicts that many classes."""
         model, ckpt = checkpoint.load(path)
-        return cls(model, ckpt["model_config"], ckpt["normalizer"])
+        predictor = cls(model, ckpt["model_config"], ckpt["normalizer"])
+        if n_slots is not None and predictor.n_classes != n_slots:
+            raise ValueError(f"{path} predicts {predictor.n_classes} classes but the workcell has {n_slots} slots")
+        return predictor
 
     def reset(self) -> None:
         """Start a new motion."""

@@ -51,7 +51,7 @@ class WebApp:
         self.server.gui.configure_theme(control_width="medium")
         cell = Workcell.from_config(cfg.workcell)
         self.scene = WorkcellScene(self.server, cell)
-        predictors = {name: (lambda p=path: StreamingPredictor.from_checkpoint(p)) for name, path in model_files.items()}
+        predictors = {name: (lambda p=path: StreamingPredictor.from_checkpoint(p, cell.n_slots)) for name, path in model_files.items()}
         predictors["none"] = None
         self._ticks = 0
         self._shown_path = None
