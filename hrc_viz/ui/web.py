@@ -147,17 +147,20 @@ class WebApp:
     # ------------------------------------------------------------------ per tick
 
     def _on_tick(self, loop: AppLoop) -> None:
+        self._ticks += 1
+        refresh = self._ticks % 3 == 0  # 10 Hz is enough for the trail, the bars and the plot
         with loop.lock:
             st = loop.state
-            view, trail, probabilities, path, message = st.view, list(st.trail), list(st.probabilities), st.path, st.message
-        self._ticks += 1
+            view, path, message = st.view, st.path, st.message
+            if refresh:
+                trail, probabilities = list(st.trail), list(st.probabilities)
         self.scene.update(view.hand, view.goal, view.occupancy)
         if view.joints is not None:
             self.robot_view.update(view.joints)
         if path is not self._shown_path:
             self.scene.set_path(path)
             self._shown_path = path
-        if self._ticks % 3 == 0:  # 10 Hz is enough for the trail, the bars and the plot
+        if refresh:
             points = np.array([p if p is not None else np.full(3, np.nan) for p, _ in trail]).reshape(-1, 3)
             colours = [RIGHT if k == "right" else WRONG if k == "wrong" else slot_colour(k[1]) if isinstance(k, tuple)
                        else UNKNOWN for _, k in trail]
