@@ -45,8 +45,12 @@ def load_predictor(path: Path, n_slots: int):
 
 def replay_session(cfg, replay, indices, predictor=None, oracle: bool = False, robot=None):
     """The worker replaying ``indices`` of ``replay`` once, with a supervisor; returns (supervisor, source)."""
-    source = WorkerReplay.from_order(replay, indices, np.array(cfg.workcell.start_area.center), cfg.supervisor.worker)
-    supervisor = Supervisor(cfg, predictor=OracleIntent(source, replay.n_classes) if oracle else predictor, robot=robot)
+    source = WorkerReplay.from_order(
+        replay, indices, np.array(cfg.workcell.start_area.center), cfg.supervisor.worker
+    )
+    supervisor = Supervisor(
+        cfg, predictor=OracleIntent(source, replay.n_classes) if oracle else predictor, robot=robot
+    )
     return supervisor, source
 
 
@@ -57,7 +61,11 @@ def reach_report(supervisor, source, replay) -> list[str]:
         t_next = source.reaches[k + 1][0] if k + 1 < len(source.reaches) else float("inf")
         window = [e for e in supervisor.events if t0 <= e["t"] < t_next]
         predicted = [e["slot"] for e in window if e["event"] == "prediction" and e["t"] <= t1]
-        placed = [e for e in window if e["event"] in ("human_place", "conflict") and e.get("by", "human") == "human"]
+        placed = [
+            e
+            for e in window
+            if e["event"] in ("human_place", "conflict") and e.get("by", "human") == "human"
+        ]
         robot = [e["slot"] for e in window if e["event"] == "robot_place"]
         names = replay.class_names
         lines.append(
@@ -68,7 +76,9 @@ def reach_report(supervisor, source, replay) -> list[str]:
     return lines
 
 
-def serve(cfg, port: int, replay_path: Path, replay, model_files: dict[str, Path], model: str) -> None:
+def serve(
+    cfg, port: int, replay_path: Path, replay, model_files: dict[str, Path], model: str
+) -> None:
     from hrc_viz.ui.web import WebApp
 
     def shown(path: Path) -> str:  # paths under the project as the README writes them
@@ -85,15 +95,36 @@ def serve(cfg, port: int, replay_path: Path, replay, model_files: dict[str, Path
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", metavar="FILE", help="YAML laid over the shipped config.yaml")
-    parser.add_argument("--headless", action="store_true", help="run the loop without the web UI and print events")
+    parser.add_argument(
+        "--headless", action="store_true", help="run the loop without the web UI and print events"
+    )
     parser.add_argument("--port", type=int, help="web port (default: app.port in config, 8080)")
-    parser.add_argument("--replay", metavar="FILE", help=f"dataset file to replay (default: {DEMO.relative_to(DEMO.parents[1])})")
-    parser.add_argument("--trajectory", type=int, help="headless: replay only this trajectory index")
-    parser.add_argument("--model", metavar="MODEL.pt", help="intention model (default: intent.model_path in config)")
-    parser.add_argument("--no-model", action="store_true", help="no intention recognition: a fixed plan, slow-down only")
-    parser.add_argument("--oracle", action="store_true", help="intention known from onset (the recorded slot), for comparison")
-    parser.add_argument("--export-viser", metavar="OUT.viser",
-                        help="record the replay (or --trajectory J) as a .viser file and a self-contained OUT.html, then exit")
+    parser.add_argument(
+        "--replay",
+        metavar="FILE",
+        help=f"dataset file to replay (default: {DEMO.relative_to(DEMO.parents[1])})",
+    )
+    parser.add_argument(
+        "--trajectory", type=int, help="headless: replay only this trajectory index"
+    )
+    parser.add_argument(
+        "--model", metavar="MODEL.pt", help="intention model (default: intent.model_path in config)"
+    )
+    parser.add_argument(
+        "--no-model",
+        action="store_true",
+        help="no intention recognition: a fixed plan, slow-down only",
+    )
+    parser.add_argument(
+        "--oracle",
+        action="store_true",
+        help="intention known from onset (the recorded slot), for comparison",
+    )
+    parser.add_argument(
+        "--export-viser",
+        metavar="OUT.viser",
+        help="record the replay (or --trajectory J) as a .viser file and a self-contained OUT.html, then exit",
+    )
     args = parser.parse_args(argv)
     try:
         cfg = load_config(args.config)
@@ -106,11 +137,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if replay.n_classes != len(cfg.workcell.slots):
-        print(f"error: {args.replay or DEMO} has {replay.n_classes} classes but the workcell has "
-              f"{len(cfg.workcell.slots)} slots", file=sys.stderr)
+        print(
+            f"error: {args.replay or DEMO} has {replay.n_classes} classes but the workcell has "
+            f"{len(cfg.workcell.slots)} slots",
+            file=sys.stderr,
+        )
         return 2
     if args.trajectory is not None and not 0 <= args.trajectory < len(replay):
-        print(f"error: --trajectory {args.trajectory} out of range 0..{len(replay) - 1}", file=sys.stderr)
+        print(
+            f"error: --trajectory {args.trajectory} out of range 0..{len(replay) - 1}",
+            file=sys.stderr,
+        )
         return 2
     predictor = None
     if not (args.no_model or args.oracle):
@@ -118,13 +155,18 @@ def main(argv: list[str] | None = None) -> int:
         try:
             predictor = load_predictor(model_path, len(cfg.workcell.slots))
         except ValueError as exc:
-            print(f"error: {exc} (use --no-model to run without intention recognition)", file=sys.stderr)
+            print(
+                f"error: {exc} (use --no-model to run without intention recognition)",
+                file=sys.stderr,
+            )
             return 2
     if args.headless:
         indices = range(len(replay)) if args.trajectory is None else [args.trajectory]
         supervisor, source = replay_session(cfg, replay, indices, predictor, oracle=args.oracle)
         run(supervisor, source, duration=1e9)
-        finish(supervisor, np.array(cfg.workcell.start_area.center), 1.0 / source.rate_hz)  # the robot's last cycle
+        finish(
+            supervisor, np.array(cfg.workcell.start_area.center), 1.0 / source.rate_hz
+        )  # the robot's last cycle
         if args.trajectory is not None:
             print(event_lines(supervisor.events))
         print("\n".join(reach_report(supervisor, source, replay)))
@@ -140,12 +182,21 @@ def main(argv: list[str] | None = None) -> int:
         from hrc_viz.ui.export import export_replay
 
         try:
-            out, html, seconds = export_replay(cfg, replay, str(args.replay or DEMO.relative_to(ROOT)), args.trajectory,
-                                               model_files, model, Path(args.export_viser))
+            out, html, seconds = export_replay(
+                cfg,
+                replay,
+                str(args.replay or DEMO.relative_to(ROOT)),
+                args.trajectory,
+                model_files,
+                model,
+                Path(args.export_viser),
+            )
         except ValueError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
-        print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB, {seconds:.1f} s) and {html}: open {html} in a browser")
+        print(
+            f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB, {seconds:.1f} s) and {html}: open {html} in a browser"
+        )
         return 0
     port = args.port or cfg.app.port
     if not port_is_free(cfg.app.host, port):

@@ -79,13 +79,18 @@ class PolicyResult:
 
 def _worker_chooser(test: Dataset, rng: np.random.Generator, holder: dict):
     """The worker's next reach: a random free slot the robot is not filling right now, then a recording to it."""
-    pools = {c: list(rng.permutation(np.flatnonzero(test.labels == c))) for c in range(test.n_classes)}
+    pools = {
+        c: list(rng.permutation(np.flatnonzero(test.labels == c))) for c in range(test.n_classes)
+    }
     cursor = {c: 0 for c in pools}
 
     def next_reach() -> int | None:
         sup: Supervisor = holder["supervisor"]
         # a worker does not reach into a slot the robot is placing in, or is about to (its TCP within 10 cm)
-        near = sup.goal is not None and np.linalg.norm(sup.view().tcp - sup.cell.slot_positions[sup.goal]) < 0.10
+        near = (
+            sup.goal is not None
+            and np.linalg.norm(sup.view().tcp - sup.cell.slot_positions[sup.goal]) < 0.10
+        )
         busy_slot = sup.goal if sup.phase is RobotPhase.PLACING or near else None
         choices = [s for s in sup.occupancy.free_slots() if s != busy_slot and pools.get(s)]
         if not choices:
@@ -99,14 +104,25 @@ def _worker_chooser(test: Dataset, rng: np.random.Generator, holder: dict):
 
 
 def run_policy(
-    cfg: Config, test: Dataset, policy: str, duration: float, seed: int, models_dir: Path, motions: TaughtMotions | None = None
+    cfg: Config,
+    test: Dataset,
+    policy: str,
+    duration: float,
+    seed: int,
+    models_dir: Path,
+    motions: TaughtMotions | None = None,
 ) -> PolicyResult:
     """One policy for ``duration`` simulated seconds against the seeded worker."""
     if policy not in POLICIES:
         raise ValueError(f"unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
     rng = np.random.default_rng(seed)
     holder: dict = {}
-    source = WorkerReplay(test, _worker_chooser(test, rng, holder), np.array(cfg.workcell.start_area.center), cfg.supervisor.worker)
+    source = WorkerReplay(
+        test,
+        _worker_chooser(test, rng, holder),
+        np.array(cfg.workcell.start_area.center),
+        cfg.supervisor.worker,
+    )
     predictor = None
     if policy == "oracle":
         predictor = OracleIntent(source, test.n_classes)
@@ -115,13 +131,17 @@ def run_policy(
 
         path = models_dir / MODEL_FILES[policy]
         if not path.is_file():
-            raise FileNotFoundError(f"{path}: model file not found (the shipped models live in models/)")
+            raise FileNotFoundError(
+                f"{path}: model file not found (the shipped models live in models/)"
+            )
         predictor = StreamingPredictor.from_checkpoint(path, len(cfg.workcell.slots))
     sup = Supervisor(cfg, predictor=predictor, motions=motions)
     holder["supervisor"] = sup
     period = 1.0 / source.rate_hz
     n = int(round(duration * source.rate_hz))
-    goal, target, kind_wait, robot_idle, blocked_by_worker, stopped = (np.zeros(n, int) for _ in range(6))
+    goal, target, kind_wait, robot_idle, blocked_by_worker, stopped = (
+        np.zeros(n, int) for _ in range(6)
+    )
     wall = time.perf_counter()
     for i in range(n):
         hand = source.read(i * period)
@@ -132,7 +152,9 @@ def run_policy(
         kind_wait[i] = not source.busy
         stopped[i] = sup.k_tau < STOPPED and sup.phase is not RobotPhase.WAITING
         robot_idle[i] = sup.phase is RobotPhase.WAITING or stopped[i]
-        blocked_by_worker[i] = sup.phase is RobotPhase.WAITING or (stopped[i] and sup.distance < cfg.safety.d_s)
+        blocked_by_worker[i] = sup.phase is RobotPhase.WAITING or (
+            stopped[i] and sup.distance < cfg.safety.d_s
+        )
     wall = time.perf_counter() - wall
 
     # slot conflicts: at each reach's completion the robot aims at that slot; or the robot arrives at the worker's slot
@@ -141,7 +163,9 @@ def run_policy(
         i1 = min(int(round(t1 * source.rate_hz)), n - 1)
         if t1 * source.rate_hz < n and goal[i1] == label:
             conflicts += 1
-    placing_starts = [e for e in sup.events if e["event"] == "robot_phase" and e["phase"] == "placing"]
+    placing_starts = [
+        e for e in sup.events if e["event"] == "robot_phase" and e["phase"] == "placing"
+    ]
     for e in placing_starts:
         i = min(int(round(e["t"] * source.rate_hz)), n - 1)
         if target[i] == e["slot"]:
@@ -172,7 +196,9 @@ def run_policy(
     )
 
 
-def benchmark(cfg: Config, test: Dataset, policies, duration: float, seed: int, models_dir: Path) -> list[PolicyResult]:
+def benchmark(
+    cfg: Config, test: Dataset, policies, duration: float, seed: int, models_dir: Path
+) -> list[PolicyResult]:
     motions = taught_motions(cfg)
     results = []
     for policy in tqdm(policies, desc="policies", unit="policy"):
@@ -201,7 +227,9 @@ def table(results: list[PolicyResult], test_name: str, seed: int) -> str:
     lines = ["| | " + " | ".join(r.policy for r in results) + " |", "|---|" + "---|" * len(results)]
     lines += [f"| {name} | " + " | ".join(fmt(r) for r in results) + " |" for name, fmt in rows]
     duration = results[0].duration_s if results else 0.0
-    lines.append(f"\n{duration:.0f} simulated seconds per policy against the worker replaying {test_name} (seed {seed}).")
+    lines.append(
+        f"\n{duration:.0f} simulated seconds per policy against the worker replaying {test_name} (seed {seed})."
+    )
     return "\n".join(lines)
 
 

@@ -202,7 +202,9 @@ class IntentTrainConfig:
     """Training of the intention networks (section 4.1.2)."""
 
     lr: float = spec("1 (Adam learning rate)", gt=0.0, le=1.0)
-    lr_transformer: float = spec("1 (Adam learning rate of the transformer and its ablation)", gt=0.0, le=1.0)
+    lr_transformer: float = spec(
+        "1 (Adam learning rate of the transformer and its ablation)", gt=0.0, le=1.0
+    )
     batch_size: int = spec("trajectories", ge=1)
     max_epochs: int = spec("epochs", ge=1)
     patience: int = spec("epochs without validation improvement", ge=1)
@@ -265,7 +267,9 @@ class SyntheticConfig:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if isinstance(value, tuple) and len(value) == 2 and value[0] > value[1]:
-                raise ConfigError(f"synthetic.{f.name} = {list(value)}: the range must be [low, high] with low <= high")
+                raise ConfigError(
+                    f"synthetic.{f.name} = {list(value)}: the range must be [low, high] with low <= high"
+                )
 
 
 @dataclass(frozen=True)
@@ -383,7 +387,9 @@ def _read_yaml(path: Path) -> dict[str, Any]:
     if raw is None:
         return {}
     if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: the top level must be a mapping of keys, got {type(raw).__name__}")
+        raise ConfigError(
+            f"{path}: the top level must be a mapping of keys, got {type(raw).__name__}"
+        )
     return raw
 
 
@@ -460,7 +466,9 @@ def _convert(tp: Any, value: Any, key: str, meta: Any) -> Any:
         item_tps = typing.get_args(tp)
         if not isinstance(value, (list, tuple)) or len(value) != len(item_tps):
             raise ConfigError(f"{key} = {value!r}: must be a list of {len(item_tps)} numbers{unit}")
-        return tuple(_convert(t, v, f"{key}[{i}]", meta) for i, (t, v) in enumerate(zip(item_tps, value)))
+        return tuple(
+            _convert(t, v, f"{key}[{i}]", meta) for i, (t, v) in enumerate(zip(item_tps, value))
+        )
     if tp is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{key} = {value!r}: must be true or false")

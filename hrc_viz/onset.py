@@ -83,7 +83,13 @@ class OnsetDetector:
     @classmethod
     def from_config(cls, workcell, cfg) -> OnsetDetector:
         """Build from a :class:`~hrc_viz.workcell.Workcell` and an :class:`~hrc_viz.config.OnsetConfig`."""
-        return cls(workcell.start_area, workcell.goal_area, cfg.debounce_samples, cfg.pre_samples, cfg.post_samples)
+        return cls(
+            workcell.start_area,
+            workcell.goal_area,
+            cfg.debounce_samples,
+            cfg.pre_samples,
+            cfg.post_samples,
+        )
 
     def reset(self) -> None:
         """Forget everything: the next sample has index 0 and the detector waits for the start area."""
@@ -123,7 +129,9 @@ class OnsetDetector:
             if onset is not None:
                 self._segment_start = max(0, onset - self.pre)
                 samples = np.array([p for j, p in self._history if j >= self._segment_start])
-                events.append(MotionEvent("onset", onset, start=self._segment_start, positions=samples))
+                events.append(
+                    MotionEvent("onset", onset, start=self._segment_start, positions=samples)
+                )
                 self.phase = Phase.ACTIVE
                 self._enter_goal.clear()
                 self._enter_start.clear()

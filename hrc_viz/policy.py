@@ -64,7 +64,9 @@ class SlotOccupancy:
         if who is Occupant.FREE:
             raise ValueError("place() needs Occupant.HUMAN or Occupant.ROBOT")
         if self.slots[slot] is not Occupant.FREE:
-            raise ValueError(f"slot {slot} already holds a part placed by {self.slots[slot].name.lower()}")
+            raise ValueError(
+                f"slot {slot} already holds a part placed by {self.slots[slot].name.lower()}"
+            )
         self.slots[slot] = who
         if not self.free_slots():
             self.models_completed += 1
@@ -90,7 +92,12 @@ def choose_robot_goal(
     conflict = (
         current_goal is None
         or not occupancy.is_free(current_goal)
-        or (predicted_human is not None and (current_goal == predicted_human or workcell.adjacent(current_goal, predicted_human)))
+        or (
+            predicted_human is not None
+            and (
+                current_goal == predicted_human or workcell.adjacent(current_goal, predicted_human)
+            )
+        )
     )
     if not conflict:
         return current_goal

@@ -26,7 +26,9 @@ def speed_scale_epsilon(d_s: float, d_u: float, delta: float = 1e-8) -> float:
     return float(minimum_jerk(np.float64(delta / (d_s - d_u))))
 
 
-def speed_scale(d: np.ndarray | float, d_s: float, d_u: float, delta: float = 1e-8) -> np.ndarray | float:
+def speed_scale(
+    d: np.ndarray | float, d_s: float, d_u: float, delta: float = 1e-8
+) -> np.ndarray | float:
     """``k_tau(d)`` of section 3.4 for hand-TCP distances ``d`` (m).
 
     ``1`` for ``d >= d_s``; the minimum-jerk polynomial of ``(d - d_u)/(d_s - d_u)``

@@ -89,14 +89,20 @@ class WorkerReplay(HandSource):
         self._end = 0  # sample index just after the timeline built so far
         self._position = self.start_centre.copy()  # where the timeline built so far ends
         self._ended = False
-        self.reaches: list[tuple[float, float, int, int]] = []  # (t_start, t_end, dataset index, label)
+        self.reaches: list[
+            tuple[float, float, int, int]
+        ] = []  # (t_start, t_end, dataset index, label)
         self.target, self.busy = None, True
 
     @classmethod
-    def from_order(cls, dataset: Dataset, order: Iterable[int], start_centre, worker: WorkerConfig) -> WorkerReplay:
+    def from_order(
+        cls, dataset: Dataset, order: Iterable[int], start_centre, worker: WorkerConfig
+    ) -> WorkerReplay:
         """Replay the reaches ``order`` (dataset indices) once, then finish."""
         queue = iter(list(order))
-        return cls(dataset, lambda: next(queue, None), start_centre, worker, end_when_exhausted=True)
+        return cls(
+            dataset, lambda: next(queue, None), start_centre, worker, end_when_exhausted=True
+        )
 
     # ------------------------------------------------------------------ timeline
 
@@ -127,12 +133,32 @@ class WorkerReplay(HandSource):
                 if len(seen) == 0:
                     raise ValueError(f"trajectory {j} has no valid sample")
                 label = int(self.dataset.labels[j])
-                self._append(_Piece(self._move(self._position, seen[0], self.worker.approach_time, 0.0), "approach", None))
+                self._append(
+                    _Piece(
+                        self._move(self._position, seen[0], self.worker.approach_time, 0.0),
+                        "approach",
+                        None,
+                    )
+                )
                 start = self._end
                 self._append(_Piece(reach, "reach", label))
-                self.reaches.append((start / self.rate_hz, (start + len(reach)) / self.rate_hz, j, label))
-                self._append(_Piece(np.repeat(seen[-1:], self._samples(self.worker.place_time), 0), "place", label))
-                self._append(_Piece(self._move(seen[-1], self.start_centre, self.worker.return_time, self.LIFT), "return", None))
+                self.reaches.append(
+                    (start / self.rate_hz, (start + len(reach)) / self.rate_hz, j, label)
+                )
+                self._append(
+                    _Piece(
+                        np.repeat(seen[-1:], self._samples(self.worker.place_time), 0),
+                        "place",
+                        label,
+                    )
+                )
+                self._append(
+                    _Piece(
+                        self._move(seen[-1], self.start_centre, self.worker.return_time, self.LIFT),
+                        "return",
+                        None,
+                    )
+                )
 
     def _append(self, piece: _Piece) -> None:
         self._pieces.append(piece)
@@ -144,7 +170,9 @@ class WorkerReplay(HandSource):
     def read(self, t: float) -> np.ndarray | None:
         index = int(round(t * self.rate_hz))
         if index < self._piece_start:
-            raise ValueError(f"read({t}) goes back in time: samples before {self._piece_start / self.rate_hz} s are gone")
+            raise ValueError(
+                f"read({t}) goes back in time: samples before {self._piece_start / self.rate_hz} s are gone"
+            )
         self._extend(index)
         # drop pieces entirely in the past
         while self._pieces and index >= self._piece_start + len(self._pieces[0].positions):

@@ -202,11 +202,20 @@ class Supervisor:
         joints = self.robot.state().q if self.robot is not None else None
         missing = self.t - self._last_seen_t if self._last_seen_t is not None else self.t
         return SupervisorView(
-            t=self.t, hand=None if self._hand is None else self._hand.copy(), tcp=self._tcp[0].copy(),
-            tcp_orientation=self._tcp[1].copy(), joints=joints, goal=self.goal, phase=self.phase.value,
-            occupancy=tuple(self.occupancy.slots), p=None if self.p is None else self.p.copy(),
-            human_slot=self.human_slot, onset_phase=self.detector.phase.value, k_tau=self.k_tau,
-            distance=self.distance, hand_missing_for=missing,
+            t=self.t,
+            hand=None if self._hand is None else self._hand.copy(),
+            tcp=self._tcp[0].copy(),
+            tcp_orientation=self._tcp[1].copy(),
+            joints=joints,
+            goal=self.goal,
+            phase=self.phase.value,
+            occupancy=tuple(self.occupancy.slots),
+            p=None if self.p is None else self.p.copy(),
+            human_slot=self.human_slot,
+            onset_phase=self.detector.phase.value,
+            k_tau=self.k_tau,
+            distance=self.distance,
+            hand_missing_for=missing,
         )
 
     def set_motions(self, motions: TaughtMotions) -> None:
@@ -245,7 +254,13 @@ class Supervisor:
         missing = self.t - self._last_seen_t if self._last_seen_t is not None else self.t
         if self._tracking == "ok":
             self._lost_since = self.t
-        state = "stop" if missing >= lost.stop_after else "slow" if missing >= lost.slow_after else "gap"
+        state = (
+            "stop"
+            if missing >= lost.stop_after
+            else "slow"
+            if missing >= lost.slow_after
+            else "gap"
+        )
         if state != self._tracking and state != "gap":  # a short gap keeps the last seen position
             self._log(f"tracking_{state}", missing_for=round(missing, 4))
             if state == "stop":
@@ -305,7 +320,12 @@ class Supervisor:
         """Put ``who``'s part in ``slot`` if it is free (a full model is replaced); else log a conflict."""
         if not self.occupancy.is_free(slot):
             self.metrics.conflicts += 1
-            self._log("conflict", slot=slot, by=who.name.lower(), holder=self.occupancy.slots[slot].name.lower())
+            self._log(
+                "conflict",
+                slot=slot,
+                by=who.name.lower(),
+                holder=self.occupancy.slots[slot].name.lower(),
+            )
             return False
         if who is Occupant.HUMAN:
             self.metrics.human_parts += 1
@@ -325,7 +345,9 @@ class Supervisor:
                 self._switch(self.motions.back[self.goal], RobotPhase.RETURNING)
                 self.goal = None
             elif new_goal != self.goal:
-                self._log("switch", **{"from": self.goal, "to": new_goal, "x": round(self._state.x, 4)})
+                self._log(
+                    "switch", **{"from": self.goal, "to": new_goal, "x": round(self._state.x, 4)}
+                )
                 self.metrics.switches += 1
                 self._switch(self.motions.to_slot[new_goal], RobotPhase.TO_SLOT)
                 self.goal = new_goal
@@ -359,13 +381,22 @@ class Supervisor:
         tcp = self._tcp[0]
         if self._hand is not None:
             self.distance = float(np.linalg.norm(self._hand - tcp))
-        moving = self._state is not None and self.phase in (RobotPhase.TO_SLOT, RobotPhase.RETURNING)
-        speed = float(np.linalg.norm(self._state.v)) * self.k_tau / self._dmp.tau_ if moving else 0.0
+        moving = self._state is not None and self.phase in (
+            RobotPhase.TO_SLOT,
+            RobotPhase.RETURNING,
+        )
+        speed = (
+            float(np.linalg.norm(self._state.v)) * self.k_tau / self._dmp.tau_ if moving else 0.0
+        )
         k_safe = speed_factor(self.distance, speed, self.safety) if self._hand is not None else 1.0
         k = min(k_safe, self._cap)
         if (k < 1.0) != self._slowed:
             self._slowed = k < 1.0
-            self._log("slow_down" if self._slowed else "full_speed", k_tau=round(k, 6), distance=round(self.distance, 4))
+            self._log(
+                "slow_down" if self._slowed else "full_speed",
+                k_tau=round(k, 6),
+                distance=round(self.distance, 4),
+            )
         self.k_tau = k
 
     def _advance(self, period: float) -> None:
@@ -380,7 +411,9 @@ class Supervisor:
             m.waiting_time += period
         positions = None
         if self.phase in (RobotPhase.TO_SLOT, RobotPhase.RETURNING) and k > 0.0:
-            self._state, positions, orientations = self._dmp.advance(self._state, self.dt, n, tau_scale=k)
+            self._state, positions, orientations = self._dmp.advance(
+                self._state, self.dt, n, tau_scale=k
+            )
             if self.robot is not None:
                 for y, q in zip(positions, orientations):
                     self.robot.command(Pose(y, q))
@@ -406,7 +439,9 @@ class Supervisor:
             m.time_below_d_u += steps * self.dt
             if positions is not None and len(positions) > 1:
                 speed = np.linalg.norm(np.diff(positions, axis=0), axis=1) / self.dt
-                m.max_speed_below_d_u = max(m.max_speed_below_d_u, float(speed[below[1:]].max(initial=0.0)))
+                m.max_speed_below_d_u = max(
+                    m.max_speed_below_d_u, float(speed[below[1:]].max(initial=0.0))
+                )
 
     def _arrived(self) -> bool:
         sup = self.cfg.supervisor
@@ -449,7 +484,9 @@ def run(supervisor: Supervisor, source: HandSource, duration: float) -> Supervis
     return supervisor
 
 
-def finish(supervisor: Supervisor, hand: np.ndarray, period: float, max_time: float = 20.0) -> Supervisor:
+def finish(
+    supervisor: Supervisor, hand: np.ndarray, period: float, max_time: float = 20.0
+) -> Supervisor:
     """After a source ends: the worker's hand rests at ``hand`` until the robot has ended its cycle (or ``max_time``)."""
     for _ in range(int(round(max_time / period))):
         if supervisor.phase in (RobotPhase.PICKING, RobotPhase.WAITING):
@@ -483,15 +520,27 @@ def main(argv: list[str] | None = None) -> int:
     from hrc_viz.config import ConfigError, load_config
     from hrc_viz.data import DatasetError, load
 
-    parser = argparse.ArgumentParser(prog="python -m hrc_viz.supervisor", description="the headless supervisor")
+    parser = argparse.ArgumentParser(
+        prog="python -m hrc_viz.supervisor", description="the headless supervisor"
+    )
     parser.add_argument("--config", metavar="FILE", help="YAML laid over the shipped config.yaml")
     sub = parser.add_subparsers(dest="command", required=True)
-    bm = sub.add_parser("benchmark", help="collaboration benchmark: safety and fluency per intention policy")
-    bm.add_argument("--test", default="data/split_1/test.npz", metavar="FILE",
-                    help="the worker's recordings (default: split 1's test set from python -m hrc_viz.data generate)")
-    bm.add_argument("--duration", type=float, default=300.0, help="simulated seconds per policy (default 300)")
+    bm = sub.add_parser(
+        "benchmark", help="collaboration benchmark: safety and fluency per intention policy"
+    )
+    bm.add_argument(
+        "--test",
+        default="data/split_1/test.npz",
+        metavar="FILE",
+        help="the worker's recordings (default: split 1's test set from python -m hrc_viz.data generate)",
+    )
+    bm.add_argument(
+        "--duration", type=float, default=300.0, help="simulated seconds per policy (default 300)"
+    )
     bm.add_argument("--policies", nargs="+", choices=POLICIES, default=list(POLICIES))
-    bm.add_argument("--models", default="models", metavar="DIR", help="where lstm.pt, transformer.pt, pf.pt are")
+    bm.add_argument(
+        "--models", default="models", metavar="DIR", help="where lstm.pt, transformer.pt, pf.pt are"
+    )
     bm.add_argument("--seed", type=int, default=0)
     bm.add_argument("--out", default="runs/collaboration", metavar="DIR")
     args = parser.parse_args(argv)
@@ -501,7 +550,11 @@ def main(argv: list[str] | None = None) -> int:
         cfg = load_config(args.config)
         test = load(args.test)
     except (ConfigError, DatasetError) as exc:
-        hint = "; make it with: python -m hrc_viz.data generate --out data --seed 0" if "not found" in str(exc) else ""
+        hint = (
+            "; make it with: python -m hrc_viz.data generate --out data --seed 0"
+            if "not found" in str(exc)
+            else ""
+        )
         print(f"error: {exc}{hint}", file=sys.stderr)
         return 2
     try:

@@ -57,7 +57,11 @@ class Workcell:
     def from_config(cls, cfg: WorkcellConfig) -> Workcell:
         yaw = cfg.robot_base.yaw
         base = np.eye(4)
-        base[:3, :3] = [[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0.0, 0.0, 1.0]]
+        base[:3, :3] = [
+            [np.cos(yaw), -np.sin(yaw), 0.0],
+            [np.sin(yaw), np.cos(yaw), 0.0],
+            [0.0, 0.0, 1.0],
+        ]
         base[:3, 3] = cfg.robot_base.position
         return cls(
             table_height=cfg.table_height,

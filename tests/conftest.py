@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
+import yaml
 
 from hrc_viz.config import DEFAULT_PATH, from_dict, merge
-import yaml
 
 SMALL = {
     "synthetic": {"n_recordings": 40},

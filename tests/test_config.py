@@ -61,25 +61,42 @@ def test_out_of_range_names_allowed_range(tmp_path):
 
 
 def test_choice_and_vector_errors(tmp_path):
-    with pytest.raises(ConfigError, match=r"safety\.mode = 'fast': must be one of 'paper', 'iso_ts_15066'"):
+    with pytest.raises(
+        ConfigError, match=r"safety\.mode = 'fast': must be one of 'paper', 'iso_ts_15066'"
+    ):
         load_config(write(tmp_path, "safety:\n  mode: fast\n"))
-    with pytest.raises(ConfigError, match=r"workcell\.robot_base\.position = \[1, 2\]: must be a list of 3 numbers \(m\)"):
+    with pytest.raises(
+        ConfigError,
+        match=r"workcell\.robot_base\.position = \[1, 2\]: must be a list of 3 numbers \(m\)",
+    ):
         load_config(write(tmp_path, "workcell:\n  robot_base:\n    position: [1, 2]\n"))
     with pytest.raises(ConfigError, match=r"workcell\.start_area\.size\[0\] = -0\.1"):
-        load_config(write(tmp_path, "workcell:\n  start_area: {center: [0, 0, 0], size: [-0.1, 1, 1]}\n"))
+        load_config(
+            write(tmp_path, "workcell:\n  start_area: {center: [0, 0, 0], size: [-0.1, 1, 1]}\n")
+        )
 
 
 def test_cross_field_rule_d_u_below_d_s(tmp_path):
-    with pytest.raises(ConfigError, match=r"safety\.d_u = 0\.4 must be smaller than safety\.d_s = 0\.3"):
+    with pytest.raises(
+        ConfigError, match=r"safety\.d_u = 0\.4 must be smaller than safety\.d_s = 0\.3"
+    ):
         load_config(write(tmp_path, "safety:\n  d_u: 0.4\n"))
 
 
 def test_missing_slot_field_and_duplicate_names(tmp_path):
     with pytest.raises(ConfigError, match=r"missing key workcell\.slots\[1\]\.position"):
-        load_config(write(tmp_path, "workcell:\n  slots:\n    - {name: a, position: [0, 0, 0]}\n    - {name: b}\n"))
+        load_config(
+            write(
+                tmp_path,
+                "workcell:\n  slots:\n    - {name: a, position: [0, 0, 0]}\n    - {name: b}\n",
+            )
+        )
     with pytest.raises(ConfigError, match="slot names must be unique"):
         load_config(
-            write(tmp_path, "workcell:\n  slots:\n    - {name: a, position: [0, 0, 0]}\n    - {name: a, position: [1, 0, 0]}\n")
+            write(
+                tmp_path,
+                "workcell:\n  slots:\n    - {name: a, position: [0, 0, 0]}\n    - {name: a, position: [1, 0, 0]}\n",
+            )
         )
 
 

@@ -7,7 +7,16 @@ import hashlib
 import numpy as np
 import pytest
 
-from hrc_viz.data.format import Dataset, DatasetError, concatenate, fill_missing, from_trajectories, load, prefix_length, save_npz
+from hrc_viz.data.format import (
+    Dataset,
+    DatasetError,
+    concatenate,
+    fill_missing,
+    from_trajectories,
+    load,
+    prefix_length,
+    save_npz,
+)
 
 
 def small() -> Dataset:
@@ -38,12 +47,25 @@ def test_same_data_same_bytes(tmp_path):
 def test_loads_with_allow_pickle_false(tmp_path):
     small().save(tmp_path / "d.npz")
     with np.load(tmp_path / "d.npz", allow_pickle=False) as npz:
-        assert set(npz.files) == {"positions", "offsets", "labels", "class_names", "rate_hz", "subject"}
+        assert set(npz.files) == {
+            "positions",
+            "offsets",
+            "labels",
+            "class_names",
+            "rate_hz",
+            "subject",
+        }
 
 
 def write(tmp_path, **changes):
     ds = small()
-    arrays = {"positions": ds.positions, "offsets": ds.offsets, "labels": ds.labels, "class_names": ds.class_names, "rate_hz": np.float64(30.0)}
+    arrays = {
+        "positions": ds.positions,
+        "offsets": ds.offsets,
+        "labels": ds.labels,
+        "class_names": ds.class_names,
+        "rate_hz": np.float64(30.0),
+    }
     arrays.update(changes)
     arrays = {k: v for k, v in arrays.items() if v is not None}
     save_npz(tmp_path / "bad.npz", arrays)

@@ -26,7 +26,9 @@ def q_yaw(angle: float) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def dmp_1() -> CartesianDMP:
-    return CartesianDMP.fit(*reach_demo(PICK, SLOT_1, q_yaw(0.0), quat.from_axis_angle([0.3, 0.2, 1.0], 1.0), 2.0))
+    return CartesianDMP.fit(
+        *reach_demo(PICK, SLOT_1, q_yaw(0.0), quat.from_axis_angle([0.3, 0.2, 1.0], 1.0), 2.0)
+    )
 
 
 @pytest.fixture(scope="module")
@@ -34,14 +36,18 @@ def dmp_4() -> CartesianDMP:
     return CartesianDMP.fit(*reach_demo(PICK, SLOT_4, q_yaw(0.0), q_yaw(-0.8), 1.6))
 
 
-def run(first: CartesianDMP, second: CartesianDMP | None, t_switch: float, duration: float, switch=None):
+def run(
+    first: CartesianDMP, second: CartesianDMP | None, t_switch: float, duration: float, switch=None
+):
     """Integrate ``first``, switching to ``second`` at ``t_switch`` with ``switch`` (the DMP's own by default)."""
     state, cur = first.initial_state(), first
     n_switch = int(round(t_switch / DT))
     ys, qs = [], []
     for i in range(int(round(duration / DT))):
         if second is not None and i == n_switch:
-            state = cur.switch_state(state, second) if switch is None else switch(state, cur, second)
+            state = (
+                cur.switch_state(state, second) if switch is None else switch(state, cur, second)
+            )
             cur = second
         ys.append(state.y)
         qs.append(state.q)
@@ -54,7 +60,9 @@ def jerk_steps(ys: np.ndarray, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     acc = np.diff(ys, 2, axis=0) / DT**2
     omega = 2.0 * quat.log(quat.multiply(qs[1:], quat.conjugate(qs[:-1]))) / DT
     alpha = np.diff(omega, axis=0) / DT
-    return np.linalg.norm(np.diff(acc, axis=0), axis=1), np.linalg.norm(np.diff(alpha, axis=0), axis=1)
+    return np.linalg.norm(np.diff(acc, axis=0), axis=1), np.linalg.norm(
+        np.diff(alpha, axis=0), axis=1
+    )
 
 
 def switch_factor(steps: np.ndarray, n_switch: int) -> float:
@@ -149,9 +157,11 @@ def test_seed_transcription_of_o_n_breaks_angular_acceleration(dmp_1, dmp_4):
         ratio = nxt.tau_ / prev.tau_
         f_op, f_on = prev.forcing(state.x)[1], nxt.forcing(state.x)[1]
         log_term = quat.log(quat.multiply(state.o, quat.conjugate(state.o)))  # as transcribed: zero
-        w = (1 - ratio) * nxt.tau_ * nxt.D_o * state.eta / (2 * prev.tau_ * nxt.K_o) + ratio**2 * (
-            log_term + f_op / 2
-        ) - f_on / 2
+        w = (
+            (1 - ratio) * nxt.tau_ * nxt.D_o * state.eta / (2 * prev.tau_ * nxt.K_o)
+            + ratio**2 * (log_term + f_op / 2)
+            - f_on / 2
+        )
         return dataclasses.replace(good, o=quat.multiply(quat.exp(w), state.q))
 
     ys, qs, n = run(dmp_1, dmp_4, 0.6, 2.0, switch=garbled)
@@ -162,11 +172,15 @@ def test_seed_transcription_of_o_n_breaks_angular_acceleration(dmp_1, dmp_4):
 @pytest.mark.parametrize("t_switch", [0.0, 1e-3, 5e-3])
 def test_early_switch_is_finite_bounded_and_smooth(dmp_1, t_switch):
     # The worst case for eq. 12: the new DMP starts 8 cm away from where the robot is.
-    other = CartesianDMP.fit(*reach_demo(PICK + [0.0, 0.08, 0.0], SLOT_4, q_yaw(0.0), q_yaw(-0.8), 1.6))
+    other = CartesianDMP.fit(
+        *reach_demo(PICK + [0.0, 0.08, 0.0], SLOT_4, q_yaw(0.0), q_yaw(-0.8), 1.6)
+    )
     ys, qs, n = run(dmp_1, other, t_switch, 3.0)
     assert np.all(np.isfinite(ys)) and np.all(np.isfinite(qs))
     pos, rot = jerk_steps(ys, qs)
-    assert np.max(np.linalg.norm(np.diff(ys, 2, axis=0) / DT**2, axis=1)) < 20.0  # m/s^2: no wild swing
+    assert (
+        np.max(np.linalg.norm(np.diff(ys, 2, axis=0) / DT**2, axis=1)) < 20.0
+    )  # m/s^2: no wild swing
     assert switch_factor(pos, n) < 2.0 and switch_factor(rot, n) < 2.0
     # The path stays inside a box around start and goal (10 cm margin).
     lo, hi = np.minimum(PICK, SLOT_4) - 0.1, np.maximum(PICK, SLOT_4) + 0.2
@@ -175,10 +189,17 @@ def test_early_switch_is_finite_bounded_and_smooth(dmp_1, t_switch):
 
 
 def test_unregularised_eq12_blows_up_near_the_start(dmp_1):
-    other = CartesianDMP.fit(*reach_demo(PICK + [0.0, 0.08, 0.0], SLOT_4, q_yaw(0.0), q_yaw(-0.8), 1.6))
+    other = CartesianDMP.fit(
+        *reach_demo(PICK + [0.0, 0.08, 0.0], SLOT_4, q_yaw(0.0), q_yaw(-0.8), 1.6)
+    )
     state = dmp_1.step(dmp_1.initial_state(), 1e-9)  # 1 - x ~ 2e-9
     unreg = CartesianDMP(
-        other.tau_, other.y0_, other.g_, other.q0_, other.go_, other.weights_,
+        other.tau_,
+        other.y0_,
+        other.g_,
+        other.q0_,
+        other.go_,
+        other.weights_,
         dataclasses.replace(other.params, switch_min_progress=1e-15),
     )
     r_plain = dmp_1.switch_state(state, unreg).r
@@ -197,16 +218,23 @@ def test_large_turns_take_the_short_way_without_nan(degrees):
     y = PICK + np.outer(t, [0.1, 0.0, 0.0])
     q = np.broadcast_to(quat.IDENTITY, (101, 4))
     dmp = CartesianDMP.fit(t, y, q)
-    dmp = CartesianDMP(dmp.tau_, dmp.y0_, dmp.g_, dmp.q0_, goal, np.zeros_like(dmp.weights_), dmp.params)
+    dmp = CartesianDMP(
+        dmp.tau_, dmp.y0_, dmp.g_, dmp.q0_, goal, np.zeros_like(dmp.weights_), dmp.params
+    )
     _, _, qq = dmp.rollout(DT, duration=4.0)
     assert np.all(np.isfinite(qq))
     assert quat.angle_between(qq[-1], goal) < 1e-2
     # The largest angle passed on the way is the turn itself (short way), never more.
-    assert np.max(quat.angle_between(qq, quat.IDENTITY)) <= np.radians(min(degrees, 360 - degrees)) + 1e-2
+    assert (
+        np.max(quat.angle_between(qq, quat.IDENTITY))
+        <= np.radians(min(degrees, 360 - degrees)) + 1e-2
+    )
 
 
 def test_goal_given_as_minus_q_is_the_same_motion(dmp_1):
-    flipped = CartesianDMP(dmp_1.tau_, dmp_1.y0_, dmp_1.g_, dmp_1.q0_, -dmp_1.go_, dmp_1.weights_, dmp_1.params)
+    flipped = CartesianDMP(
+        dmp_1.tau_, dmp_1.y0_, dmp_1.g_, dmp_1.q0_, -dmp_1.go_, dmp_1.weights_, dmp_1.params
+    )
     _, _, qa = dmp_1.rollout(DT)
     _, _, qb = flipped.rollout(DT)
     assert np.max(quat.angle_between(qa, qb)) < 1e-6  # arccos near 1 resolves ~1e-8
@@ -294,13 +322,18 @@ def _fields(state: DMPState) -> np.ndarray:
     return np.concatenate([np.ravel(getattr(state, f.name)) for f in dataclasses.fields(state)])
 
 
-@pytest.mark.parametrize("start_steps, n_steps, tau_scale", [(0, 1, 1.0), (0, 33, 1.0), (700, 33, 0.4), (1500, 100, 0.05)])
+@pytest.mark.parametrize(
+    "start_steps, n_steps, tau_scale",
+    [(0, 1, 1.0), (0, 33, 1.0), (700, 33, 0.4), (1500, 100, 0.05)],
+)
 def test_advance_equals_repeated_steps(dmp_1, dmp_4, start_steps, n_steps, tau_scale):
     state = dmp_1.initial_state()
     for _ in range(start_steps):
         state = dmp_1.step(state, 1e-3)
     if start_steps:
-        state = dmp_1.switch_state(state, dmp_4)  # mid-motion, so r, o and y0 are not at their defaults
+        state = dmp_1.switch_state(
+            state, dmp_4
+        )  # mid-motion, so r, o and y0 are not at their defaults
     ref, path = state, []
     for _ in range(n_steps):
         ref = dmp_4.step(ref, 1e-3, tau_scale=tau_scale)

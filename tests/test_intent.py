@@ -15,8 +15,13 @@ from hrc_viz.intent.prefixes import prefix_logits
 from hrc_viz.intent.streaming import StreamingPredictor
 from hrc_viz.intent.training import batch_loss
 
-SMALL = dict(conv_channels=(8, 16), d_model=32, tf_head_dim=32, tf_ff=32, pf_d_model=16, pf_ff=16, pf_mlp=16)
-VARIANTS = [(a, {}) for a in ARCHS] + [("lstm", {"prep_mode": "causal"}), ("transformer", {"prep_mode": "causal", "tf_attention": "causal"})]
+SMALL = dict(
+    conv_channels=(8, 16), d_model=32, tf_head_dim=32, tf_ff=32, pf_d_model=16, pf_ff=16, pf_mlp=16
+)
+VARIANTS = [(a, {}) for a in ARCHS] + [
+    ("lstm", {"prep_mode": "causal"}),
+    ("transformer", {"prep_mode": "causal", "tf_attention": "causal"}),
+]
 
 
 def small_model(arch: str, **extra):
@@ -61,7 +66,9 @@ def test_preprocessing_right_receptive_field(mode, changed):
         a = model.front(x[None, :40])[0]
         b = model.front(x[None, :41])[0, :40]  # one more sample arrives
     moved = torch.nonzero((a - b).abs().amax(dim=1) > 1e-7).flatten()
-    assert len(moved) == changed - 1  # of the old outputs, the last changed-1 move (plus the new one: changed)
+    assert (
+        len(moved) == changed - 1
+    )  # of the old outputs, the last changed-1 move (plus the new one: changed)
     assert cfg.lookahead + 1 == changed
 
 
@@ -117,14 +124,18 @@ def test_sampled_prefix_loss_is_unbiased():
     rng = np.random.default_rng(0)
     with torch.no_grad():
         exact = float(batch_loss(model, cfg, xs, labels, 5.0, 0, rng))
-        sampled = np.mean([float(batch_loss(model, cfg, xs, labels, 5.0, 4, rng)) for _ in range(400)])
+        sampled = np.mean(
+            [float(batch_loss(model, cfg, xs, labels, 5.0, 4, rng)) for _ in range(400)]
+        )
     assert sampled == pytest.approx(exact, rel=0.02)
 
 
 def test_checkpoint_round_trip_and_clear_errors(tmp_path):
     model, cfg = small_model("lstm")
     norm = Normalizer("world", (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
-    checkpoint.save(tmp_path / "m.pt", model, cfg, norm, ["a", "b", "c", "d"], 30.0, {"budget": None})
+    checkpoint.save(
+        tmp_path / "m.pt", model, cfg, norm, ["a", "b", "c", "d"], 30.0, {"budget": None}
+    )
     back, ckpt = checkpoint.load(tmp_path / "m.pt")
     assert ckpt["model_config"] == cfg and ckpt["normalizer"] == norm
     x = torch.randn(1, 20, 3)
@@ -160,7 +171,9 @@ def test_normalizer_modes():
     world = Normalizer.fit([a], "world")
     np.testing.assert_allclose(world.apply(a)[:, 0], [-1.2247449, 0.0, 1.2247449], atol=1e-6)
     start = Normalizer.fit([a, a + 10.0], "start")
-    np.testing.assert_allclose(start.prepare(a + 10.0)[0], start.prepare(a)[0])  # where it starts does not matter
+    np.testing.assert_allclose(
+        start.prepare(a + 10.0)[0], start.prepare(a)[0]
+    )  # where it starts does not matter
     with pytest.raises(ValueError, match="normalisation mode"):
         Normalizer.fit([a], "polar")
 
@@ -177,8 +190,17 @@ def test_dataset_of_any_class_count_trains(tmp_path):
         trajs.append(t * np.array([1.0, k - 1.0, 0.0]) + rng.normal(0, 0.01, (len(t), 3)))
         labels.append(k)
     ds = from_trajectories(trajs, labels, ["l", "m", "r"], 10.0)
-    info = train(ds, None, "lstm-noprep", default_config().intent, str(tmp_path / "m.pt"), epochs=3, patience=3,
-                 progress=False, model_overrides={"d_model": 16})
+    info = train(
+        ds,
+        None,
+        "lstm-noprep",
+        default_config().intent,
+        str(tmp_path / "m.pt"),
+        epochs=3,
+        patience=3,
+        progress=False,
+        model_overrides={"d_model": 16},
+    )
     assert info["epochs_run"] == 3 and info["val_held_out_from_train"]
     model, ckpt = checkpoint.load(tmp_path / "m.pt")
     assert model.cfg.n_classes == 3 and ckpt["rate_hz"] == 10.0
@@ -187,7 +209,10 @@ def test_dataset_of_any_class_count_trains(tmp_path):
 
 def test_one_pass_training_loss_equals_the_per_prefix_loss():
     """For the one-pass variants the shortcut gives the same loss as computing every prefix on its own."""
-    for arch, extra in (("lstm", {"prep_mode": "causal"}), ("transformer", {"prep_mode": "causal", "tf_attention": "causal"})):
+    for arch, extra in (
+        ("lstm", {"prep_mode": "causal"}),
+        ("transformer", {"prep_mode": "causal", "tf_attention": "causal"}),
+    ):
         model, cfg = small_model(arch, **extra)
         g = torch.Generator().manual_seed(8)
         xs = [torch.randn(22, 3, generator=g), torch.randn(13, 3, generator=g)]
@@ -195,7 +220,13 @@ def test_one_pass_training_loss_equals_the_per_prefix_loss():
         with torch.no_grad():
             fast = float(batch_loss(model, cfg, xs, labels, 5.0, 0, np.random.default_rng(0)))
             pairs = [(b, n) for b, x in enumerate(xs) for n in range(1, len(x) + 1)]
-            ce = torch.nn.functional.cross_entropy(prefix_logits(model, xs, pairs), torch.tensor([int(labels[b]) for b, _ in pairs]), reduction="none")
-            w = torch.tensor([gamma(len(xs[b]), 5.0)[n - 1] / len(xs[b]) for b, n in pairs], dtype=torch.float32)
+            ce = torch.nn.functional.cross_entropy(
+                prefix_logits(model, xs, pairs),
+                torch.tensor([int(labels[b]) for b, _ in pairs]),
+                reduction="none",
+            )
+            w = torch.tensor(
+                [gamma(len(xs[b]), 5.0)[n - 1] / len(xs[b]) for b, n in pairs], dtype=torch.float32
+            )
             slow = float((w * ce).sum() / len(xs))
         assert fast == pytest.approx(slow, rel=1e-5), arch

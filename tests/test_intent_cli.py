@@ -10,15 +10,17 @@ from pathlib import Path
 
 import pytest
 import yaml
-
 from conftest import SMALL
+
 from hrc_viz.data.format import load
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def cli(*args: str, module: str = "hrc_viz.intent") -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", module, *args], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", module, *args], cwd=ROOT, capture_output=True, text=True, timeout=600
+    )
 
 
 @pytest.fixture(scope="module")
@@ -26,21 +28,50 @@ def data(tmp_path_factory):
     root = tmp_path_factory.mktemp("intent")
     small = root / "small.yaml"
     small.write_text(yaml.safe_dump(SMALL))
-    proc = cli("--config", str(small), "generate", "--out", str(root / "data"), "--seed", "2", module="hrc_viz.data")
+    proc = cli(
+        "--config",
+        str(small),
+        "generate",
+        "--out",
+        str(root / "data"),
+        "--seed",
+        "2",
+        module="hrc_viz.data",
+    )
     assert proc.returncode == 0, proc.stderr
     return root / "data"
 
 
 def test_train_then_evaluate(data, tmp_path):
     model = tmp_path / "m.pt"
-    proc = cli("train", "--data", str(data / "split_1" / "train.npz"), "--arch", "lstm-noprep", "--out", str(model), "--epochs", "2")
+    proc = cli(
+        "train",
+        "--data",
+        str(data / "split_1" / "train.npz"),
+        "--arch",
+        "lstm-noprep",
+        "--out",
+        str(model),
+        "--epochs",
+        "2",
+    )
     assert proc.returncode == 0, proc.stderr
     assert "best epoch" in proc.stdout and "budget 2 epochs" in proc.stdout
     assert "train lstm-noprep" in proc.stderr  # the progress bar
     log = json.loads(model.with_suffix(".json").read_text())
     assert log["val_held_out_from_train"] and log["epochs_run"] == 2
     out = tmp_path / "eval.json"
-    proc = cli("evaluate", "--model", str(model), "--data", str(data / "split_1" / "test.npz"), "--json", str(out), "--plot", str(tmp_path / "xy.png"))
+    proc = cli(
+        "evaluate",
+        "--model",
+        str(model),
+        "--data",
+        str(data / "split_1" / "test.npz"),
+        "--json",
+        str(out),
+        "--plot",
+        str(tmp_path / "xy.png"),
+    )
     assert proc.returncode == 0, proc.stderr
     result = json.loads(out.read_text())
     assert len(result["accuracy_at"]) == 10 and all(0.0 <= a <= 1.0 for a in result["accuracy_at"])
@@ -49,16 +80,47 @@ def test_train_then_evaluate(data, tmp_path):
 
 
 def test_clear_errors(data, tmp_path):
-    proc = cli("evaluate", "--model", str(tmp_path / "none.pt"), "--data", str(data / "split_1" / "test.npz"), "--json", str(tmp_path / "o.json"))
+    proc = cli(
+        "evaluate",
+        "--model",
+        str(tmp_path / "none.pt"),
+        "--data",
+        str(data / "split_1" / "test.npz"),
+        "--json",
+        str(tmp_path / "o.json"),
+    )
     assert proc.returncode == 2 and "model file not found" in proc.stderr
-    proc = cli("train", "--data", str(tmp_path / "none.npz"), "--arch", "lstm", "--out", str(tmp_path / "m.pt"))
+    proc = cli(
+        "train",
+        "--data",
+        str(tmp_path / "none.npz"),
+        "--arch",
+        "lstm",
+        "--out",
+        str(tmp_path / "m.pt"),
+    )
     assert proc.returncode == 2 and "dataset file not found" in proc.stderr
 
 
 def test_benchmark_splits_is_resumable(data, tmp_path):
     out = tmp_path / "bench"
-    args = ("benchmark-splits", "--data", str(data), "--out", str(out), "--archs", "lstm-noprep", "pf", "--splits", "1", "2",
-            "--epochs", "1", "--prefixes", "2")
+    args = (
+        "benchmark-splits",
+        "--data",
+        str(data),
+        "--out",
+        str(out),
+        "--archs",
+        "lstm-noprep",
+        "pf",
+        "--splits",
+        "1",
+        "2",
+        "--epochs",
+        "1",
+        "--prefixes",
+        "2",
+    )
     proc = cli(*args)
     assert proc.returncode == 0, proc.stderr
     assert "| LSTM w/o prep. | 2 |" in proc.stdout and "| P&F (2023) | 2 |" in proc.stdout
@@ -67,7 +129,11 @@ def test_benchmark_splits_is_resumable(data, tmp_path):
     proc = cli(*args)
     assert proc.returncode == 0
     assert (out / "split_1" / "pf" / "model.pt").stat().st_mtime_ns == stamp  # nothing retrained
-    assert (out / "fig5a.png").is_file() and (out / "fig5b.png").is_file() and (out / "table.md").is_file()
+    assert (
+        (out / "fig5a.png").is_file()
+        and (out / "fig5b.png").is_file()
+        and (out / "table.md").is_file()
+    )
 
 
 def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatch):
@@ -77,11 +143,16 @@ def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatc
     from hrc_viz.intent.report import leave_one_subject_out
     from hrc_viz.workcell import Workcell
 
-    cfg = dataclasses.replace(small_cfg, synthetic=dataclasses.replace(small_cfg.synthetic, n_recordings=24, n_subjects=3),
-                              augment=dataclasses.replace(small_cfg.augment, train=30, val=10))
+    cfg = dataclasses.replace(
+        small_cfg,
+        synthetic=dataclasses.replace(small_cfg.synthetic, n_recordings=24, n_subjects=3),
+        augment=dataclasses.replace(small_cfg.augment, train=30, val=10),
+    )
     data = tmp_path / "data"
     data.mkdir()
-    generate_recordings(Workcell.from_config(cfg.workcell), cfg.synthetic, cfg.camera.rate_hz, seed=4).save(data / "recordings.npz")
+    generate_recordings(
+        Workcell.from_config(cfg.workcell), cfg.synthetic, cfg.camera.rate_hz, seed=4
+    ).save(data / "recordings.npz")
     seen = {}
     real_train = training.train
 
@@ -91,14 +162,23 @@ def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatc
 
     monkeypatch.setattr(training, "train", spy)
     out = tmp_path / "loso"
-    icfg = dataclasses.replace(cfg.intent, train=dataclasses.replace(cfg.intent.train, prefixes_per_trajectory=2))
+    icfg = dataclasses.replace(
+        cfg.intent, train=dataclasses.replace(cfg.intent.train, prefixes_per_trajectory=2)
+    )
     summary = leave_one_subject_out(cfg, icfg, data, out, "lstm-noprep", 1, 1)
     assert set(summary["per_subject"]) == {0, 1, 2}
     for s in range(3):
         assert seen[f"subject_{s}"] == {0, 1, 2} - {s}  # the held-out subject never trains
         assert set(load(out / f"subject_{s}" / "test.npz").subject.tolist()) == {s}
-    assert summary["budget"]["max_epochs"] == 1 and summary["budget"]["prefixes_per_trajectory"] == "all"
-    assert len(summary["accuracy_at_mean"]) == 10 and set(summary["settle_median_per_subject"]) == {0, 1, 2}
+    assert (
+        summary["budget"]["max_epochs"] == 1
+        and summary["budget"]["prefixes_per_trajectory"] == "all"
+    )
+    assert len(summary["accuracy_at_mean"]) == 10 and set(summary["settle_median_per_subject"]) == {
+        0,
+        1,
+        2,
+    }
     # Resumable: the command finds every fold done and only re-summarises.
     stamp = (out / "subject_0" / "model.pt").stat().st_mtime_ns
     proc = cli("loso", "--data", str(data), "--out", str(out), "--arch", "lstm-noprep")

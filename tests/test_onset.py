@@ -44,11 +44,15 @@ def test_live_events_and_onset_positions():
 
 
 def test_one_frame_jitter_at_a_boundary_changes_nothing():
-    jitter = np.r_[0.0, 0.0, 0.15, 0.0, 0.0, 0.15, 0.0, 0.0]  # single frames just outside the start area
+    jitter = np.r_[
+        0.0, 0.0, 0.15, 0.0, 0.0, 0.15, 0.0, 0.0
+    ]  # single frames just outside the start area
     det = detector()
     assert [e for c in path(jitter) for e in det.update(c)] == []
     # ... and a flicker at the goal boundary ends the motion once only.
-    flicker = np.r_[np.zeros(3), np.linspace(0.3, 0.85, 6), 0.95, 0.85, 0.95, 0.95, 0.95, 0.95, 0.95]
+    flicker = np.r_[
+        np.zeros(3), np.linspace(0.3, 0.85, 6), 0.95, 0.85, 0.95, 0.95, 0.95, 0.95, 0.95
+    ]
     # cessation dated 11 (9 is in, 10 out, 11 and 12 in); post = 1 -> end 13
     assert detect_segments(path(flicker), detector(post=1)) == [(0, 13)]
 

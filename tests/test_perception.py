@@ -11,7 +11,13 @@ import cv2
 import numpy as np
 import pytest
 
-from hrc_viz.perception.calibration import CalibrationError, board_points, calibrate, load_camera, render_board
+from hrc_viz.perception.calibration import (
+    CalibrationError,
+    board_points,
+    calibrate,
+    load_camera,
+    render_board,
+)
 from hrc_viz.perception.camera import Camera, intrinsic_matrix
 from hrc_viz.perception.hand import depth_at
 
@@ -54,7 +60,7 @@ def test_deproject_is_vectorised_and_bad_cameras_are_refused():
 
 
 def scene(n_images: int = 11):
-    """A camera 0.7 m above the world origin looking down; boards in n_images - 1 random poses, the last on the world."""
+    """A camera 0.7 m above the origin, looking down; n_images - 1 boards in random poses, the last on the world."""
     A = intrinsic_matrix(612.0, 618.0, 322.0, 238.0)
     board, square = (9, 6), 0.025
     centre = np.array([4 * square, 2.5 * square, 0.0])
@@ -76,10 +82,12 @@ def test_calibration_recovers_intrinsics_within_1_percent_and_the_world_origin_w
     cam, images, board, square = scene()
     result = calibrate(images, board, square)
     A, true = result.camera.A, cam.A
-    for (i, j) in ((0, 0), (1, 1), (0, 2), (1, 2)):
+    for i, j in ((0, 0), (1, 1), (0, 2), (1, 2)):
         assert abs(A[i, j] - true[i, j]) / true[i, j] < 0.01, (i, j, A[i, j], true[i, j])
     assert np.linalg.norm(result.camera.t - cam.t) < 0.005  # the world origin in the camera frame
-    assert np.degrees(np.arccos(np.clip((np.trace(result.camera.R.T @ cam.R) - 1) / 2, -1, 1))) < 1.0
+    assert (
+        np.degrees(np.arccos(np.clip((np.trace(result.camera.R.T @ cam.R) - 1) / 2, -1, 1))) < 1.0
+    )
     assert result.rms < 0.5 and result.n_images == len(images)
     # corners re-projected through the calibrated world pose land on the rendered corners
     uv, _ = result.camera.project(board_points(board, square).astype(float))
@@ -103,14 +111,46 @@ def test_calibrate_cli_writes_camera_yaml_and_prints_the_error(tmp_path):
         names.append(str(tmp_path / f"board_{i:02d}.png"))
         cv2.imwrite(names[-1], image)
     out = tmp_path / "camera.yaml"
-    proc = subprocess.run([sys.executable, "-m", "hrc_viz.perception", "calibrate", *names, "--board", "9x6",
-                           "--square", "0.025", "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hrc_viz.perception",
+            "calibrate",
+            *names,
+            "--board",
+            "9x6",
+            "--square",
+            "0.025",
+            "--out",
+            str(out),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "reprojection error" in proc.stdout
     loaded = load_camera(out)
     assert abs(loaded.A[0, 0] - cam.A[0, 0]) / cam.A[0, 0] < 0.01
-    proc = subprocess.run([sys.executable, "-m", "hrc_viz.perception", "calibrate", names[0], "--board", "nine",
-                           "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hrc_viz.perception",
+            "calibrate",
+            names[0],
+            "--board",
+            "nine",
+            "--out",
+            str(out),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 2 and "COLSxROWS" in proc.stderr
 
 
@@ -128,9 +168,14 @@ def test_depth_lookup_takes_the_median_of_valid_pixels_and_never_invents_a_zero(
         depth_at(np.zeros((2, 2, 2)), 0, 0, 1)
 
 
-needs_mediapipe = pytest.mark.skipif(importlib.util.find_spec("mediapipe") is None,
-                                     reason="MediaPipe is not installed (the camera extra: make camera)")
-needs_photo = pytest.mark.skipif(not HAND_PHOTO.is_file(), reason=f"{HAND_PHOTO} is absent (it lives in the project's shared/ folder)")
+needs_mediapipe = pytest.mark.skipif(
+    importlib.util.find_spec("mediapipe") is None,
+    reason="MediaPipe is not installed (the camera extra: make camera)",
+)
+needs_photo = pytest.mark.skipif(
+    not HAND_PHOTO.is_file(),
+    reason=f"{HAND_PHOTO} is absent (it lives in the project's shared/ folder)",
+)
 
 
 class _NoHandTracker:
@@ -141,11 +186,21 @@ class _NoHandTracker:
 
 
 def test_a_recording_without_hands_gives_missing_samples_not_zeros(tmp_path):
-    from hrc_viz.perception.recording import Recording, RecordingSource, load_recording, track_recording
+    from hrc_viz.perception.recording import (
+        Recording,
+        RecordingSource,
+        load_recording,
+        track_recording,
+    )
 
     cam = Camera.identity_pose(intrinsic_matrix(600, 600, 32, 24))
-    rec = Recording(np.zeros((5, 48, 64, 3), np.uint8), np.full((5, 48, 64), 800, np.uint16), 0.001, cam,
-                    np.arange(5) / 30.0)
+    rec = Recording(
+        np.zeros((5, 48, 64, 3), np.uint8),
+        np.full((5, 48, 64), 800, np.uint16),
+        0.001,
+        cam,
+        np.arange(5) / 30.0,
+    )
     rec.save(tmp_path / "rec.npz")
     loaded = load_recording(tmp_path / "rec.npz")
     assert loaded.rate_hz == pytest.approx(30.0)
@@ -184,11 +239,30 @@ def test_track_cli_turns_a_recording_into_a_trajectory_with_missing_samples(tmp_
     photo = cv2.imread(str(HAND_PHOTO))
     frames = np.stack([photo, np.full_like(photo, 255), photo])  # the middle frame has no hand
     depth = np.full(frames.shape[:3], 620, np.uint16)
-    cam = Camera(intrinsic_matrix(500.0, 505.0, 223.0, 224.0), rotation([np.pi, 0.0, 0.0]), np.array([0.0, 0.0, 0.9]))
+    cam = Camera(
+        intrinsic_matrix(500.0, 505.0, 223.0, 224.0),
+        rotation([np.pi, 0.0, 0.0]),
+        np.array([0.0, 0.0, 0.9]),
+    )
     Recording(frames, depth, 0.001, cam, np.array([0.0, 1 / 30, 2 / 30])).save(tmp_path / "rec.npz")
     out = tmp_path / "traj.npz"
-    proc = subprocess.run([sys.executable, "-m", "hrc_viz.perception", "track", str(tmp_path / "rec.npz"), "--out",
-                           str(out), "--label", "2"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hrc_viz.perception",
+            "track",
+            str(tmp_path / "rec.npz"),
+            "--out",
+            str(out),
+            "--label",
+            "2",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     ds = load(out)
     positions = ds.trajectory(0)
@@ -219,5 +293,7 @@ def test_realsense_source_without_the_package_or_a_camera_is_a_clear_error():
     from hrc_viz.perception.hand import PerceptionError
     from hrc_viz.perception.recording import RealSenseSource
 
-    with pytest.raises(PerceptionError, match="pyrealsense2 is not installed|no Intel RealSense camera"):
+    with pytest.raises(
+        PerceptionError, match="pyrealsense2 is not installed|no Intel RealSense camera"
+    ):
         RealSenseSource(Camera.identity_pose(intrinsic_matrix(600, 600, 320, 240)))

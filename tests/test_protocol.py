@@ -44,10 +44,16 @@ def protocol(tmp_path_factory, small_cfg):
 
 def test_generate_writes_every_file_with_the_configured_sizes(protocol):
     cfg, out, report = protocol
-    assert (out / "recordings.npz").is_file() and (out / "recordings_xy.png").stat().st_size > 10_000
+    assert (out / "recordings.npz").is_file() and (
+        out / "recordings_xy.png"
+    ).stat().st_size > 10_000
     assert len(load(out / "recordings.npz")) == cfg.synthetic.n_recordings
     for i in range(1, cfg.splits.n_splits + 1):
-        for name, size in (("train", cfg.augment.train), ("val", cfg.augment.val), ("test", cfg.augment.test)):
+        for name, size in (
+            ("train", cfg.augment.train),
+            ("val", cfg.augment.val),
+            ("test", cfg.augment.test),
+        ):
             ds = load(out / f"split_{i}" / f"{name}.npz")
             assert len(ds) == size
             assert ds.augmented.sum() == size - len(np.unique(ds.recording_id))
@@ -59,8 +65,15 @@ def test_no_augmented_test_trajectory_derives_from_a_training_recording(protocol
     cfg, out, _ = protocol
     test_ids = []
     for i in range(1, cfg.splits.n_splits + 1):
-        ids = {name: set(load(out / f"split_{i}" / f"{name}.npz").recording_id) for name in ("train", "val", "test")}
-        assert not ids["test"] & ids["train"] and not ids["test"] & ids["val"] and not ids["val"] & ids["train"]
+        ids = {
+            name: set(load(out / f"split_{i}" / f"{name}.npz").recording_id)
+            for name in ("train", "val", "test")
+        }
+        assert (
+            not ids["test"] & ids["train"]
+            and not ids["test"] & ids["val"]
+            and not ids["val"] & ids["train"]
+        )
         test_ids.append(ids["test"])
     assert all(not a & b for j, a in enumerate(test_ids) for b in test_ids[j + 1 :])
 
@@ -71,8 +84,12 @@ def test_copies_keep_label_subject_and_land_at_their_slot(protocol):
     recordings = load(out / "recordings.npz")
     train = load(out / "split_1" / "train.npz")
     copies = np.flatnonzero(train.augmented)
-    np.testing.assert_array_equal(train.labels[copies], recordings.labels[train.recording_id[copies]])
-    np.testing.assert_array_equal(train.subject[copies], recordings.subject[train.recording_id[copies]])
+    np.testing.assert_array_equal(
+        train.labels[copies], recordings.labels[train.recording_id[copies]]
+    )
+    np.testing.assert_array_equal(
+        train.subject[copies], recordings.subject[train.recording_id[copies]]
+    )
     ends = [cell.nearest_slot(np.nanmean(train.trajectory(j)[-3:], axis=0)) for j in copies]
     assert np.mean(np.array(ends) == train.labels[copies]) > 0.95
     # A copy differs from its source (perturbed), but not wildly: within 10 cm at the end.
@@ -87,7 +104,10 @@ def test_generate_is_byte_identical_for_the_same_seed(protocol, tmp_path):
     generate(cfg, tmp_path, seed=3, progress=False)
     files = sorted(p.relative_to(out) for p in out.rglob("*") if p.is_file())
     for rel in files:
-        assert hashlib.sha256((out / rel).read_bytes()).digest() == hashlib.sha256((tmp_path / rel).read_bytes()).digest(), rel
+        assert (
+            hashlib.sha256((out / rel).read_bytes()).digest()
+            == hashlib.sha256((tmp_path / rel).read_bytes()).digest()
+        ), rel
 
 
 def test_augmentation_noise_scale_comes_from_training_statistics(small_cfg):

@@ -68,7 +68,9 @@ def test_xyzw_round_trip_and_matrix_agree_with_pinocchio():
     np.testing.assert_array_equal(quat.from_xyzw(quat.to_xyzw(q)), q)
     np.testing.assert_allclose(quat.to_matrix(q), pin_quat(q).toRotationMatrix(), atol=1e-12)
     batch = random_unit(5)  # the batched path and the scalar fast path agree
-    np.testing.assert_allclose(quat.to_matrix(batch), [quat.to_matrix(b) for b in batch], atol=1e-15)
+    np.testing.assert_allclose(
+        quat.to_matrix(batch), [quat.to_matrix(b) for b in batch], atol=1e-15
+    )
 
 
 def test_from_matrix_inverts_to_matrix_and_matches_pinocchio_also_near_half_turns():
@@ -76,7 +78,9 @@ def test_from_matrix_inverts_to_matrix_and_matches_pinocchio_also_near_half_turn
     for q in list(random_unit(200)) + half_turns:
         q = q if q[0] >= 0 else -q
         got = quat.from_matrix(quat.to_matrix(q))
-        assert quat.angle_between(got, q) < 1e-7  # sign of a half turn is ambiguous, the rotation is not
+        assert (
+            quat.angle_between(got, q) < 1e-7
+        )  # sign of a half turn is ambiguous, the rotation is not
         np.testing.assert_allclose(quat.to_matrix(got), pin_quat(q).toRotationMatrix(), atol=1e-12)
     assert quat.from_matrix(np.eye(3))[0] == 1.0
     with pytest.raises(ValueError, match="shape"):

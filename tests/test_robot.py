@@ -44,7 +44,9 @@ def track(ik: IKSolver, panda: Panda, q0, positions, orientations):
 
 def test_urdf_comes_from_the_installed_package_and_the_model_is_the_arm():
     urdf, root = panda_urdf()
-    assert urdf.is_file() and "cmeel.prefix" in urdf.parts and (root / "example-robot-data").is_dir()
+    assert (
+        urdf.is_file() and "cmeel.prefix" in urdf.parts and (root / "example-robot-data").is_dir()
+    )
     _, panda, _, _ = setup()
     assert panda.model.nq == 7  # fingers locked
     assert [panda.model.names[i] for i in range(1, 8)] == [f"panda_joint{i}" for i in range(1, 8)]
@@ -73,19 +75,33 @@ def test_base_placement_comes_from_config():
     yaw = cfg.workcell.robot_base.yaw
     np.testing.assert_allclose(base.rotation, pin.utils.rotate("z", yaw), atol=1e-12)
     moved = dataclasses.replace(
-        cfg, workcell=dataclasses.replace(cfg.workcell, robot_base=dataclasses.replace(cfg.workcell.robot_base, position=(0.0, 0.0, 0.1)))
+        cfg,
+        workcell=dataclasses.replace(
+            cfg.workcell,
+            robot_base=dataclasses.replace(cfg.workcell.robot_base, position=(0.0, 0.0, 0.1)),
+        ),
     )
     shift = np.array([0.0, 0.0, 0.1]) - np.array(cfg.workcell.robot_base.position)
-    np.testing.assert_allclose(Panda.from_config(moved).tcp_pose(panda.q_rest)[0], panda.tcp_pose(panda.q_rest)[0] + shift, atol=1e-12)
+    np.testing.assert_allclose(
+        Panda.from_config(moved).tcp_pose(panda.q_rest)[0],
+        panda.tcp_pose(panda.q_rest)[0] + shift,
+        atol=1e-12,
+    )
 
 
 def test_loading_area_and_every_slot_are_reachable_within_joint_limits_with_margin():
     cfg, panda, ik, tm = setup()
     margin = 0.1  # rad, twice the IK's clamp, so the clamp is not what keeps the solution inside
     q = pick_q()
-    targets = [(tm.pick_position, tm.pick_orientation), (tm.pick_position - [0, 0, cfg.robot.approach_height], tm.pick_orientation)]
+    targets = [
+        (tm.pick_position, tm.pick_orientation),
+        (tm.pick_position - [0, 0, cfg.robot.approach_height], tm.pick_orientation),
+    ]
     for place, orientation in zip(tm.place_positions, tm.place_orientations):
-        targets += [(place, orientation), (place - [0, 0, cfg.robot.approach_height], orientation)]  # above and at the slot
+        targets += [
+            (place, orientation),
+            (place - [0, 0, cfg.robot.approach_height], orientation),
+        ]  # above and at the slot
     for position, orientation in targets:
         result = ik.solve(q, position, orientation)
         assert max(result.position_error, result.orientation_error) <= ik.config.tolerance, position
@@ -95,7 +111,11 @@ def test_loading_area_and_every_slot_are_reachable_within_joint_limits_with_marg
 def test_a_pose_out_of_reach_is_reported_not_faked():
     _, panda, ik, _ = setup()
     result = ik.solve(panda.q_rest, np.array([2.0, 2.0, 0.5]), quat.IDENTITY)
-    assert result.position_error > 0.5 and np.all(np.isfinite(result.q)) and panda.within_limits(result.q)
+    assert (
+        result.position_error > 0.5
+        and np.all(np.isfinite(result.q))
+        and panda.within_limits(result.q)
+    )
 
 
 @pytest.mark.parametrize("slot", range(4))
@@ -127,7 +147,10 @@ def test_ik_tracks_a_mid_motion_switch():
 def test_tracking_bound_can_fail_a_too_slow_arm():
     """The same check on a deliberately crippled solver (5 % of the velocity limits) must fail."""
     cfg, panda, _, tm = setup()
-    slow = IKSolver(panda, dataclasses.replace(cfg.robot, ik=dataclasses.replace(cfg.robot.ik, velocity_scale=0.05)))
+    slow = IKSolver(
+        panda,
+        dataclasses.replace(cfg.robot, ik=dataclasses.replace(cfg.robot.ik, velocity_scale=0.05)),
+    )
     _, y, o = tm.to_slot[0].rollout(DT)
     _, pos_err, _ = track(slow, panda, pick_q(), y, o)
     assert pos_err.max() > 1 * MM
@@ -150,7 +173,9 @@ def test_near_the_wrist_singularity_steps_stay_bounded_and_finite():
     """Joint 6 near 0 aligns the axes of joints 5 and 7: J loses rank; damping must keep dq bounded."""
     _, panda, ik, _ = setup()
     q = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 0.05, 0.0])
-    jacobian = pin.computeFrameJacobian(panda.model, panda.data, q, panda.tcp_id, pin.LOCAL_WORLD_ALIGNED)
+    jacobian = pin.computeFrameJacobian(
+        panda.model, panda.data, q, panda.tcp_id, pin.LOCAL_WORLD_ALIGNED
+    )
     assert np.sqrt(np.linalg.det(jacobian @ jacobian.T)) < ik.config.manipulability_threshold
     position, orientation = panda.tcp_pose(q)
     # a turn about the singular direction (tool x) asks for large joint rates in an undamped pseudo-inverse
@@ -177,12 +202,19 @@ def test_meshes_load_once_and_poses_follow_the_joints():
     cfg, panda, _, _ = setup()
     meshes = link_meshes(panda)
     assert [m.name for m in meshes] == [g.name for g in panda.visual_model.geometryObjects]
-    assert all(len(m.mesh.faces) > 100 and m.mesh.visual.vertex_colors.shape == (len(m.mesh.vertices), 4) for m in meshes)
+    assert all(
+        len(m.mesh.faces) > 100 and m.mesh.visual.vertex_colors.shape == (len(m.mesh.vertices), 4)
+        for m in meshes
+    )
     assert link_meshes(panda)[3].mesh is meshes[3].mesh  # cached: a second call loads nothing
-    assert load_mesh.cache_info().currsize >= len({g.meshPath for g in panda.visual_model.geometryObjects})
+    assert load_mesh.cache_info().currsize >= len(
+        {g.meshPath for g in panda.visual_model.geometryObjects}
+    )
     positions, orientations = panda.visual_poses(panda.q_rest)
     assert positions.shape == (len(meshes), 3) and orientations.shape == (len(meshes), 4)
-    np.testing.assert_allclose(positions[0], cfg.workcell.robot_base.position, atol=1e-12)  # link0 sits on the base
+    np.testing.assert_allclose(
+        positions[0], cfg.workcell.robot_base.position, atol=1e-12
+    )  # link0 sits on the base
     hand_before = positions[8].copy()
     q = panda.q_rest.copy()
     q[0] += 0.2

@@ -27,7 +27,9 @@ def test_polynomial_values_between():
     mid = (D_S + D_U) / 2
     assert speed_scale(mid, D_S, D_U) == pytest.approx(0.5, abs=1e-12)  # symmetric polynomial
     s = 0.25
-    assert speed_scale(D_U + s * (D_S - D_U), D_S, D_U) == pytest.approx(10 * s**3 - 15 * s**4 + 6 * s**5)
+    assert speed_scale(D_U + s * (D_S - D_U), D_S, D_U) == pytest.approx(
+        10 * s**3 - 15 * s**4 + 6 * s**5
+    )
 
 
 def test_monotone_never_zero_and_tau_finite():
@@ -53,6 +55,7 @@ def end_derivatives(fn, h: float = 1e-6) -> list[tuple[float, float]]:
 def test_first_and_second_derivatives_vanish_at_both_ends():
     for first, second in end_derivatives(lambda d: speed_scale(d, D_S, D_U)):
         assert abs(first) < 1e-3 and abs(second) < 0.05
+
     # The check can fail: the cubic smoothstep 3s^2 - 2s^3 has a second derivative of 6/(d_s-d_u)^2 there.
     def smoothstep(d):
         s = np.clip((d - D_U) / (D_S - D_U), 0, 1)

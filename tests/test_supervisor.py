@@ -74,17 +74,25 @@ def test_replay_with_the_oracle_fills_casting_models_without_double_placements(t
     for s in (sup, sup_oracle):
         m = s.metrics
         human_conflicts = sum(e["event"] == "conflict" and e["by"] == "human" for e in s.events)
-        assert m.robot_parts >= 4 and m.human_parts + human_conflicts == len(ds)  # every reach: a placement or a conflict
+        assert m.robot_parts >= 4 and m.human_parts + human_conflicts == len(
+            ds
+        )  # every reach: a placement or a conflict
         assert m.casting_models >= 2
         assert placements_are_unique(s.events)
         assert all(np.isfinite(s._state.y)) and s._state.is_finite()
         for line in event_lines(s.events).splitlines():
             json.loads(line)
     # the robot stands still whenever the hand is within d_u, with or without intention recognition
-    assert sup.metrics.max_speed_below_d_u <= 1e-6 and sup_oracle.metrics.max_speed_below_d_u <= 1e-6
+    assert (
+        sup.metrics.max_speed_below_d_u <= 1e-6 and sup_oracle.metrics.max_speed_below_d_u <= 1e-6
+    )
     # knowing the worker's slot, the robot never starts placing where the worker is reaching
     for t0, t1, _, label in source.reaches:
-        placing = [e for e in sup_oracle.events if e["event"] == "robot_phase" and e["phase"] == "placing" and t0 <= e["t"] <= t1]
+        placing = [
+            e
+            for e in sup_oracle.events
+            if e["event"] == "robot_phase" and e["phase"] == "placing" and t0 <= e["t"] <= t1
+        ]
         assert all(e["slot"] != label for e in placing)
 
 
@@ -119,14 +127,24 @@ def hand_path(slot: int, seconds: float = 1.5) -> np.ndarray:
 
 
 def test_hysteresis_ignores_a_flicker_and_follows_a_held_prediction():
-    unsure = [[0.25] * 4] * 10  # below the confidence threshold, also what the onset catch-up consumes
-    flicker = unsure + [[0.1, 0.1, 0.1, 0.7]] + [[0.7, 0.1, 0.1, 0.1]] * 2 + [[0.1, 0.1, 0.1, 0.7]] + [[0.1, 0.7, 0.1, 0.1]] * 40
+    unsure = [
+        [0.25] * 4
+    ] * 10  # below the confidence threshold, also what the onset catch-up consumes
+    flicker = (
+        unsure
+        + [[0.1, 0.1, 0.1, 0.7]]
+        + [[0.7, 0.1, 0.1, 0.1]] * 2
+        + [[0.1, 0.1, 0.1, 0.7]]
+        + [[0.1, 0.7, 0.1, 0.1]] * 40
+    )
     sup = supervisor(predictor=FixedIntent(flicker))
     hand = VirtualHand.scripted(hand_path(1), RATE)
     run(sup, hand, 3.0)
     predictions = [e["slot"] for e in sup.events if e["event"] == "prediction"]
     assert predictions == [0, 1]  # the one-sample 3s are ignored (hold = 2 samples)
-    naive = dataclasses.replace(CFG, supervisor=dataclasses.replace(CFG.supervisor, prediction_hold_samples=1))
+    naive = dataclasses.replace(
+        CFG, supervisor=dataclasses.replace(CFG.supervisor, prediction_hold_samples=1)
+    )
     sup_naive = supervisor(cfg=naive, predictor=FixedIntent(flicker))
     run(sup_naive, VirtualHand.scripted(hand_path(1), RATE), 3.0)
     assert [e["slot"] for e in sup_naive.events if e["event"] == "prediction"] == [3, 0, 3, 1]
@@ -134,11 +152,15 @@ def test_hysteresis_ignores_a_flicker_and_follows_a_held_prediction():
 
 def test_the_worker_placing_where_the_robot_aims_makes_it_switch():
     sup = supervisor(predictor=FixedIntent([[0.9, 0.05, 0.03, 0.02]]))
-    run(sup, VirtualHand.scripted(hand_path(0), RATE), 0.6)  # robot picked, heads for slot 1 (index 0)
+    run(
+        sup, VirtualHand.scripted(hand_path(0), RATE), 0.6
+    )  # robot picked, heads for slot 1 (index 0)
     assert sup.goal == 0
     run(sup, VirtualHand.scripted(hand_path(0)[18:], RATE), 4.0)
     switches = [e for e in sup.events if e["event"] == "switch"]
-    assert switches and switches[0]["from"] == 0 and switches[0]["to"] == 3  # farthest from the worker's slot
+    assert (
+        switches and switches[0]["from"] == 0 and switches[0]["to"] == 3
+    )  # farthest from the worker's slot
     assert [e["slot"] for e in sup.events if e["event"] == "human_place"] == [0]
     assert sup.occupancy.slots[0] is Occupant.HUMAN
 
@@ -151,14 +173,20 @@ def test_no_free_slot_but_the_workers_turns_the_robot_back_to_pick():
     assert sup.goal == 3 and sup.phase is RobotPhase.TO_SLOT
     run(sup, VirtualHand.scripted(hand_path(3), RATE), 8.0)
     events = [e["event"] for e in sup.events]
-    order = [events.index(k) for k in ("retreat", "human_place", "new_casting_model", "robot_place")]
-    assert order == sorted(order)  # back off, the worker fills slot 4, a new model, then the robot places
+    order = [
+        events.index(k) for k in ("retreat", "human_place", "new_casting_model", "robot_place")
+    ]
+    assert order == sorted(
+        order
+    )  # back off, the worker fills slot 4, a new model, then the robot places
     retreat = sup.events[events.index("retreat")]
     assert retreat["slot"] == 3
     assert placements_are_unique(sup.events)
 
 
-def test_the_robot_stops_short_of_a_hand_on_its_path_and_would_not_without_speed_scaling(monkeypatch):
+def test_the_robot_stops_short_of_a_hand_on_its_path_and_would_not_without_speed_scaling(
+    monkeypatch,
+):
     path = motions().to_slot[0].rollout(1e-3)[1]
     on_path = path[len(path) // 2]  # the worker's hand held still on the robot's way to slot 1
     sup = supervisor()
@@ -168,7 +196,9 @@ def test_the_robot_stops_short_of_a_hand_on_its_path_and_would_not_without_speed
     assert sup.phase is RobotPhase.TO_SLOT  # still waiting there
     import hrc_viz.supervisor as module
 
-    monkeypatch.setattr(module, "speed_factor", lambda *args: 1.0)  # a supervisor that ignores the hand
+    monkeypatch.setattr(
+        module, "speed_factor", lambda *args: 1.0
+    )  # a supervisor that ignores the hand
     blind = supervisor()
     run_more(blind, VirtualHand(on_path, RATE), 6.0)
     assert blind.metrics.min_distance < 0.01 and blind.metrics.max_speed_below_d_u > 0.01
@@ -198,7 +228,9 @@ def test_lost_tracking_slows_then_stops_then_resumes_smoothly():
         sup.tick(hand.read(0.0), PERIOD)
         ks.append(sup.k_tau)
     ks = np.array(ks)
-    missing = (np.arange(len(ks)) + 1) * PERIOD  # the hand was last seen one sample before the first hidden one
+    missing = (
+        np.arange(len(ks)) + 1
+    ) * PERIOD  # the hand was last seen one sample before the first hidden one
     assert np.all(ks[missing < lost.slow_after - 1e-9] == 1.0)
     slow = (missing >= lost.slow_after + 1e-9) & (missing < lost.stop_after - 1e-9)
     assert np.all(ks[slow] <= lost.safe_speed) and np.all(ks[slow] > 0)
@@ -212,13 +244,18 @@ def test_lost_tracking_slows_then_stops_then_resumes_smoothly():
     assert np.all(np.diff(ramp) <= PERIOD / lost.resume_time + 1e-9)  # no jump back to full speed
     assert ramp[0] <= PERIOD / lost.resume_time + 1e-9 and ramp[-1] == 1.0
     kinds = [e["event"] for e in sup.events]
-    assert kinds.index("tracking_slow") < kinds.index("tracking_stop") < kinds.index("tracking_back")
+    assert (
+        kinds.index("tracking_slow") < kinds.index("tracking_stop") < kinds.index("tracking_back")
+    )
 
 
 def test_without_the_fail_safe_the_robot_would_keep_moving_blind():
     """The control case of the test above: with the timeouts pushed out, the hidden hand changes nothing."""
     off = dataclasses.replace(
-        CFG.supervisor, lost_tracking=dataclasses.replace(CFG.supervisor.lost_tracking, slow_after=1e9, stop_after=1e9)
+        CFG.supervisor,
+        lost_tracking=dataclasses.replace(
+            CFG.supervisor.lost_tracking, slow_after=1e9, stop_after=1e9
+        ),
     )
     sup = supervisor(cfg=dataclasses.replace(CFG, supervisor=off))
     hand = VirtualHand(np.array([-0.5, -0.6, 0.3]), RATE)
@@ -264,7 +301,9 @@ waypoint = st.tuples(*(st.floats(float(lo), float(hi)) for lo, hi in zip(box_lo,
     dropout=st.floats(0.0, 0.3),
     seed=st.integers(0, 1000),
 )
-def test_property_stop_within_d_u_finite_states_unique_placements(waypoints, seconds, dropout, seed):
+def test_property_stop_within_d_u_finite_states_unique_placements(
+    waypoints, seconds, dropout, seed
+):
     rng = np.random.default_rng(seed)
     points = [START] + [np.array(w) for w in waypoints]
     path = [np.repeat(START[None], 10, 0)]
@@ -290,9 +329,24 @@ def test_collaboration_benchmark_cli_writes_table_and_json(tmp_path):
     ds.save(test)
     out = tmp_path / "out"
     proc = subprocess.run(
-        [sys.executable, "-m", "hrc_viz.supervisor", "benchmark", "--test", str(test), "--duration", "20",
-         "--policies", "none", "oracle", "--out", str(out)],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "hrc_viz.supervisor",
+            "benchmark",
+            "--test",
+            str(test),
+            "--duration",
+            "20",
+            "--policies",
+            "none",
+            "oracle",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
     results = json.loads((out / "collaboration.json").read_text())["results"]
@@ -301,10 +355,23 @@ def test_collaboration_benchmark_cli_writes_table_and_json(tmp_path):
         assert r["duration_s"] == pytest.approx(20.0)
         assert r["robot_parts"] >= 1 and r["worker_parts"] >= 3
         assert 0.0 <= r["h_idle"] <= 1.0 and 0.0 <= r["c_act"] <= 1.0
-        assert r["c_act"] <= 1.0 - max(r["h_idle"], r["r_idle"]) + 1e-9  # both active excludes either idle
+        assert (
+            r["c_act"] <= 1.0 - max(r["h_idle"], r["r_idle"]) + 1e-9
+        )  # both active excludes either idle
         assert r["max_speed_within_d_u_m_s"] <= 1e-6
     table = (out / "collaboration.md").read_text()
     assert "| slot conflicts |" in table and "F-DEL" in table and "20 simulated seconds" in table
-    proc = subprocess.run([sys.executable, "-m", "hrc_viz.supervisor", "benchmark", "--test", str(tmp_path / "no.npz")],
-                          capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hrc_viz.supervisor",
+            "benchmark",
+            "--test",
+            str(tmp_path / "no.npz"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 2 and "python -m hrc_viz.data generate" in proc.stderr

@@ -47,7 +47,10 @@ def test_paper_sized_balanced_set_with_subjects(recordings):
 def test_durations_within_limits(recordings):
     cfg = default_config().synthetic
     motion = (recordings.lengths - 2 * cfg.rest_samples - 1) / RATE
-    assert motion.min() >= cfg.duration_limits[0] - 1 / RATE and motion.max() <= cfg.duration_limits[1] + 1 / RATE
+    assert (
+        motion.min() >= cfg.duration_limits[0] - 1 / RATE
+        and motion.max() <= cfg.duration_limits[1] + 1 / RATE
+    )
     assert motion.std() > 0.2  # subjects differ in speed
 
 

@@ -46,7 +46,9 @@ def drag_path(slot: int) -> np.ndarray:
     start = np.array(CFG.workcell.start_area.center)
     goal = np.array(CFG.workcell.slots[slot].position) + [0.0, 0.0, 0.03]
     s = minimum_jerk(np.linspace(0.0, 1.0, 45))[:, None]
-    return np.concatenate([np.repeat(start[None], 10, 0), start + (goal - start) * s, np.repeat(goal[None], 20, 0)])
+    return np.concatenate(
+        [np.repeat(start[None], 10, 0), start + (goal - start) * s, np.repeat(goal[None], 20, 0)]
+    )
 
 
 def test_dragging_the_virtual_hand_gives_onset_predictions_and_a_switch():
@@ -61,7 +63,9 @@ def test_dragging_the_virtual_hand_gives_onset_predictions_and_a_switch():
     assert "onset" in kinds and "prediction" in kinds and "switch" in kinds
     assert loop.state.probabilities and loop.state.trail
     # live mode: the trail is coloured by the predicted slot
-    assert all(k == "unknown" or (isinstance(k, tuple) and k[0] == "slot") for _, k in loop.state.trail)
+    assert all(
+        k == "unknown" or (isinstance(k, tuple) and k[0] == "slot") for _, k in loop.state.trail
+    )
 
 
 def test_replay_controls_pause_step_trajectory_and_reset():
@@ -70,7 +74,10 @@ def test_replay_controls_pause_step_trajectory_and_reset():
     drain_and_tick(loop, 60)
     assert [r[2] for r in loop.source.reaches] == [3]
     kinds = {k for _, k in loop.state.trail}
-    assert kinds <= {"right", "wrong", "unknown"} and kinds & {"right", "wrong"}  # replay: coloured by correctness
+    assert kinds <= {"right", "wrong", "unknown"} and kinds & {
+        "right",
+        "wrong",
+    }  # replay: coloured by correctness
     t = loop.supervisor.t
     loop.send("play", False)
     loop.send("step")

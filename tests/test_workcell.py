@@ -42,7 +42,9 @@ def test_adjacency_follows_config_order(cell):
 def test_robot_base_transform(cell):
     cfg = default_config().workcell.robot_base
     np.testing.assert_allclose(cell.robot_base[:3, 3], cfg.position)
-    np.testing.assert_allclose(cell.robot_base[:3, :3] @ cell.robot_base[:3, :3].T, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(
+        cell.robot_base[:3, :3] @ cell.robot_base[:3, :3].T, np.eye(3), atol=1e-12
+    )
     # The base's x axis points towards the casting model (within 20 degrees).
     to_slots = cell.slot_positions.mean(axis=0) - cell.robot_base[:3, 3]
     to_slots[2] = 0

@@ -33,14 +33,22 @@ def _table(rows: list[Row]) -> str:
     for r in rows:
         base = "" if r.baseline is None else f"{r.baseline:.4g}"
         ratio = "" if r.ratio is None else f"{r.ratio:.2f}x"
-        lines.append(f"| {r.name} | {r.value:.4g} | {r.unit} | {r.target or ''} | {base} | {ratio} |")
+        lines.append(
+            f"| {r.name} | {r.value:.4g} | {r.unit} | {r.target or ''} | {base} | {ratio} |"
+        )
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hrc_viz.bench", description=__doc__)
     parser.add_argument("--json", metavar="OUT", help="write the rows as a JSON list")
-    parser.add_argument("--only", metavar="NAME", action="append", choices=sorted(BENCHES), help="run only this group")
+    parser.add_argument(
+        "--only",
+        metavar="NAME",
+        action="append",
+        choices=sorted(BENCHES),
+        help="run only this group",
+    )
     args = parser.parse_args(argv)
     print(f"hrc_viz.bench: {_pin_one_core()}; median of repeated runs", file=sys.stderr)
     rows: list[Row] = []

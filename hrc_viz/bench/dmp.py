@@ -30,7 +30,13 @@ def dmp_rows() -> list[Row]:
     fit = median_time(lambda: CartesianDMP.fit(t, y, q), number=5, repeat=7)
     return [
         Row("dmp_step (position + orientation)", step * 1e6, "us", "<= 50 us"),
-        Row("dmp_advance (33 steps in one call, per step)", advance * 1e6, "us", baseline=step * 1e6, ratio=step / advance),
+        Row(
+            "dmp_advance (33 steps in one call, per step)",
+            advance * 1e6,
+            "us",
+            baseline=step * 1e6,
+            ratio=step / advance,
+        ),
         Row("dmp_switch_state", switch * 1e6, "us"),
         Row("dmp_fit (201 samples, 30 basis)", fit * 1e3, "ms"),
     ]

@@ -18,7 +18,9 @@ def _trajectory(n: int, seed: int = 0) -> np.ndarray:
     return np.cumsum(np.random.default_rng(seed).normal(0.0, 0.01, (n, 3)), axis=0)
 
 
-def _streaming_at(arch: str, extra: dict, traj: np.ndarray, norm: Normalizer) -> tuple[float, StreamingPredictor]:
+def _streaming_at(
+    arch: str, extra: dict, traj: np.ndarray, norm: Normalizer
+) -> tuple[float, StreamingPredictor]:
     """Median time of the update that brings a predictor from N-1 to N samples."""
     torch.manual_seed(0)
     cfg = ModelConfig(arch=arch, **extra)
@@ -30,7 +32,10 @@ def _streaming_at(arch: str, extra: dict, traj: np.ndarray, norm: Normalizer) ->
 
     def last_update() -> None:
         stream.update(traj[-1])
-        for k, v in saved.items():  # back to N-1 samples (updates build new arrays, never mutate these)
+        for (
+            k,
+            v,
+        ) in saved.items():  # back to N-1 samples (updates build new arrays, never mutate these)
             setattr(stream, k, v)
 
     return median_time(last_update, number=1, repeat=21, warmup=2), stream
@@ -48,9 +53,20 @@ def intent_rows() -> list[Row]:
         full = median_time(lambda: stream.model(x), number=5)
     rows.append(Row("intent_stream_lstm (paper W=16 scheme, n=90)", lstm_t * 1e3, "ms", "<= 1 ms"))
     rows.append(Row("intent_full_prefix_lstm (torch, n=90)", full * 1e3, "ms", None))
-    rows.append(Row("intent_stream_lstm speed-up over full recompute", full / lstm_t, "x", ">= 10x", full * 1e3, full / lstm_t))
+    rows.append(
+        Row(
+            "intent_stream_lstm speed-up over full recompute",
+            full / lstm_t,
+            "x",
+            ">= 10x",
+            full * 1e3,
+            full / lstm_t,
+        )
+    )
     # The scheme's floor: its 16 steps x 3 layers of recurrent matrix-vector products, nothing else.
-    w_hh = np.ascontiguousarray(np.random.default_rng(1).normal(0.0, 0.05, (256, 1024)).astype(np.float32))
+    w_hh = np.ascontiguousarray(
+        np.random.default_rng(1).normal(0.0, 0.05, (256, 1024)).astype(np.float32)
+    )
     h = np.zeros(256, np.float32)
 
     def matvecs() -> None:
@@ -58,9 +74,27 @@ def intent_rows() -> list[Row]:
             h @ w_hh
 
     floor = median_time(matvecs, number=5)
-    rows.append(Row("intent_stream_lstm floor (its 48 bare 256x1024 matvecs, numpy)", floor * 1e3, "ms", None, lstm_t * 1e3, lstm_t / floor))
+    rows.append(
+        Row(
+            "intent_stream_lstm floor (its 48 bare 256x1024 matvecs, numpy)",
+            floor * 1e3,
+            "ms",
+            None,
+            lstm_t * 1e3,
+            lstm_t / floor,
+        )
+    )
     causal_t, _ = _streaming_at("lstm", {"prep_mode": "causal"}, traj, norm)
-    rows.append(Row("intent_stream_lstm (causal preprocessing, n=90)", causal_t * 1e3, "ms", None, full * 1e3, full / causal_t))
+    rows.append(
+        Row(
+            "intent_stream_lstm (causal preprocessing, n=90)",
+            causal_t * 1e3,
+            "ms",
+            None,
+            full * 1e3,
+            full / causal_t,
+        )
+    )
     tf_t, _ = _streaming_at("transformer", {}, traj, norm)
     rows.append(Row("intent_stream_transformer (re-encode, n=90)", tf_t * 1e3, "ms", None))
     pf_t, _ = _streaming_at("pf", {}, traj, norm)
@@ -68,16 +102,25 @@ def intent_rows() -> list[Row]:
 
     # One thread: the bench process is pinned to one core (more threads there only thrash).
     rng = np.random.default_rng(0)
-    batch = [torch.from_numpy(norm.apply(_trajectory(int(n), s))) for s, n in enumerate(rng.integers(35, 80, 40))]
+    batch = [
+        torch.from_numpy(norm.apply(_trajectory(int(n), s)))
+        for s, n in enumerate(rng.integers(35, 80, 40))
+    ]
     labels = np.arange(40) % 4
-    for arch, k in (("lstm", 4), ("transformer", 1), ("pf", 4), ("lstm-noprep", 0), ("transformer-noprep", 1)):
+    for arch, k in (
+        ("lstm", 4),
+        ("transformer", 1),
+        ("pf", 4),
+        ("lstm-noprep", 0),
+        ("transformer-noprep", 1),
+    ):
         torch.manual_seed(0)
         cfg = ModelConfig(arch=arch)
         model = build_model(cfg)
         opt = torch.optim.Adam(model.parameters(), lr=1e-3)
         kk = 0 if cfg.one_pass_prefixes else k
 
-        def step() -> None:
+        def step(model=model, cfg=cfg, kk=kk, opt=opt) -> None:
             loss = batch_loss(model, cfg, batch, labels, 5.0, kk, rng)
             opt.zero_grad()
             loss.backward()

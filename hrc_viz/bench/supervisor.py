@@ -25,8 +25,14 @@ def _speed(make_predictor, robot: bool, repeat: int = 3) -> float:
     motions = taught_motions(cfg)
     ratios = []
     for _ in range(repeat):
-        source = WorkerReplay.from_order(demo, range(len(demo)), np.array(cfg.workcell.start_area.center), cfg.supervisor.worker)
-        arm = SimulatedPanda(cfg, Pose(motions.pick_position, motions.pick_orientation)) if robot else None
+        source = WorkerReplay.from_order(
+            demo, range(len(demo)), np.array(cfg.workcell.start_area.center), cfg.supervisor.worker
+        )
+        arm = (
+            SimulatedPanda(cfg, Pose(motions.pick_position, motions.pick_orientation))
+            if robot
+            else None
+        )
         sup = Supervisor(cfg, predictor=make_predictor(source), robot=arm, motions=motions)
         t0 = time.perf_counter()
         run(sup, source, SIMULATED_S)
@@ -45,7 +51,12 @@ def supervisor_rows() -> list[Row]:
     with_lstm = _speed(lstm, robot=False)
     with_ik = _speed(lambda source: OracleIntent(source, 4), robot=True, repeat=1)
     return [
-        Row("supervisor loop, oracle intent, ideal tracking (simulated s per wall s)", oracle, "x", ">= 50x"),
+        Row(
+            "supervisor loop, oracle intent, ideal tracking (simulated s per wall s)",
+            oracle,
+            "x",
+            ">= 50x",
+        ),
         Row("supervisor loop, shipped LSTM, ideal tracking", with_lstm, "x", ">= 50x"),
         Row("supervisor loop, oracle intent, simulated Panda with IK at 1 kHz", with_ik, "x"),
     ]

@@ -44,7 +44,9 @@ def rollout_positions(
         out[i] = y
         for _ in range(substeps):
             psi = np.exp(-first.widths_ * (x - first.centres_) ** 2)  # (B, M)
-            f = (x / np.maximum(psi.sum(axis=1, keepdims=True), 1e-300)) * np.einsum("bm,bmk->bk", psi, weights)
+            f = (x / np.maximum(psi.sum(axis=1, keepdims=True), 1e-300)) * np.einsum(
+                "bm,bmk->bk", psi, weights
+            )
             acc = K * (r - y) - D * v - x * K * (r - y0) + K * f
             y = y + h * v
             v = v + h * acc

@@ -91,8 +91,12 @@ class CartesianDMP:
         self.go_ = quat.normalize(quat.check_unit(go, "go"))
         self.weights_ = np.asarray(weights, dtype=float)
         if self.weights_.shape != (params.n_basis, 6) or not np.all(np.isfinite(self.weights_)):
-            raise ValueError(f"weights must be finite with shape ({params.n_basis}, 6), got {self.weights_.shape}")
-        self.centres_, self.widths_ = basis_centres(params.n_basis, params.alpha_x, params.basis_width)
+            raise ValueError(
+                f"weights must be finite with shape ({params.n_basis}, 6), got {self.weights_.shape}"
+            )
+        self.centres_, self.widths_ = basis_centres(
+            params.n_basis, params.alpha_x, params.basis_width
+        )
         self.K_p = params.K_p
         self.D_p = 2.0 * math.sqrt(params.K_p)
         self.H_p = math.sqrt(params.K_p)
@@ -184,7 +188,11 @@ class CartesianDMP:
             - state.x * self.K_p * (state.r - state.y0)
             + self.K_p * f_p
         )
-        acc_o = self.K_o * quat.rotation_vector(state.o, state.q) - self.D_o * state.eta + self.K_o * f_o
+        acc_o = (
+            self.K_o * quat.rotation_vector(state.o, state.q)
+            - self.D_o * state.eta
+            + self.K_o * f_o
+        )
         return acc_p, acc_o
 
     def step(self, state: DMPState, dt: float, tau_scale: float = 1.0) -> DMPState:
@@ -207,7 +215,10 @@ class CartesianDMP:
             q=quat.normalize(quat.multiply(quat.exp((0.5 * h) * state.eta), state.q)),
             eta=state.eta + h * acc_o,
             o=quat.multiply(
-                quat.exp((1.0 - math.exp(-self.H_o * h)) * quat.log(quat.multiply(self.go_, quat.conjugate(state.o)))),
+                quat.exp(
+                    (1.0 - math.exp(-self.H_o * h))
+                    * quat.log(quat.multiply(self.go_, quat.conjugate(state.o)))
+                ),
                 state.o,
             ),
             x=state.x * math.exp(-self.params.alpha_x * h),
@@ -271,7 +282,14 @@ class CartesianDMP:
             qs[k] = q
         v, eta = (v1, v2, v3), (e1, e2, e3)
         final = DMPState(
-            y=ys[-1].copy(), v=np.array(v), r=r[-1], q=qs[-1].copy(), eta=np.array(eta), o=o[-1], x=float(x[-1]), y0=state.y0
+            y=ys[-1].copy(),
+            v=np.array(v),
+            r=r[-1],
+            q=qs[-1].copy(),
+            eta=np.array(eta),
+            o=o[-1],
+            x=float(x[-1]),
+            y0=state.y0,
         )
         return final, ys, qs
 
@@ -321,7 +339,9 @@ def _check_demo(
     if y.shape != (t.size, 3):
         raise ValueError(f"positions must have shape ({t.size}, 3) to match times, got {y.shape}")
     if q.shape != (t.size, 4):
-        raise ValueError(f"quaternions must have shape ({t.size}, 4) (wxyz) to match times, got {q.shape}")
+        raise ValueError(
+            f"quaternions must have shape ({t.size}, 4) (wxyz) to match times, got {q.shape}"
+        )
     for name, a in (("times", t), ("positions", y), ("quaternions", q)):
         if not np.all(np.isfinite(a)):
             bad = int(np.flatnonzero(~np.all(np.isfinite(a.reshape(t.size, -1)), axis=1))[0])

@@ -26,7 +26,9 @@ def _icfg(cfg, args):
     if getattr(args, "normalisation", None):
         changes["normalisation"] = args.normalisation
     if getattr(args, "prefixes", None) is not None:
-        icfg = dataclasses.replace(icfg, train=dataclasses.replace(icfg.train, prefixes_per_trajectory=args.prefixes))
+        icfg = dataclasses.replace(
+            icfg, train=dataclasses.replace(icfg.train, prefixes_per_trajectory=args.prefixes)
+        )
     return dataclasses.replace(icfg, **changes)
 
 
@@ -35,12 +37,26 @@ def cmd_train(cfg, args) -> None:
 
     train_ds = load(args.data)
     val_ds = load(args.val) if args.val else None
-    info = train(train_ds, val_ds, args.arch, _icfg(cfg, args), args.out, epochs=args.epochs, patience=args.patience)
+    info = train(
+        train_ds,
+        val_ds,
+        args.arch,
+        _icfg(cfg, args),
+        args.out,
+        epochs=args.epochs,
+        patience=args.patience,
+    )
     Path(args.out).with_suffix(".json").write_text(json.dumps(info, indent=2) + "\n")
     last = info["log"][info["best_epoch"] - 1]
-    print(f"wrote {args.out}: best epoch {info['best_epoch']} of {info['epochs_run']} "
-          f"(budget {info['budget']['max_epochs']} epochs, patience {info['budget']['patience']}), {info['seconds']:.0f} s")
-    print("validation accuracy at 10 %..100 %: " + " ".join(f"{a:.2f}" for a in last["val_accuracy_at"]))
+    print(
+        f"wrote {args.out}: best epoch {info['best_epoch']} of {info['epochs_run']} "
+        f"(budget {info['budget']['max_epochs']} epochs, patience {info['budget']['patience']}), "
+        f"{info['seconds']:.0f} s"
+    )
+    print(
+        "validation accuracy at 10 %..100 %: "
+        + " ".join(f"{a:.2f}" for a in last["val_accuracy_at"])
+    )
 
 
 def cmd_evaluate(cfg, args) -> None:
@@ -49,43 +65,78 @@ def cmd_evaluate(cfg, args) -> None:
     result = evaluate_file(args.model, args.data, args.json, args.plot, cfg)
     print("accuracy at 10 %..100 %: " + " ".join(f"{a:.2f}" for a in result["accuracy_at"]))
     s = result["settle"]
-    print(f"right-and-stays-right after (median, quartiles): {s['median']} ({s['q1']}-{s['q3']}); never: {s['never']:.1%}")
+    print(
+        f"right-and-stays-right after (median, quartiles): {s['median']} ({s['q1']}-{s['q3']}); never: {s['never']:.1%}"
+    )
 
 
 def cmd_benchmark(cfg, args) -> None:
     from hrc_viz.intent.report import benchmark_splits
 
-    table = benchmark_splits(cfg, _icfg(cfg, args), Path(args.data), Path(args.out), args.archs, args.splits, args.epochs, args.patience)
+    table = benchmark_splits(
+        cfg,
+        _icfg(cfg, args),
+        Path(args.data),
+        Path(args.out),
+        args.archs,
+        args.splits,
+        args.epochs,
+        args.patience,
+    )
     print(table)
 
 
 def cmd_loso(cfg, args) -> None:
     from hrc_viz.intent.report import leave_one_subject_out
 
-    summary = leave_one_subject_out(cfg, _icfg(cfg, args), Path(args.data), Path(args.out), args.arch, args.epochs, args.patience)
+    summary = leave_one_subject_out(
+        cfg,
+        _icfg(cfg, args),
+        Path(args.data),
+        Path(args.out),
+        args.arch,
+        args.epochs,
+        args.patience,
+    )
     print(json.dumps({k: v for k, v in summary.items() if k != "per_subject"}, indent=2))
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hrc_viz.intent", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m hrc_viz.intent",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--config", metavar="FILE", help="YAML laid over the shipped config.yaml")
     sub = parser.add_subparsers(dest="command", required=True)
     tr = sub.add_parser("train", help="train one model")
     tr.add_argument("--data", required=True, metavar="TRAIN.npz")
-    tr.add_argument("--val", metavar="VAL.npz", help="validation set (default: a seeded share of TRAIN)")
+    tr.add_argument(
+        "--val", metavar="VAL.npz", help="validation set (default: a seeded share of TRAIN)"
+    )
     tr.add_argument("--arch", required=True, choices=ARCHS)
     tr.add_argument("--out", required=True, metavar="MODEL.pt")
     tr.add_argument("--epochs", type=int, help="epoch budget (default: intent.train.max_epochs)")
-    tr.add_argument("--patience", type=int, help="early-stopping patience (default: intent.train.patience)")
-    tr.add_argument("--prefixes", type=int, help="prefixes sampled per trajectory and step (default: config)")
+    tr.add_argument(
+        "--patience", type=int, help="early-stopping patience (default: intent.train.patience)"
+    )
+    tr.add_argument(
+        "--prefixes", type=int, help="prefixes sampled per trajectory and step (default: config)"
+    )
     tr.add_argument("--normalisation", choices=("world", "start"))
     ev = sub.add_parser("evaluate", help="evaluate a model on a dataset")
     ev.add_argument("--model", required=True)
     ev.add_argument("--data", required=True)
     ev.add_argument("--json", required=True, metavar="OUT.json")
-    ev.add_argument("--plot", metavar="XY.png", help="Figure 6-style plot: green where right, red where wrong")
-    bs = sub.add_parser("benchmark-splits", help="the whole protocol: architectures x splits (resumable)")
-    bs.add_argument("--data", required=True, metavar="DIR", help="output of python -m hrc_viz.data generate")
+    ev.add_argument(
+        "--plot", metavar="XY.png", help="Figure 6-style plot: green where right, red where wrong"
+    )
+    bs = sub.add_parser(
+        "benchmark-splits", help="the whole protocol: architectures x splits (resumable)"
+    )
+    bs.add_argument(
+        "--data", required=True, metavar="DIR", help="output of python -m hrc_viz.data generate"
+    )
     bs.add_argument("--out", required=True, metavar="DIR")
     bs.add_argument("--archs", nargs="+", choices=ARCHS, default=list(ARCHS))
     bs.add_argument("--splits", nargs="+", type=int, default=[1, 2, 3, 4, 5])
@@ -93,7 +144,9 @@ def main(argv: list[str] | None = None) -> int:
     bs.add_argument("--patience", type=int)
     bs.add_argument("--prefixes", type=int)
     lo = sub.add_parser("loso", help="leave-one-subject-out evaluation")
-    lo.add_argument("--data", required=True, metavar="DIR", help="output of python -m hrc_viz.data generate")
+    lo.add_argument(
+        "--data", required=True, metavar="DIR", help="output of python -m hrc_viz.data generate"
+    )
     lo.add_argument("--out", required=True, metavar="DIR")
     lo.add_argument("--arch", default="lstm", choices=ARCHS)
     lo.add_argument("--epochs", type=int)
@@ -102,7 +155,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         cfg = load_config(args.config)
-        {"train": cmd_train, "evaluate": cmd_evaluate, "benchmark-splits": cmd_benchmark, "loso": cmd_loso}[args.command](cfg, args)
+        {
+            "train": cmd_train,
+            "evaluate": cmd_evaluate,
+            "benchmark-splits": cmd_benchmark,
+            "loso": cmd_loso,
+        }[args.command](cfg, args)
     except (ConfigError, DatasetError, CheckpointError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

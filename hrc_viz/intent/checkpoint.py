@@ -16,8 +16,15 @@ class CheckpointError(ValueError):
     """A model file that cannot be used; the message says why."""
 
 
-def save(path: str | Path, model: torch.nn.Module, cfg: ModelConfig, normalizer: Normalizer, class_names: list[str],
-         rate_hz: float, train_info: dict) -> None:
+def save(
+    path: str | Path,
+    model: torch.nn.Module,
+    cfg: ModelConfig,
+    normalizer: Normalizer,
+    class_names: list[str],
+    rate_hz: float,
+    train_info: dict,
+) -> None:
     """Write ``{format, model_config, normalizer, class_names, rate_hz, train, state_dict}``."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     torch.save(
@@ -42,10 +49,14 @@ def load(path: str | Path, arch: str | None = None) -> tuple[torch.nn.Module, di
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many kinds for a foreign or corrupt file
-        raise CheckpointError(f"{path}: not a readable hrc_viz model checkpoint ({type(exc).__name__}: {exc})") from None
+        raise CheckpointError(
+            f"{path}: not a readable hrc_viz model checkpoint ({type(exc).__name__}: {exc})"
+        ) from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         found = ckpt.get("format") if isinstance(ckpt, dict) else type(ckpt).__name__
-        raise CheckpointError(f"{path}: not an hrc_viz model checkpoint (format {found!r}, expected {FORMAT!r})")
+        raise CheckpointError(
+            f"{path}: not an hrc_viz model checkpoint (format {found!r}, expected {FORMAT!r})"
+        )
     try:
         cfg = ModelConfig.from_dict(ckpt["model_config"])
     except (KeyError, TypeError, ValueError) as exc:
@@ -57,7 +68,9 @@ def load(path: str | Path, arch: str | None = None) -> tuple[torch.nn.Module, di
         model.load_state_dict(ckpt["state_dict"], strict=True)
     except RuntimeError as exc:
         first = str(exc).splitlines()[0:3]
-        raise CheckpointError(f"{path}: weights do not fit a {cfg.arch!r} model of this config: {' '.join(first)}") from None
+        raise CheckpointError(
+            f"{path}: weights do not fit a {cfg.arch!r} model of this config: {' '.join(first)}"
+        ) from None
     model.eval()
     ckpt["model_config"] = cfg
     ckpt["normalizer"] = Normalizer.from_dict(ckpt["normalizer"])

@@ -62,7 +62,12 @@ def metrics(predictions: list[np.ndarray], labels: np.ndarray) -> dict:
     return {
         "fractions": FRACTIONS.tolist(),
         "accuracy_at": [round(a, 4) for a in acc],
-        "settle": {"q1": quart[0], "median": quart[1], "q3": quart[2], "never": round(1 - len(settled) / len(settle), 4)},
+        "settle": {
+            "q1": quart[0],
+            "median": quart[1],
+            "q3": quart[2],
+            "never": round(1 - len(settled) / len(settle), 4),
+        },
         "settle_per_trajectory": settle,
         "n_trajectories": len(predictions),
     }

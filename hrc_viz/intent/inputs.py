@@ -64,7 +64,11 @@ class Normalizer:
 
     def apply(self, filled: np.ndarray, first: np.ndarray | None = None) -> np.ndarray:
         """Normalise forward-filled samples ``(n, 3)``; ``first`` is the reach's first valid sample (mode ``start``)."""
-        origin = np.asarray(self.mean) if self.mode == "world" else (filled[0] if first is None else first)
+        origin = (
+            np.asarray(self.mean)
+            if self.mode == "world"
+            else (filled[0] if first is None else first)
+        )
         return ((filled - origin) / np.asarray(self.std)).astype(np.float32)
 
     def prepare(self, traj: np.ndarray) -> tuple[np.ndarray, int]:

@@ -51,7 +51,9 @@ class ModelConfig:
     tf_heads: int = 4
     tf_head_dim: int = 256  # the paper: full 256 x 256 Wq, Wk, Wv per head
     tf_ff: int = 256
-    tf_attention: str = "full"  # "full" (paper: each prefix on its own) or "causal" (masked, one pass)
+    tf_attention: str = (
+        "full"  # "full" (paper: each prefix on its own) or "causal" (masked, one pass)
+    )
     # Pettersson & Falkman (2023) baseline: our choice, see README ("P&F baseline").
     pf_d_model: int = 64
     pf_heads: int = 4
@@ -139,7 +141,8 @@ class Preprocessing(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         h = self._conv(self.conv2, self._conv(self.conv1, x))  # (B, T, 192)
         pooled = [
-            window_mean(h, k - 1, 0) if self.causal else window_mean(h, k // 2, k // 2) for k in self.pool_kernels
+            window_mean(h, k - 1, 0) if self.causal else window_mean(h, k // 2, k // 2)
+            for k in self.pool_kernels
         ]
         z = torch.cat(pooled, dim=2) + torch.relu(self.bypass(x))  # (B, T, 960)
         return torch.relu(self.out(z))  # (B, T, 256)
@@ -195,7 +198,9 @@ class LSTMNet(nn.Module):
 def positional_encoding(T: int, d: int, device=None) -> torch.Tensor:
     """Sinusoidal positional encoding of Vaswani et al. (2017), ``(T, d)``."""
     pos = torch.arange(T, device=device, dtype=torch.float32)[:, None]
-    div = torch.exp(torch.arange(0, d, 2, device=device, dtype=torch.float32) * (-math.log(10000.0) / d))
+    div = torch.exp(
+        torch.arange(0, d, 2, device=device, dtype=torch.float32) * (-math.log(10000.0) / d)
+    )
     pe = torch.zeros(T, d, device=device)
     pe[:, 0::2] = torch.sin(pos * div)
     pe[:, 1::2] = torch.cos(pos * div[: pe[:, 1::2].shape[1]])
@@ -218,12 +223,16 @@ class EncoderLayer(nn.Module):
 
     def forward(self, h: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
         B, T, _ = h.shape
-        q, k, v = self.qkv(h).view(B, T, 3, self.heads, self.head_dim).permute(2, 0, 3, 1, 4)  # (B, H, T, hd) each
+        q, k, v = (
+            self.qkv(h).view(B, T, 3, self.heads, self.head_dim).permute(2, 0, 3, 1, 4)
+        )  # (B, H, T, hd) each
         scores = (q @ k.transpose(-1, -2)) * self.scale  # (B, H, T, T)
         if mask is not None:
             scores = scores.masked_fill(~mask[:, None], float("-inf"))
         a = torch.softmax(scores, dim=-1) @ v  # (B, H, T, hd)
-        a = a.transpose(1, 2).reshape(B, T, self.heads * self.head_dim)  # (B, T, H*hd) = concat of heads
+        a = a.transpose(1, 2).reshape(
+            B, T, self.heads * self.head_dim
+        )  # (B, T, H*hd) = concat of heads
         h = self.norm1(h + self.wo(a))
         return self.norm2(h + self.ff(h))
 
@@ -251,7 +260,8 @@ class TransformerNet(nn.Module):
         self.cfg = cfg
         self.front = front_end(cfg)
         self.layers = nn.ModuleList(
-            EncoderLayer(cfg.d_model, cfg.tf_heads, cfg.tf_head_dim, cfg.tf_ff, cfg.d_model) for _ in range(cfg.tf_layers)
+            EncoderLayer(cfg.d_model, cfg.tf_heads, cfg.tf_head_dim, cfg.tf_ff, cfg.d_model)
+            for _ in range(cfg.tf_layers)
         )
         self.head = nn.Linear(cfg.d_model, cfg.n_classes)
 
@@ -291,9 +301,12 @@ class PFNet(nn.Module):
         d = cfg.pf_d_model
         self.embed = nn.Linear(cfg.input_dim, d)
         self.layers = nn.ModuleList(
-            EncoderLayer(d, cfg.pf_heads, d // cfg.pf_heads, cfg.pf_ff, d // cfg.pf_heads) for _ in range(cfg.pf_layers)
+            EncoderLayer(d, cfg.pf_heads, d // cfg.pf_heads, cfg.pf_ff, d // cfg.pf_heads)
+            for _ in range(cfg.pf_layers)
         )
-        self.mlp = nn.Sequential(nn.Linear(d, cfg.pf_mlp), nn.ReLU(), nn.Linear(cfg.pf_mlp, cfg.n_classes))
+        self.mlp = nn.Sequential(
+            nn.Linear(d, cfg.pf_mlp), nn.ReLU(), nn.Linear(cfg.pf_mlp, cfg.n_classes)
+        )
 
     def forward(self, x: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
         T = x.shape[1]
@@ -301,7 +314,9 @@ class PFNet(nn.Module):
         mask = attention_mask(lengths, T, causal=False)
         for layer in self.layers:
             h = layer(h, mask)
-        valid = (torch.arange(T, device=x.device)[None, :] < lengths[:, None]).to(h.dtype)[..., None]
+        valid = (torch.arange(T, device=x.device)[None, :] < lengths[:, None]).to(h.dtype)[
+            ..., None
+        ]
         pooled = (h * valid).sum(dim=1) / lengths[:, None].to(h.dtype)
         return self.mlp(pooled)
 

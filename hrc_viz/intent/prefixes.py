@@ -31,11 +31,15 @@ def pad(seqs: list[torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
     """Right-pad ``(T_i, C)`` tensors with their last row; return ``(B, T, C)`` and lengths."""
     lengths = torch.tensor([len(s) for s in seqs])
     T = int(lengths.max())
-    out = torch.stack([torch.cat([s, s[-1:].expand(T - len(s), -1)]) if len(s) < T else s for s in seqs])
+    out = torch.stack(
+        [torch.cat([s, s[-1:].expand(T - len(s), -1)]) if len(s) < T else s for s in seqs]
+    )
     return out, lengths
 
 
-def prefix_logits(model: torch.nn.Module, xs: list[torch.Tensor], pairs: list[tuple[int, int]]) -> torch.Tensor:
+def prefix_logits(
+    model: torch.nn.Module, xs: list[torch.Tensor], pairs: list[tuple[int, int]]
+) -> torch.Tensor:
     """Logits ``(P, m)`` for prefix ``n`` of trajectory ``xs[b]`` for each ``(b, n)`` in ``pairs``."""
     if isinstance(model, LSTMNet):
         return _lstm(model, xs, pairs)
@@ -72,8 +76,14 @@ def _lstm(model: LSTMNet, xs: list[torch.Tensor], pairs: list[tuple[int, int]]) 
         recompute = min(width, look)
         feats = model.front(windows)[:, -recompute:]  # (G, r, 256)
         if pairs[members[0]][1] > look:
-            h = torch.cat([states[pairs[i][1] - look][0][:, pairs[i][0] : pairs[i][0] + 1] for i in members], dim=1)
-            c = torch.cat([states[pairs[i][1] - look][1][:, pairs[i][0] : pairs[i][0] + 1] for i in members], dim=1)
+            h = torch.cat(
+                [states[pairs[i][1] - look][0][:, pairs[i][0] : pairs[i][0] + 1] for i in members],
+                dim=1,
+            )
+            c = torch.cat(
+                [states[pairs[i][1] - look][1][:, pairs[i][0] : pairs[i][0] + 1] for i in members],
+                dim=1,
+            )
             y, _ = model.lstm(feats, (h, c))
         else:
             y, _ = model.lstm(feats)
@@ -83,7 +93,9 @@ def _lstm(model: LSTMNet, xs: list[torch.Tensor], pairs: list[tuple[int, int]]) 
     return torch.stack(out)
 
 
-def _transformer(model: TransformerNet | PFNet, xs: list[torch.Tensor], pairs: list[tuple[int, int]]) -> torch.Tensor:
+def _transformer(
+    model: TransformerNet | PFNet, xs: list[torch.Tensor], pairs: list[tuple[int, int]]
+) -> torch.Tensor:
     prefixes = [xs[b][:n] for b, n in pairs]
     if isinstance(model, PFNet) or model.cfg.lookahead == 0:
         # Per-sample or causal front end: padding after a prefix changes none of its features.

@@ -31,9 +31,13 @@ def evaluate_file(model_path, data_path, json_path, plot_path, cfg: Config) -> d
     model, ckpt = checkpoint.load(model_path)
     ds = load(data_path)
     if list(ds.class_names) != list(ckpt["class_names"]):
-        raise ValueError(f"{data_path} has classes {list(ds.class_names)}, the model was trained on {ckpt['class_names']}")
+        raise ValueError(
+            f"{data_path} has classes {list(ds.class_names)}, the model was trained on {ckpt['class_names']}"
+        )
     if abs(ds.rate_hz - ckpt["rate_hz"]) > 1e-9:
-        raise ValueError(f"{data_path} is sampled at {ds.rate_hz:g} Hz, the model was trained at {ckpt['rate_hz']:g} Hz")
+        raise ValueError(
+            f"{data_path} is sampled at {ds.rate_hz:g} Hz, the model was trained at {ckpt['rate_hz']:g} Hz"
+        )
     with tqdm(total=len(ds), desc="evaluate", unit="traj") as bar:
         predictions = predict_all(model, ckpt["normalizer"], ds, progress=bar)
     result = metrics(predictions, ds.labels) | {
@@ -46,21 +50,33 @@ def evaluate_file(model_path, data_path, json_path, plot_path, cfg: Config) -> d
     Path(json_path).parent.mkdir(parents=True, exist_ok=True)
     Path(json_path).write_text(json.dumps(result, indent=1) + "\n")
     if plot_path:
-        plot_correctness(ds, predictions, plot_path, f"{NAMES[ckpt['model_config'].arch]}: right (green) / wrong (red)",
-                         Workcell.from_config(cfg.workcell).slot_positions)
+        plot_correctness(
+            ds,
+            predictions,
+            plot_path,
+            f"{NAMES[ckpt['model_config'].arch]}: right (green) / wrong (red)",
+            Workcell.from_config(cfg.workcell).slot_positions,
+        )
     return result
 
 
-def plot_correctness(ds: Dataset, predictions: list[np.ndarray], path, title: str, slots=None) -> None:
+def plot_correctness(
+    ds: Dataset, predictions: list[np.ndarray], path, title: str, slots=None
+) -> None:
     """Figure 6: each trajectory's segments green where the prediction after that sample was right."""
-    colours = [np.where((p == k)[:, None], np.array(GREEN), np.array(RED)) for p, k in zip(predictions, ds.labels)]
+    colours = [
+        np.where((p == k)[:, None], np.array(GREEN), np.array(RED))
+        for p, k in zip(predictions, ds.labels)
+    ]
     plot_xy(ds.trajectories(), colours, path, title, [("right", GREEN), ("wrong", RED)], slots)
 
 
 # --------------------------------------------------------------------------- the protocol
 
 
-def benchmark_splits(cfg: Config, icfg: IntentConfig, data_dir: Path, out_dir: Path, archs, splits, epochs, patience) -> str:
+def benchmark_splits(
+    cfg: Config, icfg: IntentConfig, data_dir: Path, out_dir: Path, archs, splits, epochs, patience
+) -> str:
     """Train and evaluate every architecture on every split; skip what is already done (resumable)."""
     from hrc_viz.intent.training import train
 
@@ -74,10 +90,26 @@ def benchmark_splits(cfg: Config, icfg: IntentConfig, data_dir: Path, out_dir: P
             run.mkdir(parents=True, exist_ok=True)
             split = data_dir / f"split_{s}"
             if not (split / "train.npz").is_file():
-                raise ValueError(f"{split}: no train.npz; run python -m hrc_viz.data generate --out {data_dir}")
-            info = train(load(split / "train.npz"), load(split / "val.npz"), arch, icfg, str(run / "model.pt"), epochs, patience)
+                raise ValueError(
+                    f"{split}: no train.npz; run python -m hrc_viz.data generate --out {data_dir}"
+                )
+            info = train(
+                load(split / "train.npz"),
+                load(split / "val.npz"),
+                arch,
+                icfg,
+                str(run / "model.pt"),
+                epochs,
+                patience,
+            )
             (run / "train.json").write_text(json.dumps(info, indent=1) + "\n")
-            evaluate_file(run / "model.pt", split / "test.npz", result_path, run / "test_xy.png" if s == 1 else None, cfg)
+            evaluate_file(
+                run / "model.pt",
+                split / "test.npz",
+                result_path,
+                run / "test_xy.png" if s == 1 else None,
+                cfg,
+            )
     return summarise(out_dir, archs, splits)
 
 
@@ -97,15 +129,32 @@ def summarise(out_dir: Path, archs, splits) -> str:
     header = "| model | splits | " + " | ".join(f"{int(f * 100)} %" for f in FRACTIONS) + " |"
     lines = [header, "|" + "---|" * (len(FRACTIONS) + 2)]
     for arch, rows in results.items():
-        lines.append(f"| {NAMES[arch]} | {len(rows)} | " + " | ".join(f"{v:.2f}" for v in rows.mean(axis=0)) + " |")
+        lines.append(
+            f"| {NAMES[arch]} | {len(rows)} | "
+            + " | ".join(f"{v:.2f}" for v in rows.mean(axis=0))
+            + " |"
+        )
     budget_line = "; ".join(f"{NAMES[a]}: {b}" for a, b in budgets.items())
-    table = "\n".join(lines) + f"\n\nMean test accuracy over the splits. Training budget: {budget_line}."
+    table = (
+        "\n".join(lines)
+        + f"\n\nMean test accuracy over the splits. Training budget: {budget_line}."
+    )
     (out_dir / "table.md").write_text(table + "\n")
-    (out_dir / "summary.json").write_text(json.dumps({a: r.tolist() for a, r in results.items()} | {"budgets": budgets}, indent=1) + "\n")
-    for name, group in (("fig5a.png", ["pf", "transformer", "lstm"]), ("fig5b.png", ["lstm-noprep", "lstm", "transformer-noprep", "transformer"])):
+    (out_dir / "summary.json").write_text(
+        json.dumps({a: r.tolist() for a, r in results.items()} | {"budgets": budgets}, indent=1)
+        + "\n"
+    )
+    for name, group in (
+        ("fig5a.png", ["pf", "transformer", "lstm"]),
+        ("fig5b.png", ["lstm-noprep", "lstm", "transformer-noprep", "transformer"]),
+    ):
         present = {a: results[a] for a in group if a in results}
         if present:
-            box_plot(present, out_dir / name, "Accuracy vs. motion seen (bars: mean; boxes: Q1-Q3; whiskers: 5-95 %)")
+            box_plot(
+                present,
+                out_dir / name,
+                "Accuracy vs. motion seen (bars: mean; boxes: Q1-Q3; whiskers: 5-95 %)",
+            )
     return table
 
 
@@ -117,14 +166,32 @@ def box_plot(results: dict[str, np.ndarray], path, title: str) -> None:
     y_of = lambda v: int(round(H - bottom - v * plot_h))  # noqa: E731
     for v in np.linspace(0, 1, 6):
         cv2.line(img, (left, y_of(v)), (W - 30, y_of(v)), (225, 225, 225), 1)
-        cv2.putText(img, f"{v:.1f}", (left - 40, y_of(v) + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (90, 90, 90), 1, cv2.LINE_AA)
+        cv2.putText(
+            img,
+            f"{v:.1f}",
+            (left - 40, y_of(v) + 5),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.45,
+            (90, 90, 90),
+            1,
+            cv2.LINE_AA,
+        )
     group_w = plot_w / len(FRACTIONS)
     n = len(results)
     bar_w = group_w * 0.8 / n
     for gi, f in enumerate(FRACTIONS):
         x0 = left + gi * group_w + group_w * 0.1
-        cv2.putText(img, f"{int(f * 100)}%", (int(x0 + group_w * 0.25), H - bottom + 22), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
-        for mi, (arch, rows) in enumerate(results.items()):
+        cv2.putText(
+            img,
+            f"{int(f * 100)}%",
+            (int(x0 + group_w * 0.25), H - bottom + 22),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.45,
+            (0, 0, 0),
+            1,
+            cv2.LINE_AA,
+        )
+        for mi, rows in enumerate(results.values()):
             vals = rows[:, gi]
             colour = class_colour(mi)[::-1]
             xa, xb = int(x0 + mi * bar_w), int(x0 + (mi + 1) * bar_w) - 2
@@ -140,7 +207,16 @@ def box_plot(results: dict[str, np.ndarray], path, title: str) -> None:
     x = left + 40  # the legend in one row above the plot, clear of the bars that reach 1.0
     for mi, arch in enumerate(results):
         cv2.rectangle(img, (x, 38), (x + 18, 52), class_colour(mi)[::-1], -1)
-        cv2.putText(img, NAMES[arch], (x + 24, 51), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.putText(
+            img,
+            NAMES[arch],
+            (x + 24, 51),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.45,
+            (0, 0, 0),
+            1,
+            cv2.LINE_AA,
+        )
         x += 24 + cv2.getTextSize(NAMES[arch], cv2.FONT_HERSHEY_SIMPLEX, 0.45, 1)[0][0] + 30
     cv2.putText(img, "accuracy", (5, 51), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
     ok, buf = cv2.imencode(".png", img)
@@ -150,7 +226,9 @@ def box_plot(results: dict[str, np.ndarray], path, title: str) -> None:
 # --------------------------------------------------------------------------- leave one subject out
 
 
-def leave_one_subject_out(cfg: Config, icfg: IntentConfig, data_dir: Path, out_dir: Path, arch: str, epochs, patience) -> dict:
+def leave_one_subject_out(
+    cfg: Config, icfg: IntentConfig, data_dir: Path, out_dir: Path, arch: str, epochs, patience
+) -> dict:
     """Train on all synthetic subjects but one (augmented as the splits are), test on that subject's recordings."""
     from hrc_viz.intent.training import train
 
@@ -158,27 +236,49 @@ def leave_one_subject_out(cfg: Config, icfg: IntentConfig, data_dir: Path, out_d
     if recordings.subject is None:
         raise ValueError(f"{data_dir / 'recordings.npz'} has no subject field")
     out_dir.mkdir(parents=True, exist_ok=True)
-    encodings = [encode(t, recordings.rate_hz, cfg.augment.smoothing, cfg.dmp) for t in recordings.trajectories()]
+    encodings = [
+        encode(t, recordings.rate_hz, cfg.augment.smoothing, cfg.dmp)
+        for t in recordings.trajectories()
+    ]
     per_subject, settle, budget = {}, {}, None
     for s in np.unique(recordings.subject):
         path = out_dir / f"subject_{s}" / "eval.json"
         if not path.is_file():
             idx = np.flatnonzero(recordings.subject != s)
-            stats = training_stats([encodings[j] for j in idx], recordings.labels[idx], recordings.n_classes)
-            grown = grow(recordings.subset(idx), [encodings[j] for j in idx], cfg.augment.train + cfg.augment.val,
-                         stats, cfg.augment, np.random.default_rng([int(s), 0x1050]))
+            stats = training_stats(
+                [encodings[j] for j in idx], recordings.labels[idx], recordings.n_classes
+            )
+            grown = grow(
+                recordings.subset(idx),
+                [encodings[j] for j in idx],
+                cfg.augment.train + cfg.augment.val,
+                stats,
+                cfg.augment,
+                np.random.default_rng([int(s), 0x1050]),
+            )
             model_path = out_dir / f"subject_{s}" / "model.pt"
             train(grown, None, arch, icfg, str(model_path), epochs, patience)
             test = recordings.subset(np.flatnonzero(recordings.subject == s))
-            evaluate_file(model_path, _save(test, out_dir / f"subject_{s}" / "test.npz"), path, None, cfg)
+            evaluate_file(
+                model_path, _save(test, out_dir / f"subject_{s}" / "test.npz"), path, None, cfg
+            )
         result = json.loads(path.read_text())
         per_subject[int(s)] = result["accuracy_at"]
         settle[int(s)] = result["settle"]["median"]
-        budget = result.get("train_budget")  # as trained, prefix count included (also for folds of an earlier run)
+        budget = result.get(
+            "train_budget"
+        )  # as trained, prefix count included (also for folds of an earlier run)
     acc = np.array(list(per_subject.values()))
-    summary = {"arch": arch, "normalisation": icfg.normalisation, "fractions": FRACTIONS.tolist(),
-               "accuracy_at_mean": acc.mean(axis=0).round(4).tolist(), "accuracy_at_min": acc.min(axis=0).round(4).tolist(),
-               "settle_median_per_subject": settle, "per_subject": per_subject, "budget": budget}
+    summary = {
+        "arch": arch,
+        "normalisation": icfg.normalisation,
+        "fractions": FRACTIONS.tolist(),
+        "accuracy_at_mean": acc.mean(axis=0).round(4).tolist(),
+        "accuracy_at_min": acc.min(axis=0).round(4).tolist(),
+        "settle_median_per_subject": settle,
+        "per_subject": per_subject,
+        "budget": budget,
+    }
     (out_dir / "loso.json").write_text(json.dumps(summary, indent=1) + "\n")
     return summary
 

@@ -45,22 +45,31 @@ class NumpyFrontEnd:
             return
         self.causal = front.causal
         self.k = cfg.conv_kernel
-        self.convs = [(np.ascontiguousarray(_np(c.weight).reshape(c.weight.shape[0], -1).T), _np(c.bias)) for c in (front.conv1, front.conv2)]
+        self.convs = [
+            (np.ascontiguousarray(_np(c.weight).reshape(c.weight.shape[0], -1).T), _np(c.bias))
+            for c in (front.conv1, front.conv2)
+        ]
         self.bypass = (np.ascontiguousarray(_np(front.bypass.weight).T), _np(front.bypass.bias))
         self.out = (np.ascontiguousarray(_np(front.out.weight).T), _np(front.out.bias))
         self._out_w = torch.from_numpy(self.out[0])
         kernels = np.array(cfg.pool_kernels)
-        self.pool_left = kernels - 1 if self.causal else kernels // 2  # window extent each side, per kernel
+        self.pool_left = (
+            kernels - 1 if self.causal else kernels // 2
+        )  # window extent each side, per kernel
         self.pool_right = np.zeros_like(kernels) if self.causal else kernels // 2
         half, biggest = self.k // 2, max(cfg.pool_kernels)
         # Inputs left of a position that its feature depends on, with a margin for the window's own edge.
-        self.left_context = (2 * (self.k - 1) + biggest - 1 if self.causal else 2 * half + biggest // 2) + 2
+        self.left_context = (
+            2 * (self.k - 1) + biggest - 1 if self.causal else 2 * half + biggest // 2
+        ) + 2
 
     def _conv(self, x: np.ndarray, w: np.ndarray, b: np.ndarray) -> np.ndarray:
         half = self.k // 2
         left, right = (self.k - 1, 0) if self.causal else (half, half)
         xp = np.concatenate([np.repeat(x[:1], left, 0), x, np.repeat(x[-1:], right, 0)])
-        cols = np.stack([xp[j : j + len(x)] for j in range(self.k)], axis=2).reshape(len(x), -1)  # (T, C*k)
+        cols = np.stack([xp[j : j + len(x)] for j in range(self.k)], axis=2).reshape(
+            len(x), -1
+        )  # (T, C*k)
         return np.maximum(cols @ w + b, 0.0)
 
     def _pooled(self, h: np.ndarray, last: int) -> np.ndarray:
@@ -107,9 +116,15 @@ class NumpyLSTM:
         self.layers = []
         for layer in range(lstm.num_layers):
             # Contiguous (in, 4H) copies: matrix-vector products on transposed views are several times slower.
-            w_ih = np.ascontiguousarray(_np(getattr(lstm, f"weight_ih_l{layer}")).T[:, order] * scale)
-            w_hh = np.ascontiguousarray(_np(getattr(lstm, f"weight_hh_l{layer}")).T[:, order] * scale)
-            bias = (_np(getattr(lstm, f"bias_ih_l{layer}")) + _np(getattr(lstm, f"bias_hh_l{layer}")))[order] * scale
+            w_ih = np.ascontiguousarray(
+                _np(getattr(lstm, f"weight_ih_l{layer}")).T[:, order] * scale
+            )
+            w_hh = np.ascontiguousarray(
+                _np(getattr(lstm, f"weight_hh_l{layer}")).T[:, order] * scale
+            )
+            bias = (
+                _np(getattr(lstm, f"bias_ih_l{layer}")) + _np(getattr(lstm, f"bias_hh_l{layer}"))
+            )[order] * scale
             self.layers.append((w_ih, w_hh, bias))
         self._w_ih_torch = [torch.from_numpy(w_ih) for w_ih, _, _ in self.layers]
         self.head = (np.ascontiguousarray(_np(model.head.weight).T), _np(model.head.bias))
@@ -127,7 +142,11 @@ class NumpyLSTM:
         T, H = len(feats), self.hidden
         if not 0 <= keep <= T:
             raise ValueError(f"keep must be within 0..{T}, got {keep}")
-        z, ig, tanh_c = np.empty(4 * H, np.float32), np.empty(H, np.float32), np.empty(H, np.float32)
+        z, ig, tanh_c = (
+            np.empty(4 * H, np.float32),
+            np.empty(H, np.float32),
+            np.empty(H, np.float32),
+        )
         sig, i, f, o, g = z[: 3 * H], z[:H], z[H : 2 * H], z[2 * H : 3 * H], z[3 * H :]
         x, end_state, kept_state = feats, [], []
         for layer, ((_, w_hh, bias), (h0, c0)) in enumerate(zip(self.layers, state)):
@@ -180,7 +199,9 @@ class StreamingPredictor:
         model, ckpt = checkpoint.load(path)
         predictor = cls(model, ckpt["model_config"], ckpt["normalizer"])
         if n_slots is not None and predictor.n_classes != n_slots:
-            raise ValueError(f"{path} predicts {predictor.n_classes} classes but the workcell has {n_slots} slots")
+            raise ValueError(
+                f"{path} predicts {predictor.n_classes} classes but the workcell has {n_slots} slots"
+            )
         return predictor
 
     def reset(self) -> None:

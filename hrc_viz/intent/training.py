@@ -54,7 +54,9 @@ def hold_out(ds: Dataset, fraction: float, seed: int) -> tuple[Dataset, Dataset]
     return ds.subset(train), ds.subset(val)
 
 
-def _inputs(ds: Dataset, normalizer: Normalizer) -> tuple[list[torch.Tensor], list[int], np.ndarray]:
+def _inputs(
+    ds: Dataset, normalizer: Normalizer
+) -> tuple[list[torch.Tensor], list[int], np.ndarray]:
     """Network inputs, leading missing counts and labels (trajectories with no valid sample are refused)."""
     xs, leads = [], []
     for j, traj in enumerate(ds.trajectories()):
@@ -66,21 +68,31 @@ def _inputs(ds: Dataset, normalizer: Normalizer) -> tuple[list[torch.Tensor], li
     return xs, leads, ds.labels
 
 
-def batch_loss(model, cfg: ModelConfig, xs, labels, alpha: float, k: int, rng: np.random.Generator) -> torch.Tensor:
+def batch_loss(
+    model, cfg: ModelConfig, xs, labels, alpha: float, k: int, rng: np.random.Generator
+) -> torch.Tensor:
     """The gamma-weighted prefix loss of a batch of trajectories (see the module docstring)."""
     if cfg.one_pass_prefixes:
         x, lengths = pad(xs)
-        logits = model(x) if cfg.arch.startswith("lstm") else model.forward_all(x, lengths)  # (B, T, m): row n-1 is prefix n
+        logits = (
+            model(x) if cfg.arch.startswith("lstm") else model.forward_all(x, lengths)
+        )  # (B, T, m): row n-1 is prefix n
         losses = []
         for b, L in enumerate(lengths.tolist()):
-            ce = torch.nn.functional.cross_entropy(logits[b, :L], torch.full((L,), int(labels[b])), reduction="none")
+            ce = torch.nn.functional.cross_entropy(
+                logits[b, :L], torch.full((L,), int(labels[b])), reduction="none"
+            )
             losses.append((torch.from_numpy(gamma(L, alpha)).float() * ce).sum() / L)
         return torch.stack(losses).mean()
     pairs, weights, targets = [], [], []
     for b, x in enumerate(xs):
         L = len(x)
         g = gamma(L, alpha)
-        draws = np.arange(1, L + 1) if k == 0 else rng.choice(np.arange(1, L + 1), size=k, p=g / g.sum())
+        draws = (
+            np.arange(1, L + 1)
+            if k == 0
+            else rng.choice(np.arange(1, L + 1), size=k, p=g / g.sum())
+        )
         scale = g.sum() / L
         for n in draws:
             pairs.append((b, int(n)))
@@ -92,7 +104,9 @@ def batch_loss(model, cfg: ModelConfig, xs, labels, alpha: float, k: int, rng: n
 
 
 @torch.no_grad()
-def fraction_logits(model, xs: list[torch.Tensor], leads: list[int], chunk: int = 32) -> torch.Tensor:
+def fraction_logits(
+    model, xs: list[torch.Tensor], leads: list[int], chunk: int = 32
+) -> torch.Tensor:
     """Logits ``(M, 10, m)`` at 10 %, 20 %, ..., 100 % of each trajectory (in raw samples; leads skipped)."""
     out = []
     for lo in range(0, len(xs), chunk):
@@ -122,7 +136,9 @@ def validate(model, cfg: ModelConfig, xs, leads, labels, alpha: float) -> tuple[
     logits = fraction_logits(model, xs, leads)
     model.train()
     target = torch.as_tensor(labels)[:, None].expand(-1, len(FRACTIONS))
-    ce = torch.nn.functional.cross_entropy(logits.reshape(-1, cfg.n_classes), target.reshape(-1), reduction="none")
+    ce = torch.nn.functional.cross_entropy(
+        logits.reshape(-1, cfg.n_classes), target.reshape(-1), reduction="none"
+    )
     w = torch.from_numpy(gamma(len(FRACTIONS), alpha)).float()
     loss = float((ce.view(-1, len(FRACTIONS)) * w).mean())
     acc = (logits.argmax(dim=2) == target).float().mean(dim=0).numpy()
@@ -149,7 +165,9 @@ def train(
     if held_out:
         train_ds, val_ds = hold_out(train_ds, tcfg.val_fraction, tcfg.seed)
     if list(val_ds.class_names) != list(train_ds.class_names):
-        raise ValueError(f"validation classes {list(val_ds.class_names)} differ from training classes {list(train_ds.class_names)}")
+        raise ValueError(
+            f"validation classes {list(val_ds.class_names)} differ from training classes {list(train_ds.class_names)}"
+        )
     max_epochs = epochs or tcfg.max_epochs
     patience = patience or tcfg.patience
     cfg = ModelConfig(
@@ -177,19 +195,35 @@ def train(
         total, steps = 0.0, 0
         for lo in range(0, len(order), tcfg.batch_size):
             idx = order[lo : lo + tcfg.batch_size]
-            loss = batch_loss(model, cfg, [xs[i] for i in idx], labels[idx], tcfg.gamma_alpha, k, rng)
+            loss = batch_loss(
+                model, cfg, [xs[i] for i in idx], labels[idx], tcfg.gamma_alpha, k, rng
+            )
             optim.zero_grad()
             loss.backward()
             optim.step()
             total += float(loss.detach())
             steps += 1
         val_loss, val_acc = validate(model, cfg, vxs, vleads, vlabels, tcfg.gamma_alpha)
-        entry = {"epoch": epoch, "train_loss": total / steps, "val_loss": val_loss, "val_accuracy_at": val_acc.round(4).tolist(),
-                 "seconds": round(time.perf_counter() - start, 1)}
+        entry = {
+            "epoch": epoch,
+            "train_loss": total / steps,
+            "val_loss": val_loss,
+            "val_accuracy_at": val_acc.round(4).tolist(),
+            "seconds": round(time.perf_counter() - start, 1),
+        }
         log.append(entry)
         if val_loss < best[0]:
-            best = (val_loss, {k_: v.detach().clone() for k_, v in model.state_dict().items()}, epoch)
-        bar.set_postfix(loss=f"{entry['train_loss']:.3f}", val_loss=f"{val_loss:.3f}", val_acc=f"{val_acc.mean():.3f}", best=best[2])
+            best = (
+                val_loss,
+                {k_: v.detach().clone() for k_, v in model.state_dict().items()},
+                epoch,
+            )
+        bar.set_postfix(
+            loss=f"{entry['train_loss']:.3f}",
+            val_loss=f"{val_loss:.3f}",
+            val_acc=f"{val_acc.mean():.3f}",
+            best=best[2],
+        )
         if epoch - best[2] >= patience:
             break
     model.load_state_dict(best[1])
@@ -197,15 +231,23 @@ def train(
         "arch": arch,
         "epochs_run": len(log),
         "best_epoch": best[2],
-        "budget": {"max_epochs": max_epochs, "patience": patience, "prefixes_per_trajectory": k or "all"},
+        "budget": {
+            "max_epochs": max_epochs,
+            "patience": patience,
+            "prefixes_per_trajectory": k or "all",
+        },
         "stopped_early": len(log) < max_epochs,
         "train_trajectories": len(train_ds),
         "val_trajectories": len(val_ds),
         "val_held_out_from_train": held_out,
-        "prefix_scheme": "all prefixes, one pass" if cfg.one_pass_prefixes else f"{k} sampled prefixes per trajectory and step, each exact",
+        "prefix_scheme": "all prefixes, one pass"
+        if cfg.one_pass_prefixes
+        else f"{k} sampled prefixes per trajectory and step, each exact",
         "config": asdict(tcfg) | {"normalisation": icfg.normalisation, "lr_used": lr},
         "seconds": round(time.perf_counter() - start, 1),
         "log": log,
     }
-    checkpoint.save(out_path, model, cfg, normalizer, list(train_ds.class_names), train_ds.rate_hz, info)
+    checkpoint.save(
+        out_path, model, cfg, normalizer, list(train_ds.class_names), train_ds.rate_hz, info
+    )
     return info

@@ -1,1 +1,1 @@
-"""Perception: the camera model and Zhang calibration (OpenCV), MediaPipe fingertip tracking on RGB-D, camera sources."""
+"""Perception: camera model, Zhang calibration (OpenCV), MediaPipe fingertip on RGB-D, camera sources."""

@@ -16,7 +16,9 @@ def _board(text: str) -> tuple[int, int]:
     try:
         cols, rows = (int(x) for x in text.lower().split("x"))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--board must be COLSxROWS inner corners, e.g. 9x6; got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"--board must be COLSxROWS inner corners, e.g. 9x6; got {text!r}"
+        ) from None
     if cols < 2 or rows < 2:
         raise argparse.ArgumentTypeError(f"--board needs at least 2x2 inner corners, got {text!r}")
     return cols, rows
@@ -36,8 +38,12 @@ def cmd_calibrate(args) -> int:
     result.save(args.out)
     A = result.camera.A
     print(f"{result.n_images} boards; reprojection error {result.rms:.3f} px (RMS)")
-    print(f"alpha {A[0, 0]:.2f} px, beta {A[1, 1]:.2f} px, u0 {A[0, 2]:.2f} px, v0 {A[1, 2]:.2f} px")
-    print(f"world origin in the camera frame: {result.camera.t.round(4).tolist()} m; wrote {args.out}")
+    print(
+        f"alpha {A[0, 0]:.2f} px, beta {A[1, 1]:.2f} px, u0 {A[0, 2]:.2f} px, v0 {A[1, 2]:.2f} px"
+    )
+    print(
+        f"world origin in the camera frame: {result.camera.t.round(4).tolist()} m; wrote {args.out}"
+    )
     return 0
 
 
@@ -59,10 +65,15 @@ def cmd_track(args) -> int:
     positions = track_recording(recording, tracker)
     found = int(np.all(np.isfinite(positions), axis=1).sum())
     if found < 2:
-        print(f"error: {args.recording}: the fingertip was found in {found} of {len(recording)} frames; need 2", file=sys.stderr)
+        print(
+            f"error: {args.recording}: the fingertip was found in {found} of {len(recording)} frames; need 2",
+            file=sys.stderr,
+        )
         return 2
     from_trajectories([positions], [args.label], names, recording.rate_hz).save(args.out)
-    print(f"fingertip found in {found} of {len(recording)} frames (the rest are missing samples, NaN); wrote {args.out}")
+    print(
+        f"fingertip found in {found} of {len(recording)} frames (the rest are missing samples, NaN); wrote {args.out}"
+    )
     return 0
 
 
@@ -71,13 +82,19 @@ def main(argv: list[str] | None = None) -> int:
     from hrc_viz.perception.hand import PerceptionError
     from hrc_viz.perception.recording import RecordingError
 
-    parser = argparse.ArgumentParser(prog="python -m hrc_viz.perception", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m hrc_viz.perception", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--config", metavar="FILE", help="YAML laid over the shipped config.yaml")
     sub = parser.add_subparsers(dest="command", required=True)
     cal = sub.add_parser("calibrate", help="Zhang calibration from chessboard images")
     cal.add_argument("images", nargs="+", metavar="IMAGE")
-    cal.add_argument("--board", type=_board, default=(9, 6), help="inner corners COLSxROWS (default 9x6)")
-    cal.add_argument("--square", type=float, default=0.025, help="square edge in metres (default 0.025)")
+    cal.add_argument(
+        "--board", type=_board, default=(9, 6), help="inner corners COLSxROWS (default 9x6)"
+    )
+    cal.add_argument(
+        "--square", type=float, default=0.025, help="square edge in metres (default 0.025)"
+    )
     cal.add_argument("--out", required=True, metavar="camera.yaml")
     tr = sub.add_parser("track", help="an RGB-D recording -> a trajectory in the dataset format")
     tr.add_argument("recording", metavar="RECORDING.npz")

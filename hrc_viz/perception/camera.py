@@ -28,7 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 
 
-def intrinsic_matrix(alpha: float, beta: float, u0: float, v0: float, gamma: float = 0.0) -> np.ndarray:
+def intrinsic_matrix(
+    alpha: float, beta: float, u0: float, v0: float, gamma: float = 0.0
+) -> np.ndarray:
     """The matrix A (3, 3) from scale factors (px), principal point (px) and skew."""
     if not (alpha > 0 and beta > 0):
         raise ValueError(f"scale factors alpha, beta must be > 0 px, got {alpha}, {beta}")
@@ -46,8 +48,14 @@ class Camera:
     def __post_init__(self) -> None:
         A, R, t = (np.asarray(x, float) for x in (self.A, self.R, self.t))
         if A.shape != (3, 3) or A[1, 0] != 0 or A[2, 0] != 0 or A[2, 1] != 0 or A[2, 2] != 1:
-            raise ValueError(f"A must be [[alpha, gamma, u0], [0, beta, v0], [0, 0, 1]], got {A.tolist()}")
-        if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+            raise ValueError(
+                f"A must be [[alpha, gamma, u0], [0, beta, v0], [0, 0, 1]], got {A.tolist()}"
+            )
+        if (
+            R.shape != (3, 3)
+            or not np.allclose(R @ R.T, np.eye(3), atol=1e-6)
+            or np.linalg.det(R) < 0
+        ):
             raise ValueError("R must be a rotation matrix (orthonormal, det +1)")
         if t.shape != (3,):
             raise ValueError(f"t must have shape (3,), got {t.shape}")

@@ -20,7 +20,10 @@ import numpy as np
 from hrc_viz.perception.camera import Camera
 
 INDEX_FINGER_TIP = 8
-INSTALL_HINT = "MediaPipe is not installed; install the camera extra with `make camera` (pip install --no-deps mediapipe==0.10.14 beside pip install -e '.[camera]')"
+INSTALL_HINT = (
+    "MediaPipe is not installed; install the camera extra with `make camera` "
+    "(pip install --no-deps mediapipe==0.10.14 beside pip install -e '.[camera]')"
+)
 
 
 class PerceptionError(RuntimeError):
@@ -35,7 +38,9 @@ def depth_at(depth_m: np.ndarray, u: float, v: float, radius: int) -> float | No
     cu, cv = int(round(u)), int(round(v))
     if not (0 <= cu < w and 0 <= cv < h):
         return None
-    window = depth_m[max(0, cv - radius): cv + radius + 1, max(0, cu - radius): cu + radius + 1].astype(float)
+    window = depth_m[
+        max(0, cv - radius) : cv + radius + 1, max(0, cu - radius) : cu + radius + 1
+    ].astype(float)
     valid = window[np.isfinite(window) & (window > 0.0)]
     return float(np.median(valid)) if valid.size else None
 
@@ -43,8 +48,13 @@ def depth_at(depth_m: np.ndarray, u: float, v: float, radius: int) -> float | No
 class HandTracker:
     """Landmark 8 of MediaPipe Hands on BGR frames, lifted to the world with the aligned depth image."""
 
-    def __init__(self, camera: Camera, depth_window: int = 2, min_detection_confidence: float = 0.5,
-                 static_image_mode: bool = False) -> None:
+    def __init__(
+        self,
+        camera: Camera,
+        depth_window: int = 2,
+        min_detection_confidence: float = 0.5,
+        static_image_mode: bool = False,
+    ) -> None:
         try:
             import mediapipe as mp
         except ImportError:
@@ -52,13 +62,17 @@ class HandTracker:
         self.camera = camera
         self.depth_window = depth_window
         self._hands = mp.solutions.hands.Hands(
-            static_image_mode=static_image_mode, max_num_hands=1, min_detection_confidence=min_detection_confidence
+            static_image_mode=static_image_mode,
+            max_num_hands=1,
+            min_detection_confidence=min_detection_confidence,
         )
 
     def fingertip_pixel(self, color_bgr: np.ndarray) -> tuple[float, float] | None:
         """Pixel ``(u, v)`` of the index fingertip in a BGR frame (H, W, 3), or ``None`` without a hand."""
         if color_bgr.ndim != 3 or color_bgr.shape[2] != 3 or color_bgr.dtype != np.uint8:
-            raise ValueError(f"colour frame must be (H, W, 3) uint8 BGR, got {color_bgr.shape} {color_bgr.dtype}")
+            raise ValueError(
+                f"colour frame must be (H, W, 3) uint8 BGR, got {color_bgr.shape} {color_bgr.dtype}"
+            )
         result = self._hands.process(np.ascontiguousarray(color_bgr[:, :, ::-1]))
         if not result.multi_hand_landmarks:
             return None

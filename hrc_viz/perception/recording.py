@@ -58,8 +58,18 @@ class Recording:
         return float(1.0 / np.median(np.diff(self.timestamps))) if len(self) > 1 else 30.0
 
     def save(self, path: str | Path) -> None:
-        save_npz(path, {"color": self.color, "depth": self.depth, "depth_scale": np.float64(self.depth_scale),
-                        "A": self.camera.A, "R": self.camera.R, "t": self.camera.t, "timestamps": self.timestamps})
+        save_npz(
+            path,
+            {
+                "color": self.color,
+                "depth": self.depth,
+                "depth_scale": np.float64(self.depth_scale),
+                "A": self.camera.A,
+                "R": self.camera.R,
+                "t": self.camera.t,
+                "timestamps": self.timestamps,
+            },
+        )
 
 
 def load_recording(path: str | Path) -> Recording:
@@ -69,14 +79,22 @@ def load_recording(path: str | Path) -> Recording:
     with np.load(path, allow_pickle=False) as f:
         missing = {"color", "depth", "depth_scale", "A", "R", "t", "timestamps"} - set(f.files)
         if missing:
-            raise RecordingError(f"{path}: missing {', '.join(sorted(missing))} (see hrc_viz/perception/recording.py)")
+            raise RecordingError(
+                f"{path}: missing {', '.join(sorted(missing))} (see hrc_viz/perception/recording.py)"
+            )
         color, depth, ts = f["color"], f["depth"], f["timestamps"].astype(float)
         if color.dtype != np.uint8 or color.ndim != 4 or color.shape[3] != 3:
-            raise RecordingError(f"{path}: color must be uint8 (n, H, W, 3) BGR, got {color.dtype} {color.shape}")
+            raise RecordingError(
+                f"{path}: color must be uint8 (n, H, W, 3) BGR, got {color.dtype} {color.shape}"
+            )
         if depth.shape != color.shape[:3]:
-            raise RecordingError(f"{path}: depth shape {depth.shape} does not match the colour frames {color.shape[:3]}")
+            raise RecordingError(
+                f"{path}: depth shape {depth.shape} does not match the colour frames {color.shape[:3]}"
+            )
         if ts.shape != (len(color),) or not np.all(np.diff(ts) > 0):
-            raise RecordingError(f"{path}: timestamps must be ({len(color)},) and strictly increasing")
+            raise RecordingError(
+                f"{path}: timestamps must be ({len(color)},) and strictly increasing"
+            )
         scale = float(f["depth_scale"])
         if not scale > 0:
             raise RecordingError(f"{path}: depth_scale must be > 0 m per unit, got {scale}")
@@ -111,7 +129,10 @@ class RecordingSource(HandSource):
         i = int(np.searchsorted(self.recording.timestamps - self._t0, t + 1e-9, side="right")) - 1
         i = max(0, min(i, len(self.recording) - 1))
         if self._cache is None or self._cache[0] != i:
-            self._cache = (i, self.tracker.track(self.recording.color[i], self.recording.depth_m(i)))
+            self._cache = (
+                i,
+                self.tracker.track(self.recording.color[i], self.recording.depth_m(i)),
+            )
         return None if self._cache[1] is None else self._cache[1].copy()
 
     def finished(self, t: float) -> bool:
@@ -119,15 +140,29 @@ class RecordingSource(HandSource):
 
 
 class RealSenseSource(HandSource):
-    """A live Intel RealSense colour + aligned depth stream (the ``realsense`` extra: ``pip install -e '.[realsense]'``)."""
+    """A live Intel RealSense colour + aligned depth stream.
 
-    def __init__(self, camera: Camera, width: int = 640, height: int = 480, fps: int = 30, depth_window: int = 2) -> None:
+    Needs the ``realsense`` extra: ``pip install -e '.[realsense]'``.
+    """
+
+    def __init__(
+        self,
+        camera: Camera,
+        width: int = 640,
+        height: int = 480,
+        fps: int = 30,
+        depth_window: int = 2,
+    ) -> None:
         try:
             import pyrealsense2 as rs
         except ImportError:
-            raise PerceptionError("pyrealsense2 is not installed: pip install -e '.[realsense]'") from None
+            raise PerceptionError(
+                "pyrealsense2 is not installed: pip install -e '.[realsense]'"
+            ) from None
         if not rs.context().query_devices():
-            raise PerceptionError("no Intel RealSense camera is attached (pyrealsense2 finds no device)")
+            raise PerceptionError(
+                "no Intel RealSense camera is attached (pyrealsense2 finds no device)"
+            )
         self._rs = rs
         self.rate_hz = float(fps)
         self.pipeline = rs.pipeline()

@@ -53,15 +53,23 @@ class IKSolver:
         self.lower = panda.lower + config.joint_limit_margin
         self.upper = panda.upper - config.joint_limit_margin
         if np.any(self.lower >= self.upper):
-            raise ValueError(f"robot.joint_limit_margin = {config.joint_limit_margin} rad leaves no joint range")
+            raise ValueError(
+                f"robot.joint_limit_margin = {config.joint_limit_margin} rad leaves no joint range"
+            )
         self.max_speed = panda.velocity_limit * self.config.velocity_scale
         self.q_rest = np.clip(panda.q_rest, self.lower, self.upper)
         self._diagonal = np.diag_indices(6)
 
-    def _error(self, q: np.ndarray, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        jacobian = pin.computeFrameJacobian(self.panda.model, self.panda.data, q, self.panda.tcp_id, pin.LOCAL_WORLD_ALIGNED)
+    def _error(
+        self, q: np.ndarray, position: np.ndarray, rotation: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        jacobian = pin.computeFrameJacobian(
+            self.panda.model, self.panda.data, q, self.panda.tcp_id, pin.LOCAL_WORLD_ALIGNED
+        )
         placement = self.panda.data.oMf[self.panda.tcp_id]
-        error = np.concatenate([position - placement.translation, pin.log3(rotation @ placement.rotation.T)])
+        error = np.concatenate(
+            [position - placement.translation, pin.log3(rotation @ placement.rotation.T)]
+        )
         return error, jacobian
 
     def _decompose(self, jacobian: np.ndarray) -> eigenpy.LDLT:
@@ -75,7 +83,9 @@ class IKSolver:
             ldlt = eigenpy.LDLT(jjt)
         return ldlt
 
-    def step(self, q: np.ndarray, position: np.ndarray, orientation: np.ndarray, dt: float) -> IKResult:
+    def step(
+        self, q: np.ndarray, position: np.ndarray, orientation: np.ndarray, dt: float
+    ) -> IKResult:
         """One control step of length ``dt`` (s) towards the TCP pose (``position`` m, ``orientation`` wxyz).
 
         The joint motion is limited to the velocity limits over ``dt``, so a
@@ -83,24 +93,38 @@ class IKSolver:
         """
         if not dt > 0.0:
             raise ValueError(f"dt must be > 0 s, got {dt}")
-        return self._iterate(q, position, orientation, self.max_speed * dt, dt, self.config.max_iterations)
+        return self._iterate(
+            q, position, orientation, self.max_speed * dt, dt, self.config.max_iterations
+        )
 
-    def solve(self, q0: np.ndarray, position: np.ndarray, orientation: np.ndarray, max_iterations: int = 500) -> IKResult:
+    def solve(
+        self,
+        q0: np.ndarray,
+        position: np.ndarray,
+        orientation: np.ndarray,
+        max_iterations: int = 500,
+    ) -> IKResult:
         """Converge from ``q0`` to a pose (planning, reachability checks): steps of at most 0.2 rad per joint."""
-        return self._iterate(q0, position, orientation, np.full(self.panda.model.nq, 0.2), 0.0, max_iterations)
+        return self._iterate(
+            q0, position, orientation, np.full(self.panda.model.nq, 0.2), 0.0, max_iterations
+        )
 
     def _iterate(self, q, position, orientation, max_step, dt, max_iterations) -> IKResult:
         q = np.minimum(np.maximum(np.asarray(q, float), self.lower), self.upper)
         position = np.asarray(position, float)
         orientation = np.asarray(orientation, float)
         if not (math.isfinite(position.sum()) and math.isfinite(orientation.sum())):
-            raise ValueError(f"IK target is not finite: position {position}, orientation {orientation}")
+            raise ValueError(
+                f"IK target is not finite: position {position}, orientation {orientation}"
+            )
         rotation = quat.to_matrix(quat.normalize(orientation))
         tol2 = self.config.tolerance**2
         error, jacobian = self._error(q, position, rotation)
         start = q
         iterations = 0
-        while iterations < max_iterations and (error[:3] @ error[:3] > tol2 or error[3:] @ error[3:] > tol2):
+        while iterations < max_iterations and (
+            error[:3] @ error[:3] > tol2 or error[3:] @ error[3:] > tol2
+        ):
             ldlt = self._decompose(jacobian)
             if iterations == 0 and dt > 0.0:
                 # J# e + (I - J# J) n  =  n + J# (e - J n)
@@ -119,4 +143,6 @@ class IKSolver:
             iterations += 1
             if ratio > 1.0 and dt > 0.0:
                 break  # this step's joint motion is used up
-        return IKResult(q, math.sqrt(error[:3] @ error[:3]), math.sqrt(error[3:] @ error[3:]), iterations)
+        return IKResult(
+            q, math.sqrt(error[:3] @ error[:3]), math.sqrt(error[3:] @ error[3:]), iterations
+        )

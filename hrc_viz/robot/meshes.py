@@ -38,7 +38,7 @@ def _part_color(part: trimesh.Trimesh) -> np.ndarray:
     return DEFAULT_RGBA if color is None else np.asarray(color, dtype=np.uint8)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def load_mesh(path: str, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> trimesh.Trimesh:
     """One merged, vertex-coloured mesh of the file at ``path``, scaled by ``scale`` (cached; do not modify)."""
     if not Path(path).is_file():
@@ -50,7 +50,9 @@ def load_mesh(path: str, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) ->
     coloured = []
     for part in parts:
         plain = trimesh.Trimesh(part.vertices, part.faces, process=False)
-        plain.visual = trimesh.visual.ColorVisuals(plain, vertex_colors=np.tile(_part_color(part), (len(plain.vertices), 1)))
+        plain.visual = trimesh.visual.ColorVisuals(
+            plain, vertex_colors=np.tile(_part_color(part), (len(plain.vertices), 1))
+        )
         coloured.append(plain)
     mesh = trimesh.util.concatenate(coloured)
     mesh.apply_scale(np.asarray(scale, float))
@@ -65,9 +67,13 @@ def cluster_vertices(mesh: trimesh.Trimesh, cell: float) -> trimesh.Trimesh:
     _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
     inverse = inverse.ravel()
     counts = np.bincount(inverse)
-    vertices = np.stack([np.bincount(inverse, weights=mesh.vertices[:, d]) / counts for d in range(3)], axis=1)
+    vertices = np.stack(
+        [np.bincount(inverse, weights=mesh.vertices[:, d]) / counts for d in range(3)], axis=1
+    )
     faces = inverse[mesh.faces]
-    keep = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    keep = (
+        (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    )
     faces = np.unique(faces[keep], axis=0)
     colours = mesh.visual.vertex_colors[first]
     out = trimesh.Trimesh(vertices, faces, process=False)
@@ -75,7 +81,7 @@ def cluster_vertices(mesh: trimesh.Trimesh, cell: float) -> trimesh.Trimesh:
     return out
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _display_mesh(path: str, scale: tuple[float, float, float], cell: float) -> trimesh.Trimesh:
     return cluster_vertices(load_mesh(path, scale), cell)
 

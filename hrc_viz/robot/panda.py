@@ -74,7 +74,9 @@ class Panda:
     @classmethod
     def from_config(cls, cfg: Config) -> Panda:
         urdf, package_root = panda_urdf()
-        full, _, visual = pin.buildModelsFromUrdf(str(urdf), package_dirs=[str(package_root)], geometry_types=[pin.COLLISION, pin.VISUAL])
+        full, _, visual = pin.buildModelsFromUrdf(
+            str(urdf), package_dirs=[str(package_root)], geometry_types=[pin.COLLISION, pin.VISUAL]
+        )
         names = [full.names[i] for i in range(1, full.njoints)]
         if tuple(n for n in names if n not in FINGER_JOINTS) != ARM_JOINTS:
             raise RobotModelError(f"{urdf}: unexpected joints {names}")
@@ -106,9 +108,13 @@ class Panda:
         )
         tcp_id = model.addFrame(tcp)
         q_rest = np.asarray(cfg.robot.q_rest, float)
-        panda = cls(model, model.createData(), visual_model, pin.GeometryData(visual_model), tcp_id, q_rest)
+        panda = cls(
+            model, model.createData(), visual_model, pin.GeometryData(visual_model), tcp_id, q_rest
+        )
         if not panda.within_limits(q_rest):
-            raise RobotModelError(f"robot.q_rest = {list(q_rest)} is outside the joint limits {panda.lower} .. {panda.upper}")
+            raise RobotModelError(
+                f"robot.q_rest = {list(q_rest)} is outside the joint limits {panda.lower} .. {panda.upper}"
+            )
         return panda
 
     @property
@@ -125,7 +131,10 @@ class Panda:
 
     def within_limits(self, q: np.ndarray, margin: float = 0.0) -> bool:
         q = np.asarray(q, float)
-        return bool(np.all(q >= self.model.lowerPositionLimit + margin) and np.all(q <= self.model.upperPositionLimit - margin))
+        return bool(
+            np.all(q >= self.model.lowerPositionLimit + margin)
+            and np.all(q <= self.model.upperPositionLimit - margin)
+        )
 
     def _check_q(self, q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, float)

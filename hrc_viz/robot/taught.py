@@ -71,9 +71,13 @@ def taught_motions(cfg: Config, cell: Workcell | None = None) -> TaughtMotions:
         normal = -normal  # towards the robot
     demos, to_slot, back = [], [], []
     for slot in slots:
-        t, y, q = reach_demo(pick, slot + above, pick_q, slot_q, rc.taught_duration, DEMO_RATE_HZ, rc.lift)
+        t, y, q = reach_demo(
+            pick, slot + above, pick_q, slot_q, rc.taught_duration, DEMO_RATE_HZ, rc.lift
+        )
         # bend the straight reach into a Bezier curve through a control point behind the slot
-        s = np.linalg.norm(y[:, :2] - pick[:2], axis=1) / max(np.linalg.norm(slot[:2] - pick[:2]), 1e-9)
+        s = np.linalg.norm(y[:, :2] - pick[:2], axis=1) / max(
+            np.linalg.norm(slot[:2] - pick[:2]), 1e-9
+        )
         s = np.clip(s, 0.0, 1.0)[:, None]
         control = slot + above + rc.approach_from * normal
         straight = pick + (slot + above - pick) * s
@@ -83,4 +87,6 @@ def taught_motions(cfg: Config, cell: Workcell | None = None) -> TaughtMotions:
         to_slot.append(CartesianDMP.fit(t, y, q, config=cfg.dmp))
         back.append(CartesianDMP.fit(t, y[::-1].copy(), q[::-1].copy(), config=cfg.dmp))
     places = slots + above
-    return TaughtMotions(pick, pick_q, places, np.repeat(slot_q[None], len(slots), 0), demos, to_slot, back)
+    return TaughtMotions(
+        pick, pick_q, places, np.repeat(slot_q[None], len(slots), 0), demos, to_slot, back
+    )

@@ -37,8 +37,16 @@ def embed_html(recording: bytes) -> str:
     return page[:head] + script + page[head:]
 
 
-def export_replay(cfg, replay, replay_name: str, trajectory: int | None, model_files: dict, model: str,
-                  out: Path, max_seconds: float = 600.0) -> tuple[Path, Path, float]:
+def export_replay(
+    cfg,
+    replay,
+    replay_name: str,
+    trajectory: int | None,
+    model_files: dict,
+    model: str,
+    out: Path,
+    max_seconds: float = 600.0,
+) -> tuple[Path, Path, float]:
     """Record the replay (all trajectories, or one) to ``out`` (.viser) and ``out``.html; returns paths and seconds."""
     from hrc_viz.supervisor import finish
     from hrc_viz.ui.web import WebApp
@@ -59,7 +67,10 @@ def export_replay(cfg, replay, replay_name: str, trajectory: int | None, model_f
             serializer.insert_sleep(period)
         # the robot's last cycle, with the worker's hand resting in the start area
         start = loop.supervisor.cell.start_area.center
-        while loop.supervisor.phase.value not in ("picking", "waiting") and loop.supervisor.t < max_seconds:
+        while (
+            loop.supervisor.phase.value not in ("picking", "waiting")
+            and loop.supervisor.t < max_seconds
+        ):
             finish(loop.supervisor, start, period, max_time=period)
             app._on_tick(loop)
             serializer.insert_sleep(period)

@@ -41,7 +41,9 @@ class LoopState:
     replay_file: str = ""
     trajectory: int | None = None
     target: int | None = None  # the replayed reach's recorded slot, if any
-    trail: list = field(default_factory=list)  # [(position or None, colour key)] of the current motion
+    trail: list = field(
+        default_factory=list
+    )  # [(position or None, colour key)] of the current motion
     probabilities: list = field(default_factory=list)  # p rows of the current motion
     path: np.ndarray | None = None  # remaining DMP path of the robot
     message: str = ""
@@ -72,7 +74,9 @@ class AppLoop:
         self._panda = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self.virtual_hand = VirtualHand(np.array(cfg.workcell.start_area.center), cfg.camera.rate_hz)
+        self.virtual_hand = VirtualHand(
+            np.array(cfg.workcell.start_area.center), cfg.camera.rate_hz
+        )
         self._reset()
 
     # ------------------------------------------------------------------ lifecycle
@@ -104,7 +108,10 @@ class AppLoop:
         if st.mode == "replay":
             indices = range(len(self._replay)) if st.trajectory is None else [st.trajectory]
             self.source: HandSource = WorkerReplay.from_order(
-                self._replay, indices, np.array(cfg.workcell.start_area.center), cfg.supervisor.worker
+                self._replay,
+                indices,
+                np.array(cfg.workcell.start_area.center),
+                cfg.supervisor.worker,
             )
         else:
             self.source = self.virtual_hand
@@ -113,8 +120,17 @@ class AppLoop:
             from hrc_viz.robot import Panda
 
             self._panda = self._panda or Panda.from_config(cfg)
-            robot = SimulatedPanda(cfg, Pose(self._motions.pick_position, self._motions.pick_orientation), panda=self._panda)
-        self.supervisor = Supervisor(cfg, predictor=self._predictor(st.model, self.source), robot=robot, motions=self._motions)
+            robot = SimulatedPanda(
+                cfg,
+                Pose(self._motions.pick_position, self._motions.pick_orientation),
+                panda=self._panda,
+            )
+        self.supervisor = Supervisor(
+            cfg,
+            predictor=self._predictor(st.model, self.source),
+            robot=robot,
+            motions=self._motions,
+        )
         self._t_source = 0.0
         self._dmp_key = None
         self._was_active = False
@@ -170,7 +186,9 @@ class AppLoop:
             try:
                 self._apply(command, args)
                 message = ""
-            except Exception as exc:  # a bad value from the UI is shown there, it never kills the loop
+            except (
+                Exception
+            ) as exc:  # a bad value from the UI is shown there, it never kills the loop
                 message = f"{command}: {exc}"
             with self.lock:
                 self.state.message = message
@@ -188,12 +206,18 @@ class AppLoop:
         view = sup.view()
         with self.lock:
             if sup.detector.active:
-                if not self._was_active:  # a new motion: its trail and plot start afresh (the last one stays until then)
+                if (
+                    not self._was_active
+                ):  # a new motion: its trail and plot start afresh (the last one stays until then)
                     st.trail, st.probabilities = [], []
                 key = "unknown"
                 if view.p is not None:
                     predicted = int(np.argmax(view.p))
-                    key = ("right" if predicted == target else "wrong") if target is not None else ("slot", predicted)
+                    key = (
+                        ("right" if predicted == target else "wrong")
+                        if target is not None
+                        else ("slot", predicted)
+                    )
                     st.probabilities.append(view.p.copy())
                 st.trail.append((None if hand is None else np.asarray(hand, float), key))
             self._was_active = sup.detector.active

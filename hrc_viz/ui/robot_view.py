@@ -12,7 +12,9 @@ from hrc_viz.robot.panda import Panda
 class RobotView:
     """Owns the scene handles of the robot's links (``/robot/panda_link3_0`` ...)."""
 
-    def __init__(self, server: viser.ViserServer, panda: Panda, q: np.ndarray, mesh_cell: float = 0.0) -> None:
+    def __init__(
+        self, server: viser.ViserServer, panda: Panda, q: np.ndarray, mesh_cell: float = 0.0
+    ) -> None:
         self.server = server
         self.panda = panda
         positions, orientations = panda.visual_poses(q)

@@ -17,7 +17,12 @@ OCCUPANCY_COLOURS = {
     Occupant.HUMAN: (230, 120, 40),
     Occupant.ROBOT: (60, 110, 230),
 }
-SLOT_COLOURS = [(214, 39, 40), (44, 160, 44), (148, 103, 189), (23, 190, 207)]  # a slot's colour in plots and trails
+SLOT_COLOURS = [
+    (214, 39, 40),
+    (44, 160, 44),
+    (148, 103, 189),
+    (23, 190, 207),
+]  # a slot's colour in plots and trails
 RIGHT, WRONG, UNKNOWN = (40, 170, 60), (220, 40, 40), (150, 150, 150)
 HAND_COLOUR = (200, 60, 170)  # not the worker's occupancy orange
 
@@ -33,14 +38,29 @@ class WorkcellScene:
         self.server = server
         self.cell = cell
         scene = server.scene
-        scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, position=(0.0, 0.0, cell.table_height - 0.021))
-        scene.add_box("/workcell/table", color=(205, 190, 165), dimensions=(1.5, 1.3, 0.02),
-                      position=(0.15, 0.1, cell.table_height - 0.011))
+        scene.add_grid(
+            "/grid",
+            width=2.0,
+            height=2.0,
+            cell_size=0.1,
+            position=(0.0, 0.0, cell.table_height - 0.021),
+        )
+        scene.add_box(
+            "/workcell/table",
+            color=(205, 190, 165),
+            dimensions=(1.5, 1.3, 0.02),
+            position=(0.15, 0.1, cell.table_height - 0.011),
+        )
         self._box("/workcell/start_area", cell.start_area, (230, 180, 60))
         self._box("/workcell/goal_area", cell.goal_area, (80, 180, 120))
         self._box("/workcell/loading_area", cell.loading_area, (90, 130, 220))
         self.slots = [
-            scene.add_icosphere(f"/workcell/slot_{i + 1}", radius=0.018, color=OCCUPANCY_COLOURS[Occupant.FREE], position=p)
+            scene.add_icosphere(
+                f"/workcell/slot_{i + 1}",
+                radius=0.018,
+                color=OCCUPANCY_COLOURS[Occupant.FREE],
+                position=p,
+            )
             for i, p in enumerate(cell.slot_positions)
         ]
         for i in range(cell.n_slots):
@@ -49,14 +69,18 @@ class WorkcellScene:
         centre = 0.5 * (cell.start_area.center + cell.robot_base[:3, 3])
         server.initial_camera.look_at = tuple(centre)
         server.initial_camera.position = tuple(centre + np.array([-0.55, -0.75, 0.6]))
-        self.goal = scene.add_icosphere("/robot/goal", radius=0.012, color=(60, 110, 230), opacity=0.5)
+        self.goal = scene.add_icosphere(
+            "/robot/goal", radius=0.012, color=(60, 110, 230), opacity=0.5
+        )
         self.path = None
         self.hand = scene.add_icosphere("/hand", radius=0.02, color=HAND_COLOUR)
         self.trail = None
         self._trail_key: tuple | None = None
 
     def _box(self, name: str, box: Box, colour: tuple[int, int, int]) -> None:
-        self.server.scene.add_box(name, color=colour, dimensions=tuple(box.size), position=tuple(box.center), opacity=0.25)
+        self.server.scene.add_box(
+            name, color=colour, dimensions=tuple(box.size), position=tuple(box.center), opacity=0.25
+        )
 
     def update(self, hand: np.ndarray | None, goal_slot: int | None, occupancy) -> None:
         """Move the hand sphere, mark the robot's goal and colour the slots by occupancy."""
@@ -66,7 +90,9 @@ class WorkcellScene:
             self.hand.visible = hand is not None
             self.goal.visible = goal_slot is not None
             if goal_slot is not None:
-                self.goal.position = tuple(self.cell.slot_positions[goal_slot] + np.array([0.0, 0.0, 0.05]))
+                self.goal.position = tuple(
+                    self.cell.slot_positions[goal_slot] + np.array([0.0, 0.0, 0.05])
+                )
             for handle, occ in zip(self.slots, occupancy):
                 handle.color = OCCUPANCY_COLOURS[occ]
 
@@ -77,10 +103,12 @@ class WorkcellScene:
             self.path = None
         if positions is not None and len(positions) > 1:
             segments = np.stack([positions[:-1], positions[1:]], axis=1)
-            self.path = self.server.scene.add_line_segments("/robot/path", segments, (60, 110, 230), thickness=0.004)
+            self.path = self.server.scene.add_line_segments(
+                "/robot/path", segments, (60, 110, 230), thickness=0.004
+            )
 
     def set_trail(self, points: np.ndarray, colours: list[tuple[int, int, int]]) -> None:
-        """The hand's trajectory of the current motion: ``points`` (n, 3), one colour per segment ending at each sample."""
+        """The hand's trail in the current motion: ``points`` (n, 3), one colour per segment ending at each sample."""
         key = (len(points), tuple(colours[-1:]) if colours else ())
         if key == self._trail_key:
             return

@@ -36,14 +36,23 @@ PLOT_SAMPLES = 120  # samples of p(slot) kept in the plot
 
 
 def _hex(rgb) -> str:
-    return "#%02x%02x%02x" % tuple(rgb)
+    r, g, b = rgb
+    return f"#{r:02x}{g:02x}{b:02x}"
 
 
 class WebApp:
     """Scene, GUI and loop of one viser server; ``loop`` is the thread-safe boundary to the supervisor."""
 
-    def __init__(self, cfg: Config, port: int, replay: Dataset, replay_file: str, model_files: dict[str, Path],
-                 replay_files: list[str], model: str = "lstm") -> None:
+    def __init__(
+        self,
+        cfg: Config,
+        port: int,
+        replay: Dataset,
+        replay_file: str,
+        model_files: dict[str, Path],
+        replay_files: list[str],
+        model: str = "lstm",
+    ) -> None:
         from hrc_viz.intent.streaming import StreamingPredictor
 
         self.cfg = cfg
@@ -51,17 +60,31 @@ class WebApp:
         self.server.gui.configure_theme(control_width="medium")
         cell = Workcell.from_config(cfg.workcell)
         self.scene = WorkcellScene(self.server, cell)
-        predictors = {name: (lambda p=path: StreamingPredictor.from_checkpoint(p, cell.n_slots)) for name, path in model_files.items()}
+        predictors = {
+            name: (lambda p=path: StreamingPredictor.from_checkpoint(p, cell.n_slots))
+            for name, path in model_files.items()
+        }
         predictors["none"] = None
         self._ticks = 0
         self._shown_path = None
         self.model_choices = (*model_files, "none", "oracle")
         self._gui_lock = threading.Lock()
-        self.loop = AppLoop(cfg, replay, replay_file, predictors, model=model, on_tick=self._on_tick)
-        self.robot_view = RobotView(self.server, self.loop._panda, self.loop.supervisor.view().joints, cfg.robot.display_mesh_cell)
+        self.loop = AppLoop(
+            cfg, replay, replay_file, predictors, model=model, on_tick=self._on_tick
+        )
+        self.robot_view = RobotView(
+            self.server,
+            self.loop._panda,
+            self.loop.supervisor.view().joints,
+            cfg.robot.display_mesh_cell,
+        )
         self._build_gui(replay_files, len(replay))
         self.hand_gizmo = self.server.scene.add_transform_controls(
-            "/virtual_hand", scale=0.12, disable_rotations=True, position=tuple(cfg.workcell.start_area.center), visible=False
+            "/virtual_hand",
+            scale=0.12,
+            disable_rotations=True,
+            position=tuple(cfg.workcell.start_area.center),
+            visible=False,
         )
 
         @self.hand_gizmo.on_update
@@ -74,33 +97,73 @@ class WebApp:
         gui, loop, cfg = self.server.gui, self.loop, self.cfg
         with gui.add_folder("Status"):
             self.status = gui.add_markdown("starting ...")
-            self.bars = [gui.add_progress_bar(0.0, color=_hex(SLOT_COLOURS[i])) for i in range(len(cfg.workcell.slots))]
+            self.bars = [
+                gui.add_progress_bar(0.0, color=_hex(SLOT_COLOURS[i]))
+                for i in range(len(cfg.workcell.slots))
+            ]
             self.bar_labels = gui.add_markdown("")
             x = np.arange(PLOT_SAMPLES, dtype=float)
             self.plot = gui.add_uplot(
                 data=(x, *[np.full(PLOT_SAMPLES, np.nan) for _ in self.bars]),
-                series=(uplot.Series(label="sample"),
-                        *[uplot.Series(label=f"slot {i + 1}", stroke=_hex(c), width=2) for i, c in enumerate(SLOT_COLOURS[: len(self.bars)])]),
-                scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(range=(0.0, 1.0))},
+                series=(
+                    uplot.Series(label="sample"),
+                    *[
+                        uplot.Series(label=f"slot {i + 1}", stroke=_hex(c), width=2)
+                        for i, c in enumerate(SLOT_COLOURS[: len(self.bars)])
+                    ],
+                ),
+                scales={
+                    "x": uplot.Scale(time=False, auto=True),
+                    "y": uplot.Scale(range=(0.0, 1.0)),
+                },
                 title="p(slot) over the motion",
                 aspect=1.6,
             )
         with gui.add_folder("Hand"):
             mode = gui.add_dropdown("Mode", MODES, initial_value=loop.state.mode)
-            replay_file = gui.add_dropdown("Replay file", replay_files, initial_value=loop.state.replay_file)
-            self.trajectory = gui.add_number("Trajectory (-1: all)", -1, min=-1, max=n_trajectories - 1, step=1)
+            replay_file = gui.add_dropdown(
+                "Replay file", replay_files, initial_value=loop.state.replay_file
+            )
+            self.trajectory = gui.add_number(
+                "Trajectory (-1: all)", -1, min=-1, max=n_trajectories - 1, step=1
+            )
             playing = gui.add_checkbox("Playing", True)
             speed = gui.add_slider("Speed", 0.25, 4.0, 0.25, 1.0)
             step = gui.add_button("Step one sample")
             reset = gui.add_button("Reset")
         with gui.add_folder("Safety"):
-            self.d_s = gui.add_slider("d_s (m)", 0.06, 0.8, 0.01, cfg.safety.d_s, hint="full speed beyond this hand-TCP distance")
-            self.d_u = gui.add_slider("d_u (m)", 0.01, 0.5, 0.01, cfg.safety.d_u, hint="stop below this distance; kept below d_s")
+            self.d_s = gui.add_slider(
+                "d_s (m)",
+                0.06,
+                0.8,
+                0.01,
+                cfg.safety.d_s,
+                hint="full speed beyond this hand-TCP distance",
+            )
+            self.d_u = gui.add_slider(
+                "d_u (m)",
+                0.01,
+                0.5,
+                0.01,
+                cfg.safety.d_u,
+                hint="stop below this distance; kept below d_s",
+            )
         with gui.add_folder("Robot DMPs"):
-            alpha = gui.add_slider("alpha_x", 1.0, 12.0, 0.5, cfg.dmp.alpha_x, hint="phase decay; the DMPs are re-fitted")
-            k_p = gui.add_slider("K_p", 20.0, 400.0, 10.0, cfg.dmp.K_p, hint="stiffness; the DMPs are re-fitted")
+            alpha = gui.add_slider(
+                "alpha_x",
+                1.0,
+                12.0,
+                0.5,
+                cfg.dmp.alpha_x,
+                hint="phase decay; the DMPs are re-fitted",
+            )
+            k_p = gui.add_slider(
+                "K_p", 20.0, 400.0, 10.0, cfg.dmp.K_p, hint="stiffness; the DMPs are re-fitted"
+            )
         with gui.add_folder("Model"):
-            model = gui.add_dropdown("Intention model", self.model_choices, initial_value=loop.state.model)
+            model = gui.add_dropdown(
+                "Intention model", self.model_choices, initial_value=loop.state.model
+            )
         self.message = gui.add_markdown("")
 
         @mode.on_update
@@ -161,9 +224,19 @@ class WebApp:
             self.scene.set_path(path)
             self._shown_path = path
         if refresh:
-            points = np.array([p if p is not None else np.full(3, np.nan) for p, _ in trail]).reshape(-1, 3)
-            colours = [RIGHT if k == "right" else WRONG if k == "wrong" else slot_colour(k[1]) if isinstance(k, tuple)
-                       else UNKNOWN for _, k in trail]
+            points = np.array(
+                [p if p is not None else np.full(3, np.nan) for p, _ in trail]
+            ).reshape(-1, 3)
+            colours = [
+                RIGHT
+                if k == "right"
+                else WRONG
+                if k == "wrong"
+                else slot_colour(k[1])
+                if isinstance(k, tuple)
+                else UNKNOWN
+                for _, k in trail
+            ]
             self.scene.set_trail(points, colours)
             self._update_status(view, probabilities, message)
 
@@ -172,10 +245,16 @@ class WebApp:
         for bar, value in zip(self.bars, p):
             bar.value = float(100.0 * value)
         self.bar_labels.content = " ".join(f"**{i + 1}**: {v:.2f}" for i, v in enumerate(p))
-        predicted = "-" if view.p is None else f"slot {int(np.argmax(view.p)) + 1} (p = {float(np.max(view.p)):.2f})"
+        predicted = (
+            "-"
+            if view.p is None
+            else f"slot {int(np.argmax(view.p)) + 1} (p = {float(np.max(view.p)):.2f})"
+        )
         worker = "-" if view.human_slot is None else f"slot {view.human_slot + 1}"
         goal = "-" if view.goal is None else f"slot {view.goal + 1}"
-        tracking = "seen" if view.hand_missing_for < 1e-9 else f"missing {view.hand_missing_for:.1f} s"
+        tracking = (
+            "seen" if view.hand_missing_for < 1e-9 else f"missing {view.hand_missing_for:.1f} s"
+        )
         self.status.content = (
             f"t = {view.t:.1f} s &nbsp; onset: **{view.onset_phase}** &nbsp; hand: {tracking}  \n"
             f"prediction: **{predicted}** &nbsp; robot reacts to: {worker}  \n"

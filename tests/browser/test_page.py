@@ -13,13 +13,21 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 FLAGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-    "--disable-component-update", "--disable-sync", "--no-first-run",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
 ]
 
 pytestmark = [
     pytest.mark.browser,
-    pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed (.ci/run installs it)"),
+    pytest.mark.skipif(
+        not Path(CHROMIUM).exists(),
+        reason="Debian's chromium is not installed (.ci/run installs it)",
+    ),
 ]
 
 
@@ -45,7 +53,14 @@ def web():
     from hrc_viz.ui.web import WebApp
 
     demo = "assets/demo_recordings.npz"
-    app = WebApp(load_config(), free_port(), load(ROOT / demo), demo, {"lstm": ROOT / "models" / "lstm.pt"}, [demo])
+    app = WebApp(
+        load_config(),
+        free_port(),
+        load(ROOT / demo),
+        demo,
+        {"lstm": ROOT / "models" / "lstm.pt"},
+        [demo],
+    )
     app.loop.start()
     yield app
     app.loop.stop()
@@ -71,7 +86,17 @@ def open_page(browser, web):
 
 def test_page_loads_connects_and_shows_the_panels(browser, web):
     page = open_page(browser, web)
-    for label in ("Status", "Hand", "Safety", "Robot DMPs", "Model", "d_u (m)", "alpha_x", "K_p", "Intention model"):
+    for label in (
+        "Status",
+        "Hand",
+        "Safety",
+        "Robot DMPs",
+        "Model",
+        "d_u (m)",
+        "alpha_x",
+        "K_p",
+        "Intention model",
+    ):
         assert page.get_by_text(label, exact=True).count() >= 1, label
     assert page.get_by_role("slider").count() == 5  # speed, d_s, d_u, alpha_x, K_p
     page.close()
@@ -85,7 +110,11 @@ def test_moving_the_d_s_slider_changes_the_supervisor(browser, web):
     thumb.evaluate("element => element.focus()")
     for _ in range(3):
         page.keyboard.press("ArrowRight")
-    wait_for(lambda: web.loop.supervisor.safety.d_s > before + 0.005, 15, "d_s to change in the supervisor")
+    wait_for(
+        lambda: web.loop.supervisor.safety.d_s > before + 0.005,
+        15,
+        "d_s to change in the supervisor",
+    )
     page.close()
 
 
@@ -105,7 +134,9 @@ def test_replay_moves_the_robot_fills_slots_and_draws(browser, web, tmp_path):
     wait_for(progressed, 90, "robot goal changes and placements")
     web.loop.send("play", False)
     time.sleep(0.5)  # the loop thread has applied the pause
-    expected = [Occupant.FREE] * 4  # occupancy as the events since the last new casting model tell it
+    expected = [
+        Occupant.FREE
+    ] * 4  # occupancy as the events since the last new casting model tell it
     for e in sup().events:
         if e["event"] == "new_casting_model":
             expected = [Occupant.FREE] * 4
@@ -118,7 +149,9 @@ def test_replay_moves_the_robot_fills_slots_and_draws(browser, web, tmp_path):
     import cv2
 
     canvas = cv2.imread(str(shot))[80:850, 40:900]  # left of the control panel
-    assert len(np.unique(canvas.reshape(-1, 3), axis=0)) > 200  # robot, table, boxes, trail: not blank
+    assert (
+        len(np.unique(canvas.reshape(-1, 3), axis=0)) > 200
+    )  # robot, table, boxes, trail: not blank
     page.close()
     web.loop.send("speed", 1.0)
     web.loop.send("play", True)
@@ -129,7 +162,9 @@ def test_two_tabs_share_the_session_and_closing_one_leaves_the_other(browser, we
     first.close()
     status = second.get_by_text("onset:").first
     before = status.inner_text()
-    wait_for(lambda: status.inner_text() != before, 20, "the remaining tab's status to keep updating")
+    wait_for(
+        lambda: status.inner_text() != before, 20, "the remaining tab's status to keep updating"
+    )
     assert web.loop._thread.is_alive()
     second.close()
 
@@ -139,8 +174,13 @@ def test_exported_page_plays_offline(browser, tmp_path):
     import sys
 
     out = tmp_path / "demo.viser"
-    proc = subprocess.run([sys.executable, "app.py", "--export-viser", str(out), "--trajectory", "0"], cwd=ROOT,
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "app.py", "--export-viser", str(out), "--trajectory", "0"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     page = browser.new_page(viewport={"width": 1000, "height": 700})
     page.goto(out.with_suffix(".html").as_uri())
