@@ -9,7 +9,7 @@ import pytest
 
 from hrc_viz import quaternion as quat
 from hrc_viz.config import default_config
-from hrc_viz.dmp import CartesianDMP, DMPState
+from hrc_viz.dmp import CartesianDMP, DMPState, switch_state
 from hrc_viz.dmp.demos import reach_demo
 from hrc_viz.safety import speed_scale
 
@@ -39,14 +39,14 @@ def dmp_4() -> CartesianDMP:
 def run(
     first: CartesianDMP, second: CartesianDMP | None, t_switch: float, duration: float, switch=None
 ):
-    """Integrate ``first``, switching to ``second`` at ``t_switch`` with ``switch`` (the DMP's own by default)."""
+    """Integrate ``first``, switching to ``second`` at ``t_switch`` with ``switch`` (the project's by default)."""
     state, cur = first.initial_state(), first
     n_switch = int(round(t_switch / DT))
     ys, qs = [], []
     for i in range(int(round(duration / DT))):
         if second is not None and i == n_switch:
             state = (
-                cur.switch_state(state, second) if switch is None else switch(state, cur, second)
+                switch_state(state, cur, second) if switch is None else switch(state, cur, second)
             )
             cur = second
         ys.append(state.y)
@@ -132,7 +132,7 @@ def test_switch_matches_paper_eq12_after_the_start(dmp_1, dmp_4):
         state = dmp_1.step(state, DT)
     x = state.x
     assert 1.0 - x > dmp_4.params.switch_min_progress
-    new = dmp_1.switch_state(state, dmp_4)
+    new = switch_state(state, dmp_1, dmp_4)
     # Eq. 12 as printed in the seed, with K = K_p I and D = D_p I.
     tp, tn = dmp_1.tau_, dmp_4.tau_
     K, D = dmp_4.K_p, dmp_4.D_p
@@ -153,7 +153,7 @@ def test_seed_transcription_of_o_n_breaks_angular_acceleration(dmp_1, dmp_4):
     """The seed's ``log(o_p * o_bar_p)`` is always zero; with it the angular acceleration jumps."""
 
     def garbled(state, prev, nxt):
-        good = prev.switch_state(state, nxt)
+        good = switch_state(state, prev, nxt)
         ratio = nxt.tau_ / prev.tau_
         f_op, f_on = prev.forcing(state.x)[1], nxt.forcing(state.x)[1]
         log_term = quat.log(quat.multiply(state.o, quat.conjugate(state.o)))  # as transcribed: zero
@@ -202,8 +202,8 @@ def test_unregularised_eq12_blows_up_near_the_start(dmp_1):
         other.weights_,
         dataclasses.replace(other.params, switch_min_progress=1e-15),
     )
-    r_plain = dmp_1.switch_state(state, unreg).r
-    r_safe = dmp_1.switch_state(state, other).r
+    r_plain = switch_state(state, dmp_1, unreg).r
+    r_safe = switch_state(state, dmp_1, other).r
     assert np.linalg.norm(r_plain - other.g_) > 1e5  # metres: far outside any workcell
     assert np.linalg.norm(r_safe - other.g_) < 2.0
 
@@ -315,7 +315,7 @@ def test_bad_step_arguments_get_clear_errors(dmp_1):
     with pytest.raises(ValueError, match="tau must be a positive"):
         CartesianDMP(-1.0, dmp_1.y0_, dmp_1.g_, dmp_1.q0_, dmp_1.go_, dmp_1.weights_, dmp_1.params)
     with pytest.raises(ValueError, match="NaN"):
-        dmp_1.switch_state(dataclasses.replace(s, y=np.full(3, np.nan)), dmp_1)
+        switch_state(dataclasses.replace(s, y=np.full(3, np.nan)), dmp_1, dmp_1)
 
 
 def _fields(state: DMPState) -> np.ndarray:
@@ -331,9 +331,8 @@ def test_advance_equals_repeated_steps(dmp_1, dmp_4, start_steps, n_steps, tau_s
     for _ in range(start_steps):
         state = dmp_1.step(state, 1e-3)
     if start_steps:
-        state = dmp_1.switch_state(
-            state, dmp_4
-        )  # mid-motion, so r, o and y0 are not at their defaults
+        # mid-motion, so r, o and y0 are not at their defaults
+        state = switch_state(state, dmp_1, dmp_4)
     ref, path = state, []
     for _ in range(n_steps):
         ref = dmp_4.step(ref, 1e-3, tau_scale=tau_scale)
@@ -351,3 +350,26 @@ def test_advance_rejects_bad_arguments(dmp_1):
         dmp_1.advance(dmp_1.initial_state(), 1e-3, 0)
     with pytest.raises(ValueError, match="tau_scale"):
         dmp_1.advance(dmp_1.initial_state(), 1e-3, 5, tau_scale=0.0)
+
+
+@pytest.mark.parametrize("substeps", [1, 4])
+def test_batch_rollout_equals_repeated_steps(dmp_1, dmp_4, substeps):
+    """The vectorised eq. 2 of dmp/batch.py (augmentation) is pinned to CartesianDMP.step."""
+    from hrc_viz.dmp.batch import rollout_positions
+
+    sample_dt, counts = 1.0 / 30.0, [40, 55]
+    batch = rollout_positions([dmp_1, dmp_4], sample_dt, counts, substeps=substeps)
+
+    def stepped(dmp, n, h):
+        state, out = dmp.initial_state(), []
+        for _ in range(n):
+            out.append(state.y)
+            for _ in range(substeps):
+                state = dmp.step(state, h)
+        return np.array(out)
+
+    for dmp, n, ys in zip((dmp_1, dmp_4), counts, batch):
+        assert ys.shape == (n, 3)
+        np.testing.assert_allclose(ys, stepped(dmp, n, sample_dt / substeps), rtol=0, atol=1e-12)
+        # the bound can fail: the same steps at a 10 % longer dt are millimetres away
+        assert np.abs(ys - stepped(dmp, n, 1.1 * sample_dt / substeps)).max() > 1e-3

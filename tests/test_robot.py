@@ -11,6 +11,7 @@ import pytest
 
 from hrc_viz import quaternion as quat
 from hrc_viz.config import default_config
+from hrc_viz.dmp import switch_state
 from hrc_viz.robot import IKSolver, Panda, Pose, SimulatedPanda, panda_urdf, taught_motions
 from hrc_viz.robot.meshes import link_meshes, load_mesh
 
@@ -134,7 +135,7 @@ def test_ik_tracks_a_mid_motion_switch():
     ys, qs = [], []
     for k in range(4500):  # the third-order DMP settles within 1 mm 2 s after its nominal end
         if k == 1000:  # switch slot 1 -> slot 4 mid-motion (eqs. 10-12)
-            state = tm.to_slot[0].switch_state(state, tm.to_slot[3])
+            state = switch_state(state, tm.to_slot[0], tm.to_slot[3])
         dmp = tm.to_slot[0] if k < 1000 else tm.to_slot[3]
         ys.append(state.y)
         qs.append(state.q)

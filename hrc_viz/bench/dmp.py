@@ -6,7 +6,7 @@ import numpy as np
 
 from hrc_viz import quaternion as quat
 from hrc_viz.bench import Row, bench, median_time
-from hrc_viz.dmp import CartesianDMP
+from hrc_viz.dmp import CartesianDMP, switch_state
 from hrc_viz.dmp.demos import reach_demo
 
 
@@ -23,7 +23,7 @@ def dmp_rows() -> list[Row]:
     for _ in range(500):
         state = a.step(state, 1e-3)
     step = median_time(lambda: a.step(state, 1e-3), number=2000)
-    switch = median_time(lambda: a.switch_state(state, b), number=500)
+    switch = median_time(lambda: switch_state(state, a, b), number=500)
     advance = median_time(lambda: a.advance(state, 1e-3, 33), number=50) / 33
     t = np.linspace(0.0, 2.0, 201)
     y, q = a.rollout(0.01)[1:]

@@ -1,7 +1,8 @@
 """Many position DMPs integrated at once (eqs. 2-6, vectorised): the same Euler scheme as ``CartesianDMP.step``.
 
 Used where thousands of rollouts are needed (data augmentation); orientation is
-not integrated.  ``tests/test_dmp.py`` checks it against ``CartesianDMP.step``.
+not integrated.  ``tests/test_dmp.py::test_batch_rollout_equals_repeated_steps`` pins it
+to ``CartesianDMP.step`` (1e-12 m).
 """
 
 from __future__ import annotations

@@ -311,15 +311,6 @@ class CartesianDMP:
             state = self.step(state, dt)
         return np.arange(n) * dt, ys, qs
 
-    def switch_state(self, state: DMPState, next_dmp: CartesianDMP) -> DMPState:
-        """The state to continue with on ``next_dmp`` so that pose, velocity and acceleration stay continuous.
-
-        See :func:`hrc_viz.dmp.switching.switch_state` (eqs. 10-12 and the quaternion switch).
-        """
-        from hrc_viz.dmp.switching import switch_state
-
-        return switch_state(state, self, next_dmp)
-
 
 def _vec3(v: np.ndarray, name: str) -> np.ndarray:
     v = np.asarray(v, dtype=float)
