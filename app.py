@@ -12,15 +12,16 @@ from __future__ import annotations
 
 import argparse
 import socket
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from hrc_viz.config import ConfigError, load_config
-from hrc_viz.data import DatasetError, load
-from hrc_viz.sources import WorkerReplay
-from hrc_viz.supervisor import OracleIntent, Supervisor, event_lines, finish, run, summary
+from hrc_viz.cli import run_command
+from hrc_viz.config import load_config
+from hrc_viz.data import load
+from hrc_viz.intent.shipped import shipped_models
+from hrc_viz.supervisor import event_lines, finish, run, summary
+from hrc_viz.supervisor.replay import reach_report, replay_session
 
 ROOT = Path(__file__).resolve().parent
 DEMO = ROOT / "assets" / "demo_recordings.npz"
@@ -34,46 +35,6 @@ def port_is_free(host: str, port: int) -> bool:
         except OSError:
             return False
     return True
-
-
-def load_predictor(path: Path, n_slots: int):
-    """The streaming intention model at ``path``; raises ``ValueError`` if it does not fit the workcell."""
-    from hrc_viz.intent.streaming import StreamingPredictor
-
-    return StreamingPredictor.from_checkpoint(path, n_slots)
-
-
-def replay_session(cfg, replay, indices, predictor=None, oracle: bool = False, robot=None):
-    """The worker replaying ``indices`` of ``replay`` once, with a supervisor; returns (supervisor, source)."""
-    source = WorkerReplay.from_order(
-        replay, indices, np.array(cfg.workcell.start_area.center), cfg.supervisor.worker
-    )
-    supervisor = Supervisor(
-        cfg, predictor=OracleIntent(source, replay.n_classes) if oracle else predictor, robot=robot
-    )
-    return supervisor, source
-
-
-def reach_report(supervisor, source, replay) -> list[str]:
-    """One line per replayed reach: the worker's slot, the last prediction during it, where each agent placed."""
-    lines = []
-    for k, (t0, t1, j, label) in enumerate(source.reaches):
-        t_next = source.reaches[k + 1][0] if k + 1 < len(source.reaches) else float("inf")
-        window = [e for e in supervisor.events if t0 <= e["t"] < t_next]
-        predicted = [e["slot"] for e in window if e["event"] == "prediction" and e["t"] <= t1]
-        placed = [
-            e
-            for e in window
-            if e["event"] in ("human_place", "conflict") and e.get("by", "human") == "human"
-        ]
-        robot = [e["slot"] for e in window if e["event"] == "robot_place"]
-        names = replay.class_names
-        lines.append(
-            f"trajectory {j} ({names[label]}): predicted {names[predicted[-1]] if predicted else 'nothing'}; "
-            f"worker {'placed in ' + names[placed[0]['slot']] if placed and placed[0]['event'] == 'human_place' else 'found its slot taken' if placed else 'did not place'}; "
-            f"robot placed in {', '.join(names[s] for s in robot) or 'nothing'}"
-        )
-    return lines
 
 
 def serve(
@@ -126,54 +87,35 @@ def main(argv: list[str] | None = None) -> int:
         help="record the replay (or --trajectory J) as a .viser file and a self-contained OUT.html, then exit",
     )
     args = parser.parse_args(argv)
-    try:
-        cfg = load_config(args.config)
-    except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    try:
-        replay = load(args.replay or DEMO)
-    except DatasetError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    if replay.n_classes != len(cfg.workcell.slots):
-        print(
-            f"error: {args.replay or DEMO} has {replay.n_classes} classes but the workcell has "
-            f"{len(cfg.workcell.slots)} slots",
-            file=sys.stderr,
+    return run_command(lambda: _run(args), ValueError)  # ConfigError, DatasetError, bad model files
+
+
+def _run(args: argparse.Namespace) -> int:
+    cfg = load_config(args.config)
+    n_slots = len(cfg.workcell.slots)
+    replay = load(args.replay or DEMO)
+    if replay.n_classes != n_slots:
+        raise ValueError(
+            f"{args.replay or DEMO} has {replay.n_classes} classes but the workcell has {n_slots} slots"
         )
-        return 2
     if args.trajectory is not None and not 0 <= args.trajectory < len(replay):
-        print(
-            f"error: --trajectory {args.trajectory} out of range 0..{len(replay) - 1}",
-            file=sys.stderr,
-        )
-        return 2
-    predictor = None
+        raise ValueError(f"--trajectory {args.trajectory} out of range 0..{len(replay) - 1}")
+    predictor = None  # loaded in every mode, so that a bad model file is refused at once
     if not (args.no_model or args.oracle):
         model_path = Path(args.model) if args.model else ROOT / cfg.intent.model_path
-        try:
-            predictor = load_predictor(model_path, len(cfg.workcell.slots))
-        except ValueError as exc:
-            print(
-                f"error: {exc} (use --no-model to run without intention recognition)",
-                file=sys.stderr,
-            )
-            return 2
+        predictor = _load_model(model_path, n_slots)
     if args.headless:
         indices = range(len(replay)) if args.trajectory is None else [args.trajectory]
         supervisor, source = replay_session(cfg, replay, indices, predictor, oracle=args.oracle)
         run(supervisor, source, duration=1e9)
-        finish(
-            supervisor, np.array(cfg.workcell.start_area.center), 1.0 / source.rate_hz
-        )  # the robot's last cycle
+        rest = np.array(cfg.workcell.start_area.center)
+        finish(supervisor, rest, 1.0 / source.rate_hz)  # the robot's last cycle
         if args.trajectory is not None:
             print(event_lines(supervisor.events))
         print("\n".join(reach_report(supervisor, source, replay)))
         print(summary(supervisor))
         return 0
-    model_files = {name: ROOT / "models" / f"{name}.pt" for name in ("lstm", "transformer", "pf")}
-    model_files = {name: path for name, path in model_files.items() if path.is_file()}
+    model_files = shipped_models()
     model = "none" if args.no_model else "oracle" if args.oracle else "lstm"
     if args.model:
         model_files = {Path(args.model).stem: Path(args.model), **model_files}
@@ -181,32 +123,35 @@ def main(argv: list[str] | None = None) -> int:
     if args.export_viser:
         from hrc_viz.ui.export import export_replay
 
-        try:
-            out, html, seconds = export_replay(
-                cfg,
-                replay,
-                str(args.replay or DEMO.relative_to(ROOT)),
-                args.trajectory,
-                model_files,
-                model,
-                Path(args.export_viser),
-            )
-        except ValueError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
-        print(
-            f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB, {seconds:.1f} s) and {html}: open {html} in a browser"
+        out, html, seconds = export_replay(
+            cfg,
+            replay,
+            str(args.replay or DEMO.relative_to(ROOT)),
+            args.trajectory,
+            model_files,
+            model,
+            Path(args.export_viser),
         )
+        size = out.stat().st_size / 1e6
+        print(f"wrote {out} ({size:.1f} MB, {seconds:.1f} s) and {html}: open {html} in a browser")
         return 0
     port = args.port or cfg.app.port
     if not port_is_free(cfg.app.host, port):
-        print(f"error: port {port} is already in use; pick another with --port N", file=sys.stderr)
-        return 2
+        raise ValueError(f"port {port} is already in use; pick another with --port N")
     try:
         serve(cfg, port, Path(args.replay) if args.replay else DEMO, replay, model_files, model)
     except KeyboardInterrupt:
         pass
     return 0
+
+
+def _load_model(path: Path, n_slots: int):
+    from hrc_viz.intent.streaming import StreamingPredictor
+
+    try:
+        return StreamingPredictor.from_checkpoint(path, n_slots)
+    except ValueError as exc:
+        raise ValueError(f"{exc} (use --no-model to run without intention recognition)") from exc
 
 
 if __name__ == "__main__":

@@ -35,6 +35,7 @@ Figures per policy, from a per-sample trace of the run:
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
 from dataclasses import asdict, dataclass
@@ -43,15 +44,17 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from hrc_viz.config import Config
-from hrc_viz.data import Dataset
+from hrc_viz.cli import run_command
+from hrc_viz.config import Config, load_config
+from hrc_viz.data import Dataset, DatasetError, load
+from hrc_viz.intent.shipped import MODELS_DIR, SHIPPED, model_file
 from hrc_viz.robot.taught import TaughtMotions, taught_motions
-from hrc_viz.sources import WorkerReplay
-from hrc_viz.supervisor import OracleIntent, RobotPhase, Supervisor
+from hrc_viz.sources import HandSource, WorkerReplay
+from hrc_viz.supervisor import EventKind, IntentModel, OracleIntent, RobotPhase, Supervisor
+from hrc_viz.supervisor.loop import STAND_STILL
 
-POLICIES = ("none", "lstm", "transformer", "pf", "oracle")
-MODEL_FILES = {"lstm": "lstm.pt", "transformer": "transformer.pt", "pf": "pf.pt"}
-STOPPED = 1e-3  # k_tau below this counts as standing still
+POLICIES = ("none", *SHIPPED, "oracle")
+NEAR_SLOT = 0.10  # m: a worker does not reach into a slot whose robot TCP is this close
 
 
 @dataclass
@@ -77,30 +80,53 @@ class PolicyResult:
     f_del: float
 
 
-def _worker_chooser(test: Dataset, rng: np.random.Generator, holder: dict):
-    """The worker's next reach: a random free slot the robot is not filling right now, then a recording to it."""
-    pools = {
-        c: list(rng.permutation(np.flatnonzero(test.labels == c))) for c in range(test.n_classes)
-    }
-    cursor = {c: 0 for c in pools}
+class FreeSlotWorker:
+    """The benchmark's worker: a random free slot that the robot is not filling right now, then a recording to it.
 
-    def next_reach() -> int | None:
-        sup: Supervisor = holder["supervisor"]
-        # a worker does not reach into a slot the robot is placing in, or is about to (its TCP within 10 cm)
+    ``next_reach`` is :class:`~hrc_viz.sources.WorkerReplay`'s callback; it
+    looks at ``supervisor``'s occupancy and robot.  The slots' recordings
+    are drawn from seeded permutations, in turn.
+    """
+
+    def __init__(self, test: Dataset, rng: np.random.Generator, supervisor: Supervisor) -> None:
+        self.rng = rng
+        self.supervisor = supervisor
+        self.pools = {
+            c: list(rng.permutation(np.flatnonzero(test.labels == c)))
+            for c in range(test.n_classes)
+        }
+        self.cursor = dict.fromkeys(self.pools, 0)
+
+    def next_reach(self) -> int | None:
+        sup = self.supervisor
         near = (
             sup.goal is not None
-            and np.linalg.norm(sup.view().tcp - sup.cell.slot_positions[sup.goal]) < 0.10
+            and np.linalg.norm(sup.tcp - sup.cell.slot_positions[sup.goal]) < NEAR_SLOT
         )
         busy_slot = sup.goal if sup.phase is RobotPhase.PLACING or near else None
-        choices = [s for s in sup.occupancy.free_slots() if s != busy_slot and pools.get(s)]
+        choices = [s for s in sup.occupancy.free_slots() if s != busy_slot and self.pools.get(s)]
         if not choices:
             return None
-        slot = int(rng.choice(choices))
-        j = pools[slot][cursor[slot] % len(pools[slot])]
-        cursor[slot] += 1
+        slot = int(self.rng.choice(choices))
+        pool = self.pools[slot]
+        j = pool[self.cursor[slot] % len(pool)]
+        self.cursor[slot] += 1
         return int(j)
 
-    return next_reach
+
+def policy_model(
+    policy: str, source: HandSource, n_slots: int, models_dir: Path
+) -> IntentModel | None:
+    """The intention model of ``policy``: none, a shipped network from ``models_dir``, or the oracle."""
+    if policy not in POLICIES:
+        raise ValueError(f"unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
+    if policy == "none":
+        return None
+    if policy == "oracle":
+        return OracleIntent(source, n_slots)
+    from hrc_viz.intent.streaming import StreamingPredictor
+
+    return StreamingPredictor.from_checkpoint(model_file(policy, models_dir), n_slots)
 
 
 def run_policy(
@@ -109,34 +135,17 @@ def run_policy(
     policy: str,
     duration: float,
     seed: int,
-    models_dir: Path,
+    models_dir: Path = MODELS_DIR,
     motions: TaughtMotions | None = None,
 ) -> PolicyResult:
     """One policy for ``duration`` simulated seconds against the seeded worker."""
     if policy not in POLICIES:
         raise ValueError(f"unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
-    rng = np.random.default_rng(seed)
-    holder: dict = {}
-    source = WorkerReplay(
-        test,
-        _worker_chooser(test, rng, holder),
-        np.array(cfg.workcell.start_area.center),
-        cfg.supervisor.worker,
-    )
-    predictor = None
-    if policy == "oracle":
-        predictor = OracleIntent(source, test.n_classes)
-    elif policy in MODEL_FILES:
-        from hrc_viz.intent.streaming import StreamingPredictor
-
-        path = models_dir / MODEL_FILES[policy]
-        if not path.is_file():
-            raise FileNotFoundError(
-                f"{path}: model file not found (the shipped models live in models/)"
-            )
-        predictor = StreamingPredictor.from_checkpoint(path, len(cfg.workcell.slots))
-    sup = Supervisor(cfg, predictor=predictor, motions=motions)
-    holder["supervisor"] = sup
+    sup = Supervisor(cfg, motions=motions)
+    worker = FreeSlotWorker(test, np.random.default_rng(seed), sup)
+    source = WorkerReplay(test, worker.next_reach, cfg)
+    # the model takes over at the worker's first onset, before which no model is asked
+    sup.set_predictor(policy_model(policy, source, sup.cell.n_slots, models_dir))
     period = 1.0 / source.rate_hz
     n = int(round(duration * source.rate_hz))
     goal, target, kind_wait, robot_idle, blocked_by_worker, stopped = (
@@ -150,7 +159,7 @@ def run_policy(
         goal[i] = -1 if sup.goal is None else sup.goal
         target[i] = -1 if worker_target is None else worker_target
         kind_wait[i] = not source.busy
-        stopped[i] = sup.k_tau < STOPPED and sup.phase is not RobotPhase.WAITING
+        stopped[i] = sup.k_tau < STAND_STILL and sup.phase is not RobotPhase.WAITING
         robot_idle[i] = sup.phase is RobotPhase.WAITING or stopped[i]
         blocked_by_worker[i] = sup.phase is RobotPhase.WAITING or (
             stopped[i] and sup.distance < cfg.safety.d_s
@@ -159,17 +168,15 @@ def run_policy(
 
     # slot conflicts: at each reach's completion the robot aims at that slot; or the robot arrives at the worker's slot
     conflicts = 0
-    for t0, t1, _, label in source.reaches:
+    for _, t1, _, label in source.reaches:
         i1 = min(int(round(t1 * source.rate_hz)), n - 1)
         if t1 * source.rate_hz < n and goal[i1] == label:
             conflicts += 1
-    placing_starts = [
-        e for e in sup.events if e["event"] == "robot_phase" and e["phase"] == "placing"
-    ]
-    for e in placing_starts:
-        i = min(int(round(e["t"] * source.rate_hz)), n - 1)
-        if target[i] == e["slot"]:
-            conflicts += 1
+    placing = RobotPhase.PLACING.value
+    for e in sup.events:
+        if e.kind is EventKind.ROBOT_PHASE and e.phase == placing:
+            i = min(int(round(e.t * source.rate_hz)), n - 1)
+            conflicts += bool(target[i] == e.slot)
     m = sup.metrics
     h_idle = float(kind_wait.mean())
     r_idle = float(robot_idle.mean())
@@ -240,3 +247,48 @@ def write(results: list[PolicyResult], out_dir: Path, test_name: str, seed: int)
     payload = {"test": test_name, "seed": seed, "results": [asdict(r) for r in results]}
     (out_dir / "collaboration.json").write_text(json.dumps(payload, indent=1) + "\n")
     return text
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hrc_viz.supervisor benchmark [--test FILE] [--duration S] [--policies ...] [--out DIR]``."""
+    parser = argparse.ArgumentParser(
+        prog="python -m hrc_viz.supervisor", description="the headless supervisor"
+    )
+    parser.add_argument("--config", metavar="FILE", help="YAML laid over the shipped config.yaml")
+    sub = parser.add_subparsers(dest="command", required=True)
+    bm = sub.add_parser(
+        "benchmark", help="collaboration benchmark: safety and fluency per intention policy"
+    )
+    bm.add_argument(
+        "--test",
+        default="data/split_1/test.npz",
+        metavar="FILE",
+        help="the worker's recordings (default: split 1's test set from python -m hrc_viz.data generate)",
+    )
+    bm.add_argument(
+        "--duration", type=float, default=300.0, help="simulated seconds per policy (default 300)"
+    )
+    bm.add_argument("--policies", nargs="+", choices=POLICIES, default=list(POLICIES))
+    bm.add_argument(
+        "--models", default=str(MODELS_DIR), metavar="DIR", help="where the shipped NAME.pt are"
+    )
+    bm.add_argument("--seed", type=int, default=0)
+    bm.add_argument("--out", default="runs/collaboration", metavar="DIR")
+    args = parser.parse_args(argv)
+    if not args.duration > 0:
+        parser.error(f"--duration must be > 0 s, got {args.duration}")
+
+    def command() -> None:
+        cfg = load_config(args.config)
+        try:
+            test = load(args.test)
+        except DatasetError as exc:
+            if "not found" in str(exc):
+                hint = "make it with: python -m hrc_viz.data generate --out data --seed 0"
+                raise DatasetError(f"{exc}; {hint}") from exc
+            raise
+        results = benchmark(cfg, test, args.policies, args.duration, args.seed, Path(args.models))
+        print(write(results, Path(args.out), args.test, args.seed))
+        print(f"wrote {args.out}/collaboration.md and collaboration.json")
+
+    return run_command(command, ValueError)  # ConfigError, DatasetError, a refused model file

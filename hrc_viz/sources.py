@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hrc_viz.config import WorkerConfig
+from hrc_viz.config import Config, WorkerConfig
 from hrc_viz.data import Dataset
 from hrc_viz.safety import minimum_jerk
 
@@ -57,9 +57,10 @@ class _Piece:
 class WorkerReplay(HandSource):
     """Recorded reaches strung into a continuous worker at the recordings' rate.
 
-    ``next_reach()`` returns the dataset index of the next reach, or ``None``:
-    the worker then waits in the start area (not ``busy``) and asks again at
-    the next sample; :meth:`from_order` ends the replay instead after the last
+    The worker starts at the centre of ``cfg``'s start area and moves as
+    ``cfg.supervisor.worker`` says.  ``next_reach()`` returns the dataset
+    index of the next reach, or ``None``: the worker then waits in the start
+    area (not ``busy``) and asks again at the next sample; :meth:`from_order` ends the replay instead after the last
     index.  Between reaches the worker rests ``place_time`` at the slot,
     returns to the start area's centre in ``return_time`` (minimum jerk,
     lifted 5 cm) and moves to the next recording's first sample in
@@ -72,8 +73,7 @@ class WorkerReplay(HandSource):
         self,
         dataset: Dataset,
         next_reach: Callable[[], int | None],
-        start_centre: np.ndarray,
-        worker: WorkerConfig,
+        cfg: Config,
         end_when_exhausted: bool = False,
     ) -> None:
         if len(dataset) == 0:
@@ -81,28 +81,23 @@ class WorkerReplay(HandSource):
         self.dataset = dataset
         self.rate_hz = float(dataset.rate_hz)
         self.next_reach = next_reach
-        self.start_centre = np.asarray(start_centre, float)
-        self.worker = worker
+        self.start_centre = np.array(cfg.workcell.start_area.center, float)
+        self.worker: WorkerConfig = cfg.supervisor.worker
         self.end_when_exhausted = end_when_exhausted
         self._pieces: list[_Piece] = []
         self._piece_start = 0  # sample index of the first sample of self._pieces[0]
         self._end = 0  # sample index just after the timeline built so far
         self._position = self.start_centre.copy()  # where the timeline built so far ends
         self._ended = False
-        self.reaches: list[
-            tuple[float, float, int, int]
-        ] = []  # (t_start, t_end, dataset index, label)
+        # (t_start, t_end, dataset index, label) of each reach so far
+        self.reaches: list[tuple[float, float, int, int]] = []
         self.target, self.busy = None, True
 
     @classmethod
-    def from_order(
-        cls, dataset: Dataset, order: Iterable[int], start_centre, worker: WorkerConfig
-    ) -> WorkerReplay:
+    def from_order(cls, dataset: Dataset, order: Iterable[int], cfg: Config) -> WorkerReplay:
         """Replay the reaches ``order`` (dataset indices) once, then finish."""
         queue = iter(list(order))
-        return cls(
-            dataset, lambda: next(queue, None), start_centre, worker, end_when_exhausted=True
-        )
+        return cls(dataset, lambda: next(queue, None), cfg, end_when_exhausted=True)
 
     # ------------------------------------------------------------------ timeline
 

@@ -56,32 +56,31 @@ def test_headless_replays_every_demo_trajectory():
 
 
 def test_shipped_lstm_predicts_the_slot_and_the_robot_keeps_out_of_the_workers_way():
-    sys.path.insert(0, str(ROOT))
-    import app
     from hrc_viz.config import load_config
     from hrc_viz.data import load
+    from hrc_viz.intent.streaming import StreamingPredictor
+    from hrc_viz.supervisor import EventKind
     from hrc_viz.supervisor import run as run_supervisor
+    from hrc_viz.supervisor.replay import replay_session
 
     cfg = load_config()
-    demo = load(app.DEMO)
-    predictor = app.load_predictor(ROOT / cfg.intent.model_path, len(cfg.workcell.slots))
-    supervisor, source = app.replay_session(cfg, demo, range(len(demo)), predictor)
+    demo = load(ROOT / "assets" / "demo_recordings.npz")
+    predictor = StreamingPredictor.from_checkpoint(ROOT / cfg.intent.model_path, demo.n_classes)
+    supervisor, source = replay_session(cfg, demo, range(len(demo)), predictor)
     run_supervisor(supervisor, source, 1e9)
     right = 0
     for t0, t1, _, label in source.reaches:
         predictions = [
-            e["slot"]
-            for e in supervisor.events
-            if e["event"] == "prediction" and t0 <= e["t"] <= t1
+            e.slot for e in supervisor.events if e.kind is EventKind.PREDICTION and t0 <= e.t <= t1
         ]
         right += bool(predictions) and predictions[-1] == label
         # while the worker reaches for a slot, the robot never starts placing a part there
         placing = [
             e
             for e in supervisor.events
-            if e["event"] == "robot_phase" and e["phase"] == "placing" and t0 <= e["t"] <= t1
+            if e.kind is EventKind.ROBOT_PHASE and e.phase == "placing" and t0 <= e.t <= t1
         ]
-        assert all(e["slot"] != label for e in placing)
+        assert all(e.slot != label for e in placing)
     assert right >= len(demo) - 1  # the final prediction is right (one miss allowed)
 
 

@@ -38,11 +38,11 @@ def placements_are_unique(events: list[dict]) -> bool:
     """No slot receives two parts within one casting model."""
     filled: set[int] = set()
     for e in events:
-        if e["event"] in ("human_place", "robot_place"):
-            if e["slot"] in filled:
+        if e.kind in ("human_place", "robot_place"):
+            if e.slot in filled:
                 return False
-            filled.add(e["slot"])
-        elif e["event"] == "new_casting_model":
+            filled.add(e.slot)
+        elif e.kind == "new_casting_model":
             filled = set()
     return True
 
@@ -65,21 +65,19 @@ class FixedIntent:
 
 def test_replay_with_the_oracle_fills_casting_models_without_double_placements(tmp_path):
     ds = load(DEMO)
-    source = WorkerReplay.from_order(ds, range(len(ds)), START, CFG.supervisor.worker)
+    source = WorkerReplay.from_order(ds, range(len(ds)), CFG)
     sup = run(supervisor(predictor=None), source, 200.0)
-    sup_oracle = supervisor()
-    source = WorkerReplay.from_order(ds, range(len(ds)), START, CFG.supervisor.worker)
-    sup_oracle.predictor = OracleIntent(source, 4)
+    source = WorkerReplay.from_order(ds, range(len(ds)), CFG)
+    sup_oracle = supervisor(predictor=OracleIntent(source, 4))
     run(sup_oracle, source, 200.0)
     for s in (sup, sup_oracle):
         m = s.metrics
-        human_conflicts = sum(e["event"] == "conflict" and e["by"] == "human" for e in s.events)
-        assert m.robot_parts >= 4 and m.human_parts + human_conflicts == len(
-            ds
-        )  # every reach: a placement or a conflict
+        human_conflicts = sum(e.kind == "conflict" and e.by == "human" for e in s.events)
+        # every reach: a placement or a conflict
+        assert m.robot_parts >= 4 and m.human_parts + human_conflicts == len(ds)
         assert m.casting_models >= 2
         assert placements_are_unique(s.events)
-        assert all(np.isfinite(s._state.y)) and s._state.is_finite()
+        assert all(np.isfinite(s.dmp_state.y)) and s.dmp_state.is_finite()
         for line in event_lines(s.events).splitlines():
             json.loads(line)
     # the robot stands still whenever the hand is within d_u, with or without intention recognition
@@ -91,22 +89,23 @@ def test_replay_with_the_oracle_fills_casting_models_without_double_placements(t
         placing = [
             e
             for e in sup_oracle.events
-            if e["event"] == "robot_phase" and e["phase"] == "placing" and t0 <= e["t"] <= t1
+            if e.kind == "robot_phase" and e.phase == "placing" and t0 <= e.t <= t1
         ]
-        assert all(e["slot"] != label for e in placing)
+        assert all(e.slot != label for e in placing)
 
 
 def test_worker_replay_strings_reaches_and_reports_truth():
     ds = load(DEMO)
-    src = WorkerReplay.from_order(ds, [0, 1], START, CFG.supervisor.worker)
+    src = WorkerReplay.from_order(ds, [0, 1], CFG)
     targets, t = [], 0.0
     while not src.finished(t):
         src.read(t)
         targets.append(src.target)
         t += 1.0 / src.rate_hz
     labels = [int(ds.labels[0]), int(ds.labels[1])]
-    seen = [x for i, x in enumerate(targets) if x is not None and (i == 0 or targets[i - 1] != x)]
-    assert seen == labels or seen == labels[:1] * (labels[0] == labels[1])
+    # the target is the reach's slot during the reach and the rest at the slot, None in between
+    runs = [x for i, x in enumerate(targets) if i == 0 or targets[i - 1] != x]
+    assert runs == [None, labels[0], None, labels[1], None]
     expected = sum(len(ds.trajectory(j)) for j in (0, 1)) / ds.rate_hz
     assert t > expected  # plus rest, return and approach
     assert [r[2] for r in src.reaches] == [0, 1]
@@ -140,14 +139,14 @@ def test_hysteresis_ignores_a_flicker_and_follows_a_held_prediction():
     sup = supervisor(predictor=FixedIntent(flicker))
     hand = VirtualHand.scripted(hand_path(1), RATE)
     run(sup, hand, 3.0)
-    predictions = [e["slot"] for e in sup.events if e["event"] == "prediction"]
+    predictions = [e.slot for e in sup.events if e.kind == "prediction"]
     assert predictions == [0, 1]  # the one-sample 3s are ignored (hold = 2 samples)
     naive = dataclasses.replace(
         CFG, supervisor=dataclasses.replace(CFG.supervisor, prediction_hold_samples=1)
     )
     sup_naive = supervisor(cfg=naive, predictor=FixedIntent(flicker))
     run(sup_naive, VirtualHand.scripted(hand_path(1), RATE), 3.0)
-    assert [e["slot"] for e in sup_naive.events if e["event"] == "prediction"] == [3, 0, 3, 1]
+    assert [e.slot for e in sup_naive.events if e.kind == "prediction"] == [3, 0, 3, 1]
 
 
 def test_the_worker_placing_where_the_robot_aims_makes_it_switch():
@@ -157,11 +156,11 @@ def test_the_worker_placing_where_the_robot_aims_makes_it_switch():
     )  # robot picked, heads for slot 1 (index 0)
     assert sup.goal == 0
     run(sup, VirtualHand.scripted(hand_path(0)[18:], RATE), 4.0)
-    switches = [e for e in sup.events if e["event"] == "switch"]
+    switches = [e for e in sup.events if e.kind == "switch"]
     assert (
-        switches and switches[0]["from"] == 0 and switches[0]["to"] == 3
+        switches and switches[0].from_slot == 0 and switches[0].to_slot == 3
     )  # farthest from the worker's slot
-    assert [e["slot"] for e in sup.events if e["event"] == "human_place"] == [0]
+    assert [e.slot for e in sup.events if e.kind == "human_place"] == [0]
     assert sup.occupancy.slots[0] is Occupant.HUMAN
 
 
@@ -172,7 +171,7 @@ def test_no_free_slot_but_the_workers_turns_the_robot_back_to_pick():
     run(sup, VirtualHand(START, RATE), 1.0)  # the robot picks and heads for the only free slot
     assert sup.goal == 3 and sup.phase is RobotPhase.TO_SLOT
     run(sup, VirtualHand.scripted(hand_path(3), RATE), 8.0)
-    events = [e["event"] for e in sup.events]
+    events = [e.kind for e in sup.events]
     order = [
         events.index(k) for k in ("retreat", "human_place", "new_casting_model", "robot_place")
     ]
@@ -180,7 +179,7 @@ def test_no_free_slot_but_the_workers_turns_the_robot_back_to_pick():
         order
     )  # back off, the worker fills slot 4, a new model, then the robot places
     retreat = sup.events[events.index("retreat")]
-    assert retreat["slot"] == 3
+    assert retreat.slot == 3
     assert placements_are_unique(sup.events)
 
 
@@ -194,7 +193,7 @@ def test_the_robot_stops_short_of_a_hand_on_its_path_and_would_not_without_speed
     d_u = CFG.safety.d_u
     assert sup.metrics.min_distance >= d_u - 1e-3 and sup.metrics.max_speed_below_d_u <= 1e-6
     assert sup.phase is RobotPhase.TO_SLOT  # still waiting there
-    import hrc_viz.supervisor as module
+    import hrc_viz.supervisor.loop as module
 
     monkeypatch.setattr(
         module, "speed_factor", lambda *args: 1.0
@@ -205,9 +204,9 @@ def test_the_robot_stops_short_of_a_hand_on_its_path_and_would_not_without_speed
 
 
 def tcp_moved(sup: Supervisor, hand: VirtualHand, seconds: float) -> float:
-    before = sup._tcp[0].copy()
+    before = sup.tcp.copy()
     run_more(sup, hand, seconds)
-    return float(np.linalg.norm(sup._tcp[0] - before))
+    return float(np.linalg.norm(sup.tcp - before))
 
 
 def run_more(sup: Supervisor, hand, seconds: float) -> None:
@@ -243,7 +242,7 @@ def test_lost_tracking_slows_then_stops_then_resumes_smoothly():
         ramp.append(sup.k_tau)
     assert np.all(np.diff(ramp) <= PERIOD / lost.resume_time + 1e-9)  # no jump back to full speed
     assert ramp[0] <= PERIOD / lost.resume_time + 1e-9 and ramp[-1] == 1.0
-    kinds = [e["event"] for e in sup.events]
+    kinds = [e.kind for e in sup.events]
     assert (
         kinds.index("tracking_slow") < kinds.index("tracking_stop") < kinds.index("tracking_back")
     )
@@ -278,7 +277,7 @@ def test_the_simulated_panda_follows_the_supervisor():
     run_more(sup, VirtualHand(np.array([-0.5, -0.6, 0.3]), RATE), 3.5)
     state = panda_robot.state()
     assert state.position_error < 1e-3 and state.orientation_error < np.radians(1)
-    np.testing.assert_allclose(state.tcp.position, sup._state.y, atol=1e-3)
+    np.testing.assert_allclose(state.tcp.position, sup.dmp_state.y, atol=1e-3)
     assert sup.view().joints.shape == (7,)
 
 
@@ -316,7 +315,7 @@ def test_property_stop_within_d_u_finite_states_unique_placements(
     run(sup, VirtualHand.scripted(path, RATE), len(path) / RATE + 1.0)
     # the TCP speed over every control step with the hand within d_u: zero up to the paper's epsilon
     assert sup.metrics.max_speed_below_d_u <= 1e-6
-    assert sup._state is None or sup._state.is_finite()
+    assert sup.dmp_state is None or sup.dmp_state.is_finite()
     assert placements_are_unique(sup.events)
 
 

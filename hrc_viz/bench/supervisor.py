@@ -6,11 +6,10 @@ import statistics
 import time
 from pathlib import Path
 
-import numpy as np
-
 from hrc_viz.bench import Row, bench
 from hrc_viz.config import default_config
 from hrc_viz.data import load
+from hrc_viz.intent.shipped import model_file
 from hrc_viz.robot import Pose, SimulatedPanda, taught_motions
 from hrc_viz.sources import WorkerReplay
 from hrc_viz.supervisor import OracleIntent, Supervisor, run
@@ -25,9 +24,7 @@ def _speed(make_predictor, robot: bool, repeat: int = 3) -> float:
     motions = taught_motions(cfg)
     ratios = []
     for _ in range(repeat):
-        source = WorkerReplay.from_order(
-            demo, range(len(demo)), np.array(cfg.workcell.start_area.center), cfg.supervisor.worker
-        )
+        source = WorkerReplay.from_order(demo, range(len(demo)), cfg)
         arm = (
             SimulatedPanda(cfg, Pose(motions.pick_position, motions.pick_orientation))
             if robot
@@ -44,12 +41,14 @@ def _speed(make_predictor, robot: bool, repeat: int = 3) -> float:
 def supervisor_rows() -> list[Row]:
     from hrc_viz.intent.streaming import StreamingPredictor
 
-    def lstm(_source):
-        return StreamingPredictor.from_checkpoint(ROOT / "models" / "lstm.pt")
+    n_slots = len(default_config().workcell.slots)
 
-    oracle = _speed(lambda source: OracleIntent(source, 4), robot=False)
+    def lstm(_source):
+        return StreamingPredictor.from_checkpoint(model_file("lstm"), n_slots)
+
+    oracle = _speed(lambda source: OracleIntent(source, n_slots), robot=False)
     with_lstm = _speed(lstm, robot=False)
-    with_ik = _speed(lambda source: OracleIntent(source, 4), robot=True, repeat=1)
+    with_ik = _speed(lambda source: OracleIntent(source, n_slots), robot=True, repeat=1)
     return [
         Row(
             "supervisor loop, oracle intent, ideal tracking (simulated s per wall s)",

@@ -15,6 +15,7 @@ import base64
 import socket
 from pathlib import Path
 
+import numpy as np
 import viser
 
 CLIENT_PAGE = Path(viser.__file__).parent / "client" / "build" / "index.html"
@@ -48,7 +49,6 @@ def export_replay(
     max_seconds: float = 600.0,
 ) -> tuple[Path, Path, float]:
     """Record the replay (all trajectories, or one) to ``out`` (.viser) and ``out``.html; returns paths and seconds."""
-    from hrc_viz.supervisor import finish
     from hrc_viz.ui.web import WebApp
 
     out = Path(out)
@@ -59,20 +59,16 @@ def export_replay(
         loop = app.loop
         if trajectory is not None:
             loop.send("trajectory", trajectory)
-            loop._drain()
+            loop.apply_commands()
         serializer = app.server.get_scene_serializer()
         period = 1.0 / loop.source.rate_hz
-        while not loop.source.finished(loop._t_source) and loop.supervisor.t < max_seconds:
-            loop._tick()
+        while not loop.replay_finished() and loop.supervisor.t < max_seconds:
+            loop.tick()
             serializer.insert_sleep(period)
         # the robot's last cycle, with the worker's hand resting in the start area
-        start = loop.supervisor.cell.start_area.center
-        while (
-            loop.supervisor.phase.value not in ("picking", "waiting")
-            and loop.supervisor.t < max_seconds
-        ):
-            finish(loop.supervisor, start, period, max_time=period)
-            app._on_tick(loop)
+        rest = np.array(cfg.workcell.start_area.center, float)
+        while not loop.robot_resting() and loop.supervisor.t < max_seconds:
+            loop.tick(hand_override=rest)
             serializer.insert_sleep(period)
         seconds = loop.supervisor.t
         recording = serializer.serialize()

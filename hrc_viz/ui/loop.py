@@ -1,8 +1,9 @@
-"""The app's loop thread: the supervisor on the wall clock, fed by the virtual hand or a replay, commanded through a queue.
+"""The app's loop thread: the supervisor on the wall clock, fed by the virtual hand or a replay, steered by a queue.
 
 GUI callbacks run in viser's thread pool; they never touch the supervisor.
-They put commands on :attr:`AppLoop.commands` (a ``queue.Queue``), and the
-loop thread applies them between two hand samples, so the loop never waits on
+They put commands on :attr:`AppLoop.commands` (a ``queue.Queue``, through
+:meth:`AppLoop.send`), and the loop thread applies them between two hand
+samples (:meth:`AppLoop.apply_commands`), so the loop never waits on
 the UI and the supervisor is only ever used from one thread.  After each
 sample the loop publishes a :class:`~hrc_viz.supervisor.SupervisorView` (under
 a lock) and calls the ``on_tick`` observer (the scene update).
@@ -24,7 +25,7 @@ from hrc_viz.config import Config
 from hrc_viz.data import Dataset, load
 from hrc_viz.robot import Pose, SimulatedPanda, taught_motions
 from hrc_viz.sources import HandSource, VirtualHand, WorkerReplay
-from hrc_viz.supervisor import OracleIntent, Supervisor, SupervisorView
+from hrc_viz.supervisor import IntentModel, OracleIntent, RobotPhase, Supervisor, SupervisorView
 
 MODES = ("virtual hand", "replay")
 
@@ -57,7 +58,7 @@ class AppLoop:
         cfg: Config,
         replay: Dataset,
         replay_file: str,
-        predictors: dict[str, Callable[[], object] | None],
+        predictors: dict[str, Callable[[], IntentModel] | None],
         model: str = "lstm",
         on_tick: Callable[[AppLoop], None] | None = None,
         with_robot: bool = True,
@@ -70,8 +71,8 @@ class AppLoop:
         self.on_tick = on_tick
         self.with_robot = with_robot
         self._replay = replay
-        self._motions = taught_motions(cfg)
-        self._panda = None
+        self.motions = taught_motions(cfg)  # the taught DMPs the next supervisor starts with
+        self.panda = None  # the Panda model, loaded once with the first robot
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.virtual_hand = VirtualHand(
@@ -85,6 +86,11 @@ class AppLoop:
         self._thread = threading.Thread(target=self._run, name="hrc_viz-loop", daemon=True)
         self._thread.start()
 
+    @property
+    def running(self) -> bool:
+        """Whether the loop thread is alive."""
+        return self._thread is not None and self._thread.is_alive()
+
     def stop(self) -> None:
         self._stop.set()
         if self._thread is not None:
@@ -96,7 +102,11 @@ class AppLoop:
 
     # ------------------------------------------------------------------ loop thread
 
-    def _predictor(self, name: str, source: HandSource):
+    def replay_finished(self) -> bool:
+        """Whether the replayed worker has nothing more to give (a virtual hand never finishes)."""
+        return self.source.finished(self.source_time)
+
+    def _predictor(self, name: str, source: HandSource) -> IntentModel | None:
         if name == "oracle":
             return OracleIntent(source, len(self.cfg.workcell.slots))
         make = self.predictors.get(name)
@@ -107,32 +117,27 @@ class AppLoop:
         cfg, st = self.cfg, self.state
         if st.mode == "replay":
             indices = range(len(self._replay)) if st.trajectory is None else [st.trajectory]
-            self.source: HandSource = WorkerReplay.from_order(
-                self._replay,
-                indices,
-                np.array(cfg.workcell.start_area.center),
-                cfg.supervisor.worker,
-            )
+            self.source: HandSource = WorkerReplay.from_order(self._replay, indices, cfg)
         else:
             self.source = self.virtual_hand
         robot = None
         if self.with_robot:
             from hrc_viz.robot import Panda
 
-            self._panda = self._panda or Panda.from_config(cfg)
+            self.panda = self.panda or Panda.from_config(cfg)
             robot = SimulatedPanda(
                 cfg,
-                Pose(self._motions.pick_position, self._motions.pick_orientation),
-                panda=self._panda,
+                Pose(self.motions.pick_position, self.motions.pick_orientation),
+                panda=self.panda,
             )
         self.supervisor = Supervisor(
             cfg,
             predictor=self._predictor(st.model, self.source),
             robot=robot,
-            motions=self._motions,
+            motions=self.motions,
         )
-        self._t_source = 0.0
-        self._dmp_key = None
+        self.source_time = 0.0
+        self._plan_version: int | None = None
         self._was_active = False
         with self.lock:
             st.trail, st.probabilities, st.path, st.target = [], [], None, None
@@ -147,8 +152,8 @@ class AppLoop:
             alpha_x, k_p = args
             dmp = dataclasses.replace(self.cfg.dmp, alpha_x=float(alpha_x), K_p=float(k_p))
             self.cfg = dataclasses.replace(self.cfg, dmp=dmp)
-            self._motions = taught_motions(self.cfg)
-            sup.set_motions(self._motions)
+            self.motions = taught_motions(self.cfg)
+            sup.set_motions(self.motions)
         elif command == "model":
             st.model = args[0]
             sup.set_predictor(self._predictor(st.model, self.source))
@@ -169,7 +174,7 @@ class AppLoop:
         elif command == "speed":
             st.speed = float(args[0])
         elif command == "step":
-            self._tick()
+            self.tick()
         elif command == "reset":
             self._reset()
         elif command == "hand":
@@ -177,7 +182,8 @@ class AppLoop:
         else:
             raise ValueError(f"unknown command {command!r}")
 
-    def _drain(self) -> None:
+    def apply_commands(self) -> None:
+        """Apply every queued command (loop thread); a failing one is reported in ``state.message``."""
         while True:
             try:
                 command, args = self.commands.get_nowait()
@@ -193,57 +199,58 @@ class AppLoop:
             with self.lock:
                 self.state.message = message
 
-    def _tick(self) -> None:
+    def tick(self, hand_override: np.ndarray | None = None) -> None:
+        """One hand sample through the supervisor, then publish the view and call ``on_tick``.
+
+        The sample comes from the current source (a finished replay starts
+        again); ``hand_override`` (3,) m gives the hand instead, with the
+        source left where it is (the exporter lets the robot end its cycle so).
+        """
         source, sup, st = self.source, self.supervisor, self.state
         period = 1.0 / source.rate_hz
-        if source.finished(self._t_source):
-            self._reset()  # the replay starts again
-            source, sup = self.source, self.supervisor
-        hand = source.read(self._t_source)
-        target = source.target
+        if hand_override is not None:
+            hand, target = np.asarray(hand_override, float), None
+        else:
+            if source.finished(self.source_time):
+                self._reset()  # the replay starts again
+                source, sup = self.source, self.supervisor
+            hand = source.read(self.source_time)
+            target = source.target
+            self.source_time += period
         sup.tick(hand, period)
-        self._t_source += period
         view = sup.view()
         with self.lock:
-            if sup.detector.active:
-                if (
-                    not self._was_active
-                ):  # a new motion: its trail and plot start afresh (the last one stays until then)
+            if view.motion_active:
+                if not self._was_active:  # a new motion: its trail and plot start afresh
                     st.trail, st.probabilities = [], []
                 key = "unknown"
                 if view.p is not None:
                     predicted = int(np.argmax(view.p))
-                    key = (
-                        ("right" if predicted == target else "wrong")
-                        if target is not None
-                        else ("slot", predicted)
-                    )
+                    if target is None:
+                        key = ("slot", predicted)
+                    else:
+                        key = "right" if predicted == target else "wrong"
                     st.probabilities.append(view.p.copy())
                 st.trail.append((None if hand is None else np.asarray(hand, float), key))
-            self._was_active = sup.detector.active
-            dmp_key = (id(sup._dmp), sup.goal, sup.phase)
-            if dmp_key != self._dmp_key:
-                self._dmp_key = dmp_key
-                st.path = self._remaining_path(sup)
+            self._was_active = view.motion_active
+            if sup.plan_version != self._plan_version:
+                self._plan_version = sup.plan_version
+                st.path = sup.remaining_path()
             st.view, st.target = view, target
         if self.on_tick is not None:
             self.on_tick(self)
 
-    @staticmethod
-    def _remaining_path(sup: Supervisor) -> np.ndarray | None:
-        if sup._dmp is None or sup.phase.value not in ("to_slot", "returning"):
-            return None
-        n = int(1.2 * sup._dmp.tau_ / 0.01)  # 10 ms samples, a little past the nominal end
-        _, positions, _ = sup._dmp.advance(sup._state, 0.01, n)
-        return positions
+    def robot_resting(self) -> bool:
+        """Whether the robot has ended its cycle (picking or waiting at the loading area)."""
+        return self.supervisor.phase in (RobotPhase.PICKING, RobotPhase.WAITING)
 
     def _run(self) -> None:
         next_time = time.perf_counter()
         while not self._stop.is_set():
-            self._drain()
+            self.apply_commands()
             period = 1.0 / self.source.rate_hz
             if self.state.playing:
-                self._tick()
+                self.tick()
                 next_time += period / max(self.state.speed, 1e-3)
             else:
                 next_time = time.perf_counter() + period

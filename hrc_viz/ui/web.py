@@ -69,12 +69,10 @@ class WebApp:
         self._shown_path = None
         self.model_choices = (*model_files, "none", "oracle")
         self._gui_lock = threading.Lock()
-        self.loop = AppLoop(
-            cfg, replay, replay_file, predictors, model=model, on_tick=self._on_tick
-        )
+        self.loop = AppLoop(cfg, replay, replay_file, predictors, model=model, on_tick=self.render)
         self.robot_view = RobotView(
             self.server,
-            self.loop._panda,
+            self.loop.panda,
             self.loop.supervisor.view().joints,
             cfg.robot.display_mesh_cell,
         )
@@ -209,7 +207,8 @@ class WebApp:
 
     # ------------------------------------------------------------------ per tick
 
-    def _on_tick(self, loop: AppLoop) -> None:
+    def render(self, loop: AppLoop) -> None:
+        """Show the loop's latest view (called by the loop thread after every hand sample)."""
         self._ticks += 1
         refresh = self._ticks % 3 == 0  # 10 Hz is enough for the trail, the bars and the plot
         with loop.lock:
@@ -258,7 +257,7 @@ class WebApp:
         self.status.content = (
             f"t = {view.t:.1f} s &nbsp; onset: **{view.onset_phase}** &nbsp; hand: {tracking}  \n"
             f"prediction: **{predicted}** &nbsp; robot reacts to: {worker}  \n"
-            f"robot: **{view.phase}**, goal {goal} &nbsp; k_tau = {view.k_tau:.3f} &nbsp; "
+            f"robot: **{view.phase.value}**, goal {goal} &nbsp; k_tau = {view.k_tau:.3f} &nbsp; "
             f"hand-TCP = {view.distance:.3f} m"
         )
         rows = probabilities[-PLOT_SAMPLES:]

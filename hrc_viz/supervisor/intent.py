@@ -1,0 +1,99 @@
+"""The worker's intention as the robot sees it: one protocol for every model, and a hysteresis filter over p(slot).
+
+Every predictor (the streaming networks of ``hrc_viz.intent``, the oracle,
+a test's scripted rows) is an :class:`IntentModel`: ``reset()`` at motion
+onset, then ``update(c) -> p`` per hand sample.  ``None`` instead of a model
+means no intention recognition (the fixed plan).
+
+:class:`PredictionFilter` turns ``p`` into the slot the robot reacts to
+(``human_slot``): it changes only when a new slot leads with
+``p >= confidence`` for ``hold_samples`` samples in a row, so a one-sample
+flicker changes nothing, and it stays set until the worker's part is placed.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from hrc_viz.sources import HandSource
+from hrc_viz.supervisor.events import EventKind, EventLog
+
+
+@runtime_checkable
+class IntentModel(Protocol):
+    """A streaming intention model: ``update`` takes one hand sample (3,) m (NaN: missing), returns p(slot)."""
+
+    def reset(self) -> None: ...
+
+    def update(self, c: np.ndarray) -> np.ndarray: ...
+
+
+class OracleIntent:
+    """Knows the worker's true slot from onset (``source.target``): the benchmark's upper bound."""
+
+    def __init__(self, source: HandSource, n_slots: int) -> None:
+        self.source = source
+        self.n_slots = n_slots
+
+    def reset(self) -> None:
+        pass
+
+    def update(self, c: np.ndarray) -> np.ndarray:
+        p = np.full(self.n_slots, 1.0 / self.n_slots)
+        if self.source.target is not None:
+            p = np.zeros(self.n_slots)
+            p[self.source.target] = 1.0
+        return p
+
+
+class PredictionFilter:
+    """p(slot) of the current motion and the worker's slot the robot reacts to (with hysteresis)."""
+
+    def __init__(
+        self, model: IntentModel | None, confidence: float, hold_samples: int, log: EventLog
+    ) -> None:
+        self.model = model
+        self.confidence = confidence
+        self.hold_samples = hold_samples
+        self.log = log
+        self.p: np.ndarray | None = None
+        self.human_slot: int | None = None
+        self._candidate: tuple[int, int] | None = None  # (slot, samples in a row)
+        self._next_model: IntentModel | None = None
+        self._swap_at_onset = False
+
+    def replace_model(self, model: IntentModel | None) -> None:
+        """Use ``model`` (``None``: no intention recognition) from the next motion onset on."""
+        self._next_model, self._swap_at_onset = model, True
+
+    def start_motion(self, before_onset: np.ndarray) -> None:
+        """At onset: take a queued model, reset it and let it catch up on the samples (k, 3) before onset."""
+        self._candidate = None
+        if self._swap_at_onset:
+            self.model, self._next_model, self._swap_at_onset = self._next_model, None, False
+        if self.model is not None:
+            self.model.reset()
+            for sample in before_onset:
+                self.model.update(sample)
+
+    def update(self, c: np.ndarray) -> None:
+        """One hand sample during the motion: new p(slot), and the hysteresis on its leading slot."""
+        if self.model is None:
+            return
+        self.p = p = np.asarray(self.model.update(c), float)
+        best = int(np.argmax(p))
+        if best == self.human_slot or p[best] < self.confidence:
+            self._candidate = None
+            return
+        count = self._candidate[1] + 1 if self._candidate and self._candidate[0] == best else 1
+        self._candidate = (best, count)
+        if count >= self.hold_samples:
+            self._candidate = None
+            self.log.add(EventKind.PREDICTION, slot=best, p=round(float(p[best]), 3))
+            self.human_slot = best
+
+    def clear(self) -> None:
+        """The worker's motion is over (placed or aborted): nothing predicted."""
+        self.human_slot = self.p = None

@@ -1,0 +1,292 @@
+"""The supervisor's loop (the seed paper's Figure 2): hand -> onset -> intention -> policy -> switch -> k_tau -> robot.
+
+:meth:`Supervisor.tick` takes one hand sample (or ``None``: not seen) and
+then runs the robot's control for one sample period at ``control.rate_hz``
+on a simulated clock; :func:`run` drives it from a
+:class:`~hrc_viz.sources.HandSource`.  The app calls ``tick`` at the wall
+clock's pace; tests and the benchmark as fast as they go.  Per hand sample,
+in order (each step is one part of this package):
+
+1. **Tracking** (:class:`~hrc_viz.supervisor.tracking.TrackingGuard`): the
+   last seen hand, and the lost-tracking cap on k_tau.
+2. **Onset / cessation** (``hrc_viz.onset``).  At onset the intention model
+   is reset and catches up on the pre-onset samples.
+3. **Placing** (:class:`~hrc_viz.supervisor.placements.Placements`): when the
+   hand leaves the casting model, the worker's part is in the slot nearest
+   where it last was.
+4. **Intention** (:class:`~hrc_viz.supervisor.intent.PredictionFilter`):
+   while the hand moves, the model's p(slot), and the worker's slot the robot
+   reacts to, with hysteresis.
+5. **Policy** (:class:`~hrc_viz.supervisor.robot_cycle.RobotCycle`): the
+   robot's goal re-chosen; a smooth switch (eqs. 10-12) or a retreat.
+6. **Speed**: k_tau = min(safety factor from the hand-TCP distance
+   (``hrc_viz.safety``), the tracking cap).
+7. **Robot**: the DMP advanced at k_tau over the control steps of the
+   sample; the cycle's next phase; the safety figures over every step.
+
+Events (:mod:`~hrc_viz.supervisor.events`) are typed and written as JSON
+lines by :func:`event_lines`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrc_viz.config import Config, SafetyConfig
+from hrc_viz.dmp import DMPState
+from hrc_viz.onset import OnsetDetector, Phase
+from hrc_viz.policy import Occupant, SlotOccupancy
+from hrc_viz.robot.interface import RobotInterface
+from hrc_viz.robot.taught import TaughtMotions, taught_motions
+from hrc_viz.safety import speed_factor
+from hrc_viz.sources import HandSource
+from hrc_viz.supervisor.events import Event, EventKind, EventLog
+from hrc_viz.supervisor.intent import IntentModel, PredictionFilter
+from hrc_viz.supervisor.metrics import Metrics
+from hrc_viz.supervisor.placements import Placements
+from hrc_viz.supervisor.robot_cycle import RobotCycle, RobotPhase
+from hrc_viz.supervisor.tracking import TrackingGuard
+from hrc_viz.workcell import Workcell
+
+NAN3 = np.full(3, np.nan)
+STAND_STILL = 1e-3  # k_tau below this counts as stopped
+
+
+@dataclass(frozen=True)
+class SupervisorView:
+    """A copy of what a UI shows: times s, positions m, ``p`` per slot, ``k_tau`` in [0, 1]."""
+
+    t: float
+    hand: np.ndarray | None
+    tcp: np.ndarray
+    tcp_orientation: np.ndarray
+    joints: np.ndarray | None
+    goal: int | None
+    phase: RobotPhase
+    occupancy: tuple[Occupant, ...]
+    p: np.ndarray | None
+    human_slot: int | None
+    onset_phase: str
+    motion_active: bool
+    k_tau: float
+    distance: float
+    hand_missing_for: float
+
+
+class Supervisor:
+    """The loop of Figure 2 for one workcell; not thread-safe (the UI goes through ``ui/``'s boundary)."""
+
+    def __init__(
+        self,
+        cfg: Config,
+        predictor: IntentModel | None = None,
+        robot: RobotInterface | None = None,
+        motions: TaughtMotions | None = None,
+        on_event: Callable[[Event], None] | None = None,
+    ) -> None:
+        self.cfg = cfg
+        self.cell = Workcell.from_config(cfg.workcell)
+        self.robot = robot
+        self.safety: SafetyConfig = cfg.safety
+        self.dt = 1.0 / cfg.control.rate_hz
+        self.log = EventLog(on_event)
+        self.metrics = Metrics()
+        self.detector = OnsetDetector.from_config(self.cell, cfg.onset)
+        sup = cfg.supervisor
+        self.tracking = TrackingGuard(sup.lost_tracking, self.log)
+        self.intent = PredictionFilter(
+            predictor, sup.prediction_confidence, sup.prediction_hold_samples, self.log
+        )
+        self.placements = Placements(self.cell, self.log, self.metrics)
+        motions = motions or taught_motions(cfg, self.cell)
+        self.cycle = RobotCycle(motions, sup, self.placements, self.log, self.metrics, robot)
+        self.t = 0.0
+        self.k_tau = 1.0
+        self.distance = math.inf
+        self._slowed = False
+
+    # ------------------------------------------------------------------ the loop
+
+    def tick(self, hand: np.ndarray | None, period: float) -> None:
+        """Process one hand sample (``None`` or NaN: not seen), then run the robot for ``period`` s."""
+        if not period > 0.0:
+            raise ValueError(f"period must be > 0 s, got {period}")
+        seen = hand is not None and bool(np.all(np.isfinite(hand)))
+        c = np.asarray(hand, float) if seen else NAN3
+        self.tracking.update(c if seen else None, self.t, period)
+        self.metrics.tracking_stops = self.tracking.stops
+        self._motion(c, seen)
+        self.cycle.decide(self.intent.human_slot)
+        self.k_tau = self._speed()
+        self._run_robot(period)
+        self.t += period
+        self.log.now = self.metrics.time = self.t
+
+    def _motion(self, c: np.ndarray, seen: bool) -> None:
+        """Onset / cessation / abort, the worker's placing, and the intention while the hand moves."""
+        for event in self.detector.update(c):
+            if event.kind == "onset":
+                self.log.add(EventKind.ONSET)
+                self.intent.start_motion(event.positions[:-1])
+            elif event.kind == "cessation":
+                self.log.add(EventKind.CESSATION)
+                self.placements.worker_arrived()
+            elif event.kind == "abort":
+                self.log.add(EventKind.ABORT)
+                self.intent.clear()
+        if seen and self.placements.follow_hand(c):
+            self.intent.clear()
+        if self.detector.phase is Phase.ACTIVE:
+            self.intent.update(c)
+
+    def _speed(self) -> float:
+        """k_tau: the safety factor from the hand-TCP distance, capped by the tracking fail-safe."""
+        hand = self.tracking.hand
+        if hand is not None:
+            self.distance = float(np.linalg.norm(hand - self.cycle.tcp[0]))
+        speed = self.cycle.tcp_speed(self.k_tau)
+        k_safe = speed_factor(self.distance, speed, self.safety) if hand is not None else 1.0
+        k = min(k_safe, self.tracking.cap)
+        if (k < 1.0) != self._slowed:
+            self._slowed = k < 1.0
+            kind = EventKind.SLOW_DOWN if self._slowed else EventKind.FULL_SPEED
+            self.log.add(kind, k_tau=round(k, 6), distance=round(self.distance, 4))
+        return k
+
+    def _run_robot(self, period: float) -> None:
+        m, k, cycle = self.metrics, self.k_tau, self.cycle
+        if k < 1.0:
+            m.slowed_time += period
+        if k < STAND_STILL:
+            m.stopped_time += period
+        if cycle.phase is RobotPhase.WAITING:
+            m.waiting_time += period
+        path = cycle.advance(period, self.dt, k)
+        if self.tracking.hand is not None:
+            n_steps = max(1, int(round(period / self.dt)))
+            m.measure_distance(
+                self.tracking.hand, path, cycle.tcp[0], n_steps, self.dt, self.safety.d_u
+            )
+        cycle.progress(self.intent.human_slot)
+
+    # ------------------------------------------------------------------ what others read
+
+    @property
+    def events(self) -> list[Event]:
+        return self.log.events
+
+    @property
+    def phase(self) -> RobotPhase:
+        return self.cycle.phase
+
+    @property
+    def goal(self) -> int | None:
+        return self.cycle.goal
+
+    @property
+    def occupancy(self) -> SlotOccupancy:
+        return self.placements.occupancy
+
+    @property
+    def human_slot(self) -> int | None:
+        """The worker's slot the robot reacts to (after hysteresis), or ``None``."""
+        return self.intent.human_slot
+
+    @property
+    def p(self) -> np.ndarray | None:
+        """The intention model's p(slot) at the last sample of the current motion, or ``None``."""
+        return self.intent.p
+
+    @property
+    def tcp(self) -> np.ndarray:
+        """The TCP position (3,) m: the DMP's (ideal tracking) or the robot's measured one."""
+        return self.cycle.tcp[0]
+
+    @property
+    def dmp_state(self) -> DMPState | None:
+        """The robot's DMP state, ``None`` before its first reach."""
+        return self.cycle.state
+
+    @property
+    def plan_version(self) -> int:
+        """A number that changes whenever the robot's planned motion does (a new DMP or phase)."""
+        return self.cycle.plan_version
+
+    def remaining_path(self, sample_dt: float = 0.01) -> np.ndarray | None:
+        """The rest of the robot's current DMP (n, 3) m at full speed; ``None`` while it is not moving."""
+        return self.cycle.remaining_path(sample_dt)
+
+    def view(self) -> SupervisorView:
+        joints = self.robot.state().q if self.robot is not None else None
+        hand = self.tracking.hand
+        tcp, tcp_orientation = self.cycle.tcp
+        return SupervisorView(
+            t=self.t,
+            hand=None if hand is None else hand.copy(),
+            tcp=tcp.copy(),
+            tcp_orientation=tcp_orientation.copy(),
+            joints=joints,
+            goal=self.goal,
+            phase=self.phase,
+            occupancy=tuple(self.occupancy.slots),
+            p=None if self.p is None else self.p.copy(),
+            human_slot=self.human_slot,
+            onset_phase=self.detector.phase.value,
+            motion_active=self.detector.active,
+            k_tau=self.k_tau,
+            distance=self.distance,
+            hand_missing_for=self.tracking.missing_for(self.t),
+        )
+
+    # ------------------------------------------------------------------ what others change
+
+    def set_motions(self, motions: TaughtMotions) -> None:
+        """Use re-fitted taught motions (UI: alpha_x, K_p) from the robot's next reach on."""
+        self.cycle.replace_motions(motions)
+
+    def set_predictor(self, predictor: IntentModel | None) -> None:
+        """Use another intention model (or ``None``) from the next motion onset on."""
+        self.intent.replace_model(predictor)
+
+    def set_safety(self, safety: SafetyConfig) -> None:
+        """Replace the speed-scaling parameters (UI sliders); d_u < d_s is checked."""
+        if not safety.d_u < safety.d_s:
+            raise ValueError(f"d_u = {safety.d_u} m must be smaller than d_s = {safety.d_s} m")
+        self.safety = safety
+
+
+def run(supervisor: Supervisor, source: HandSource, duration: float) -> Supervisor:
+    """Feed ``source`` to ``supervisor`` sample by sample for ``duration`` s (or until the source finishes)."""
+    period = 1.0 / source.rate_hz
+    for i in range(int(round(duration * source.rate_hz))):
+        t = i * period
+        if source.finished(t):
+            break
+        supervisor.tick(source.read(t), period)
+    return supervisor
+
+
+def finish(
+    supervisor: Supervisor, hand: np.ndarray, period: float, max_time: float = 20.0
+) -> Supervisor:
+    """After a source ends: the hand rests at ``hand`` until the robot has ended its cycle (or ``max_time``)."""
+    for _ in range(int(round(max_time / period))):
+        if supervisor.phase in (RobotPhase.PICKING, RobotPhase.WAITING):
+            break
+        supervisor.tick(hand, period)
+    return supervisor
+
+
+def summary(supervisor: Supervisor) -> str:
+    m = supervisor.metrics
+    return (
+        f"{m.time:.1f} s: robot placed {m.robot_parts}, worker {m.human_parts}, "
+        f"conflicts {m.conflicts}, casting models {m.casting_models}, switches {m.switches}; "
+        f"minimum hand-TCP distance {m.min_distance:.3f} m, {m.time_below_d_u:.2f} s within d_u; "
+        f"slowed {m.slowed_time:.1f} s, stopped {m.stopped_time:.1f} s, "
+        f"waiting {m.waiting_time:.1f} s"
+    )

@@ -1,0 +1,75 @@
+"""The lost-tracking fail-safe: the last seen hand, and a cap on k_tau that falls when the hand is not seen.
+
+A missing sample keeps the last seen position for the distance (a short
+gap).  After ``slow_after`` s without the hand, k_tau is capped at
+``safe_speed``; after ``stop_after`` s the robot stops (cap 0: the DMP is not
+advanced).  When the hand is back the cap rises linearly to 1 over
+``resume_time``, so the robot restarts smoothly; it falls at once.  Before
+the hand is first seen it counts as missing since t = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import Enum
+
+import numpy as np
+
+from hrc_viz.config import LostTrackingConfig
+from hrc_viz.supervisor.events import EventKind, EventLog
+
+
+class Tracking(Enum):
+    OK = "ok"
+    GAP = "gap"  # missing for less than slow_after: the last seen position stands in
+    SLOW = "slow"
+    STOP = "stop"
+
+
+_EVENTS = {Tracking.SLOW: EventKind.TRACKING_SLOW, Tracking.STOP: EventKind.TRACKING_STOP}
+
+
+class TrackingGuard:
+    """Follows whether the hand is seen; ``cap`` bounds k_tau, ``hand`` is the last seen position (or ``None``)."""
+
+    def __init__(self, lost: LostTrackingConfig, log: EventLog) -> None:
+        self.lost = lost
+        self.log = log
+        self.state = Tracking.OK
+        self.hand: np.ndarray | None = None
+        self.cap = 1.0
+        self.stops = 0  # times the robot was stopped for want of the hand
+        self._last_seen_t: float | None = None
+        self._lost_since = 0.0
+
+    def missing_for(self, t: float) -> float:
+        """Seconds since the hand was last seen at time ``t`` (since 0 if never)."""
+        return t - self._last_seen_t if self._last_seen_t is not None else t
+
+    def update(self, hand: np.ndarray | None, t: float, period: float) -> None:
+        """The sample at ``t``: ``hand`` (3,) m if seen, ``None`` if not; ``period`` s until the next one."""
+        lost = self.lost
+        if hand is not None:
+            self.hand = hand
+            self._last_seen_t = t
+            if self.state in (Tracking.SLOW, Tracking.STOP):
+                self.log.add(EventKind.TRACKING_BACK, after=round(t - self._lost_since, 4))
+            self.state = Tracking.OK
+            rate = 1.0 / lost.resume_time if lost.resume_time > 0 else math.inf
+            self.cap = min(1.0, self.cap + rate * period)
+            return
+        missing = self.missing_for(t)
+        if self.state is Tracking.OK:
+            self._lost_since = t
+        if missing >= lost.stop_after:
+            state = Tracking.STOP
+        elif missing >= lost.slow_after:
+            state = Tracking.SLOW
+        else:
+            state = Tracking.GAP
+        if state is not self.state and state is not Tracking.GAP:
+            self.log.add(_EVENTS[state], missing_for=round(missing, 4))
+            self.stops += state is Tracking.STOP
+        self.state = state
+        cap = {Tracking.STOP: 0.0, Tracking.SLOW: lost.safe_speed}.get(state, 1.0)
+        self.cap = min(self.cap, cap)
