@@ -9,11 +9,11 @@ demo        --out FILE --seed S   a few recordings per slot (the app's replay de
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
 import numpy as np
 
+from hrc_viz.cli import run_command
 from hrc_viz.config import ConfigError, load_config
 from hrc_viz.data.format import FRACTIONS, Dataset, DatasetError, load
 
@@ -23,7 +23,8 @@ def info(ds: Dataset, name: str) -> str:
     missing = int(np.isnan(ds.positions[:, 0]).sum())
     lines = [
         f"{name}: {len(ds)} trajectories, {len(ds.positions)} samples at {ds.rate_hz:g} Hz, {ds.n_classes} classes",
-        f"  length: {ds.lengths.min()} / {int(np.median(ds.lengths))} / {ds.lengths.max()} samples (min / median / max), "
+        f"  length: {ds.lengths.min()} / {int(np.median(ds.lengths))} / {ds.lengths.max()} samples "
+        "(min / median / max), "
         f"{seconds.min():.2f} / {np.median(seconds):.2f} / {seconds.max():.2f} s",
         f"  missing samples (NaN): {missing} ({100.0 * missing / max(len(ds.positions), 1):.2f} %)",
         "  class balance:",
@@ -32,16 +33,24 @@ def info(ds: Dataset, name: str) -> str:
         count = int(np.sum(ds.labels == k))
         lines.append(f"    {k} {cname}: {count} ({100.0 * count / max(len(ds), 1):.1f} %)")
     if ds.subject is not None:
-        lines.append(f"  subjects: {len(np.unique(ds.subject))} ({', '.join(map(str, np.unique(ds.subject)))})")
+        lines.append(
+            f"  subjects: {len(np.unique(ds.subject))} ({', '.join(map(str, np.unique(ds.subject)))})"
+        )
     if ds.augmented is not None:
-        lines.append(f"  augmented: {int(ds.augmented.sum())}, original: {int((~ds.augmented).sum())}")
+        lines.append(
+            f"  augmented: {int(ds.augmented.sum())}, original: {int((~ds.augmented).sum())}"
+        )
     if ds.recording_id is not None:
         lines.append(f"  source recordings: {len(np.unique(ds.recording_id))}")
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hrc_viz.data", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m hrc_viz.data",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--config", metavar="FILE", help="YAML laid over the shipped config.yaml")
     sub = parser.add_subparsers(dest="command", required=True)
     gen = sub.add_parser("generate", help="synthetic recordings and the five augmented splits")
@@ -60,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     demo.add_argument("--per-slot", type=int, default=3)
     args = parser.parse_args(argv)
 
-    try:
+    def command() -> None:
         cfg = load_config(args.config)
         if args.command == "generate":
             from hrc_viz.data.generate import generate
@@ -69,8 +78,16 @@ def main(argv: list[str] | None = None) -> int:
             report = generate(cfg, args.out, args.seed, progress=True)
             elapsed = time.perf_counter() - start
             print(f"wrote {args.out} in {elapsed:.1f} s")
-            print("reference (nearest class-mean prefix) accuracy on held-out test recordings, mean of the splits:")
-            print("  " + "  ".join(f"{int(f * 100)}%: {a:.2f}" for f, a in zip(FRACTIONS, report["accuracy_at_mean"])))
+            print(
+                "reference (nearest class-mean prefix) accuracy on held-out test recordings, mean of the splits:"
+            )
+            print(
+                "  "
+                + "  ".join(
+                    f"{int(f * 100)}%: {a:.2f}"
+                    for f, a in zip(FRACTIONS, report["accuracy_at_mean"])
+                )
+            )
         elif args.command == "import-csv":
             from hrc_viz.data.csv_import import read_csv
 
@@ -88,10 +105,8 @@ def main(argv: list[str] | None = None) -> int:
             ds = demo_set(cfg, args.seed, args.per_slot)
             ds.save(args.out)
             print(info(ds, args.out))
-    except (ConfigError, DatasetError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+
+    return run_command(command, ConfigError, DatasetError)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,8 @@ drawing
     tau' = tau * exp(N(0, (tau_noise * std of the training log-durations)^2))
 
 (per axis), integrating the DMP with ``y0', g', tau'`` (Euler steps of at most
-``augment.integration_dt``, sampled at the recording's rate) and adding Gaussian noise of ``augment.noise_std``.  ``tau'`` is clipped to the
+``augment.integration_dt``, sampled at the recording's rate) and adding
+Gaussian noise of ``augment.noise_std``.  ``tau'`` is clipped to the
 range of the training recordings' durations.  The noise scales come from
 the *training* recordings of the split only; each subset is grown only from
 its own recordings, and every copy keeps the ``label``, ``subject`` and
@@ -61,19 +62,30 @@ def encode(traj: np.ndarray, rate_hz: float, smoothing: int, dmp_cfg: DMPConfig)
     return CartesianDMP.fit(times, clean, np.tile(quat.IDENTITY, (len(clean), 1)), config=dmp_cfg)
 
 
-def training_stats(encodings: list[CartesianDMP], labels: np.ndarray, n_classes: int) -> AugmentStats:
+def training_stats(
+    encodings: list[CartesianDMP], labels: np.ndarray, n_classes: int
+) -> AugmentStats:
     """Perturbation scales from the encoded training recordings of one split."""
     y0 = np.array([e.y0_ for e in encodings])
     g = np.array([e.g_ for e in encodings])
     taus = np.log([e.tau_ for e in encodings])
-    g_std = np.array([g[labels == c].std(axis=0) if np.sum(labels == c) > 1 else np.zeros(3) for c in range(n_classes)])
+    g_std = np.array(
+        [
+            g[labels == c].std(axis=0) if np.sum(labels == c) > 1 else np.zeros(3)
+            for c in range(n_classes)
+        ]
+    )
     return AugmentStats(
-        y0_std=y0.std(axis=0), g_std=g_std, log_tau_std=float(taus.std()),
+        y0_std=y0.std(axis=0),
+        g_std=g_std,
+        log_tau_std=float(taus.std()),
         tau_range=(float(np.exp(taus.min())), float(np.exp(taus.max()))),
     )
 
 
-def perturbed_dmp(dmp: CartesianDMP, label: int, stats: AugmentStats, cfg: AugmentConfig, rng: np.random.Generator) -> CartesianDMP:
+def perturbed_dmp(
+    dmp: CartesianDMP, label: int, stats: AugmentStats, cfg: AugmentConfig, rng: np.random.Generator
+) -> CartesianDMP:
     """The encoded recording with perturbed start, goal and duration (same weights)."""
     y0 = dmp.y0_ + rng.normal(0.0, 1.0, 3) * cfg.y0_noise * stats.y0_std
     g = dmp.g_ + rng.normal(0.0, 1.0, 3) * cfg.g_noise * stats.g_std[label]
@@ -98,7 +110,9 @@ def grow(
     if len(encodings) != n:
         raise ValueError("need one encoding per recording of the subset")
     # Sources in rounds through a shuffled order, so every recording is used about equally often.
-    sources = np.concatenate([rng.permutation(n) for _ in range((size - n) // max(n, 1) + 1)])[: size - n]
+    sources = np.concatenate([rng.permutation(n) for _ in range((size - n) // max(n, 1) + 1)])[
+        : size - n
+    ]
     moved = [perturbed_dmp(encodings[j], int(subset.labels[j]), stats, cfg, rng) for j in sources]
     # Integrate with steps of at most integration_dt; sample at the recording's rate.
     substeps = max(1, math.ceil(1.0 / (subset.rate_hz * cfg.integration_dt) - 1e-9))

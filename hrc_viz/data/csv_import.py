@@ -52,27 +52,38 @@ def read_csv(path: str | Path, rate_hz: float, class_names: list[str] | None = N
         reader = csv.reader(fh)
         header = next(reader, None)
         if header is None or [h.strip() for h in header] != HEADER:
-            raise DatasetError(f"{path} line 1: header must be {','.join(HEADER)}, got {','.join(header or [])!r}")
+            raise DatasetError(
+                f"{path} line 1: header must be {','.join(HEADER)}, got {','.join(header or [])!r}"
+            )
         for row in reader:
             where = f"{path} line {reader.line_num}"
             if not row or all(not c.strip() for c in row):
                 continue
             if len(row) != len(HEADER):
-                raise DatasetError(f"{where}: expected {len(HEADER)} fields ({','.join(HEADER)}), got {len(row)}")
+                raise DatasetError(
+                    f"{where}: expected {len(HEADER)} fields ({','.join(HEADER)}), got {len(row)}"
+                )
             traj, t_text, x_text, y_text, z_text, label = (c.strip() for c in row)
             if not traj:
                 raise DatasetError(f"{where}: empty trajectory id")
             if not label:
                 raise DatasetError(f"{where}: empty label")
             t = _number(t_text, "t", where, allow_missing=False)
-            xyz = [_number(v, name, where, allow_missing=True) for v, name in zip((x_text, y_text, z_text), "xyz")]
+            xyz = [
+                _number(v, name, where, allow_missing=True)
+                for v, name in zip((x_text, y_text, z_text), "xyz")
+            ]
             if any(math.isnan(v) for v in xyz) and not all(math.isnan(v) for v in xyz):
                 raise DatasetError(f"{where}: a missing sample needs x, y and z all empty or nan")
             previous = samples.setdefault(traj, [])
             if previous and t <= previous[-1][0]:
-                raise DatasetError(f"{where}: t = {t} does not increase within trajectory {traj!r} (previous {previous[-1][0]})")
+                raise DatasetError(
+                    f"{where}: t = {t} does not increase within trajectory {traj!r} (previous {previous[-1][0]})"
+                )
             if labels.setdefault(traj, label) != label:
-                raise DatasetError(f"{where}: trajectory {traj!r} changes label from {labels[traj]!r} to {label!r}")
+                raise DatasetError(
+                    f"{where}: trajectory {traj!r} changes label from {labels[traj]!r} to {label!r}"
+                )
             previous.append((t, *xyz))
     if not samples:
         raise DatasetError(f"{path}: no samples after the header")
@@ -82,7 +93,9 @@ def read_csv(path: str | Path, rate_hz: float, class_names: list[str] | None = N
     for traj_id, rows in samples.items():
         arr = np.array(rows)
         if len(arr) < 2:
-            raise DatasetError(f"{path}: trajectory {traj_id!r} has only {len(arr)} sample; need at least 2")
+            raise DatasetError(
+                f"{path}: trajectory {traj_id!r} has only {len(arr)} sample; need at least 2"
+            )
         trajectories.append(resample(arr[:, 0], arr[:, 1:], rate_hz))
         label_ids.append(index[labels[traj_id]])
     try:
@@ -91,14 +104,18 @@ def read_csv(path: str | Path, rate_hz: float, class_names: list[str] | None = N
         raise DatasetError(f"{path}: {exc}") from None
 
 
-def _classes(labels: list[str], class_names: list[str] | None, path: Path) -> tuple[list[str], dict[str, int]]:
+def _classes(
+    labels: list[str], class_names: list[str] | None, path: Path
+) -> tuple[list[str], dict[str, int]]:
     if all(lab.lstrip("-").isdigit() for lab in labels):
         ids = sorted({int(lab) for lab in labels})
         if ids[0] < 0:
             raise DatasetError(f"{path}: integer labels must be >= 0, got {ids[0]}")
         names = class_names or [str(i) for i in range(ids[-1] + 1)]
         if ids[-1] >= len(names):
-            raise DatasetError(f"{path}: label {ids[-1]} needs at least {ids[-1] + 1} class names, got {len(names)}")
+            raise DatasetError(
+                f"{path}: label {ids[-1]} needs at least {ids[-1] + 1} class names, got {len(names)}"
+            )
         return list(names), {lab: int(lab) for lab in labels}
     names = class_names or sorted(set(labels))
     unknown = sorted(set(labels) - set(names))
@@ -109,12 +126,16 @@ def _classes(labels: list[str], class_names: list[str] | None, path: Path) -> tu
 
 def resample(times: np.ndarray, positions: np.ndarray, rate_hz: float) -> np.ndarray:
     """Linear resampling of ``positions`` (n, 3) at ``times`` onto a uniform grid; gaps stay missing."""
-    grid = times[0] + np.arange(int(math.floor((times[-1] - times[0]) * rate_hz + 1e-9)) + 1) / rate_hz
+    grid = (
+        times[0] + np.arange(int(math.floor((times[-1] - times[0]) * rate_hz + 1e-9)) + 1) / rate_hz
+    )
     right = np.clip(np.searchsorted(times, grid, side="left"), 1, len(times) - 1)
     left = right - 1
     w = ((grid - times[left]) / (times[right] - times[left]))[:, None]
     out = (1 - w) * positions[left] + w * positions[right]
     exact_left = np.isclose(grid, times[left])[:, None]
-    out = np.where(exact_left, positions[left], out)  # a sample exactly on the grid needs no neighbour
+    out = np.where(
+        exact_left, positions[left], out
+    )  # a sample exactly on the grid needs no neighbour
     exact_right = np.isclose(grid, times[right])[:, None]
     return np.where(exact_right, positions[right], out)

@@ -126,7 +126,9 @@ def from_trajectories(
         else np.zeros((0, 3), np.float32)
     )
     dtypes = {"subject": np.int64, "recording_id": np.int64, "augmented": bool}
-    extra = {k: (None if v is None else np.asarray(v, dtype=dtypes[k])) for k, v in optional.items()}
+    extra = {
+        k: (None if v is None else np.asarray(v, dtype=dtypes[k])) for k, v in optional.items()
+    }
     return Dataset(
         positions=positions,
         offsets=offsets,
@@ -145,13 +147,21 @@ def concatenate(parts: list[Dataset]) -> Dataset:
     for p in parts[1:]:
         if list(p.class_names) != list(first.class_names) or p.rate_hz != first.rate_hz:
             raise ValueError("datasets to join must have the same class_names and rate_hz")
-    trajs = [t for p in parts for t in (p.positions[p.offsets[j] : p.offsets[j + 1]] for j in range(len(p)))]
+    trajs = [
+        t
+        for p in parts
+        for t in (p.positions[p.offsets[j] : p.offsets[j + 1]] for j in range(len(p)))
+    ]
     optional = {}
     for key in OPTIONAL:
         values = [getattr(p, key) for p in parts]
         optional[key] = None if any(v is None for v in values) else np.concatenate(values)
     return from_trajectories(
-        trajs, np.concatenate([p.labels for p in parts]), first.class_names, first.rate_hz, **optional
+        trajs,
+        np.concatenate([p.labels for p in parts]),
+        first.class_names,
+        first.rate_hz,
+        **optional,
     )
 
 
@@ -181,10 +191,14 @@ def load(path: str | Path) -> Dataset:
         raise DatasetError(f"{path}: not a readable .npz dataset ({exc})") from None
     missing = [k for k in REQUIRED if k not in data]
     if missing:
-        raise DatasetError(f"{path}: missing field {missing[0]!r} (a dataset needs {', '.join(REQUIRED)})")
+        raise DatasetError(
+            f"{path}: missing field {missing[0]!r} (a dataset needs {', '.join(REQUIRED)})"
+        )
     unknown = sorted(set(data) - set(REQUIRED) - set(OPTIONAL))
     if unknown:
-        raise DatasetError(f"{path}: unknown field {unknown[0]!r}; allowed: {', '.join(REQUIRED + OPTIONAL)}")
+        raise DatasetError(
+            f"{path}: unknown field {unknown[0]!r}; allowed: {', '.join(REQUIRED + OPTIONAL)}"
+        )
     try:
         rate = data["rate_hz"]
         if rate.shape != ():
@@ -209,22 +223,32 @@ def validate(ds: Dataset) -> None:
     if off.dtype != np.int64 or off.ndim != 1 or off.size < 1:
         raise DatasetError(f"offsets must be int64 with shape (M+1,), got {off.dtype} {off.shape}")
     if lab.dtype != np.int64 or lab.shape != (off.size - 1,):
-        raise DatasetError(f"labels must be int64 with shape ({off.size - 1},) to match offsets, got {lab.dtype} {lab.shape}")
+        raise DatasetError(
+            f"labels must be int64 with shape ({off.size - 1},) to match offsets, got {lab.dtype} {lab.shape}"
+        )
     if names.dtype.kind != "U" or names.ndim != 1 or names.size < 1:
-        raise DatasetError(f"class_names must be a 1-D array of strings, got {names.dtype} {names.shape}")
+        raise DatasetError(
+            f"class_names must be a 1-D array of strings, got {names.dtype} {names.shape}"
+        )
     if not (np.isfinite(ds.rate_hz) and ds.rate_hz > 0):
         raise DatasetError(f"rate_hz must be a positive number, got {ds.rate_hz}")
     if off[0] != 0 or off[-1] != len(p):
-        raise DatasetError(f"offsets must start at 0 and end at len(positions) = {len(p)}, got {off[0]} .. {off[-1]}")
+        raise DatasetError(
+            f"offsets must start at 0 and end at len(positions) = {len(p)}, got {off[0]} .. {off[-1]}"
+        )
     steps = np.diff(off)
     if np.any(steps < 1):
         j = int(np.flatnonzero(steps < 1)[0])
-        raise DatasetError(f"trajectory {j}: offsets must increase (empty or negative length {steps[j]})")
+        raise DatasetError(
+            f"trajectory {j}: offsets must increase (empty or negative length {steps[j]})"
+        )
     if lab.size and (lab.min() < 0 or lab.max() >= names.size):
         j = int(np.flatnonzero((lab < 0) | (lab >= names.size))[0])
         raise DatasetError(f"trajectory {j}: label {lab[j]} out of range 0..{names.size - 1}")
     if np.any(np.isinf(p)):
-        raise DatasetError(f"trajectory {_owner(off, np.flatnonzero(np.isinf(p).any(axis=1))[0])}: infinite position")
+        raise DatasetError(
+            f"trajectory {_owner(off, np.flatnonzero(np.isinf(p).any(axis=1))[0])}: infinite position"
+        )
     nan = np.isnan(p)
     partial = nan.any(axis=1) & ~nan.all(axis=1)
     if partial.any():
@@ -233,20 +257,26 @@ def validate(ds: Dataset) -> None:
             f"trajectory {_owner(off, row)}: sample {row - off[_owner(off, row)]} is partly NaN "
             "(a missing sample must be NaN in all of x, y, z)"
         )
-    finite_per_traj = np.add.reduceat((~nan[:, 0]).astype(np.int64), off[:-1]) if len(p) else np.zeros(0)
+    finite_per_traj = (
+        np.add.reduceat((~nan[:, 0]).astype(np.int64), off[:-1]) if len(p) else np.zeros(0)
+    )
     if np.any(finite_per_traj < 2):
         j = int(np.flatnonzero(finite_per_traj < 2)[0])
-        raise DatasetError(f"trajectory {j}: needs at least 2 valid (non-NaN) samples, has {finite_per_traj[j]}")
+        raise DatasetError(
+            f"trajectory {j}: needs at least 2 valid (non-NaN) samples, has {finite_per_traj[j]}"
+        )
     m = lab.size
     for key, kind in (("subject", "i"), ("recording_id", "i"), ("augmented", "b")):
         value = getattr(ds, key)
         if value is not None and (value.shape != (m,) or value.dtype.kind != kind):
-            raise DatasetError(f"{key} must have shape ({m},) and dtype {'int64' if kind == 'i' else 'bool'}, got {value.dtype} {value.shape}")
+            raise DatasetError(
+                f"{key} must have shape ({m},) and dtype {'int64' if kind == 'i' else 'bool'}, "
+                f"got {value.dtype} {value.shape}"
+            )
 
 
 def _owner(offsets: np.ndarray, row: int) -> int:
     return int(np.searchsorted(offsets, row, side="right") - 1)
-
 
 
 def fill_missing(trajectory: np.ndarray) -> np.ndarray:

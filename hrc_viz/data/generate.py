@@ -33,12 +33,23 @@ def generate(cfg: Config, out_dir: str | Path, seed: int, progress: bool = True)
     recordings = generate_recordings(cell, cfg.synthetic, rate, seed)
     recordings.save(out / "recordings.npz")
     plot_by_class(
-        recordings, out / "recordings_xy.png", f"{len(recordings)} synthetic recordings (seed {seed}), xy-plane", cell.slot_positions
+        recordings,
+        out / "recordings_xy.png",
+        f"{len(recordings)} synthetic recordings (seed {seed}), xy-plane",
+        cell.slot_positions,
     )
-    splits = make_splits(len(recordings), cfg.splits.n_splits, cfg.splits.val_recordings, cfg.splits.test_recordings, seed)
+    splits = make_splits(
+        len(recordings),
+        cfg.splits.n_splits,
+        cfg.splits.val_recordings,
+        cfg.splits.test_recordings,
+        seed,
+    )
     sizes = {"train": cfg.augment.train, "val": cfg.augment.val, "test": cfg.augment.test}
     n_copies = sum(sizes[name] - len(idx) for split in splits for name, idx in zip(SUBSETS, split))
-    with tqdm(total=len(recordings) + n_copies, desc="encode + augment", unit="traj", disable=not progress) as bar:
+    with tqdm(
+        total=len(recordings) + n_copies, desc="encode + augment", unit="traj", disable=not progress
+    ) as bar:
         encodings = []
         for traj in recordings.trajectories():
             encodings.append(encode(traj, rate, cfg.augment.smoothing, cfg.dmp))
@@ -46,12 +57,26 @@ def generate(cfg: Config, out_dir: str | Path, seed: int, progress: bool = True)
         reference = {}
         for i, split in enumerate(splits, start=1):
             train_idx = split[0]
-            stats = training_stats([encodings[j] for j in train_idx], recordings.labels[train_idx], recordings.n_classes)
+            stats = training_stats(
+                [encodings[j] for j in train_idx],
+                recordings.labels[train_idx],
+                recordings.n_classes,
+            )
             for code, (name, idx) in enumerate(zip(SUBSETS, split)):
                 rng = np.random.default_rng([seed, i, code])
-                grown = grow(recordings.subset(idx), [encodings[j] for j in idx], sizes[name], stats, cfg.augment, rng, bar)
+                grown = grow(
+                    recordings.subset(idx),
+                    [encodings[j] for j in idx],
+                    sizes[name],
+                    stats,
+                    cfg.augment,
+                    rng,
+                    bar,
+                )
                 grown.save(out / f"split_{i}" / f"{name}.npz")
-            reference[f"split_{i}"] = _reference(recordings.subset(split[0]), recordings.subset(split[2]))
+            reference[f"split_{i}"] = _reference(
+                recordings.subset(split[0]), recordings.subset(split[2])
+            )
     curves = np.array(list(reference.values()))
     report = {
         "classifier": "nearest class-mean prefix (hrc_viz.data.reference), fit on each split's training recordings, "
@@ -73,5 +98,9 @@ def demo_set(cfg: Config, seed: int, per_slot: int) -> Dataset:
     """The first ``per_slot`` recordings of each slot of the seeded recording set (for replay in the app)."""
     cell = Workcell.from_config(cfg.workcell)
     recordings = generate_recordings(cell, cfg.synthetic, cfg.camera.rate_hz, seed)
-    picks = [j for k in range(recordings.n_classes) for j in np.flatnonzero(recordings.labels == k)[:per_slot]]
+    picks = [
+        j
+        for k in range(recordings.n_classes)
+        for j in np.flatnonzero(recordings.labels == k)[:per_slot]
+    ]
     return recordings.subset(sorted(picks))

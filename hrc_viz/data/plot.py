@@ -14,7 +14,15 @@ import numpy as np
 from hrc_viz.data.format import Dataset
 
 # Slot colours (RGB), distinguishable in print and for most colour-blind readers (Okabe-Ito).
-CLASS_COLOURS = [(0, 114, 178), (230, 159, 0), (0, 158, 115), (204, 121, 167), (86, 180, 233), (213, 94, 0), (240, 228, 66)]
+CLASS_COLOURS = [
+    (0, 114, 178),
+    (230, 159, 0),
+    (0, 158, 115),
+    (204, 121, 167),
+    (86, 180, 233),
+    (213, 94, 0),
+    (240, 228, 66),
+]
 GREEN, RED = (0, 158, 115), (213, 94, 0)
 
 _W, _H, _MARGIN = 900, 800, 70
@@ -62,12 +70,23 @@ def plot_xy(
         for k, p in enumerate(px(slots[:, :2])):
             centre = tuple(np.round(p).astype(int))
             cv2.circle(img, centre, 9, (40, 40, 40), 2, cv2.LINE_AA)
-            cv2.putText(img, str(k + 1), (centre[0] + 11, centre[1] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (40, 40, 40), 1, cv2.LINE_AA)
+            cv2.putText(
+                img,
+                str(k + 1),
+                (centre[0] + 11, centre[1] - 8),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.5,
+                (40, 40, 40),
+                1,
+                cv2.LINE_AA,
+            )
     cv2.putText(img, title, (_MARGIN, 40), cv2.FONT_HERSHEY_SIMPLEX, 0.7, (0, 0, 0), 2, cv2.LINE_AA)
     for i, (name, colour) in enumerate(legend):
         y = _MARGIN + 10 + 24 * i
         cv2.line(img, (_W - 190, y), (_W - 160, y), tuple(colour)[::-1], 3, cv2.LINE_AA)
-        cv2.putText(img, name, (_W - 150, y + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.putText(
+            img, name, (_W - 150, y + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA
+        )
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     ok, buf = cv2.imencode(".png", img)
     if not ok:
@@ -90,7 +109,11 @@ def _grid(img: np.ndarray, lo: np.ndarray, hi: np.ndarray, px) -> None:
     cv2.putText(img, "y [m]", (8, _MARGIN - 15), font, 0.55, (0, 0, 0), 1, cv2.LINE_AA)
 
 
-def plot_by_class(ds: Dataset, path: str | Path, title: str, slots: np.ndarray | None = None) -> None:
+def plot_by_class(
+    ds: Dataset, path: str | Path, title: str, slots: np.ndarray | None = None
+) -> None:
     """Figure 4 style: every trajectory in its class colour."""
     legend = [(str(name), class_colour(k)) for k, name in enumerate(ds.class_names)]
-    plot_xy(ds.trajectories(), [class_colour(int(k)) for k in ds.labels], path, title, legend, slots)
+    plot_xy(
+        ds.trajectories(), [class_colour(int(k)) for k in ds.labels], path, title, legend, slots
+    )

@@ -40,11 +40,15 @@ class NearestMeanPrefix:
         f = (n - 1) / (full_length - 1) if full_length > 1 else 1.0
         points = max(2, int(round(K * max(f, 1.0 / K))))
         x = _resample(fill_missing(prefix), points, 1.0)
-        means = np.array([_resample(m, points, f) if f > 0 else np.repeat(m[:1], points, 0) for m in self.means_])
+        means = np.array(
+            [_resample(m, points, f) if f > 0 else np.repeat(m[:1], points, 0) for m in self.means_]
+        )
         return int(np.argmin(np.mean(np.sum((means - x) ** 2, axis=2), axis=1)))
 
 
-def accuracy_at(model: NearestMeanPrefix, ds: Dataset, fractions: np.ndarray = FRACTIONS) -> np.ndarray:
+def accuracy_at(
+    model: NearestMeanPrefix, ds: Dataset, fractions: np.ndarray = FRACTIONS
+) -> np.ndarray:
     """Accuracy of ``model`` on the first 10 %, 20 %, ..., 100 % of each trajectory of ``ds``."""
     correct = np.zeros(len(fractions))
     for j, traj in enumerate(ds.trajectories()):

@@ -15,9 +15,13 @@ def make_splits(
     in the paper's protocol).  Validation is drawn at random from the rest.
     """
     if n_splits * n_test > n_recordings:
-        raise ValueError(f"{n_splits} disjoint test subsets of {n_test} need {n_splits * n_test} recordings, have {n_recordings}")
+        raise ValueError(
+            f"{n_splits} disjoint test subsets of {n_test} need {n_splits * n_test} recordings, have {n_recordings}"
+        )
     if n_val + n_test >= n_recordings:
-        raise ValueError(f"{n_val} val + {n_test} test recordings leave none of {n_recordings} for training")
+        raise ValueError(
+            f"{n_val} val + {n_test} test recordings leave none of {n_recordings} for training"
+        )
     rng = np.random.default_rng([seed, 0x5B1])
     order = rng.permutation(n_recordings)
     splits = []

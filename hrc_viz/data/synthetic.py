@@ -53,7 +53,9 @@ def draw_subjects(cfg: SyntheticConfig, rng: np.random.Generator) -> list[Subjec
     """Draw ``cfg.n_subjects`` subjects uniformly from the configured ranges."""
     subjects = []
     for _ in range(cfg.n_subjects):
-        offset = rng.uniform(-cfg.subject_start_offset, cfg.subject_start_offset, 3) * np.array([1.0, 1.0, 0.3])
+        offset = rng.uniform(-cfg.subject_start_offset, cfg.subject_start_offset, 3) * np.array(
+            [1.0, 1.0, 0.3]
+        )
         subjects.append(
             Subject(
                 duration=rng.uniform(*cfg.subject_duration),
@@ -67,17 +69,30 @@ def draw_subjects(cfg: SyntheticConfig, rng: np.random.Generator) -> list[Subjec
 
 
 def clean_reach(
-    cell: Workcell, cfg: SyntheticConfig, subject: Subject, slot: int, rate_hz: float, rng: np.random.Generator
+    cell: Workcell,
+    cfg: SyntheticConfig,
+    subject: Subject,
+    slot: int,
+    rate_hz: float,
+    rng: np.random.Generator,
 ) -> np.ndarray:
     """One noise-free fingertip reach ``(n, 3)`` of ``subject`` to ``slot``, rest samples included."""
-    duration = float(np.clip(subject.duration * np.exp(rng.normal(0.0, cfg.duration_jitter)), *cfg.duration_limits))
+    duration = float(
+        np.clip(
+            subject.duration * np.exp(rng.normal(0.0, cfg.duration_jitter)), *cfg.duration_limits
+        )
+    )
     skew = rng.uniform(*cfg.speed_skew)
     n = max(int(round(duration * rate_hz)) + 1, 3)
     s = np.linspace(0.0, 1.0, n)
     progress = minimum_jerk(s**skew)
 
     lift_up = np.array([0.0, 0.0, cfg.fingertip_height])
-    start = cell.start_area.center + subject.start_offset + rng.uniform(-cfg.start_jitter, cfg.start_jitter, 3) * np.array([1.0, 1.0, 0.3])
+    start = (
+        cell.start_area.center
+        + subject.start_offset
+        + rng.uniform(-cfg.start_jitter, cfg.start_jitter, 3) * np.array([1.0, 1.0, 0.3])
+    )
     centre = cell.slot_positions.mean(axis=0) + lift_up
     goal = cell.slot_positions[slot] + lift_up + rng.normal(0.0, cfg.goal_jitter, 3)
 
@@ -99,7 +114,10 @@ def clean_reach(
 
 
 def sensor_effects(
-    clean: np.ndarray, cfg: SyntheticConfig, rng: np.random.Generator, noise_std: float | None = None
+    clean: np.ndarray,
+    cfg: SyntheticConfig,
+    rng: np.random.Generator,
+    noise_std: float | None = None,
 ) -> np.ndarray:
     """What the camera pipeline reports for a true fingertip path ``(n, 3)``: noise, depth outliers, a dropout."""
     noisy = clean + rng.normal(0.0, cfg.noise_std if noise_std is None else noise_std, clean.shape)
@@ -126,7 +144,9 @@ def generate_recordings(cell: Workcell, cfg: SyntheticConfig, rate_hz: float, se
     labels = rng.permutation(np.arange(m) % cell.n_slots)
     who = rng.permutation(np.arange(m) % cfg.n_subjects)
     trajectories = [
-        sensor_effects(clean_reach(cell, cfg, subjects[who[j]], int(labels[j]), rate_hz, rng), cfg, rng)
+        sensor_effects(
+            clean_reach(cell, cfg, subjects[who[j]], int(labels[j]), rate_hz, rng), cfg, rng
+        )
         for j in range(m)
     ]
     return from_trajectories(

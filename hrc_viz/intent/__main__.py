@@ -11,12 +11,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import sys
 from pathlib import Path
 
-from hrc_viz.config import ConfigError, load_config
-from hrc_viz.data.format import DatasetError, load
-from hrc_viz.intent.checkpoint import CheckpointError
+from hrc_viz.cli import run_command
+from hrc_viz.config import load_config
+from hrc_viz.data.format import load
 from hrc_viz.intent.models import ARCHS
 
 
@@ -153,18 +152,14 @@ def main(argv: list[str] | None = None) -> int:
     lo.add_argument("--patience", type=int)
     lo.add_argument("--normalisation", choices=("world", "start"))
     args = parser.parse_args(argv)
-    try:
-        cfg = load_config(args.config)
-        {
-            "train": cmd_train,
-            "evaluate": cmd_evaluate,
-            "benchmark-splits": cmd_benchmark,
-            "loso": cmd_loso,
-        }[args.command](cfg, args)
-    except (ConfigError, DatasetError, CheckpointError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+    commands = {
+        "train": cmd_train,
+        "evaluate": cmd_evaluate,
+        "benchmark-splits": cmd_benchmark,
+        "loso": cmd_loso,
+    }
+    # ConfigError, DatasetError and CheckpointError are ValueErrors
+    return run_command(lambda: commands[args.command](load_config(args.config), args), ValueError)
 
 
 if __name__ == "__main__":

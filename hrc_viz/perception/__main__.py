@@ -11,6 +11,8 @@ import sys
 
 import cv2
 
+from hrc_viz.cli import run_command
+
 
 def _board(text: str) -> tuple[int, int]:
     try:
@@ -101,11 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     tr.add_argument("--out", required=True, metavar="traj.npz")
     tr.add_argument("--label", type=int, default=0, help="slot index of the reach (default 0)")
     args = parser.parse_args(argv)
-    try:
-        return {"calibrate": cmd_calibrate, "track": cmd_track}[args.command](args)
-    except (CalibrationError, PerceptionError, RecordingError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    commands = {"calibrate": cmd_calibrate, "track": cmd_track}
+    errors = (CalibrationError, PerceptionError, RecordingError, ValueError)
+    return run_command(lambda: commands[args.command](args), *errors)
 
 
 if __name__ == "__main__":
