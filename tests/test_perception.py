@@ -22,7 +22,7 @@ from hrc_viz.perception.camera import Camera, intrinsic_matrix
 from hrc_viz.perception.hand import depth_at
 
 ROOT = Path(__file__).resolve().parent.parent
-HAND_PHOTO = ROOT.parent / "shared" / "test-data" / "hand.jpg"
+HAND_PHOTO = ROOT / "tests" / "data" / "hand.jpg"
 RNG = np.random.default_rng(0)
 
 
@@ -174,7 +174,7 @@ needs_mediapipe = pytest.mark.skipif(
 )
 needs_photo = pytest.mark.skipif(
     not HAND_PHOTO.is_file(),
-    reason=f"{HAND_PHOTO} is absent (it lives in the project's shared/ folder)",
+    reason=f"{HAND_PHOTO} is absent (tests/data/ holds it in a full clone)",
 )
 
 

@@ -1,7 +1,8 @@
 """Streaming intention inference: one motion at a time, ``reset()`` then ``update(c) -> p`` per hand sample.
 
 LSTM models run in numpy (small-batch torch is dominated by per-call
-overhead, see PERF-NOTES) with the paper's scheme: the LSTM state is kept for
+overhead: one 3-layer ``nn.LSTM(256)`` step at batch 1 takes ~0.3-1.5 ms on a
+2-core CPU, against tens of microseconds of arithmetic) with the paper's scheme: the LSTM state is kept for
 the positions whose features can no longer change (``lookahead`` samples back:
 15 for the centred preprocessing), and each update advances that state by one
 step and recomputes only the last ``lookahead`` positions from it, 16 LSTM
