@@ -27,6 +27,15 @@ Range = tuple[float, float]
 DEFAULT_PATH = Path(__file__).resolve().parent.parent / "config.yaml"
 
 
+# Choices that both the config and the intention models check (``hrc_viz.intent.models``).
+PrepMode = Literal[
+    "centred", "causal"
+]  # preprocessing: the paper's centred windows (W = 16) or causal (W = 1)
+TfAttention = Literal[
+    "full", "causal"
+]  # transformer: each prefix on its own (paper), or masked in one pass
+
+
 class ConfigError(ValueError):
     """A configuration file or value that cannot be used; the message names the key."""
 
@@ -221,8 +230,8 @@ class IntentConfig:
 
     model_path: str = spec()
     normalisation: Literal["world", "start"] = spec()
-    prep_mode: Literal["centred", "causal"] = spec()
-    tf_attention: Literal["full", "causal"] = spec()
+    prep_mode: PrepMode = spec()
+    tf_attention: TfAttention = spec()
     train: IntentTrainConfig = spec()
 
 

@@ -27,10 +27,13 @@ Replicate padding (not zeros) means the module treats the unseen future as
 from __future__ import annotations
 
 import math
+import typing
 from dataclasses import asdict, dataclass
 
 import torch
 from torch import nn
+
+from hrc_viz.config import PrepMode, TfAttention
 
 ARCHS = ("lstm", "transformer", "pf", "lstm-noprep", "transformer-noprep")
 
@@ -41,7 +44,7 @@ class ModelConfig:
 
     arch: str = "lstm"
     n_classes: int = 4
-    prep_mode: str = "centred"  # "centred" (paper, W = 16) or "causal" (W = 1)
+    prep_mode: PrepMode = "centred"
     conv_channels: tuple[int, int] = (64, 192)
     conv_kernel: int = 3
     pool_kernels: tuple[int, ...] = (1, 3, 7, 15, 27)
@@ -51,9 +54,7 @@ class ModelConfig:
     tf_heads: int = 4
     tf_head_dim: int = 256  # the paper: full 256 x 256 Wq, Wk, Wv per head
     tf_ff: int = 256
-    tf_attention: str = (
-        "full"  # "full" (paper: each prefix on its own) or "causal" (masked, one pass)
-    )
+    tf_attention: TfAttention = "full"
     # Pettersson & Falkman (2023) baseline: our choice, see README ("P&F baseline").
     pf_d_model: int = 64
     pf_heads: int = 4
@@ -65,10 +66,10 @@ class ModelConfig:
     def __post_init__(self) -> None:
         if self.arch not in ARCHS:
             raise ValueError(f"arch must be one of {', '.join(ARCHS)}, got {self.arch!r}")
-        if self.prep_mode not in ("centred", "causal"):
-            raise ValueError(f"prep_mode must be 'centred' or 'causal', got {self.prep_mode!r}")
-        if self.tf_attention not in ("full", "causal"):
-            raise ValueError(f"tf_attention must be 'full' or 'causal', got {self.tf_attention!r}")
+        for name, allowed in (("prep_mode", PrepMode), ("tf_attention", TfAttention)):
+            value, choices = getattr(self, name), typing.get_args(allowed)
+            if value not in choices:
+                raise ValueError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
         if self.n_classes < 2:
             raise ValueError(f"n_classes must be >= 2, got {self.n_classes}")
         if any(k % 2 == 0 for k in self.pool_kernels) or self.conv_kernel % 2 == 0:
