@@ -57,14 +57,15 @@ class WorkcellScene:
         self.slots = [
             scene.add_icosphere(
                 f"/workcell/slot_{i + 1}",
-                radius=0.018,
+                radius=0.022,
                 color=OCCUPANCY_COLOURS[Occupant.FREE],
                 position=p,
             )
             for i, p in enumerate(cell.slot_positions)
         ]
         for i in range(cell.n_slots):
-            scene.add_label(f"/workcell/slot_{i + 1}/label", str(i + 1), position=(0.0, 0.0, 0.03))
+            # high enough above its slot that the label never hides the slot's occupancy colour
+            scene.add_label(f"/workcell/slot_{i + 1}/label", str(i + 1), position=(0.0, 0.0, 0.07))
         # Look at the table from the worker's side, a little above.
         centre = 0.5 * (cell.start_area.center + cell.robot_base[:3, 3])
         server.initial_camera.look_at = tuple(centre)

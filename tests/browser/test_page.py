@@ -1,26 +1,32 @@
-"""The web page in a real browser (Debian's chromium via playwright), checked through the supervisor's state."""
+"""The web page in a real browser (Debian's chromium via playwright), checked by what the page itself shows.
+
+Each test gets its own app, server and browser, so one failure leaves the
+next with a fresh session.  Waits are on conditions the page shows (its
+status text, what is drawn), never fixed sleeps.
+"""
 
 from __future__ import annotations
 
-import shutil
-import socket
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
+from page_tools import (
+    CHROMIUM,
+    FLAGS,
+    ROOT,
+    VIEWPORT,
+    client_camera,
+    make_app,
+    occupancy_seen,
+    open_page,
+    patch_colour,
+    project,
+    screenshot,
+    shown_time,
+    status_text,
+    wait_until,
+)
 
 pytestmark = [
     pytest.mark.browser,
@@ -31,43 +37,7 @@ pytestmark = [
 ]
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_for(condition, timeout: float, what: str) -> None:
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        if condition():
-            return
-        time.sleep(0.2)
-    pytest.fail(f"timed out after {timeout} s waiting for {what}")
-
-
-@pytest.fixture(scope="module")
-def web():
-    from hrc_viz.config import load_config
-    from hrc_viz.data import load
-    from hrc_viz.ui.web import WebApp
-
-    demo = "assets/demo_recordings.npz"
-    app = WebApp(
-        load_config(),
-        free_port(),
-        load(ROOT / demo),
-        demo,
-        {"lstm": ROOT / "models" / "lstm.pt"},
-        [demo],
-    )
-    app.loop.start()
-    yield app
-    app.loop.stop()
-    app.server.stop()
-
-
-@pytest.fixture(scope="module")
+@pytest.fixture
 def browser():
     from playwright.sync_api import sync_playwright
 
@@ -77,96 +47,112 @@ def browser():
         b.close()
 
 
-def open_page(browser, web):
-    page = browser.new_page(viewport={"width": 1280, "height": 900})
-    page.goto(f"http://127.0.0.1:{web.server.get_port()}")
-    page.get_by_text("d_s (m)").wait_for(timeout=60_000)  # the GUI arrived over the websocket
-    return page
+@pytest.fixture
+def web():
+    """A fresh app whose loop the test starts, or ticks itself."""
+    app = make_app()
+    yield app
+    app.loop.stop()
+    app.server.stop()
 
 
 def test_page_loads_connects_and_shows_the_panels(browser, web):
     page = open_page(browser, web)
-    for label in (
-        "Status",
-        "Hand",
-        "Safety",
-        "Robot DMPs",
-        "Model",
-        "d_u (m)",
-        "alpha_x",
-        "K_p",
-        "Intention model",
-    ):
+    for label in ("Status", "Hand", "Safety", "Robot DMPs", "Model", "d_u (m)", "alpha_x", "K_p"):
         assert page.get_by_text(label, exact=True).count() >= 1, label
+    assert page.get_by_text("Intention model", exact=True).count() == 1
     assert page.get_by_role("slider").count() == 5  # speed, d_s, d_u, alpha_x, K_p
-    page.close()
 
 
-def test_moving_the_d_s_slider_changes_the_supervisor(browser, web):
+def test_the_d_s_slider_follows_the_keyboard_and_changes_the_supervisor(browser, web):
+    web.loop.start()
     page = open_page(browser, web)
-    before = web.loop.supervisor.safety.d_s
     thumb = page.get_by_role("slider").nth(1)
-    assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(before)
-    thumb.evaluate("element => element.focus()")
+    before = float(thumb.get_attribute("aria-valuenow"))
+    assert before == pytest.approx(web.cfg.safety.d_s)
+    thumb.focus()
     for _ in range(3):
         page.keyboard.press("ArrowRight")
-    wait_for(
-        lambda: web.loop.supervisor.safety.d_s > before + 0.005,
+    wait_until(
+        lambda: float(thumb.get_attribute("aria-valuenow")) == pytest.approx(before + 0.03),
         15,
-        "d_s to change in the supervisor",
+        "the slider to show d_s + 3 steps",
     )
-    page.close()
+    wait_until(
+        lambda: web.loop.supervisor.safety.d_s == pytest.approx(before + 0.03),
+        15,
+        "the supervisor to take the new d_s",
+    )
 
 
-def test_replay_moves_the_robot_fills_slots_and_draws(browser, web, tmp_path):
-    from hrc_viz.policy import Occupant
-
+def test_the_status_text_follows_the_replayed_robot_from_slot_to_slot(browser, web):
     web.loop.send("speed", 4.0)
+    web.loop.start()
     page = open_page(browser, web)
-    sup = lambda: web.loop.supervisor  # noqa: E731 (the loop may start a fresh supervisor on reset)
-    goals = set()
+    goals: set[str] = set()
 
-    def progressed() -> bool:
-        goals.add(sup().goal)
-        kinds = {e["event"] for e in sup().events}
-        return "robot_place" in kinds and "human_place" in kinds and len(goals - {None}) >= 2
+    def two_goals_shown() -> bool:
+        text = status_text(page)
+        if "goal slot" in text:
+            goals.add(text.split("goal slot")[1].split()[0])
+        return len(goals) >= 2
 
-    wait_for(progressed, 90, "robot goal changes and placements")
-    web.loop.send("play", False)
-    time.sleep(0.5)  # the loop thread has applied the pause
-    expected = [
-        Occupant.FREE
-    ] * 4  # occupancy as the events since the last new casting model tell it
-    for e in sup().events:
-        if e["event"] == "new_casting_model":
-            expected = [Occupant.FREE] * 4
-        elif e["event"] in ("robot_place", "human_place"):
-            expected[e["slot"]] = Occupant.ROBOT if e["event"] == "robot_place" else Occupant.HUMAN
-    assert list(sup().occupancy.slots) == expected
-    time.sleep(1.0)  # the page catches up with the paused scene
-    shot = tmp_path / "page.png"
-    page.screenshot(path=str(shot))
-    import cv2
+    wait_until(two_goals_shown, 120, "the page's status to show the robot heading for two slots")
+    t_before = shown_time(page)
+    wait_until(lambda: shown_time(page) > t_before, 20, "the page's time to move on")
 
-    canvas = cv2.imread(str(shot))[80:850, 40:900]  # left of the control panel
-    assert (
-        len(np.unique(canvas.reshape(-1, 3), axis=0)) > 200
-    )  # robot, table, boxes, trail: not blank
-    page.close()
-    web.loop.send("speed", 1.0)
-    web.loop.send("play", True)
+
+def test_slots_show_their_occupancy_colours(browser, web, tmp_path):
+    from hrc_viz.policy import Occupant
+    from hrc_viz.supervisor import RobotPhase
+
+    page = open_page(browser, web)
+    camera = client_camera(web)
+    loop = web.loop
+    sup = lambda: loop.supervisor  # noqa: E731 (the loop may start a fresh supervisor on reset)
+
+    def both_agents_placed_and_away() -> bool:
+        # the robot back at its loading area and the worker's hand out of the casting model,
+        # so that neither hides a slot from the worker's side
+        s = sup()
+        hand = s.view().hand
+        return (
+            s.phase is RobotPhase.PICKING
+            and not s.detector.active
+            and {Occupant.ROBOT, Occupant.HUMAN} <= set(s.occupancy.slots)
+            and (hand is None or not s.cell.goal_area.contains(hand))
+        )
+
+    for _ in range(3000):  # the loop thread is not started: the test ticks it, like step presses
+        loop.tick()
+        if both_agents_placed_and_away():
+            break
+    assert both_agents_placed_and_away(), "the demo never had both agents' parts in the model"
+    t = sup().t
+    wait_until(
+        lambda: (shown := shown_time(page)) is not None and abs(shown - t) < 0.051,
+        30,
+        f"the page's status to show t = {t:.1f} s",
+    )
+    expected = [o.name.lower() if o is not Occupant.FREE else "free" for o in sup().occupancy.slots]
+    pixels = project(camera, page, sup().cell.slot_positions)
+    seen: list[str] = []
+
+    def drawn_as_expected() -> bool:
+        image = screenshot(page, tmp_path / "slots.png")
+        seen[:] = [occupancy_seen(patch_colour(image, uv)) for uv in pixels]
+        return seen == expected
+
+    wait_until(drawn_as_expected, 30, lambda: f"slots drawn as {expected} (seen: {seen})", poll=0.5)
 
 
 def test_two_tabs_share_the_session_and_closing_one_leaves_the_other(browser, web):
+    web.loop.start()
     first, second = open_page(browser, web), open_page(browser, web)
     first.close()
-    status = second.get_by_text("onset:").first
-    before = status.inner_text()
-    wait_for(
-        lambda: status.inner_text() != before, 20, "the remaining tab's status to keep updating"
-    )
-    assert web.loop._thread.is_alive()
-    second.close()
+    before = shown_time(second)
+    wait_until(lambda: shown_time(second) > before + 0.5, 20, "the remaining tab's time to move on")
+    assert web.loop.running
 
 
 def test_exported_page_plays_offline(browser, tmp_path):
@@ -182,13 +168,22 @@ def test_exported_page_plays_offline(browser, tmp_path):
         timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
-    page = browser.new_page(viewport={"width": 1000, "height": 700})
-    page.goto(out.with_suffix(".html").as_uri())
-    time.sleep(6.0)  # the embedded recording plays from the file: no server, no network
-    shot = tmp_path / "play.png"
-    page.screenshot(path=str(shot))
-    page.close()
-    import cv2
+    page = browser.new_page(viewport=VIEWPORT)
+    page.goto(out.with_suffix(".html").as_uri())  # a file: no server, no network
 
-    canvas = cv2.imread(str(shot))[100:640, 100:900]
-    assert len(np.unique(canvas.reshape(-1, 3), axis=0)) > 200
+    def playback_time() -> float | None:
+        values = page.eval_on_selector_all("input", "els => els.map(e => e.value)")
+        numbers = [float(v) for v in values if v.replace(".", "", 1).isdigit()]
+        return numbers[0] if numbers else None
+
+    first = wait_until(lambda: (t := playback_time()) is not None and t > 0 and t, 60, "playback")
+    before = screenshot(page, tmp_path / "before.png")
+    wait_until(lambda: playback_time() > first + 0.5, 60, "the playback time to advance")
+    canvas = page.locator("canvas").first.bounding_box()
+    rows = slice(int(canvas["y"]), int(canvas["y"] + canvas["height"] * 0.9))  # above the play bar
+
+    def frames_differ() -> bool:
+        after = screenshot(page, tmp_path / "after.png")
+        return float(np.abs(after[rows].astype(int) - before[rows].astype(int)).mean()) > 0.5
+
+    wait_until(frames_differ, 60, "the drawn frame to change as the recording plays", poll=0.5)

@@ -1,0 +1,135 @@
+"""What the browser tests share: a fresh app and browser per test, waiting on conditions, seeing the scene.
+
+Points of the world are found on the page by projecting them with the
+camera the browser itself reports to the server (viser's OpenCV convention:
+``P_world = R p_camera + t``, +z forward, +y down, vertical ``fov``).
+"""
+
+from __future__ import annotations
+
+import shutil
+import socket
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import viser.transforms as tf
+
+ROOT = Path(__file__).resolve().parents[2]
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+VIEWPORT = {"width": 900, "height": 600}  # small: software WebGL renders every pixel on the CPU
+DEMO = "assets/demo_recordings.npz"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_until(condition, timeout: float, what, poll: float = 0.1):
+    """Poll ``condition()`` until it returns something truthy (returned), or fail naming ``what``.
+
+    ``what`` is a text, or a function giving it when the wait fails (to show the last state seen).
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        value = condition()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            pytest.fail(
+                f"timed out after {timeout} s waiting for {what() if callable(what) else what}"
+            )
+        time.sleep(poll)
+
+
+def make_app(**kwargs):
+    from hrc_viz.config import load_config
+    from hrc_viz.data import load
+    from hrc_viz.ui.web import WebApp
+
+    models = {"lstm": ROOT / "models" / "lstm.pt"}
+    return WebApp(load_config(), free_port(), load(ROOT / DEMO), DEMO, models, [DEMO], **kwargs)
+
+
+def open_page(browser, web):
+    page = browser.new_page(viewport=VIEWPORT)
+    page.goto(f"http://127.0.0.1:{web.server.get_port()}")
+    page.get_by_text("d_s (m)").wait_for(timeout=60_000)  # the GUI arrived over the websocket
+    return page
+
+
+def status_text(page) -> str:
+    """The Status panel's text as the page shows it."""
+    return page.get_by_text("onset:").first.inner_text()
+
+
+def shown_time(page) -> float | None:
+    """The supervisor time ``t = ... s`` the page's status shows."""
+    text = status_text(page)
+    if not text.startswith("t = "):
+        return None
+    return float(text.split()[2])
+
+
+def client_camera(web):
+    """The camera of the one connected browser tab, once it has reported itself."""
+
+    def reported():
+        clients = list(web.server.get_clients().values())
+        if len(clients) == 1 and clients[0].camera._state.update_timestamp != 0.0:
+            return clients[0].camera
+        return None
+
+    return wait_until(reported, 30, "the browser to report its camera")
+
+
+def project(camera, page, points: np.ndarray) -> np.ndarray:
+    """Page pixel coordinates (n, 2) of world points (n, 3) m, in the canvas the camera renders."""
+    box = page.locator("canvas").first.bounding_box()
+    rotation = tf.SO3(np.asarray(camera.wxyz)).as_matrix()
+    in_camera = (np.asarray(points, float) - camera.position) @ rotation  # R^T (p - t), row-wise
+    f = 0.5 * camera.image_height / np.tan(0.5 * camera.fov)
+    u = 0.5 * camera.image_width + f * in_camera[:, 0] / in_camera[:, 2]
+    v = 0.5 * camera.image_height + f * in_camera[:, 1] / in_camera[:, 2]
+    scale_x, scale_y = box["width"] / camera.image_width, box["height"] / camera.image_height
+    return np.stack([box["x"] + u * scale_x, box["y"] + v * scale_y], axis=1)
+
+
+def screenshot(page, path: Path) -> np.ndarray:
+    page.screenshot(path=str(path))
+    return cv2.imread(str(path))
+
+
+def patch_colour(image: np.ndarray, uv: np.ndarray, half: int = 2) -> np.ndarray:
+    """The median BGR colour of the (2 half + 1)^2 pixels around ``uv``."""
+    u, v = (int(round(c)) for c in uv)
+    patch = image[v - half : v + half + 1, u - half : u + half + 1].reshape(-1, 3)
+    return np.median(patch, axis=0)
+
+
+def occupancy_seen(bgr: np.ndarray) -> str:
+    """Which occupancy colour a shaded slot pixel shows: robot (blue), human (orange), else free (grey).
+
+    The slots are seen through the goal area's translucent green box and may
+    lie under the last trail, so grey comes out tinted; only the two colours
+    that mean "occupied" are told apart from it.
+    """
+    b, _, r = (float(c) for c in bgr)
+    if b > r + 50:
+        return "robot"
+    if r > b + 50:
+        return "human"
+    return "free"
