@@ -7,7 +7,7 @@ STAMP_TEST := $(VENV)/.installed-test
 STAMP_CAMERA := $(VENV)/.installed-camera
 MEDIAPIPE := mediapipe==0.10.14
 
-.PHONY: run test bench install camera clean
+.PHONY: run test lint bench install camera clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -35,7 +35,14 @@ run: $(STAMP)
 	$(PY) app.py
 
 test: $(STAMP_TEST) $(STAMP_CAMERA)
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/ruff check .
 	$(PY) -m pytest -q
+
+# Format and lint (ruff, configured in pyproject.toml); make test runs the same checks.
+lint: $(STAMP_TEST)
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
 
 bench: $(STAMP)
 	$(PY) -m hrc_viz.bench
