@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -319,33 +321,17 @@ def test_property_stop_within_d_u_finite_states_unique_placements(
     assert placements_are_unique(sup.events)
 
 
-def test_collaboration_benchmark_cli_writes_table_and_json(tmp_path):
-    import subprocess
-    import sys
+def benchmark_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    command = [sys.executable, "-m", "hrc_viz.supervisor", "benchmark", *args]
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
 
+
+def test_collaboration_benchmark_cli_writes_table_and_json(tmp_path):
     test = tmp_path / "test.npz"
-    ds = load(DEMO)
-    ds.save(test)
+    load(DEMO).save(test)
     out = tmp_path / "out"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "hrc_viz.supervisor",
-            "benchmark",
-            "--test",
-            str(test),
-            "--duration",
-            "20",
-            "--policies",
-            "none",
-            "oracle",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
+    proc = benchmark_cli(
+        "--test", str(test), "--duration", "20", "--policies", "none", "oracle", "--out", str(out)
     )
     assert proc.returncode == 0, proc.stderr
     results = json.loads((out / "collaboration.json").read_text())["results"]
@@ -354,23 +340,10 @@ def test_collaboration_benchmark_cli_writes_table_and_json(tmp_path):
         assert r["duration_s"] == pytest.approx(20.0)
         assert r["robot_parts"] >= 1 and r["worker_parts"] >= 3
         assert 0.0 <= r["h_idle"] <= 1.0 and 0.0 <= r["c_act"] <= 1.0
-        assert (
-            r["c_act"] <= 1.0 - max(r["h_idle"], r["r_idle"]) + 1e-9
-        )  # both active excludes either idle
+        # both active excludes either idle
+        assert r["c_act"] <= 1.0 - max(r["h_idle"], r["r_idle"]) + 1e-9
         assert r["max_speed_within_d_u_m_s"] <= 1e-6
     table = (out / "collaboration.md").read_text()
     assert "| slot conflicts |" in table and "F-DEL" in table and "20 simulated seconds" in table
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "hrc_viz.supervisor",
-            "benchmark",
-            "--test",
-            str(tmp_path / "no.npz"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    proc = benchmark_cli("--test", str(tmp_path / "no.npz"), timeout=60)
     assert proc.returncode == 2 and "python -m hrc_viz.data generate" in proc.stderr
