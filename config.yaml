@@ -47,6 +47,8 @@ supervisor:                      # the loop of Figure 2 (hrc_viz/supervisor.py)
   place_time: 0.5                # s, the robot places a part in a slot
   arrive_tolerance: 0.005        # m, the robot has arrived within this distance of its DMP goal ...
   arrive_speed: 0.02             # m/s, ... moving slower than this
+  policy: paper                  # the robot's slot policy: paper (same/adjacent slot -> farthest free, else retreat),
+                                 # time (nearest safe slot, hover instead of retreat), confidence (uses the whole p(slot))
   lost_tracking:                 # fail-safe when the hand is not seen (e.g. the robot hides it from the camera)
     slow_after: 0.3              # s, hand missing this long: k_tau at most safe_speed
     stop_after: 1.0              # s, hand missing this long: the robot stops

@@ -1,44 +1,72 @@
-"""Collaboration benchmark: the worker and the robot fill casting models together; safety and fluency per policy.
+"""Collaboration benchmark: the worker and the robot fill casting models together; safety and fluency per cell.
 
-The worker replays the test trajectories of a split (``WorkerReplay``): for
-each part it picks, uniformly at random (seeded), one of the slots that are
-free and not being filled by the robot right then (placing, or its TCP
-within 10 cm of the slot), and replays a recording
-that goes there; with no such slot it waits.  Meanwhile the supervisor runs
-the robot with one intention policy:
+A *cell* is one simulated run of ``duration`` s: a conflict model, a worker
+model, an intention model, a slot policy and a seed.  The worker replays the
+test trajectories of a split (``WorkerReplay``); which slot it reaches for
+next is the worker model's:
 
-* ``none``: no intention recognition, the robot's fixed plan (lowest free
-  slot) with the collision slow-down only;
-* ``lstm``, ``transformer``, ``pf``: the shipped models (``models/*.pt``);
-* ``oracle``: the worker's true slot, known from onset.
+* ``avoiding``: a random free slot (seeded) that the robot is not filling
+  right then (placing, or its TCP within 10 cm of the slot);
+* ``own-order``: the next free slot in the worker's own order of slots (a
+  seeded permutation, over and over), whatever the robot is doing: the harder
+  case for the robot.
 
-Figures per policy, from a per-sample trace of the run:
+With no slot to go to the worker waits in the start area.  The robot's
+intention model: ``none`` (no intention recognition: the fixed plan, lowest
+free slot, with the collision slow-down only; its slot policy does not
+matter and is shown as ``fixed``), the shipped ``lstm``, ``transformer``,
+``pf`` (``models/*.pt``), or the ``oracle`` (the worker's true slot from
+onset, the upper bound).  The slot policy is one of ``hrc_viz.policy``'s.
 
-* **slot conflicts**: reaches at whose completion the robot aims at the same
-  slot (its goal while moving or placing), plus robot arrivals at the slot
-  the worker is reaching for; and **blocked parts**: parts that could not go
-  where their agent took them (the slot was taken);
+**What a conflict costs.**  Under both models the robot meets a hand in its
+way as the cell would: speed scaling stops it within d_u and it goes on when
+the hand has left; a part that finds its slot taken goes back with its agent
+(the robot carries it back or on to another slot; the worker's next reach
+carries it, so the wasted reach counts); nothing is placed twice.  The
+``costly`` model adds what the ``free`` (earlier) accounting left out: a
+worker whose slot has the robot at it (placing or hovering there, or its TCP
+within 10 cm of it) stops mid-reach and waits until the robot has left, and
+that wait counts as the worker's idle time.  The ``free`` model lets the
+worker's replay run on regardless, so a conflict costs the worker nothing.
+
+Figures per cell, from a per-sample trace of the run:
+
+* **parts per minute**: robot, worker, total;
+* **slot conflicts** (also per minute): reaches at whose completion the robot
+  aims at the same slot (its goal while moving or placing), plus robot
+  arrivals at the slot the worker is reaching for; and **blocked parts**:
+  parts that could not go where their agent took them (the slot was taken);
 * **safety**: minimum hand-TCP distance, time with the hand within d_u, and
   the fastest the TCP moved meanwhile (the paper's guarantee: ~0);
-* **robot**: DMP switches per robot part, idle time (no free slot, or
-  stopped), slowed time (k_tau < 1), cycle time (time per robot part);
+* **robot time per part**, by phase (picking, to the slot at full speed,
+  slowed, stopped, hovering or waiting, placing, returning), DMP switches
+  and retreats per part: the diagnosis of where fluency goes;
 * **fluency** (Hoffman 2019, "Evaluating fluency in human-robot
   collaboration"), as shares of the task time: human idle (H-IDLE, the worker
-  waits for a slot), robot idle (R-IDLE), concurrent activity (C-ACT, both
-  active), functional delay (F-DEL).  Hoffman defines F-DEL as the time
-  between one agent's action ending and the other's starting; in this
-  concurrent task we count the time in which an agent is idle *because of the
-  other*: the worker waiting on a slot the robot fills, the robot waiting for
-  a slot the worker is about to fill, or the robot stopped (k_tau < 1e-3) by
-  the worker's hand.
+  waits for a slot or for the robot), robot idle (R-IDLE: waiting, hovering
+  or stopped), concurrent activity (C-ACT, both active), functional delay
+  (F-DEL).  Hoffman defines F-DEL as the time between one agent's action
+  ending and the other's starting; in this concurrent task we count the time
+  in which an agent is idle *because of the other*: the worker waiting on a
+  slot or on the robot, the robot waiting for a slot the worker is about to
+  fill, or the robot stopped (k_tau < 1e-3) by the worker's hand.
+
+Over seeds, each figure is given as its mean and a 95 % confidence interval
+(Student's t).  ``python -m hrc_viz.supervisor benchmark`` runs the cells in
+parallel processes, resumably, and writes the tables, the JSON and a plot.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import time
-from dataclasses import asdict, dataclass
+from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -48,18 +76,59 @@ from hrc_viz.cli import run_command
 from hrc_viz.config import Config, load_config
 from hrc_viz.data import Dataset, DatasetError, load
 from hrc_viz.intent.shipped import MODELS_DIR, SHIPPED, model_file
+from hrc_viz.policy import POLICIES, make_policy
 from hrc_viz.robot.taught import TaughtMotions, taught_motions
 from hrc_viz.sources import HandSource, WorkerReplay
 from hrc_viz.supervisor import EventKind, IntentModel, OracleIntent, RobotPhase, Supervisor
 from hrc_viz.supervisor.loop import STAND_STILL
 
-POLICIES = ("none", *SHIPPED, "oracle")
+MODELS = ("none", *SHIPPED, "oracle")
+WORKERS = ("avoiding", "own-order")
+CONFLICT_MODELS = ("costly", "free")
+FIXED = "fixed"  # the slot policy shown for the model "none" (the fixed plan)
 NEAR_SLOT = 0.10  # m: a worker does not reach into a slot whose robot TCP is this close
+IDLE = (RobotPhase.WAITING, RobotPhase.HOVERING)
+# t_{0.975, n-1} for a 95 % interval of a mean over n seeds
+_T95 = {2: 12.706, 3: 4.303, 4: 3.182, 5: 2.776, 6: 2.571, 7: 2.447, 8: 2.365, 9: 2.306, 10: 2.262}
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One run: conflict model, worker model, intention model, slot policy, seed."""
+
+    conflicts: str
+    worker: str
+    model: str
+    policy: str
+    seed: int
+
+    def __post_init__(self) -> None:
+        for name, value, allowed in (
+            ("conflict model", self.conflicts, CONFLICT_MODELS),
+            ("worker", self.worker, WORKERS),
+            ("model", self.model, MODELS),
+        ):
+            if value not in allowed:
+                raise ValueError(f"unknown {name} {value!r}; choose from {', '.join(allowed)}")
+        allowed_policies = (FIXED,) if self.model == "none" else tuple(POLICIES)
+        if self.policy not in allowed_policies:
+            raise ValueError(
+                f"slot policy {self.policy!r} with model {self.model!r}: "
+                f"choose from {', '.join(allowed_policies)}"
+            )
+
+    @property
+    def name(self) -> str:
+        return f"{self.conflicts}_{self.worker}_{self.model}_{self.policy}_seed{self.seed}"
+
+    @property
+    def group(self) -> tuple[str, str, str, str]:
+        return (self.conflicts, self.worker, self.model, self.policy)
 
 
 @dataclass
-class PolicyResult:
-    policy: str
+class CellResult:
+    cell: Cell
     duration_s: float
     wall_s: float
     robot_parts: int
@@ -70,23 +139,80 @@ class PolicyResult:
     min_distance_m: float
     time_below_d_u_s: float
     max_speed_within_d_u_m_s: float
-    switches_per_robot_part: float
-    robot_idle_share: float
-    robot_slowed_share: float
-    robot_cycle_time_s: float
+    switches: int
+    retreats: int
+    worker_wait_s: float  # stood still mid-reach for the robot (costly model)
     h_idle: float
     r_idle: float
     c_act: float
     f_del: float
+    robot_time_s: dict[str, float] = field(default_factory=dict)  # per phase, see PHASE_BUCKETS
+
+    @property
+    def minutes(self) -> float:
+        return self.duration_s / 60.0
+
+    def figures(self) -> dict[str, float]:
+        """The figures that are averaged over seeds."""
+        parts = max(self.robot_parts, 1)
+        out = {
+            "robot_ppm": self.robot_parts / self.minutes,
+            "worker_ppm": self.worker_parts / self.minutes,
+            "total_ppm": (self.robot_parts + self.worker_parts) / self.minutes,
+            "conflicts_pm": self.slot_conflicts / self.minutes,
+            "blocked_pm": self.blocked_parts / self.minutes,
+            "min_distance_m": self.min_distance_m,
+            "time_below_d_u_s": self.time_below_d_u_s,
+            "max_speed_within_d_u_m_s": self.max_speed_within_d_u_m_s,
+            "switches_per_part": self.switches / parts,
+            "retreats_per_part": self.retreats / parts,
+            "worker_wait_s": self.worker_wait_s,
+            "h_idle": self.h_idle,
+            "r_idle": self.r_idle,
+            "c_act": self.c_act,
+            "f_del": self.f_del,
+        }
+        out.update({f"part_{k}_s": v / parts for k, v in self.robot_time_s.items()})
+        return out
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> CellResult:
+        return cls(**{**d, "cell": Cell(**d["cell"])})
 
 
-class FreeSlotWorker:
-    """The benchmark's worker: a random free slot that the robot is not filling right now, then a recording to it.
+PHASE_BUCKETS = (
+    "picking",
+    "to_slot",
+    "slowed",
+    "stopped",
+    "hovering",
+    "waiting",
+    "placing",
+    "returning",
+)
 
-    ``next_reach`` is :class:`~hrc_viz.sources.WorkerReplay`'s callback; it
-    looks at ``supervisor``'s occupancy and robot.  The slots' recordings
-    are drawn from seeded permutations, in turn.
-    """
+
+def _bucket(phase: RobotPhase, k_tau: float) -> str:
+    """Where one sample of the robot's time goes (moving phases split by k_tau)."""
+    if phase in (RobotPhase.WAITING, RobotPhase.HOVERING):
+        return phase.value
+    if k_tau < STAND_STILL:
+        return "stopped"
+    if phase is RobotPhase.TO_SLOT:
+        return "to_slot" if k_tau >= 1.0 else "slowed"
+    if phase is RobotPhase.RETURNING:
+        return "returning" if k_tau >= 1.0 else "slowed"
+    return phase.value  # picking, placing (their dwell runs at k_tau's pace)
+
+
+# ---------------------------------------------------------------------- workers
+
+
+class _Worker:
+    """Recordings per slot, drawn from seeded permutations in turn; ``next_reach`` is WorkerReplay's callback."""
 
     def __init__(self, test: Dataset, rng: np.random.Generator, supervisor: Supervisor) -> None:
         self.rng = rng
@@ -97,91 +223,123 @@ class FreeSlotWorker:
         }
         self.cursor = dict.fromkeys(self.pools, 0)
 
-    def next_reach(self) -> int | None:
-        sup = self.supervisor
-        near = (
-            sup.goal is not None
-            and np.linalg.norm(sup.tcp - sup.cell.slot_positions[sup.goal]) < NEAR_SLOT
-        )
-        busy_slot = sup.goal if sup.phase is RobotPhase.PLACING or near else None
-        choices = [s for s in sup.occupancy.free_slots() if s != busy_slot and self.pools.get(s)]
-        if not choices:
-            return None
-        slot = int(self.rng.choice(choices))
+    def _recording(self, slot: int) -> int:
         pool = self.pools[slot]
         j = pool[self.cursor[slot] % len(pool)]
         self.cursor[slot] += 1
         return int(j)
 
+    def robot_at(self, slot: int) -> bool:
+        """Whether the robot is at ``slot``: placing or hovering there, or its TCP within 10 cm on its way."""
+        sup = self.supervisor
+        if sup.goal != slot:
+            return False
+        if sup.phase in (RobotPhase.PLACING, RobotPhase.HOVERING):
+            return True
+        return bool(np.linalg.norm(sup.tcp - sup.cell.slot_positions[slot]) < NEAR_SLOT)
 
-def policy_model(
-    policy: str, source: HandSource, n_slots: int, models_dir: Path
-) -> IntentModel | None:
-    """The intention model of ``policy``: none, a shipped network from ``models_dir``, or the oracle."""
-    if policy not in POLICIES:
-        raise ValueError(f"unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
-    if policy == "none":
+
+class FreeSlotWorker(_Worker):
+    """The ``avoiding`` worker: a random free slot that the robot is not filling right now."""
+
+    def next_reach(self) -> int | None:
+        sup = self.supervisor
+        choices = [
+            s for s in sup.occupancy.free_slots() if not self.robot_at(s) and self.pools.get(s)
+        ]
+        if not choices:
+            return None
+        return self._recording(int(self.rng.choice(choices)))
+
+
+class OwnOrderWorker(_Worker):
+    """The ``own-order`` worker: the next free slot in its own order of slots, whatever the robot does."""
+
+    def __init__(self, test: Dataset, rng: np.random.Generator, supervisor: Supervisor) -> None:
+        super().__init__(test, rng, supervisor)
+        self.order = [int(s) for s in rng.permutation(test.n_classes)]
+        self.k = 0
+
+    def next_reach(self) -> int | None:
+        free = set(self.supervisor.occupancy.free_slots())
+        n = len(self.order)
+        for step in range(n):
+            slot = self.order[(self.k + step) % n]
+            if slot in free and self.pools.get(slot):
+                self.k = (self.k + step + 1) % n
+                return self._recording(slot)
         return None
-    if policy == "oracle":
+
+
+WORKER_MODELS = {"avoiding": FreeSlotWorker, "own-order": OwnOrderWorker}
+
+
+def intent_model(
+    model: str, source: HandSource, n_slots: int, models_dir: Path = MODELS_DIR
+) -> IntentModel | None:
+    """The intention model called ``model``: none, a shipped network from ``models_dir``, or the oracle."""
+    if model not in MODELS:
+        raise ValueError(f"unknown model {model!r}; choose from {', '.join(MODELS)}")
+    if model == "none":
+        return None
+    if model == "oracle":
         return OracleIntent(source, n_slots)
     from hrc_viz.intent.streaming import StreamingPredictor
 
-    return StreamingPredictor.from_checkpoint(model_file(policy, models_dir), n_slots)
+    return StreamingPredictor.from_checkpoint(model_file(model, models_dir), n_slots)
 
 
-def run_policy(
+# ---------------------------------------------------------------------- one cell
+
+
+def run_cell(
     cfg: Config,
     test: Dataset,
-    policy: str,
+    cell: Cell,
     duration: float,
-    seed: int,
     models_dir: Path = MODELS_DIR,
     motions: TaughtMotions | None = None,
-) -> PolicyResult:
-    """One policy for ``duration`` simulated seconds against the seeded worker."""
-    if policy not in POLICIES:
-        raise ValueError(f"unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
-    sup = Supervisor(cfg, motions=motions)
-    worker = FreeSlotWorker(test, np.random.default_rng(seed), sup)
+) -> CellResult:
+    """One cell for ``duration`` simulated seconds."""
+    policy = make_policy("paper" if cell.policy == FIXED else cell.policy)
+    sup = Supervisor(cfg, motions=motions, policy=policy)
+    worker = WORKER_MODELS[cell.worker](test, np.random.default_rng(cell.seed), sup)
     source = WorkerReplay(test, worker.next_reach, cfg)
+    if cell.conflicts == "costly":
+        source.hold = worker.robot_at
     # the model takes over at the worker's first onset, before which no model is asked
-    sup.set_predictor(policy_model(policy, source, sup.cell.n_slots, models_dir))
+    sup.set_predictor(intent_model(cell.model, source, sup.cell.n_slots, models_dir))
     period = 1.0 / source.rate_hz
     n = int(round(duration * source.rate_hz))
-    goal, target, kind_wait, robot_idle, blocked_by_worker, stopped = (
-        np.zeros(n, int) for _ in range(6)
-    )
+    goal, target, worker_idle, robot_idle, blocked_by_worker = (np.zeros(n, int) for _ in range(5))
+    robot_time = dict.fromkeys(PHASE_BUCKETS, 0.0)
     wall = time.perf_counter()
     for i in range(n):
         hand = source.read(i * period)
         worker_target = source.target
         sup.tick(hand, period)
+        phase, k_tau = sup.phase, sup.k_tau
+        robot_time[_bucket(phase, k_tau)] += period
         goal[i] = -1 if sup.goal is None else sup.goal
         target[i] = -1 if worker_target is None else worker_target
-        kind_wait[i] = not source.busy
-        stopped[i] = sup.k_tau < STAND_STILL and sup.phase is not RobotPhase.WAITING
-        robot_idle[i] = sup.phase is RobotPhase.WAITING or stopped[i]
-        blocked_by_worker[i] = sup.phase is RobotPhase.WAITING or (
-            stopped[i] and sup.distance < cfg.safety.d_s
-        )
+        worker_idle[i] = not source.busy
+        stopped = k_tau < STAND_STILL and phase not in IDLE
+        robot_idle[i] = phase in IDLE or stopped
+        blocked_by_worker[i] = phase in IDLE or (stopped and sup.distance < cfg.safety.d_s)
     wall = time.perf_counter() - wall
 
-    # slot conflicts: at each reach's completion the robot aims at that slot; or the robot arrives at the worker's slot
+    # slot conflicts: at a reach's completion the robot aims at its slot; or the robot arrives at the worker's slot
     conflicts = 0
     for _, t1, _, label in source.reaches:
-        i1 = min(int(round(t1 * source.rate_hz)), n - 1)
-        if t1 * source.rate_hz < n and goal[i1] == label:
-            conflicts += 1
-    placing = RobotPhase.PLACING.value
+        i1 = int(round(t1 * source.rate_hz))
+        conflicts += bool(i1 < n and goal[i1] == label)
     for e in sup.events:
-        if e.kind is EventKind.ROBOT_PHASE and e.phase == placing:
+        if e.kind is EventKind.ROBOT_PHASE and e.phase == RobotPhase.PLACING.value:
             i = min(int(round(e.t * source.rate_hz)), n - 1)
             conflicts += bool(target[i] == e.slot)
     m = sup.metrics
-    h_idle = float(kind_wait.mean())
-    r_idle = float(robot_idle.mean())
-    return PolicyResult(
-        policy=policy,
+    return CellResult(
+        cell=cell,
         duration_s=n * period,
         wall_s=wall,
         robot_parts=m.robot_parts,
@@ -192,72 +350,338 @@ def run_policy(
         min_distance_m=m.min_distance,
         time_below_d_u_s=m.time_below_d_u,
         max_speed_within_d_u_m_s=m.max_speed_below_d_u,
-        switches_per_robot_part=m.switches / max(m.robot_parts, 1),
-        robot_idle_share=r_idle,
-        robot_slowed_share=m.slowed_time / m.time,
-        robot_cycle_time_s=m.time / m.robot_parts if m.robot_parts else float("inf"),
-        h_idle=h_idle,
-        r_idle=r_idle,
-        c_act=float(((1 - kind_wait) * (1 - robot_idle)).mean()),
-        f_del=float(np.maximum(kind_wait, blocked_by_worker).mean()),
+        switches=m.switches,
+        retreats=sum(e.kind is EventKind.RETREAT for e in sup.events),
+        worker_wait_s=source.held_time,
+        h_idle=float(worker_idle.mean()),
+        r_idle=float(robot_idle.mean()),
+        c_act=float(((1 - worker_idle) * (1 - robot_idle)).mean()),
+        f_del=float(np.maximum(worker_idle, blocked_by_worker).mean()),
+        robot_time_s=robot_time,
     )
+
+
+# ---------------------------------------------------------------------- many cells
+
+
+def cells_for(
+    conflicts: list[str], workers: list[str], models: list[str], policies: list[str], seeds: int
+) -> list[Cell]:
+    """Every combination; the model ``none`` once per conflict model, worker and seed (policy ``fixed``)."""
+    cells = []
+    for c in conflicts:
+        for w in workers:
+            for m in models:
+                for p in [FIXED] if m == "none" else policies:
+                    cells += [Cell(c, w, m, p, seed) for seed in range(seeds)]
+    return cells
+
+
+_WORKER_STATE: dict = {}
+
+
+def _init_worker(config: str | None, test: str, models_dir: str) -> None:
+    import torch
+
+    torch.set_num_threads(1)  # one process per core
+    cfg = load_config(config)
+    _WORKER_STATE.update(
+        cfg=cfg, test=load(test), motions=taught_motions(cfg), models_dir=Path(models_dir)
+    )
+
+
+def _run_in_worker(cell: Cell, duration: float) -> dict:
+    st = _WORKER_STATE
+    return run_cell(
+        st["cfg"], st["test"], cell, duration, st["models_dir"], st["motions"]
+    ).to_dict()
 
 
 def benchmark(
-    cfg: Config, test: Dataset, policies, duration: float, seed: int, models_dir: Path
-) -> list[PolicyResult]:
-    motions = taught_motions(cfg)
-    results = []
-    for policy in tqdm(policies, desc="policies", unit="policy"):
-        results.append(run_policy(cfg, test, policy, duration, seed, models_dir, motions))
-    return results
+    config: str | None,
+    test_path: str,
+    cells: list[Cell],
+    duration: float,
+    out_dir: Path,
+    models_dir: Path = MODELS_DIR,
+    jobs: int = 1,
+) -> list[CellResult]:
+    """Run ``cells`` (those not done yet under ``out_dir/cells``) in ``jobs`` processes; all their results."""
+    cell_dir = out_dir / "cells"
+    cell_dir.mkdir(parents=True, exist_ok=True)
+    results: dict[str, CellResult] = {}
+    todo = []
+    for cell in cells:
+        path = cell_dir / f"{cell.name}.json"
+        if path.is_file():
+            done = json.loads(path.read_text())
+            if done.get("duration_s") == duration and done.get("test") == test_path:
+                results[cell.name] = CellResult.from_dict(done["result"])
+                continue
+        todo.append(cell)
+    bar = tqdm(total=len(cells), initial=len(results), desc="cells", unit="cell")
+
+    def keep(result: CellResult) -> None:
+        results[result.cell.name] = result
+        payload = {"duration_s": duration, "test": test_path, "result": result.to_dict()}
+        (cell_dir / f"{result.cell.name}.json").write_text(json.dumps(payload, indent=1) + "\n")
+        bar.update(1)
+
+    if todo and jobs > 1:
+        with ProcessPoolExecutor(
+            max_workers=min(jobs, len(todo)),
+            mp_context=get_context("spawn"),
+            initializer=_init_worker,
+            initargs=(config, test_path, str(models_dir)),
+        ) as pool:
+            futures = [pool.submit(_run_in_worker, cell, duration) for cell in todo]
+            for future in as_completed(futures):
+                keep(CellResult.from_dict(future.result()))
+    elif todo:
+        _init_worker(config, test_path, str(models_dir))
+        for cell in todo:
+            keep(CellResult.from_dict(_run_in_worker(cell, duration)))
+    bar.close()
+    return [results[cell.name] for cell in cells]
 
 
-def table(results: list[PolicyResult], test_name: str, seed: int) -> str:
-    rows = [
-        ("slot conflicts", lambda r: f"{r.slot_conflicts}"),
-        ("blocked parts", lambda r: f"{r.blocked_parts}"),
-        ("parts robot / worker", lambda r: f"{r.robot_parts} / {r.worker_parts}"),
-        ("casting models", lambda r: f"{r.casting_models}"),
-        ("min hand-TCP distance (m)", lambda r: f"{r.min_distance_m:.3f}"),
-        ("time within d_u (s)", lambda r: f"{r.time_below_d_u_s:.2f}"),
-        ("TCP speed while within d_u (m/s, max)", lambda r: f"{r.max_speed_within_d_u_m_s:.1e}"),
-        ("DMP switches per robot part", lambda r: f"{r.switches_per_robot_part:.2f}"),
-        ("robot slowed (share)", lambda r: f"{r.robot_slowed_share:.2f}"),
-        ("robot cycle time (s)", lambda r: f"{r.robot_cycle_time_s:.2f}"),
-        ("H-IDLE", lambda r: f"{r.h_idle:.3f}"),
-        ("R-IDLE", lambda r: f"{r.r_idle:.3f}"),
-        ("C-ACT", lambda r: f"{r.c_act:.3f}"),
-        ("F-DEL", lambda r: f"{r.f_del:.3f}"),
-        ("simulated / wall time", lambda r: f"{r.duration_s / r.wall_s:.0f}x"),
-    ]
-    lines = ["| | " + " | ".join(r.policy for r in results) + " |", "|---|" + "---|" * len(results)]
-    lines += [f"| {name} | " + " | ".join(fmt(r) for r in results) + " |" for name, fmt in rows]
-    duration = results[0].duration_s if results else 0.0
-    lines.append(
-        f"\n{duration:.0f} simulated seconds per policy against the worker replaying {test_name} (seed {seed})."
+def mean_interval(values: list[float]) -> tuple[float, float]:
+    """Mean and the half-width of its 95 % confidence interval (Student's t; 0 for one value)."""
+    x = np.asarray(values, float)
+    if len(x) < 2:
+        return float(x.mean()), 0.0
+    t = _T95.get(len(x), 1.96 if len(x) > 30 else 2.04)
+    return float(x.mean()), float(t * x.std(ddof=1) / math.sqrt(len(x)))
+
+
+def aggregate(results: list[CellResult]) -> list[dict]:
+    """Per (conflict model, worker, model, policy): each figure's mean and 95 % half-width over seeds."""
+    groups: dict[tuple, list[CellResult]] = defaultdict(list)
+    for r in results:
+        groups[r.cell.group].append(r)
+    rows = []
+    for (conflicts, worker, model, policy), members in groups.items():
+        figures = [r.figures() for r in members]
+        stats = {k: mean_interval([f[k] for f in figures]) for k in figures[0]}
+        rows.append(
+            {
+                "conflicts": conflicts,
+                "worker": worker,
+                "model": model,
+                "policy": policy,
+                "seeds": len(members),
+                "duration_s": members[0].duration_s,
+                "mean": {k: v[0] for k, v in stats.items()},
+                "ci95": {k: v[1] for k, v in stats.items()},
+                "sim_per_wall": float(np.mean([r.duration_s / r.wall_s for r in members])),
+            }
+        )
+    return rows
+
+
+ROWS = (
+    ("parts per minute, total", "total_ppm", "{:.2f}"),
+    ("parts per minute, robot", "robot_ppm", "{:.2f}"),
+    ("parts per minute, worker", "worker_ppm", "{:.2f}"),
+    ("slot conflicts per minute", "conflicts_pm", "{:.2f}"),
+    ("blocked parts per minute", "blocked_pm", "{:.2f}"),
+    ("time within d_u (s)", "time_below_d_u_s", "{:.1f}"),
+    ("min hand-TCP distance (m)", "min_distance_m", "{:.3f}"),
+    ("TCP speed within d_u (m/s, max)", "max_speed_within_d_u_m_s", "{:.1e}"),
+    ("worker waited for the robot (s)", "worker_wait_s", "{:.1f}"),
+    ("DMP switches per robot part", "switches_per_part", "{:.2f}"),
+    ("retreats per robot part", "retreats_per_part", "{:.2f}"),
+    *((f"robot s/part: {b}", f"part_{b}_s", "{:.2f}") for b in PHASE_BUCKETS),
+    ("H-IDLE", "h_idle", "{:.3f}"),
+    ("R-IDLE", "r_idle", "{:.3f}"),
+    ("C-ACT", "c_act", "{:.3f}"),
+    ("F-DEL", "f_del", "{:.3f}"),
+)
+
+
+def _label(row: dict) -> str:
+    return row["model"] if row["model"] == "none" else f"{row['model']} / {row['policy']}"
+
+
+def table(rows: list[dict], test_name: str) -> str:
+    """Markdown: one table per conflict model and worker, mean +- 95 % half-width over seeds."""
+    out = []
+    panels = sorted({(r["conflicts"], r["worker"]) for r in rows}, key=_panel_order)
+    for conflicts, worker in panels:
+        cols = [r for r in rows if (r["conflicts"], r["worker"]) == (conflicts, worker)]
+        out.append(f"**{worker} worker, {conflicts} conflicts** ({cols[0]['seeds']} seeds)\n")
+        out.append("| | " + " | ".join(_label(r) for r in cols) + " |")
+        out.append("|---|" + "---|" * len(cols))
+        for name, key, fmt in ROWS:
+            cells = [f"{fmt.format(r['mean'][key])} ± {fmt.format(r['ci95'][key])}" for r in cols]
+            out.append(f"| {name} | " + " | ".join(cells) + " |")
+        speed = " | ".join(f"{r['sim_per_wall']:.0f}x" for r in cols)
+        out.append(f"| simulated / wall time | {speed} |\n")
+    duration = rows[0]["duration_s"] if rows else 0.0
+    out.append(
+        f"{duration:.0f} simulated seconds per cell against the worker replaying {test_name}."
     )
+    goal = goal_table(rows)
+    if goal:
+        out += ["", goal]
+    return "\n".join(out)
+
+
+def _panel_order(panel: tuple[str, str]) -> tuple[int, int]:
+    return CONFLICT_MODELS.index(panel[0]), WORKERS.index(panel[1])
+
+
+def goal_table(rows: list[dict]) -> str:
+    """Per model and policy and panel: is each of the issue's criteria met against the fixed plan (``none``)?"""
+    by = {(r["conflicts"], r["worker"], r["model"], r["policy"]): r for r in rows}
+    lines = []
+    for (conflicts, worker, model, policy), r in sorted(by.items()):
+        base = by.get((conflicts, worker, "none", FIXED))
+        if base is None or model == "none":
+            continue
+        m, ci, b = r["mean"], r["ci95"], base["mean"]
+        checks = {
+            "total ppm >= none (interval)": m["total_ppm"] + ci["total_ppm"] >= b["total_ppm"],
+            "robot ppm >= none": m["robot_ppm"] >= b["robot_ppm"],
+            "conflicts <= none / 4": m["conflicts_pm"] <= b["conflicts_pm"] / 4,
+            "within d_u <= none": m["time_below_d_u_s"] <= b["time_below_d_u_s"],
+            "TCP still within d_u": m["max_speed_within_d_u_m_s"] <= 1e-6,
+        }
+        if not lines:
+            lines = ["| model / policy | worker | conflicts | " + " | ".join(checks) + " | all |"]
+            lines.append("|---|---|---|" + "---|" * (len(checks) + 1))
+        marks = ["yes" if ok else "no" for ok in checks.values()]
+        verdict = "**yes**" if all(checks.values()) else "no"
+        lines.append(
+            f"| {model} / {policy} | {worker} | {conflicts} | "
+            + " | ".join(marks)
+            + f" | {verdict} |"
+        )
     return "\n".join(lines)
 
 
-def write(results: list[PolicyResult], out_dir: Path, test_name: str, seed: int) -> str:
+def plot(rows: list[dict], path: Path) -> None:
+    """Parts per minute against slot conflicts per minute, one panel per conflict model and worker."""
+    import cv2
+
+    panels = sorted({(r["conflicts"], r["worker"]) for r in rows}, key=_panel_order)
+    labels = sorted({_label(r) for r in rows}, key=lambda s: (s != "none", s))
+    palette = [
+        (60, 60, 60),
+        (40, 40, 214),
+        (44, 160, 44),
+        (189, 103, 148),
+        (207, 190, 23),
+        (34, 126, 255),
+        (180, 119, 31),
+        (127, 127, 127),
+        (194, 119, 227),
+        (75, 86, 140),
+    ]
+    colour = {label: palette[i % len(palette)] for i, label in enumerate(labels)}
+    w, h, margin = 520, 380, 60
+    cols = 2
+    n_rows = max(1, math.ceil(len(panels) / cols))
+    legend_h = 24 * math.ceil(len(labels) / 3) + 16
+    image = np.full((legend_h + n_rows * h, cols * w, 3), 255, np.uint8)
+    x_max = max((r["mean"]["conflicts_pm"] + r["ci95"]["conflicts_pm"] for r in rows), default=1.0)
+    y_vals = [r["mean"]["total_ppm"] for r in rows]
+    y_lo = min(v - r["ci95"]["total_ppm"] for v, r in zip(y_vals, rows)) if rows else 0.0
+    y_hi = max(v + r["ci95"]["total_ppm"] for v, r in zip(y_vals, rows)) if rows else 1.0
+    y_lo, y_hi = math.floor(y_lo * 2) / 2 - 0.5, math.ceil(y_hi * 2) / 2 + 0.5
+    x_max = max(0.5, math.ceil(x_max * 2) / 2)
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for k, (conflicts, worker) in enumerate(panels):
+        ox, oy = (k % cols) * w, legend_h + (k // cols) * h
+        x0, y0, x1, y1 = ox + margin, oy + h - margin + 10, ox + w - 20, oy + 30
+
+        def px(x: float, y: float, x0=x0, y0=y0, x1=x1, y1=y1) -> tuple[int, int]:
+            u = x0 + (x1 - x0) * x / x_max
+            v = y0 - (y0 - y1) * (y - y_lo) / (y_hi - y_lo)
+            return int(round(u)), int(round(v))
+
+        cv2.rectangle(image, (x0, y1), (x1, y0), (0, 0, 0), 1)
+        for i in range(5):
+            xv, yv = x_max * i / 4, y_lo + (y_hi - y_lo) * i / 4
+            cv2.putText(
+                image,
+                f"{xv:.1f}",
+                (px(xv, y_lo)[0] - 12, y0 + 18),
+                font,
+                0.4,
+                (0, 0, 0),
+                1,
+                cv2.LINE_AA,
+            )
+            cv2.putText(
+                image,
+                f"{yv:.1f}",
+                (x0 - 42, px(0, yv)[1] + 4),
+                font,
+                0.4,
+                (0, 0, 0),
+                1,
+                cv2.LINE_AA,
+            )
+        cv2.putText(
+            image,
+            f"{worker} worker, {conflicts} conflicts",
+            (x0, oy + 20),
+            font,
+            0.5,
+            (0, 0, 0),
+            1,
+            cv2.LINE_AA,
+        )
+        cv2.putText(
+            image,
+            "slot conflicts per minute",
+            (x0 + 120, y0 + 38),
+            font,
+            0.45,
+            (0, 0, 0),
+            1,
+            cv2.LINE_AA,
+        )
+        cv2.putText(image, "parts/min", (ox + 4, y1 - 8), font, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+        for r in rows:
+            if (r["conflicts"], r["worker"]) != (conflicts, worker):
+                continue
+            c = colour[_label(r)]
+            mx, my = r["mean"]["conflicts_pm"], r["mean"]["total_ppm"]
+            ex, ey = r["ci95"]["conflicts_pm"], r["ci95"]["total_ppm"]
+            cv2.line(image, px(max(0.0, mx - ex), my), px(mx + ex, my), c, 1, cv2.LINE_AA)
+            cv2.line(image, px(mx, my - ey), px(mx, my + ey), c, 1, cv2.LINE_AA)
+            cv2.circle(image, px(mx, my), 6, c, -1, cv2.LINE_AA)
+    for i, label in enumerate(labels):
+        x, y = 20 + (i % 3) * 340, 20 + 24 * (i // 3)
+        cv2.circle(image, (x, y - 4), 6, colour[label], -1, cv2.LINE_AA)
+        cv2.putText(image, label, (x + 12, y), font, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), image)
+
+
+def write(results: list[CellResult], out_dir: Path, test_name: str) -> str:
+    """``collaboration.md`` (tables and the goal check), ``.json`` (cells and aggregates), ``.png``."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    text = table(results, test_name, seed)
+    rows = aggregate(results)
+    text = table(rows, test_name)
     (out_dir / "collaboration.md").write_text(text + "\n")
-    payload = {"test": test_name, "seed": seed, "results": [asdict(r) for r in results]}
+    payload = {"test": test_name, "groups": rows, "cells": [r.to_dict() for r in results]}
     (out_dir / "collaboration.json").write_text(json.dumps(payload, indent=1) + "\n")
+    plot(rows, out_dir / "collaboration.png")
     return text
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m hrc_viz.supervisor benchmark [--test FILE] [--duration S] [--policies ...] [--out DIR]``."""
+    """``python -m hrc_viz.supervisor benchmark [--models ...] [--policies ...] [--workers ...] [--seeds N] ...``."""
     parser = argparse.ArgumentParser(
         prog="python -m hrc_viz.supervisor", description="the headless supervisor"
     )
     parser.add_argument("--config", metavar="FILE", help="YAML laid over the shipped config.yaml")
     sub = parser.add_subparsers(dest="command", required=True)
     bm = sub.add_parser(
-        "benchmark", help="collaboration benchmark: safety and fluency per intention policy"
+        "benchmark", help="collaboration benchmark: safety and fluency per model, policy and worker"
     )
     bm.add_argument(
         "--test",
@@ -265,18 +689,26 @@ def main(argv: list[str] | None = None) -> int:
         metavar="FILE",
         help="the worker's recordings (default: split 1's test set from python -m hrc_viz.data generate)",
     )
+    bm.add_argument("--duration", type=float, default=300.0, help="simulated s per cell (300)")
+    bm.add_argument("--models", nargs="+", choices=MODELS, default=["none", "lstm", "oracle"])
+    bm.add_argument("--policies", nargs="+", choices=tuple(POLICIES), default=list(POLICIES))
+    bm.add_argument("--workers", nargs="+", choices=WORKERS, default=list(WORKERS))
     bm.add_argument(
-        "--duration", type=float, default=300.0, help="simulated seconds per policy (default 300)"
+        "--conflicts", nargs="+", choices=CONFLICT_MODELS, default=list(CONFLICT_MODELS)
     )
-    bm.add_argument("--policies", nargs="+", choices=POLICIES, default=list(POLICIES))
+    bm.add_argument("--seeds", type=int, default=5, help="seeds per cell (default 5)")
     bm.add_argument(
-        "--models", default=str(MODELS_DIR), metavar="DIR", help="where the shipped NAME.pt are"
+        "--jobs", type=int, default=os.cpu_count() or 1, help="processes (default: cores)"
     )
-    bm.add_argument("--seed", type=int, default=0)
+    bm.add_argument(
+        "--models-dir", default=str(MODELS_DIR), metavar="DIR", help="the shipped NAME.pt"
+    )
     bm.add_argument("--out", default="runs/collaboration", metavar="DIR")
     args = parser.parse_args(argv)
     if not args.duration > 0:
         parser.error(f"--duration must be > 0 s, got {args.duration}")
+    if args.seeds < 1 or args.jobs < 1:
+        parser.error("--seeds and --jobs must be >= 1")
 
     def command() -> None:
         cfg = load_config(args.config)
@@ -287,8 +719,24 @@ def main(argv: list[str] | None = None) -> int:
                 hint = "make it with: python -m hrc_viz.data generate --out data --seed 0"
                 raise DatasetError(f"{exc}; {hint}") from exc
             raise
-        results = benchmark(cfg, test, args.policies, args.duration, args.seed, Path(args.models))
-        print(write(results, Path(args.out), args.test, args.seed))
-        print(f"wrote {args.out}/collaboration.md and collaboration.json")
+        if test.n_classes != len(cfg.workcell.slots):
+            raise ValueError(
+                f"{args.test} has {test.n_classes} classes but the workcell has "
+                f"{len(cfg.workcell.slots)} slots"
+            )
+        for model in args.models:  # a missing or unfit model file is refused before any cell runs
+            intent_model(model, None, test.n_classes, Path(args.models_dir))
+        cells = cells_for(args.conflicts, args.workers, args.models, args.policies, args.seeds)
+        results = benchmark(
+            args.config,
+            args.test,
+            cells,
+            args.duration,
+            Path(args.out),
+            Path(args.models_dir),
+            args.jobs,
+        )
+        print(write(results, Path(args.out), args.test))
+        print(f"wrote {args.out}/collaboration.md, collaboration.json and collaboration.png")
 
     return run_command(command, ValueError)  # ConfigError, DatasetError, a refused model file

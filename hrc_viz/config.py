@@ -27,13 +27,13 @@ Range = tuple[float, float]
 DEFAULT_PATH = Path(__file__).resolve().parent.parent / "config.yaml"
 
 
-# Choices that both the config and the intention models check (``hrc_viz.intent.models``).
-PrepMode = Literal[
-    "centred", "causal"
-]  # preprocessing: the paper's centred windows (W = 16) or causal (W = 1)
-TfAttention = Literal[
-    "full", "causal"
-]  # transformer: each prefix on its own (paper), or masked in one pass
+# Choices that the config checks and that other modules build on, defined once:
+# preprocessing: the paper's centred windows (W = 16) or causal (W = 1) (``hrc_viz.intent.models``)
+PrepMode = Literal["centred", "causal"]
+# transformer attention: each prefix on its own (paper), or masked in one pass
+TfAttention = Literal["full", "causal"]
+# the robot's slot policies (``hrc_viz.policy.POLICIES``)
+PolicyName = Literal["paper", "time", "confidence"]
 
 
 class ConfigError(ValueError):
@@ -123,6 +123,7 @@ class SupervisorConfig:
     place_time: float = spec("s", ge=0.0)
     arrive_tolerance: float = spec("m", gt=0.0)
     arrive_speed: float = spec("m/s", gt=0.0)
+    policy: PolicyName = spec()
     lost_tracking: LostTrackingConfig = spec()
     worker: WorkerConfig = spec()
 

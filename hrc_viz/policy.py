@@ -18,7 +18,10 @@ Where the paper is silent, this module decides, and tests each rule:
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from enum import IntEnum
+from typing import ClassVar
 
 import numpy as np
 
@@ -108,3 +111,157 @@ def choose_robot_goal(
     )
     best = [s for s, d in zip(candidates, distances) if d >= distances.max() - 1e-9]
     return current_goal if current_goal in best else best[0]
+
+
+# ---------------------------------------------------------------------- policies
+
+
+@dataclass(frozen=True)
+class Situation:
+    """What a slot policy decides from, once per hand sample while the robot carries a part.
+
+    ``current_goal`` is ``None`` when the robot starts a reach from its pick
+    pose; ``human_slot`` is the worker's slot after the supervisor's
+    hysteresis; ``p`` the model's p(slot) of the current motion (``None``
+    when there is no model or no motion).
+    """
+
+    current_goal: int | None
+    human_slot: int | None
+    p: np.ndarray | None
+    occupancy: SlotOccupancy
+    cell: Workcell
+
+
+class SlotPolicy(ABC):
+    """The robot's goal slot: a free slot to place in, an occupied one to hover above, or ``None`` (retreat)."""
+
+    name: ClassVar[str]
+
+    @abstractmethod
+    def choose(self, situation: Situation) -> int | None:
+        """The goal slot; one that is occupied means: go there and wait above it until it is free."""
+
+
+class PaperPolicy(SlotPolicy):
+    """The paper's rule (:func:`choose_robot_goal`): same or adjacent slot -> the farthest free one, else retreat."""
+
+    name = "paper"
+
+    def choose(self, situation: Situation) -> int | None:
+        s = situation
+        return choose_robot_goal(s.current_goal, s.human_slot, s.occupancy, s.cell)
+
+
+def _close(cell: Workcell, slot: int, human: int | None) -> bool:
+    return human is not None and (slot == human or cell.adjacent(slot, human))
+
+
+def _hover_slot(s: Situation, risk: np.ndarray) -> int | None:
+    """Where to wait when no free slot is safe: the filled slot least at risk (ties: nearest the current goal).
+
+    Waiting above a filled slot is harmless (no part goes in until it is
+    free, i.e. until the next casting model); ``None`` (retreat) only when
+    nothing is filled.
+    """
+    cell = s.cell
+    filled = [k for k in range(cell.n_slots) if not s.occupancy.is_free(k)]
+    if not filled:
+        return None
+    here = cell.slot_positions[s.current_goal if s.current_goal is not None else filled[0]]
+    return min(
+        filled, key=lambda k: (risk[k], float(np.linalg.norm(cell.slot_positions[k] - here)), k)
+    )
+
+
+class TimeAwarePolicy(SlotPolicy):
+    """Among the free slots away from the worker's, the one the robot reaches soonest; hover, never retreat.
+
+    Every taught motion takes the same time and a switch keeps the phase, so
+    from the robot's present state the remaining DMP time is the same for all
+    slots; what differs is the extra path after a switch, so the soonest is
+    the current goal while it is safe, else the safe free slot nearest to it.
+    With no safe free slot the robot goes on and waits above the slot
+    farthest from the worker's until a slot comes free (a retreat to the pick
+    pose and back costs a whole cycle: the diagnosis in the README).
+    """
+
+    name = "time"
+
+    def choose(self, situation: Situation) -> int | None:
+        s, cell = situation, situation.cell
+        free = s.occupancy.free_slots()
+        safe = [k for k in free if not _close(cell, k, s.human_slot)]
+        if s.current_goal in safe:
+            return s.current_goal
+        if safe:
+            if s.current_goal is None:
+                return safe[0]
+            here = cell.slot_positions[s.current_goal]
+            return min(
+                safe, key=lambda k: (float(np.linalg.norm(cell.slot_positions[k] - here)), k)
+            )
+        far = np.zeros(cell.n_slots)
+        if s.human_slot is not None:
+            far = -np.linalg.norm(cell.slot_positions - cell.slot_positions[s.human_slot], axis=1)
+        return _hover_slot(s, far)
+
+
+class ConfidencePolicy(SlotPolicy):
+    """Uses the whole p(slot): the free slot with the least chance of meeting the worker, switching only when sure.
+
+    The risk of a slot is the probability that the worker's slot is it or
+    adjacent to it, ``sum_w p(w) [k = w or k ~ w]``.  The robot keeps its goal
+    while that risk is below ``max_risk``; otherwise it takes the free slot of
+    least risk (ties: nearest the current goal).  While ``max(p)`` is below
+    ``commit`` a free current goal is kept whatever its risk: acting early on
+    an unsure p costs a switch that a later, surer p may undo.  With no free
+    slot of acceptable risk it waits above the least risky filled slot, like
+    ``time``.
+    """
+
+    name = "confidence"
+
+    def __init__(self, max_risk: float = 0.5, commit: float = 0.6) -> None:
+        self.max_risk = max_risk
+        self.commit = commit
+
+    def risks(self, s: Situation) -> np.ndarray:
+        cell = s.cell
+        p = s.p
+        if p is None:
+            p = np.zeros(cell.n_slots)
+            if s.human_slot is not None:
+                p[s.human_slot] = 1.0
+        near = np.array(
+            [[_close(cell, k, w) for w in range(cell.n_slots)] for k in range(cell.n_slots)]
+        )
+        return near.astype(float) @ np.asarray(p, float)
+
+    def choose(self, situation: Situation) -> int | None:
+        s, cell = situation, situation.cell
+        risk = self.risks(s)
+        free = s.occupancy.free_slots()
+        sure = s.p is None or float(np.max(s.p)) >= self.commit
+        if s.current_goal in free and (risk[s.current_goal] < self.max_risk or not sure):
+            return s.current_goal
+        candidates = [k for k in free if risk[k] < self.max_risk]
+        if not candidates:
+            return _hover_slot(s, risk)
+        here = cell.slot_positions[s.current_goal if s.current_goal is not None else candidates[0]]
+        return min(
+            candidates,
+            key=lambda k: (risk[k], float(np.linalg.norm(cell.slot_positions[k] - here)), k),
+        )
+
+
+POLICIES: dict[str, type[SlotPolicy]] = {
+    cls.name: cls for cls in (PaperPolicy, TimeAwarePolicy, ConfidencePolicy)
+}
+
+
+def make_policy(name: str) -> SlotPolicy:
+    """The slot policy called ``name`` (``supervisor.policy`` in config.yaml)."""
+    if name not in POLICIES:
+        raise ValueError(f"unknown slot policy {name!r}; choose from {', '.join(POLICIES)}")
+    return POLICIES[name]()

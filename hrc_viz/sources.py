@@ -52,6 +52,7 @@ class _Piece:
     positions: np.ndarray
     kind: str  # reach | place | return | approach | wait
     target: int | None
+    reach: int | None = None  # its entry in WorkerReplay.reaches
 
 
 class WorkerReplay(HandSource):
@@ -92,6 +93,12 @@ class WorkerReplay(HandSource):
         # (t_start, t_end, dataset index, label) of each reach so far
         self.reaches: list[tuple[float, float, int, int]] = []
         self.target, self.busy = None, True
+        # hold(slot) -> True: the worker stops mid-reach (e.g. the robot is at that slot) and waits
+        self.hold: Callable[[int], bool] | None = None
+        self.held_time = 0.0  # s the worker has stood still so
+        self._held = 0  # samples the timeline is behind the clock
+        self._last_raw: int | None = None
+        self._last_sample: np.ndarray | None = None
 
     @classmethod
     def from_order(cls, dataset: Dataset, order: Iterable[int], cfg: Config) -> WorkerReplay:
@@ -135,8 +142,8 @@ class WorkerReplay(HandSource):
                         None,
                     )
                 )
-                start = self._end
-                self._append(_Piece(reach, "reach", label))
+                start = self._end + self._held
+                self._append(_Piece(reach, "reach", label, len(self.reaches)))
                 self.reaches.append(
                     (start / self.rate_hz, (start + len(reach)) / self.rate_hz, j, label)
                 )
@@ -163,7 +170,14 @@ class WorkerReplay(HandSource):
             self._position = last[-1].copy()
 
     def read(self, t: float) -> np.ndarray | None:
-        index = int(round(t * self.rate_hz))
+        raw = int(round(t * self.rate_hz))
+        if self._holding(raw):
+            self._held += raw - self._last_raw
+            self.held_time = self._held / self.rate_hz
+            self._last_raw = raw
+            self.busy = False  # waiting for the robot
+            return None if self._last_sample is None else self._last_sample.copy()
+        index = raw - self._held
         if index < self._piece_start:
             raise ValueError(
                 f"read({t}) goes back in time: samples before {self._piece_start / self.rate_hz} s are gone"
@@ -171,18 +185,31 @@ class WorkerReplay(HandSource):
         self._extend(index)
         # drop pieces entirely in the past
         while self._pieces and index >= self._piece_start + len(self._pieces[0].positions):
-            self._piece_start += len(self._pieces[0].positions)
-            self._pieces.pop(0)
+            done = self._pieces.pop(0)
+            self._piece_start += len(done.positions)
+            if done.reach is not None:  # its real end, after any wait
+                t0, _, j, label = self.reaches[done.reach]
+                t1 = (self._piece_start + self._held) / self.rate_hz
+                self.reaches[done.reach] = (t0, t1, j, label)
+        self._last_raw = raw
         if not self._pieces:
             self.target, self.busy = None, False
+            self._last_sample = None
             return None
         piece = self._pieces[0]
         self.target, self.busy = piece.target, piece.kind != "wait"
         sample = piece.positions[index - self._piece_start]
-        return sample.copy() if np.all(np.isfinite(sample)) else None
+        self._last_sample = sample.copy() if np.all(np.isfinite(sample)) else None
+        return None if self._last_sample is None else self._last_sample.copy()
+
+    def _holding(self, raw: int) -> bool:
+        if self.hold is None or self._last_raw is None or raw <= self._last_raw or not self._pieces:
+            return False
+        piece = self._pieces[0]
+        return piece.kind == "reach" and self.hold(piece.target)
 
     def finished(self, t: float) -> bool:
-        index = int(round(t * self.rate_hz))
+        index = int(round(t * self.rate_hz)) - self._held
         self._extend(index)
         return self._ended and index >= self._end
 

@@ -95,3 +95,71 @@ def test_occupancy_bad_input():
         occ.place(4, Occupant.HUMAN)
     with pytest.raises(ValueError, match="HUMAN or Occupant.ROBOT"):
         occ.place(0, Occupant.FREE)
+
+
+# ---------------------------------------------------------------------- the policies behind one interface
+
+
+def situation(cell, goal, human, occ, p=None):
+    from hrc_viz.policy import Situation
+
+    return Situation(goal, human, None if p is None else np.asarray(p, float), occ, cell)
+
+
+def test_every_policy_is_named_in_the_config_and_made_by_name():
+    import typing
+
+    from hrc_viz.config import PolicyName
+    from hrc_viz.policy import POLICIES, make_policy
+
+    assert set(typing.get_args(PolicyName)) == set(POLICIES)
+    for name in POLICIES:
+        assert make_policy(name).name == name
+    with pytest.raises(ValueError, match="unknown slot policy 'yield'; choose from paper"):
+        make_policy("yield")
+
+
+def test_paper_policy_is_the_papers_rule(cell):
+    from hrc_viz.policy import PaperPolicy
+
+    policy = PaperPolicy()
+    assert policy.choose(situation(cell, 1, 0, occupancy())) == 3
+    assert policy.choose(situation(cell, 1, 2, occupancy(0, 1, 3))) is None  # retreats
+
+
+def test_time_policy_keeps_a_safe_goal_else_the_nearest_safe_slot_and_hovers_instead_of_retreating(
+    cell,
+):
+    from hrc_viz.policy import TimeAwarePolicy
+
+    policy = TimeAwarePolicy()
+    assert policy.choose(situation(cell, 3, 0, occupancy())) == 3  # two away from the worker: kept
+    # robot heading for slot 3 (index 2), worker predicted at slot 2 (index 1): 0, 1, 2 are too close
+    assert policy.choose(situation(cell, 2, 1, occupancy())) == 3
+    # worker at slot 1 (index 0): 2 (index 1) is adjacent, so the nearest safe slot to index 1 is 2
+    assert policy.choose(situation(cell, 1, 0, occupancy())) == 2
+    # only the worker's slot is free: wait above the filled slot farthest from it, never retreat
+    assert policy.choose(situation(cell, 1, 2, occupancy(0, 1, 3))) == 0
+    assert policy.choose(situation(cell, None, None, occupancy(1))) == 0  # start: lowest free
+
+
+def test_confidence_policy_uses_the_whole_distribution(cell):
+    from hrc_viz.policy import ConfidencePolicy
+
+    policy = ConfidencePolicy(max_risk=0.5, commit=0.6)
+    # p split between slots 1 and 2 (indices 0, 1): the risk is high for indices 0..2, low for 3
+    split = [0.45, 0.45, 0.05, 0.05]
+    risks = policy.risks(situation(cell, 0, None, occupancy(), split))
+    np.testing.assert_allclose(risks, [0.9, 0.95, 0.55, 0.1])
+    # unsure (max p < commit): the current goal stays, even a risky one (no switch on a coin toss)
+    assert policy.choose(situation(cell, 0, None, occupancy(), split)) == 0
+    # sure of slot 2 (index 1): the goal at index 0 is adjacent, so it moves to the least risky slot
+    sure = [0.05, 0.9, 0.03, 0.02]
+    assert policy.choose(situation(cell, 0, 1, occupancy(), sure)) == 3
+    # what argmax alone cannot see: the same argmax with the rest of p on slot 4 keeps index 2 out
+    lean = [0.0, 0.62, 0.0, 0.38]
+    r = policy.risks(situation(cell, 0, 1, occupancy(), lean))
+    assert r[3] < 0.5 and r[2] == pytest.approx(1.0)
+    assert policy.choose(situation(cell, 0, 1, occupancy(), lean)) == 3
+    # no slot of acceptable risk free: hover above the least risky filled slot
+    assert policy.choose(situation(cell, 2, 1, occupancy(3), sure)) == 3

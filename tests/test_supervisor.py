@@ -326,24 +326,116 @@ def benchmark_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProce
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
 
 
-def test_collaboration_benchmark_cli_writes_table_and_json(tmp_path):
+def test_collaboration_benchmark_cli_writes_tables_json_and_plot_and_resumes(tmp_path):
     test = tmp_path / "test.npz"
     load(DEMO).save(test)
     out = tmp_path / "out"
-    proc = benchmark_cli(
-        "--test", str(test), "--duration", "20", "--policies", "none", "oracle", "--out", str(out)
-    )
+    args = ["--test", str(test), "--duration", "20", "--models", "none", "oracle", "--policies",
+            "paper", "time", "--workers", "avoiding", "own-order", "--conflicts", "costly",
+            "--seeds", "2", "--jobs", "2", "--out", str(out)]  # fmt: skip
+    proc = benchmark_cli(*args)
     assert proc.returncode == 0, proc.stderr
-    results = json.loads((out / "collaboration.json").read_text())["results"]
-    assert [r["policy"] for r in results] == ["none", "oracle"]
-    for r in results:
-        assert r["duration_s"] == pytest.approx(20.0)
-        assert r["robot_parts"] >= 1 and r["worker_parts"] >= 3
-        assert 0.0 <= r["h_idle"] <= 1.0 and 0.0 <= r["c_act"] <= 1.0
-        # both active excludes either idle
-        assert r["c_act"] <= 1.0 - max(r["h_idle"], r["r_idle"]) + 1e-9
-        assert r["max_speed_within_d_u_m_s"] <= 1e-6
+    payload = json.loads((out / "collaboration.json").read_text())
+    groups = {(g["worker"], g["model"], g["policy"]): g for g in payload["groups"]}
+    assert set(groups) == {
+        (w, m, p)
+        for w in ("avoiding", "own-order")
+        for m, p in (("none", "fixed"), ("oracle", "paper"), ("oracle", "time"))
+    }
+    assert len(payload["cells"]) == 2 * 3 * 2
+    for g in groups.values():
+        mean = g["mean"]
+        assert g["seeds"] == 2 and g["duration_s"] == pytest.approx(20.0)
+        assert mean["total_ppm"] == pytest.approx(mean["robot_ppm"] + mean["worker_ppm"])
+        assert mean["robot_ppm"] > 0 and mean["worker_ppm"] >= 3 * 3  # >= 3 parts in 20 s
+        assert 0.0 <= mean["h_idle"] <= 1.0 and 0.0 <= mean["c_act"] <= 1.0
+        assert mean["c_act"] <= 1.0 - max(mean["h_idle"], mean["r_idle"]) + 1e-9
+        assert mean["max_speed_within_d_u_m_s"] <= 1e-6
+        parts_time = sum(v for k, v in mean.items() if k.startswith("part_"))
+        assert parts_time * mean["robot_ppm"] / 60 * 20 == pytest.approx(20.0, rel=0.05)
     table = (out / "collaboration.md").read_text()
-    assert "| slot conflicts |" in table and "F-DEL" in table and "20 simulated seconds" in table
+    assert "| parts per minute, total |" in table and "F-DEL" in table and " ± " in table
+    assert "| oracle / time | avoiding | costly |" in table  # the goal check
+    assert (out / "collaboration.png").stat().st_size > 10_000
+    # a second run finds every cell done and rewrites the same tables
+    again = benchmark_cli(*args)
+    assert again.returncode == 0 and "12/12" in again.stderr
+    assert (out / "collaboration.md").read_text() == table
     proc = benchmark_cli("--test", str(tmp_path / "no.npz"), timeout=60)
     assert proc.returncode == 2 and "python -m hrc_viz.data generate" in proc.stderr
+
+
+def test_a_hovering_robot_waits_above_a_filled_slot_and_places_once_the_model_is_new():
+    """The time-aware policy does not retreat when only the worker's slot is free, and does not deadlock."""
+    from hrc_viz.policy import TimeAwarePolicy
+
+    sure_of_4 = [[0.25] * 4] * 10 + [[0.02, 0.03, 0.05, 0.9]]
+    sup = supervisor(predictor=FixedIntent(sure_of_4), policy=TimeAwarePolicy())
+    for slot in (0, 1, 2):
+        sup.occupancy.place(slot, Occupant.HUMAN)
+    run(sup, VirtualHand(START, RATE), 1.0)  # picks and heads for the only free slot
+    assert sup.goal == 3 and sup.phase is RobotPhase.TO_SLOT
+    slow_reach = hand_path(3, seconds=4.0)
+    run(sup, VirtualHand.scripted(slow_reach, RATE), 10.0)
+    kinds = [e.kind for e in sup.events]
+    assert "retreat" not in kinds
+    switch = next(e for e in sup.events if e.kind == "switch")
+    assert switch.from_slot == 3 and switch.to_slot in (0, 1, 2)  # away, to a filled slot
+    hovering = [e for e in sup.events if e.kind == "robot_phase" and e.phase == "hovering"]
+    assert hovering and hovering[0].slot in (0, 1, 2)  # above a filled slot, not the worker's
+    order = [kinds.index(k) for k in ("human_place", "new_casting_model", "robot_place")]
+    assert order == sorted(order)  # the worker fills slot 4, a new model, then the robot places
+    robot_place = next(e for e in sup.events if e.kind == "robot_place")
+    new_model = next(e for e in sup.events if e.kind == "new_casting_model")
+    assert robot_place.t - new_model.t < 1.5  # it was waiting right there
+    assert placements_are_unique(sup.events)
+    assert sup.metrics.max_speed_below_d_u <= 1e-6
+
+
+def test_worker_replay_holds_mid_reach_while_told_and_reports_the_real_reach_times():
+    ds = load(DEMO)
+    free = WorkerReplay.from_order(ds, [0], CFG)
+    held = WorkerReplay.from_order(ds, [0], CFG)
+    waits = iter([False] * 5 + [True] * 30)
+    held.hold = lambda slot: next(waits, False)
+    run_free, run_held = [], []
+    for i in range(200):
+        run_free.append(free.read(i / RATE))
+        run_held.append(held.read(i / RATE))
+    assert held.held_time == pytest.approx(30 / RATE)
+    (t0, t1, _, _), (h0, h1, _, _) = free.reaches[0], held.reaches[0]
+    assert h0 == pytest.approx(t0) and h1 == pytest.approx(t1 + 30 / RATE)
+    # the hand stood still for those 30 samples, then went on where it had stopped
+    start = int(round(t0 * RATE))
+    stood = np.array(run_held[start + 5 : start + 36])
+    assert np.ptp(stood, axis=0).max() < 1e-12
+    np.testing.assert_allclose(run_held[start + 36 :][:50], run_free[start + 6 :][:50])
+
+
+def test_mean_interval_is_students_t():
+    from hrc_viz.collaboration import mean_interval
+
+    mean, half = mean_interval([1.0, 2.0, 3.0, 4.0, 5.0])
+    # sd = sqrt(2.5), t_{0.975, 4} = 2.776
+    assert mean == 3.0 and half == pytest.approx(2.776 * np.sqrt(2.5) / np.sqrt(5), rel=1e-6)
+    assert mean_interval([2.0]) == (2.0, 0.0)
+
+
+def test_the_own_order_worker_keeps_its_order_whatever_the_robot_does():
+    from hrc_viz.collaboration import FreeSlotWorker, OwnOrderWorker
+
+    ds = load(DEMO)
+    sup = supervisor()
+    own = OwnOrderWorker(ds, np.random.default_rng(3), sup)
+    slots = [int(ds.labels[own.next_reach()]) for _ in range(8)]
+    assert slots == own.order * 2  # its permutation, over and over
+    # the robot placing in the worker's next slot changes nothing for it; the avoiding worker keeps out
+    nxt = own.order[own.k]
+    sup.cycle.goal, sup.cycle.phase = nxt, RobotPhase.PLACING
+    assert int(ds.labels[own.next_reach()]) == nxt
+    avoiding = FreeSlotWorker(ds, np.random.default_rng(3), sup)
+    assert all(int(ds.labels[avoiding.next_reach()]) != nxt for _ in range(20))
+    # a filled slot is skipped: the one after it in the order comes next
+    skipped, after = own.order[own.k], own.order[(own.k + 1) % 4]
+    sup.occupancy.place(skipped, Occupant.ROBOT)
+    assert int(ds.labels[own.next_reach()]) == after

@@ -102,3 +102,17 @@ def test_the_thread_runs_the_supervisor_and_stops():
     assert loop.supervisor.t >= 1.0, "the loop thread did not advance the supervisor"
     loop.stop()
     assert not loop.running
+
+
+def test_the_slot_policy_command_changes_the_supervisors_policy_and_survives_a_reset():
+    loop = make_loop()
+    assert loop.supervisor.policy.name == CFG.supervisor.policy
+    loop.send("policy", "confidence")
+    loop.apply_commands()
+    assert loop.supervisor.policy.name == "confidence" and loop.state.policy == "confidence"
+    loop.send("reset")
+    loop.apply_commands()
+    assert loop.supervisor.policy.name == "confidence"
+    loop.send("policy", "yield")
+    loop.apply_commands()
+    assert "unknown slot policy 'yield'" in loop.state.message

@@ -39,7 +39,7 @@ import numpy as np
 from hrc_viz.config import Config, SafetyConfig
 from hrc_viz.dmp import DMPState
 from hrc_viz.onset import OnsetDetector, Phase
-from hrc_viz.policy import Occupant, SlotOccupancy
+from hrc_viz.policy import Occupant, SlotOccupancy, SlotPolicy, make_policy
 from hrc_viz.robot.interface import RobotInterface
 from hrc_viz.robot.taught import TaughtMotions, taught_motions
 from hrc_viz.safety import speed_factor
@@ -53,6 +53,8 @@ from hrc_viz.supervisor.tracking import TrackingGuard
 from hrc_viz.workcell import Workcell
 
 NAN3 = np.full(3, np.nan)
+# where a robot's cycle can stand still for good once the worker stops
+RESTING = (RobotPhase.PICKING, RobotPhase.WAITING, RobotPhase.HOVERING)
 STAND_STILL = 1e-3  # k_tau below this counts as stopped
 
 
@@ -87,6 +89,7 @@ class Supervisor:
         robot: RobotInterface | None = None,
         motions: TaughtMotions | None = None,
         on_event: Callable[[Event], None] | None = None,
+        policy: SlotPolicy | None = None,
     ) -> None:
         self.cfg = cfg
         self.cell = Workcell.from_config(cfg.workcell)
@@ -103,7 +106,10 @@ class Supervisor:
         )
         self.placements = Placements(self.cell, self.log, self.metrics)
         motions = motions or taught_motions(cfg, self.cell)
-        self.cycle = RobotCycle(motions, sup, self.placements, self.log, self.metrics, robot)
+        policy = policy or make_policy(sup.policy)
+        self.cycle = RobotCycle(
+            motions, sup, self.placements, self.log, self.metrics, robot, policy
+        )
         self.t = 0.0
         self.k_tau = 1.0
         self.distance = math.inf
@@ -120,7 +126,7 @@ class Supervisor:
         self.tracking.update(c if seen else None, self.t, period)
         self.metrics.tracking_stops = self.tracking.stops
         self._motion(c, seen)
-        self.cycle.decide(self.intent.human_slot)
+        self.cycle.decide(self.intent.human_slot, self.intent.p)
         self.k_tau = self._speed()
         self._run_robot(period)
         self.t += period
@@ -163,7 +169,7 @@ class Supervisor:
             m.slowed_time += period
         if k < STAND_STILL:
             m.stopped_time += period
-        if cycle.phase is RobotPhase.WAITING:
+        if cycle.phase in (RobotPhase.WAITING, RobotPhase.HOVERING):
             m.waiting_time += period
         path = cycle.advance(period, self.dt, k)
         if self.tracking.hand is not None:
@@ -171,7 +177,7 @@ class Supervisor:
             m.measure_distance(
                 self.tracking.hand, path, cycle.tcp[0], n_steps, self.dt, self.safety.d_u
             )
-        cycle.progress(self.intent.human_slot)
+        cycle.progress(self.intent.human_slot, self.intent.p)
 
     # ------------------------------------------------------------------ what others read
 
@@ -252,6 +258,14 @@ class Supervisor:
         """Use another intention model (or ``None``) from the next motion onset on."""
         self.intent.replace_model(predictor)
 
+    def set_policy(self, policy: SlotPolicy) -> None:
+        """Decide the robot's slots by ``policy`` from the next hand sample on."""
+        self.cycle.policy = policy
+
+    @property
+    def policy(self) -> SlotPolicy:
+        return self.cycle.policy
+
     def set_safety(self, safety: SafetyConfig) -> None:
         """Replace the speed-scaling parameters (UI sliders); d_u < d_s is checked."""
         if not safety.d_u < safety.d_s:
@@ -275,7 +289,7 @@ def finish(
 ) -> Supervisor:
     """After a source ends: the hand rests at ``hand`` until the robot has ended its cycle (or ``max_time``)."""
     for _ in range(int(round(max_time / period))):
-        if supervisor.phase in (RobotPhase.PICKING, RobotPhase.WAITING):
+        if supervisor.phase in RESTING:
             break
         supervisor.tick(hand, period)
     return supervisor

@@ -2,9 +2,11 @@
 
 On its way to a slot the robot's goal is re-chosen by the slot policy
 (``hrc_viz.policy``) every hand sample; a new goal is reached through the
-smooth switch of eqs. 10-12, and no goal left turns the robot back to its
-pick pose along the return DMP (with its part, straight on to a slot again
-when one is free).  Dwell times (pick, place) run at k_tau's pace, so a
+smooth switch of eqs. 10-12, and no goal (``None``) turns the robot back to
+its pick pose along the return DMP (with its part, straight on to a slot
+again when one is free).  A goal that is already filled means: go there and
+hover above it (``HOVERING``) until the policy picks a free slot or that one
+comes free (a new casting model).  Dwell times (pick, place) run at k_tau's pace, so a
 stopped robot does not finish a placement.  A slot that is taken when the
 robot has placed is a conflict: the part goes back with it.
 
@@ -21,7 +23,7 @@ import numpy as np
 
 from hrc_viz.config import SupervisorConfig
 from hrc_viz.dmp import CartesianDMP, DMPState, switch_state
-from hrc_viz.policy import Occupant, choose_robot_goal
+from hrc_viz.policy import Occupant, PaperPolicy, Situation, SlotPolicy
 from hrc_viz.robot.interface import Pose, RobotInterface
 from hrc_viz.robot.taught import TaughtMotions
 from hrc_viz.supervisor.events import EventKind, EventLog
@@ -35,6 +37,7 @@ class RobotPhase(Enum):
     PLACING = "placing"
     RETURNING = "returning"
     WAITING = "waiting"  # at the pick pose, no free slot for it
+    HOVERING = "hovering"  # above a filled slot, waiting for a free one
 
 
 MOVING = (RobotPhase.TO_SLOT, RobotPhase.RETURNING)
@@ -51,8 +54,10 @@ class RobotCycle:
         log: EventLog,
         metrics: Metrics,
         robot: RobotInterface | None = None,
+        policy: SlotPolicy | None = None,
     ) -> None:
         self.motions = motions
+        self.policy = policy or PaperPolicy()
         self.sup = sup
         self.placements = placements
         self.log = log
@@ -83,11 +88,10 @@ class RobotCycle:
             return 0.0
         return float(np.linalg.norm(self.state.v)) * k_tau / self.dmp.tau_
 
-    def decide(self, human_slot: int | None) -> None:
-        """The slot policy, once per hand sample: switch, retreat, or start when a slot has come free."""
-        occupancy, cell = self.placements.occupancy, self.placements.cell
-        if self.phase is RobotPhase.TO_SLOT:
-            new_goal = choose_robot_goal(self.goal, human_slot, occupancy, cell)
+    def decide(self, human_slot: int | None, p: np.ndarray | None = None) -> None:
+        """The slot policy, once per hand sample: switch, retreat, place, or start when a slot has come free."""
+        if self.phase in (RobotPhase.TO_SLOT, RobotPhase.HOVERING):
+            new_goal = self.policy.choose(self._situation(self.goal, human_slot, p))
             if new_goal is None:
                 self.log.add(EventKind.RETREAT, slot=self.goal)
                 self._switch(self.motions.back[self.goal], RobotPhase.RETURNING)
@@ -98,8 +102,11 @@ class RobotCycle:
                 self.metrics.switches += 1
                 self._switch(self.motions.to_slot[new_goal], RobotPhase.TO_SLOT)
                 self.goal = new_goal
+            elif self.phase is RobotPhase.HOVERING and self.placements.occupancy.is_free(self.goal):
+                self._timer = 0.0
+                self._set_phase(RobotPhase.PLACING, slot=self.goal)
         elif self.phase is RobotPhase.WAITING:
-            self._start_reach(human_slot)
+            self._start_reach(human_slot, p)
 
     def advance(self, period: float, dt: float, k_tau: float) -> np.ndarray | None:
         """Run the robot ``period`` s in control steps of ``dt`` at ``k_tau``; returns the TCP path if it moved."""
@@ -120,15 +127,18 @@ class RobotCycle:
             self._timer += period * k_tau
         return positions
 
-    def progress(self, human_slot: int | None) -> None:
+    def progress(self, human_slot: int | None, p: np.ndarray | None = None) -> None:
         """The cycle's next phase when the current one is done."""
         sup = self.sup
         if self.phase is RobotPhase.PICKING and self._timer >= sup.pick_time:
             self.carrying = True
-            self._start_reach(human_slot)
+            self._start_reach(human_slot, p)
         elif self.phase is RobotPhase.TO_SLOT and self._arrived():
             self._timer = 0.0
-            self._set_phase(RobotPhase.PLACING, slot=self.goal)
+            if self.placements.occupancy.is_free(self.goal):
+                self._set_phase(RobotPhase.PLACING, slot=self.goal)
+            else:
+                self._set_phase(RobotPhase.HOVERING, slot=self.goal)
         elif self.phase is RobotPhase.PLACING and self._timer >= sup.place_time:
             slot = self.goal
             if self.placements.place(slot, Occupant.ROBOT):
@@ -140,7 +150,7 @@ class RobotCycle:
         elif self.phase is RobotPhase.RETURNING and self._arrived():
             self._timer = 0.0
             if self.carrying:
-                self._start_reach(human_slot)  # still holding the part: straight to a slot again
+                self._start_reach(human_slot, p)  # still holding the part: straight to a slot again
             else:
                 self._set_phase(RobotPhase.PICKING)
 
@@ -160,11 +170,17 @@ class RobotCycle:
         self.phase = phase
         self.plan_version += 1
 
-    def _start_reach(self, human_slot: int | None) -> None:
+    def _situation(
+        self, goal: int | None, human_slot: int | None, p: np.ndarray | None
+    ) -> Situation:
+        placements = self.placements
+        return Situation(goal, human_slot, p, placements.occupancy, placements.cell)
+
+    def _start_reach(self, human_slot: int | None, p: np.ndarray | None) -> None:
         if self._next_motions is not None:
             self.motions, self._next_motions = self._next_motions, None
             self.log.add(EventKind.MOTIONS_REFITTED)
-        goal = choose_robot_goal(None, human_slot, self.placements.occupancy, self.placements.cell)
+        goal = self.policy.choose(self._situation(None, human_slot, p))
         if goal is None:
             if self.phase is not RobotPhase.WAITING:
                 self._set_phase(RobotPhase.WAITING)

@@ -23,9 +23,11 @@ import numpy as np
 
 from hrc_viz.config import Config
 from hrc_viz.data import Dataset, load
+from hrc_viz.policy import make_policy
 from hrc_viz.robot import Pose, SimulatedPanda, taught_motions
 from hrc_viz.sources import HandSource, VirtualHand, WorkerReplay
-from hrc_viz.supervisor import IntentModel, OracleIntent, RobotPhase, Supervisor, SupervisorView
+from hrc_viz.supervisor import IntentModel, OracleIntent, Supervisor, SupervisorView
+from hrc_viz.supervisor.loop import RESTING
 
 MODES = ("virtual hand", "replay")
 
@@ -39,6 +41,7 @@ class LoopState:
     playing: bool = True
     speed: float = 1.0
     model: str = "lstm"
+    policy: str = "paper"  # the robot's slot policy (hrc_viz.policy)
     replay_file: str = ""
     trajectory: int | None = None
     target: int | None = None  # the replayed reach's recorded slot, if any
@@ -66,7 +69,7 @@ class AppLoop:
         self.cfg = cfg
         self.commands: queue.Queue = queue.Queue()
         self.lock = threading.Lock()
-        self.state = LoopState(model=model, replay_file=replay_file)
+        self.state = LoopState(model=model, replay_file=replay_file, policy=cfg.supervisor.policy)
         self.predictors = predictors
         self.on_tick = on_tick
         self.with_robot = with_robot
@@ -135,6 +138,7 @@ class AppLoop:
             predictor=self._predictor(st.model, self.source),
             robot=robot,
             motions=self.motions,
+            policy=make_policy(st.policy),
         )
         self.source_time = 0.0
         self._plan_version: int | None = None
@@ -154,6 +158,9 @@ class AppLoop:
             self.cfg = dataclasses.replace(self.cfg, dmp=dmp)
             self.motions = taught_motions(self.cfg)
             sup.set_motions(self.motions)
+        elif command == "policy":
+            sup.set_policy(make_policy(args[0]))
+            st.policy = args[0]
         elif command == "model":
             st.model = args[0]
             sup.set_predictor(self._predictor(st.model, self.source))
@@ -242,7 +249,7 @@ class AppLoop:
 
     def robot_resting(self) -> bool:
         """Whether the robot has ended its cycle (picking or waiting at the loading area)."""
-        return self.supervisor.phase in (RobotPhase.PICKING, RobotPhase.WAITING)
+        return self.supervisor.phase in RESTING
 
     def _run(self) -> None:
         next_time = time.perf_counter()

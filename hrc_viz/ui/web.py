@@ -13,7 +13,8 @@ steer the same session; closing a tab changes nothing for the others):
 * **Robot DMPs**: alpha_x and K_p; the taught motions are re-fitted and used
   from the robot's next reach on.
 * **Model**: LSTM, transformer, P&F, none (fixed plan) or the oracle, from the
-  next motion onset on.
+  next motion onset on; the robot's slot policy (paper, time, confidence), from
+  the next hand sample on.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from viser import uplot
 
 from hrc_viz.config import Config
 from hrc_viz.data import Dataset
+from hrc_viz.policy import POLICIES
 from hrc_viz.ui.loop import MODES, AppLoop
 from hrc_viz.ui.robot_view import RobotView
 from hrc_viz.ui.scene import RIGHT, SLOT_COLOURS, UNKNOWN, WRONG, WorkcellScene, slot_colour
@@ -162,6 +164,13 @@ class WebApp:
             model = gui.add_dropdown(
                 "Intention model", self.model_choices, initial_value=loop.state.model
             )
+            policy = gui.add_dropdown(
+                "Slot policy",
+                tuple(POLICIES),
+                initial_value=loop.state.policy,
+                hint="paper: same/adjacent slot -> farthest free, else retreat; time: nearest safe "
+                "slot, hover instead of retreat; confidence: least risk under the whole p(slot)",
+            )
         self.message = gui.add_markdown("")
 
         @mode.on_update
@@ -182,6 +191,7 @@ class WebApp:
         step.on_click(lambda _e: loop.send("step"))
         reset.on_click(lambda _e: loop.send("reset"))
         model.on_update(lambda _e: loop.send("model", model.value))
+        policy.on_update(lambda _e: loop.send("policy", policy.value))
 
         @self.d_s.on_update
         def _(_e) -> None:

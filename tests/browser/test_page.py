@@ -85,6 +85,21 @@ def test_the_d_s_slider_follows_the_keyboard_and_changes_the_supervisor(browser,
     )
 
 
+def test_the_slot_policy_dropdown_picks_the_robots_policy(browser, web):
+    web.loop.start()
+    page = open_page(browser, web)
+    box = page.get_by_label("Slot policy")
+    assert box.input_value() == web.cfg.supervisor.policy
+    box.click()  # as a person opens the list and clicks an entry
+    page.get_by_role("option", name="confidence", exact=True).click()
+    wait_until(lambda: box.input_value() == "confidence", 15, "the dropdown to show confidence")
+    wait_until(
+        lambda: web.loop.supervisor.policy.name == "confidence",
+        15,
+        "the supervisor to use the confidence policy",
+    )
+
+
 def test_the_status_text_follows_the_replayed_robot_from_slot_to_slot(browser, web):
     web.loop.send("speed", 4.0)
     web.loop.start()
