@@ -301,7 +301,8 @@ def run_cell(
     motions: TaughtMotions | None = None,
 ) -> CellResult:
     """One cell for ``duration`` simulated seconds."""
-    policy = make_policy("paper" if cell.policy == FIXED else cell.policy)
+    separation = cfg.supervisor.slot_separation
+    policy = make_policy("paper" if cell.policy == FIXED else cell.policy, separation)
     sup = Supervisor(cfg, motions=motions, policy=policy)
     worker = WORKER_MODELS[cell.worker](test, np.random.default_rng(cell.seed), sup)
     source = WorkerReplay(test, worker.next_reach, cfg)
@@ -409,13 +410,15 @@ def benchmark(
     """Run ``cells`` (those not done yet under ``out_dir/cells``) in ``jobs`` processes; all their results."""
     cell_dir = out_dir / "cells"
     cell_dir.mkdir(parents=True, exist_ok=True)
+    # a cell is done only if it ran with this duration, test file and configuration
+    settings = {"duration_s": duration, "test": test_path, "config": config_fingerprint(config)}
     results: dict[str, CellResult] = {}
     todo = []
     for cell in cells:
         path = cell_dir / f"{cell.name}.json"
         if path.is_file():
             done = json.loads(path.read_text())
-            if done.get("duration_s") == duration and done.get("test") == test_path:
+            if all(done.get(k) == v for k, v in settings.items()):
                 results[cell.name] = CellResult.from_dict(done["result"])
                 continue
         todo.append(cell)
@@ -423,7 +426,7 @@ def benchmark(
 
     def keep(result: CellResult) -> None:
         results[result.cell.name] = result
-        payload = {"duration_s": duration, "test": test_path, "result": result.to_dict()}
+        payload = {**settings, "result": result.to_dict()}
         (cell_dir / f"{result.cell.name}.json").write_text(json.dumps(payload, indent=1) + "\n")
         bar.update(1)
 
@@ -443,6 +446,15 @@ def benchmark(
             keep(CellResult.from_dict(_run_in_worker(cell, duration)))
     bar.close()
     return [results[cell.name] for cell in cells]
+
+
+def config_fingerprint(config: str | None) -> str:
+    """A short hash of the configuration as loaded (the shipped config.yaml with ``config`` laid over it)."""
+    import dataclasses
+    import hashlib
+
+    text = json.dumps(dataclasses.asdict(load_config(config)), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def mean_interval(values: list[float]) -> tuple[float, float]:

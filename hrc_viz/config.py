@@ -124,6 +124,7 @@ class SupervisorConfig:
     arrive_tolerance: float = spec("m", gt=0.0)
     arrive_speed: float = spec("m/s", gt=0.0)
     policy: PolicyName = spec()
+    slot_separation: float = spec("m", ge=0.0)
     lost_tracking: LostTrackingConfig = spec()
     worker: WorkerConfig = spec()
 

@@ -133,6 +133,12 @@ class Situation:
     cell: Workcell
 
 
+# m: a slot closer than this to the worker's is unsafe for the time and confidence policies.  The
+# collaboration benchmark found that avoiding only the worker's own slot (any other slot is at least
+# the 7 cm slot spacing away) keeps conflicts as low as avoiding its neighbours too, with fewer switches.
+DEFAULT_SEPARATION = 0.05
+
+
 class SlotPolicy(ABC):
     """The robot's goal slot: a free slot to place in, an occupied one to hover above, or ``None`` (retreat)."""
 
@@ -141,6 +147,10 @@ class SlotPolicy(ABC):
     @abstractmethod
     def choose(self, situation: Situation) -> int | None:
         """The goal slot; one that is occupied means: go there and wait above it until it is free."""
+
+    def may_place(self, situation: Situation) -> bool:
+        """Whether the robot, arrived above its free goal slot, may put its part in now (else it hovers)."""
+        return True
 
 
 class PaperPolicy(SlotPolicy):
@@ -153,8 +163,12 @@ class PaperPolicy(SlotPolicy):
         return choose_robot_goal(s.current_goal, s.human_slot, s.occupancy, s.cell)
 
 
-def _close(cell: Workcell, slot: int, human: int | None) -> bool:
-    return human is not None and (slot == human or cell.adjacent(slot, human))
+def _too_close(cell: Workcell, slot: int, human: int | None, separation: float) -> bool:
+    """Whether ``slot`` lies within ``separation`` m of the worker's slot (its own slot always does)."""
+    if human is None:
+        return False
+    gap = float(np.linalg.norm(cell.slot_positions[slot] - cell.slot_positions[human]))
+    return slot == human or gap < separation
 
 
 def _hover_slot(s: Situation, risk: np.ndarray) -> int | None:
@@ -177,6 +191,9 @@ def _hover_slot(s: Situation, risk: np.ndarray) -> int | None:
 class TimeAwarePolicy(SlotPolicy):
     """Among the free slots away from the worker's, the one the robot reaches soonest; hover, never retreat.
 
+    A slot is away from the worker's when it lies at least ``separation`` m
+    from it (with the default, every slot but the worker's own).
+
     Every taught motion takes the same time and a switch keeps the phase, so
     from the robot's present state the remaining DMP time is the same for all
     slots; what differs is the extra path after a switch, so the soonest is
@@ -188,10 +205,13 @@ class TimeAwarePolicy(SlotPolicy):
 
     name = "time"
 
+    def __init__(self, separation: float = DEFAULT_SEPARATION) -> None:
+        self.separation = separation
+
     def choose(self, situation: Situation) -> int | None:
         s, cell = situation, situation.cell
         free = s.occupancy.free_slots()
-        safe = [k for k in free if not _close(cell, k, s.human_slot)]
+        safe = [k for k in free if not _too_close(cell, k, s.human_slot, self.separation)]
         if s.current_goal in safe:
             return s.current_goal
         if safe:
@@ -211,20 +231,37 @@ class ConfidencePolicy(SlotPolicy):
     """Uses the whole p(slot): the free slot with the least chance of meeting the worker, switching only when sure.
 
     The risk of a slot is the probability that the worker's slot is it or
-    adjacent to it, ``sum_w p(w) [k = w or k ~ w]``.  The robot keeps its goal
+    lies within ``separation`` m of it, ``sum_w p(w) [k = w or |k - w| < separation]``.  The robot keeps its goal
     while that risk is below ``max_risk``; otherwise it takes the free slot of
     least risk (ties: nearest the current goal).  While ``max(p)`` is below
     ``commit`` a free current goal is kept whatever its risk: acting early on
     an unsure p costs a switch that a later, surer p may undo.  With no free
     slot of acceptable risk it waits above the least risky filled slot, like
-    ``time``.
+    ``time``.  Arrived above its slot while the worker is still reaching, the
+    robot places only once that slot's risk is below ``place_risk``, so it
+    does not put a part where an undecided worker may be heading (the
+    diagnosis: with the LSTM, every remaining conflict was the robot
+    arriving at the slot the worker was reaching for, before the prediction).
     """
 
     name = "confidence"
 
-    def __init__(self, max_risk: float = 0.5, commit: float = 0.6) -> None:
+    def __init__(
+        self,
+        separation: float = DEFAULT_SEPARATION,
+        max_risk: float = 0.5,
+        commit: float = 0.6,
+        place_risk: float = 0.2,
+    ) -> None:
+        self.separation = separation
         self.max_risk = max_risk
         self.commit = commit
+        self.place_risk = place_risk
+
+    def may_place(self, situation: Situation) -> bool:
+        if situation.p is None or situation.current_goal is None:
+            return True
+        return bool(self.risks(situation)[situation.current_goal] < self.place_risk)
 
     def risks(self, s: Situation) -> np.ndarray:
         cell = s.cell
@@ -234,7 +271,10 @@ class ConfidencePolicy(SlotPolicy):
             if s.human_slot is not None:
                 p[s.human_slot] = 1.0
         near = np.array(
-            [[_close(cell, k, w) for w in range(cell.n_slots)] for k in range(cell.n_slots)]
+            [
+                [_too_close(cell, k, w, self.separation) for w in range(cell.n_slots)]
+                for k in range(cell.n_slots)
+            ]
         )
         return near.astype(float) @ np.asarray(p, float)
 
@@ -260,8 +300,10 @@ POLICIES: dict[str, type[SlotPolicy]] = {
 }
 
 
-def make_policy(name: str) -> SlotPolicy:
-    """The slot policy called ``name`` (``supervisor.policy`` in config.yaml)."""
+def make_policy(name: str, separation: float = DEFAULT_SEPARATION) -> SlotPolicy:
+    """The slot policy called ``name`` (``supervisor.policy``), with ``supervisor.slot_separation`` m."""
     if name not in POLICIES:
         raise ValueError(f"unknown slot policy {name!r}; choose from {', '.join(POLICIES)}")
-    return POLICIES[name]()
+    if name == PaperPolicy.name:
+        return PaperPolicy()  # the paper's rule: same or adjacent slot
+    return POLICIES[name](separation)

@@ -66,6 +66,11 @@ class WorkerReplay(HandSource):
     returns to the start area's centre in ``return_time`` (minimum jerk,
     lifted 5 cm) and moves to the next recording's first sample in
     ``approach_time``, so that motion onset is re-armed before each reach.
+
+    ``hold``, if set, is asked at every sample of a reach with the reach's
+    slot: while it says True the worker stands still where the hand is (not
+    ``busy``) and the rest of the timeline waits; ``held_time`` adds up those
+    waits, and ``reaches`` holds each reach's real start and end.
     """
 
     LIFT = 0.05  # m, of the return path at mid-way

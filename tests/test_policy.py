@@ -127,12 +127,13 @@ def test_paper_policy_is_the_papers_rule(cell):
     assert policy.choose(situation(cell, 1, 2, occupancy(0, 1, 3))) is None  # retreats
 
 
-def test_time_policy_keeps_a_safe_goal_else_the_nearest_safe_slot_and_hovers_instead_of_retreating(
-    cell,
-):
+ADJACENT = 0.08  # m: with the 7 cm slot spacing, a separation that also rules out the neighbours
+
+
+def test_time_policy_keeps_a_safe_goal_else_the_nearest_safe_slot_and_hovers_not_retreats(cell):
     from hrc_viz.policy import TimeAwarePolicy
 
-    policy = TimeAwarePolicy()
+    policy = TimeAwarePolicy(separation=ADJACENT)
     assert policy.choose(situation(cell, 3, 0, occupancy())) == 3  # two away from the worker: kept
     # robot heading for slot 3 (index 2), worker predicted at slot 2 (index 1): 0, 1, 2 are too close
     assert policy.choose(situation(cell, 2, 1, occupancy())) == 3
@@ -141,12 +142,16 @@ def test_time_policy_keeps_a_safe_goal_else_the_nearest_safe_slot_and_hovers_ins
     # only the worker's slot is free: wait above the filled slot farthest from it, never retreat
     assert policy.choose(situation(cell, 1, 2, occupancy(0, 1, 3))) == 0
     assert policy.choose(situation(cell, None, None, occupancy(1))) == 0  # start: lowest free
+    # the default separation rules out the worker's own slot only: a neighbour's goal is kept
+    own_only = TimeAwarePolicy()
+    assert own_only.choose(situation(cell, 1, 0, occupancy())) == 1
+    assert own_only.choose(situation(cell, 1, 1, occupancy())) in (0, 2)  # a nearest other slot
 
 
 def test_confidence_policy_uses_the_whole_distribution(cell):
     from hrc_viz.policy import ConfidencePolicy
 
-    policy = ConfidencePolicy(max_risk=0.5, commit=0.6)
+    policy = ConfidencePolicy(separation=ADJACENT, max_risk=0.5, commit=0.6)
     # p split between slots 1 and 2 (indices 0, 1): the risk is high for indices 0..2, low for 3
     split = [0.45, 0.45, 0.05, 0.05]
     risks = policy.risks(situation(cell, 0, None, occupancy(), split))
@@ -163,3 +168,17 @@ def test_confidence_policy_uses_the_whole_distribution(cell):
     assert policy.choose(situation(cell, 0, 1, occupancy(), lean)) == 3
     # no slot of acceptable risk free: hover above the least risky filled slot
     assert policy.choose(situation(cell, 2, 1, occupancy(3), sure)) == 3
+    # with the default separation only p of the slot itself counts
+    own_only = ConfidencePolicy()
+    np.testing.assert_allclose(own_only.risks(situation(cell, 0, None, occupancy(), split)), split)
+
+
+def test_confidence_policy_holds_off_placing_where_an_undecided_worker_may_be_heading(cell):
+    from hrc_viz.policy import ConfidencePolicy, TimeAwarePolicy
+
+    policy = ConfidencePolicy(place_risk=0.2)
+    undecided = [0.3, 0.3, 0.2, 0.2]  # the robot arrived above slot 1 (index 0)
+    assert not policy.may_place(situation(cell, 0, None, occupancy(), undecided))
+    assert policy.may_place(situation(cell, 0, None, occupancy(), [0.05, 0.05, 0.45, 0.45]))
+    assert policy.may_place(situation(cell, 0, None, occupancy()))  # no motion, no p: place
+    assert TimeAwarePolicy().may_place(situation(cell, 0, None, occupancy(), undecided))

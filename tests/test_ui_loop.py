@@ -116,3 +116,22 @@ def test_the_slot_policy_command_changes_the_supervisors_policy_and_survives_a_r
     loop.send("policy", "yield")
     loop.apply_commands()
     assert "unknown slot policy 'yield'" in loop.state.message
+
+
+def test_a_drag_slides_the_hand_on_the_table_plane_and_shift_moves_it_up():
+    from hrc_viz.ui.drag import on_table_plane, vertical
+
+    camera = np.array([-0.4, -0.6, 0.64])
+    hand = np.array([-0.3, -0.25, 0.08])
+    # a pointer on the ray towards a table point at the hand's height lands exactly there
+    target = np.array([0.1, 0.2, 0.08])
+    pointer = camera + 0.3 * (target - camera)
+    np.testing.assert_allclose(on_table_plane(camera, pointer, hand[2]), target, atol=1e-12)
+    # a ray that goes up never meets the table in front of the camera
+    assert on_table_plane(camera, camera + np.array([1.0, 1.0, 0.2]), hand[2]) is None
+    # a ray nearly parallel to the table is cut at the reach limit
+    far = on_table_plane(camera, camera + np.array([1.0, 0.0, -1e-6]), 0.08)
+    assert far is not None and np.linalg.norm(far[:2] - camera[:2]) == pytest.approx(2.0)
+    up = vertical(hand, np.array([5.0, 5.0, 0.30]), grab_offset=0.02)
+    np.testing.assert_allclose(up, [-0.3, -0.25, 0.28])
+    assert vertical(hand, np.array([0.0, 0.0, -1.0]), 0.0)[2] == 0.0  # never into the table

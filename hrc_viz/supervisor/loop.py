@@ -106,7 +106,7 @@ class Supervisor:
         )
         self.placements = Placements(self.cell, self.log, self.metrics)
         motions = motions or taught_motions(cfg, self.cell)
-        policy = policy or make_policy(sup.policy)
+        policy = policy or make_policy(sup.policy, sup.slot_separation)
         self.cycle = RobotCycle(
             motions, sup, self.placements, self.log, self.metrics, robot, policy
         )

@@ -102,7 +102,7 @@ class RobotCycle:
                 self.metrics.switches += 1
                 self._switch(self.motions.to_slot[new_goal], RobotPhase.TO_SLOT)
                 self.goal = new_goal
-            elif self.phase is RobotPhase.HOVERING and self.placements.occupancy.is_free(self.goal):
+            elif self.phase is RobotPhase.HOVERING and self._may_place(human_slot, p):
                 self._timer = 0.0
                 self._set_phase(RobotPhase.PLACING, slot=self.goal)
         elif self.phase is RobotPhase.WAITING:
@@ -135,7 +135,7 @@ class RobotCycle:
             self._start_reach(human_slot, p)
         elif self.phase is RobotPhase.TO_SLOT and self._arrived():
             self._timer = 0.0
-            if self.placements.occupancy.is_free(self.goal):
+            if self._may_place(human_slot, p):
                 self._set_phase(RobotPhase.PLACING, slot=self.goal)
             else:
                 self._set_phase(RobotPhase.HOVERING, slot=self.goal)
@@ -169,6 +169,11 @@ class RobotCycle:
         self.dmp = dmp
         self.phase = phase
         self.plan_version += 1
+
+    def _may_place(self, human_slot: int | None, p: np.ndarray | None) -> bool:
+        if not self.placements.occupancy.is_free(self.goal):
+            return False
+        return self.policy.may_place(self._situation(self.goal, human_slot, p))
 
     def _situation(
         self, goal: int | None, human_slot: int | None, p: np.ndarray | None

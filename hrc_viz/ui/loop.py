@@ -138,7 +138,7 @@ class AppLoop:
             predictor=self._predictor(st.model, self.source),
             robot=robot,
             motions=self.motions,
-            policy=make_policy(st.policy),
+            policy=make_policy(st.policy, cfg.supervisor.slot_separation),
         )
         self.source_time = 0.0
         self._plan_version: int | None = None
@@ -159,7 +159,7 @@ class AppLoop:
             self.motions = taught_motions(self.cfg)
             sup.set_motions(self.motions)
         elif command == "policy":
-            sup.set_policy(make_policy(args[0]))
+            sup.set_policy(make_policy(args[0], self.cfg.supervisor.slot_separation))
             st.policy = args[0]
         elif command == "model":
             st.model = args[0]

@@ -74,7 +74,8 @@ class WorkcellScene:
             "/robot/goal", radius=0.012, color=(60, 110, 230), opacity=0.5
         )
         self.path = None
-        self.hand = scene.add_icosphere("/hand", radius=0.02, color=HAND_COLOUR)
+        # large enough to find and grab at the starting view (the web app makes it draggable)
+        self.hand = scene.add_icosphere("/hand", radius=0.035, color=HAND_COLOUR)
         self.trail = None
         self._trail_key: tuple | None = None
 

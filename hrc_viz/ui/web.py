@@ -29,6 +29,7 @@ from viser import uplot
 from hrc_viz.config import Config
 from hrc_viz.data import Dataset
 from hrc_viz.policy import POLICIES
+from hrc_viz.ui.drag import on_table_plane, vertical
 from hrc_viz.ui.loop import MODES, AppLoop
 from hrc_viz.ui.robot_view import RobotView
 from hrc_viz.ui.scene import RIGHT, SLOT_COLOURS, UNKNOWN, WRONG, WorkcellScene, slot_colour
@@ -79,17 +80,50 @@ class WebApp:
             cfg.robot.display_mesh_cell,
         )
         self._build_gui(replay_files, len(replay))
-        self.hand_gizmo = self.server.scene.add_transform_controls(
-            "/virtual_hand",
-            scale=0.12,
-            disable_rotations=True,
-            position=tuple(cfg.workcell.start_area.center),
-            visible=False,
-        )
+        self._grab: tuple[np.ndarray, np.ndarray] | None = None  # (hand, grab point) at drag start
+        hand = self.scene.hand
+        hand.on_drag("left")(self._drag_on_table)
+        hand.on_drag("left", modifier="shift")(self._drag_up_down)
 
-        @self.hand_gizmo.on_update
-        def _(_event) -> None:
-            self.loop.send("hand", np.array(self.hand_gizmo.position, float))
+    # ------------------------------------------------------------------ the hand, by mouse
+
+    def _hand_now(self) -> np.ndarray:
+        with self.loop.lock:
+            view = self.loop.state.view
+        if view is not None and view.hand is not None:
+            return view.hand
+        return np.array(self.cfg.workcell.start_area.center, float)
+
+    def _start_grab(self, event) -> None:
+        hand = self._hand_now()
+        self._grab = (hand, np.array(event.start_position, float))
+        if self.loop.state.mode != "virtual hand":  # grabbing the replayed hand takes it over
+            self.loop.send("hand", hand)
+            self._set_mode("virtual hand")
+
+    def _drag_on_table(self, event) -> None:
+        """Drag: the hand slides on the table plane at its height, under the pointer."""
+        if event.phase == "start" or self._grab is None:
+            self._start_grab(event)
+        hand, grabbed = self._grab
+        camera = np.array(event.client.camera.position, float)
+        point = on_table_plane(camera, np.array(event.end_position, float), grabbed[2])
+        if point is not None:
+            self.loop.send("hand", hand + (point - grabbed) * np.array([1.0, 1.0, 0.0]))
+        if event.phase == "end":
+            self._grab = None
+
+    def _drag_up_down(self, event) -> None:
+        """Shift + drag: the hand moves up and down only."""
+        if event.phase == "start" or self._grab is None:
+            self._start_grab(event)
+        hand, grabbed = self._grab
+        self.loop.send("hand", vertical(hand, np.array(event.end_position), grabbed[2] - hand[2]))
+        if event.phase == "end":
+            self._grab = None
+
+    def _set_mode(self, mode: str) -> None:
+        self.mode.value = mode  # viser calls the dropdown's callback at once: it sends "mode"
 
     # ------------------------------------------------------------------ GUI
 
@@ -120,7 +154,13 @@ class WebApp:
                 aspect=1.6,
             )
         with gui.add_folder("Hand"):
-            mode = gui.add_dropdown("Mode", MODES, initial_value=loop.state.mode)
+            mode = self.mode = gui.add_dropdown(
+                "Mode",
+                MODES,
+                initial_value=loop.state.mode,
+                hint="virtual hand: drag the magenta hand (Shift + drag: up and down)",
+            )
+
             replay_file = gui.add_dropdown(
                 "Replay file", replay_files, initial_value=loop.state.replay_file
             )
@@ -175,7 +215,6 @@ class WebApp:
 
         @mode.on_update
         def _(_e) -> None:
-            self.hand_gizmo.visible = mode.value == "virtual hand"
             loop.send("mode", mode.value)
 
         @replay_file.on_update

@@ -161,6 +161,52 @@ def test_slots_show_their_occupancy_colours(browser, web, tmp_path):
     wait_until(drawn_as_expected, 30, lambda: f"slots drawn as {expected} (seen: {seen})", poll=0.5)
 
 
+def test_dragging_the_hand_with_the_mouse_gives_onset_a_prediction_and_a_switch(
+    browser, web, tmp_path
+):
+    """A person presses on the magenta hand, drags it towards slot 2 over the table, and lets go."""
+    loop = web.loop
+    page = open_page(browser, web)
+    camera = client_camera(web)
+    start = np.array(web.cfg.workcell.start_area.center, float)
+    loop.send("mode", "virtual hand")
+    loop.send("speed", 2.0)
+    loop.start()
+    # the robot has picked and is on its way to slot 1 (index 0), which neighbours slot 2
+    wait_until(lambda: loop.supervisor.goal == 0, 30, "the robot to head for slot 1")
+    wait_until(
+        lambda: "robot: to_slot" in status_text(page), 30, "the page to show the robot moving"
+    )
+    goal = web.scene.cell.slot_positions[1] + np.array([0.0, 0.0, start[2]])
+    goal[2] = start[2]  # the drag keeps the hand at its height
+    path = start + np.linspace(0.0, 1.0, 12)[:, None] * (goal - start)
+    pixels = project(camera, page, path)
+    page.mouse.move(*pixels[0])
+    page.mouse.down()
+    for uv in pixels[1:]:
+        page.mouse.move(*uv, steps=2)
+    wait_until(
+        lambda: np.linalg.norm(loop.virtual_hand.read(0.0)[:2] - goal[:2]) < 0.05,
+        60,
+        lambda: f"the hand to follow the mouse to slot 2 (at {loop.virtual_hand.read(0.0)})",
+    )
+    page.mouse.up()
+    kinds = lambda: {e.kind.value for e in loop.supervisor.events}  # noqa: E731
+    wait_until(
+        lambda: {"onset", "prediction"} <= kinds(),
+        30,
+        lambda: f"onset and a prediction ({kinds()})",
+    )
+    wait_until(
+        lambda: "prediction: slot" in status_text(page),
+        30,
+        lambda: f"the page to show a prediction (it shows: {status_text(page)!r})",
+    )
+    wait_until(lambda: "switch" in kinds(), 30, lambda: f"the robot to switch away ({kinds()})")
+    switch = next(e for e in loop.supervisor.events if e.kind.value == "switch")
+    assert switch.from_slot == 0 and switch.to_slot != 1
+
+
 def test_two_tabs_share_the_session_and_closing_one_leaves_the_other(browser, web):
     web.loop.start()
     first, second = open_page(browser, web), open_page(browser, web)
