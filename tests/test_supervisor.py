@@ -439,3 +439,19 @@ def test_the_own_order_worker_keeps_its_order_whatever_the_robot_does():
     skipped, after = own.order[own.k], own.order[(own.k + 1) % 4]
     sup.occupancy.place(skipped, Occupant.ROBOT)
     assert int(ds.labels[own.next_reach()]) == after
+
+
+def test_the_confidence_policy_hovers_while_the_worker_is_undecided_and_places_after_without_deadlock():
+    from hrc_viz.policy import ConfidencePolicy
+
+    undecided = [[0.25, 0.25, 0.25, 0.25]]  # never sure: every slot's risk stays at 0.25
+    sup = supervisor(predictor=FixedIntent(undecided), policy=ConfidencePolicy(place_risk=0.2))
+    run(sup, VirtualHand(START, RATE), 1.0)
+    run(sup, VirtualHand.scripted(hand_path(3, seconds=4.0), RATE), 10.0)
+    hover = next(e for e in sup.events if e.kind == "robot_phase" and e.phase == "hovering")
+    placing = next(e for e in sup.events if e.kind == "robot_phase" and e.phase == "placing")
+    human = next(e for e in sup.events if e.kind == "human_place")
+    assert (
+        hover.t < human.t <= placing.t < human.t + 0.1
+    )  # waited while the worker moved, then placed
+    assert placements_are_unique(sup.events) and sup.metrics.robot_parts == 1

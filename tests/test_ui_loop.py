@@ -135,3 +135,53 @@ def test_a_drag_slides_the_hand_on_the_table_plane_and_shift_moves_it_up():
     up = vertical(hand, np.array([5.0, 5.0, 0.30]), grab_offset=0.02)
     np.testing.assert_allclose(up, [-0.3, -0.25, 0.28])
     assert vertical(hand, np.array([0.0, 0.0, -1.0]), 0.0)[2] == 0.0  # never into the table
+
+
+def test_the_robots_decisions_are_explained_in_words():
+    from hrc_viz.supervisor import Event, EventKind
+    from hrc_viz.ui.decision import explain
+
+    switch = Event(1.0, EventKind.SWITCH, from_slot=1, to_slot=3, x=0.5)
+    text = explain(switch, 0, np.array([0.93, 0.03, 0.02, 0.02]))
+    assert (
+        text == "switched from slot 2 to slot 4 because the worker is heading for slot 1, p = 0.93"
+    )
+    hover = Event(2.0, EventKind.ROBOT_PHASE, phase="hovering", slot=2)
+    assert explain(hover, None, None) == "waits above slot 3 until a slot is free and safe"
+    assert explain(Event(3.0, EventKind.ONSET), 0, None) is None
+
+
+def test_the_loop_publishes_the_latest_decision():
+    loop = make_loop()
+    loop.send("model", "oracle")
+    # demo trajectory 0 goes to slot 2: the robot heading for slot 1 (its neighbour) switches
+    loop.send("trajectory", 0)
+    loop.apply_commands()
+    for _ in range(150):
+        loop.tick()
+        if loop.state.decision.startswith("switched"):
+            break
+    expected = "switched from slot 1 to slot 4 because the worker is heading for slot 2, p = 1.00"
+    assert loop.state.decision == expected
+
+
+def test_sending_the_hand_to_slots_makes_synthetic_reaches_that_the_robot_reacts_to():
+    loop = make_loop()
+    loop.send("model", "oracle")
+    loop.send("mode", "virtual hand")
+    loop.apply_commands()
+    loop.send("reach", [0, 3], 2, 1.0)  # slot 1, then slot 4, by subject 2
+    loop.apply_commands()
+    for _ in range(30 * 12):
+        loop.tick()
+    placed = [e.slot for e in loop.supervisor.events if e.kind == "human_place"]
+    assert placed == [0, 3]
+    assert loop.source is loop.virtual_hand  # back to the person's hand when the reaches are over
+    loop.send("mode", "replay")
+    loop.send("reach", [1])
+    loop.apply_commands()
+    assert "switch Mode to virtual hand" in loop.state.message
+    loop.send("mode", "virtual hand")
+    loop.send("reach", [7])
+    loop.apply_commands()
+    assert "slot 8 out of range 1..4" in loop.state.message

@@ -28,6 +28,7 @@ recordings, bit for bit.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -158,3 +159,39 @@ def generate_recordings(cell: Workcell, cfg: SyntheticConfig, rate_hz: float, se
         recording_id=np.arange(m),
         augmented=np.zeros(m, bool),
     )
+
+
+def scripted_reaches(
+    cell: Workcell,
+    cfg: SyntheticConfig,
+    slots: list[int],
+    rate_hz: float,
+    subject: int = 0,
+    speed: float = 1.0,
+    seed: int = 0,
+) -> Dataset:
+    """Clean reaches of one synthetic ``subject`` to ``slots`` in turn, ``speed`` times its own pace.
+
+    For the web app's "send the hand to a slot": the same motion model as the
+    recordings (no sensor noise), one trajectory per slot, to be strung into a
+    worker's day by :class:`~hrc_viz.sources.WorkerReplay`.  The subjects are
+    those of ``draw_subjects`` with the generator's seed, so subject ``k`` is
+    always the same person.
+    """
+    if not slots:
+        raise ValueError("scripted_reaches needs at least one slot")
+    for slot in slots:
+        if not 0 <= slot < cell.n_slots:
+            raise ValueError(f"slot {slot + 1} out of range 1..{cell.n_slots}")
+    if not 0.1 <= speed <= 10.0:
+        raise ValueError(f"speed must be within 0.1..10, got {speed}")
+    subjects = draw_subjects(cfg, np.random.default_rng(seed))
+    if not 0 <= subject < len(subjects):
+        raise ValueError(f"subject {subject} out of range 0..{len(subjects) - 1}")
+    person = dataclasses.replace(subjects[subject], duration=subjects[subject].duration / speed)
+    limits = (cfg.duration_limits[0] / speed, cfg.duration_limits[1] / speed)
+    fast = dataclasses.replace(cfg, duration_limits=limits)
+    rng = np.random.default_rng(seed + 1)
+    reaches = [clean_reach(cell, fast, person, slot, rate_hz, rng) for slot in slots]
+    names = [f"slot_{k + 1}" for k in range(cell.n_slots)]
+    return from_trajectories(reaches, slots, names, rate_hz)

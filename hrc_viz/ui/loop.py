@@ -28,6 +28,7 @@ from hrc_viz.robot import Pose, SimulatedPanda, taught_motions
 from hrc_viz.sources import HandSource, VirtualHand, WorkerReplay
 from hrc_viz.supervisor import IntentModel, OracleIntent, Supervisor, SupervisorView
 from hrc_viz.supervisor.loop import RESTING
+from hrc_viz.ui.decision import explain
 
 MODES = ("virtual hand", "replay")
 
@@ -51,6 +52,7 @@ class LoopState:
     probabilities: list = field(default_factory=list)  # p rows of the current motion
     path: np.ndarray | None = None  # remaining DMP path of the robot
     message: str = ""
+    decision: str = ""  # the robot's latest decision in words
 
 
 class AppLoop:
@@ -143,8 +145,10 @@ class AppLoop:
         self.source_time = 0.0
         self._plan_version: int | None = None
         self._was_active = False
+        self._events_seen = 0
         with self.lock:
             st.trail, st.probabilities, st.path, st.target = [], [], None, None
+            st.decision = ""
             st.view = self.supervisor.view()
 
     def _apply(self, command: str, args: tuple) -> None:
@@ -186,8 +190,26 @@ class AppLoop:
             self._reset()
         elif command == "hand":
             self.virtual_hand.set(args[0])
+            if st.mode == "virtual hand":
+                self.source = self.virtual_hand  # a person's hand takes over from a scripted reach
+        elif command == "reach":
+            self._scripted_reaches(*args)
         else:
             raise ValueError(f"unknown command {command!r}")
+
+    def _scripted_reaches(self, slots, subject: int = 0, speed: float = 1.0) -> None:
+        """Virtual hand mode: the hand makes a synthetic subject's reaches to ``slots`` (0-based) in turn."""
+        from hrc_viz.data.synthetic import scripted_reaches
+
+        if self.state.mode != "virtual hand":
+            raise ValueError("switch Mode to virtual hand to send the hand to a slot")
+        cfg = self.cfg
+        cell = self.supervisor.cell
+        reaches = scripted_reaches(
+            cell, cfg.synthetic, list(slots), cfg.camera.rate_hz, subject, speed
+        )
+        self.source = WorkerReplay.from_order(reaches, range(len(reaches)), cfg)
+        self.source_time = 0.0
 
     def apply_commands(self) -> None:
         """Apply every queued command (loop thread); a failing one is reported in ``state.message``."""
@@ -219,7 +241,13 @@ class AppLoop:
             hand, target = np.asarray(hand_override, float), None
         else:
             if source.finished(self.source_time):
-                self._reset()  # the replay starts again
+                if self.state.mode == "replay":
+                    self._reset()  # the replay starts again
+                else:  # scripted reaches are over: the virtual hand stays where they ended
+                    hand = self.supervisor.view().hand
+                    if hand is not None:
+                        self.virtual_hand.set(hand)
+                    self.source, self.source_time = self.virtual_hand, 0.0
                 source, sup = self.source, self.supervisor
             hand = source.read(self.source_time)
             target = source.target
@@ -244,6 +272,11 @@ class AppLoop:
                 self._plan_version = sup.plan_version
                 st.path = sup.remaining_path()
             st.view, st.target = view, target
+            for event in sup.events[self._events_seen :]:
+                text = explain(event, sup.human_slot, sup.p)
+                if text is not None:
+                    st.decision = text
+            self._events_seen = len(sup.events)
         if self.on_tick is not None:
             self.on_tick(self)
 

@@ -36,6 +36,14 @@ from hrc_viz.ui.scene import RIGHT, SLOT_COLOURS, UNKNOWN, WRONG, WorkcellScene,
 from hrc_viz.workcell import Workcell
 
 PLOT_SAMPLES = 120  # samples of p(slot) kept in the plot
+LEGEND = """\
+- **magenta sphere**: the worker's hand; drag it (Shift + drag: up and down)
+- **slots**: grey free, orange filled by the worker, blue filled by the robot
+- **trail** of the current reach: green while the prediction is right, red while wrong
+  (replay); in the predicted slot's colour (virtual hand)
+- **blue line**: the robot's remaining DMP path; **small blue sphere**: its goal
+- boxes: start area (yellow), casting model (green), loading area (blue)
+"""
 
 
 def _hex(rgb) -> str:
@@ -153,6 +161,8 @@ class WebApp:
                 title="p(slot) over the motion",
                 aspect=1.6,
             )
+        with gui.add_folder("Legend", expand_by_default=False):
+            gui.add_markdown(LEGEND)
         with gui.add_folder("Hand"):
             mode = self.mode = gui.add_dropdown(
                 "Mode",
@@ -171,6 +181,18 @@ class WebApp:
             speed = gui.add_slider("Speed", 0.25, 4.0, 0.25, 1.0)
             step = gui.add_button("Step one sample")
             reset = gui.add_button("Reset")
+        with gui.add_folder("Send the hand"):
+            n_slots = len(cfg.workcell.slots)
+            reach = gui.add_button_group("Reach slot", tuple(str(k + 1) for k in range(n_slots)))
+            subject = gui.add_number(
+                "Subject", 0, min=0, max=cfg.synthetic.n_subjects - 1, step=1,
+                hint="which synthetic worker makes the reach",
+            )  # fmt: skip
+            reach_speed = gui.add_slider(
+                "Reach speed", 0.5, 2.0, 0.1, 1.0, hint="times the subject's pace"
+            )
+            sequence = gui.add_text("Sequence", "1, 4, 2", hint="slots, reached in turn")
+            run_sequence = gui.add_button("Run sequence")
         with gui.add_folder("Safety"):
             self.d_s = gui.add_slider(
                 "d_s (m)",
@@ -225,6 +247,20 @@ class WebApp:
         def _(_e) -> None:
             loop.send("trajectory", int(self.trajectory.value))
 
+        def send_reaches(slots_text: str) -> None:
+            try:
+                slots = [int(k) - 1 for k in slots_text.replace(",", " ").split()]
+            except ValueError:
+                self.message.content = (
+                    f"**Sequence: slot numbers 1..{n_slots}, got {slots_text!r}**"
+                )
+                return
+            if self.loop.state.mode != "virtual hand":
+                self._set_mode("virtual hand")
+            loop.send("reach", slots, int(subject.value), float(reach_speed.value))
+
+        reach.on_click(lambda _e: send_reaches(reach.value))
+        run_sequence.on_click(lambda _e: send_reaches(sequence.value))
         playing.on_update(lambda _e: loop.send("play", playing.value))
         speed.on_update(lambda _e: loop.send("speed", speed.value))
         step.on_click(lambda _e: loop.send("step"))
@@ -262,7 +298,7 @@ class WebApp:
         refresh = self._ticks % 3 == 0  # 10 Hz is enough for the trail, the bars and the plot
         with loop.lock:
             st = loop.state
-            view, path, message = st.view, st.path, st.message
+            view, path, message, decision = st.view, st.path, st.message, st.decision
             if refresh:
                 trail, probabilities = list(st.trail), list(st.probabilities)
         self.scene.update(view.hand, view.goal, view.occupancy)
@@ -286,9 +322,9 @@ class WebApp:
                 for _, k in trail
             ]
             self.scene.set_trail(points, colours)
-            self._update_status(view, probabilities, message)
+            self._update_status(view, probabilities, message, decision)
 
-    def _update_status(self, view, probabilities, message: str) -> None:
+    def _update_status(self, view, probabilities, message: str, decision: str) -> None:
         p = view.p if view.p is not None else np.zeros(len(self.bars))
         for bar, value in zip(self.bars, p):
             bar.value = float(100.0 * value)
@@ -307,7 +343,8 @@ class WebApp:
             f"t = {view.t:.1f} s &nbsp; onset: **{view.onset_phase}** &nbsp; hand: {tracking}  \n"
             f"prediction: **{predicted}** &nbsp; robot reacts to: {worker}  \n"
             f"robot: **{view.phase.value}**, goal {goal} &nbsp; k_tau = {view.k_tau:.3f} &nbsp; "
-            f"hand-TCP = {view.distance:.3f} m"
+            f"hand-TCP = {view.distance:.3f} m  \n"
+            f"decision: {decision or '-'}"
         )
         rows = probabilities[-PLOT_SAMPLES:]
         columns = [np.full(PLOT_SAMPLES, np.nan) for _ in self.bars]
