@@ -123,7 +123,8 @@ class Situation:
     ``current_goal`` is ``None`` when the robot starts a reach from its pick
     pose; ``human_slot`` is the worker's slot after the supervisor's
     hysteresis; ``p`` the model's p(slot) of the current motion (``None``
-    when there is no model or no motion).
+    when there is no model or no motion); ``hovered`` the seconds the robot
+    has already waited above its current goal.
     """
 
     current_goal: int | None
@@ -131,6 +132,7 @@ class Situation:
     p: np.ndarray | None
     occupancy: SlotOccupancy
     cell: Workcell
+    hovered: float = 0.0
 
 
 # m: a slot closer than this to the worker's is unsafe for the time and confidence policies.  The
@@ -242,6 +244,10 @@ class ConfidencePolicy(SlotPolicy):
     does not put a part where an undecided worker may be heading (the
     diagnosis: with the LSTM, every remaining conflict was the robot
     arriving at the slot the worker was reaching for, before the prediction).
+    Waiting so, it moves on to a free slot of low risk if there is one, and
+    after ``max_hold`` s it places anyway: a worker who in turn waits for the
+    robot to leave would otherwise never come (the deadlock of a pure yield
+    rule, which the benchmark's costly conflict model showed).
     """
 
     name = "confidence"
@@ -252,16 +258,19 @@ class ConfidencePolicy(SlotPolicy):
         max_risk: float = 0.5,
         commit: float = 0.6,
         place_risk: float = 0.2,
+        max_hold: float = 1.0,
     ) -> None:
         self.separation = separation
         self.max_risk = max_risk
         self.commit = commit
         self.place_risk = place_risk
+        self.max_hold = max_hold
 
     def may_place(self, situation: Situation) -> bool:
-        if situation.p is None or situation.current_goal is None:
+        s = situation
+        if s.p is None or s.current_goal is None or s.hovered >= self.max_hold:
             return True
-        return bool(self.risks(situation)[situation.current_goal] < self.place_risk)
+        return bool(self.risks(s)[s.current_goal] < self.place_risk)
 
     def risks(self, s: Situation) -> np.ndarray:
         cell = s.cell
@@ -283,6 +292,15 @@ class ConfidencePolicy(SlotPolicy):
         risk = self.risks(s)
         free = s.occupancy.free_slots()
         sure = s.p is None or float(np.max(s.p)) >= self.commit
+        if s.hovered > 0.0 and s.current_goal in free and risk[s.current_goal] >= self.place_risk:
+            # waiting above a slot the worker may want: better to go where it surely is not
+            elsewhere = [k for k in free if k != s.current_goal and risk[k] < self.place_risk]
+            if elsewhere:
+                here = cell.slot_positions[s.current_goal]
+                return min(
+                    elsewhere,
+                    key=lambda k: (float(np.linalg.norm(cell.slot_positions[k] - here)), k),
+                )
         if s.current_goal in free and (risk[s.current_goal] < self.max_risk or not sure):
             return s.current_goal
         candidates = [k for k in free if risk[k] < self.max_risk]

@@ -40,6 +40,14 @@ class HandSource(ABC):
     def read(self, t: float) -> np.ndarray | None:
         """The hand position (3,) m at time ``t`` s (non-decreasing between calls), or ``None`` if not seen."""
 
+    def duration(self) -> float:
+        """The replay's length in s (one that ends after its last reach; ``inf`` for an endless one)."""
+        if not self.end_when_exhausted:
+            return float("inf")
+        while not self._ended:
+            self._extend(self._end)
+        return self._end / self.rate_hz
+
     def finished(self, t: float) -> bool:
         """Whether the source has nothing more to give after ``t`` (a live source never finishes)."""
         return False
@@ -104,6 +112,7 @@ class WorkerReplay(HandSource):
         self._held = 0  # samples the timeline is behind the clock
         self._last_raw: int | None = None
         self._last_sample: np.ndarray | None = None
+        self.current: tuple[int, int] | None = None  # (dataset index, label) of the reach under way
 
     @classmethod
     def from_order(cls, dataset: Dataset, order: Iterable[int], cfg: Config) -> WorkerReplay:
@@ -203,6 +212,9 @@ class WorkerReplay(HandSource):
             return None
         piece = self._pieces[0]
         self.target, self.busy = piece.target, piece.kind != "wait"
+        if piece.reach is not None:
+            _, _, j, label = self.reaches[piece.reach]
+            self.current = (j, label)
         sample = piece.positions[index - self._piece_start]
         self._last_sample = sample.copy() if np.all(np.isfinite(sample)) else None
         return None if self._last_sample is None else self._last_sample.copy()
@@ -212,6 +224,14 @@ class WorkerReplay(HandSource):
             return False
         piece = self._pieces[0]
         return piece.kind == "reach" and self.hold(piece.target)
+
+    def duration(self) -> float:
+        """The replay's length in s (one that ends after its last reach; ``inf`` for an endless one)."""
+        if not self.end_when_exhausted:
+            return float("inf")
+        while not self._ended:
+            self._extend(self._end)
+        return self._end / self.rate_hz
 
     def finished(self, t: float) -> bool:
         index = int(round(t * self.rate_hz)) - self._held

@@ -445,7 +445,8 @@ def test_the_confidence_policy_hovers_while_the_worker_is_undecided_and_places_a
     from hrc_viz.policy import ConfidencePolicy
 
     undecided = [[0.25, 0.25, 0.25, 0.25]]  # never sure: every slot's risk stays at 0.25
-    sup = supervisor(predictor=FixedIntent(undecided), policy=ConfidencePolicy(place_risk=0.2))
+    policy = ConfidencePolicy(place_risk=0.2, max_hold=6.0)  # longer than this worker takes
+    sup = supervisor(predictor=FixedIntent(undecided), policy=policy)
     run(sup, VirtualHand(START, RATE), 1.0)
     run(sup, VirtualHand.scripted(hand_path(3, seconds=4.0), RATE), 10.0)
     hover = next(e for e in sup.events if e.kind == "robot_phase" and e.phase == "hovering")
@@ -455,3 +456,27 @@ def test_the_confidence_policy_hovers_while_the_worker_is_undecided_and_places_a
         hover.t < human.t <= placing.t < human.t + 0.1
     )  # waited while the worker moved, then placed
     assert placements_are_unique(sup.events) and sup.metrics.robot_parts == 1
+
+
+def costly_session(policy, seconds: float = 60.0):
+    """The benchmark's avoiding worker, who waits mid-reach while the robot is at its slot, for ``seconds``."""
+    from hrc_viz.collaboration import FreeSlotWorker
+
+    ds = load(DEMO)
+    sup = supervisor(predictor=FixedIntent([[0.25] * 4]), policy=policy)  # a worker never predicted
+    worker = FreeSlotWorker(ds, np.random.default_rng(0), sup)
+    source = WorkerReplay(ds, worker.next_reach, CFG)
+    source.hold = worker.robot_at
+    run(sup, source, seconds)
+    return sup, source
+
+
+def test_the_confidence_policys_wait_cannot_deadlock_with_a_worker_who_waits_for_the_robot():
+    from hrc_viz.policy import ConfidencePolicy
+
+    sup, source = costly_session(ConfidencePolicy())
+    assert sup.metrics.robot_parts >= 5 and sup.metrics.human_parts >= 8  # both keep working
+    assert source.held_time < 15.0
+    # the control: a pure yield (wait as long as the worker may come) freezes both for good
+    stuck, stuck_source = costly_session(ConfidencePolicy(max_hold=1e9))
+    assert stuck.metrics.robot_parts <= 2 and stuck_source.held_time > 30.0

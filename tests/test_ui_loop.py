@@ -185,3 +185,25 @@ def test_sending_the_hand_to_slots_makes_synthetic_reaches_that_the_robot_reacts
     loop.send("reach", [7])
     loop.apply_commands()
     assert "slot 8 out of range 1..4" in loop.state.message
+
+
+def test_seeking_the_replay_rebuilds_the_supervisor_as_if_played_there():
+    played, sought = make_loop(), make_loop()
+    played.send("model", "oracle")
+    sought.send("model", "oracle")
+    played.apply_commands()
+    sought.apply_commands()
+    for _ in range(300):  # 10 s
+        played.tick()
+    sought.send("seek", 10.0)
+    sought.apply_commands()
+    assert sought.source_time == pytest.approx(played.source_time)
+    a, b = played.supervisor, sought.supervisor
+    assert a.t == pytest.approx(b.t) and [e.to_dict() for e in a.events] == [
+        e.to_dict() for e in b.events
+    ]
+    np.testing.assert_allclose(a.tcp, b.tcp)
+    assert sought.replay_duration > 40.0  # the 12 demo reaches
+    sought.send("seek", 1e6)  # past the end: stops at the end
+    sought.apply_commands()
+    assert sought.source_time <= sought.replay_duration + 1e-9

@@ -70,6 +70,7 @@ class RobotCycle:
         self.plan_version = 0  # changes whenever the planned motion (DMP or phase) does
         self.tcp = (motions.pick_position.copy(), motions.pick_orientation.copy())
         self._timer = 0.0
+        self._hovered = 0.0  # s above the current goal in HOVERING
         self._next_motions: TaughtMotions | None = None
         self.phase = RobotPhase.PICKING
         self._set_phase(RobotPhase.PICKING)
@@ -125,6 +126,8 @@ class RobotCycle:
                 self.tcp = (positions[-1], orientations[-1])
         elif self.phase in (RobotPhase.PICKING, RobotPhase.PLACING):
             self._timer += period * k_tau
+        elif self.phase is RobotPhase.HOVERING:
+            self._hovered += period
         return positions
 
     def progress(self, human_slot: int | None, p: np.ndarray | None = None) -> None:
@@ -179,7 +182,8 @@ class RobotCycle:
         self, goal: int | None, human_slot: int | None, p: np.ndarray | None
     ) -> Situation:
         placements = self.placements
-        return Situation(goal, human_slot, p, placements.occupancy, placements.cell)
+        hovered = self._hovered if self.phase is RobotPhase.HOVERING else 0.0
+        return Situation(goal, human_slot, p, placements.occupancy, placements.cell, hovered)
 
     def _start_reach(self, human_slot: int | None, p: np.ndarray | None) -> None:
         if self._next_motions is not None:
@@ -197,6 +201,7 @@ class RobotCycle:
 
     def _set_phase(self, phase: RobotPhase, **payload) -> None:
         self.phase = phase
+        self._hovered = 0.0
         self.plan_version += 1
         self.log.add(EventKind.ROBOT_PHASE, phase=phase.value, **payload)
 

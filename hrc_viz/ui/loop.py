@@ -53,6 +53,8 @@ class LoopState:
     path: np.ndarray | None = None  # remaining DMP path of the robot
     message: str = ""
     decision: str = ""  # the robot's latest decision in words
+    reach: tuple[int, int] | None = None  # replay: (trajectory, recorded slot) under way
+    source_time: float = 0.0  # s into the replay
 
 
 class AppLoop:
@@ -76,6 +78,7 @@ class AppLoop:
         self.on_tick = on_tick
         self.with_robot = with_robot
         self._replay = replay
+        self._replay_duration = 0.0
         self.motions = taught_motions(cfg)  # the taught DMPs the next supervisor starts with
         self.panda = None  # the Panda model, loaded once with the first robot
         self._stop = threading.Event()
@@ -123,6 +126,7 @@ class AppLoop:
         if st.mode == "replay":
             indices = range(len(self._replay)) if st.trajectory is None else [st.trajectory]
             self.source: HandSource = WorkerReplay.from_order(self._replay, indices, cfg)
+            self._replay_duration = WorkerReplay.from_order(self._replay, indices, cfg).duration()
         else:
             self.source = self.virtual_hand
         robot = None
@@ -192,6 +196,8 @@ class AppLoop:
             self.virtual_hand.set(args[0])
             if st.mode == "virtual hand":
                 self.source = self.virtual_hand  # a person's hand takes over from a scripted reach
+        elif command == "seek":
+            self.seek(float(args[0]))
         elif command == "reach":
             self._scripted_reaches(*args)
         else:
@@ -210,6 +216,28 @@ class AppLoop:
         )
         self.source = WorkerReplay.from_order(reaches, range(len(reaches)), cfg)
         self.source_time = 0.0
+
+    def seek(self, t: float) -> None:
+        """Replay mode: jump to replay time ``t`` s, the supervisor rebuilt by running it there from the start."""
+        if self.state.mode != "replay":
+            raise ValueError("seeking needs Mode replay")
+        self._reset()
+        source, sup = self.source, self.supervisor
+        period = 1.0 / source.rate_hz
+        end = min(t, self.replay_duration)
+        while self.source_time + period <= end + 1e-9 and not source.finished(self.source_time):
+            sup.tick(source.read(self.source_time), period)
+            self.source_time += period
+        with self.lock:
+            self.state.view = sup.view()
+            self.state.path = sup.remaining_path()
+            self._plan_version = sup.plan_version
+            self._events_seen = len(sup.events)
+
+    @property
+    def replay_duration(self) -> float:
+        """Length of the current replay in s (the file, or the one trajectory chosen)."""
+        return self._replay_duration
 
     def apply_commands(self) -> None:
         """Apply every queued command (loop thread); a failing one is reported in ``state.message``."""
@@ -272,6 +300,7 @@ class AppLoop:
                 self._plan_version = sup.plan_version
                 st.path = sup.remaining_path()
             st.view, st.target = view, target
+            st.reach, st.source_time = getattr(source, "current", None), self.source_time
             for event in sup.events[self._events_seen :]:
                 text = explain(event, sup.human_slot, sup.p)
                 if text is not None:

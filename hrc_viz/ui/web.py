@@ -177,6 +177,14 @@ class WebApp:
             self.trajectory = gui.add_number(
                 "Trajectory (-1: all)", -1, min=-1, max=n_trajectories - 1, step=1
             )
+            self.replay_time = gui.add_slider(
+                "Replay time (s)",
+                0.0,
+                max(round(loop.replay_duration, 1), 0.1),
+                0.1,
+                0.0,
+                hint="jump to a moment of the replay (the supervisor is re-run up to it)",
+            )
             playing = gui.add_checkbox("Playing", True)
             speed = gui.add_slider("Speed", 0.25, 4.0, 0.25, 1.0)
             step = gui.add_button("Step one sample")
@@ -261,6 +269,12 @@ class WebApp:
 
         reach.on_click(lambda _e: send_reaches(reach.value))
         run_sequence.on_click(lambda _e: send_reaches(sequence.value))
+
+        @self.replay_time.on_update
+        def _(event) -> None:
+            if event.client is not None:  # a person moved it (the server moves it while playing)
+                loop.send("seek", float(self.replay_time.value))
+
         playing.on_update(lambda _e: loop.send("play", playing.value))
         speed.on_update(lambda _e: loop.send("speed", speed.value))
         step.on_click(lambda _e: loop.send("step"))
@@ -299,6 +313,7 @@ class WebApp:
         with loop.lock:
             st = loop.state
             view, path, message, decision = st.view, st.path, st.message, st.decision
+            mode, reach, source_time = st.mode, st.reach, st.source_time
             if refresh:
                 trail, probabilities = list(st.trail), list(st.probabilities)
         self.scene.update(view.hand, view.goal, view.occupancy)
@@ -322,9 +337,21 @@ class WebApp:
                 for _, k in trail
             ]
             self.scene.set_trail(points, colours)
-            self._update_status(view, probabilities, message, decision)
+            replay = "-"
+            if mode == "replay":
+                self._show_replay_time(source_time, loop.replay_duration)
+                replay = f"{source_time:.1f} of {loop.replay_duration:.1f} s"
+                if reach is not None:
+                    replay += f", trajectory {reach[0]} (recorded slot {reach[1] + 1})"
+            self._update_status(view, probabilities, message, decision, replay)
 
-    def _update_status(self, view, probabilities, message: str, decision: str) -> None:
+    def _show_replay_time(self, t: float, duration: float) -> None:
+        top = max(round(duration, 1), 0.1)
+        if self.replay_time.max != top:
+            self.replay_time.max = top
+        self.replay_time.value = min(round(t, 1), top)
+
+    def _update_status(self, view, probabilities, message: str, decision: str, replay: str) -> None:
         p = view.p if view.p is not None else np.zeros(len(self.bars))
         for bar, value in zip(self.bars, p):
             bar.value = float(100.0 * value)
@@ -344,7 +371,8 @@ class WebApp:
             f"prediction: **{predicted}** &nbsp; robot reacts to: {worker}  \n"
             f"robot: **{view.phase.value}**, goal {goal} &nbsp; k_tau = {view.k_tau:.3f} &nbsp; "
             f"hand-TCP = {view.distance:.3f} m  \n"
-            f"decision: {decision or '-'}"
+            f"decision: {decision or '-'}  \n"
+            f"replay: {replay}"
         )
         rows = probabilities[-PLOT_SAMPLES:]
         columns = [np.full(PLOT_SAMPLES, np.nan) for _ in self.bars]

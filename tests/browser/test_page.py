@@ -61,13 +61,14 @@ def test_page_loads_connects_and_shows_the_panels(browser, web):
     for label in ("Status", "Hand", "Safety", "Robot DMPs", "Model", "d_u (m)", "alpha_x", "K_p"):
         assert page.get_by_text(label, exact=True).count() >= 1, label
     assert page.get_by_text("Intention model", exact=True).count() == 1
-    assert page.get_by_role("slider").count() == 5  # speed, d_s, d_u, alpha_x, K_p
+    # replay time, speed, reach speed, d_s, d_u, alpha_x, K_p
+    assert page.get_by_role("slider").count() == 7
 
 
 def test_the_d_s_slider_follows_the_keyboard_and_changes_the_supervisor(browser, web):
     web.loop.start()
     page = open_page(browser, web)
-    thumb = page.get_by_role("slider").nth(1)
+    thumb = page.get_by_role("slider").nth(3)
     before = float(thumb.get_attribute("aria-valuenow"))
     assert before == pytest.approx(web.cfg.safety.d_s)
     thumb.focus()
@@ -205,6 +206,49 @@ def test_dragging_the_hand_with_the_mouse_gives_onset_a_prediction_and_a_switch(
     wait_until(lambda: "switch" in kinds(), 30, lambda: f"the robot to switch away ({kinds()})")
     switch = next(e for e in loop.supervisor.events if e.kind.value == "switch")
     assert switch.from_slot == 0 and switch.to_slot != 1
+
+
+def test_clicking_reach_slot_sends_the_hand_there_and_the_page_shows_the_prediction(browser, web):
+    loop = web.loop
+    loop.send("model", "oracle")
+    loop.send("speed", 2.0)
+    loop.start()
+    page = open_page(browser, web)
+    page.get_by_text("Send the hand", exact=True).click()  # open the folder, as a person would
+    page.get_by_role("button", name="3", exact=True).click()
+    wait_until(lambda: loop.state.mode == "virtual hand", 15, "the mode to become virtual hand")
+    wait_until(
+        lambda: "prediction: slot 3" in status_text(page),
+        60,
+        lambda: f"the page to show the reach to slot 3 predicted (it shows {status_text(page)!r})",
+    )
+    wait_until(
+        lambda: any(e.kind.value == "human_place" and e.slot == 2 for e in loop.supervisor.events),
+        60,
+        "the hand to place in slot 3",
+    )
+
+
+def test_the_replay_slider_jumps_to_a_moment_and_the_page_shows_it(browser, web):
+    web.loop.send("play", False)
+    web.loop.start()
+    page = open_page(browser, web)
+    slider = page.get_by_role("slider").nth(0)  # Replay time (s), the first slider of the panel
+    assert float(slider.get_attribute("aria-valuemax")) == pytest.approx(
+        round(web.loop.replay_duration, 1)
+    )
+    slider.focus()
+    for _ in range(5):
+        page.keyboard.press("PageUp")  # a person's big steps along the slider
+    wait_until(
+        lambda: web.loop.supervisor.t > 0.4, 30, "the supervisor to be re-run to the new time"
+    )
+    target = web.loop.supervisor.t
+    wait_until(
+        lambda: "replay: " in status_text(page) and f"replay: {target:.1f} of" in status_text(page),
+        30,
+        lambda: f"the page to show replay time {target:.1f} s (it shows {status_text(page)!r})",
+    )
 
 
 def test_two_tabs_share_the_session_and_closing_one_leaves_the_other(browser, web):
