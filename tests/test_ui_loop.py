@@ -174,8 +174,16 @@ def test_sending_the_hand_to_slots_makes_synthetic_reaches_that_the_robot_reacts
     loop.apply_commands()
     for _ in range(30 * 12):
         loop.tick()
-    placed = [e.slot for e in loop.supervisor.events if e.kind == "human_place"]
+    events = loop.supervisor.events
+    # each reach ends with the part in its slot, or finding it taken (the robot may have been first)
+    placed = [
+        e.slot
+        for e in events
+        if e.kind == "human_place" or (e.kind == "conflict" and e.by == "human")
+    ]
     assert placed == [0, 3]
+    # the oracle knows the scripted reaches' slots
+    assert [e.slot for e in loop.supervisor.events if e.kind == "prediction"] == [0, 3]
     assert loop.source is loop.virtual_hand  # back to the person's hand when the reaches are over
     loop.send("mode", "replay")
     loop.send("reach", [1])

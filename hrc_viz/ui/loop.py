@@ -214,8 +214,13 @@ class AppLoop:
         reaches = scripted_reaches(
             cell, cfg.synthetic, list(slots), cfg.camera.rate_hz, subject, speed
         )
-        self.source = WorkerReplay.from_order(reaches, range(len(reaches)), cfg)
-        self.source_time = 0.0
+        self._use_source(WorkerReplay.from_order(reaches, range(len(reaches)), cfg))
+
+    def _use_source(self, source: HandSource) -> None:
+        """Feed the running supervisor from ``source`` (the oracle, if chosen, then knows its targets)."""
+        self.source, self.source_time = source, 0.0
+        if self.state.model == "oracle":
+            self.supervisor.set_predictor(self._predictor("oracle", source))
 
     def seek(self, t: float) -> None:
         """Replay mode: jump to replay time ``t`` s, the supervisor rebuilt by running it there from the start."""
@@ -231,6 +236,7 @@ class AppLoop:
         with self.lock:
             self.state.view = sup.view()
             self.state.path = sup.remaining_path()
+            self.state.source_time, self.state.reach = self.source_time, source.current
             self._plan_version = sup.plan_version
             self._events_seen = len(sup.events)
 
@@ -240,12 +246,18 @@ class AppLoop:
         return self._replay_duration
 
     def apply_commands(self) -> None:
-        """Apply every queued command (loop thread); a failing one is reported in ``state.message``."""
+        """Apply every queued command (loop thread); a failing one is reported in ``state.message``.
+
+        While paused, the page is redrawn after the commands, so that what they
+        changed (a seek, a reset, a new replay) shows without a tick.
+        """
+        applied = False
         while True:
             try:
                 command, args = self.commands.get_nowait()
             except queue.Empty:
-                return
+                break
+            applied = True
             try:
                 self._apply(command, args)
                 message = ""
@@ -255,6 +267,8 @@ class AppLoop:
                 message = f"{command}: {exc}"
             with self.lock:
                 self.state.message = message
+        if applied and not self.state.playing and self.on_tick is not None:
+            self.on_tick(self)
 
     def tick(self, hand_override: np.ndarray | None = None) -> None:
         """One hand sample through the supervisor, then publish the view and call ``on_tick``.
@@ -275,7 +289,7 @@ class AppLoop:
                     hand = self.supervisor.view().hand
                     if hand is not None:
                         self.virtual_hand.set(hand)
-                    self.source, self.source_time = self.virtual_hand, 0.0
+                    self._use_source(self.virtual_hand)
                 source, sup = self.source, self.supervisor
             hand = source.read(self.source_time)
             target = source.target

@@ -309,7 +309,8 @@ class WebApp:
     def render(self, loop: AppLoop) -> None:
         """Show the loop's latest view (called by the loop thread after every hand sample)."""
         self._ticks += 1
-        refresh = self._ticks % 3 == 0  # 10 Hz is enough for the trail, the bars and the plot
+        # 10 Hz is enough for the trail, the bars and the plot; a paused loop redraws on every command
+        refresh = self._ticks % 3 == 0 or not loop.state.playing
         with loop.lock:
             st = loop.state
             view, path, message, decision = st.view, st.path, st.message, st.decision

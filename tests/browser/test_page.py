@@ -211,10 +211,13 @@ def test_dragging_the_hand_with_the_mouse_gives_onset_a_prediction_and_a_switch(
 def test_clicking_reach_slot_sends_the_hand_there_and_the_page_shows_the_prediction(browser, web):
     loop = web.loop
     loop.send("model", "oracle")
-    loop.send("speed", 2.0)
     loop.start()
     page = open_page(browser, web)
-    page.get_by_text("Send the hand", exact=True).click()  # open the folder, as a person would
+    reach_speed = page.get_by_role("slider").nth(2)
+    reach_speed.focus()
+    for _ in range(5):
+        page.keyboard.press("ArrowLeft")  # half the subject's pace: a reach of 2-4 s, easy to watch
+    wait_until(lambda: reach_speed.get_attribute("aria-valuenow") == "0.5", 15, "reach speed 0.5")
     page.get_by_role("button", name="3", exact=True).click()
     wait_until(lambda: loop.state.mode == "virtual hand", 15, "the mode to become virtual hand")
     wait_until(
@@ -239,9 +242,11 @@ def test_the_replay_slider_jumps_to_a_moment_and_the_page_shows_it(browser, web)
     )
     slider.focus()
     for _ in range(5):
-        page.keyboard.press("PageUp")  # a person's big steps along the slider
+        page.keyboard.press("ArrowRight")  # five steps of 0.1 s along the slider
     wait_until(
-        lambda: web.loop.supervisor.t > 0.4, 30, "the supervisor to be re-run to the new time"
+        lambda: web.loop.supervisor.t == pytest.approx(0.5, abs=0.02),
+        30,
+        lambda: f"the supervisor to be re-run to 0.5 s (it is at {web.loop.supervisor.t:.2f} s)",
     )
     target = web.loop.supervisor.t
     wait_until(
