@@ -638,7 +638,7 @@ def plot(rows: list[dict], path: Path) -> None:
         cv2.putText(
             image,
             f"{worker} worker, {conflicts} conflicts",
-            (x0, oy + 20),
+            (x0 + 40, oy + 20),
             font,
             0.5,
             (0, 0, 0),

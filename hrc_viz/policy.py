@@ -136,8 +136,9 @@ class Situation:
 
 
 # m: a slot closer than this to the worker's is unsafe for the time and confidence policies.  The
-# collaboration benchmark found that avoiding only the worker's own slot (any other slot is at least
-# the 7 cm slot spacing away) keeps conflicts as low as avoiding its neighbours too, with fewer switches.
+# default rules out only the worker's own slot (any other is at least the 7 cm slot spacing away): in
+# the collaboration benchmark that kept the robot's parts, where avoiding the neighbours too (0.08)
+# cut conflicts further but nearly tripled the switches and cost robot parts (README).
 DEFAULT_SEPARATION = 0.05
 
 
