@@ -572,6 +572,12 @@ def goal_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _write(image: np.ndarray, text: str, xy: tuple[int, int], scale: float) -> None:
+    import cv2
+
+    cv2.putText(image, text, xy, cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 1, cv2.LINE_AA)
+
+
 def plot(rows: list[dict], path: Path) -> None:
     """Parts per minute against slot conflicts per minute, one panel per conflict model and worker."""
     import cv2
@@ -602,7 +608,6 @@ def plot(rows: list[dict], path: Path) -> None:
     y_hi = max(v + r["ci95"]["total_ppm"] for v, r in zip(y_vals, rows)) if rows else 1.0
     y_lo, y_hi = math.floor(y_lo * 2) / 2 - 0.5, math.ceil(y_hi * 2) / 2 + 0.5
     x_max = max(0.5, math.ceil(x_max * 2) / 2)
-    font = cv2.FONT_HERSHEY_SIMPLEX
     for k, (conflicts, worker) in enumerate(panels):
         ox, oy = (k % cols) * w, legend_h + (k // cols) * h
         x0, y0, x1, y1 = ox + margin, oy + h - margin + 10, ox + w - 20, oy + 30
@@ -615,47 +620,11 @@ def plot(rows: list[dict], path: Path) -> None:
         cv2.rectangle(image, (x0, y1), (x1, y0), (0, 0, 0), 1)
         for i in range(5):
             xv, yv = x_max * i / 4, y_lo + (y_hi - y_lo) * i / 4
-            cv2.putText(
-                image,
-                f"{xv:.1f}",
-                (px(xv, y_lo)[0] - 12, y0 + 18),
-                font,
-                0.4,
-                (0, 0, 0),
-                1,
-                cv2.LINE_AA,
-            )
-            cv2.putText(
-                image,
-                f"{yv:.1f}",
-                (x0 - 42, px(0, yv)[1] + 4),
-                font,
-                0.4,
-                (0, 0, 0),
-                1,
-                cv2.LINE_AA,
-            )
-        cv2.putText(
-            image,
-            f"{worker} worker, {conflicts} conflicts",
-            (x0 + 40, oy + 20),
-            font,
-            0.5,
-            (0, 0, 0),
-            1,
-            cv2.LINE_AA,
-        )
-        cv2.putText(
-            image,
-            "slot conflicts per minute",
-            (x0 + 120, y0 + 38),
-            font,
-            0.45,
-            (0, 0, 0),
-            1,
-            cv2.LINE_AA,
-        )
-        cv2.putText(image, "parts/min", (ox + 4, y1 - 8), font, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+            _write(image, f"{xv:.1f}", (px(xv, y_lo)[0] - 12, y0 + 18), 0.4)
+            _write(image, f"{yv:.1f}", (x0 - 42, px(0, yv)[1] + 4), 0.4)
+        _write(image, f"{worker} worker, {conflicts} conflicts", (x0 + 40, oy + 20), 0.5)
+        _write(image, "slot conflicts per minute", (x0 + 120, y0 + 38), 0.45)
+        _write(image, "parts/min", (ox + 4, y1 - 8), 0.45)
         for r in rows:
             if (r["conflicts"], r["worker"]) != (conflicts, worker):
                 continue
@@ -668,7 +637,7 @@ def plot(rows: list[dict], path: Path) -> None:
     for i, label in enumerate(labels):
         x, y = 20 + (i % 3) * 340, 20 + 24 * (i // 3)
         cv2.circle(image, (x, y - 4), 6, colour[label], -1, cv2.LINE_AA)
-        cv2.putText(image, label, (x + 12, y), font, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+        _write(image, label, (x + 12, y), 0.5)
     path.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(path), image)
 

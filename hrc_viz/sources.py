@@ -40,14 +40,6 @@ class HandSource(ABC):
     def read(self, t: float) -> np.ndarray | None:
         """The hand position (3,) m at time ``t`` s (non-decreasing between calls), or ``None`` if not seen."""
 
-    def duration(self) -> float:
-        """The replay's length in s (one that ends after its last reach; ``inf`` for an endless one)."""
-        if not self.end_when_exhausted:
-            return float("inf")
-        while not self._ended:
-            self._extend(self._end)
-        return self._end / self.rate_hz
-
     def finished(self, t: float) -> bool:
         """Whether the source has nothing more to give after ``t`` (a live source never finishes)."""
         return False
