@@ -6,8 +6,10 @@ smooth switch of eqs. 10-12, and no goal (``None``) turns the robot back to
 its pick pose along the return DMP (with its part, straight on to a slot
 again when one is free).  A goal that is already filled means: go there and
 hover above it (``HOVERING``) until the policy picks a free slot or that one
-comes free (a new casting model).  Dwell times (pick, place) run at k_tau's pace, so a
-stopped robot does not finish a placement.  A slot that is taken when the
+comes free (a new casting model); a policy may also hold the robot above a
+free goal (``SlotPolicy.may_place``) while the worker may still be heading
+there.  Dwell times (pick, place) run at k_tau's pace, so a stopped robot
+does not finish a placement.  A slot that is taken when the
 robot has placed is a conflict: the part goes back with it.
 
 Without a :class:`~hrc_viz.robot.interface.RobotInterface` the TCP is the
@@ -37,7 +39,7 @@ class RobotPhase(Enum):
     PLACING = "placing"
     RETURNING = "returning"
     WAITING = "waiting"  # at the pick pose, no free slot for it
-    HOVERING = "hovering"  # above a filled slot, waiting for a free one
+    HOVERING = "hovering"  # above its goal slot until it may place there (or goes on)
 
 
 MOVING = (RobotPhase.TO_SLOT, RobotPhase.RETURNING)
