@@ -584,19 +584,11 @@ def plot(rows: list[dict], path: Path) -> None:
 
     panels = sorted({(r["conflicts"], r["worker"]) for r in rows}, key=_panel_order)
     labels = sorted({_label(r) for r in rows}, key=lambda s: (s != "none", s))
-    palette = [
-        (60, 60, 60),
-        (40, 40, 214),
-        (44, 160, 44),
-        (189, 103, 148),
-        (207, 190, 23),
-        (34, 126, 255),
-        (180, 119, 31),
-        (127, 127, 127),
-        (194, 119, 227),
-        (75, 86, 140),
-    ]
-    colour = {label: palette[i % len(palette)] for i, label in enumerate(labels)}
+    from hrc_viz.data.plot import class_colour
+
+    # the fixed plan in dark grey, the rest in the project's plot colours (BGR for OpenCV)
+    colour = {label: tuple(class_colour(i - 1)[::-1]) for i, label in enumerate(labels)}
+    colour["none"] = (60, 60, 60)
     w, h, margin = 520, 380, 60
     cols = 2
     n_rows = max(1, math.ceil(len(panels) / cols))
