@@ -136,7 +136,7 @@ def test_slots_show_their_occupancy_colours(browser, web, tmp_path):
             s.phase is RobotPhase.PICKING
             and not s.detector.active
             and {Occupant.ROBOT, Occupant.HUMAN} <= set(s.occupancy.slots)
-            and (hand is None or not s.cell.goal_area.contains(hand))
+            and (hand is None or np.linalg.norm(s.cell.slot_positions - hand, axis=1).min() > 0.15)
         )
 
     for _ in range(3000):  # the loop thread is not started: the test ticks it, like step presses
@@ -144,6 +144,8 @@ def test_slots_show_their_occupancy_colours(browser, web, tmp_path):
         if both_agents_placed_and_away():
             break
     assert both_agents_placed_and_away(), "the demo never had both agents' parts in the model"
+    loop.send("play", False)  # paused, as a person would to look: the page redraws at once
+    loop.apply_commands()
     t = sup().t
     wait_until(
         lambda: (shown := shown_time(page)) is not None and abs(shown - t) < 0.051,
