@@ -81,6 +81,7 @@ from hrc_viz.robot.taught import TaughtMotions, taught_motions
 from hrc_viz.sources import HandSource, WorkerReplay
 from hrc_viz.supervisor import EventKind, IntentModel, OracleIntent, RobotPhase, Supervisor
 from hrc_viz.supervisor.loop import STAND_STILL
+from hrc_viz.sweep import LOCAL, ray_address
 
 MODELS = ("none", *SHIPPED, "oracle")
 WORKERS = ("avoiding", "own-order")
@@ -398,6 +399,14 @@ def _run_in_worker(cell: Cell, duration: float) -> dict:
     ).to_dict()
 
 
+def _ray_cell(config: str | None, test: str, models_dir: str, cell: Cell, duration: float) -> dict:
+    """One cell as a Ray task; a worker process loads the configuration, data and motions once."""
+    if _WORKER_STATE.get("key") != (config, test, models_dir):
+        _init_worker(config, test, models_dir)
+        _WORKER_STATE["key"] = (config, test, models_dir)
+    return _run_in_worker(cell, duration)
+
+
 def benchmark(
     config: str | None,
     test_path: str,
@@ -406,8 +415,13 @@ def benchmark(
     out_dir: Path,
     models_dir: Path = MODELS_DIR,
     jobs: int = 1,
+    ray: str | None = None,
 ) -> list[CellResult]:
-    """Run ``cells`` (those not done yet under ``out_dir/cells``) in ``jobs`` processes; all their results."""
+    """Run ``cells`` (those not done yet under ``out_dir/cells``); all their results.
+
+    The cells run in ``jobs`` local processes, or as Ray tasks of one CPU each
+    with ``ray`` (``"local"`` or a cluster's address, :mod:`hrc_viz.sweep`).
+    """
     cell_dir = out_dir / "cells"
     cell_dir.mkdir(parents=True, exist_ok=True)
     # a cell is done only if it ran with this duration, test file and configuration
@@ -430,7 +444,20 @@ def benchmark(
         (cell_dir / f"{result.cell.name}.json").write_text(json.dumps(payload, indent=1) + "\n")
         bar.update(1)
 
-    if todo and jobs > 1:
+    if todo and ray is not None:
+        from hrc_viz.sweep import Task, TaskFailure, run_tasks
+
+        args = (config, test_path, str(models_dir))
+        tasks = [Task(cell.name, _ray_cell, (*args, cell, duration)) for cell in todo]
+        failures = []
+        for outcome in run_tasks(tasks, ray, num_cpus=1, desc="cells on Ray").values():
+            if isinstance(outcome, TaskFailure):
+                failures.append(str(outcome))
+            else:
+                keep(CellResult.from_dict(outcome))
+        if failures:
+            raise ValueError(f"{len(failures)} cells failed: {'; '.join(failures)}")
+    elif todo and jobs > 1:
         with ProcessPoolExecutor(
             max_workers=min(jobs, len(todo)),
             mp_context=get_context("spawn"),
@@ -674,6 +701,13 @@ def main(argv: list[str] | None = None) -> int:
         "--jobs", type=int, default=os.cpu_count() or 1, help="processes (default: cores)"
     )
     bm.add_argument(
+        "--ray",
+        nargs="?",
+        const=LOCAL,
+        metavar="ADDRESS",
+        help="run the cells as Ray tasks (one CPU each): a local Ray, or the cluster at ADDRESS",
+    )
+    bm.add_argument(
         "--models-dir", default=str(MODELS_DIR), metavar="DIR", help="the shipped NAME.pt"
     )
     bm.add_argument("--out", default="runs/collaboration", metavar="DIR")
@@ -708,6 +742,7 @@ def main(argv: list[str] | None = None) -> int:
             Path(args.out),
             Path(args.models_dir),
             args.jobs,
+            ray_address(args.ray),
         )
         print(write(results, Path(args.out), args.test))
         print(f"wrote {args.out}/collaboration.md, collaboration.json and collaboration.png")

@@ -17,6 +17,7 @@ from hrc_viz.cli import run_command
 from hrc_viz.config import load_config
 from hrc_viz.data.format import load
 from hrc_viz.intent.models import ARCHS
+from hrc_viz.sweep import LOCAL, ray_address
 
 
 def _icfg(cfg, args):
@@ -81,6 +82,7 @@ def cmd_benchmark(cfg, args) -> None:
         args.splits,
         args.epochs,
         args.patience,
+        ray=ray_address(args.ray),
     )
     print(table)
 
@@ -96,6 +98,7 @@ def cmd_loso(cfg, args) -> None:
         args.arch,
         args.epochs,
         args.patience,
+        ray=ray_address(args.ray),
     )
     print(json.dumps({k: v for k, v in summary.items() if k != "per_subject"}, indent=2))
 
@@ -142,6 +145,14 @@ def main(argv: list[str] | None = None) -> int:
     bs.add_argument("--epochs", type=int)
     bs.add_argument("--patience", type=int)
     bs.add_argument("--prefixes", type=int)
+    bs.add_argument(
+        "--ray",
+        nargs="?",
+        const=LOCAL,
+        metavar="ADDRESS",
+        help="run the (split, architecture) tasks on Ray: a local one, or the cluster at ADDRESS "
+        "(RAY_ADDRESS if none is given); each task asks intent.train.threads CPUs",
+    )
     lo = sub.add_parser("loso", help="leave-one-subject-out evaluation")
     lo.add_argument(
         "--data", required=True, metavar="DIR", help="output of python -m hrc_viz.data generate"
@@ -151,6 +162,13 @@ def main(argv: list[str] | None = None) -> int:
     lo.add_argument("--epochs", type=int)
     lo.add_argument("--patience", type=int)
     lo.add_argument("--normalisation", choices=("world", "start"))
+    lo.add_argument(
+        "--ray",
+        nargs="?",
+        const=LOCAL,
+        metavar="ADDRESS",
+        help="run the folds on Ray: a local one, or the cluster at ADDRESS (RAY_ADDRESS if none given)",
+    )
     args = parser.parse_args(argv)
     commands = {
         "train": cmd_train,

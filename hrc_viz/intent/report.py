@@ -75,42 +75,79 @@ def plot_correctness(
 
 
 def benchmark_splits(
-    cfg: Config, icfg: IntentConfig, data_dir: Path, out_dir: Path, archs, splits, epochs, patience
+    cfg: Config,
+    icfg: IntentConfig,
+    data_dir: Path,
+    out_dir: Path,
+    archs,
+    splits,
+    epochs,
+    patience,
+    ray: str | None = None,
 ) -> str:
-    """Train and evaluate every architecture on every split; skip what is already done (resumable)."""
-    from hrc_viz.intent.training import train
+    """Train and evaluate every architecture on every split; skip what is already done (resumable).
+
+    Each (split, architecture) is one task (:mod:`hrc_viz.sweep`): here one
+    after the other, or Ray tasks of ``intent.train.threads`` CPUs each with
+    ``ray``.  A task that fails is reported with its split and architecture
+    after the others have run and been summarised.
+    """
+    from hrc_viz.sweep import Task, TaskFailure, run_tasks
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    for s in splits:
-        for arch in archs:
-            run = out_dir / f"split_{s}" / arch
-            result_path = run / "eval.json"
-            if result_path.is_file():
-                continue  # done in an earlier run
-            run.mkdir(parents=True, exist_ok=True)
-            split = data_dir / f"split_{s}"
-            if not (split / "train.npz").is_file():
-                raise ValueError(
-                    f"{split}: no train.npz; run python -m hrc_viz.data generate --out {data_dir}"
-                )
-            info = train(
-                load(split / "train.npz"),
-                load(split / "val.npz"),
-                arch,
-                icfg,
-                str(run / "model.pt"),
-                epochs,
-                patience,
-            )
-            (run / "train.json").write_text(json.dumps(info, indent=1) + "\n")
-            evaluate_file(
-                run / "model.pt",
-                split / "test.npz",
-                result_path,
-                run / "test_xy.png" if s == 1 else None,
-                cfg,
-            )
-    return summarise(out_dir, archs, splits)
+    tasks = [
+        Task(
+            f"split {s} / {arch}",
+            _protocol_task,
+            (cfg, icfg, data_dir, out_dir, s, arch, epochs, patience),
+        )
+        for s in splits
+        for arch in archs
+        if not (out_dir / f"split_{s}" / arch / "eval.json").is_file()  # done in an earlier run
+    ]
+    results = run_tasks(tasks, ray, num_cpus=icfg.train.threads, desc="protocol", local_cpus=None)
+    failures = [r for r in results.values() if isinstance(r, TaskFailure)]
+    table = summarise(out_dir, archs, splits)
+    if failures:
+        listed = "; ".join(str(f) for f in failures)
+        raise ValueError(
+            f"{len(failures)} of {len(tasks)} protocol tasks failed: {listed} "
+            f"(the others' results are in {out_dir}; run again to retry the failed ones)"
+        )
+    return table
+
+
+def _protocol_task(
+    cfg, icfg, data_dir: Path, out_dir: Path, s: int, arch: str, epochs, patience
+) -> bool:
+    """Train ``arch`` on split ``s`` and evaluate it on the split's test set (files under ``out_dir``)."""
+    from hrc_viz.intent.training import train
+
+    run = out_dir / f"split_{s}" / arch
+    run.mkdir(parents=True, exist_ok=True)
+    split = data_dir / f"split_{s}"
+    if not (split / "train.npz").is_file():
+        raise ValueError(
+            f"{split}: no train.npz; run python -m hrc_viz.data generate --out {data_dir}"
+        )
+    info = train(
+        load(split / "train.npz"),
+        load(split / "val.npz"),
+        arch,
+        icfg,
+        str(run / "model.pt"),
+        epochs,
+        patience,
+    )
+    (run / "train.json").write_text(json.dumps(info, indent=1) + "\n")
+    evaluate_file(
+        run / "model.pt",
+        split / "test.npz",
+        run / "eval.json",
+        run / "test_xy.png" if s == 1 else None,
+        cfg,
+    )
+    return True
 
 
 def summarise(out_dir: Path, archs, splits) -> str:
@@ -227,47 +264,48 @@ def box_plot(results: dict[str, np.ndarray], path, title: str) -> None:
 
 
 def leave_one_subject_out(
-    cfg: Config, icfg: IntentConfig, data_dir: Path, out_dir: Path, arch: str, epochs, patience
+    cfg: Config,
+    icfg: IntentConfig,
+    data_dir: Path,
+    out_dir: Path,
+    arch: str,
+    epochs,
+    patience,
+    ray: str | None = None,
 ) -> dict:
-    """Train on all synthetic subjects but one (augmented as the splits are), test on that subject's recordings."""
-    from hrc_viz.intent.training import train
+    """Train on all synthetic subjects but one (augmented as the splits are), test on that subject's recordings.
+
+    One task per held-out subject (:mod:`hrc_viz.sweep`): here, or Ray tasks
+    with ``ray``; folds done in an earlier run are skipped.
+    """
+    from hrc_viz.sweep import Task, TaskFailure, run_tasks
 
     recordings = load(data_dir / "recordings.npz")
     if recordings.subject is None:
         raise ValueError(f"{data_dir / 'recordings.npz'} has no subject field")
     out_dir.mkdir(parents=True, exist_ok=True)
-    encodings = [
-        encode(t, recordings.rate_hz, cfg.augment.smoothing, cfg.dmp)
-        for t in recordings.trajectories()
+    subjects = [int(s) for s in np.unique(recordings.subject)]
+    args = (cfg, icfg, data_dir, out_dir, arch, epochs, patience)
+    tasks = [
+        Task(f"subject {s}", _loso_fold, (*args, s))
+        for s in subjects
+        if not (out_dir / f"subject_{s}" / "eval.json").is_file()
     ]
+    failures = [
+        r
+        for r in run_tasks(tasks, ray, num_cpus=icfg.train.threads, desc="folds").values()
+        if isinstance(r, TaskFailure)
+    ]
+    if failures:
+        listed = "; ".join(str(f) for f in failures)
+        raise ValueError(f"{len(failures)} of {len(tasks)} folds failed: {listed}")
     per_subject, settle, budget = {}, {}, None
-    for s in np.unique(recordings.subject):
-        path = out_dir / f"subject_{s}" / "eval.json"
-        if not path.is_file():
-            idx = np.flatnonzero(recordings.subject != s)
-            stats = training_stats(
-                [encodings[j] for j in idx], recordings.labels[idx], recordings.n_classes
-            )
-            grown = grow(
-                recordings.subset(idx),
-                [encodings[j] for j in idx],
-                cfg.augment.train + cfg.augment.val,
-                stats,
-                cfg.augment,
-                np.random.default_rng([int(s), 0x1050]),
-            )
-            model_path = out_dir / f"subject_{s}" / "model.pt"
-            train(grown, None, arch, icfg, str(model_path), epochs, patience)
-            test = recordings.subset(np.flatnonzero(recordings.subject == s))
-            evaluate_file(
-                model_path, _save(test, out_dir / f"subject_{s}" / "test.npz"), path, None, cfg
-            )
-        result = json.loads(path.read_text())
-        per_subject[int(s)] = result["accuracy_at"]
-        settle[int(s)] = result["settle"]["median"]
-        budget = result.get(
-            "train_budget"
-        )  # as trained, prefix count included (also for folds of an earlier run)
+    for s in subjects:
+        result = json.loads((out_dir / f"subject_{s}" / "eval.json").read_text())
+        per_subject[s] = result["accuracy_at"]
+        settle[s] = result["settle"]["median"]
+        # as trained, prefix count included (also for folds of an earlier run)
+        budget = result.get("train_budget")
     acc = np.array(list(per_subject.values()))
     summary = {
         "arch": arch,
@@ -281,6 +319,35 @@ def leave_one_subject_out(
     }
     (out_dir / "loso.json").write_text(json.dumps(summary, indent=1) + "\n")
     return summary
+
+
+def _loso_fold(
+    cfg, icfg, data_dir: Path, out_dir: Path, arch: str, epochs, patience, s: int
+) -> bool:
+    """Hold subject ``s`` out: augment the others' recordings, train, evaluate on ``s``'s own."""
+    from hrc_viz.intent.training import train
+
+    recordings = load(data_dir / "recordings.npz")
+    idx = np.flatnonzero(recordings.subject != s)
+    trajectories = recordings.trajectories()
+    encodings = [
+        encode(trajectories[j], recordings.rate_hz, cfg.augment.smoothing, cfg.dmp) for j in idx
+    ]
+    stats = training_stats(encodings, recordings.labels[idx], recordings.n_classes)
+    grown = grow(
+        recordings.subset(idx),
+        encodings,
+        cfg.augment.train + cfg.augment.val,
+        stats,
+        cfg.augment,
+        np.random.default_rng([int(s), 0x1050]),
+    )
+    fold = out_dir / f"subject_{s}"
+    model_path = fold / "model.pt"
+    train(grown, None, arch, icfg, str(model_path), epochs, patience)
+    test = recordings.subset(np.flatnonzero(recordings.subject == s))
+    evaluate_file(model_path, _save(test, fold / "test.npz"), fold / "eval.json", None, cfg)
+    return True
 
 
 def _save(ds: Dataset, path: Path) -> Path:

@@ -1,0 +1,121 @@
+"""Sweeps as sequential or Ray tasks: same results, failures named and not contagious, the protocol resumes."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import SMALL
+
+from hrc_viz.sweep import Task, TaskFailure, ray_address, run_tasks
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def tasks() -> list[Task]:
+    # a function the Ray workers can import; sqrt(-1) fails
+    return [Task(f"task {i}", math.sqrt, (x,)) for i, x in enumerate([0.0, 1.0, 4.0, -1.0, 16.0])]
+
+
+def test_sequential_and_ray_runs_agree_and_a_failure_is_named_and_contained():
+    pytest.importorskip("ray", reason="the ray extra is not installed (make test installs it)")
+    here = run_tasks(tasks())
+    on_ray = run_tasks(tasks(), ray="local", local_cpus=2)
+    for results in (here, on_ray):
+        assert list(results) == [f"task {i}" for i in range(5)]
+        assert [results[f"task {i}"] for i in (0, 1, 2, 4)] == [0.0, 1.0, 2.0, 4.0]
+        failure = results["task 3"]
+        assert isinstance(failure, TaskFailure) and failure.name == "task 3"
+        assert "ValueError: math domain error" in str(failure)
+
+
+def test_the_ray_option_reads_the_environment(monkeypatch):
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    assert ray_address(None) is None and ray_address("local") == "local"
+    monkeypatch.setenv("RAY_ADDRESS", "ray://head:10001")
+    assert ray_address("local") == "ray://head:10001"
+    assert ray_address("auto") == "auto"
+
+
+def protocol(data: Path, out: Path, config: Path, *extra: str) -> subprocess.CompletedProcess:
+    args = ["benchmark-splits", "--data", str(data), "--out", str(out), "--archs", "lstm-noprep",
+            "pf", "--splits", "1", "2", "--epochs", "1", "--prefixes", "2", *extra]  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
+    return subprocess.run(
+        [sys.executable, "-m", "hrc_viz.intent", "--config", str(config), *args],
+        cwd=ROOT, capture_output=True, text=True, timeout=600, env=env,
+    )  # fmt: skip
+
+
+def test_the_protocol_on_a_local_ray_gives_the_sequential_numbers_keeps_results_and_resumes(
+    tmp_path,
+):
+    pytest.importorskip("ray", reason="the ray extra is not installed (make test installs it)")
+    from hrc_viz.config import from_dict, merge
+    from hrc_viz.data.generate import generate
+
+    config = tmp_path / "small.yaml"
+    small = merge(SMALL, {"intent": {"train": {"threads": 1}}})  # one CPU per task, in both runs
+    config.write_text(yaml.safe_dump(small))
+    from hrc_viz.config import DEFAULT_PATH
+
+    cfg = from_dict(merge(yaml.safe_load(DEFAULT_PATH.read_text()), small))
+    data = tmp_path / "data"
+    generate(cfg, data, seed=2, progress=False)
+
+    sequential = protocol(data, tmp_path / "seq", config)
+    assert sequential.returncode == 0, sequential.stderr
+    on_ray = protocol(data, tmp_path / "ray", config, "--ray")
+    assert on_ray.returncode == 0, on_ray.stderr
+    seq = json.loads((tmp_path / "seq" / "summary.json").read_text())
+    ray = json.loads((tmp_path / "ray" / "summary.json").read_text())
+    assert set(seq) == {"lstm-noprep", "pf", "budgets"} and seq == ray
+
+    # a second run finds everything done and retrains nothing
+    stamp = (tmp_path / "ray" / "split_1" / "pf" / "model.pt").stat().st_mtime_ns
+    again = protocol(data, tmp_path / "ray", config, "--ray")
+    assert again.returncode == 0
+    assert (tmp_path / "ray" / "split_1" / "pf" / "model.pt").stat().st_mtime_ns == stamp
+
+    # a corrupt split file fails its own tasks, named, and the other split's results are kept
+    broken = tmp_path / "broken"
+    shutil.copytree(data, broken)
+    (broken / "split_2" / "test.npz").write_bytes(b"not a dataset")
+    failed = protocol(broken, tmp_path / "partial", config, "--ray")
+    assert failed.returncode == 2
+    assert "2 of 4 protocol tasks failed" in failed.stderr
+    assert "split 2 / lstm-noprep" in failed.stderr and "split 2 / pf" in failed.stderr
+    for arch in ("lstm-noprep", "pf"):
+        assert (tmp_path / "partial" / "split_1" / arch / "eval.json").is_file()
+
+
+def test_collaboration_cells_on_ray_equal_the_cells_run_here(tmp_path):
+    pytest.importorskip("ray", reason="the ray extra is not installed (make test installs it)")
+    from hrc_viz.data import load
+
+    test = tmp_path / "test.npz"
+    load(ROOT / "assets" / "demo_recordings.npz").save(test)
+    common = ["benchmark", "--test", str(test), "--duration", "20", "--models", "none", "oracle",
+              "--policies", "time", "--workers", "own-order", "--conflicts", "costly",
+              "--seeds", "2"]  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
+    outs = {}
+    for name, extra in (("here", ["--jobs", "1"]), ("ray", ["--ray"])):
+        out = tmp_path / name
+        proc = subprocess.run(
+            [sys.executable, "-m", "hrc_viz.supervisor", *common, *extra, "--out", str(out)],
+            cwd=ROOT, capture_output=True, text=True, timeout=300, env=env,
+        )  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        cells = json.loads((out / "collaboration.json").read_text())["cells"]
+        outs[name] = {
+            json.dumps(c["cell"]): {k: v for k, v in c.items() if k != "wall_s"} for c in cells
+        }
+    assert len(outs["here"]) == 4 and outs["here"] == outs["ray"]
