@@ -436,7 +436,10 @@ def benchmark(
                 results[cell.name] = CellResult.from_dict(done["result"])
                 continue
         todo.append(cell)
-    bar = tqdm(total=len(cells), initial=len(results), desc="cells", unit="cell")
+    # on Ray the sweep shows its own bar of tasks done and running
+    bar = tqdm(
+        total=len(cells), initial=len(results), desc="cells", unit="cell", disable=ray is not None
+    )
 
     def keep(result: CellResult) -> None:
         results[result.cell.name] = result
