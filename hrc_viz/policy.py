@@ -266,6 +266,8 @@ class ConfidencePolicy(SlotPolicy):
         self.commit = commit
         self.place_risk = place_risk
         self.max_hold = max_hold
+        self._near_for: Workcell | None = None
+        self._near_matrix = np.zeros((0, 0))
 
     def may_place(self, situation: Situation) -> bool:
         s = situation
@@ -274,19 +276,22 @@ class ConfidencePolicy(SlotPolicy):
         return bool(self.risks(s)[s.current_goal] < self.place_risk)
 
     def risks(self, s: Situation) -> np.ndarray:
+        """Per slot, the probability that the worker's slot is it or within ``separation`` of it."""
         cell = s.cell
         p = s.p
         if p is None:
             p = np.zeros(cell.n_slots)
             if s.human_slot is not None:
                 p[s.human_slot] = 1.0
-        near = np.array(
-            [
-                [_too_close(cell, k, w, self.separation) for w in range(cell.n_slots)]
-                for k in range(cell.n_slots)
-            ]
-        )
-        return near.astype(float) @ np.asarray(p, float)
+        return self._near(cell) @ np.asarray(p, float)
+
+    def _near(self, cell: Workcell) -> np.ndarray:
+        """(n, n) 1.0 where slot k is too close to slot w; the cell's geometry, so computed once."""
+        if self._near_for is not cell:
+            n = cell.n_slots
+            near = [[_too_close(cell, k, w, self.separation) for w in range(n)] for k in range(n)]
+            self._near_matrix, self._near_for = np.array(near, float), cell
+        return self._near_matrix
 
     def choose(self, situation: Situation) -> int | None:
         s, cell = situation, situation.cell
