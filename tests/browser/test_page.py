@@ -173,7 +173,9 @@ def test_dragging_the_hand_with_the_mouse_gives_onset_a_prediction_and_a_switch(
     camera = client_camera(web)
     start = np.array(web.cfg.workcell.start_area.center, float)
     loop.send("mode", "virtual hand")
-    loop.send("speed", 2.0)
+    # a tenth of real time: the robot's 2.5 s reach takes 25 s, longer than a drag takes to
+    # render in software WebGL, so the hand is predicted while the robot is still on its way
+    loop.send("speed", 0.1)
     loop.start()
     # the robot has picked and is on its way to slot 1 (index 0), which neighbours slot 2
     wait_until(lambda: loop.supervisor.goal == 0, 30, "the robot to head for slot 1")
@@ -182,12 +184,12 @@ def test_dragging_the_hand_with_the_mouse_gives_onset_a_prediction_and_a_switch(
     )
     goal = web.scene.cell.slot_positions[1] + np.array([0.0, 0.0, start[2]])
     goal[2] = start[2]  # the drag keeps the hand at its height
-    path = start + np.linspace(0.0, 1.0, 12)[:, None] * (goal - start)
+    path = start + np.linspace(0.0, 1.0, 8)[:, None] * (goal - start)
     pixels = project(camera, page, path)
     page.mouse.move(*pixels[0])
     page.mouse.down()
     for uv in pixels[1:]:
-        page.mouse.move(*uv, steps=2)
+        page.mouse.move(*uv)
     wait_until(
         lambda: np.linalg.norm(loop.virtual_hand.read(0.0)[:2] - goal[:2]) < 0.05,
         60,
@@ -205,7 +207,15 @@ def test_dragging_the_hand_with_the_mouse_gives_onset_a_prediction_and_a_switch(
         30,
         lambda: f"the page to show a prediction (it shows: {status_text(page)!r})",
     )
-    wait_until(lambda: "switch" in kinds(), 30, lambda: f"the robot to switch away ({kinds()})")
+    wait_until(
+        lambda: "switch" in kinds(),
+        30,
+        lambda: (
+            "the robot to switch away (events: "
+            + ", ".join(f"{e.t:.1f} {e.kind.value} {e.slot}" for e in loop.supervisor.events)
+            + ")"
+        ),
+    )
     switch = next(e for e in loop.supervisor.events if e.kind.value == "switch")
     assert switch.from_slot == 0 and switch.to_slot != 1
 
