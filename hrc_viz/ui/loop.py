@@ -126,7 +126,7 @@ class AppLoop:
         if st.mode == "replay":
             indices = range(len(self._replay)) if st.trajectory is None else [st.trajectory]
             self.source: HandSource = WorkerReplay.from_order(self._replay, indices, cfg)
-            self._replay_duration = WorkerReplay.from_order(self._replay, indices, cfg).duration()
+            self._replay_duration = self.source.duration()  # lays out the whole (finite) replay
         else:
             self.source = self.virtual_hand
         robot = None
