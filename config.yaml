@@ -109,6 +109,7 @@ intent:
     val_fraction: 0.2            # 1, share of TRAIN held out for early stopping when no --val is given
     seed: 0                      # seed of initialisation, batching, prefix sampling and the held-out share
     threads: 2                   # torch CPU threads
+    device: cpu                  # where training runs: auto (a CUDA GPU where torch sees one), cpu or cuda
 
 app:
   host: 0.0.0.0                  # network interface to listen on (0.0.0.0: all)

@@ -224,6 +224,7 @@ class IntentTrainConfig:
     val_fraction: float = spec("1 (share of TRAIN held out when no --val)", gt=0.0, lt=1.0)
     seed: int = spec("seed")
     threads: int = spec("torch threads", ge=1, le=256)
+    device: Literal["auto", "cpu", "cuda"] = spec()
 
 
 @dataclass(frozen=True)

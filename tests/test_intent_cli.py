@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
 import yaml
 from conftest import SMALL
 
@@ -100,6 +101,20 @@ def test_clear_errors(data, tmp_path):
         str(tmp_path / "m.pt"),
     )
     assert proc.returncode == 2 and "dataset file not found" in proc.stderr
+    if not torch.cuda.is_available():  # on a GPU machine test_devices trains on it instead
+        proc = cli(
+            "train",
+            "--data",
+            str(data / "split_1" / "train.npz"),
+            "--arch",
+            "lstm",
+            "--out",
+            str(tmp_path / "m.pt"),
+            "--device",
+            "cuda",
+        )
+        assert proc.returncode == 2 and "sees no CUDA GPU" in proc.stderr, proc.stderr
+        assert not (tmp_path / "m.pt").exists()
 
 
 def test_benchmark_splits_is_resumable(data, tmp_path):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+from torch.utils._python_dispatch import TorchDispatchMode
 
 from hrc_viz.bench import Row, bench, median_time
 from hrc_viz.intent.inputs import Normalizer
@@ -129,4 +130,45 @@ def intent_rows() -> list[Row]:
         t = median_time(step, number=1, repeat=3, warmup=1)
         scheme = "all prefixes" if kk == 0 else f"{kk} prefixes/traj"
         rows.append(Row(f"intent_train_{arch} ({scheme}, one core)", 40 / t, "traj/s", None))
+
+    # What a GPU would spend: eager torch on small batches is bound by its ops, one
+    # kernel launch each, not by arithmetic.  Counted at the protocol's prefix counts.
+    for arch, k in PROTOCOL_PREFIXES.items():
+        torch.manual_seed(0)
+        cfg = ModelConfig(arch=arch)
+        model = build_model(cfg)
+        opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+        kk = 0 if cfg.one_pass_prefixes else k
+        counter = _OpCounter()
+        with counter:
+            loss = batch_loss(model, cfg, batch, labels, 5.0, kk, rng)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        scheme = "all prefixes" if kk == 0 else f"{kk} prefixes/traj"
+        rows.append(
+            Row(f"intent_train_{arch} ops per step of 40 traj ({scheme})", counter.n, "ops", None)
+        )
     return rows
+
+
+# Prefixes per trajectory and step in the README's split protocol (transformers: --prefixes 2).
+PROTOCOL_PREFIXES = {
+    "lstm": 8,
+    "transformer": 2,
+    "pf": 8,
+    "lstm-noprep": 0,
+    "transformer-noprep": 2,
+}
+
+
+class _OpCounter(TorchDispatchMode):
+    """Counts the aten operators torch dispatches (forward, backward and optimiser)."""
+
+    def __init__(self):
+        super().__init__()
+        self.n = 0
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        self.n += 1
+        return func(*args, **(kwargs or {}))

@@ -1,6 +1,7 @@
 """CLI: ``python -m hrc_viz.intent {train,evaluate,benchmark-splits,loso}``.
 
 train             --data TRAIN.npz [--val VAL.npz] --arch A --out MODEL.pt   (writes MODEL.json beside it)
+                  [--device auto|cpu|cuda]
 evaluate          --model MODEL.pt --data TEST.npz --json OUT.json [--plot XY.png]
 benchmark-splits  --data DIR --out DIR [--epochs N] [--patience N]           (5 architectures x 5 splits, resumable)
 loso              --data DIR --out DIR --arch A [--epochs N]                 (leave one synthetic subject out)
@@ -25,10 +26,13 @@ def _icfg(cfg, args):
     changes = {}
     if getattr(args, "normalisation", None):
         changes["normalisation"] = args.normalisation
+    train = {}
     if getattr(args, "prefixes", None) is not None:
-        icfg = dataclasses.replace(
-            icfg, train=dataclasses.replace(icfg.train, prefixes_per_trajectory=args.prefixes)
-        )
+        train["prefixes_per_trajectory"] = args.prefixes
+    if getattr(args, "device", None):
+        train["device"] = args.device
+    if train:
+        changes["train"] = dataclasses.replace(icfg.train, **train)
     return dataclasses.replace(icfg, **changes)
 
 
@@ -126,6 +130,11 @@ def main(argv: list[str] | None = None) -> int:
         "--prefixes", type=int, help="prefixes sampled per trajectory and step (default: config)"
     )
     tr.add_argument("--normalisation", choices=("world", "start"))
+    tr.add_argument(
+        "--device",
+        choices=("auto", "cpu", "cuda"),
+        help="where training runs (default: intent.train.device); auto: a CUDA GPU where torch sees one",
+    )
     ev = sub.add_parser("evaluate", help="evaluate a model on a dataset")
     ev.add_argument("--model", required=True)
     ev.add_argument("--data", required=True)
@@ -146,12 +155,18 @@ def main(argv: list[str] | None = None) -> int:
     bs.add_argument("--patience", type=int)
     bs.add_argument("--prefixes", type=int)
     bs.add_argument(
+        "--device",
+        choices=("auto", "cpu", "cuda"),
+        help="where training runs (default: intent.train.device); auto: a CUDA GPU where torch sees one",
+    )
+    bs.add_argument(
         "--ray",
         nargs="?",
         const=LOCAL,
         metavar="ADDRESS",
         help="run the (split, architecture) tasks on Ray: a local one, or the cluster at ADDRESS "
-        "(RAY_ADDRESS if none is given); each task asks intent.train.threads CPUs",
+        "(RAY_ADDRESS if none is given); each task asks intent.train.threads CPUs, and one GPU "
+        "with --device cuda",
     )
     lo = sub.add_parser("loso", help="leave-one-subject-out evaluation")
     lo.add_argument(
@@ -162,6 +177,11 @@ def main(argv: list[str] | None = None) -> int:
     lo.add_argument("--epochs", type=int)
     lo.add_argument("--patience", type=int)
     lo.add_argument("--normalisation", choices=("world", "start"))
+    lo.add_argument(
+        "--device",
+        choices=("auto", "cpu", "cuda"),
+        help="where training runs (default: intent.train.device); auto: a CUDA GPU where torch sees one",
+    )
     lo.add_argument(
         "--ray",
         nargs="?",

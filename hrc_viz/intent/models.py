@@ -277,7 +277,9 @@ class TransformerNet(nn.Module):
         """Logits ``(B, m)`` from features ``h`` of prefixes of ``lengths`` samples (right padding ignored)."""
         mask = attention_mask(lengths, h.shape[1], causal=self.cfg.tf_attention == "causal")
         out = self.encode(h, mask)
-        return self.head(out[torch.arange(len(out)), lengths - 1])  # the n-th row
+        return self.head(
+            out[torch.arange(len(out), device=out.device), lengths - 1]
+        )  # the n-th row
 
     def forward(self, x: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
         return self.classify(self.front(x), lengths)

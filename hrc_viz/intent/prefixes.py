@@ -29,7 +29,7 @@ from hrc_viz.intent.models import LSTMNet, PFNet, TransformerNet
 
 def pad(seqs: list[torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
     """Right-pad ``(T_i, C)`` tensors with their last row; return ``(B, T, C)`` and lengths."""
-    lengths = torch.tensor([len(s) for s in seqs])
+    lengths = torch.tensor([len(s) for s in seqs], device=seqs[0].device)
     T = int(lengths.max())
     out = torch.stack(
         [torch.cat([s, s[-1:].expand(T - len(s), -1)]) if len(s) < T else s for s in seqs]

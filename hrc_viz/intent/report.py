@@ -105,7 +105,14 @@ def benchmark_splits(
         for arch in archs
         if not (out_dir / f"split_{s}" / arch / "eval.json").is_file()  # done in an earlier run
     ]
-    results = run_tasks(tasks, ray, num_cpus=icfg.train.threads, desc="protocol", local_cpus=None)
+    results = run_tasks(
+        tasks,
+        ray,
+        num_cpus=icfg.train.threads,
+        num_gpus=task_gpus(icfg),
+        desc="protocol",
+        local_cpus=None,
+    )
     failures = [r for r in results.values() if isinstance(r, TaskFailure)]
     table = summarise(out_dir, archs, splits)
     if failures:
@@ -115,6 +122,15 @@ def benchmark_splits(
             f"(the others' results are in {out_dir}; run again to retry the failed ones)"
         )
     return table
+
+
+def task_gpus(icfg: IntentConfig) -> float:
+    """GPUs a training task asks of Ray: one with ``device: cuda``; none otherwise.
+
+    With ``auto`` a task asks none, and Ray then hides the node's GPUs from it
+    (it trains on CPU); ask for ``cuda`` to have Ray place tasks on GPUs.
+    """
+    return 1.0 if icfg.train.device == "cuda" else 0.0
 
 
 def _protocol_task(
@@ -293,7 +309,9 @@ def leave_one_subject_out(
     ]
     failures = [
         r
-        for r in run_tasks(tasks, ray, num_cpus=icfg.train.threads, desc="folds").values()
+        for r in run_tasks(
+            tasks, ray, num_cpus=icfg.train.threads, num_gpus=task_gpus(icfg), desc="folds"
+        ).values()
         if isinstance(r, TaskFailure)
     ]
     if failures:

@@ -54,16 +54,32 @@ def hold_out(ds: Dataset, fraction: float, seed: int) -> tuple[Dataset, Dataset]
     return ds.subset(train), ds.subset(val)
 
 
+def resolve_device(name: str) -> torch.device:
+    """The torch device for ``auto`` (CUDA where torch sees a GPU, else CPU), ``cpu`` or ``cuda``."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        build = torch.version.cuda and f"CUDA {torch.version.cuda} build" or "CPU-only build"
+        raise ValueError(
+            f"--device cuda: torch {torch.__version__} ({build}) sees no CUDA GPU; "
+            "install the CUDA build of the same torch version (README: Training on a GPU) "
+            "or use --device cpu / auto"
+        )
+    if name not in ("cpu", "cuda"):
+        raise ValueError(f"unknown device {name!r}: expected auto, cpu or cuda")
+    return torch.device(name)
+
+
 def _inputs(
-    ds: Dataset, normalizer: Normalizer
+    ds: Dataset, normalizer: Normalizer, device: torch.device
 ) -> tuple[list[torch.Tensor], list[int], np.ndarray]:
-    """Network inputs, leading missing counts and labels (trajectories with no valid sample are refused)."""
+    """Inputs on ``device``, leading missing counts and labels (a trajectory with no valid sample is refused)."""
     xs, leads = [], []
     for j, traj in enumerate(ds.trajectories()):
         x, lead = normalizer.prepare(traj)
         if len(x) == 0:
             raise ValueError(f"trajectory {j} has no valid sample")
-        xs.append(torch.from_numpy(x))
+        xs.append(torch.as_tensor(x, device=device))
         leads.append(lead)
     return xs, leads, ds.labels
 
@@ -72,6 +88,7 @@ def batch_loss(
     model, cfg: ModelConfig, xs, labels, alpha: float, k: int, rng: np.random.Generator
 ) -> torch.Tensor:
     """The gamma-weighted prefix loss of a batch of trajectories (see the module docstring)."""
+    device = xs[0].device
     if cfg.one_pass_prefixes:
         x, lengths = pad(xs)
         logits = (
@@ -80,9 +97,10 @@ def batch_loss(
         losses = []
         for b, L in enumerate(lengths.tolist()):
             ce = torch.nn.functional.cross_entropy(
-                logits[b, :L], torch.full((L,), int(labels[b])), reduction="none"
+                logits[b, :L], torch.full((L,), int(labels[b]), device=device), reduction="none"
             )
-            losses.append((torch.from_numpy(gamma(L, alpha)).float() * ce).sum() / L)
+            w = torch.as_tensor(gamma(L, alpha), dtype=torch.float32, device=device)
+            losses.append((w * ce).sum() / L)
         return torch.stack(losses).mean()
     pairs, weights, targets = [], [], []
     for b, x in enumerate(xs):
@@ -99,8 +117,10 @@ def batch_loss(
             weights.append((g[n - 1] / L) if k == 0 else scale / len(draws))
             targets.append(int(labels[b]))
     logits = prefix_logits(model, xs, pairs)
-    ce = torch.nn.functional.cross_entropy(logits, torch.tensor(targets), reduction="none")
-    return (torch.tensor(weights, dtype=torch.float32) * ce).sum() / len(xs)
+    ce = torch.nn.functional.cross_entropy(
+        logits, torch.tensor(targets, device=device), reduction="none"
+    )
+    return (torch.tensor(weights, dtype=torch.float32, device=device) * ce).sum() / len(xs)
 
 
 @torch.no_grad()
@@ -120,7 +140,7 @@ def fraction_logits(
                 if n >= 1:
                     pairs.append((b, n))
         logits = prefix_logits(model, part, pairs) if pairs else None
-        res = torch.zeros(len(part), len(FRACTIONS), model.cfg.n_classes)
+        res = torch.zeros(len(part), len(FRACTIONS), model.cfg.n_classes, device=part[0].device)
         j = 0
         for b, i, n in slots:
             if n >= 1:
@@ -135,13 +155,14 @@ def validate(model, cfg: ModelConfig, xs, leads, labels, alpha: float) -> tuple[
     model.eval()
     logits = fraction_logits(model, xs, leads)
     model.train()
-    target = torch.as_tensor(labels)[:, None].expand(-1, len(FRACTIONS))
+    device = logits.device
+    target = torch.as_tensor(labels, device=device)[:, None].expand(-1, len(FRACTIONS))
     ce = torch.nn.functional.cross_entropy(
         logits.reshape(-1, cfg.n_classes), target.reshape(-1), reduction="none"
     )
-    w = torch.from_numpy(gamma(len(FRACTIONS), alpha)).float()
+    w = torch.as_tensor(gamma(len(FRACTIONS), alpha), dtype=torch.float32, device=device)
     loss = float((ce.view(-1, len(FRACTIONS)) * w).mean())
-    acc = (logits.argmax(dim=2) == target).float().mean(dim=0).numpy()
+    acc = (logits.argmax(dim=2) == target).float().mean(dim=0).cpu().numpy()
     return loss, acc
 
 
@@ -155,9 +176,16 @@ def train(
     patience: int | None = None,
     progress: bool = True,
     model_overrides: dict | None = None,
+    device: str | None = None,
 ) -> dict:
-    """Train ``arch`` on ``train_ds`` and write the best checkpoint to ``out_path``; return the training log."""
+    """Train ``arch`` on ``train_ds`` and write the best checkpoint to ``out_path``; return the training log.
+
+    ``device`` (default ``intent.train.device``): ``auto``, ``cpu`` or ``cuda``.
+    The weights are initialised on the CPU and then moved, so one seed gives the
+    same initial weights on any device; the checkpoint holds CPU tensors.
+    """
     tcfg = icfg.train
+    dev = resolve_device(device or tcfg.device)
     torch.set_num_threads(tcfg.threads)
     torch.manual_seed(tcfg.seed)
     rng = np.random.default_rng([tcfg.seed, 0x7A1])
@@ -178,9 +206,11 @@ def train(
         **(model_overrides or {}),
     )
     normalizer = Normalizer.fit(train_ds.trajectories(), icfg.normalisation)
-    xs, _, labels = _inputs(train_ds, normalizer)
-    vxs, vleads, vlabels = _inputs(val_ds, normalizer)
-    model = build_model(cfg)
+    xs, _, labels = _inputs(train_ds, normalizer, dev)
+    vxs, vleads, vlabels = _inputs(val_ds, normalizer, dev)
+    with torch.device("cpu"):
+        model = build_model(cfg)
+    model.to(dev)
     model.train()
     lr = tcfg.lr_transformer if arch.startswith("transformer") else tcfg.lr
     optim = torch.optim.Adam(model.parameters(), lr=lr)
@@ -215,7 +245,7 @@ def train(
         if val_loss < best[0]:
             best = (
                 val_loss,
-                {k_: v.detach().clone() for k_, v in model.state_dict().items()},
+                {k_: v.detach().to("cpu", copy=True) for k_, v in model.state_dict().items()},
                 epoch,
             )
         bar.set_postfix(
@@ -227,6 +257,7 @@ def train(
         if epoch - best[2] >= patience:
             break
     model.load_state_dict(best[1])
+    model.to("cpu")
     info = {
         "arch": arch,
         "epochs_run": len(log),
@@ -244,6 +275,7 @@ def train(
         if cfg.one_pass_prefixes
         else f"{k} sampled prefixes per trajectory and step, each exact",
         "config": asdict(tcfg) | {"normalisation": icfg.normalisation, "lr_used": lr},
+        "device": _device_name(dev),
         "seconds": round(time.perf_counter() - start, 1),
         "log": log,
     }
@@ -251,3 +283,10 @@ def train(
         out_path, model, cfg, normalizer, list(train_ds.class_names), train_ds.rate_hz, info
     )
     return info
+
+
+def _device_name(dev: torch.device) -> str:
+    """``cpu (N threads)`` or the GPU's name, for the training log."""
+    if dev.type == "cuda":
+        return f"cuda ({torch.cuda.get_device_name(dev)})"
+    return f"cpu ({torch.get_num_threads()} threads)"
