@@ -18,6 +18,7 @@ import os
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 from tqdm import tqdm
 
@@ -77,6 +78,8 @@ def run_tasks(
         for task in tqdm(tasks, desc=desc, unit="task"):
             results[task.name] = _named(_call(task.fn, task.args), task.name)
         return results
+    if ray != LOCAL:
+        _send_token_if_any()  # before Ray is imported: it reads RAY_AUTH_MODE then
     try:
         import ray as ray_api
     except ImportError as exc:
@@ -84,10 +87,15 @@ def run_tasks(
     started_here = not ray_api.is_initialized()
     if started_here:
         options = {"include_dashboard": False, "log_to_driver": False}
-        if ray == LOCAL:  # on loopback: a local Ray talks to nothing but this machine
-            ray_api.init(num_cpus=local_cpus, _node_ip_address="127.0.0.1", **options)
+        if ray == LOCAL:
+            # A new Ray of this process's own, on loopback: "local" keeps ray.init from
+            # joining (or, where that cluster has gone, waiting minutes for) the last
+            # cluster that `ray start` ran on this machine.
+            ray_api.init(
+                address="local", num_cpus=local_cpus, _node_ip_address="127.0.0.1", **options
+            )
         else:
-            ray_api.init(address=ray, **options)
+            _connect(ray_api, ray, options)
     try:
         remote = ray_api.remote(num_cpus=num_cpus, num_gpus=num_gpus)(_call)
         pending = {remote.remote(task.fn, task.args): task.name for task in tasks}
@@ -109,6 +117,52 @@ def run_tasks(
     finally:
         if started_here:
             ray_api.shutdown()
+
+
+def _connect(ray_api, address: str, options: dict) -> None:
+    """``ray.init`` at a cluster's address, failing fast and clearly where it cannot be reached.
+
+    Ray itself retries an unreachable address for minutes, and since 2.59 a
+    cluster started by ``ray start`` on the same machine asks for the token
+    that ``ray start`` wrote to ``~/.ray/auth_token``, which a driver given an
+    explicit address does not send unless ``RAY_AUTH_MODE=token``: where a
+    token is at hand and no mode is set, :func:`run_tasks` sends it (a cluster
+    without authentication ignores it).
+    """
+    hostport = _host_port(address)
+    if hostport is not None:
+        import socket
+
+        try:
+            socket.create_connection(hostport, timeout=3.0).close()
+        except OSError as exc:
+            raise ValueError(
+                f"cannot reach the Ray cluster at {address} ({exc.strerror or exc}): start it there "
+                "with `ray start --head` and give its address as HOST:PORT (README: Sweeps on Ray)"
+            ) from None
+    try:
+        ray_api.init(address=address, **options)
+    except (ConnectionError, RuntimeError) as exc:
+        raise ValueError(
+            f"cannot connect to the Ray cluster at {address}: {exc}; where the cluster uses token "
+            "authentication, this machine needs its token (RAY_AUTH_TOKEN or ~/.ray/auth_token)"
+        ) from None
+
+
+def _send_token_if_any() -> None:
+    """``RAY_AUTH_MODE=token`` where a token is at hand and no mode is set (see :func:`_connect`)."""
+    token = Path(os.environ.get("RAY_AUTH_TOKEN_PATH", Path.home() / ".ray" / "auth_token"))
+    if "RAY_AUTH_MODE" not in os.environ and (os.environ.get("RAY_AUTH_TOKEN") or token.is_file()):
+        os.environ["RAY_AUTH_MODE"] = "token"
+
+
+def _host_port(address: str) -> tuple[str, int] | None:
+    """``(host, port)`` of ``HOST:PORT`` or ``ray://HOST:PORT``; ``None`` for ``auto`` and the like."""
+    rest = address.removeprefix("ray://")
+    host, sep, port = rest.rpartition(":")
+    if not sep or not port.isdigit():
+        return None
+    return host.strip("[]"), int(port)
 
 
 def _cluster_cpus(ray_api) -> float:

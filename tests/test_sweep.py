@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
+import re
 import shutil
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -44,6 +47,45 @@ def test_the_ray_option_reads_the_environment(monkeypatch):
     assert ray_address("auto") == "auto"
 
 
+@contextlib.contextmanager
+def ray_head():
+    """A Ray cluster of this machine, started by `ray start --head --block` on a free port."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    ray_cli = Path(sys.executable).parent / "ray"
+    head = subprocess.Popen(
+        [str(ray_cli), "start", "--head", "--block", "--port", str(port), "--num-cpus", "2",
+         "--include-dashboard", "false", "--disable-usage-stats"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    try:
+        lines = []
+        for line in head.stdout:  # ends when the head exits
+            lines.append(line)
+            found = re.search(r"--address='([^']+)'", line)
+            if found:
+                break
+        assert found, "ray start printed no address:\n" + "".join(lines)
+        yield found.group(1)
+    finally:
+        head.terminate()  # --block stops the cluster's processes on SIGTERM
+        try:
+            head.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            head.kill()
+            head.wait()
+
+
+def test_an_unreachable_cluster_is_a_clear_error_at_once():
+    pytest.importorskip("ray", reason="the ray extra is not installed (make test installs it)")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # free once closed: nothing listens there
+    with pytest.raises(ValueError, match=f"cannot reach the Ray cluster at 127.0.0.1:{port}"):
+        run_tasks(tasks(), ray=f"127.0.0.1:{port}")
+
+
 def protocol(data: Path, out: Path, config: Path, *extra: str) -> subprocess.CompletedProcess:
     args = ["benchmark-splits", "--data", str(data), "--out", str(out), "--archs", "lstm-noprep",
             "pf", "--splits", "1", "2", "--epochs", "1", "--prefixes", "2", *extra]  # fmt: skip
@@ -78,10 +120,12 @@ def test_the_protocol_on_a_local_ray_gives_the_sequential_numbers_keeps_results_
     ray = json.loads((tmp_path / "ray" / "summary.json").read_text())
     assert set(seq) == {"lstm-noprep", "pf", "budgets"} and seq == ray
 
-    # a second run finds everything done and retrains nothing
+    # a second run, on a cluster started by `ray start --head` and given by its
+    # address as a user would, finds everything done and retrains nothing
     stamp = (tmp_path / "ray" / "split_1" / "pf" / "model.pt").stat().st_mtime_ns
-    again = protocol(data, tmp_path / "ray", config, "--ray")
-    assert again.returncode == 0
+    with ray_head() as address:
+        again = protocol(data, tmp_path / "ray", config, "--ray", address)
+    assert again.returncode == 0, again.stderr
     assert (tmp_path / "ray" / "split_1" / "pf" / "model.pt").stat().st_mtime_ns == stamp
 
     # a corrupt split file fails its own tasks, named, and the other split's results are kept
