@@ -5,9 +5,10 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 STAMP_TEST := $(VENV)/.installed-test
 STAMP_CAMERA := $(VENV)/.installed-camera
+STAMP_FRANKY := $(VENV)/.installed-franky
 MEDIAPIPE := mediapipe==0.10.14
 
-.PHONY: run test lint bench install camera clean
+.PHONY: run test lint bench install camera sim clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -18,13 +19,17 @@ $(STAMP): pyproject.toml | $(PY)
 	touch $@
 
 $(STAMP_TEST): pyproject.toml | $(PY)
-	$(PY) -m pip install -e '.[test,ray]'
-	touch $(STAMP) $@
+	$(PY) -m pip install -e '.[test,ray,franky]'
+	touch $(STAMP) $(STAMP_FRANKY) $@
 
 # The camera extra: MediaPipe Hands without its unneeded declared dependencies (see pyproject.toml).
 $(STAMP_CAMERA): pyproject.toml | $(STAMP)
 	$(PY) -m pip install -e '.[camera]'
 	$(PY) -m pip install --no-deps $(MEDIAPIPE)
+	touch $@
+
+$(STAMP_FRANKY): pyproject.toml | $(STAMP)
+	$(PY) -m pip install -e '.[franky]'
 	touch $@
 
 install: $(STAMP)
@@ -38,6 +43,11 @@ test: $(STAMP_TEST) $(STAMP_CAMERA)
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/ruff check .
 	$(PY) -m pytest -q
+
+# franky-sim, a simulated FR3 speaking the libfranka protocol on 127.0.0.1 (Ctrl+C stops it);
+# then, in another terminal: .venv/bin/python app.py --robot franky://127.0.0.1
+sim: $(STAMP_FRANKY)
+	$(PY) -m hrc_viz.robot.franky_sim --host 127.0.0.1
 
 # Format and lint (ruff, configured in pyproject.toml); make test runs the same checks.
 lint: $(STAMP_TEST)

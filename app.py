@@ -20,6 +20,7 @@ from hrc_viz.cli import run_command
 from hrc_viz.config import load_config
 from hrc_viz.data import load
 from hrc_viz.intent.shipped import shipped_models
+from hrc_viz.robot.franky import RobotError, parse_robot_url
 from hrc_viz.supervisor import event_lines, finish, run, summary
 from hrc_viz.supervisor.replay import reach_report, replay_session
 
@@ -38,7 +39,13 @@ def port_is_free(host: str, port: int) -> bool:
 
 
 def serve(
-    cfg, port: int, replay_path: Path, replay, model_files: dict[str, Path], model: str
+    cfg,
+    port: int,
+    replay_path: Path,
+    replay,
+    model_files: dict[str, Path],
+    model: str,
+    robot=None,
 ) -> None:
     from hrc_viz.ui.web import WebApp
 
@@ -48,9 +55,23 @@ def serve(
 
     candidates = [replay_path, DEMO, *sorted((ROOT / "data").glob("split_*/test.npz"))]
     files = list(dict.fromkeys(shown(p) for p in candidates))
-    app = WebApp(cfg, port, replay, shown(replay_path), model_files, files, model=model)
+    app = WebApp(
+        cfg, port, replay, shown(replay_path), model_files, files, model=model, robot=robot
+    )
     print(f"hrc_viz: open http://localhost:{port} (Ctrl+C to stop)", flush=True)
     app.serve_forever()
+
+
+def _franky(cfg, host: str):
+    """The Franka at ``host``, moved to the taught pick pose (RobotError if it cannot be used)."""
+    from hrc_viz.robot import Pose, taught_motions
+    from hrc_viz.robot.franky import FrankyRobot
+
+    motions = taught_motions(cfg)
+    print(f"hrc_viz: connecting to the Franka at {host} ...", flush=True)
+    robot = FrankyRobot(host, cfg, Pose(motions.pick_position, motions.pick_orientation))
+    print(f"hrc_viz: connected to {robot.label}; the arm is at the pick pose", flush=True)
+    return robot
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,12 +103,19 @@ def main(argv: list[str] | None = None) -> int:
         help="intention known from onset (the recorded slot), for comparison",
     )
     parser.add_argument(
+        "--robot",
+        metavar="franky://HOST",
+        help="drive a Franka (real, or franky-sim: make sim) at HOST through franky instead of the "
+        "simulated Panda (README: Driving a Franka)",
+    )
+    parser.add_argument(
         "--export-viser",
         metavar="OUT.viser",
         help="record the replay (or --trajectory J) as a .viser file and a self-contained OUT.html, then exit",
     )
     args = parser.parse_args(argv)
-    return run_command(lambda: _run(args), ValueError)  # ConfigError, DatasetError, bad model files
+    # ConfigError, DatasetError and bad model files are ValueErrors; RobotError: the Franka
+    return run_command(lambda: _run(args), ValueError, RobotError)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -104,12 +132,22 @@ def _run(args: argparse.Namespace) -> int:
     if not (args.no_model or args.oracle):
         model_path = Path(args.model) if args.model else ROOT / cfg.intent.model_path
         predictor = _load_model(model_path, n_slots)
+    host = parse_robot_url(args.robot) if args.robot else None
+    if host is not None and args.export_viser:
+        raise ValueError("--export-viser records the simulated Panda; leave out --robot")
     if args.headless:
         indices = range(len(replay)) if args.trajectory is None else [args.trajectory]
-        supervisor, source = replay_session(cfg, replay, indices, predictor, oracle=args.oracle)
-        run(supervisor, source, duration=1e9)
-        rest = np.array(cfg.workcell.start_area.center)
-        finish(supervisor, rest, 1.0 / source.rate_hz)  # the robot's last cycle
+        robot = _franky(cfg, host) if host else None
+        try:
+            supervisor, source = replay_session(
+                cfg, replay, indices, predictor, oracle=args.oracle, robot=robot
+            )
+            run(supervisor, source, duration=1e9)
+            rest = np.array(cfg.workcell.start_area.center)
+            finish(supervisor, rest, 1.0 / source.rate_hz)  # the robot's last cycle
+        finally:
+            if robot is not None:
+                robot.close()
         if args.trajectory is not None:
             print(event_lines(supervisor.events))
         print("\n".join(reach_report(supervisor, source, replay)))
@@ -138,10 +176,15 @@ def _run(args: argparse.Namespace) -> int:
     port = args.port or cfg.app.port
     if not port_is_free(cfg.app.host, port):
         raise ValueError(f"port {port} is already in use; pick another with --port N")
+    robot = _franky(cfg, host) if host else None
     try:
-        serve(cfg, port, Path(args.replay) if args.replay else DEMO, replay, model_files, model)
+        replay_path = Path(args.replay) if args.replay else DEMO
+        serve(cfg, port, replay_path, replay, model_files, model, robot)
     except KeyboardInterrupt:
         pass
+    finally:
+        if robot is not None:
+            robot.close()
     return 0
 
 

@@ -39,6 +39,12 @@ robot:                           # the simulated Franka Panda (example-robot-dat
     manipulability_threshold: 0.03  # 1, damping starts below this sqrt(det(J J^T))
     null_space_gain: 0.5         # 1/s, pull of the redundant joint towards q_rest
     velocity_scale: 1.0          # 1, share of the URDF's joint velocity limits a step may use
+  franky:                        # a real or simulated Franka: python app.py --robot franky://HOST
+    joint_stiffness: [600.0, 600.0, 600.0, 600.0, 250.0, 150.0, 50.0]  # Nm/rad, joint impedance tracking the IK's joints (libfranka's example gains)
+    start_speed: 0.1             # 1, share of the robot's velocity / acceleration / jerk limits for the move to the start pose
+    reach_tolerance: 0.005       # m, IK error above which a target is out of reach: error and stop
+    connect_timeout: 3.0         # s, wait for the robot's FCI port before giving up
+    state_timeout: 2.0           # s, no new robot state for this long: connection lost, stop (a backstop: a real robot stops itself within ms of lost packets)
 
 supervisor:                      # the loop of Figure 2 (hrc_viz/supervisor.py)
   prediction_confidence: 0.5     # 1, a new predicted slot needs at least this probability ...

@@ -142,6 +142,21 @@ class IKConfig:
 
 
 @dataclass(frozen=True)
+class FrankyConfig:
+    """A Franka driven through franky (``app.py --robot franky://HOST``, ``hrc_viz.robot.franky``)."""
+
+    joint_stiffness: tuple[float, float, float, float, float, float, float] = spec(
+        "Nm/rad", ge=0.0, le=5000.0
+    )
+    start_speed: float = spec(
+        "1 (share of the robot's limits for the move to the start)", gt=0.0, le=1.0
+    )
+    reach_tolerance: float = spec("m", gt=0.0, le=0.1)
+    connect_timeout: float = spec("s", gt=0.0, le=60.0)
+    state_timeout: float = spec("s", gt=0.0, le=10.0)
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     """The simulated Franka Panda and its taught motions (see ``hrc_viz.robot``)."""
 
@@ -154,6 +169,7 @@ class RobotConfig:
     approach_from: float = spec("m", ge=0.0, le=1.0)
     display_mesh_cell: float = spec("m", ge=0.0, le=0.05)
     ik: IKConfig = spec()
+    franky: FrankyConfig = spec()
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ import torch
 
 from hrc_viz.bench import BENCHES, Row
 from hrc_viz.bench import dmp as _dmp  # noqa: F401  (registers its rows)
+from hrc_viz.bench import franky as _franky  # noqa: F401
 from hrc_viz.bench import intent as _intent  # noqa: F401
 from hrc_viz.bench import robot as _robot  # noqa: F401
 from hrc_viz.bench import supervisor as _supervisor  # noqa: F401

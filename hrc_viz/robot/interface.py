@@ -51,6 +51,10 @@ class RobotInterface(ABC):
     def state(self) -> RobotState:
         """The robot's state after the last command."""
 
+    @abstractmethod
+    def hold(self, period: float) -> None:
+        """Keep the last commanded pose for ``period`` s (a robot with its own clock waits here)."""
+
 
 class SimulatedPanda(RobotInterface):
     """The pinocchio Panda driven by damped-least-squares IK on a simulated clock."""
@@ -74,6 +78,9 @@ class SimulatedPanda(RobotInterface):
         self._q = result.q
         self._errors = (result.position_error, result.orientation_error)
         self._time += 1.0 / self.rate_hz
+
+    def hold(self, period: float) -> None:
+        self._time += period
 
     def state(self) -> RobotState:
         position, orientation = self.panda.tcp_pose(self._q)

@@ -126,10 +126,15 @@ class RobotCycle:
                 self.tcp = (tcp.position, tcp.orientation)
             else:
                 self.tcp = (positions[-1], orientations[-1])
-        elif self.phase in (RobotPhase.PICKING, RobotPhase.PLACING):
+            return positions
+        if self.phase in (RobotPhase.PICKING, RobotPhase.PLACING):
             self._timer += period * k_tau
         elif self.phase is RobotPhase.HOVERING:
             self._hovered += period
+        if self.robot is not None:  # stopped or at a station: the robot holds for the period
+            self.robot.hold(period)
+            tcp = self.robot.state().tcp
+            self.tcp = (tcp.position, tcp.orientation)
         return positions
 
     def progress(self, human_slot: int | None, p: np.ndarray | None = None) -> None:

@@ -24,7 +24,8 @@ import numpy as np
 from hrc_viz.config import Config
 from hrc_viz.data import Dataset, load
 from hrc_viz.policy import make_policy
-from hrc_viz.robot import Pose, SimulatedPanda, taught_motions
+from hrc_viz.robot import Pose, RobotInterface, SimulatedPanda, taught_motions
+from hrc_viz.robot.franky import RobotError
 from hrc_viz.sources import HandSource, VirtualHand, WorkerReplay
 from hrc_viz.supervisor import IntentModel, OracleIntent, Supervisor, SupervisorView
 from hrc_viz.supervisor.loop import RESTING
@@ -69,18 +70,23 @@ class AppLoop:
         model: str = "lstm",
         on_tick: Callable[[AppLoop], None] | None = None,
         with_robot: bool = True,
+        robot: RobotInterface | None = None,
     ) -> None:
+        """``robot``: a robot of the caller's (a Franka) instead of a fresh simulated Panda per reset."""
         self.cfg = cfg
         self.commands: queue.Queue = queue.Queue()
         self.lock = threading.Lock()
         self.state = LoopState(model=model, replay_file=replay_file, policy=cfg.supervisor.policy)
         self.predictors = predictors
         self.on_tick = on_tick
-        self.with_robot = with_robot
+        self.with_robot = with_robot or robot is not None
+        self.robot = robot  # an external robot: kept over resets, brought back to the pick pose
         self._replay = replay
         self._replay_duration = 0.0
         self.motions = taught_motions(cfg)  # the taught DMPs the next supervisor starts with
-        self.panda = None  # the Panda model, loaded once with the first robot
+        self.panda = getattr(
+            robot, "panda", None
+        )  # the Panda model, loaded once with the first robot
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.virtual_hand = VirtualHand(
@@ -130,15 +136,15 @@ class AppLoop:
         else:
             self.source = self.virtual_hand
         robot = None
-        if self.with_robot:
+        start = Pose(self.motions.pick_position, self.motions.pick_orientation)
+        if self.robot is not None:
+            robot = self.robot
+            robot.reset(start)
+        elif self.with_robot:
             from hrc_viz.robot import Panda
 
             self.panda = self.panda or Panda.from_config(cfg)
-            robot = SimulatedPanda(
-                cfg,
-                Pose(self.motions.pick_position, self.motions.pick_orientation),
-                panda=self.panda,
-            )
+            robot = SimulatedPanda(cfg, start, panda=self.panda)
         self.supervisor = Supervisor(
             cfg,
             predictor=self._predictor(st.model, self.source),
@@ -226,6 +232,8 @@ class AppLoop:
         """Replay mode: jump to replay time ``t`` s, the supervisor rebuilt by running it there from the start."""
         if self.state.mode != "replay":
             raise ValueError("seeking needs Mode replay")
+        if self.robot is not None:
+            raise ValueError("seeking would drive the robot through the replay: not with a Franka")
         self._reset()
         source, sup = self.source, self.supervisor
         period = 1.0 / source.rate_hz
@@ -333,7 +341,14 @@ class AppLoop:
             self.apply_commands()
             period = 1.0 / self.source.rate_hz
             if self.state.playing:
-                self.tick()
+                try:
+                    self.tick()
+                except RobotError as exc:  # the robot is stopped: so is the loop, and it says why
+                    with self.lock:
+                        self.state.playing = False
+                        self.state.message = str(exc)
+                    if self.on_tick is not None:
+                        self.on_tick(self)
                 next_time += period / max(self.state.speed, 1e-3)
             else:
                 next_time = time.perf_counter() + period

@@ -63,6 +63,7 @@ class WebApp:
         model_files: dict[str, Path],
         replay_files: list[str],
         model: str = "lstm",
+        robot=None,
     ) -> None:
         from hrc_viz.intent.streaming import StreamingPredictor
 
@@ -80,7 +81,9 @@ class WebApp:
         self._shown_path = None
         self.model_choices = (*model_files, "none", "oracle")
         self._gui_lock = threading.Lock()
-        self.loop = AppLoop(cfg, replay, replay_file, predictors, model=model, on_tick=self.render)
+        self.loop = AppLoop(
+            cfg, replay, replay_file, predictors, model=model, on_tick=self.render, robot=robot
+        )
         self.robot_view = RobotView(
             self.server,
             self.loop.panda,
@@ -373,7 +376,7 @@ class WebApp:
             f"robot: **{view.phase.value}**, goal {goal} &nbsp; k_tau = {view.k_tau:.3f} &nbsp; "
             f"hand-TCP = {view.distance:.3f} m  \n"
             f"decision: {decision or '-'}  \n"
-            f"replay: {replay}"
+            f"replay: {replay}" + self._robot_line()
         )
         rows = probabilities[-PLOT_SAMPLES:]
         columns = [np.full(PLOT_SAMPLES, np.nan) for _ in self.bars]
@@ -382,6 +385,15 @@ class WebApp:
                 columns[c][i] = row[c]
         self.plot.data = (np.arange(PLOT_SAMPLES, dtype=float), *columns)
         self.message.content = f"**{message}**" if message else ""
+
+    def _robot_line(self) -> str:
+        """The Franka's connection, for the status (nothing for the simulated Panda)."""
+        robot = self.loop.robot
+        if robot is None:
+            return ""
+        if robot.fault is not None:
+            return f"  \nrobot connection: {robot.label}: **stopped**: {robot.fault}"
+        return f"  \nrobot connection: {robot.label}: connected, {robot.commands} commands"
 
     def serve_forever(self) -> None:
         self.loop.start()

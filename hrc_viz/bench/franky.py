@@ -1,0 +1,88 @@
+"""Benchmark rows of a Franka through franky, against franky-sim (its own process, on the cores the bench leaves free).
+
+* **command cycle**: wall time of one ``FrankyRobot.command`` (IK, send, and
+  the wait for the robot's clock to run one control period): what bounds
+  the supervisor's loop on a robot.
+* **achieved command rate**: commands per second of robot time, and per
+  wall second, while streaming a taught motion.
+* **command-to-state latency**: robot time from a 5 mm TCP step command
+  until the measured TCP has moved 0.5 mm (10 %) towards it: the
+  controller's and the link's delay together, on the robot's own clock.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import time
+
+import numpy as np
+
+from hrc_viz.bench import Row, bench
+from hrc_viz.config import default_config
+from hrc_viz.robot import Pose, taught_motions
+
+
+@bench("franky")
+def franky_rows() -> list[Row]:
+    try:
+        import franky  # noqa: F401
+    except ImportError:
+        print("  franky: the franky extra is not installed; no rows", flush=True)
+        return []
+    from hrc_viz.robot.franky import FrankyRobot
+    from hrc_viz.robot.franky_sim import SimProcess
+
+    cfg = default_config()
+    motions = taught_motions(cfg)
+    dt = 1.0 / cfg.control.rate_hz
+    _, y, o = motions.to_slot[0].rollout(dt)
+    start = Pose(y[0], o[0])
+    with SimProcess() as sim:
+        mine = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()
+        others = set(range(os.cpu_count() or 1)) - mine
+        if others:  # the simulator must not share the bench's pinned core
+            os.sched_setaffinity(sim.process.pid, others)
+        robot = FrankyRobot(sim.host, cfg, start)
+        try:
+            cycles = []
+            t_robot, t_wall = robot.state().time, time.perf_counter()
+            for k in range(len(y)):
+                t0 = time.perf_counter()
+                robot.command(Pose(y[k], o[k]))
+                cycles.append(time.perf_counter() - t0)
+            robot_s = robot.state().time - t_robot
+            wall_s = time.perf_counter() - t_wall
+            latencies = []
+            for sign in (1.0, -1.0) * 5:
+                robot.hold(0.3)  # settle
+                here = robot.state()
+                target = here.tcp.position + sign * np.array([0.0, 0.0, 0.005])
+                t0 = here.time
+                while True:
+                    robot.command(Pose(target, here.tcp.orientation))
+                    now = robot.state()
+                    moved = sign * (now.tcp.position[2] - here.tcp.position[2])
+                    if moved >= 0.0005 or now.time - t0 > 1.0:
+                        latencies.append(now.time - t0)
+                        break
+        finally:
+            robot.close()
+    return [
+        Row(
+            "franky command cycle (IK + send + one robot ms), median",
+            statistics.median(cycles) * 1e3,
+            "ms",
+        ),
+        Row("franky achieved command rate, robot time", len(y) / robot_s, "Hz", "1000 Hz"),
+        Row(
+            "franky achieved command rate, wall time (franky-sim runs slower than real time)",
+            len(y) / wall_s,
+            "Hz",
+        ),
+        Row(
+            "franky command-to-state latency (5 mm step to 10 % moved), median",
+            statistics.median(latencies) * 1e3,
+            "ms",
+        ),
+    ]

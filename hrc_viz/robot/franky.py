@@ -1,0 +1,261 @@
+"""A real (or simulated) Franka through franky-control: TCP targets streamed, the measured state read back.
+
+``FrankyRobot`` is a :class:`~hrc_viz.robot.interface.RobotInterface`.  It
+connects to the Franka Control Interface at a host (``franky://HOST`` on the
+command line), moves the arm slowly to the supervisor's start pose and then
+streams joint targets to franky's joint impedance tracker (libfranka's 1 kHz
+torque loop runs in franky's own thread):
+
+* **Targets.**  Each ``command(pose)`` (one per control period) turns the TCP
+  pose into joints with the project's own IK (``hrc_viz.robot.ik``, warm
+  started from the last target) and sends joints plus their velocity.  The
+  FR3's and the Panda's kinematics are the same to the flange, so the TCP
+  and the workcell base placement stay the project's: no frame of franky's
+  is involved.  A target the IK cannot reach within ``reach_tolerance`` is a
+  :class:`RobotError` and a stop.
+* **The robot's clock.**  ``command`` and ``hold`` return when the robot's
+  own ``state.time`` has advanced by one control period (or ``period``), so
+  the supervisor runs at the robot's pace, not the wall clock's (franky-sim
+  runs slower than real time on a small machine).  ``state().time`` is the
+  robot's time since streaming began (the end of the move to the start).
+* **Measured state.**  ``state()`` gives the measured joints, the TCP from
+  them (forward kinematics of the project's model) and the distance to the
+  last target: the supervisor's speed scaling and the web app's arm use what
+  the robot reports, not what was commanded.
+* **Failures stop the robot.**  A refused connection, a version mismatch,
+  a robot that starts with errors, a reflex or control error during the
+  motion, no new state for ``state_timeout`` s (connection lost) and a
+  target out of reach each raise :class:`RobotError` with the host and what
+  happened; the tracker is stopped (the arm brakes to rest under damping),
+  and every later call raises the same error: nothing moves again until a
+  person starts it again.
+
+franky is an extra: ``pip install -e '.[franky]'`` (``make test`` installs
+it).  franky-sim (``make sim``) speaks the same network protocol on loopback.
+"""
+
+from __future__ import annotations
+
+import socket
+import time
+
+import numpy as np
+
+from hrc_viz.config import FrankyConfig
+from hrc_viz.robot.ik import IKSolver
+from hrc_viz.robot.interface import Pose, RobotInterface, RobotState
+from hrc_viz.robot.panda import Panda
+
+SCHEME = "franky://"
+FCI_PORT = 1337  # libfranka's command port on the robot
+
+
+class RobotError(RuntimeError):
+    """The robot cannot be used (or no longer): the message names the host and what happened."""
+
+
+def parse_robot_url(url: str) -> str:
+    """The host of ``franky://HOST`` (an IP address or name); anything else is refused."""
+    if not url.startswith(SCHEME) or not url[len(SCHEME) :].strip("/"):
+        raise ValueError(f"--robot {url!r}: expected franky://HOST, e.g. franky://172.16.0.2")
+    return url[len(SCHEME) :].strip("/")
+
+
+def _import_franky():
+    try:
+        import franky
+    except ImportError:
+        raise RobotError(
+            "driving a Franka needs the franky extra: pip install -e '.[franky]' "
+            "(README: Driving a Franka)"
+        ) from None
+    return franky
+
+
+class FrankyRobot(RobotInterface):
+    """A Franka at ``host`` through franky; see the module docstring for the contract."""
+
+    def __init__(
+        self,
+        host: str,
+        cfg,
+        start: Pose,
+        panda: Panda | None = None,
+        fcfg: FrankyConfig | None = None,
+    ) -> None:
+        self.host = host
+        self.fcfg = fcfg or cfg.robot.franky
+        self.rate_hz = cfg.control.rate_hz
+        self.panda = panda or Panda.from_config(cfg)
+        self.ik = IKSolver(self.panda, cfg.robot)
+        self.fault: RobotError | None = None
+        self.commands = 0
+        self._franky = _import_franky()
+        self._robot = None
+        self._tracker = None
+        self._check_reachable()
+        try:
+            self._robot = self._franky.Robot(
+                host, realtime_config=self._franky.RealtimeConfig.Ignore
+            )
+        except Exception as exc:  # franky raises its own NetworkException, IncompatibleVersion...
+            raise RobotError(
+                f"cannot connect to the Franka at {host}: {type(exc).__name__}: {exc}"
+            ) from None
+        if self._robot.has_errors:
+            errors = self._robot.state.current_errors
+            raise RobotError(
+                f"the Franka at {host} reports errors ({errors}); check the cell, clear them "
+                "(Desk, or franky's robot.recover_from_errors()) and start again"
+            )
+        self.reset(start)
+
+    # ------------------------------------------------------------------ RobotInterface
+
+    def command(self, pose: Pose) -> None:
+        self._alive()
+        dt = 1.0 / self.rate_hz
+        result = self.ik.step(self._q_cmd, pose.position, pose.orientation, dt)
+        if result.position_error > self.fcfg.reach_tolerance:
+            self._fail(
+                f"target {np.round(pose.position, 3).tolist()} m is out of reach: the IK ends "
+                f"{result.position_error * 1e3:.1f} mm away"
+            )
+        dq = (result.q - self._q_cmd) / dt
+        self._q_cmd = result.q
+        self._cmd_position = pose.position
+        self._send(result.q, dq)
+        self.commands += 1
+        self._wait(dt)
+
+    def hold(self, period: float) -> None:
+        """Keep the last target for ``period`` s of robot time."""
+        self._alive()
+        self._send(self._q_cmd, np.zeros(7))
+        self._wait(period)
+
+    def state(self) -> RobotState:
+        self._alive()
+        st = self._robot.state
+        q = np.array(st.q, dtype=float)
+        position, orientation = self.panda.tcp_pose(q)
+        error = float(np.linalg.norm(position - self._cmd_position))
+        return RobotState(self._robot_time() - self._t0, q, Pose(position, orientation), error, 0.0)
+
+    def reset(self, start: Pose) -> None:
+        """Bring the arm to ``start`` (slowly, with a planned joint motion), then stream targets from there."""
+        self._stop_tracker()
+        self._alive()
+        q_now = np.array(self._robot.state.q, dtype=float)
+        solved = self.ik.solve(q_now, start.position, start.orientation)
+        if solved.position_error > self.fcfg.reach_tolerance:
+            self._fail(
+                f"start pose {np.round(start.position, 3).tolist()} m is out of reach "
+                f"({solved.position_error * 1e3:.1f} mm)"
+            )
+        f = self._franky
+        try:
+            self._robot.move(
+                f.JointMotion(
+                    f.JointState(solved.q.tolist()), relative_dynamics_factor=self.fcfg.start_speed
+                )
+            )
+        except Exception as exc:
+            self._fail(f"moving to the start pose failed: {type(exc).__name__}: {exc}")
+        self._q_cmd = solved.q
+        self._cmd_position = np.asarray(start.position, float)
+        try:
+            self._tracker = f.JointImpedanceTracker(
+                self._robot, stiffness=np.array(self.fcfg.joint_stiffness)
+            )
+        except Exception as exc:
+            self._fail(f"starting the joint impedance tracker failed: {type(exc).__name__}: {exc}")
+        self._last_time = self._t0 = self._robot_time()
+
+    def close(self) -> None:
+        """Stop streaming (the arm comes to rest) and let the connection go."""
+        self._stop_tracker()
+        self._robot = None
+
+    @property
+    def label(self) -> str:
+        return f"{SCHEME}{self.host}"
+
+    # ------------------------------------------------------------------ inside
+
+    def _check_reachable(self) -> None:
+        try:
+            socket.create_connection(
+                (self.host, FCI_PORT), timeout=self.fcfg.connect_timeout
+            ).close()
+        except OSError as exc:
+            raise RobotError(
+                f"cannot connect to the Franka at {self.host}:{FCI_PORT} ({exc.strerror or exc}): "
+                "is the robot on and FCI enabled in Desk, or franky-sim running (make sim)?"
+            ) from None
+
+    def _robot_time(self) -> float:
+        return float(self._robot.state.time.to_sec())
+
+    def _send(self, q: np.ndarray, dq: np.ndarray) -> None:
+        try:
+            self._tracker.set_target(q, dq)
+        except Exception as exc:
+            self._fail(f"sending a target failed: {type(exc).__name__}: {exc}")
+
+    def _wait(self, period: float) -> None:
+        """Return once the robot's clock has run ``period`` s past the last wait's end."""
+        target = self._last_time + period - 5e-4  # the clock ticks in ms
+        deadline = time.perf_counter() + self.fcfg.state_timeout
+        last_seen = None
+        while True:
+            if not self._robot.is_in_control:
+                self._fail(self._why_stopped())
+            now = self._robot_time()
+            if now >= target:
+                self._last_time = max(now, self._last_time + period)
+                return
+            if now != last_seen:
+                last_seen = now
+                deadline = time.perf_counter() + self.fcfg.state_timeout
+            elif time.perf_counter() > deadline:
+                self._fail(
+                    f"no new state for {self.fcfg.state_timeout:.1f} s: the connection is lost"
+                )
+            time.sleep(1e-4)
+
+    def _why_stopped(self) -> str:
+        """What ended the tracker's motion: franky's stored exception, or the robot's errors."""
+        try:
+            self._robot.join_motion(timeout=0.5)
+        except Exception as exc:
+            return f"the robot stopped the motion: {type(exc).__name__}: {exc}"
+        try:
+            errors = self._robot.state.last_motion_errors
+        except Exception:
+            errors = "unknown"
+        return f"the robot stopped the motion (errors: {errors})"
+
+    def _alive(self) -> None:
+        if self.fault is not None:
+            raise self.fault
+        if self._robot is None:
+            raise RobotError(f"the Franka at {self.host} is closed")
+
+    def _fail(self, what: str):
+        """Record the fault, stop the robot, raise: every later call raises the same."""
+        self.fault = RobotError(f"Franka at {self.host}: {what}; the robot is stopped")
+        self._stop_tracker()
+        raise self.fault
+
+    def _stop_tracker(self) -> None:
+        tracker, self._tracker = self._tracker, None
+        if tracker is None or self._robot is None:
+            return
+        try:
+            tracker.stop()
+        except Exception:  # already faulted or disconnected: nothing more to stop here
+            try:
+                self._robot.stop()
+            except Exception:
+                pass

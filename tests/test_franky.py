@@ -1,0 +1,162 @@
+"""The supervisor driving a Franka through franky, against franky-sim over the libfranka protocol.
+
+franky-sim runs as its own process on a free loopback address (a fixture
+starts it and always stops it).  Every property is checked on the state the
+robot reports (joints -> TCP), never on what was commanded.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hrc_viz.config import load_config
+from hrc_viz.data import load
+from hrc_viz.robot import Pose, taught_motions
+from hrc_viz.robot.franky import FrankyRobot, RobotError, parse_robot_url
+from hrc_viz.robot.franky_sim import SimProcess, free_loopback_host
+from hrc_viz.supervisor import Supervisor
+from hrc_viz.supervisor.replay import replay_session
+from hrc_viz.supervisor.robot_cycle import RobotPhase
+
+ROOT = Path(__file__).resolve().parent.parent
+CFG = load_config()
+MOTIONS = taught_motions(CFG)
+START = Pose(MOTIONS.pick_position, MOTIONS.pick_orientation)
+PERIOD = 1.0 / CFG.camera.rate_hz
+
+
+@pytest.fixture(scope="module")
+def sim(tmp_path_factory):
+    pytest.importorskip(
+        "franky", reason="the franky extra is not installed (make test installs it)"
+    )
+    with SimProcess(log=tmp_path_factory.mktemp("sim") / "franky-sim.log") as process:
+        yield process
+
+
+def speeds(samples: list[tuple[float, np.ndarray]], window: float = 0.02) -> np.ndarray:
+    """Measured TCP speeds m/s over ``window`` s of robot time, from (time, TCP) samples."""
+    t = np.array([s[0] for s in samples])
+    x = np.array([s[1] for s in samples])
+    j = np.searchsorted(t, t + window)
+    ok = j < len(t)
+    i, j = np.flatnonzero(ok), j[ok]
+    return np.linalg.norm(x[j] - x[i], axis=1) / (t[j] - t[i])
+
+
+def test_a_replayed_worker_for_20_s_the_measured_tcp_follows_the_dmp(sim):
+    robot = FrankyRobot(sim.host, CFG, START)
+    try:
+        demo = load(ROOT / "assets" / "demo_recordings.npz")
+        sup, source = replay_session(CFG, demo, range(len(demo)), oracle=True, robot=robot)
+        errors, path = [], []
+        command = robot.command
+
+        def recorded(pose: Pose) -> None:
+            command(pose)
+            measured = robot.state()
+            errors.append(float(np.linalg.norm(measured.tcp.position - pose.position)))
+            path.append(measured.tcp.position)
+
+        robot.command = recorded
+        t = 0.0
+        while robot.state().time < 20.0:
+            sup.tick(source.read(t), PERIOD)
+            t += PERIOD
+    finally:
+        robot.close()
+    travelled = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+    assert robot.commands > 5000 and travelled > 1.0, (robot.commands, travelled)
+    assert sup.metrics.robot_parts >= 1
+    assert abs(sup.t - 20.0) < 0.2  # the loop ran on the robot's clock
+    assert max(errors) < 0.01, f"measured TCP {max(errors) * 1e3:.1f} mm from the DMP's"
+
+
+def test_the_hand_within_d_u_keeps_the_measured_tcp_below_1_cm_per_s(sim):
+    """Held near the TCP from the start, then put there mid-motion; moved away, the robot goes on."""
+    d_u = CFG.safety.d_u
+    robot = FrankyRobot(sim.host, CFG, START)
+    try:
+        sup = Supervisor(CFG, robot=robot, motions=MOTIONS)
+        samples: list[tuple[float, np.ndarray]] = []
+
+        def run(seconds: float, hand) -> list[tuple[float, np.ndarray]]:
+            out = []
+            end = robot.state().time + seconds
+            while robot.state().time < end:
+                sup.tick(hand() if callable(hand) else hand, PERIOD)
+                st = robot.state()
+                out.append((st.time, st.tcp.position))
+            return out
+
+        near = START.position + np.array([0.0, 0.6 * d_u, 0.0])
+        held = run(2.0, near)
+        assert sup.phase is RobotPhase.PICKING  # k_tau = epsilon pauses the pick too
+        assert speeds(held).max() < 0.01, speeds(held).max()
+
+        away = START.position + np.array([0.0, 0.0, 0.6])  # far above: full speed
+        while sup.phase is not RobotPhase.TO_SLOT:
+            run(PERIOD, away)
+        moving = run(0.5, away)
+        assert speeds(moving).max() > 0.05  # the measure sees motion when there is some
+
+        tcp = sup.tcp.copy()  # the hand appears beside the moving TCP and stays
+        stopping = run(2.0, tcp + np.array([0.0, 0.0, 0.6 * d_u]))
+        t0 = stopping[0][0]
+        late = [s for s in stopping if s[0] > t0 + 0.3]
+        v = speeds(late)
+        samples = stopping
+        assert v.max() < 0.01, f"{v.max() * 100:.2f} cm/s after 0.3 s within d_u"
+    finally:
+        robot.close()
+    assert len(samples) > 30
+
+
+def test_a_simulator_killed_mid_motion_is_a_clear_error_and_a_stopped_loop(tmp_path):
+    pytest.importorskip(
+        "franky", reason="the franky extra is not installed (make test installs it)"
+    )
+    with SimProcess(log=tmp_path / "sim.log") as own:
+        robot = FrankyRobot(own.host, CFG, START)
+        sup = Supervisor(CFG, robot=robot, motions=MOTIONS)
+        away = START.position + np.array([0.0, 0.0, 0.6])
+        while sup.phase is not RobotPhase.TO_SLOT:
+            sup.tick(away, PERIOD)
+        own.kill()
+        started = time.perf_counter()
+        with pytest.raises(RobotError, match=f"Franka at {own.host}:.*robot is stopped") as info:
+            for _ in range(300):
+                sup.tick(away, PERIOD)
+        assert time.perf_counter() - started < 5.0  # no hang
+        with pytest.raises(RobotError) as again:  # and it stays stopped
+            sup.tick(away, PERIOD)
+        assert str(again.value) == str(info.value)
+        robot.close()
+
+
+def test_a_refused_connection_names_the_address():
+    pytest.importorskip(
+        "franky", reason="the franky extra is not installed (make test installs it)"
+    )
+    host = free_loopback_host()
+    started = time.perf_counter()
+    with pytest.raises(RobotError, match=f"cannot connect to the Franka at {host}:1337"):
+        FrankyRobot(host, CFG, START)
+    assert time.perf_counter() - started < 5.0
+    proc = subprocess.run(
+        [sys.executable, "app.py", "--headless", "--robot", f"franky://{host}"],
+        cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 2 and f"cannot connect to the Franka at {host}" in proc.stderr
+
+
+def test_robot_urls():
+    assert parse_robot_url("franky://172.16.0.2") == "172.16.0.2"
+    with pytest.raises(ValueError, match="expected franky://HOST"):
+        parse_robot_url("172.16.0.2")
