@@ -62,3 +62,63 @@ def test_shipped_demo_set_is_what_the_demo_command_makes(tmp_path):
         hashlib.sha256(shipped.read_bytes()).digest()
         == hashlib.sha256((tmp_path / "demo.npz").read_bytes()).digest()
     )
+
+
+def reaches(n_classes: int, per_class: int, rate: float, seed: int = 0):
+    """Straight noisy reaches of varying speed to ``n_classes`` end points, by 3 subjects."""
+    import numpy as np
+
+    from hrc_viz.data.format import from_trajectories
+
+    rng = np.random.default_rng(seed)
+    trajs, labels, subjects = [], [], []
+    for k in range(n_classes):
+        goal = np.array([0.5, 0.1 * (k - n_classes / 2), 0.0])
+        for j in range(per_class):
+            n = int(rate * rng.uniform(0.8, 1.6))
+            s = np.linspace(0.0, 1.0, n)[:, None] ** rng.uniform(0.8, 1.2)
+            start = rng.normal(0.0, 0.02, 3)
+            trajs.append(start + s * (goal - start) + rng.normal(0, 0.002, (n, 3)))
+            labels.append(k)
+            subjects.append(j % 3)
+    names = [f"target_{k}" for k in range(n_classes)]
+    return from_trajectories(trajs, labels, names, rate, subject=np.array(subjects))
+
+
+def test_augment_any_dataset_keeps_sources_and_never_mixes_sets(tmp_path):
+    import numpy as np
+
+    from hrc_viz.data.format import load
+
+    real = reaches(5, 6, 60.0)  # 5 classes at 60 Hz: nothing like the shipped cell
+    real.save(tmp_path / "real.npz")
+    proc = cli(
+        "augment", str(tmp_path / "real.npz"), "--out", str(tmp_path / "big.npz"), "--to", "200"
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "encode + augment" in proc.stderr and "augmented: 170, original: 30" in proc.stdout
+    big = load(tmp_path / "big.npz")
+    assert len(big) == 200 and big.n_classes == 5 and big.rate_hz == 60.0
+    copies = np.flatnonzero(big.augmented)
+    # every copy names an original of IN and carries its label and subject
+    assert set(big.recording_id[copies]) <= set(big.recording_id[~big.augmented])
+    source = {int(r): j for j, r in enumerate(big.recording_id[~big.augmented])}
+    for c in copies:
+        j = source[int(big.recording_id[c])]
+        assert big.labels[c] == big.labels[j] and big.subject[c] == big.subject[j]
+    # copies are perturbed (start, end), not replayed, and end near their class's end points
+    starts = np.array([big.trajectory(c)[0] for c in copies])
+    src_starts = np.array([big.trajectory(source[int(big.recording_id[c])])[0] for c in copies])
+    assert np.median(np.linalg.norm(starts - src_starts, axis=1)) > 0.003
+    ends = np.array([big.trajectory(c)[-1] for c in copies])
+    goals = np.array([[0.5, 0.1 * (k - 2.5), 0.0] for k in big.labels[copies]])
+    assert np.median(np.linalg.norm(ends - goals, axis=1)) < 0.03
+    # copies of copies and a shrinking --to are refused with the reason
+    again = cli(
+        "augment", str(tmp_path / "big.npz"), "--out", str(tmp_path / "x.npz"), "--to", "400"
+    )
+    assert again.returncode == 2 and "already holds 170 augmented copies" in again.stderr
+    small = cli(
+        "augment", str(tmp_path / "real.npz"), "--out", str(tmp_path / "x.npz"), "--to", "10"
+    )
+    assert small.returncode == 2 and "smaller than the dataset's 30" in small.stderr

@@ -200,3 +200,18 @@ def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatc
     assert proc.returncode == 0, proc.stderr
     assert (out / "subject_0" / "model.pt").stat().st_mtime_ns == stamp
     assert json.loads(proc.stdout)["accuracy_at_mean"] == summary["accuracy_at_mean"]
+
+
+def test_train_augments_its_training_set_on_request_and_validates_on_real_recordings(
+    data, tmp_path
+):
+    model = tmp_path / "m.pt"
+    proc = cli(
+        "train", "--data", str(data / "recordings.npz"), "--arch", "lstm-noprep",
+        "--out", str(model), "--epochs", "1", "--augment", "150",
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "augment TRAIN" in proc.stderr
+    log = json.loads(model.with_suffix(".json").read_text())
+    n = len(load(data / "recordings.npz"))  # 40 recordings: 8 held out (20 %), 32 grown to 150
+    assert log["train_trajectories"] == 150 and log["val_trajectories"] == round(0.2 * n)

@@ -2,6 +2,7 @@
 
 generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{train,val,test}.npz, reference.json
 import-csv  IN.csv --out OUT.npz  users' own recordings (trajectory,t,x,y,z,label) at the configured rate
+augment     IN.npz --out OUT.npz --to N [--seed S]   any dataset grown to N by the paper's DMP perturbation
 info        FILE                  counts, lengths, class balance of a dataset file
 demo        --out FILE --seed S   a few recordings per slot (the app's replay demo)
 """
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -61,6 +63,20 @@ def main(argv: list[str] | None = None) -> int:
     imp.add_argument("--out", required=True, metavar="OUT.npz")
     imp.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")
     imp.add_argument("--class-names", help="comma-separated class names, in class-index order")
+    aug = sub.add_parser(
+        "augment",
+        help="grow any dataset (your own recordings) to N trajectories with DMP copies",
+        description="Every recording is encoded as a DMP; copies perturb its start, goal and "
+        "duration with spreads estimated from this dataset (scaled by augment.* in config.yaml), "
+        "and keep its label, subject and recording_id. Augment the training set only: "
+        "validation and test sets stay real.",
+    )
+    aug.add_argument("input", metavar="IN.npz")
+    aug.add_argument("--out", required=True, metavar="OUT.npz")
+    aug.add_argument(
+        "--to", required=True, type=int, metavar="N", help="trajectories in OUT, originals included"
+    )
+    aug.add_argument("--seed", type=int, default=0)
     inf = sub.add_parser("info", help="describe a dataset file")
     inf.add_argument("file")
     demo = sub.add_parser("demo", help="a few recordings per slot for replay")
@@ -95,6 +111,20 @@ def main(argv: list[str] | None = None) -> int:
             ds = read_csv(args.csv, args.rate or cfg.camera.rate_hz, names)
             ds.save(args.out)
             print(info(ds, args.out))
+        elif args.command == "augment":
+            from tqdm import tqdm
+
+            from hrc_viz.data.augment import augment_dataset
+
+            ds = load(args.input)
+            if Path(args.out).resolve() == Path(args.input).resolve():
+                raise DatasetError("--out must be another file than IN (IN is kept as it is)")
+            with tqdm(total=args.to, desc="encode + augment", unit="traj") as bar:
+                grown = augment_dataset(
+                    ds, args.to, cfg.augment, cfg.dmp, np.random.default_rng(args.seed), bar
+                )
+            grown.save(args.out)
+            print(info(grown, args.out))
         elif args.command == "info":
             print(info(load(args.file), args.file))
         elif args.command == "demo":
@@ -106,7 +136,8 @@ def main(argv: list[str] | None = None) -> int:
             ds.save(args.out)
             print(info(ds, args.out))
 
-    return run_command(command, ConfigError, DatasetError)
+    # ValueError: a dataset augment cannot grow (already augmented, too few samples, --to too small)
+    return run_command(command, ConfigError, DatasetError, ValueError)
 
 
 if __name__ == "__main__":

@@ -146,3 +146,48 @@ def grow(
             augmented=np.zeros(n, bool),
         )
     return concatenate([originals, augmented])
+
+
+def augment_dataset(
+    ds: Dataset,
+    size: int,
+    cfg: AugmentConfig,
+    dmp_cfg: DMPConfig,
+    rng: np.random.Generator,
+    progress=None,
+) -> Dataset:
+    """Any dataset grown to ``size`` trajectories by the paper's DMP perturbation, scales from ``ds`` itself.
+
+    Every recording of ``ds`` is encoded; the spreads of their starts, per-class
+    ends and log-durations scale the perturbations (:func:`training_stats`);
+    copies keep ``label``, ``subject`` and ``recording_id`` of their source.
+    A dataset without ``recording_id`` gets its recordings' indices as ids.
+    Only ``ds``'s own recordings are sources, so a training set grown this way
+    learns nothing of a validation or test set.  A set that already holds
+    augmented copies is refused (copies of copies would narrow the spread).
+    """
+    if ds.augmented is not None and ds.augmented.any():
+        raise ValueError(
+            f"the dataset already holds {int(ds.augmented.sum())} augmented copies; "
+            "augment its original recordings"
+        )
+    if size < len(ds):
+        raise ValueError(f"--to {size} is smaller than the dataset's {len(ds)} recordings")
+    if ds.recording_id is None:  # name each recording, so that its copies can name their source
+        ds = from_trajectories(
+            ds.trajectories(),
+            ds.labels,
+            ds.class_names,
+            ds.rate_hz,
+            subject=ds.subject,
+            recording_id=np.arange(len(ds)),
+        )
+    encodings = []
+    for j, traj in enumerate(ds.trajectories()):
+        if np.sum(np.isfinite(traj[:, 0])) < 4:
+            raise ValueError(f"trajectory {j} has fewer than 4 valid samples: nothing to encode")
+        encodings.append(encode(traj, ds.rate_hz, cfg.smoothing, dmp_cfg))
+        if progress is not None:
+            progress.update(1)
+    stats = training_stats(encodings, ds.labels, ds.n_classes)
+    return grow(ds, encodings, size, stats, cfg, rng, progress)

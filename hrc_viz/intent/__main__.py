@@ -41,6 +41,20 @@ def cmd_train(cfg, args) -> None:
 
     train_ds = load(args.data)
     val_ds = load(args.val) if args.val else None
+    if args.augment:
+        import numpy as np
+        from tqdm import tqdm
+
+        from hrc_viz.data.augment import augment_dataset
+        from hrc_viz.intent.training import hold_out
+
+        if val_ds is None:  # hold out real recordings first: no copy of one may validate
+            tcfg = cfg.intent.train
+            train_ds, val_ds = hold_out(train_ds, tcfg.val_fraction, tcfg.seed)
+        with tqdm(total=args.augment, desc="augment TRAIN", unit="traj") as bar:
+            train_ds = augment_dataset(
+                train_ds, args.augment, cfg.augment, cfg.dmp, np.random.default_rng(0), bar
+            )
     info = train(
         train_ds,
         val_ds,
@@ -130,6 +144,13 @@ def main(argv: list[str] | None = None) -> int:
         "--prefixes", type=int, help="prefixes sampled per trajectory and step (default: config)"
     )
     tr.add_argument("--normalisation", choices=("world", "start"))
+    tr.add_argument(
+        "--augment",
+        type=int,
+        metavar="N",
+        help="grow TRAIN to N trajectories with DMP copies first (scales from TRAIN itself); "
+        "the validation set stays real (without --val, the share is held out before augmenting)",
+    )
     tr.add_argument(
         "--device",
         choices=("auto", "cpu", "cuda"),

@@ -10,7 +10,7 @@ import numpy as np
 from tqdm import tqdm
 
 from hrc_viz.config import Config, IntentConfig
-from hrc_viz.data.augment import encode, grow, training_stats
+from hrc_viz.data.augment import augment_dataset
 from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.data.plot import GREEN, RED, class_colour, plot_xy
 from hrc_viz.intent import checkpoint
@@ -346,18 +346,11 @@ def _loso_fold(
     from hrc_viz.intent.training import train
 
     recordings = load(data_dir / "recordings.npz")
-    idx = np.flatnonzero(recordings.subject != s)
-    trajectories = recordings.trajectories()
-    encodings = [
-        encode(trajectories[j], recordings.rate_hz, cfg.augment.smoothing, cfg.dmp) for j in idx
-    ]
-    stats = training_stats(encodings, recordings.labels[idx], recordings.n_classes)
-    grown = grow(
-        recordings.subset(idx),
-        encodings,
+    grown = augment_dataset(
+        recordings.subset(np.flatnonzero(recordings.subject != s)),
         cfg.augment.train + cfg.augment.val,
-        stats,
         cfg.augment,
+        cfg.dmp,
         np.random.default_rng([int(s), 0x1050]),
     )
     fold = out_dir / f"subject_{s}"
