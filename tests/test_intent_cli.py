@@ -215,3 +215,17 @@ def test_train_augments_its_training_set_on_request_and_validates_on_real_record
     log = json.loads(model.with_suffix(".json").read_text())
     n = len(load(data / "recordings.npz"))  # 40 recordings: 8 held out (20 %), 32 grown to 150
     assert log["train_trajectories"] == 150 and log["val_trajectories"] == round(0.2 * n)
+
+
+def test_a_baseline_is_trained_and_evaluated_by_the_same_commands(data, tmp_path):
+    model = tmp_path / "b.pt"
+    proc = cli("train", "--data", str(data / "split_1" / "train.npz"), "--arch", "end-point",
+               "--out", str(model))  # fmt: skip
+    assert proc.returncode == 0 and "end-point fit on" in proc.stdout, proc.stderr
+    out = tmp_path / "b.json"
+    proc = cli("evaluate", "--model", str(model), "--data", str(data / "split_1" / "test.npz"),
+               "--json", str(out))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(out.read_text())
+    assert result["arch"] == "end-point" and result["train_budget"] == "none (fit)"
+    assert result["accuracy_at"][-1] > 0.5  # at the end the hand is at its slot

@@ -17,8 +17,11 @@ from pathlib import Path
 from hrc_viz.cli import run_command
 from hrc_viz.config import load_config
 from hrc_viz.data.format import load
+from hrc_viz.intent.baselines import BASELINES
 from hrc_viz.intent.models import ARCHS
 from hrc_viz.sweep import LOCAL, ray_address
+
+MODELS = ARCHS + BASELINES  # networks, then the baselines every table shows beside them
 
 
 def _icfg(cfg, args):
@@ -65,6 +68,9 @@ def cmd_train(cfg, args) -> None:
         patience=args.patience,
     )
     Path(args.out).with_suffix(".json").write_text(json.dumps(info, indent=2) + "\n")
+    if not info["log"]:  # a baseline: fit, no epochs
+        print(f"wrote {args.out}: {args.arch} fit on {info['train_trajectories']} trajectories")
+        return
     last = info["log"][info["best_epoch"] - 1]
     print(
         f"wrote {args.out}: best epoch {info['best_epoch']} of {info['epochs_run']} "
@@ -134,7 +140,9 @@ def main(argv: list[str] | None = None) -> int:
     tr.add_argument(
         "--val", metavar="VAL.npz", help="validation set (default: a seeded share of TRAIN)"
     )
-    tr.add_argument("--arch", required=True, choices=ARCHS)
+    tr.add_argument(
+        "--arch", required=True, choices=MODELS, help="a network, or a baseline (fit, no epochs)"
+    )
     tr.add_argument("--out", required=True, metavar="MODEL.pt")
     tr.add_argument("--epochs", type=int, help="epoch budget (default: intent.train.max_epochs)")
     tr.add_argument(
@@ -170,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
         "--data", required=True, metavar="DIR", help="output of python -m hrc_viz.data generate"
     )
     bs.add_argument("--out", required=True, metavar="DIR")
-    bs.add_argument("--archs", nargs="+", choices=ARCHS, default=list(ARCHS))
+    bs.add_argument("--archs", nargs="+", choices=MODELS, default=list(MODELS))
     bs.add_argument("--splits", nargs="+", type=int, default=[1, 2, 3, 4, 5])
     bs.add_argument("--epochs", type=int)
     bs.add_argument("--patience", type=int)
@@ -194,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
         "--data", required=True, metavar="DIR", help="output of python -m hrc_viz.data generate"
     )
     lo.add_argument("--out", required=True, metavar="DIR")
-    lo.add_argument("--arch", default="lstm", choices=ARCHS)
+    lo.add_argument("--arch", default="lstm", choices=MODELS)
     lo.add_argument("--epochs", type=int)
     lo.add_argument("--patience", type=int)
     lo.add_argument("--normalisation", choices=("world", "start"))

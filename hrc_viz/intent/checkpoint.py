@@ -6,6 +6,7 @@ from pathlib import Path
 
 import torch
 
+from hrc_viz.intent import baselines
 from hrc_viz.intent.inputs import Normalizer
 from hrc_viz.intent.models import ModelConfig, build_model
 
@@ -41,8 +42,8 @@ def save(
     )
 
 
-def load(path: str | Path, arch: str | None = None) -> tuple[torch.nn.Module, dict]:
-    """Rebuild the model of a checkpoint (eval mode) and return it with the checkpoint dict."""
+def _read(path: str | Path) -> dict:
+    """The checkpoint dict of ``path`` (a network's or a baseline's), or a clear error."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"model file not found: {path}")
@@ -52,10 +53,30 @@ def load(path: str | Path, arch: str | None = None) -> tuple[torch.nn.Module, di
         raise CheckpointError(
             f"{path}: not a readable hrc_viz model checkpoint ({type(exc).__name__}: {exc})"
         ) from None
-    if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
+    if not isinstance(ckpt, dict) or ckpt.get("format") not in (FORMAT, baselines.FORMAT):
         found = ckpt.get("format") if isinstance(ckpt, dict) else type(ckpt).__name__
         raise CheckpointError(
             f"{path}: not an hrc_viz model checkpoint (format {found!r}, expected {FORMAT!r})"
+        )
+    return ckpt
+
+
+def load_evaluable(path: str | Path):
+    """A network (as :func:`load`) or a fitted baseline, with its checkpoint dict: what ``evaluate`` takes."""
+    ckpt = _read(path)
+    if ckpt["format"] == baselines.FORMAT:
+        return baselines.from_dict(ckpt), ckpt
+    return load(path)
+
+
+def load(path: str | Path, arch: str | None = None) -> tuple[torch.nn.Module, dict]:
+    """Rebuild the network of a checkpoint (eval mode) and return it with the checkpoint dict."""
+    path = Path(path)
+    ckpt = _read(path)
+    if ckpt["format"] == baselines.FORMAT:
+        raise CheckpointError(
+            f"{path}: a {ckpt.get('kind')} baseline, not a network: it is evaluated "
+            "(python -m hrc_viz.intent evaluate), not streamed in the app"
         )
     try:
         cfg = ModelConfig.from_dict(ckpt["model_config"])

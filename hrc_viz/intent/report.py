@@ -14,6 +14,7 @@ from hrc_viz.data.augment import augment_dataset
 from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.data.plot import GREEN, RED, class_colour, plot_xy
 from hrc_viz.intent import checkpoint
+from hrc_viz.intent.baselines import Baseline
 from hrc_viz.intent.evaluate import metrics, predict_all
 from hrc_viz.workcell import Workcell
 
@@ -23,12 +24,15 @@ NAMES = {
     "pf": "P&F (2023)",
     "lstm-noprep": "LSTM w/o prep.",
     "transformer-noprep": "Transformer w/o prep.",
+    "nearest-neighbour": "baseline: nearest neighbour",
+    "class-mean": "baseline: nearest class mean",
+    "end-point": "baseline: nearest end point, 0.1 s ahead",
 }
 
 
 def evaluate_file(model_path, data_path, json_path, plot_path, cfg: Config) -> dict:
     """Evaluate ``model_path`` on ``data_path``; write every number to ``json_path`` (and a Figure 6-style plot)."""
-    model, ckpt = checkpoint.load(model_path)
+    model, ckpt = checkpoint.load_evaluable(model_path)
     ds = load(data_path)
     if list(ds.class_names) != list(ckpt["class_names"]):
         raise ValueError(
@@ -38,14 +42,22 @@ def evaluate_file(model_path, data_path, json_path, plot_path, cfg: Config) -> d
         raise ValueError(
             f"{data_path} is sampled at {ds.rate_hz:g} Hz, the model was trained at {ckpt['rate_hz']:g} Hz"
         )
+    baseline = isinstance(model, Baseline)
     with tqdm(total=len(ds), desc="evaluate", unit="traj") as bar:
-        predictions = predict_all(model, ckpt["normalizer"], ds, progress=bar)
+        if baseline:
+            predictions = []
+            for traj in ds.trajectories():
+                predictions.append(model.predict_sequence(traj))
+                bar.update(1)
+        else:
+            predictions = predict_all(model, ckpt["normalizer"], ds, progress=bar)
+    arch = model.kind if baseline else ckpt["model_config"].arch
     result = metrics(predictions, ds.labels) | {
         "model": str(model_path),
         "data": str(data_path),
-        "arch": ckpt["model_config"].arch,
-        "train_budget": ckpt["train"].get("budget"),
-        "epochs_run": ckpt["train"].get("epochs_run"),
+        "arch": arch,
+        "train_budget": "none (fit)" if baseline else ckpt["train"].get("budget"),
+        "epochs_run": 0 if baseline else ckpt["train"].get("epochs_run"),
     }
     Path(json_path).parent.mkdir(parents=True, exist_ok=True)
     Path(json_path).write_text(json.dumps(result, indent=1) + "\n")
@@ -54,7 +66,7 @@ def evaluate_file(model_path, data_path, json_path, plot_path, cfg: Config) -> d
             ds,
             predictions,
             plot_path,
-            f"{NAMES[ckpt['model_config'].arch]}: right (green) / wrong (red)",
+            f"{NAMES[arch]}: right (green) / wrong (red)",
             Workcell.from_config(cfg.workcell).slot_positions,
         )
     return result

@@ -33,7 +33,7 @@ from tqdm import tqdm
 
 from hrc_viz.config import IntentConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, prefix_length
-from hrc_viz.intent import checkpoint
+from hrc_viz.intent import baselines, checkpoint
 from hrc_viz.intent.inputs import Normalizer, gamma
 from hrc_viz.intent.models import ModelConfig, build_model
 from hrc_viz.intent.prefixes import pad, prefix_logits
@@ -185,6 +185,8 @@ def train(
     same initial weights on any device; the checkpoint holds CPU tensors.
     """
     tcfg = icfg.train
+    if arch in baselines.BASELINES:
+        return _fit_baseline(train_ds, arch, out_path)
     dev = resolve_device(device or tcfg.device)
     torch.set_num_threads(tcfg.threads)
     torch.manual_seed(tcfg.seed)
@@ -283,6 +285,22 @@ def train(
         out_path, model, cfg, normalizer, list(train_ds.class_names), train_ds.rate_hz, info
     )
     return info
+
+
+def _fit_baseline(train_ds: Dataset, kind: str, out_path: str) -> dict:
+    """Fit a baseline on all of ``train_ds`` (no validation needed) and save it; a training log of its own."""
+    start = time.perf_counter()
+    baselines.save(out_path, baselines.fit(kind, train_ds))
+    seconds = round(time.perf_counter() - start, 2)
+    return {
+        "arch": kind,
+        "epochs_run": 0,
+        "best_epoch": 0,
+        "budget": "none (fit)",
+        "train_trajectories": len(train_ds),
+        "seconds": seconds,
+        "log": [],
+    }
 
 
 def _device_name(dev: torch.device) -> str:

@@ -1,0 +1,141 @@
+"""Simple baselines, trained and evaluated by the same CLI as the networks: a network must beat them.
+
+All three are causal: the prediction after sample n uses samples 1..n only
+(missing samples carried forward, none before the first valid one), and
+nothing of the trajectory's total length.
+
+* ``nearest-neighbour``: the training trajectory whose first n samples, taken
+  relative to its own start, are nearest (mean squared distance) to the
+  prefix relative to its start; its class.  A training trajectory shorter
+  than n is padded with its last sample.
+* ``class-mean``: the same distance to each class's mean start-relative
+  trajectory (the mean over the class's training trajectories, each padded
+  with its last sample to the longest).
+* ``end-point``: where the hand is now, moved ``horizon`` s ahead at its
+  present velocity (over the last ``horizon`` s), and the class whose mean
+  end point (world coordinates) is nearest.
+
+``fit(kind, ds)`` gives a :class:`Baseline`; ``save``/``load`` use a plain
+dict of tensors (``hrc_viz.baseline/1``), so ``evaluate`` reads it from the
+file alone, like a network's checkpoint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hrc_viz.data.format import Dataset
+from hrc_viz.intent.inputs import forward_fill
+
+BASELINES = ("nearest-neighbour", "class-mean", "end-point")
+FORMAT = "hrc_viz.baseline/1"
+HORIZON = 0.1  # s, the end-point baseline's look-ahead
+
+
+def _relative(traj: np.ndarray) -> tuple[np.ndarray, int]:
+    """Forward-filled positions relative to the first valid one, and the count of leading missing samples."""
+    x, lead = forward_fill(traj)
+    return (x - x[0] if len(x) else x), lead
+
+
+def _padded(curves: list[np.ndarray], length: int) -> np.ndarray:
+    """``(M, length, 3)``: each curve padded with (or cut at) its last sample."""
+    out = np.empty((len(curves), length, 3))
+    for m, c in enumerate(curves):
+        n = min(len(c), length)
+        out[m, :n] = c[:n]
+        out[m, n:] = c[n - 1]
+    return out
+
+
+@dataclass
+class Baseline:
+    kind: str
+    class_names: list[str]
+    rate_hz: float
+    curves: np.ndarray  # (K, T, 3): training trajectories (nearest-neighbour) or class means
+    curve_labels: np.ndarray  # (K,)
+    end_points: np.ndarray  # (m, 3): class mean end points, world
+
+    def predict_sequence(self, traj: np.ndarray) -> np.ndarray:
+        """Predicted class after every sample of ``traj`` (``-1`` before its first valid sample)."""
+        out = np.full(len(traj), -1)
+        if self.kind == "end-point":
+            x, lead = forward_fill(traj)
+            if len(x) == 0:
+                return out
+            k = max(1, int(round(HORIZON * self.rate_hz)))
+            n = np.arange(len(x))
+            back = np.maximum(n - k, 0)
+            steps = np.maximum(n - back, 1)[:, None]
+            ahead = x + (x - x[back]) / steps * k  # velocity over the last k samples, k samples on
+            d = np.linalg.norm(ahead[:, None, :] - self.end_points[None], axis=2)
+            out[lead:] = np.argmin(d, axis=1)
+            return out
+        x, lead = _relative(traj)
+        if len(x) == 0:
+            return out
+        ref = _padded(list(self.curves), len(x)) if self.curves.shape[1] < len(x) else self.curves
+        sq = np.sum((ref[:, : len(x)] - x[None]) ** 2, axis=2)  # (K, n)
+        mean_sq = np.cumsum(sq, axis=1) / np.arange(1, len(x) + 1)
+        out[lead:] = self.curve_labels[np.argmin(mean_sq, axis=0)]
+        return out
+
+    def as_dict(self) -> dict:
+        return {
+            "format": FORMAT,
+            "kind": self.kind,
+            "class_names": [str(c) for c in self.class_names],
+            "rate_hz": float(self.rate_hz),
+            "curves": torch.from_numpy(np.ascontiguousarray(self.curves, dtype=np.float32)),
+            "curve_labels": torch.from_numpy(np.asarray(self.curve_labels, dtype=np.int64)),
+            "end_points": torch.from_numpy(np.asarray(self.end_points, dtype=np.float32)),
+        }
+
+
+def fit(kind: str, ds: Dataset) -> Baseline:
+    """The ``kind`` baseline fit on ``ds`` (any class count and rate)."""
+    if kind not in BASELINES:
+        raise ValueError(f"baseline must be one of {', '.join(BASELINES)}, got {kind!r}")
+    rel = [_relative(t)[0] for t in ds.trajectories()]
+    keep = [j for j, r in enumerate(rel) if len(r)]
+    if len(keep) < len(rel):
+        raise ValueError(
+            f"trajectory {next(j for j, r in enumerate(rel) if not len(r))} has no valid sample"
+        )
+    longest = max(len(r) for r in rel)
+    padded = _padded(rel, longest)
+    labels = np.asarray(ds.labels)
+    missing = [c for c in range(ds.n_classes) if not np.any(labels == c)]
+    if missing:
+        raise ValueError(f"class '{ds.class_names[missing[0]]}' has no training trajectory")
+    ends = []
+    for c in range(ds.n_classes):
+        last = [forward_fill(t)[0][-1] for t, k in zip(ds.trajectories(), labels) if k == c]
+        ends.append(np.mean(np.array(last), axis=0))
+    if kind == "class-mean":
+        curves = np.array([padded[labels == c].mean(axis=0) for c in range(ds.n_classes)])
+        curve_labels = np.arange(ds.n_classes)
+    else:
+        curves, curve_labels = padded, labels
+    return Baseline(kind, list(ds.class_names), ds.rate_hz, curves, curve_labels, np.array(ends))
+
+
+def save(path: str | Path, baseline: Baseline) -> None:
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    torch.save(baseline.as_dict(), path)
+
+
+def from_dict(d: dict) -> Baseline:
+    return Baseline(
+        d["kind"],
+        list(d["class_names"]),
+        float(d["rate_hz"]),
+        d["curves"].numpy().astype(float),
+        d["curve_labels"].numpy(),
+        d["end_points"].numpy().astype(float),
+    )

@@ -1,0 +1,74 @@
+"""The baselines every accuracy table shows: causal, exact where they claim, any class count, saved and evaluated."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_data_cli import reaches
+
+from hrc_viz.intent import baselines, checkpoint
+from hrc_viz.intent.baselines import BASELINES
+
+
+@pytest.fixture(scope="module")
+def data():
+    return reaches(5, 8, 60.0, seed=3)  # 5 classes at 60 Hz, 3 subjects
+
+
+@pytest.mark.parametrize("kind", BASELINES)
+def test_a_prediction_uses_no_later_sample(data, kind):
+    model = baselines.fit(kind, data)
+    traj = data.trajectory(4).copy()
+    before = model.predict_sequence(traj)
+    n = len(traj) // 2
+    traj[n:] += np.array([0.0, 0.5, 0.0])  # the rest of the motion goes elsewhere
+    after = model.predict_sequence(traj)
+    assert np.array_equal(before[:n], after[:n]) and not np.array_equal(before, after)
+
+
+def test_leading_missing_samples_give_no_prediction(data):
+    traj = data.trajectory(0).copy()
+    traj[:3] = np.nan
+    for kind in BASELINES:
+        p = baselines.fit(kind, data).predict_sequence(traj)
+        assert (p[:3] == -1).all() and (p[3:] >= 0).all(), kind
+
+
+def test_nearest_neighbour_finds_a_training_trajectory_itself(data):
+    model = baselines.fit("nearest-neighbour", data)
+    for j in range(len(data)):
+        assert model.predict_sequence(data.trajectory(j))[-1] == data.labels[j]
+
+
+def test_end_point_reads_where_the_hand_ends_and_class_mean_the_mean_path(data):
+    ends = baselines.fit("end-point", data)
+    means = baselines.fit("class-mean", data)
+    for k in range(data.n_classes):
+        goal = ends.end_points[k]
+        still = np.repeat(goal[None], 10, axis=0)  # a hand resting at class k's end point
+        assert ends.predict_sequence(still)[-1] == k
+        path = means.curves[k] + np.array([0.3, -0.2, 0.1])  # the mean path, from elsewhere
+        assert means.predict_sequence(path)[-1] == k
+    wrong = baselines.fit("end-point", data)
+    wrong.end_points = wrong.end_points[::-1].copy()  # a deliberately wrong model fails the check
+    assert wrong.predict_sequence(np.repeat(ends.end_points[0][None], 10, axis=0))[-1] != 0
+
+
+def test_saved_and_read_back_and_refused_as_a_network(data, tmp_path):
+    for kind in BASELINES:
+        path = tmp_path / f"{kind}.pt"
+        baselines.save(path, baselines.fit(kind, data))
+        model, ckpt = checkpoint.load_evaluable(path)
+        again = baselines.fit(kind, data)
+        traj = data.trajectory(7)
+        assert np.array_equal(model.predict_sequence(traj), again.predict_sequence(traj))
+        assert ckpt["class_names"] == [f"target_{k}" for k in range(5)]
+        with pytest.raises(checkpoint.CheckpointError, match=f"a {kind} baseline, not a network"):
+            checkpoint.load(path)
+
+
+def test_a_class_without_training_data_is_refused(data):
+    ds = data.subset(np.flatnonzero(data.labels != 2))
+    ds = type(ds)(**{**ds.__dict__, "class_names": data.class_names})
+    with pytest.raises(ValueError, match="class 'target_2' has no training trajectory"):
+        baselines.fit("class-mean", ds)
