@@ -104,6 +104,11 @@ intent:
   normalisation: world           # input representation: world (standardised world xyz) | start (displacement from the reach's first sample)
   prep_mode: centred             # preprocessing windows: centred (paper, W = 16 samples look-ahead 15) | causal (look back only)
   tf_attention: full             # transformer attention within a prefix: full (paper) | causal (masked, one pass gives every prefix)
+  adapt:                         # online adaptation to the worker at hand: the LSTM's output layer learns from each finished reach
+    enabled: false               # also a checkbox in the web app's Model panel
+    steps: 5                     # preconditioned gradient steps per finished reach
+    lr: 1.0                      # 1, step size (1: a Newton-like step of recursive least squares' scale)
+    l2: 0.1                      # 1, pull of the adapted layer towards the trained one (and RLS's prior)
   train:                         # section 4.1.2
     lr: 1.0e-3                   # 1, Adam learning rate (paper)
     lr_transformer: 3.0e-4       # 1, Adam learning rate of transformer / transformer-noprep (at 1e-3 it stayed at chance; README)
@@ -113,6 +118,7 @@ intent:
     gamma_alpha: 5.0             # 1, alpha of gamma_n = 1 / (1 + exp(-alpha (n-1)/(L-1) + 0.5)); the seed gives no value
     prefixes_per_trajectory: 8   # prefixes sampled per trajectory and step where one pass cannot give them all (0: all)
     val_fraction: 0.2            # 1, share of TRAIN held out for early stopping when no --val is given
+    val_by: random               # how that share is drawn: random (per label) or subject (whole people; random below 3 subjects)
     seed: 0                      # seed of initialisation, batching, prefix sampling and the held-out share
     threads: 2                   # torch CPU threads
     device: cpu                  # where training runs: auto (a CUDA GPU where torch sees one), cpu or cuda

@@ -238,9 +238,20 @@ class IntentTrainConfig:
     gamma_alpha: float = spec("1 (alpha of the prefix weights gamma_n)", ge=0.0, le=100.0)
     prefixes_per_trajectory: int = spec("prefixes sampled per trajectory and step (0: all)", ge=0)
     val_fraction: float = spec("1 (share of TRAIN held out when no --val)", gt=0.0, lt=1.0)
+    val_by: Literal["random", "subject"] = spec()
     seed: int = spec("seed")
     threads: int = spec("torch threads", ge=1, le=256)
     device: Literal["auto", "cpu", "cuda"] = spec()
+
+
+@dataclass(frozen=True)
+class AdaptConfig:
+    """Online adaptation of a streaming LSTM's output layer to the worker at hand (``hrc_viz.intent.adapt``)."""
+
+    enabled: bool = spec()
+    steps: int = spec("gradient steps per finished reach", ge=1, le=1000)
+    lr: float = spec("1 (step size)", gt=0.0, le=10.0)
+    l2: float = spec("1 (pull towards the trained layer)", ge=0.0, le=1e4)
 
 
 @dataclass(frozen=True)
@@ -251,6 +262,7 @@ class IntentConfig:
     normalisation: Literal["world", "start"] = spec()
     prep_mode: PrepMode = spec()
     tf_attention: TfAttention = spec()
+    adapt: AdaptConfig = spec()
     train: IntentTrainConfig = spec()
 
 

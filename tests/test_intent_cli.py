@@ -200,6 +200,14 @@ def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatc
     assert proc.returncode == 0, proc.stderr
     assert (out / "subject_0" / "model.pt").stat().st_mtime_ns == stamp
     assert json.loads(proc.stdout)["accuracy_at_mean"] == summary["accuracy_at_mean"]
+    # Online adaptation on each held-out subject, from the fold models just trained
+    proc = cli("adaptation", "--loso", str(out), "--data", str(data), "--out",
+               str(tmp_path / "adapt"), "--ks", "0", "2")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads((tmp_path / "adapt" / "adaptation.json").read_text())
+    assert set(result["per_subject"]) == {"0", "1", "2"} and result["ks"] == [0, 2]
+    assert (tmp_path / "adapt" / "adaptation.png").stat().st_size > 3000
+    assert "| 2 (mean / worst) |" in proc.stdout
 
 
 def test_train_augments_its_training_set_on_request_and_validates_on_real_recordings(

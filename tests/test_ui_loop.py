@@ -215,3 +215,24 @@ def test_seeking_the_replay_rebuilds_the_supervisor_as_if_played_there():
     sought.send("seek", 1e6)  # past the end: stops at the end
     sought.apply_commands()
     assert sought.source_time <= sought.replay_duration + 1e-9
+
+
+def test_the_adapt_switch_teaches_the_lstm_each_reach_and_survives_a_reset():
+    loop = make_loop()
+    assert not loop.state.adapt and loop.adapted_reaches() == 0
+    loop.send("adapt", True)
+    loop.apply_commands()
+    assert loop.supervisor.adapting and loop.state.message == ""
+    for _ in range(600):  # 20 s of the demo replay: several reaches placed
+        loop.tick()
+    assert loop.adapted_reaches() >= 2
+    loop.send("reset")
+    loop.apply_commands()
+    assert loop.supervisor.adapting and loop.adapted_reaches() == 0  # a reset: the trained model
+    loop.send("model", "none")
+    loop.send("adapt", True)
+    loop.apply_commands()
+    assert loop.state.message == ""  # no model: nothing to adapt, and nothing to complain about
+    loop.send("adapt", False)
+    loop.apply_commands()
+    assert not loop.supervisor.adapting

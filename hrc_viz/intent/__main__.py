@@ -5,6 +5,7 @@ train             --data TRAIN.npz [--val VAL.npz] --arch A --out MODEL.pt   (wr
 evaluate          --model MODEL.pt --data TEST.npz --json OUT.json [--plot XY.png]
 benchmark-splits  --data DIR --out DIR [--epochs N] [--patience N]           (5 architectures x 5 splits, resumable)
 loso              --data DIR --out DIR --arch A [--epochs N]                 (leave one synthetic subject out)
+adaptation        --loso DIR --data DIR --out DIR [--ks 0 5 10 20]           (online adaptation on a new worker)
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ def cmd_train(cfg, args) -> None:
 
         if val_ds is None:  # hold out real recordings first: no copy of one may validate
             tcfg = cfg.intent.train
-            train_ds, val_ds = hold_out(train_ds, tcfg.val_fraction, tcfg.seed)
+            train_ds, val_ds = hold_out(train_ds, tcfg.val_fraction, tcfg.seed, tcfg.val_by)
         with tqdm(total=args.augment, desc="augment TRAIN", unit="traj") as bar:
             train_ds = augment_dataset(
                 train_ds, args.augment, cfg.augment, cfg.dmp, np.random.default_rng(0), bar
@@ -125,6 +126,16 @@ def cmd_loso(cfg, args) -> None:
         ray=ray_address(args.ray),
     )
     print(json.dumps({k: v for k, v in summary.items() if k != "per_subject"}, indent=2))
+
+
+def cmd_adaptation(cfg, args) -> None:
+    from hrc_viz.intent.adapt_eval import adaptation_curve
+
+    result = adaptation_curve(
+        Path(args.loso), Path(args.data), Path(args.out), args.ks, cfg.intent.adapt
+    )
+    print((Path(args.out) / "adaptation.md").read_text(), end="")
+    print(f"wrote {args.out}/adaptation.{{json,md,png}} over {len(result['per_subject'])} subjects")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -218,12 +229,21 @@ def main(argv: list[str] | None = None) -> int:
         metavar="ADDRESS",
         help="run the folds on Ray: a local one, or the cluster at ADDRESS (RAY_ADDRESS if none given)",
     )
+    ad = sub.add_parser(
+        "adaptation",
+        help="online adaptation on new workers: accuracy after adapting on k of their reaches",
+    )
+    ad.add_argument("--loso", required=True, metavar="DIR", help="output of loso (an LSTM arch)")
+    ad.add_argument("--data", required=True, metavar="DIR", help="the data loso ran on")
+    ad.add_argument("--out", required=True, metavar="DIR")
+    ad.add_argument("--ks", nargs="+", type=int, default=[0, 5, 10, 20])
     args = parser.parse_args(argv)
     commands = {
         "train": cmd_train,
         "evaluate": cmd_evaluate,
         "benchmark-splits": cmd_benchmark,
         "loso": cmd_loso,
+        "adaptation": cmd_adaptation,
     }
     # ConfigError, DatasetError and CheckpointError are ValueErrors
     return run_command(lambda: commands[args.command](load_config(args.config), args), ValueError)

@@ -192,7 +192,32 @@ class StreamingPredictor:
             self.front = NumpyFrontEnd(model)
             self.rnn = NumpyLSTM(model)
             self.look = cfg.lookahead
+        self.adapter = (
+            None  # a HeadAdapter while adapting to the worker at hand (enable_adaptation)
+        )
         self.reset()
+
+    def enable_adaptation(self, acfg) -> bool:
+        """Adapt the output layer from each reach given to :meth:`learn`; False where the model cannot (not an LSTM)."""
+        if not self.lstm:
+            return False
+        from hrc_viz.intent.adapt import HeadAdapter
+
+        if self.adapter is None:
+            self.adapter = HeadAdapter(self.rnn.head[0], self.rnn.head[1], acfg)
+        return True
+
+    def disable_adaptation(self) -> None:
+        """Back to the trained output layer."""
+        self.adapter = None
+
+    def learn(self, label: int) -> bool:
+        """The motion since ``reset`` went to ``label``: adapt on it (when adapting); True if it did."""
+        if self.adapter is None or not self._z:
+            return False
+        self.adapter.learn(np.array(self._z), int(label))
+        self._z = []
+        return True
 
     @classmethod
     def from_checkpoint(cls, path, n_slots: int | None = None) -> StreamingPredictor:
@@ -211,6 +236,7 @@ class StreamingPredictor:
         self.last_valid: np.ndarray | None = None
         self.first: np.ndarray | None = None
         self.p = np.full(self.n_classes, 1.0 / self.n_classes)
+        self._z: list[np.ndarray] = []  # head inputs of this motion, while adapting
         if self.lstm:
             self.stable = 0  # positions folded into the kept state
             self.state = self.rnn.zero_state()
@@ -247,7 +273,11 @@ class StreamingPredictor:
             # the last min(n, lookahead) are recomputed from it at every update.
             y, _, self.state = self.rnn.run(feats, self.state, keep=newly)
         self.stable = stable_now
-        return _softmax(self.rnn.logits(y[-1], feats[-1]).astype(np.float64))
+        if self.adapter is None:
+            return _softmax(self.rnn.logits(y[-1], feats[-1]).astype(np.float64))
+        z = (y[-1] + feats[-1]).astype(np.float64)
+        self._z.append(z)
+        return _softmax(self.adapter.logits(z))
 
     @torch.no_grad()
     def _reencode(self) -> np.ndarray:

@@ -39,8 +39,19 @@ from hrc_viz.intent.models import ModelConfig, build_model
 from hrc_viz.intent.prefixes import pad, prefix_logits
 
 
-def hold_out(ds: Dataset, fraction: float, seed: int) -> tuple[Dataset, Dataset]:
-    """A seeded share of ``ds`` as validation, stratified by label; the rest for training."""
+def hold_out(
+    ds: Dataset, fraction: float, seed: int, by: str = "random"
+) -> tuple[Dataset, Dataset]:
+    """A seeded share of ``ds`` as validation; the rest for training.
+
+    ``by="subject"`` holds out whole people (every recording of a subject, and
+    every augmented copy of one, goes to one side), so early stopping asks how
+    well the model does on people it has not trained on; it falls back to
+    ``random`` where ``ds`` names fewer than 3 subjects.  ``"random"`` is a
+    share of each label's trajectories.
+    """
+    if by == "subject" and ds.subject is not None and len(np.unique(ds.subject)) >= 3:
+        return _hold_out_subjects(ds, fraction, seed)
     rng = np.random.default_rng([seed, 0xA1])
     val = []
     for k in range(ds.n_classes):
@@ -51,6 +62,21 @@ def hold_out(ds: Dataset, fraction: float, seed: int) -> tuple[Dataset, Dataset]
     train = np.setdiff1d(np.arange(len(ds)), val)
     if len(val) == 0 or len(train) == 0:
         raise ValueError(f"cannot hold out {fraction:.0%} of {len(ds)} trajectories for validation")
+    return ds.subset(train), ds.subset(val)
+
+
+def _hold_out_subjects(ds: Dataset, fraction: float, seed: int) -> tuple[Dataset, Dataset]:
+    """Whole subjects, in a seeded order, until at least ``fraction`` of the trajectories (never all but one)."""
+    rng = np.random.default_rng([seed, 0x5B])
+    subjects = rng.permutation(np.unique(ds.subject))
+    chosen, count = [], 0
+    for s in subjects[:-2]:  # at least two subjects stay for training
+        if count >= fraction * len(ds):
+            break
+        chosen.append(s)
+        count += int(np.sum(ds.subject == s))
+    val = np.flatnonzero(np.isin(ds.subject, chosen))
+    train = np.setdiff1d(np.arange(len(ds)), val)
     return ds.subset(train), ds.subset(val)
 
 
@@ -193,7 +219,7 @@ def train(
     rng = np.random.default_rng([tcfg.seed, 0x7A1])
     held_out = val_ds is None
     if held_out:
-        train_ds, val_ds = hold_out(train_ds, tcfg.val_fraction, tcfg.seed)
+        train_ds, val_ds = hold_out(train_ds, tcfg.val_fraction, tcfg.seed, tcfg.val_by)
     if list(val_ds.class_names) != list(train_ds.class_names):
         raise ValueError(
             f"validation classes {list(val_ds.class_names)} differ from training classes {list(train_ds.class_names)}"
@@ -273,6 +299,10 @@ def train(
         "train_trajectories": len(train_ds),
         "val_trajectories": len(val_ds),
         "val_held_out_from_train": held_out,
+        "val_held_out_by": tcfg.val_by if held_out else "given (--val)",
+        "val_subjects": sorted({int(v) for v in val_ds.subject})
+        if val_ds.subject is not None
+        else None,
         "prefix_scheme": "all prefixes, one pass"
         if cfg.one_pass_prefixes
         else f"{k} sampled prefixes per trajectory and step, each exact",

@@ -94,6 +94,15 @@ class PredictionFilter:
             self.log.add(EventKind.PREDICTION, slot=best, p=round(float(p[best]), 3))
             self.human_slot = best
 
+    def models(self) -> list:
+        """The model in use and one queued for the next onset (those that are set)."""
+        return [m for m in (self.model, self._next_model) if m is not None]
+
+    def learn(self, slot: int) -> bool:
+        """The finished motion went to ``slot``: let an adapting model learn from it (True if it did)."""
+        learn = getattr(self.model, "learn", None)
+        return bool(learn(slot)) if learn is not None else False
+
     def clear(self) -> None:
         """The worker's motion is over (placed or aborted): nothing predicted."""
         self.human_slot = self.p = None

@@ -114,6 +114,8 @@ class Supervisor:
         self.k_tau = 1.0
         self.distance = math.inf
         self._slowed = False
+        self.adapting = False
+        self.set_adaptation(cfg.intent.adapt.enabled)
 
     # ------------------------------------------------------------------ the loop
 
@@ -145,6 +147,8 @@ class Supervisor:
                 self.log.add(EventKind.ABORT)
                 self.intent.clear()
         if seen and self.placements.follow_hand(c):
+            if self.placements.last_reached is not None:  # a labelled reach of this worker
+                self.intent.learn(self.placements.last_reached)
             self.intent.clear()
         if self.detector.phase is Phase.ACTIVE:
             self.intent.update(c)
@@ -257,6 +261,21 @@ class Supervisor:
     def set_predictor(self, predictor: IntentModel | None) -> None:
         """Use another intention model (or ``None``) from the next motion onset on."""
         self.intent.replace_model(predictor)
+        self.set_adaptation(self.adapting)
+
+    def set_adaptation(self, on: bool) -> bool:
+        """Adapt the intention model to this worker from each finished reach (``intent.adapt``), or stop
+        and return to the trained model.  True if the model in use can adapt (a streaming LSTM)."""
+        self.adapting = bool(on)
+        able = False
+        for model in self.intent.models():
+            if not hasattr(model, "enable_adaptation"):
+                continue
+            if self.adapting:
+                able = model.enable_adaptation(self.cfg.intent.adapt) or able
+            else:
+                model.disable_adaptation()
+        return able
 
     def set_policy(self, policy: SlotPolicy) -> None:
         """Decide the robot's slots by ``policy`` from the next hand sample on."""

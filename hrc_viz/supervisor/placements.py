@@ -29,6 +29,7 @@ class Placements:
         self.occupancy = SlotOccupancy(cell.n_slots)
         self._at_model = False  # the worker's hand is at the casting model (after cessation)
         self._place_point: np.ndarray | None = None  # last seen hand position in the goal area
+        self.last_reached: int | None = None  # the slot the worker's last reach went to, if seen
 
     def worker_arrived(self) -> None:
         """Cessation: the worker's hand is at the casting model."""
@@ -43,9 +44,11 @@ class Placements:
             return False
         self._at_model = False
         if self._place_point is None:
+            self.last_reached = None
             self.log.add(EventKind.HUMAN_PLACE_UNKNOWN)
         else:
-            self.place(self.cell.nearest_slot(self._place_point), Occupant.HUMAN)
+            self.last_reached = self.cell.nearest_slot(self._place_point)
+            self.place(self.last_reached, Occupant.HUMAN)
         return True
 
     def place(self, slot: int, who: Occupant) -> bool:

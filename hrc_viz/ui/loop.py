@@ -44,6 +44,7 @@ class LoopState:
     speed: float = 1.0
     model: str = "lstm"
     policy: str = "paper"  # the robot's slot policy (hrc_viz.policy)
+    adapt: bool = False  # online adaptation of the intention model to this worker
     replay_file: str = ""
     trajectory: int | None = None
     target: int | None = None  # the replayed reach's recorded slot, if any
@@ -76,7 +77,12 @@ class AppLoop:
         self.cfg = cfg
         self.commands: queue.Queue = queue.Queue()
         self.lock = threading.Lock()
-        self.state = LoopState(model=model, replay_file=replay_file, policy=cfg.supervisor.policy)
+        self.state = LoopState(
+            model=model,
+            replay_file=replay_file,
+            policy=cfg.supervisor.policy,
+            adapt=cfg.intent.adapt.enabled,
+        )
         self.predictors = predictors
         self.on_tick = on_tick
         self.with_robot = with_robot or robot is not None
@@ -152,6 +158,7 @@ class AppLoop:
             motions=self.motions,
             policy=make_policy(st.policy, cfg.supervisor.slot_separation),
         )
+        self.supervisor.set_adaptation(st.adapt)
         self.source_time = 0.0
         self._plan_version: int | None = None
         self._was_active = False
@@ -175,6 +182,10 @@ class AppLoop:
         elif command == "policy":
             sup.set_policy(make_policy(args[0], self.cfg.supervisor.slot_separation))
             st.policy = args[0]
+        elif command == "adapt":
+            st.adapt = bool(args[0])
+            if not sup.set_adaptation(st.adapt) and st.adapt and st.model not in ("none", "oracle"):
+                raise ValueError(f"the {st.model} model cannot adapt: only a streaming LSTM can")
         elif command == "model":
             st.model = args[0]
             sup.set_predictor(self._predictor(st.model, self.source))
@@ -330,6 +341,15 @@ class AppLoop:
             self._events_seen = len(sup.events)
         if self.on_tick is not None:
             self.on_tick(self)
+
+    def adapted_reaches(self) -> int:
+        """Reaches of this worker the intention model has adapted on (0 when not adapting)."""
+        counts = [
+            m.adapter.reaches
+            for m in self.supervisor.intent.models()
+            if getattr(m, "adapter", None)
+        ]
+        return max(counts, default=0)
 
     def robot_resting(self) -> bool:
         """Whether the robot has ended its cycle (picking or waiting at the loading area)."""

@@ -244,6 +244,12 @@ class WebApp:
                 hint="paper: same/adjacent slot -> farthest free, else retreat; time: nearest safe "
                 "slot, hover instead of retreat; confidence: least risk under the whole p(slot)",
             )
+            adapt = gui.add_checkbox(
+                "Adapt to this worker",
+                loop.state.adapt,
+                hint="the LSTM's output layer learns from each finished reach (the slot the hand "
+                "went to); off, or a reset: the trained model again",
+            )
         self.message = gui.add_markdown("")
 
         @mode.on_update
@@ -284,6 +290,7 @@ class WebApp:
         reset.on_click(lambda _e: loop.send("reset"))
         model.on_update(lambda _e: loop.send("model", model.value))
         policy.on_update(lambda _e: loop.send("policy", policy.value))
+        adapt.on_update(lambda _e: loop.send("adapt", adapt.value))
 
         @self.d_s.on_update
         def _(_e) -> None:
@@ -376,7 +383,7 @@ class WebApp:
             f"robot: **{view.phase.value}**, goal {goal} &nbsp; k_tau = {view.k_tau:.3f} &nbsp; "
             f"hand-TCP = {view.distance:.3f} m  \n"
             f"decision: {decision or '-'}  \n"
-            f"replay: {replay}" + self._robot_line()
+            f"replay: {replay}" + self._adapt_line() + self._robot_line()
         )
         rows = probabilities[-PLOT_SAMPLES:]
         columns = [np.full(PLOT_SAMPLES, np.nan) for _ in self.bars]
@@ -385,6 +392,12 @@ class WebApp:
                 columns[c][i] = row[c]
         self.plot.data = (np.arange(PLOT_SAMPLES, dtype=float), *columns)
         self.message.content = f"**{message}**" if message else ""
+
+    def _adapt_line(self) -> str:
+        """How far the model has adapted to this worker (nothing while adaptation is off)."""
+        if not self.loop.state.adapt:
+            return ""
+        return f"  \nadapted on {self.loop.adapted_reaches()} reaches of this worker"
 
     def _robot_line(self) -> str:
         """The Franka's connection, for the status (nothing for the simulated Panda)."""

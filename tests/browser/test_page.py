@@ -58,7 +58,8 @@ def web():
 
 def test_page_loads_connects_and_shows_the_panels(browser, web):
     page = open_page(browser, web)
-    for label in ("Status", "Hand", "Safety", "Robot DMPs", "Model", "d_u (m)", "alpha_x", "K_p"):
+    for label in ("Status", "Hand", "Safety", "Robot DMPs", "Model", "d_u (m)", "alpha_x", "K_p",
+                  "Adapt to this worker"):  # fmt: skip
         assert page.get_by_text(label, exact=True).count() >= 1, label
     assert page.get_by_text("Intention model", exact=True).count() == 1
     # replay time, speed, reach speed, d_s, d_u, alpha_x, K_p

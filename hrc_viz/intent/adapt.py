@@ -1,0 +1,75 @@
+"""Online adaptation to the worker at hand (beyond the paper): the output layer learns from each finished reach.
+
+At the end of a reach the supervisor knows which slot the hand went to, so
+the reach is a labelled example of this person.  A streaming LSTM's output
+is ``softmax(z W + b)`` with ``z`` the head input at each sample
+(``hrc_viz.intent.streaming``).  :class:`HeadAdapter` keeps the reach's ``z``
+rows and, given its slot, takes ``steps`` preconditioned gradient steps on
+
+    mean_n w_n CE(softmax(z_n W + b), slot) + (l2 / 2) ||[W; b] - [W_0; b_0]||^2
+
+(``w_n`` the training loss's prefix weights ``gamma_n``, normalised; ``W_0``
+the trained layer).  The preconditioner is recursive least squares':
+``A = l2 I + sum over the reaches so far of sum_n w_n z_n z_n^T`` (``z`` with
+a 1 appended for ``b``), and a step is ``lr A^-1 gradient``.  Plain gradient
+steps failed here: the head inputs of all slots share a large common part,
+so each reach's step pushed every prediction towards that reach's slot; ``A``
+shrinks steps along what past reaches already showed and lets the directions
+that tell slots apart move, and it grows with every reach, so later reaches
+change the layer less, as recursive least squares does.  Only the last layer
+changes; the features stay the trained network's.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hrc_viz.config import AdaptConfig
+from hrc_viz.intent.inputs import gamma
+
+
+class HeadAdapter:
+    """The output layer ``(W, b)`` and its adaptation; ``restore()`` returns to the trained one."""
+
+    def __init__(self, w: np.ndarray, b: np.ndarray, cfg: AdaptConfig, alpha: float = 5.0):
+        self.w0, self.b0 = np.array(w, np.float64), np.array(b, np.float64)
+        self.cfg = cfg
+        self.alpha = alpha
+        self.restore()
+
+    def restore(self) -> None:
+        self.w, self.b = self.w0.copy(), self.b0.copy()
+        self.a = self.cfg.l2 * np.eye(len(self.w0) + 1)
+        self.reaches = 0
+
+    def logits(self, z: np.ndarray) -> np.ndarray:
+        return z @ self.w + self.b
+
+    def learn(self, z: np.ndarray, label: int) -> float:
+        """Adapt on one reach's head inputs ``z`` (n, d) whose slot was ``label``; returns its loss before."""
+        z = np.asarray(z, np.float64)
+        if len(z) == 0:
+            return float("nan")
+        weights = gamma(len(z), self.alpha)
+        weights = weights / weights.sum()
+        z1 = np.concatenate([z, np.ones((len(z), 1))], axis=1)
+        self.a += (z1 * weights[:, None]).T @ z1
+        factor = np.linalg.cholesky(self.a)
+        target = np.zeros(self.w.shape[1])
+        target[label] = 1.0
+        first = None
+        for _ in range(self.cfg.steps):
+            logits = self.logits(z)
+            logits -= logits.max(axis=1, keepdims=True)
+            p = np.exp(logits)
+            p /= p.sum(axis=1, keepdims=True)
+            if first is None:
+                first = float(-(weights * np.log(p[:, label] + 1e-12)).sum())
+            theta = np.concatenate([self.w, self.b[None]])
+            prior = np.concatenate([self.w0, self.b0[None]])
+            grad = z1.T @ ((p - target) * weights[:, None]) + self.cfg.l2 * (theta - prior)
+            step = np.linalg.solve(factor.T, np.linalg.solve(factor, grad))  # A^-1 grad
+            theta = theta - self.cfg.lr * step
+            self.w, self.b = theta[:-1], theta[-1]
+        self.reaches += 1
+        return first
