@@ -118,7 +118,7 @@ intent:
     gamma_alpha: 5.0             # 1, alpha of gamma_n = 1 / (1 + exp(-alpha (n-1)/(L-1) + 0.5)); the seed gives no value
     prefixes_per_trajectory: 8   # prefixes sampled per trajectory and step where one pass cannot give them all (0: all)
     val_fraction: 0.2            # 1, share of TRAIN held out for early stopping when no --val is given
-    val_by: random               # how that share is drawn: random (per label) or subject (whole people; random below 3 subjects)
+    val_by: subject              # how that share is drawn: subject (whole people; random below 3 subjects) or random (per label); README: Early stopping on held-out people
     seed: 0                      # seed of initialisation, batching, prefix sampling and the held-out share
     threads: 2                   # torch CPU threads
     device: cpu                  # where training runs: auto (a CUDA GPU where torch sees one), cpu or cuda
