@@ -221,8 +221,10 @@ def test_train_augments_its_training_set_on_request_and_validates_on_real_record
     assert proc.returncode == 0, proc.stderr
     assert "augment TRAIN" in proc.stderr
     log = json.loads(model.with_suffix(".json").read_text())
-    n = len(load(data / "recordings.npz"))  # 40 recordings: 8 held out (20 %), 32 grown to 150
-    assert log["train_trajectories"] == 150 and log["val_trajectories"] == round(0.2 * n)
+    recordings = load(data / "recordings.npz")  # whole people held out first, the rest grown
+    held = [s for s in log["val_subjects"]]
+    assert log["train_trajectories"] == 150 and held
+    assert log["val_trajectories"] == int(sum((recordings.subject == s).sum() for s in held))
 
 
 def test_a_baseline_is_trained_and_evaluated_by_the_same_commands(data, tmp_path):
