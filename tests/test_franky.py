@@ -160,3 +160,21 @@ def test_robot_urls():
     assert parse_robot_url("franky://172.16.0.2") == "172.16.0.2"
     with pytest.raises(ValueError, match="expected franky://HOST"):
         parse_robot_url("172.16.0.2")
+
+
+def test_the_fr3_drawn_in_the_browser_has_the_panda_models_kinematics():
+    franky_sim = pytest.importorskip("franky_sim", reason="the franky extra is not installed")
+    from hrc_viz.robot.meshes import link_meshes
+    from hrc_viz.robot.panda import Panda
+
+    assets = Path(franky_sim.__file__).parent / "assets"
+    fr3 = Panda.from_urdf(CFG, assets / "fr3.urdf", assets, "fr3")
+    panda = Panda.from_config(CFG)
+    rng = np.random.default_rng(0)
+    lower, upper = np.maximum(panda.lower, fr3.lower), np.minimum(panda.upper, fr3.upper)
+    for q in rng.uniform(lower, upper, (100, 7)):
+        assert np.linalg.norm(fr3.tcp_pose(q)[0] - panda.tcp_pose(q)[0]) < 1e-9
+    meshes = link_meshes(fr3, CFG.robot.display_mesh_cell)
+    assert len(meshes) == len(fr3.visual_model.geometryObjects) and all(
+        len(m.mesh.faces) > 0 for m in meshes
+    )

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import socket
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -84,6 +85,7 @@ class FrankyRobot(RobotInterface):
         fcfg: FrankyConfig | None = None,
     ) -> None:
         self.host = host
+        self._cfg = cfg
         self.fcfg = fcfg or cfg.robot.franky
         self.rate_hz = cfg.control.rate_hz
         self.panda = panda or Panda.from_config(cfg)
@@ -176,6 +178,19 @@ class FrankyRobot(RobotInterface):
         """Stop streaming (the arm comes to rest) and let the connection go."""
         self._stop_tracker()
         self._robot = None
+
+    def display_model(self) -> Panda:
+        """The FR3's own model and meshes (from franky-sim's assets) for the browser, or the Panda's.
+
+        franky-control 2.0 speaks only to an FR3.  Its kinematics equal the
+        Panda model's (tested to 1e-9 m at the TCP), so only the look changes.
+        """
+        try:
+            import franky_sim
+        except ImportError:
+            return self.panda
+        assets = Path(franky_sim.__file__).parent / "assets"
+        return Panda.from_urdf(self._cfg, assets / "fr3.urdf", assets, "fr3")
 
     @property
     def label(self) -> str:

@@ -23,8 +23,6 @@ from hrc_viz import quaternion as quat
 from hrc_viz.config import Config
 
 URDF_IN_PACKAGE = "robots/panda_description/urdf/panda.urdf"
-ARM_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
-FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
 FINGER_OPENING = 0.04  # m, each finger; the locked (open) gripper
 TCP_FRAME = "tcp"
 
@@ -74,16 +72,24 @@ class Panda:
     @classmethod
     def from_config(cls, cfg: Config) -> Panda:
         urdf, package_root = panda_urdf()
+        return cls.from_urdf(cfg, urdf, package_root, "panda")
+
+    @classmethod
+    def from_urdf(cls, cfg: Config, urdf: Path, package_root: Path, prefix: str) -> Panda:
+        """A Franka arm from ``urdf`` whose joints are ``{prefix}_joint1..7`` (fingers
+        ``{prefix}_finger_joint1/2``, hand frame ``{prefix}_hand``): the Panda, or the FR3 franky-sim ships."""
+        arm = tuple(f"{prefix}_joint{i}" for i in range(1, 8))
+        fingers = (f"{prefix}_finger_joint1", f"{prefix}_finger_joint2")
         full, _, visual = pin.buildModelsFromUrdf(
             str(urdf), package_dirs=[str(package_root)], geometry_types=[pin.COLLISION, pin.VISUAL]
         )
         names = [full.names[i] for i in range(1, full.njoints)]
-        if tuple(n for n in names if n not in FINGER_JOINTS) != ARM_JOINTS:
+        if tuple(n for n in names if n not in fingers) != arm:
             raise RobotModelError(f"{urdf}: unexpected joints {names}")
         q_full = pin.neutral(full)
-        for name in FINGER_JOINTS:
+        for name in fingers:
             q_full[full.idx_qs[full.getJointId(name)]] = FINGER_OPENING
-        lock = [full.getJointId(n) for n in FINGER_JOINTS]
+        lock = [full.getJointId(n) for n in fingers]
         model, visual_model = pin.buildReducedModel(full, visual, lock, q_full)
 
         base = base_placement(cfg.workcell.robot_base.position, cfg.workcell.robot_base.yaw)
@@ -95,9 +101,9 @@ class Panda:
             if geometry.parentJoint == 0:
                 geometry.placement = base * geometry.placement
 
-        hand = model.getFrameId("panda_hand")
+        hand = model.getFrameId(f"{prefix}_hand")
         if hand >= model.nframes:
-            raise RobotModelError(f"{urdf}: no panda_hand frame")
+            raise RobotModelError(f"{urdf}: no {prefix}_hand frame")
         hand_frame = model.frames[hand]
         tcp = pin.Frame(
             TCP_FRAME,

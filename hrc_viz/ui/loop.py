@@ -87,6 +87,7 @@ class AppLoop:
         self.on_tick = on_tick
         self.with_robot = with_robot or robot is not None
         self.robot = robot  # an external robot: kept over resets, brought back to the pick pose
+        self._display = None  # its display model, loaded once
         self._replay = replay
         self._replay_duration = 0.0
         self.motions = taught_motions(cfg)  # the taught DMPs the next supervisor starts with
@@ -341,6 +342,19 @@ class AppLoop:
             self._events_seen = len(sup.events)
         if self.on_tick is not None:
             self.on_tick(self)
+
+    @property
+    def display_model(self):
+        """The arm model the browser draws: a Franka's own (the FR3), else the simulated Panda's."""
+        if self.robot is not None and hasattr(self.robot, "display_model"):
+            if self._display is None:
+                self._display = self.robot.display_model()
+            return self._display
+        if self.panda is None:
+            from hrc_viz.robot import Panda
+
+            self.panda = Panda.from_config(self.cfg)
+        return self.panda
 
     def adapted_reaches(self) -> int:
         """Reaches of this worker the intention model has adapted on (0 when not adapting)."""

@@ -86,7 +86,7 @@ class WebApp:
         )
         self.robot_view = RobotView(
             self.server,
-            self.loop.panda,
+            self.loop.display_model,
             self.loop.supervisor.view().joints,
             cfg.robot.display_mesh_cell,
         )
