@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -230,3 +232,33 @@ def test_one_pass_training_loss_equals_the_per_prefix_loss():
             )
             slow = float((w * ce).sum() / len(xs))
         assert fast == pytest.approx(slow, rel=1e-5), arch
+
+
+def test_both_representations_side_by_side_stream_exactly_and_train(tmp_path):
+    """normalisation both: 6 channels (world, then start-relative), the same in training and streaming."""
+    a = np.array([[1.0, 2.0, 3.0], [2.0, 2.0, 3.0], [3.0, 2.0, 3.0]])
+    both = Normalizer.fit([a, a + 10.0], "both")
+    world, start = Normalizer.fit([a, a + 10.0], "world"), Normalizer.fit([a, a + 10.0], "start")
+    assert both.channels == 6 and world.channels == 3
+    np.testing.assert_allclose(both.apply(a), np.c_[world.apply(a), start.apply(a)], atol=1e-6)
+    for arch, extra in (("lstm", {}), ("lstm-noprep", {}), ("pf", {})):
+        model, cfg = small_model(arch, input_dim=6, **extra)
+        rng = np.random.default_rng(5)
+        traj = np.cumsum(rng.normal(0.0, 0.02, (30, 3)), axis=0) + 1.0
+        norm = Normalizer.fit([traj], "both")
+        stream = StreamingPredictor(model, cfg, norm)
+        x = torch.from_numpy(norm.apply(traj))
+        with torch.no_grad():
+            for n, c in enumerate(traj, start=1):
+                ref = torch.softmax(own_prefix(model, arch, x, n), dim=0).numpy()
+                assert np.abs(stream.update(c) - ref).max() < 1e-5, (arch, n)
+    from hrc_viz.config import default_config
+    from hrc_viz.intent.training import train
+
+    icfg = dataclasses.replace(default_config().intent, normalisation="both")
+    trajs = [np.linspace(0, 1, 12)[:, None] * np.array([1.0, k - 1.0, 0.0]) for k in (0, 1, 2) * 6]
+    ds = from_trajectories(trajs, [0, 1, 2] * 6, ["l", "m", "r"], 10.0)
+    train(ds, None, "lstm-noprep", icfg, str(tmp_path / "b.pt"), epochs=1, progress=False,
+          model_overrides={"d_model": 16})  # fmt: skip
+    model, ckpt = checkpoint.load(tmp_path / "b.pt")
+    assert model.cfg.input_dim == 6 and ckpt["normalizer"].channels == 6

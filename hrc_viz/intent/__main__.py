@@ -162,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     tr.add_argument(
         "--prefixes", type=int, help="prefixes sampled per trajectory and step (default: config)"
     )
-    tr.add_argument("--normalisation", choices=("world", "start"))
+    tr.add_argument("--normalisation", choices=("world", "start", "both"))
     tr.add_argument(
         "--augment",
         type=int,
@@ -216,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
     lo.add_argument("--arch", default="lstm", choices=MODELS)
     lo.add_argument("--epochs", type=int)
     lo.add_argument("--patience", type=int)
-    lo.add_argument("--normalisation", choices=("world", "start"))
+    lo.add_argument("--normalisation", choices=("world", "start", "both"))
     lo.add_argument(
         "--device",
         choices=("auto", "cpu", "cuda"),

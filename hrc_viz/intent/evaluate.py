@@ -29,7 +29,9 @@ def predict_all(model, normalizer, ds: Dataset, chunk: int = 16, progress=None) 
     trajs = ds.trajectories()
     for lo in range(0, len(trajs), chunk):
         part = [normalizer.prepare(t) for t in trajs[lo : lo + chunk]]
-        xs = [torch.from_numpy(x) if len(x) else torch.zeros(1, 3) for x, _ in part]
+        xs = [
+            torch.from_numpy(x) if len(x) else torch.zeros(1, normalizer.channels) for x, _ in part
+        ]
         pairs = [(b, n) for b, (x, _) in enumerate(part) for n in range(1, len(x) + 1)]
         pred = prefix_logits(model, xs, pairs).argmax(dim=1).numpy() if pairs else np.zeros(0, int)
         j = 0

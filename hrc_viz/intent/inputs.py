@@ -13,9 +13,12 @@ Normalisation, ``mode``:
 * ``start``: ``(c - c_first) / std``: displacement from where the reach began,
   which removes where a worker habitually starts (different for every person)
   at the cost of the absolute position.
+* ``both``: the two side by side, 6 channels: where the hand is in the cell
+  and how far it has come, so the network can use whichever holds across
+  people.
 
-Both are stored in the checkpoint; README ("Input representation") reports
-which generalises better to unseen workers.
+The mode and its statistics are stored in the checkpoint; README ("Input
+representation") reports which generalises better to unseen workers.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-MODES = ("world", "start")
+MODES = ("world", "start", "both")
 
 
 def forward_fill(traj: np.ndarray) -> tuple[np.ndarray, int]:
@@ -46,8 +49,13 @@ class Normalizer:
     """A fitted input normalisation (see the module docstring)."""
 
     mode: str
-    mean: tuple[float, float, float]
-    std: tuple[float, float, float]
+    mean: tuple[float, ...]  # 3 values (6 for both: world, then start)
+    std: tuple[float, ...]
+
+    @property
+    def channels(self) -> int:
+        """Input channels of the network: 3, or 6 for ``both``."""
+        return 6 if self.mode == "both" else 3
 
     @classmethod
     def fit(cls, trajectories: list[np.ndarray], mode: str = "world") -> Normalizer:
@@ -57,24 +65,34 @@ class Normalizer:
         filled = [f for f in filled if len(f)]
         if not filled:
             raise ValueError("no valid samples to fit the normalisation on")
-        points = np.concatenate([f - f[0] if mode == "start" else f for f in filled])
-        std = np.maximum(points.std(axis=0), 1e-6)
-        mean = np.zeros(3) if mode == "start" else points.mean(axis=0)
+        world = np.concatenate(filled)
+        start = np.concatenate([f - f[0] for f in filled])
+        w_mean, w_std = world.mean(axis=0), np.maximum(world.std(axis=0), 1e-6)
+        s_mean, s_std = np.zeros(3), np.maximum(start.std(axis=0), 1e-6)
+        mean, std = {
+            "world": (w_mean, w_std),
+            "start": (s_mean, s_std),
+            "both": (np.r_[w_mean, s_mean], np.r_[w_std, s_std]),
+        }[mode]
         return cls(mode, tuple(map(float, mean)), tuple(map(float, std)))
 
     def apply(self, filled: np.ndarray, first: np.ndarray | None = None) -> np.ndarray:
-        """Normalise forward-filled samples ``(n, 3)``; ``first`` is the reach's first valid sample (mode ``start``)."""
-        origin = (
-            np.asarray(self.mean)
-            if self.mode == "world"
-            else (filled[0] if first is None else first)
-        )
-        return ((filled - origin) / np.asarray(self.std)).astype(np.float32)
+        """Normalise forward-filled samples ``(n, 3)``; ``first``: the reach's first valid sample."""
+        start = filled[0] if first is None else first
+        if self.mode == "world":
+            x = filled - np.asarray(self.mean)
+        elif self.mode == "start":
+            x = filled - start
+        else:
+            x = np.concatenate([filled - np.asarray(self.mean[:3]), filled - start], axis=1)
+        return (x / np.asarray(self.std)).astype(np.float32)
 
     def prepare(self, traj: np.ndarray) -> tuple[np.ndarray, int]:
-        """A raw trajectory (NaN allowed) -> (network input ``(n - lead, 3)`` float32, ``lead``)."""
+        """A raw trajectory (NaN allowed) -> (network input ``(n - lead, channels)`` float32, ``lead``)."""
         filled, lead = forward_fill(traj)
-        return (self.apply(filled) if len(filled) else np.zeros((0, 3), np.float32)), lead
+        if not len(filled):
+            return np.zeros((0, self.channels), np.float32), lead
+        return self.apply(filled), lead
 
     def as_dict(self) -> dict:
         return asdict(self)

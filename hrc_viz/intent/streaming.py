@@ -232,7 +232,7 @@ class StreamingPredictor:
 
     def reset(self) -> None:
         """Start a new motion."""
-        self.inputs = np.zeros((0, 3), np.float32)
+        self.inputs = np.zeros((0, self.normalizer.channels), np.float32)
         self.last_valid: np.ndarray | None = None
         self.first: np.ndarray | None = None
         self.p = np.full(self.n_classes, 1.0 / self.n_classes)

@@ -226,14 +226,15 @@ def train(
         )
     max_epochs = epochs or tcfg.max_epochs
     patience = patience or tcfg.patience
+    normalizer = Normalizer.fit(train_ds.trajectories(), icfg.normalisation)
     cfg = ModelConfig(
         arch=arch,
         n_classes=train_ds.n_classes,
         prep_mode=icfg.prep_mode,
         tf_attention=icfg.tf_attention,
+        input_dim=normalizer.channels,
         **(model_overrides or {}),
     )
-    normalizer = Normalizer.fit(train_ds.trajectories(), icfg.normalisation)
     xs, _, labels = _inputs(train_ds, normalizer, dev)
     vxs, vleads, vlabels = _inputs(val_ds, normalizer, dev)
     with torch.device("cpu"):
