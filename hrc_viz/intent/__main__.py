@@ -19,6 +19,7 @@ from hrc_viz.cli import run_command
 from hrc_viz.config import load_config
 from hrc_viz.data.format import load
 from hrc_viz.intent.baselines import BASELINES
+from hrc_viz.intent.inputs import MODES as MODES_IN
 from hrc_viz.intent.models import ARCHS
 from hrc_viz.sweep import LOCAL, ray_address
 
@@ -138,6 +139,25 @@ def cmd_adaptation(cfg, args) -> None:
     print(f"wrote {args.out}/adaptation.{{json,md,png}} over {len(result['per_subject'])} subjects")
 
 
+def _device_option(parser) -> None:
+    parser.add_argument(
+        "--device",
+        choices=("auto", "cpu", "cuda"),
+        help="where training runs (default: intent.train.device); auto: a CUDA GPU where torch sees one",
+    )
+
+
+def _ray_option(parser, what: str) -> None:
+    parser.add_argument(
+        "--ray",
+        nargs="?",
+        const=LOCAL,
+        metavar="ADDRESS",
+        help=f"run {what} on Ray: a local one, or the cluster at ADDRESS (RAY_ADDRESS if none is "
+        "given); each task asks intent.train.threads CPUs, and one GPU with --device cuda",
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m hrc_viz.intent",
@@ -162,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     tr.add_argument(
         "--prefixes", type=int, help="prefixes sampled per trajectory and step (default: config)"
     )
-    tr.add_argument("--normalisation", choices=("world", "start", "both"))
+    tr.add_argument("--normalisation", choices=MODES_IN)
     tr.add_argument(
         "--augment",
         type=int,
@@ -170,11 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         help="grow TRAIN to N trajectories with DMP copies first (scales from TRAIN itself); "
         "the validation set stays real (without --val, the share is held out before augmenting)",
     )
-    tr.add_argument(
-        "--device",
-        choices=("auto", "cpu", "cuda"),
-        help="where training runs (default: intent.train.device); auto: a CUDA GPU where torch sees one",
-    )
+    _device_option(tr)
     ev = sub.add_parser("evaluate", help="evaluate a model on a dataset")
     ev.add_argument("--model", required=True)
     ev.add_argument("--data", required=True)
@@ -194,20 +210,8 @@ def main(argv: list[str] | None = None) -> int:
     bs.add_argument("--epochs", type=int)
     bs.add_argument("--patience", type=int)
     bs.add_argument("--prefixes", type=int)
-    bs.add_argument(
-        "--device",
-        choices=("auto", "cpu", "cuda"),
-        help="where training runs (default: intent.train.device); auto: a CUDA GPU where torch sees one",
-    )
-    bs.add_argument(
-        "--ray",
-        nargs="?",
-        const=LOCAL,
-        metavar="ADDRESS",
-        help="run the (split, architecture) tasks on Ray: a local one, or the cluster at ADDRESS "
-        "(RAY_ADDRESS if none is given); each task asks intent.train.threads CPUs, and one GPU "
-        "with --device cuda",
-    )
+    _device_option(bs)
+    _ray_option(bs, "the (split, architecture) tasks")
     lo = sub.add_parser("loso", help="leave-one-subject-out evaluation")
     lo.add_argument(
         "--data", required=True, metavar="DIR", help="output of python -m hrc_viz.data generate"
@@ -216,19 +220,9 @@ def main(argv: list[str] | None = None) -> int:
     lo.add_argument("--arch", default="lstm", choices=MODELS)
     lo.add_argument("--epochs", type=int)
     lo.add_argument("--patience", type=int)
-    lo.add_argument("--normalisation", choices=("world", "start", "both"))
-    lo.add_argument(
-        "--device",
-        choices=("auto", "cpu", "cuda"),
-        help="where training runs (default: intent.train.device); auto: a CUDA GPU where torch sees one",
-    )
-    lo.add_argument(
-        "--ray",
-        nargs="?",
-        const=LOCAL,
-        metavar="ADDRESS",
-        help="run the folds on Ray: a local one, or the cluster at ADDRESS (RAY_ADDRESS if none given)",
-    )
+    lo.add_argument("--normalisation", choices=MODES_IN)
+    _device_option(lo)
+    _ray_option(lo, "the folds")
     ad = sub.add_parser(
         "adaptation",
         help="online adaptation on new workers: accuracy after adapting on k of their reaches",
