@@ -163,13 +163,14 @@ def test_robot_urls():
 
 
 def test_the_fr3_drawn_in_the_browser_has_the_panda_models_kinematics():
-    franky_sim = pytest.importorskip("franky_sim", reason="the franky extra is not installed")
+    pytest.importorskip("franky_sim", reason="the franky extra is not installed")
+    from hrc_viz.robot.franky import fr3_model
     from hrc_viz.robot.meshes import link_meshes
     from hrc_viz.robot.panda import Panda
 
-    assets = Path(franky_sim.__file__).parent / "assets"
-    fr3 = Panda.from_urdf(CFG, assets / "fr3.urdf", assets, "fr3")
+    fr3 = fr3_model(CFG)
     panda = Panda.from_config(CFG)
+    assert fr3.lower[5] > 0.4 > panda.lower[5]  # the FR3's own limits, for the IK
     rng = np.random.default_rng(0)
     lower, upper = np.maximum(panda.lower, fr3.lower), np.minimum(panda.upper, fr3.upper)
     for q in rng.uniform(lower, upper, (100, 7)):

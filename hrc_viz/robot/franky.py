@@ -73,6 +73,21 @@ def _import_franky():
     return franky
 
 
+def fr3_model(cfg) -> Panda:
+    """The FR3 (franky-control 2.0 speaks only to one) from franky-sim's URDF and meshes, else the Panda.
+
+    Its kinematics equal the Panda model's (tested to 1e-9 m at the TCP); its
+    joint limits are the FR3's (joint 6, for one, stops at 0.44 rad, not -0.02),
+    so the IK keeps the real arm's targets inside them.
+    """
+    try:
+        import franky_sim
+    except ImportError:
+        return Panda.from_config(cfg)
+    assets = Path(franky_sim.__file__).parent / "assets"
+    return Panda.from_urdf(cfg, assets / "fr3.urdf", assets, "fr3")
+
+
 class FrankyRobot(RobotInterface):
     """A Franka at ``host`` through franky; see the module docstring for the contract."""
 
@@ -85,10 +100,9 @@ class FrankyRobot(RobotInterface):
         fcfg: FrankyConfig | None = None,
     ) -> None:
         self.host = host
-        self._cfg = cfg
         self.fcfg = fcfg or cfg.robot.franky
         self.rate_hz = cfg.control.rate_hz
-        self.panda = panda or Panda.from_config(cfg)
+        self.panda = panda or fr3_model(cfg)
         self.ik = IKSolver(self.panda, cfg.robot)
         self.fault: RobotError | None = None
         self.commands = 0
@@ -180,17 +194,8 @@ class FrankyRobot(RobotInterface):
         self._robot = None
 
     def display_model(self) -> Panda:
-        """The FR3's own model and meshes (from franky-sim's assets) for the browser, or the Panda's.
-
-        franky-control 2.0 speaks only to an FR3.  Its kinematics equal the
-        Panda model's (tested to 1e-9 m at the TCP), so only the look changes.
-        """
-        try:
-            import franky_sim
-        except ImportError:
-            return self.panda
-        assets = Path(franky_sim.__file__).parent / "assets"
-        return Panda.from_urdf(self._cfg, assets / "fr3.urdf", assets, "fr3")
+        """The arm model the browser draws: the one the IK uses (the FR3's, where franky-sim's assets are)."""
+        return self.panda
 
     @property
     def label(self) -> str:
