@@ -100,6 +100,7 @@ class FrankyRobot(RobotInterface):
         fcfg: FrankyConfig | None = None,
     ) -> None:
         self.host = host
+        self._cfg = cfg
         self.fcfg = fcfg or cfg.robot.franky
         self.rate_hz = cfg.control.rate_hz
         self.panda = panda or fr3_model(cfg)
@@ -180,6 +181,9 @@ class FrankyRobot(RobotInterface):
             self._fail(f"moving to the start pose failed: {type(exc).__name__}: {exc}")
         self._q_cmd = solved.q
         self._cmd_position = np.asarray(start.position, float)
+        settle = time.perf_counter() + 2.0  # the arm comes to rest before streaming starts
+        while time.perf_counter() < settle and np.abs(self._robot.state.dq).max() > 0.005:
+            time.sleep(0.01)
         try:
             self._tracker = f.JointImpedanceTracker(
                 self._robot, stiffness=np.array(self.fcfg.joint_stiffness)
@@ -194,8 +198,9 @@ class FrankyRobot(RobotInterface):
         self._robot = None
 
     def display_model(self) -> Panda:
-        """The arm model the browser draws: the one the IK uses (the FR3's, where franky-sim's assets are)."""
-        return self.panda
+        """The arm model the browser draws: the Panda's light meshes (the FR3's, several MB each,
+        kept a software-rendered browser busy for minutes); the same kinematics as the FR3's."""
+        return Panda.from_config(self._cfg)
 
     @property
     def label(self) -> str:
