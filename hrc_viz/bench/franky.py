@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import statistics
+import sys
 import time
 
 import numpy as np
@@ -28,7 +29,7 @@ def franky_rows() -> list[Row]:
     try:
         import franky  # noqa: F401
     except ImportError:
-        print("  franky: the franky extra is not installed; no rows", flush=True)
+        print("  franky: the franky extra is not installed; no rows", file=sys.stderr, flush=True)
         return []
     from hrc_viz.robot.franky import FrankyRobot
     from hrc_viz.robot.franky_sim import SimProcess
