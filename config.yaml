@@ -142,6 +142,9 @@ synthetic:                       # the synthetic worker (hrc_viz/data/synthetic.
   divergence_jitter: 0.05        # 1, std of that fraction per reach
   divergence_span: 0.45          # 1, fraction of the reach over which the aim moves from the model's centre to the slot
   subject_start_offset: 0.02     # m, half-width of the subjects' habitual start points around the start area's centre
+  subject_end_offset: 0.0        # m, half-width of the subjects' habitual fingertip offsets from the slot at the end (0: none)
+  subject_swerve: 0.0            # m, largest amplitude of a subject's S-shaped sideways swerve, sin(2 pi m) (0: none)
+  subject_pause: [0.0, 0.0]      # s, range of the subjects' mid-reach hesitation ([0, 0]: none)
   start_jitter: 0.015            # m, half-width of one reach's start around its subject's
   goal_jitter: 0.004             # m, std of the fingertip's end point around the slot
   fingertip_height: 0.03         # m, fingertip above the slot at the end of the reach

@@ -292,6 +292,11 @@ class SyntheticConfig:
     divergence_jitter: float = spec("1", ge=0.0, le=1.0)
     divergence_span: float = spec("1 (fraction of the reach)", gt=0.0, le=1.0)
     subject_start_offset: float = spec("m", ge=0.0, le=1.0)
+    # Between-person factors of the diverse population (assets/populations/diverse.yaml); 0 = off,
+    # and then the generator draws nothing for them, so the shipped population stays bit for bit.
+    subject_end_offset: float = spec("m", ge=0.0, le=1.0)
+    subject_swerve: float = spec("m", ge=0.0, le=1.0)
+    subject_pause: Range = spec("s", ge=0.0, le=10.0)
     start_jitter: float = spec("m", ge=0.0, le=1.0)
     goal_jitter: float = spec("m", ge=0.0, le=1.0)
     fingertip_height: float = spec("m", ge=0.0, le=1.0)

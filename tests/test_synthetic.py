@@ -3,16 +3,24 @@
 from __future__ import annotations
 
 import hashlib
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hrc_viz.config import default_config
-from hrc_viz.data.synthetic import clean_reach, draw_subjects, generate_recordings
+from hrc_viz.data.synthetic import (
+    Subject,
+    _motion_time,
+    clean_reach,
+    draw_subjects,
+    generate_recordings,
+)
 from hrc_viz.onset import OnsetDetector, detect_segments
 from hrc_viz.workcell import Workcell
 
 RATE = 30.0
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -112,3 +120,133 @@ def test_same_seed_same_bytes_other_seed_differs(cell, tmp_path):
         generate_recordings(cell, cfg, RATE, seed).save(tmp_path / f"{name}.npz")
     digest = {n: hashlib.sha256((tmp_path / f"{n}.npz").read_bytes()).hexdigest() for n in "abc"}
     assert digest["a"] == digest["b"] != digest["c"]
+
+
+# ---------------------------------------------------------------- the diverse population's factors
+
+# sha256 of the shipped population (seed 0): positions, labels and subjects as generated before the
+# diverse factors existed.  The shipped models and every README figure come from these recordings.
+SHIPPED_SEED0 = "c17d26150d923eb715387789dc85700148aa070509f8e28b25e16b69a4177b29"
+
+
+def test_the_shipped_population_is_unchanged_bit_for_bit(recordings):
+    blob = (
+        recordings.positions.tobytes()
+        + recordings.labels.astype(np.int64).tobytes()
+        + recordings.subject.astype(np.int64).tobytes()
+    )
+    assert hashlib.sha256(blob).hexdigest() == SHIPPED_SEED0
+
+
+def _subject(**kw):
+    base = dict(duration=1.4, lift=0.12, bow=0.0, divergence=0.1, start_offset=np.zeros(3))
+    return Subject(**{**base, **kw})
+
+
+def test_a_swerve_is_an_s_shaped_sideways_deviation(cell):
+    cfg = default_config().synthetic
+    plain = clean_reach(cell, cfg, _subject(), 1, RATE, np.random.default_rng(3))
+    swerved = clean_reach(cell, cfg, _subject(swerve=0.05), 1, RATE, np.random.default_rng(3))
+    diff = swerved - plain
+    assert np.abs(diff[:, 2]).max() < 1e-12  # sideways only: in the xy-plane
+    side = np.linalg.norm(diff, axis=1)
+    assert 0.045 < side.max() <= 0.05 + 1e-9
+    assert side[0] < 1e-9 and side[-1] < 1e-9  # same start and end
+    # one way in the first half of the motion, the other way in the second
+    signed = diff[:, :2] @ (diff[np.argmax(side), :2] / side.max())
+    assert signed.min() < -0.045
+
+
+def test_an_end_offset_moves_where_a_subject_ends_over_the_slot(cell):
+    cfg = default_config().synthetic
+    offset = np.array([0.02, -0.01, 0.003])
+    ends = np.array(
+        [
+            clean_reach(cell, cfg, _subject(end_offset=offset), 2, RATE, np.random.default_rng(j))[
+                -1
+            ]
+            for j in range(20)
+        ]
+    )
+    slot_top = cell.slot_positions[2] + np.array([0.0, 0.0, cfg.fingertip_height])
+    np.testing.assert_allclose(ends.mean(axis=0) - slot_top, offset, atol=0.003)
+
+
+def test_a_hesitation_costs_its_pause_and_slows_the_hand_mid_reach(cell):
+    cfg = default_config().synthetic
+    quick = clean_reach(cell, cfg, _subject(), 0, RATE, np.random.default_rng(4))
+    slow = clean_reach(
+        cell, cfg, _subject(pause=0.4, pause_at=0.3), 0, RATE, np.random.default_rng(4)
+    )
+    assert len(slow) - len(quick) == 12  # 0.4 s at 30 Hz
+    np.testing.assert_allclose(slow[0], quick[0])
+    np.testing.assert_allclose(slow[-1], quick[-1], atol=1e-9)
+
+    def deepest_dip_between_fast_stretches(reach):
+        """Slowest speed between the first and the last sample faster than half the peak, over the peak."""
+        speed = np.linalg.norm(np.diff(reach, axis=0), axis=1)
+        fast = np.flatnonzero(speed > 0.5 * speed.max())
+        return speed[fast[0] : fast[-1] + 1].min() / speed.max()
+
+    assert deepest_dip_between_fast_stretches(quick) >= 0.5  # bell-shaped: one fast stretch
+    assert deepest_dip_between_fast_stretches(slow) < 0.3  # slows, then goes on
+
+
+def test_motion_time_without_pause_is_linear_and_with_one_is_monotone():
+    np.testing.assert_array_equal(_motion_time(31, 1.0, 0.0, 0.3), np.linspace(0.0, 1.0, 31))
+    s = _motion_time(43, 1.0, 0.4, 0.3)
+    assert s[0] == 0.0 and s[-1] == pytest.approx(1.0)
+    assert np.all(np.diff(s) > 0)
+
+
+def test_the_diverse_population_is_harder_on_a_new_person_than_on_random_splits(cell):
+    """Calibration (README, "A harder synthetic population"): where the shipped population is easy
+    for any classifier, the diverse one breaks start-relative nearest neighbour on a new person."""
+    from hrc_viz.config import load_config
+    from hrc_viz.data.splits import make_splits
+    from hrc_viz.intent import baselines
+    from hrc_viz.intent.evaluate import metrics
+
+    def nn_accuracy(rec, folds):
+        accs = []
+        for train, test in folds:
+            b = baselines.fit("nearest-neighbour", rec.subset(train))
+            t = rec.subset(test)
+            accs.append(
+                metrics([b.predict_sequence(x) for x in t.trajectories()], t.labels)["accuracy_at"]
+            )
+        return np.mean(accs, axis=0)
+
+    scores = {}
+    for name, path in (("shipped", None), ("diverse", ROOT / "assets/populations/diverse.yaml")):
+        cfg = load_config(path)
+        rec = generate_recordings(cell, cfg.synthetic, RATE, seed=0)
+        random = [(s[0], s[2]) for s in make_splits(len(rec), 5, 43, 43, seed=0)]
+        loso = [
+            (np.flatnonzero(rec.subject != s), np.flatnonzero(rec.subject == s))
+            for s in np.unique(rec.subject)
+        ]
+        scores[name] = (nn_accuracy(rec, random)[9], nn_accuracy(rec, loso)[9])
+    (ship_random, ship_loso), (div_random, div_loso) = scores["shipped"], scores["diverse"]
+    assert ship_loso > 0.85 and ship_random > 0.85  # the shipped people are alike
+    assert div_random > 0.6  # the same people seen in training: still mostly right at the end
+    assert div_loso < 0.5  # a new person: wrong at the end more often than right
+
+
+def test_the_diverse_population_starts_in_the_start_area_and_ends_in_the_goal_area(cell):
+    """So the app's onset and cessation detection see its reaches, as they see the shipped ones."""
+    from hrc_viz.config import load_config
+
+    cfg = load_config(ROOT / "assets/populations/diverse.yaml").synthetic
+    rng = np.random.default_rng(2)
+    subjects = draw_subjects(cfg, rng)
+    detector = OnsetDetector.from_config(cell, default_config().onset)
+    assert max(np.abs(s.end_offset).max() for s in subjects) > 0.01  # the factors are on
+    assert max(abs(s.swerve) for s in subjects) > 0.01 and max(s.pause for s in subjects) > 0.1
+    for person in subjects:
+        for k in range(cell.n_slots):
+            for _ in range(5):
+                reach = clean_reach(cell, cfg, person, k, RATE, rng)
+                assert cell.start_area.contains(reach[0])
+                assert cell.goal_area.contains(reach[-1])
+                assert len(detect_segments(reach, detector)) == 1

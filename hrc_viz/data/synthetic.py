@@ -21,7 +21,19 @@ slot ``k`` (every number from ``config.yaml``'s ``synthetic`` section):
   finger), and at most one short dropout (NaN samples) per recording.
 
 Subjects differ in mean duration (speed), bow (curvature), lift (height),
-divergence fraction and habitual start point.  All randomness comes from one
+divergence fraction and habitual start point.  Three more between-person
+factors are off in the shipped population and on in the diverse one
+(``assets/populations/diverse.yaml``, whose figures are in the README):
+
+* **End offset.**  Where the fingertip ends over a slot, a per-subject
+  offset (people hold a ring differently); z is scaled by 0.3.
+* **Swerve.**  An S-shaped sideways component ``w sin(2 pi m)``, per subject.
+* **Hesitation.**  A slow-down of ``pause`` seconds in all (the speed dips to a tenth and
+  recovers, on a ``sin^2`` window) that begins at the subject's fraction
+  ``pause_at`` of the motion; the reach lasts ``T + pause``.
+
+A factor set to 0 draws no random numbers, so the shipped population is
+the same bit for bit as before these factors existed.  All randomness comes from one
 ``numpy.random.Generator`` seeded by the caller: the same seed gives the same
 recordings, bit for bit.
 """
@@ -48,6 +60,12 @@ class Subject:
     bow: float  # m
     divergence: float  # 1, fraction of the reach
     start_offset: np.ndarray  # (3,) m, habitual start point relative to the start area's centre
+    end_offset: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.zeros(3)
+    )  # (3,) m, at the slot
+    swerve: float = 0.0  # m, amplitude of the sideways sin(2 pi m) component
+    pause: float = 0.0  # s, extra time of the mid-reach hesitation
+    pause_at: float = 0.0  # 1, fraction of the motion where the hesitation begins
 
 
 def draw_subjects(cfg: SyntheticConfig, rng: np.random.Generator) -> list[Subject]:
@@ -57,15 +75,25 @@ def draw_subjects(cfg: SyntheticConfig, rng: np.random.Generator) -> list[Subjec
         offset = rng.uniform(-cfg.subject_start_offset, cfg.subject_start_offset, 3) * np.array(
             [1.0, 1.0, 0.3]
         )
-        subjects.append(
-            Subject(
-                duration=rng.uniform(*cfg.subject_duration),
-                lift=rng.uniform(*cfg.subject_lift),
-                bow=rng.uniform(*cfg.subject_bow),
-                divergence=rng.uniform(*cfg.subject_divergence),
-                start_offset=offset,
-            )
+        person = Subject(
+            duration=rng.uniform(*cfg.subject_duration),
+            lift=rng.uniform(*cfg.subject_lift),
+            bow=rng.uniform(*cfg.subject_bow),
+            divergence=rng.uniform(*cfg.subject_divergence),
+            start_offset=offset,
         )
+        # The diverse population's factors: drawn only where set, so the shipped draws do not move.
+        if cfg.subject_end_offset > 0:
+            end = rng.uniform(-cfg.subject_end_offset, cfg.subject_end_offset, 3)
+            person = dataclasses.replace(person, end_offset=end * np.array([1.0, 1.0, 0.3]))
+        if cfg.subject_swerve > 0:
+            person = dataclasses.replace(
+                person, swerve=rng.uniform(-cfg.subject_swerve, cfg.subject_swerve)
+            )
+        if cfg.subject_pause[1] > 0:
+            pause, at = rng.uniform(*cfg.subject_pause), rng.uniform(0.2, 0.5)
+            person = dataclasses.replace(person, pause=pause, pause_at=at)
+        subjects.append(person)
     return subjects
 
 
@@ -84,8 +112,8 @@ def clean_reach(
         )
     )
     skew = rng.uniform(*cfg.speed_skew)
-    n = max(int(round(duration * rate_hz)) + 1, 3)
-    s = np.linspace(0.0, 1.0, n)
+    n = max(int(round((duration + subject.pause) * rate_hz)) + 1, 3)
+    s = _motion_time(n, duration, subject.pause, subject.pause_at)
     progress = minimum_jerk(s**skew)
 
     lift_up = np.array([0.0, 0.0, cfg.fingertip_height])
@@ -95,7 +123,12 @@ def clean_reach(
         + rng.uniform(-cfg.start_jitter, cfg.start_jitter, 3) * np.array([1.0, 1.0, 0.3])
     )
     centre = cell.slot_positions.mean(axis=0) + lift_up
-    goal = cell.slot_positions[slot] + lift_up + rng.normal(0.0, cfg.goal_jitter, 3)
+    goal = (
+        cell.slot_positions[slot]
+        + lift_up
+        + subject.end_offset
+        + rng.normal(0.0, cfg.goal_jitter, 3)
+    )
 
     s0 = float(np.clip(subject.divergence + rng.normal(0.0, cfg.divergence_jitter), 0.0, 0.95))
     s1 = min(s0 + cfg.divergence_span, 1.0)
@@ -109,9 +142,28 @@ def clean_reach(
     lift = max(subject.lift + rng.normal(0.0, cfg.lift_jitter), 0.0)
     arc = np.sin(np.pi * progress)[:, None]
     path = path + arc * (bow * sideways + lift * np.array([0.0, 0.0, 1.0]))
+    if subject.swerve:
+        path = path + (subject.swerve * np.sin(2.0 * np.pi * progress))[:, None] * sideways
 
     rest = cfg.rest_samples
     return np.concatenate([np.repeat(path[:1], rest, 0), path, np.repeat(path[-1:], rest, 0)])
+
+
+def _motion_time(n: int, duration: float, pause: float, pause_at: float) -> np.ndarray:
+    """Normalised motion time ``s`` (0 .. 1) at ``n`` equally spaced samples of a reach of ``duration + pause`` s.
+
+    Without a pause, ``s`` is linear.  With one, the motion's speed dips to a tenth on a
+    ``sin^2`` window of width ``pause / 0.45`` s that begins at ``pause_at`` of the motion, which
+    costs exactly ``pause`` seconds where the window fits in the reach (and ``s`` still ends at 1).
+    """
+    if pause <= 0:
+        return np.linspace(0.0, 1.0, n)
+    t = np.linspace(0.0, duration + pause, n)
+    width = pause / 0.45
+    u = np.clip((t - pause_at * duration) / width, 0.0, 1.0)
+    speed = 1.0 - 0.9 * np.sin(np.pi * u) ** 2
+    tau = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))])
+    return tau / tau[-1]
 
 
 def sensor_effects(
