@@ -262,3 +262,51 @@ def test_both_representations_side_by_side_stream_exactly_and_train(tmp_path):
           model_overrides={"d_model": 16})  # fmt: skip
     model, ckpt = checkpoint.load(tmp_path / "b.pt")
     assert model.cfg.input_dim == 6 and ckpt["normalizer"].channels == 6
+
+
+def test_velocity_representation_is_causal_streams_exactly_and_trains(tmp_path):
+    """normalisation velocity: world xyz and the mean displacement per sample over the last 3 samples."""
+    from hrc_viz.intent.inputs import VELOCITY_WINDOW, velocity
+
+    a = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [3.0, 0.0, 0.0], [6.0, 0.0, 0.0], [10.0, 0, 0]])
+    v = velocity(a)[:, 0]
+    assert VELOCITY_WINDOW == 3
+    np.testing.assert_allclose(v, [0.0, 1.0, 1.5, 2.0, 3.0])  # (a_n - a_max(n-3,0)) / (n - that)
+    vel = Normalizer.fit([a, a * 2.0], "velocity")
+    world = Normalizer.fit([a, a * 2.0], "world")
+    x = vel.apply(a)
+    assert vel.channels == 6
+    np.testing.assert_allclose(x[:, :3], world.apply(a), atol=1e-6)
+    np.testing.assert_allclose(x[:, 3] * vel.std[3], v, atol=1e-5)
+    # the rows of a later part of the reach, given the samples before it, equal the whole reach's rows
+    np.testing.assert_allclose(vel.apply(a[3:], first=a[0], before=a[:3]), x[3:], atol=1e-6)
+
+    for arch, extra in (
+        ("lstm", {}),
+        ("lstm-noprep", {}),
+        ("transformer", {"prep_mode": "causal"}),
+    ):
+        model, cfg = small_model(arch, input_dim=6, **extra)
+        rng = np.random.default_rng(6)
+        traj = np.cumsum(rng.normal(0.0, 0.02, (30, 3)), axis=0) + 1.0
+        traj[[0, 7, 8, 20]] = np.nan  # missing samples: a leading one and inside
+        norm = Normalizer.fit([traj], "velocity")
+        stream = StreamingPredictor(model, cfg, norm)
+        prepared, lead = norm.prepare(traj)
+        x = torch.from_numpy(prepared)
+        assert lead == 1
+        with torch.no_grad():
+            assert np.allclose(stream.update(traj[0]), 0.25)  # nothing seen yet: uniform
+            for n, c in enumerate(traj[1:], start=1):
+                ref = torch.softmax(own_prefix(model, arch, x, n), dim=0).numpy()
+                assert np.abs(stream.update(c) - ref).max() < 1e-5, (arch, n)
+    from hrc_viz.config import default_config
+    from hrc_viz.intent.training import train
+
+    icfg = dataclasses.replace(default_config().intent, normalisation="velocity")
+    trajs = [np.linspace(0, 1, 12)[:, None] * np.array([1.0, k - 1.0, 0.0]) for k in (0, 1, 2) * 6]
+    ds = from_trajectories(trajs, [0, 1, 2] * 6, ["l", "m", "r"], 10.0)
+    train(ds, None, "lstm-noprep", icfg, str(tmp_path / "v.pt"), epochs=1, progress=False,
+          model_overrides={"d_model": 16})  # fmt: skip
+    model, ckpt = checkpoint.load(tmp_path / "v.pt")
+    assert model.cfg.input_dim == 6 and ckpt["normalizer"].mode == "velocity"

@@ -16,6 +16,11 @@ Normalisation, ``mode``:
 * ``both``: the two side by side, 6 channels: where the hand is in the cell
   and how far it has come, so the network can use whichever holds across
   people.
+* ``velocity``: ``world`` and, beside it, the hand's velocity: its mean
+  displacement per sample over the last ``VELOCITY_WINDOW`` samples (fewer at
+  the start of a reach, 0 at its first sample), over its training std.  6
+  channels: where the hand is and where it is going, which is what the
+  end-point baseline uses and what does not depend on where a person starts.
 
 The mode and its statistics are stored in the checkpoint; README ("Input
 representation") reports which generalises better to unseen workers.
@@ -27,7 +32,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-MODES = ("world", "start", "both")
+MODES = ("world", "start", "both", "velocity")
+VELOCITY_WINDOW = 3  # samples (0.1 s at 30 Hz)
 
 
 def forward_fill(traj: np.ndarray) -> tuple[np.ndarray, int]:
@@ -49,13 +55,15 @@ class Normalizer:
     """A fitted input normalisation (see the module docstring)."""
 
     mode: str
-    mean: tuple[float, ...]  # 3 values (6 for both: world, then start)
+    mean: tuple[
+        float, ...
+    ]  # 3 values (6 for both: world, then start; velocity: world, then velocity)
     std: tuple[float, ...]
 
     @property
     def channels(self) -> int:
-        """Input channels of the network: 3, or 6 for ``both``."""
-        return 6 if self.mode == "both" else 3
+        """Input channels of the network: 3, or 6 for ``both`` and ``velocity``."""
+        return 6 if self.mode in ("both", "velocity") else 3
 
     @classmethod
     def fit(cls, trajectories: list[np.ndarray], mode: str = "world") -> Normalizer:
@@ -69,20 +77,36 @@ class Normalizer:
         start = np.concatenate([f - f[0] for f in filled])
         w_mean, w_std = world.mean(axis=0), np.maximum(world.std(axis=0), 1e-6)
         s_mean, s_std = np.zeros(3), np.maximum(start.std(axis=0), 1e-6)
+        v_std = np.maximum(np.concatenate([velocity(f) for f in filled]).std(axis=0), 1e-9)
         mean, std = {
             "world": (w_mean, w_std),
             "start": (s_mean, s_std),
             "both": (np.r_[w_mean, s_mean], np.r_[w_std, s_std]),
+            "velocity": (np.r_[w_mean, np.zeros(3)], np.r_[w_std, v_std]),
         }[mode]
         return cls(mode, tuple(map(float, mean)), tuple(map(float, std)))
 
-    def apply(self, filled: np.ndarray, first: np.ndarray | None = None) -> np.ndarray:
-        """Normalise forward-filled samples ``(n, 3)``; ``first``: the reach's first valid sample."""
+    def apply(
+        self,
+        filled: np.ndarray,
+        first: np.ndarray | None = None,
+        before: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Normalise forward-filled samples ``(n, 3)`` of a reach.
+
+        ``first``: the reach's first valid sample (default ``filled[0]``); ``before``: the reach's
+        filled samples just before ``filled`` (at least ``VELOCITY_WINDOW`` where it has them; the
+        ``velocity`` mode's first rows need them; default none: ``filled`` starts the reach).
+        """
         start = filled[0] if first is None else first
         if self.mode == "world":
             x = filled - np.asarray(self.mean)
         elif self.mode == "start":
             x = filled - start
+        elif self.mode == "velocity":
+            history = filled if before is None or not len(before) else np.r_[before, filled]
+            v = velocity(history)[len(history) - len(filled) :]
+            x = np.concatenate([filled - np.asarray(self.mean[:3]), v], axis=1)
         else:
             x = np.concatenate([filled - np.asarray(self.mean[:3]), filled - start], axis=1)
         return (x / np.asarray(self.std)).astype(np.float32)
@@ -100,6 +124,14 @@ class Normalizer:
     @classmethod
     def from_dict(cls, d: dict) -> Normalizer:
         return cls(d["mode"], tuple(d["mean"]), tuple(d["std"]))
+
+
+def velocity(filled: np.ndarray) -> np.ndarray:
+    """Causal velocity ``(n, 3)`` of a reach's filled samples: mean displacement per sample over the last
+    ``VELOCITY_WINDOW`` samples (over those there are, early in the reach; 0 at its first sample)."""
+    n = np.arange(len(filled))
+    back = np.maximum(n - VELOCITY_WINDOW, 0)
+    return (filled - filled[back]) / np.maximum(n - back, 1)[:, None]
 
 
 def gamma(L: int, alpha: float) -> np.ndarray:

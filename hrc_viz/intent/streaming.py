@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from hrc_viz.intent import checkpoint
-from hrc_viz.intent.inputs import Normalizer
+from hrc_viz.intent.inputs import VELOCITY_WINDOW, Normalizer
 from hrc_viz.intent.models import LSTMNet, ModelConfig, Preprocessing
 
 
@@ -235,6 +235,7 @@ class StreamingPredictor:
         self.inputs = np.zeros((0, self.normalizer.channels), np.float32)
         self.last_valid: np.ndarray | None = None
         self.first: np.ndarray | None = None
+        self._recent = np.zeros((0, 3))  # the last filled samples, for the velocity input
         self.p = np.full(self.n_classes, 1.0 / self.n_classes)
         self._z: list[np.ndarray] = []  # head inputs of this motion, while adapting
         if self.lstm:
@@ -254,7 +255,8 @@ class StreamingPredictor:
             raise ValueError("a hand sample must be all finite or all NaN (missing)")
         if self.last_valid is None:
             return self.p.copy()  # nothing seen yet: uniform
-        x = self.normalizer.apply(self.last_valid[None], first=self.first)
+        x = self.normalizer.apply(self.last_valid[None], first=self.first, before=self._recent)
+        self._recent = np.r_[self._recent, self.last_valid[None]][-VELOCITY_WINDOW:]
         self.inputs = np.concatenate([self.inputs, x])
         self.p = self._lstm_update() if self.lstm else self._reencode()
         return self.p.copy()
