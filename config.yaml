@@ -54,7 +54,8 @@ supervisor:                      # the loop of Figure 2 (hrc_viz/supervisor.py)
   arrive_tolerance: 0.005        # m, the robot has arrived within this distance of its DMP goal ...
   arrive_speed: 0.02             # m/s, ... moving slower than this
   policy: paper                  # the robot's slot policy: paper (same/adjacent slot -> farthest free, else retreat),
-                                 # time (nearest safe slot, hover instead of retreat), confidence (uses the whole p(slot))
+                                 # time (nearest safe slot, hover instead of retreat), confidence (uses the whole p(slot)),
+                                 # anticipate (confidence, with the worker's next slot learnt from the order of their placements)
   slot_separation: 0.05          # m, time and confidence: a slot nearer than this to the worker's is unsafe (0.05: its own only)
   lost_tracking:                 # fail-safe when the hand is not seen (e.g. the robot hides it from the camera)
     slow_after: 0.3              # s, hand missing this long: k_tau at most safe_speed

@@ -33,7 +33,7 @@ PrepMode = Literal["centred", "causal"]
 # transformer attention: each prefix on its own (paper), or masked in one pass
 TfAttention = Literal["full", "causal"]
 # the robot's slot policies (``hrc_viz.policy.POLICIES``)
-PolicyName = Literal["paper", "time", "confidence"]
+PolicyName = Literal["paper", "time", "confidence", "anticipate"]
 
 
 class ConfigError(ValueError):

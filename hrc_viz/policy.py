@@ -21,7 +21,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -124,7 +124,12 @@ class Situation:
     pose; ``human_slot`` is the worker's slot after the supervisor's
     hysteresis; ``p`` the model's p(slot) of the current motion (``None``
     when there is no model or no motion); ``hovered`` the seconds the robot
-    has already waited above its current goal.
+    has already waited above its current goal; ``worker_next`` the chance,
+    per slot, that the worker's next reach goes there, from the order of the
+    worker's past placements (``None`` where nothing tracks it), and
+    ``habits`` what that comes from: an object whose ``soonness(free, first)``
+    says how soon the worker is expected to reach each free slot
+    (:class:`~hrc_viz.supervisor.placements.WorkerHabits`).
     """
 
     current_goal: int | None
@@ -133,6 +138,8 @@ class Situation:
     occupancy: SlotOccupancy
     cell: Workcell
     hovered: float = 0.0
+    worker_next: np.ndarray | None = None
+    habits: Any = None
 
 
 # m: a slot closer than this to the worker's is unsafe for the time and confidence policies.  The
@@ -273,12 +280,18 @@ class ConfidencePolicy(SlotPolicy):
         s = situation
         if s.p is None or s.current_goal is None or s.hovered >= self.max_hold:
             return True
-        return bool(self.risks(s)[s.current_goal] < self.place_risk)
+        return bool(self._risks_of(s.p, s)[s.current_goal] < self.place_risk)
+
+    def belief(self, s: Situation) -> np.ndarray | None:
+        """p(worker's slot) that the risks come from: the model's p of the current motion."""
+        return s.p
 
     def risks(self, s: Situation) -> np.ndarray:
         """Per slot, the probability that the worker's slot is it or within ``separation`` of it."""
+        return self._risks_of(self.belief(s), s)
+
+    def _risks_of(self, p: np.ndarray | None, s: Situation) -> np.ndarray:
         cell = s.cell
-        p = s.p
         if p is None:
             p = np.zeros(cell.n_slots)
             if s.human_slot is not None:
@@ -297,7 +310,8 @@ class ConfidencePolicy(SlotPolicy):
         s, cell = situation, situation.cell
         risk = self.risks(s)
         free = s.occupancy.free_slots()
-        sure = s.p is None or float(np.max(s.p)) >= self.commit
+        belief = self.belief(s)
+        sure = belief is None or float(np.max(belief)) >= self.commit
         if s.hovered > 0.0 and s.current_goal in free and risk[s.current_goal] >= self.place_risk:
             # waiting above a slot the worker may want: better to go where it surely is not
             elsewhere = [k for k in free if k != s.current_goal and risk[k] < self.place_risk]
@@ -319,8 +333,55 @@ class ConfidencePolicy(SlotPolicy):
         )
 
 
+class AnticipatingPolicy(ConfidencePolicy):
+    """``confidence``, knowing the worker's habits too: where they usually go next.
+
+    *The belief* about the worker's slot is Bayes' rule over the motion under
+    way and the habit: ``p(slot | motion) * prior(slot)``, normalised (the
+    networks are trained on slot-balanced data, so their p is proportional to
+    the motion's likelihood); with no motion under way there is none.
+    *Setting off* from its pick pose, the robot takes, among the free slots
+    safe from the worker's slot, the one the worker is expected to reach last:
+    the reach under way goes where the belief says, and the worker's later
+    reaches follow the order of their past placements
+    (:class:`~hrc_viz.supervisor.placements.WorkerHabits`; ties: the lowest
+    index, as the fixed plan).  *On its way*, keeping or leaving a goal follows
+    ``confidence`` on the belief; with no motion under way the robot keeps
+    its goal (a switch costs path, and the next reach will tell).  *Whether
+    to place*, arrived above a slot, is ``confidence``'s on the motion's own
+    p: the prior is renormalised over the free slots and grows as they fill,
+    so on its own it would hold the robot off the last slots for nothing.  A
+    worker without habits gives a flat prior and a set-off by the lowest
+    index: the rule is then ``confidence``'s.
+    """
+
+    name = "anticipate"
+
+    def belief(self, s: Situation) -> np.ndarray | None:
+        prior = s.worker_next
+        if s.p is None or prior is None or not prior.any():
+            return s.p
+        joint = np.asarray(s.p, float) * prior
+        total = float(joint.sum())
+        # the motion points at a slot the prior rules out (not free): trust the motion
+        return joint / total if total > 0 else s.p
+
+    def choose(self, situation: Situation) -> int | None:
+        s = situation
+        if s.current_goal is None and s.habits is not None:
+            free = s.occupancy.free_slots()
+            safe = [k for k in free if not _too_close(s.cell, k, s.human_slot, self.separation)]
+            if safe:
+                first = self.belief(s)
+                if first is None and s.human_slot is not None:
+                    first = np.eye(s.cell.n_slots)[s.human_slot]
+                soon = s.habits.soonness(free, first)
+                return min(safe, key=lambda k: (round(float(soon[k]), 9), k))
+        return super().choose(s)
+
+
 POLICIES: dict[str, type[SlotPolicy]] = {
-    cls.name: cls for cls in (PaperPolicy, TimeAwarePolicy, ConfidencePolicy)
+    cls.name: cls for cls in (PaperPolicy, TimeAwarePolicy, ConfidencePolicy, AnticipatingPolicy)
 }
 
 

@@ -182,3 +182,160 @@ def test_confidence_policy_holds_off_placing_where_an_undecided_worker_may_be_he
     assert policy.may_place(situation(cell, 0, None, occupancy(), [0.05, 0.05, 0.45, 0.45]))
     assert policy.may_place(situation(cell, 0, None, occupancy()))  # no motion, no p: place
     assert TimeAwarePolicy().may_place(situation(cell, 0, None, occupancy(), undecided))
+
+
+def test_worker_habits_learn_an_order_and_keep_every_free_slot_possible():
+    from hrc_viz.supervisor.placements import WorkerHabits
+
+    habits = WorkerHabits(4, pseudo_count=0.5)
+    np.testing.assert_allclose(habits.next_slot([0, 1, 2, 3]), 0.25)  # nothing seen: flat
+    for slot in [2, 0, 3, 1] * 3:  # the worker's own order, three times over, all slots free
+        habits.observe(slot)
+    p = habits.next_slot([0, 1, 2, 3])  # last placed: 1, so next is 2
+    assert int(np.argmax(p)) == 2 and p[2] > 0.8 and p.min() > 0
+    assert p.sum() == pytest.approx(1.0)
+    p = habits.next_slot([0, 3])  # 2 taken: only free slots, normalised
+    assert p[1] == p[2] == 0.0 and p.sum() == pytest.approx(1.0)
+    assert habits.next_slot([]).sum() == 0.0
+    with pytest.raises(ValueError, match="pseudo_count must be > 0"):
+        WorkerHabits(4, pseudo_count=0.0)
+
+
+def test_worker_habits_do_not_read_a_skipped_taken_slot_as_a_preference():
+    """Order 0, 1, 2, 3, but the robot keeps taking slot 2 (index 1) first: the worker goes 0 -> 2."""
+    from hrc_viz.supervisor.placements import WorkerHabits
+
+    habits = WorkerHabits(4)
+    for _ in range(5):
+        habits.observe(0, [0, 2, 3])  # index 1 filled by the robot
+        habits.observe(2, [2, 3])
+        habits.observe(3, [3])
+    habits.observe(0, [0, 1, 2, 3])
+    p = habits.next_slot([1, 2, 3])
+    # nothing says whether the worker takes index 1 or 2 first after 0 (1 was never free there), so
+    # 1 stays likely; counting transitions 0 -> 2 would make it 11 times less likely than 2 ...
+    assert p[1] > 0.5 * p[2]
+    # ... but 2 before 3 was seen every time
+    assert p[2] > 3 * p[3]
+
+
+def anticipating_situation(cell, goal, occ, p=None, prior=None, human=None, soon=None):
+    from hrc_viz.policy import Situation
+
+    return Situation(
+        goal,
+        human,
+        None if p is None else np.asarray(p, float),
+        occ,
+        cell,
+        worker_next=None if prior is None else np.asarray(prior, float),
+        habits=None if soon is None else FixedHabits(soon),
+    )
+
+
+class FixedHabits:
+    """A worker's habits that rank the free slots as given (``soonness``), whatever the reach under way."""
+
+    def __init__(self, soon):
+        self.soon = np.asarray(soon, float)
+        self.first = []
+
+    def soonness(self, free, first=None):
+        self.first.append(first)
+        return np.where(np.isin(np.arange(len(self.soon)), free), self.soon, 0.0)
+
+
+def test_anticipate_policy_sets_off_away_from_where_the_worker_usually_goes_next(cell):
+    from hrc_viz.policy import AnticipatingPolicy, ConfidencePolicy
+
+    policy, plain = AnticipatingPolicy(), ConfidencePolicy()
+    habit = [0.85, 0.05, 0.05, 0.05]  # the worker goes to slot 1 (index 0) next, most likely
+    # at the pick pose, no motion under way: the fixed plan and confidence take the lowest free slot
+    assert plain.choose(anticipating_situation(cell, None, occupancy(), prior=habit)) == 0
+    soon = [3.0, 1.0, 1.5, 1.2]  # the worker will reach slot 1 (index 0) first
+    assert (
+        policy.choose(anticipating_situation(cell, None, occupancy(), prior=habit, soon=soon)) == 1
+    )
+    # on its way, the habit alone does not make it switch (a switch costs path; a reach will tell)
+    assert policy.choose(anticipating_situation(cell, 0, occupancy(), prior=habit)) == 0
+    # setting off: the free slot the worker is expected to reach last, never the worker's decided slot
+    soon = [2.0, 1.0, 3.0, 4.0]  # WorkerHabits.soonness: the worker goes 4, 3, 1, then 2
+    assert policy.choose(anticipating_situation(cell, None, occupancy(), soon=soon)) == 1
+    assert policy.choose(anticipating_situation(cell, None, occupancy(1), soon=soon)) == 0
+    s = anticipating_situation(cell, None, occupancy(1), None, None, 0, soon=soon)
+    assert policy.choose(s) == 2  # slot 1 (index 0) is the worker's, decided
+    assert list(s.habits.first[-1]) == [1.0, 0.0, 0.0, 0.0]  # ... and its reach is under way
+    # a reach under way: its belief (motion x habit) is where the chain of later reaches starts
+    prior, p = [0.25] * 4, [0.1, 0.6, 0.2, 0.1]
+    s = anticipating_situation(cell, None, occupancy(), p, prior, soon=soon)
+    policy.choose(s)
+    np.testing.assert_allclose(s.habits.first[-1], p)
+    # a flat prior (a worker without habits) is confidence's rule
+    flat = [0.25] * 4
+    for goal in (None, 0, 2):
+        for p in (None, [0.1, 0.7, 0.1, 0.1], [0.4, 0.4, 0.1, 0.1]):
+            s = anticipating_situation(cell, goal, occupancy(), p, flat)
+            assert policy.choose(s) == plain.choose(s), (goal, p)
+
+
+def test_anticipate_policy_is_bayes_rule_over_the_motion_and_the_habit(cell):
+    from hrc_viz.policy import AnticipatingPolicy
+
+    policy = AnticipatingPolicy()
+    p, prior = [0.4, 0.4, 0.1, 0.1], [0.1, 0.7, 0.1, 0.1]
+    s = anticipating_situation(cell, 3, occupancy(), p, prior)
+    joint = np.array(p) * np.array(prior)
+    np.testing.assert_allclose(policy.belief(s), joint / joint.sum())
+    # the motion undecided between slots 1 and 2, the habit says 2: goal 2 is left, goal 1 kept
+    assert policy.choose(anticipating_situation(cell, 1, occupancy(), p, prior)) != 1
+    assert policy.choose(anticipating_situation(cell, 0, occupancy(), p, prior)) == 0
+    # a motion towards a slot the habit rules out (not free any more): the motion is trusted
+    s = anticipating_situation(cell, 2, occupancy(), [1.0, 0.0, 0.0, 0.0], [0.0, 0.5, 0.0, 0.5])
+    np.testing.assert_allclose(policy.belief(s), [1.0, 0.0, 0.0, 0.0])
+    # no motion but a decided worker's slot (no model): the slot, as confidence does
+    s = anticipating_situation(cell, 1, occupancy(), None, prior, human=1)
+    assert policy.belief(s) is None and policy.risks(s)[1] == 1.0
+
+
+def test_the_worker_placements_feed_the_habits_and_the_robot_s_situation(cell):
+    from hrc_viz.config import default_config
+    from hrc_viz.robot import taught_motions
+    from hrc_viz.supervisor.events import EventLog
+    from hrc_viz.supervisor.metrics import Metrics
+    from hrc_viz.supervisor.placements import Placements
+    from hrc_viz.supervisor.robot_cycle import RobotCycle
+
+    placements = Placements(cell, EventLog(), Metrics())
+    outside = cell.start_area.center
+    for slot in (2, 0, 3, 1, 2, 0, 3):  # a worker with an order of their own
+        placements.worker_arrived()
+        placements.follow_hand(cell.slot_positions[slot] + np.array([0.0, 0.0, 0.03]))
+        assert placements.follow_hand(outside)
+    assert placements.habits.last == 3 and placements.habits.observed == 7
+    cfg = default_config()
+    cycle = RobotCycle(
+        taught_motions(cfg, cell), cfg.supervisor, placements, EventLog(), Metrics(), None, None
+    )
+    situation = cycle._situation(None, None, None)
+    # slot 3 (index 3) filled last, then 1 (index 1) is the habit; slots 2, 0, 3 of this model are full
+    assert placements.occupancy.free_slots() == [1]
+    np.testing.assert_allclose(situation.worker_next, [0.0, 1.0, 0.0, 0.0])
+
+
+def test_worker_habits_rank_the_free_slots_by_how_soon_the_worker_reaches_them():
+    from hrc_viz.supervisor.placements import WorkerHabits
+
+    habits = WorkerHabits(4, pseudo_count=0.1)
+    for slot in [2, 0, 3, 1] * 4:
+        habits.observe(slot)
+    free = [0, 1, 2, 3]
+    np.testing.assert_allclose(habits.within(free, 1), habits.next_slot(free))
+    two = habits.within(free, 2)
+    assert two[2] > 0.9 and two[0] > 0.9 and two[3] < 0.1 and two[1] < 0.1
+    assert habits.within(free, 4) == pytest.approx(np.ones(4))  # four reaches fill four slots
+    soon = habits.soonness(free)
+    assert sorted(free, key=lambda k: -soon[k]) == [2, 0, 3, 1]  # the order, from the last slot on
+    # slot 0 taken: 2 first; then 3 or 1 alike, as a first-order model never saw 2 -> 3 (the worker
+    # skipping a taken slot)
+    soon = habits.soonness([1, 2, 3])
+    assert soon[0] == 0.0 and soon[2] > soon[1] + 0.8 and abs(soon[1] - soon[3]) < 0.1

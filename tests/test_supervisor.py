@@ -472,11 +472,44 @@ def costly_session(policy, seconds: float = 60.0):
 
 
 def test_the_confidence_policys_wait_cannot_deadlock_with_a_worker_who_waits_for_the_robot():
-    from hrc_viz.policy import ConfidencePolicy
+    from hrc_viz.policy import AnticipatingPolicy, ConfidencePolicy
 
-    sup, source = costly_session(ConfidencePolicy())
-    assert sup.metrics.robot_parts >= 5 and sup.metrics.human_parts >= 8  # both keep working
-    assert source.held_time < 15.0
+    for policy in (ConfidencePolicy(), AnticipatingPolicy()):  # anticipate waits as confidence does
+        sup, source = costly_session(policy)
+        assert sup.metrics.robot_parts >= 5 and sup.metrics.human_parts >= 8  # both keep working
+        assert source.held_time < 15.0
     # the control: a pure yield (wait as long as the worker may come) freezes both for good
     stuck, stuck_source = costly_session(ConfidencePolicy(max_hold=1e9))
     assert stuck.metrics.robot_parts <= 2 and stuck_source.held_time > 30.0
+
+
+def test_the_anticipate_policy_learns_an_own_order_worker_and_sets_off_elsewhere():
+    """Against the benchmark's own-order worker, once the habits are learnt, the robot seldom sets off
+    for the slot the worker takes next; the lowest free slot (confidence, with no motion) often does."""
+    from hrc_viz.collaboration import OwnOrderWorker
+    from hrc_viz.policy import POLICIES
+
+    def session(name):
+        ds = load(DEMO)
+        sup = supervisor(predictor=FixedIntent([[0.25] * 4]), policy=POLICIES[name]())
+        worker = OwnOrderWorker(ds, np.random.default_rng(1), sup)
+        source = WorkerReplay(ds, worker.next_reach, CFG)
+        hits, setoffs, phase = 0, 0, sup.phase
+        for i in range(int(240.0 * RATE)):
+            sup.tick(source.read(i / RATE), 1.0 / RATE)
+            if phase.value == "picking" and sup.phase.value == "to_slot" and i / RATE > 60.0:
+                free = set(sup.occupancy.free_slots())
+                order = worker.order[worker.k :] + worker.order[: worker.k]
+                # the two slots the worker fills next: the one under way (if any), then its order's
+                under_way = [] if source.target is None else [source.target]
+                upcoming = under_way + [k for k in order if k in free and k not in under_way]
+                if set(free) - set(upcoming[:2]):  # a slot the worker will not take soon is free
+                    setoffs += 1
+                    hits += sup.goal in upcoming[:2]
+            phase = sup.phase
+        return sup, setoffs, hits
+
+    sup, setoffs, hits = session("anticipate")
+    assert sup.placements.habits.observed >= 10 and setoffs >= 8
+    _, plain_setoffs, plain_hits = session("confidence")
+    assert hits / setoffs < 0.15 < 0.3 < plain_hits / plain_setoffs

@@ -190,7 +190,17 @@ class RobotCycle:
     ) -> Situation:
         placements = self.placements
         hovered = self._hovered if self.phase is RobotPhase.HOVERING else 0.0
-        return Situation(goal, human_slot, p, placements.occupancy, placements.cell, hovered)
+        habits = placements.habits
+        return Situation(
+            goal,
+            human_slot,
+            p,
+            placements.occupancy,
+            placements.cell,
+            hovered,
+            habits.next_slot(placements.occupancy.free_slots()),
+            habits,
+        )
 
     def _start_reach(self, human_slot: int | None, p: np.ndarray | None) -> None:
         if self._next_motions is not None:

@@ -100,6 +100,13 @@ def test_the_slot_policy_dropdown_picks_the_robots_policy(browser, web):
         15,
         "the supervisor to use the confidence policy",
     )
+    box.click()  # and every entry is there: the newest one too
+    page.get_by_role("option", name="anticipate", exact=True).click()
+    wait_until(
+        lambda: web.loop.supervisor.policy.name == "anticipate",
+        15,
+        "the supervisor to use the anticipate policy",
+    )
 
 
 def test_the_status_text_follows_the_replayed_robot_from_slot_to_slot(browser, web):
