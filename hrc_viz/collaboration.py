@@ -608,21 +608,54 @@ def _write(image: np.ndarray, text: str, xy: tuple[int, int], scale: float) -> N
     cv2.putText(image, text, xy, cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 1, cv2.LINE_AA)
 
 
+GREY = (60, 60, 60)
+MARKERS = {
+    "none": "circle",
+    "lstm": "circle",
+    "oracle": "square",
+    "transformer": "triangle",
+    "pf": "diamond",
+}
+
+
+def _marker(image: np.ndarray, at: tuple[int, int], shape: str, colour) -> None:
+    """A filled marker of about 12 px at ``at``: circle, square, triangle or diamond."""
+    import cv2
+
+    x, y = at
+    if shape == "circle":
+        cv2.circle(image, (x, y), 6, colour, -1, cv2.LINE_AA)
+        return
+    corners = {
+        "square": [(-5, -5), (5, -5), (5, 5), (-5, 5)],
+        "triangle": [(0, -7), (7, 5), (-7, 5)],
+        "diamond": [(0, -7), (7, 0), (0, 7), (-7, 0)],
+    }[shape]
+    points = np.array([(x + dx, y + dy) for dx, dy in corners], np.int32)
+    cv2.fillPoly(image, [points], colour, cv2.LINE_AA)
+
+
 def plot(rows: list[dict], path: Path) -> None:
     """Parts per minute against slot conflicts per minute, one panel per conflict model and worker."""
     import cv2
 
     panels = sorted({(r["conflicts"], r["worker"]) for r in rows}, key=_panel_order)
-    labels = sorted({_label(r) for r in rows}, key=lambda s: (s != "none", s))
     from hrc_viz.data.plot import class_colour
 
-    # the fixed plan in dark grey, the rest in the project's plot colours (BGR for OpenCV)
-    colour = {label: tuple(class_colour(i - 1)[::-1]) for i, label in enumerate(labels)}
-    colour["none"] = (60, 60, 60)
+    # colour: the slot policy, in the project's plot colours (BGR for OpenCV); shape: the model; the
+    # fixed plan a dark grey circle
+    policies = [p for p in POLICIES if any(r["policy"] == p for r in rows)]
+    colour = {p: tuple(class_colour(i)[::-1]) for i, p in enumerate(policies)}
+    colour[FIXED] = GREY
+    models = [m for m in MODELS if m != "none" and any(r["model"] == m for r in rows)]
+    legend = [(f"policy: {p}", colour[p], "circle") for p in policies]
+    legend += [(f"model: {m}", GREY, MARKERS[m]) for m in models]
+    if any(r["model"] == "none" for r in rows):
+        legend.append(("none (the fixed plan)", GREY, "circle"))
     w, h, margin = 520, 380, 60
     cols = 2
     n_rows = max(1, math.ceil(len(panels) / cols))
-    legend_h = 24 * math.ceil(len(labels) / 3) + 16
+    legend_h = 24 * math.ceil(len(legend) / 3) + 16
     image = np.full((legend_h + n_rows * h, cols * w, 3), 255, np.uint8)
     x_max = max((r["mean"]["conflicts_pm"] + r["ci95"]["conflicts_pm"] for r in rows), default=1.0)
     y_vals = [r["mean"]["total_ppm"] for r in rows]
@@ -650,15 +683,15 @@ def plot(rows: list[dict], path: Path) -> None:
         for r in rows:
             if (r["conflicts"], r["worker"]) != (conflicts, worker):
                 continue
-            c = colour[_label(r)]
+            c = colour[r["policy"]] if r["model"] != "none" else GREY
             mx, my = r["mean"]["conflicts_pm"], r["mean"]["total_ppm"]
             ex, ey = r["ci95"]["conflicts_pm"], r["ci95"]["total_ppm"]
             cv2.line(image, px(max(0.0, mx - ex), my), px(mx + ex, my), c, 1, cv2.LINE_AA)
             cv2.line(image, px(mx, my - ey), px(mx, my + ey), c, 1, cv2.LINE_AA)
-            cv2.circle(image, px(mx, my), 6, c, -1, cv2.LINE_AA)
-    for i, label in enumerate(labels):
+            _marker(image, px(mx, my), MARKERS.get(r["model"], "circle"), c)
+    for i, (label, c, shape) in enumerate(legend):
         x, y = 20 + (i % 3) * 340, 20 + 24 * (i // 3)
-        cv2.circle(image, (x, y - 4), 6, colour[label], -1, cv2.LINE_AA)
+        _marker(image, (x, y - 4), shape, c)
         _write(image, label, (x + 12, y), 0.5)
     path.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(path), image)
