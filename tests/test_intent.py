@@ -252,16 +252,22 @@ def test_both_representations_side_by_side_stream_exactly_and_train(tmp_path):
             for n, c in enumerate(traj, start=1):
                 ref = torch.softmax(own_prefix(model, arch, x, n), dim=0).numpy()
                 assert np.abs(stream.update(c) - ref).max() < 1e-5, (arch, n)
+    model, ckpt = trained_with(tmp_path, "both")
+    assert model.cfg.input_dim == 6 and ckpt["normalizer"].channels == 6
+
+
+def trained_with(tmp_path, normalisation: str):
+    """A one-epoch lstm-noprep trained with ``normalisation``, loaded back from its checkpoint."""
     from hrc_viz.config import default_config
     from hrc_viz.intent.training import train
 
-    icfg = dataclasses.replace(default_config().intent, normalisation="both")
+    icfg = dataclasses.replace(default_config().intent, normalisation=normalisation)
     trajs = [np.linspace(0, 1, 12)[:, None] * np.array([1.0, k - 1.0, 0.0]) for k in (0, 1, 2) * 6]
     ds = from_trajectories(trajs, [0, 1, 2] * 6, ["l", "m", "r"], 10.0)
-    train(ds, None, "lstm-noprep", icfg, str(tmp_path / "b.pt"), epochs=1, progress=False,
+    path = str(tmp_path / f"{normalisation}.pt")
+    train(ds, None, "lstm-noprep", icfg, path, epochs=1, progress=False,
           model_overrides={"d_model": 16})  # fmt: skip
-    model, ckpt = checkpoint.load(tmp_path / "b.pt")
-    assert model.cfg.input_dim == 6 and ckpt["normalizer"].channels == 6
+    return checkpoint.load(path)
 
 
 def test_velocity_representation_is_causal_streams_exactly_and_trains(tmp_path):
@@ -300,13 +306,5 @@ def test_velocity_representation_is_causal_streams_exactly_and_trains(tmp_path):
             for n, c in enumerate(traj[1:], start=1):
                 ref = torch.softmax(own_prefix(model, arch, x, n), dim=0).numpy()
                 assert np.abs(stream.update(c) - ref).max() < 1e-5, (arch, n)
-    from hrc_viz.config import default_config
-    from hrc_viz.intent.training import train
-
-    icfg = dataclasses.replace(default_config().intent, normalisation="velocity")
-    trajs = [np.linspace(0, 1, 12)[:, None] * np.array([1.0, k - 1.0, 0.0]) for k in (0, 1, 2) * 6]
-    ds = from_trajectories(trajs, [0, 1, 2] * 6, ["l", "m", "r"], 10.0)
-    train(ds, None, "lstm-noprep", icfg, str(tmp_path / "v.pt"), epochs=1, progress=False,
-          model_overrides={"d_model": 16})  # fmt: skip
-    model, ckpt = checkpoint.load(tmp_path / "v.pt")
+    model, ckpt = trained_with(tmp_path, "velocity")
     assert model.cfg.input_dim == 6 and ckpt["normalizer"].mode == "velocity"
