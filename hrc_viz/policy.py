@@ -124,11 +124,11 @@ class Situation:
     pose; ``human_slot`` is the worker's slot after the supervisor's
     hysteresis; ``p`` the model's p(slot) of the current motion (``None``
     when there is no model or no motion); ``hovered`` the seconds the robot
-    has already waited above its current goal; ``worker_next`` the chance,
-    per slot, that the worker's next reach goes there, from the order of the
-    worker's past placements (``None`` where nothing tracks it), and
-    ``habits`` what that comes from: an object whose ``soonness(free, first)``
-    says how soon the worker is expected to reach each free slot
+    has already waited above its current goal; ``habits`` what the order of
+    the worker's past placements says (``None`` where nothing tracks it): an
+    object whose ``next_slot(free)`` is the chance, per slot, that the
+    worker's next reach goes there, and ``soonness(free, first)`` how soon
+    the worker is expected to reach each free slot
     (:class:`~hrc_viz.supervisor.placements.WorkerHabits`).
     """
 
@@ -138,7 +138,6 @@ class Situation:
     occupancy: SlotOccupancy
     cell: Workcell
     hovered: float = 0.0
-    worker_next: np.ndarray | None = None
     habits: Any = None
 
 
@@ -358,8 +357,10 @@ class AnticipatingPolicy(ConfidencePolicy):
     name = "anticipate"
 
     def belief(self, s: Situation) -> np.ndarray | None:
-        prior = s.worker_next
-        if s.p is None or prior is None or not prior.any():
+        if s.p is None or s.habits is None:
+            return s.p
+        prior = s.habits.next_slot(s.occupancy.free_slots())
+        if not prior.any():
             return s.p
         joint = np.asarray(s.p, float) * prior
         total = float(joint.sum())

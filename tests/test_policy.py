@@ -228,21 +228,26 @@ def anticipating_situation(cell, goal, occ, p=None, prior=None, human=None, soon
         None if p is None else np.asarray(p, float),
         occ,
         cell,
-        worker_next=None if prior is None else np.asarray(prior, float),
-        habits=None if soon is None else FixedHabits(soon),
+        habits=None if prior is None and soon is None else FixedHabits(prior, soon),
     )
 
 
 class FixedHabits:
-    """A worker's habits that rank the free slots as given (``soonness``), whatever the reach under way."""
+    """A worker's habits as given: the next-slot prior (``next_slot``) and how soon the worker reaches
+    each slot (``soonness``; without one given, the reach under way is the soonest)."""
 
-    def __init__(self, soon):
-        self.soon = np.asarray(soon, float)
+    def __init__(self, prior, soon):
+        self.prior = None if prior is None else np.asarray(prior, float)
+        self.soon = None if soon is None else np.asarray(soon, float)
         self.first = []
+
+    def next_slot(self, free):
+        return np.full(4, 0.25) if self.prior is None else self.prior
 
     def soonness(self, free, first=None):
         self.first.append(first)
-        return np.where(np.isin(np.arange(len(self.soon)), free), self.soon, 0.0)
+        rank = self.soon if self.soon is not None else (np.zeros(4) if first is None else first)
+        return np.where(np.isin(np.arange(4), free), rank, 0.0)
 
 
 def test_anticipate_policy_sets_off_away_from_where_the_worker_usually_goes_next(cell):
@@ -319,7 +324,7 @@ def test_the_worker_placements_feed_the_habits_and_the_robot_s_situation(cell):
     situation = cycle._situation(None, None, None)
     # slot 3 (index 3) filled last, then 1 (index 1) is the habit; slots 2, 0, 3 of this model are full
     assert placements.occupancy.free_slots() == [1]
-    np.testing.assert_allclose(situation.worker_next, [0.0, 1.0, 0.0, 0.0])
+    np.testing.assert_allclose(situation.habits.next_slot([1]), [0.0, 1.0, 0.0, 0.0])
 
 
 def test_worker_habits_rank_the_free_slots_by_how_soon_the_worker_reaches_them():

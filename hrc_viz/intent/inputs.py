@@ -55,9 +55,8 @@ class Normalizer:
     """A fitted input normalisation (see the module docstring)."""
 
     mode: str
-    mean: tuple[
-        float, ...
-    ]  # 3 values (6 for both: world, then start; velocity: world, then velocity)
+    # 3 values each (6 for both: world, then start; for velocity: world, then velocity)
+    mean: tuple[float, ...]
     std: tuple[float, ...]
 
     @property

@@ -82,8 +82,8 @@ class WorkerHabits:
     ) -> np.ndarray:
         """Per slot, the chance that one of the worker's next ``reaches`` reaches goes there.
 
-        The worker's chain of slots is followed through the transition counts, each reach
-        filling its slot, with nothing else filled meanwhile (the robot sets off for one slot).
+        The worker's chain of slots is followed through :meth:`next_slot`, each reach filling
+        its slot, with nothing else filled meanwhile (the robot sets off for one slot).
         ``first``: p over the slots of the reach under way (default: the habit's next slot).
         """
         n = len(self.wins)

@@ -190,7 +190,6 @@ class RobotCycle:
     ) -> Situation:
         placements = self.placements
         hovered = self._hovered if self.phase is RobotPhase.HOVERING else 0.0
-        habits = placements.habits
         return Situation(
             goal,
             human_slot,
@@ -198,8 +197,7 @@ class RobotCycle:
             placements.occupancy,
             placements.cell,
             hovered,
-            habits.next_slot(placements.occupancy.free_slots()),
-            habits,
+            habits=placements.habits,  # what a policy asks of it, it computes when it asks
         )
 
     def _start_reach(self, human_slot: int | None, p: np.ndarray | None) -> None:
