@@ -110,6 +110,10 @@ intent:
     steps: 5                     # preconditioned gradient steps per finished reach
     lr: 1.0                      # 1, step size (1: a Newton-like step of recursive least squares' scale)
     l2: 0.1                      # 1, pull of the adapted layer towards the trained one (and RLS's prior)
+  model:                         # networks that new training builds (checkpoints carry their own sizes)
+    d_model: 256                 # units, width of the features and of every LSTM / transformer layer (paper)
+    lstm_layers: 3               # layers, stacked LSTM layers (paper)
+    dropout: 0.0                 # 1, share of the LSTM's features dropped while training (between layers and before the output layer; 0: none, as in the paper)
   train:                         # section 4.1.2
     lr: 1.0e-3                   # 1, Adam learning rate (paper)
     lr_transformer: 3.0e-4       # 1, Adam learning rate of transformer / transformer-noprep (at 1e-3 it stayed at chance; README)

@@ -255,6 +255,19 @@ class AdaptConfig:
 
 
 @dataclass(frozen=True)
+class IntentModelConfig:
+    """Size and regularisation of the networks that new training builds (checkpoints carry their own)."""
+
+    d_model: int = spec(
+        "units (width of the features and of every layer; paper: 256)", ge=4, le=4096
+    )
+    lstm_layers: int = spec("layers (stacked LSTM layers; paper: 3)", ge=1, le=16)
+    dropout: float = spec(
+        "1 (share of LSTM features dropped while training; 0: none)", ge=0.0, lt=1.0
+    )
+
+
+@dataclass(frozen=True)
 class IntentConfig:
     """Intention recognition: the model the app uses and how models are built and trained."""
 
@@ -263,6 +276,7 @@ class IntentConfig:
     prep_mode: PrepMode = spec()
     tf_attention: TfAttention = spec()
     adapt: AdaptConfig = spec()
+    model: IntentModelConfig = spec()
     train: IntentTrainConfig = spec()
 
 

@@ -308,3 +308,37 @@ def test_velocity_representation_is_causal_streams_exactly_and_trains(tmp_path):
                 assert np.abs(stream.update(c) - ref).max() < 1e-5, (arch, n)
     model, ckpt = trained_with(tmp_path, "velocity")
     assert model.cfg.input_dim == 6 and ckpt["normalizer"].mode == "velocity"
+
+
+def test_model_size_and_dropout_come_from_the_config_and_stream_exactly(tmp_path):
+    """intent.model sets the width, depth and dropout of what train builds; dropout acts only in training."""
+    from hrc_viz.config import default_config
+    from hrc_viz.intent.training import train
+
+    base = default_config().intent
+    assert (base.model.d_model, base.model.lstm_layers, base.model.dropout) == (256, 3, 0.0)
+    icfg = dataclasses.replace(
+        base, model=dataclasses.replace(base.model, d_model=12, lstm_layers=2, dropout=0.5)
+    )
+    trajs = [np.linspace(0, 1, 12)[:, None] * np.array([1.0, k - 1.0, 0.0]) for k in (0, 1, 2) * 6]
+    ds = from_trajectories(trajs, [0, 1, 2] * 6, ["l", "m", "r"], 10.0)
+    train(ds, None, "lstm", icfg, str(tmp_path / "m.pt"), epochs=1, progress=False)
+    model, ckpt = checkpoint.load(tmp_path / "m.pt")
+    cfg = ckpt["model_config"]
+    assert (cfg.d_model, cfg.lstm_layers, cfg.dropout) == (12, 2, 0.5)
+    assert model.lstm.hidden_size == 12 and model.lstm.num_layers == 2
+
+    x = torch.from_numpy(ckpt["normalizer"].apply(trajs[1]))[None]
+    with torch.no_grad():
+        model.train()
+        torch.manual_seed(0)
+        a = model(x)
+        assert not torch.allclose(a, model(x))  # a fresh mask per pass while training
+        model.eval()
+        assert torch.equal(model(x), model(x))
+        stream = StreamingPredictor(model, cfg, ckpt["normalizer"])
+        for n, c in enumerate(trajs[1], start=1):
+            ref = torch.softmax(own_prefix(model, "lstm", x[0], n), dim=0).numpy()
+            assert np.abs(stream.update(c) - ref).max() < 1e-5, n
+    with pytest.raises(ValueError, match="dropout"):
+        ModelConfig(dropout=1.0)

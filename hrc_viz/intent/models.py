@@ -50,6 +50,7 @@ class ModelConfig:
     pool_kernels: tuple[int, ...] = (1, 3, 7, 15, 27)
     d_model: int = 256
     lstm_layers: int = 3
+    dropout: float = 0.0  # LSTM: between its layers and before the output layer, while training
     tf_layers: int = 4
     tf_heads: int = 4
     tf_head_dim: int = 256  # the paper: full 256 x 256 Wq, Wk, Wv per head
@@ -72,6 +73,8 @@ class ModelConfig:
                 raise ValueError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
         if self.n_classes < 2:
             raise ValueError(f"n_classes must be >= 2, got {self.n_classes}")
+        if not 0.0 <= self.dropout < 1.0:
+            raise ValueError(f"dropout must be in [0, 1), got {self.dropout}")
         if any(k % 2 == 0 for k in self.pool_kernels) or self.conv_kernel % 2 == 0:
             raise ValueError("conv and pool kernels must be odd")
 
@@ -179,18 +182,27 @@ class LSTMNet(nn.Module):
         super().__init__()
         self.cfg = cfg
         self.front = front_end(cfg)
-        self.lstm = nn.LSTM(cfg.d_model, cfg.d_model, cfg.lstm_layers, batch_first=True)
+        between = cfg.dropout if cfg.lstm_layers > 1 else 0.0
+        self.lstm = nn.LSTM(
+            cfg.d_model, cfg.d_model, cfg.lstm_layers, batch_first=True, dropout=between
+        )
+        # Identity at 0, so that a model without dropout draws no random numbers for it.
+        self.drop = nn.Dropout(cfg.dropout) if cfg.dropout > 0 else nn.Identity()
         self.head = nn.Linear(cfg.d_model, cfg.n_classes)
 
     def forward(self, x: torch.Tensor, state=None) -> torch.Tensor:
         h = self.front(x)  # (B, T, 256)
         y, _ = self.lstm(h, state)
-        return self.head(y + h)  # (B, T, m)
+        return self.output(y, h)  # (B, T, m)
+
+    def output(self, y: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+        """Logits from the last LSTM layer's outputs ``y`` and the features ``h`` fed to the first."""
+        return self.head(self.drop(y + h))
 
     def run_lstm(self, h: torch.Tensor, state=None):
         """The recurrent part on features ``h`` (B, T, 256): logits (B, T, m) and the final state."""
         y, state = self.lstm(h, state)
-        return self.head(y + h), state
+        return self.output(y, h), state
 
 
 # --------------------------------------------------------------------------- transformer

@@ -233,7 +233,7 @@ def train(
         prep_mode=icfg.prep_mode,
         tf_attention=icfg.tf_attention,
         input_dim=normalizer.channels,
-        **(model_overrides or {}),
+        **(asdict(icfg.model) | (model_overrides or {})),
     )
     xs, _, labels = _inputs(train_ds, normalizer, dev)
     vxs, vleads, vlabels = _inputs(val_ds, normalizer, dev)
