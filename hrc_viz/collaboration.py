@@ -34,7 +34,9 @@ Figures per cell, from a per-sample trace of the run:
 * **parts per minute**: robot, worker, total;
 * **slot conflicts** (also per minute): reaches at whose completion the robot
   aims at the same slot (its goal while moving or placing), plus robot
-  arrivals at the slot the worker is reaching for; and **blocked parts**:
+  arrivals at the slot the worker is reaching for; of these, the arrivals
+  **before onset**: the worker's hand had not yet left the start area, so no
+  intention model (the oracle included) had anything to go on; and **blocked parts**:
   parts that could not go where their agent took them (the slot was taken);
 * **safety**: minimum hand-TCP distance, time with the hand within d_u, and
   the fastest the TCP moved meanwhile (the paper's guarantee: ~0);
@@ -76,6 +78,7 @@ from hrc_viz.cli import run_command
 from hrc_viz.config import Config, load_config
 from hrc_viz.data import Dataset, DatasetError, load
 from hrc_viz.intent.shipped import MODELS_DIR, SHIPPED, model_file
+from hrc_viz.onset import Phase
 from hrc_viz.policy import POLICIES, make_policy
 from hrc_viz.robot.taught import TaughtMotions, taught_motions
 from hrc_viz.sources import HandSource, WorkerReplay
@@ -87,6 +90,7 @@ MODELS = ("none", *SHIPPED, "oracle")
 WORKERS = ("avoiding", "own-order")
 CONFLICT_MODELS = ("costly", "free")
 FIXED = "fixed"  # the slot policy shown for the model "none" (the fixed plan)
+RESULT_FORMAT = 2  # of a cell's JSON; 2: conflicts before onset
 NEAR_SLOT = 0.10  # m: a worker does not reach into a slot whose robot TCP is this close
 IDLE = (RobotPhase.WAITING, RobotPhase.HOVERING)
 # t_{0.975, n-1} for a 95 % interval of a mean over n seeds
@@ -136,6 +140,7 @@ class CellResult:
     worker_parts: int
     casting_models: int
     slot_conflicts: int
+    conflicts_before_onset: int  # of slot_conflicts: arrivals before the worker's onset was seen
     blocked_parts: int
     min_distance_m: float
     time_below_d_u_s: float
@@ -161,6 +166,7 @@ class CellResult:
             "worker_ppm": self.worker_parts / self.minutes,
             "total_ppm": (self.robot_parts + self.worker_parts) / self.minutes,
             "conflicts_pm": self.slot_conflicts / self.minutes,
+            "conflicts_before_onset_pm": self.conflicts_before_onset / self.minutes,
             "blocked_pm": self.blocked_parts / self.minutes,
             "min_distance_m": self.min_distance_m,
             "time_below_d_u_s": self.time_below_d_u_s,
@@ -313,7 +319,9 @@ def run_cell(
     sup.set_predictor(intent_model(cell.model, source, sup.cell.n_slots, models_dir))
     period = 1.0 / source.rate_hz
     n = int(round(duration * source.rate_hz))
-    goal, target, worker_idle, robot_idle, blocked_by_worker = (np.zeros(n, int) for _ in range(5))
+    goal, target, worker_idle, robot_idle, blocked_by_worker, moving = (
+        np.zeros(n, int) for _ in range(6)
+    )
     robot_time = dict.fromkeys(PHASE_BUCKETS, 0.0)
     wall = time.perf_counter()
     for i in range(n):
@@ -328,17 +336,15 @@ def run_cell(
         stopped = k_tau < STAND_STILL and phase not in IDLE
         robot_idle[i] = phase in IDLE or stopped
         blocked_by_worker[i] = phase in IDLE or (stopped and sup.distance < cfg.safety.d_s)
+        moving[i] = sup.detector.phase in (
+            Phase.ACTIVE,
+            Phase.ENDING,
+        )  # onset seen, no new reach yet
     wall = time.perf_counter() - wall
 
-    # slot conflicts: at a reach's completion the robot aims at its slot; or the robot arrives at the worker's slot
-    conflicts = 0
-    for _, t1, _, label in source.reaches:
-        i1 = int(round(t1 * source.rate_hz))
-        conflicts += bool(i1 < n and goal[i1] == label)
-    for e in sup.events:
-        if e.kind is EventKind.ROBOT_PHASE and e.phase == RobotPhase.PLACING.value:
-            i = min(int(round(e.t * source.rate_hz)), n - 1)
-            conflicts += bool(target[i] == e.slot)
+    conflicts, before_onset = count_conflicts(
+        source.reaches, sup.events, goal, target, moving, source.rate_hz
+    )
     m = sup.metrics
     return CellResult(
         cell=cell,
@@ -348,6 +354,7 @@ def run_cell(
         worker_parts=m.human_parts,
         casting_models=m.casting_models,
         slot_conflicts=conflicts,
+        conflicts_before_onset=before_onset,
         blocked_parts=m.conflicts,
         min_distance_m=m.min_distance,
         time_below_d_u_s=m.time_below_d_u,
@@ -361,6 +368,32 @@ def run_cell(
         f_del=float(np.maximum(worker_idle, blocked_by_worker).mean()),
         robot_time_s=robot_time,
     )
+
+
+def count_conflicts(
+    reaches, events, goal: np.ndarray, target: np.ndarray, moving: np.ndarray, rate_hz: float
+) -> tuple[int, int]:
+    """Slot conflicts of a run, and how many of them came before the worker's onset was seen.
+
+    Per sample ``i``: ``goal`` the robot's goal slot (-1: none), ``target`` the
+    slot the worker is reaching for (-1: none), ``moving`` whether the onset
+    detector had seen the reach under way.  A conflict is a reach (``(t0, t1,
+    recording, label)``) at whose completion the robot aims at its slot, or the
+    robot starting to place in the slot the worker is reaching for; the latter
+    with ``moving`` false came before onset.
+    """
+    n = len(goal)
+    conflicts = before_onset = 0
+    for _, t1, _, label in reaches:
+        i1 = int(round(t1 * rate_hz))
+        conflicts += bool(i1 < n and goal[i1] == label)
+    for e in events:
+        if e.kind is EventKind.ROBOT_PHASE and e.phase == RobotPhase.PLACING.value:
+            i = min(int(round(e.t * rate_hz)), n - 1)
+            if target[i] == e.slot:
+                conflicts += 1
+                before_onset += not moving[i]
+    return conflicts, before_onset
 
 
 # ---------------------------------------------------------------------- many cells
@@ -425,7 +458,12 @@ def benchmark(
     cell_dir = out_dir / "cells"
     cell_dir.mkdir(parents=True, exist_ok=True)
     # a cell is done only if it ran with this duration, test file and configuration
-    settings = {"duration_s": duration, "test": test_path, "config": config_fingerprint(config)}
+    settings = {
+        "duration_s": duration,
+        "test": test_path,
+        "config": config_fingerprint(config),
+        "format": RESULT_FORMAT,  # cells of an older format lack figures: run them again
+    }
     results: dict[str, CellResult] = {}
     todo = []
     for cell in cells:
@@ -526,6 +564,7 @@ ROWS = (
     ("parts per minute, robot", "robot_ppm", "{:.2f}"),
     ("parts per minute, worker", "worker_ppm", "{:.2f}"),
     ("slot conflicts per minute", "conflicts_pm", "{:.2f}"),
+    ("  of which before onset", "conflicts_before_onset_pm", "{:.2f}"),
     ("blocked parts per minute", "blocked_pm", "{:.2f}"),
     ("time within d_u (s)", "time_below_d_u_s", "{:.1f}"),
     ("min hand-TCP distance (m)", "min_distance_m", "{:.3f}"),

@@ -412,6 +412,34 @@ def test_worker_replay_holds_mid_reach_while_told_and_reports_the_real_reach_tim
     np.testing.assert_allclose(run_held[start + 36 :][:50], run_free[start + 6 :][:50])
 
 
+def test_conflicts_count_reach_ends_and_arrivals_and_which_came_before_onset():
+    """A conflict: the robot aims at a reach's slot as it ends, or starts placing where the worker reaches."""
+    from hrc_viz.collaboration import count_conflicts
+    from hrc_viz.supervisor import EventKind
+    from hrc_viz.supervisor.events import Event
+
+    rate, n = 10.0, 60
+    goal, target, moving = np.full(n, 2), np.full(n, -1), np.zeros(n, int)
+    target[10:20] = 1  # reach 1 -> slot 1, seen from sample 14
+    moving[14:20] = 1
+    target[30:40] = 2  # reach 2 -> slot 2 (the robot's goal), never seen (lost in the start area)
+    reaches = [(1.0, 2.0, 0, 1), (3.0, 4.0, 1, 2)]
+
+    def placing(t: float, slot: int) -> Event:
+        return Event(t=t, kind=EventKind.ROBOT_PHASE, phase=RobotPhase.PLACING.value, slot=slot)
+
+    events = [
+        placing(1.2, 1),  # where the worker reaches, before onset
+        placing(1.6, 1),  # the same, after onset
+        placing(1.8, 3),  # elsewhere: no conflict
+        Event(t=1.9, kind=EventKind.ROBOT_PHASE, phase=RobotPhase.HOVERING.value, slot=1),
+    ]
+    # reach 2 ends with the robot aiming at its slot: one more; reach 1 ends while it aims at 2
+    assert count_conflicts(reaches, events, goal, target, moving, rate) == (3, 1)
+    moving[:] = 1
+    assert count_conflicts(reaches, events, goal, target, moving, rate) == (3, 0)
+
+
 def test_mean_interval_is_students_t():
     from hrc_viz.collaboration import mean_interval
 
