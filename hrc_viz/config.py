@@ -272,7 +272,7 @@ class IntentConfig:
     """Intention recognition: the model the app uses and how models are built and trained."""
 
     model_path: str = spec()
-    normalisation: Literal["world", "start", "both", "velocity"] = spec()
+    normalisation: Literal["world", "start", "both", "velocity", "goals"] = spec()
     prep_mode: PrepMode = spec()
     tf_attention: TfAttention = spec()
     adapt: AdaptConfig = spec()

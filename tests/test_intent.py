@@ -310,6 +310,44 @@ def test_velocity_representation_is_causal_streams_exactly_and_trains(tmp_path):
     assert model.cfg.input_dim == 6 and ckpt["normalizer"].mode == "velocity"
 
 
+def test_goals_representation_adds_the_distance_to_each_class_end_point_and_streams_exactly(
+    tmp_path,
+):
+    """normalisation goals: velocity, then per class the distance from the hand 3 samples ahead to its end."""
+    a = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [3.0, 0.0, 0.0]])
+    b = np.array([[0.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 4.0, 0.0]])
+    with pytest.raises(ValueError, match="labels"):
+        Normalizer.fit([a, b], "goals")
+    goals = Normalizer.fit([a, b], "goals", labels=[0, 1])
+    vel = Normalizer.fit([a, b], "velocity")
+    assert goals.channels == 8 and goals.end_points == ((3.0, 0, 0), (0, 4.0, 0))
+    x = goals.apply(a)
+    np.testing.assert_allclose(x[:, :6], vel.apply(a), atol=1e-6)
+    # at a's third sample (2, 0, 0), velocity 1 per sample: 3 samples ahead is (5, 0, 0)
+    d = x[2, 6:] * np.asarray(goals.std[6:]) + np.asarray(goals.mean[6:])
+    np.testing.assert_allclose(d, [2.0, np.hypot(5.0, 4.0)], atol=1e-5)
+    back = Normalizer.from_dict(goals.as_dict())
+    assert back == goals
+
+    rng = np.random.default_rng(9)
+    trajs = [np.cumsum(rng.normal(0.0, 0.02, (25, 3)), axis=0) + k for k in (0.0, 1.0, 2.0, 3.0)]
+    norm = Normalizer.fit(trajs, "goals", labels=[0, 1, 2, 3])
+    traj = trajs[2].copy()
+    traj[[0, 5, 6]] = np.nan
+    for arch in ("lstm", "lstm-noprep"):
+        model, cfg = small_model(arch, input_dim=norm.channels)
+        stream = StreamingPredictor(model, cfg, norm)
+        prepared, lead = norm.prepare(traj)
+        x = torch.from_numpy(prepared)
+        with torch.no_grad():
+            stream.update(traj[0])
+            for n, c in enumerate(traj[1:], start=1):
+                ref = torch.softmax(own_prefix(model, arch, x, n), dim=0).numpy()
+                assert np.abs(stream.update(c) - ref).max() < 1e-5, (arch, n)
+    model, ckpt = trained_with(tmp_path, "goals")
+    assert model.cfg.input_dim == 6 + 3 and ckpt["normalizer"].mode == "goals"
+
+
 def test_model_size_and_dropout_come_from_the_config_and_stream_exactly(tmp_path):
     """intent.model sets the width, depth and dropout of what train builds; dropout acts only in training."""
     from hrc_viz.config import default_config

@@ -21,6 +21,11 @@ Normalisation, ``mode``:
   the start of a reach, 0 at its first sample), over its training std.  6
   channels: where the hand is and where it is going, which is what the
   end-point baseline uses and what does not depend on where a person starts.
+* ``goals``: ``velocity`` and, beside it, for each class, the distance from
+  the hand moved ``VELOCITY_WINDOW`` samples ahead at that velocity to the
+  class's mean end point in the training set, over the std of those
+  distances: the end-point baseline's own evidence, as inputs.  ``6 + m``
+  channels for ``m`` classes; fitting needs the training labels.
 
 The mode and its statistics are stored in the checkpoint; README ("Input
 representation") reports which generalises better to unseen workers.
@@ -32,7 +37,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-MODES = ("world", "start", "both", "velocity")
+MODES = ("world", "start", "both", "velocity", "goals")
 VELOCITY_WINDOW = 3  # samples (0.1 s at 30 Hz)
 
 
@@ -55,21 +60,29 @@ class Normalizer:
     """A fitted input normalisation (see the module docstring)."""
 
     mode: str
-    # 3 values each (6 for both: world, then start; for velocity: world, then velocity)
+    # 3 values each (6 for both: world, then start; for velocity: world, then velocity; 6 + m for
+    # goals: world, velocity, then the distance to each class's end point)
     mean: tuple[float, ...]
     std: tuple[float, ...]
+    end_points: tuple[tuple[float, float, float], ...] = ()  # goals: per class, m (world)
 
     @property
     def channels(self) -> int:
-        """Input channels of the network: 3, or 6 for ``both`` and ``velocity``."""
+        """Input channels of the network: 3, 6 for ``both`` and ``velocity``, 6 + m for ``goals``."""
+        if self.mode == "goals":
+            return 6 + len(self.end_points)
         return 6 if self.mode in ("both", "velocity") else 3
 
     @classmethod
-    def fit(cls, trajectories: list[np.ndarray], mode: str = "world") -> Normalizer:
+    def fit(cls, trajectories: list[np.ndarray], mode: str = "world", labels=None) -> Normalizer:
+        """Statistics of ``trajectories``; ``labels`` (class per trajectory) are needed by ``goals`` only."""
         if mode not in MODES:
             raise ValueError(f"normalisation mode must be one of {', '.join(MODES)}, got {mode!r}")
-        filled = [forward_fill(t)[0] for t in trajectories]
-        filled = [f for f in filled if len(f)]
+        if mode == "goals" and labels is None:
+            raise ValueError("normalisation goals needs the training labels (class end points)")
+        pairs = [(forward_fill(t)[0], j) for j, t in enumerate(trajectories)]
+        pairs = [(f, j) for f, j in pairs if len(f)]
+        filled = [f for f, _ in pairs]
         if not filled:
             raise ValueError("no valid samples to fit the normalisation on")
         world = np.concatenate(filled)
@@ -82,8 +95,28 @@ class Normalizer:
             "start": (s_mean, s_std),
             "both": (np.r_[w_mean, s_mean], np.r_[w_std, s_std]),
             "velocity": (np.r_[w_mean, np.zeros(3)], np.r_[w_std, v_std]),
-        }[mode]
-        return cls(mode, tuple(map(float, mean)), tuple(map(float, std)))
+        }.get(mode, (np.r_[w_mean, np.zeros(3)], np.r_[w_std, v_std]))
+        if mode != "goals":
+            return cls(mode, tuple(map(float, mean)), tuple(map(float, std)))
+        labels = np.asarray(labels)
+        if len(labels) != len(trajectories):
+            raise ValueError(f"{len(labels)} labels for {len(trajectories)} trajectories")
+        classes = np.unique(labels)
+        if not np.array_equal(classes, np.arange(len(classes))):
+            raise ValueError(
+                f"labels must be 0..m-1 with every class present, got {classes.tolist()}"
+            )
+        ends = np.array(
+            [np.mean([f[-1] for f, j in pairs if labels[j] == c], axis=0) for c in classes]
+        )
+        d = np.concatenate([_goal_distances(f, velocity(f), ends) for f in filled])
+        d_mean, d_std = d.mean(axis=0), np.maximum(d.std(axis=0), 1e-6)
+        return cls(
+            mode,
+            tuple(map(float, np.r_[mean, d_mean])),
+            tuple(map(float, np.r_[std, d_std])),
+            tuple(tuple(map(float, e)) for e in ends),
+        )
 
     def apply(
         self,
@@ -102,10 +135,14 @@ class Normalizer:
             x = filled - np.asarray(self.mean)
         elif self.mode == "start":
             x = filled - start
-        elif self.mode == "velocity":
+        elif self.mode in ("velocity", "goals"):
             history = filled if before is None or not len(before) else np.r_[before, filled]
             v = velocity(history)[len(history) - len(filled) :]
-            x = np.concatenate([filled - np.asarray(self.mean[:3]), v], axis=1)
+            parts = [filled - np.asarray(self.mean[:3]), v]
+            if self.mode == "goals":
+                d = _goal_distances(filled, v, np.asarray(self.end_points))
+                parts.append(d - np.asarray(self.mean[6:]))
+            x = np.concatenate(parts, axis=1)
         else:
             x = np.concatenate([filled - np.asarray(self.mean[:3]), filled - start], axis=1)
         return (x / np.asarray(self.std)).astype(np.float32)
@@ -122,7 +159,8 @@ class Normalizer:
 
     @classmethod
     def from_dict(cls, d: dict) -> Normalizer:
-        return cls(d["mode"], tuple(d["mean"]), tuple(d["std"]))
+        ends = tuple(tuple(map(float, e)) for e in d.get("end_points", ()))
+        return cls(d["mode"], tuple(d["mean"]), tuple(d["std"]), ends)
 
 
 def velocity(filled: np.ndarray) -> np.ndarray:
@@ -131,6 +169,12 @@ def velocity(filled: np.ndarray) -> np.ndarray:
     n = np.arange(len(filled))
     back = np.maximum(n - VELOCITY_WINDOW, 0)
     return (filled - filled[back]) / np.maximum(n - back, 1)[:, None]
+
+
+def _goal_distances(filled: np.ndarray, v: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """``(n, m)``: from each sample moved ``VELOCITY_WINDOW`` samples ahead at velocity ``v`` to each end point."""
+    ahead = filled + VELOCITY_WINDOW * v
+    return np.linalg.norm(ahead[:, None, :] - ends[None], axis=2)
 
 
 def gamma(L: int, alpha: float) -> np.ndarray:

@@ -226,7 +226,7 @@ def train(
         )
     max_epochs = epochs or tcfg.max_epochs
     patience = patience or tcfg.patience
-    normalizer = Normalizer.fit(train_ds.trajectories(), icfg.normalisation)
+    normalizer = Normalizer.fit(train_ds.trajectories(), icfg.normalisation, train_ds.labels)
     cfg = ModelConfig(
         arch=arch,
         n_classes=train_ds.n_classes,
