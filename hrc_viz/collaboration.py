@@ -336,10 +336,8 @@ def run_cell(
         stopped = k_tau < STAND_STILL and phase not in IDLE
         robot_idle[i] = phase in IDLE or stopped
         blocked_by_worker[i] = phase in IDLE or (stopped and sup.distance < cfg.safety.d_s)
-        moving[i] = sup.detector.phase in (
-            Phase.ACTIVE,
-            Phase.ENDING,
-        )  # onset seen, no new reach yet
+        # the onset of the reach under way was seen (and no new reach has begun since)
+        moving[i] = sup.detector.phase in (Phase.ACTIVE, Phase.ENDING)
     wall = time.perf_counter() - wall
 
     conflicts, before_onset = count_conflicts(

@@ -95,7 +95,7 @@ class Normalizer:
             "start": (s_mean, s_std),
             "both": (np.r_[w_mean, s_mean], np.r_[w_std, s_std]),
             "velocity": (np.r_[w_mean, np.zeros(3)], np.r_[w_std, v_std]),
-        }.get(mode, (np.r_[w_mean, np.zeros(3)], np.r_[w_std, v_std]))
+        }["velocity" if mode == "goals" else mode]  # goals: velocity's, then the distances
         if mode != "goals":
             return cls(mode, tuple(map(float, mean)), tuple(map(float, std)))
         labels = np.asarray(labels)
