@@ -1,4 +1,9 @@
-"""Shared test fixtures: a small data protocol config (fast), built on the shipped config.yaml."""
+"""Shared test fixtures: a small data protocol config (fast), built on the shipped config.yaml.
+
+Two plugins of the suite's own are loaded here: ``ci_rules`` (a skip fails under CI)
+and ``watchdog`` (a test that hangs ends the run with every thread's stack, instead of
+holding CI until its own limit).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +11,8 @@ import pytest
 import yaml
 
 from hrc_viz.config import DEFAULT_PATH, from_dict, merge
+
+pytest_plugins = ["ci_rules", "watchdog"]
 
 SMALL = {
     "synthetic": {"n_recordings": 40},
