@@ -16,7 +16,9 @@ def _in_ci() -> bool:
     return os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
 
 
-@pytest.hookimpl(hookwrapper=True)
+# trylast: the innermost wrapper, so that the others (pytest-rerunfailures deciding whether a
+# failure earns another attempt) see the failure, not the skip
+@pytest.hookimpl(hookwrapper=True, trylast=True)
 def pytest_runtest_makereport(item, call):
     outcome = yield
     report = outcome.get_result()

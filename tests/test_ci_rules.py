@@ -19,9 +19,13 @@ def run_pytest(tmp_path: Path, ci: str | None) -> subprocess.CompletedProcess:
     (tmp_path / "test_one.py").write_text(
         "import pytest\n\n"
         "@pytest.mark.skipif(True, reason='chromium is not installed')\n"
+        # the browser tests' rerun rule: a skip failed under CI is no hang, and gets no rerun
+        "@pytest.mark.flaky(reruns=1, only_rerun=['from pytest-timeout'])\n"
         "def test_needs_a_browser():\n    pass\n\n"
         "def test_plain():\n    assert 1 + 1 == 2\n"
     )
+    # loaded as tests/conftest.py loads it (after the installed plugins), not by -p (before them)
+    (tmp_path / "conftest.py").write_text('pytest_plugins = ["ci_rules"]\n')
     env = {k: v for k, v in os.environ.items() if k != "CI"}
     env["PYTHONPATH"] = str(TESTS)
     if ci is not None:
@@ -32,8 +36,6 @@ def run_pytest(tmp_path: Path, ci: str | None) -> subprocess.CompletedProcess:
             "-m",
             "pytest",
             "-q",
-            "-p",
-            "ci_rules",
             "-p",
             "no:cacheprovider",
             "test_one.py",
@@ -56,7 +58,8 @@ def test_a_skip_fails_under_ci_and_names_its_reason(tmp_path):
     proc = run_pytest(tmp_path, ci="true")
     assert proc.returncode == 1, proc.stdout
     assert "skipped under CI" in proc.stdout and "chromium is not installed" in proc.stdout
-    assert "1 passed" in proc.stdout and "skipped" not in proc.stdout.splitlines()[-1]
+    last = proc.stdout.splitlines()[-1]
+    assert "1 passed" in last and "skipped" not in last and "rerun" not in last, last
 
 
 def test_the_suite_itself_runs_under_both_rules(pytestconfig):
@@ -70,20 +73,116 @@ HANGS = """import time
 import pytest
 
 
+@pytest.fixture
+def browser():
+    yield
+    time.sleep(60)  # what a browser that no longer answers does to its fixture's teardown
+
+
 @pytest.mark.timeout(1)
 def test_blocks_on():
     try:
         time.sleep(60)
-    finally:  # what a hung teardown does: block on after pytest-timeout's raise
+    finally:  # code that blocks on after pytest-timeout's raise
         time.sleep(60)
+
+
+@pytest.mark.timeout(1)
+def test_times_out_then_its_teardown_blocks(browser):
+    time.sleep(60)
+
+
+@pytest.mark.timeout(30)
+def test_fails_its_check_then_its_teardown_blocks(browser):
+    assert 1 + 1 == 3
 """
 
 
-def test_a_test_that_blocks_past_its_timeout_ends_the_run_with_its_stack(tmp_path):
+def run_hang(tmp_path: Path, name: str, grace_s: int = 1) -> subprocess.CompletedProcess:
     (tmp_path / "test_one.py").write_text(HANGS)
     env = {k: v for k, v in os.environ.items() if k != "CI"}
     env["PYTHONPATH"] = str(TESTS)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            "-q",
+            "-p",
+            "watchdog",
+            "-p",
+            "no:cacheprovider",
+            "-o",
+            f"watchdog_grace_s={grace_s}",
+            f"test_one.py::{name}",
+        ],  # fmt: skip
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=100,  # without the watchdog each of these takes 60 s or more
+    )
+
+
+def test_a_test_that_blocks_past_its_timeout_ends_the_run_with_its_stack(tmp_path):
     start = time.monotonic()
+    proc = run_hang(tmp_path, "test_blocks_on")
+    assert time.monotonic() - start < 30
+    assert proc.returncode != 0
+    assert "Timeout" in proc.stderr and "test_blocks_on" in proc.stderr, proc.stderr
+
+
+def test_a_teardown_that_blocks_after_a_failure_ends_the_run_too(tmp_path):
+    # a failure (pytest-timeout's raise, or a failed check) makes pytest's own faulthandler
+    # plugin cancel every pending dump; the watchdog must still end the teardown's hang
+    for name, within_s in (
+        ("test_times_out_then_its_teardown_blocks", 1 + 1),
+        ("test_fails_its_check_then_its_teardown_blocks", 30 + 1),
+    ):
+        start = time.monotonic()
+        proc = run_hang(tmp_path, name)
+        took = time.monotonic() - start
+        assert proc.returncode != 0, proc.stdout
+        assert "Timeout" in proc.stderr and "in browser" in proc.stderr, proc.stderr
+        assert took < within_s + 20, (name, took)
+
+
+RERUN = """import threading
+import time
+from pathlib import Path
+
+import pytest
+
+ON_A_HANG = [pytest.mark.timeout(1), pytest.mark.flaky(reruns=1, only_rerun=["from pytest-timeout"])]
+
+
+@pytest.mark.parametrize("name", ["hangs_once"])
+@ON_A_HANG[0]
+@ON_A_HANG[1]
+def test_hangs_the_first_time(name, tmp_path_factory):
+    seen = Path(__file__).with_name(name)
+    if not seen.exists():
+        seen.write_text("1")
+        threading.Thread(target=time.sleep, args=(5,), name="server", daemon=True).start()
+        time.sleep(30)  # a browser that stops answering, the first time only
+
+
+@ON_A_HANG[0]
+@ON_A_HANG[1]
+def test_fails_its_check():
+    assert 1 + 1 == 3
+"""
+
+
+def test_a_hang_gets_one_more_attempt_and_a_failed_check_none(tmp_path):
+    # the browser tests' rule (tests/browser/page_tools.py ON_A_HANG), on a tiny file
+    from browser.page_tools import ON_A_HANG
+
+    assert [m.name for m in ON_A_HANG] == ["timeout", "flaky"]
+    assert ON_A_HANG[1].kwargs == {"reruns": 1, "only_rerun": ["from pytest-timeout"]}
+    (tmp_path / "test_one.py").write_text(RERUN)
+    env = {k: v for k, v in os.environ.items() if k != "CI"}
+    env["PYTHONPATH"] = str(TESTS)
     proc = subprocess.run(
         [
             sys.executable,
@@ -95,15 +194,17 @@ def test_a_test_that_blocks_past_its_timeout_ends_the_run_with_its_stack(tmp_pat
             "-p",
             "no:cacheprovider",
             "-o",
-            "watchdog_grace_s=1",
+            "timeout_func_only=true",
             "test_one.py",
         ],  # fmt: skip
         cwd=tmp_path,
         env=env,
         capture_output=True,
         text=True,
-        timeout=60,  # without the watchdog the file takes 120 s
+        timeout=60,
     )
-    assert time.monotonic() - start < 30
-    assert proc.returncode != 0
-    assert "Timeout" in proc.stderr and "test_blocks_on" in proc.stderr, proc.stderr
+    last = proc.stdout.strip().splitlines()[-1]
+    assert "1 failed, 1 passed, 1 rerun" in last, proc.stdout
+    # the hang's stacks are printed before its second attempt: the test's own, the other threads'
+    assert "a hang gets another attempt" in proc.stdout and "time.sleep(30)" in proc.stdout
+    assert "Stack of server" in proc.stdout, proc.stdout

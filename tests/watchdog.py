@@ -1,11 +1,12 @@
 """A pytest plugin: the last line of defence against a test that hangs.
 
-pytest-timeout (``timeout`` in pyproject.toml) fails a test that runs too long
-by raising in it, and the run goes on.  A raise cannot end every hang: code
-that blocks after it (a browser that no longer answers its driver, a thread
-that never joins) would still hold the run.  So each test, its setup and
-teardown included, also arms :func:`faulthandler.dump_traceback_later`
-``watchdog_grace_s`` after pytest-timeout's limit: if the test is still
+pytest-timeout (``timeout`` in pyproject.toml) fails a test function that
+runs too long by raising in it, and the run goes on.  A raise cannot end
+every hang: code that blocks after it, or in a fixture's setup or teardown
+(a browser that no longer answers its driver, a thread that never joins),
+would still hold the run.  So each attempt at a test, from its setup to its
+teardown, also arms :func:`faulthandler.dump_traceback_later`
+``watchdog_grace_s`` after pytest-timeout's limit: if the attempt is still
 running then, every thread's stack goes to the terminal's stderr and the
 process exits with status 1, a failed run in minutes instead of a CI run
 held until its own limit.
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import faulthandler
 import os
+import time
 
 import pytest
 
@@ -54,15 +56,48 @@ def limit_s(item) -> float:
     return float(value or 0)
 
 
+_DEADLINE = pytest.StashKey[float | None]()  # when the attempt in progress ends the run
+
+
+def _arm(config, seconds: float) -> None:
+    faulthandler.dump_traceback_later(max(seconds, 0.001), exit=True, file=config.stash[_STDERR_FD])
+
+
 @pytest.hookimpl(hookwrapper=True)
-def pytest_runtest_protocol(item, nextitem):
+def pytest_runtest_setup(item):
+    # armed at each attempt's setup (a rerun is a new attempt) and disarmed after its teardown
     limit = limit_s(item)
     if limit > 0:
-        grace = float(item.config.getini("watchdog_grace_s"))
-        fd = item.config.stash[_STDERR_FD]
-        faulthandler.dump_traceback_later(limit + grace, exit=True, file=fd)
-    try:
-        yield
-    finally:
-        if limit > 0:
-            faulthandler.cancel_dump_traceback_later()
+        deadline = time.monotonic() + limit + float(item.config.getini("watchdog_grace_s"))
+        item.config.stash[_DEADLINE] = deadline
+        _arm(item.config, deadline - time.monotonic())
+    yield
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_exception_interact(node, call, report):
+    # pytest's own faulthandler plugin cancels every later dump when a test fails (pytest-timeout's
+    # raise included), which would leave the teardown that follows, where a hang is likeliest,
+    # unguarded: the watchdog is armed again, for what is left of the attempt's time
+    deadline = node.config.stash.get(_DEADLINE, None)
+    if deadline is not None:
+        _arm(node.config, deadline - time.monotonic())
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_teardown(item, nextitem):
+    yield
+    faulthandler.cancel_dump_traceback_later()
+    item.config.stash[_DEADLINE] = None
+
+
+def pytest_runtest_logreport(report):
+    # pytest-rerunfailures shows a rerun attempt as one letter; a hang's traceback is what
+    # tells why it hung, so it is printed whole, with the output the attempt captured (where
+    # pytest-timeout printed the other threads' stacks)
+    if report.outcome == "rerun" and report.when == "call":
+        print(f"\n{report.nodeid}: a hang gets another attempt; where it hung:")
+        print(report.longreprtext)
+        for what, text in (("stdout", report.capstdout), ("stderr", report.capstderr)):
+            if text:
+                print(f"--- its captured {what} ---\n{text}")

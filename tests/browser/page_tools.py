@@ -30,6 +30,14 @@ FLAGS = [
 ]
 VIEWPORT = {"width": 900, "height": 600}  # small: software WebGL renders every pixel on the CPU
 DEMO = "assets/demo_recordings.npz"
+# A browser test that stops getting answers (a renderer that hangs in software WebGL, a
+# playwright call that never returns) fails after 240 s, with every thread's stack printed,
+# instead of holding the run; that failure, and only that one, gets one more attempt, with a
+# fresh browser and app.  A test that fails its checks is not run again.
+ON_A_HANG = [
+    pytest.mark.timeout(240),
+    pytest.mark.flaky(reruns=1, only_rerun=["from pytest-timeout"]),
+]
 
 
 def free_port() -> int:

@@ -11,7 +11,16 @@ import dataclasses
 from pathlib import Path
 
 import pytest
-from page_tools import CHROMIUM, FLAGS, make_app, open_page, shown_time, status_text, wait_until
+from page_tools import (
+    CHROMIUM,
+    FLAGS,
+    ON_A_HANG,
+    make_app,
+    open_page,
+    shown_time,
+    status_text,
+    wait_until,
+)
 
 pytestmark = [
     pytest.mark.browser,
@@ -19,6 +28,7 @@ pytestmark = [
         not Path(CHROMIUM).exists(),
         reason="Debian's chromium is not installed (.ci/run installs it)",
     ),
+    *ON_A_HANG,
 ]
 
 

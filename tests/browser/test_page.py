@@ -14,6 +14,7 @@ import pytest
 from page_tools import (
     CHROMIUM,
     FLAGS,
+    ON_A_HANG,
     ROOT,
     VIEWPORT,
     client_camera,
@@ -34,6 +35,7 @@ pytestmark = [
         not Path(CHROMIUM).exists(),
         reason="Debian's chromium is not installed (.ci/run installs it)",
     ),
+    *ON_A_HANG,
 ]
 
 
