@@ -7,8 +7,10 @@ robot reports (joints -> TCP), never on what was commanded.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -18,7 +20,7 @@ import pytest
 from hrc_viz.config import load_config
 from hrc_viz.data import load
 from hrc_viz.robot import Pose, taught_motions
-from hrc_viz.robot.franky import FrankyRobot, RobotError, parse_robot_url
+from hrc_viz.robot.franky import FrankyRobot, RobotError, parse_robot_url, thread_scheduling
 from hrc_viz.robot.franky_sim import SimProcess, free_loopback_host
 from hrc_viz.supervisor import Supervisor
 from hrc_viz.supervisor.replay import replay_session
@@ -116,6 +118,43 @@ def test_the_hand_within_d_u_keeps_the_measured_tcp_below_1_cm_per_s(sim):
     finally:
         robot.close()
     assert len(samples) > 30
+
+
+def may_raise_to_real_time() -> bool:
+    import resource
+
+    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] > 0
+
+
+def test_real_time_priority_stays_in_libfrankas_loop_and_leaves_the_caller_as_it_was(sim):
+    # libfranka raises the thread that runs a control loop to SCHED_FIFO 99 where it may and
+    # never lowers it; left in the caller, every thread and browser started later inherited
+    # it, and a software-rendering chromium at that priority starved both cores of a CI run
+    if not may_raise_to_real_time():
+        pytest.skip("this process may not raise a thread to real time (not root, no rtprio)")
+    caller = thread_scheduling()
+    assert caller[0] == os.SCHED_OTHER
+    robot = FrankyRobot(sim.host, CFG, START)
+    try:
+        assert thread_scheduling() == caller, "connecting and the move to the start"
+        robot.hold(0.01)
+        robot.command(START)
+        robot.state()
+        assert thread_scheduling() == caller, "streaming targets"
+        real_time = [
+            int(tid)
+            for tid in os.listdir("/proc/self/task")
+            if os.sched_getscheduler(int(tid)) == os.SCHED_FIFO
+        ]
+        assert real_time, "libfranka's 1 kHz loop thread runs at real-time priority"
+        started: list[tuple[int, int]] = []
+        thread = threading.Thread(target=lambda: started.append(thread_scheduling()))
+        thread.start()
+        thread.join()
+        assert started == [caller], "a thread started after the robot inherits ordinary priority"
+    finally:
+        robot.close()
+    assert thread_scheduling() == caller, "closing"
 
 
 def test_a_simulator_killed_mid_motion_is_a_clear_error_and_a_stopped_loop(tmp_path):

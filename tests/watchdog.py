@@ -10,6 +10,13 @@ teardown, also arms :func:`faulthandler.dump_traceback_later`
 running then, every thread's stack goes to the terminal's stderr and the
 process exits with status 1, a failed run in minutes instead of a CI run
 held until its own limit.
+
+Nothing in the process can help where real-time threads starve every core:
+the watchdog's own thread then never runs.  That is how a CI run once sat at
+a browser test for 90 minutes (libfranka had left the test's thread at
+``SCHED_FIFO`` 99, and the chromium it started spun at that priority); the
+robot adapter now gives its caller's scheduling back, and the browser
+fixtures refuse to start chromium from a real-time thread.
 """
 
 from __future__ import annotations
@@ -65,7 +72,7 @@ def _arm(config, seconds: float) -> None:
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_setup(item):
-    # armed at each attempt's setup (a rerun is a new attempt) and disarmed after its teardown
+    # armed at each attempt's setup: a rerun is a new attempt, with the whole limit again
     limit = limit_s(item)
     if limit > 0:
         deadline = time.monotonic() + limit + float(item.config.getini("watchdog_grace_s"))
@@ -85,7 +92,8 @@ def pytest_exception_interact(node, call, report):
 
 
 @pytest.hookimpl(hookwrapper=True)
-def pytest_runtest_teardown(item, nextitem):
+def pytest_runtest_protocol(item, nextitem):
+    # disarmed once the test is done with: its last attempt, reports and reruns' bookkeeping
     yield
     faulthandler.cancel_dump_traceback_later()
     item.config.stash[_DEADLINE] = None

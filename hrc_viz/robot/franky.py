@@ -29,6 +29,15 @@ torque loop runs in franky's own thread):
   happened; the tracker is stopped (the arm brakes to rest under damping),
   and every later call raises the same error: nothing moves again until a
   person starts it again.
+* **Real-time priority stays with libfranka's loop.**  libfranka raises the
+  thread that runs a control loop to ``SCHED_FIFO`` 99 wherever it may (as
+  root, or with an rtprio limit; ``RealtimeConfig.Ignore`` only keeps it
+  from failing where it may not) and never lowers it again; every thread and
+  process that thread starts later inherits it.  Each call into franky
+  therefore gives the calling thread back its own scheduling afterwards
+  (:func:`keeps_scheduling`): the app's loop, its web server, its model and
+  a browser started from it stay ordinary threads, which a busy real-time
+  thread would otherwise starve on every core it runs on.
 
 franky is an extra: ``pip install -e '.[franky]'`` (``make test`` installs
 it).  franky-sim (``make sim``) speaks the same network protocol on loopback.
@@ -36,6 +45,8 @@ it).  franky-sim (``make sim``) speaks the same network protocol on loopback.
 
 from __future__ import annotations
 
+import functools
+import os
 import socket
 import time
 from pathlib import Path
@@ -53,6 +64,32 @@ FCI_PORT = 1337  # libfranka's command port on the robot
 
 class RobotError(RuntimeError):
     """The robot cannot be used (or no longer): the message names the host and what happened."""
+
+
+def thread_scheduling() -> tuple[int, int]:
+    """The calling thread's scheduling policy and priority (Linux: pid 0 is the calling thread)."""
+    return os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
+
+
+def keeps_scheduling(method):
+    """``method`` leaves its calling thread with the scheduling policy and priority it came with.
+
+    Lowering them again is always allowed; where the platform has no
+    scheduling calls there is nothing to keep.
+    """
+    if not hasattr(os, "sched_getscheduler"):
+        return method
+
+    @functools.wraps(method)
+    def kept(*args, **kwargs):
+        before = thread_scheduling()
+        try:
+            return method(*args, **kwargs)
+        finally:
+            if thread_scheduling() != before:
+                os.sched_setscheduler(0, before[0], os.sched_param(before[1]))
+
+    return kept
 
 
 def parse_robot_url(url: str) -> str:
@@ -91,6 +128,7 @@ def fr3_model(cfg) -> Panda:
 class FrankyRobot(RobotInterface):
     """A Franka at ``host`` through franky; see the module docstring for the contract."""
 
+    @keeps_scheduling
     def __init__(
         self,
         host: str,
@@ -129,6 +167,7 @@ class FrankyRobot(RobotInterface):
 
     # ------------------------------------------------------------------ RobotInterface
 
+    @keeps_scheduling
     def command(self, pose: Pose) -> None:
         self._alive()
         dt = 1.0 / self.rate_hz
@@ -145,12 +184,14 @@ class FrankyRobot(RobotInterface):
         self.commands += 1
         self._wait(dt)
 
+    @keeps_scheduling
     def hold(self, period: float) -> None:
         """Keep the last target for ``period`` s of robot time."""
         self._alive()
         self._send(self._q_cmd, np.zeros(7))
         self._wait(period)
 
+    @keeps_scheduling
     def state(self) -> RobotState:
         self._alive()
         st = self._robot.state
@@ -159,6 +200,7 @@ class FrankyRobot(RobotInterface):
         error = float(np.linalg.norm(position - self._cmd_position))
         return RobotState(self._robot_time() - self._t0, q, Pose(position, orientation), error, 0.0)
 
+    @keeps_scheduling
     def reset(self, start: Pose) -> None:
         """Bring the arm to ``start`` (slowly, with a planned joint motion), then stream targets from there."""
         self._stop_tracker()
@@ -192,6 +234,7 @@ class FrankyRobot(RobotInterface):
             self._fail(f"starting the joint impedance tracker failed: {type(exc).__name__}: {exc}")
         self._last_time = self._t0 = self._robot_time()
 
+    @keeps_scheduling
     def close(self) -> None:
         """Stop streaming (the arm comes to rest) and let the connection go."""
         self._stop_tracker()

@@ -7,6 +7,7 @@ camera the browser itself reports to the server (viser's OpenCV convention:
 
 from __future__ import annotations
 
+import os
 import shutil
 import socket
 import time
@@ -38,6 +39,22 @@ ON_A_HANG = [
     pytest.mark.timeout(240),
     pytest.mark.flaky(reruns=1, only_rerun=["from pytest-timeout"]),
 ]
+
+
+def launch(playwright):
+    """Debian's chromium, started from an ordinary thread only.
+
+    A browser started from a real-time thread inherits its priority, and a
+    software-rendering chromium at ``SCHED_FIFO`` starves every core, this
+    process's timeouts included (a CI run sat at a browser test for 90 minutes
+    so): that is a bug elsewhere, failed here by name.
+    """
+    if hasattr(os, "sched_getscheduler") and os.sched_getscheduler(0) != os.SCHED_OTHER:
+        pytest.fail(
+            f"the test thread runs at real-time priority (policy {os.sched_getscheduler(0)}, "
+            f"priority {os.sched_getparam(0).sched_priority}); something it called left it there"
+        )
+    return playwright.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
 
 
 def free_port() -> int:

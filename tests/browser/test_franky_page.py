@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 from page_tools import (
     CHROMIUM,
-    FLAGS,
     ON_A_HANG,
+    launch,
     make_app,
     open_page,
     shown_time,
@@ -54,7 +54,7 @@ def test_the_page_shows_the_franka_connected_moving_and_then_stopped(tmp_path):
         try:
             web.loop.start()
             with sync_playwright() as p:
-                browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+                browser = launch(p)
                 page = open_page(browser, web)
                 label = f"franky://{sim.host}: connected"
                 wait_until(lambda: label in status_text(page), 30, lambda: status_text(page))

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from page_tools import (
     CHROMIUM,
-    FLAGS,
     ON_A_HANG,
     ROOT,
     VIEWPORT,
     client_camera,
+    launch,
     make_app,
     occupancy_seen,
     open_page,
@@ -44,7 +44,7 @@ def browser():
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        b = launch(p)
         yield b
         b.close()
 
