@@ -344,6 +344,7 @@ class AugmentConfig:
     noise_std: float = spec("m", ge=0.0, le=1.0)
     smoothing: int = spec("samples (median window before encoding)", ge=1, le=31)
     integration_dt: float = spec("s", gt=0.0, le=0.1)
+    shape_mix: float = spec("1 (largest share of another person's path shape)", ge=0.0, le=1.0)
 
 
 @dataclass(frozen=True)

@@ -144,3 +144,58 @@ def test_reference_difficulty_matches_the_calibration():
     assert 0.35 <= mean[3] <= 0.50
     assert mean[9] >= 0.90
     assert mean[0] < 0.35  # little to go on at the start
+
+
+def bowed_reach(start, goal, lift: float, n: int = 45) -> np.ndarray:
+    """A minimum-jerk reach from ``start`` to ``goal`` (m) that rises ``lift`` m above the chord."""
+    s = np.linspace(0.0, 1.0, n)
+    s = 10 * s**3 - 15 * s**4 + 6 * s**5
+    path = np.asarray(start) + (np.asarray(goal) - np.asarray(start)) * s[:, None]
+    path[:, 2] += lift * np.sin(np.pi * s)
+    return path
+
+
+def lift_of(traj: np.ndarray) -> float:
+    """How far the path rises above the straight line between its ends, m."""
+    chord = traj[0, 2] + (traj[-1, 2] - traj[0, 2]) * np.linspace(0.0, 1.0, len(traj))
+    return float(np.max(traj[:, 2] - chord))
+
+
+def test_shape_mix_blends_in_another_persons_path_and_zero_keeps_the_papers_copies(small_cfg):
+    import dataclasses
+
+    from hrc_viz.data.format import from_trajectories
+
+    # two people reach the same two slots: person 0 lifts the hand 15 cm, person 1 not at all
+    goals = [np.array([0.5, 0.2, 0.0]), np.array([0.5, -0.2, 0.0])]
+    trajs, labels, subjects = [], [], []
+    for person, lift in ((0, 0.15), (1, 0.0)):
+        for slot, goal in enumerate(goals):
+            for k in range(3):
+                trajs.append(bowed_reach([0.0, 0.01 * k, 0.0], goal, lift))
+                labels.append(slot)
+                subjects.append(person)
+    ds = from_trajectories(
+        trajs, labels, ["a", "b"], 30.0, subject=subjects, recording_id=np.arange(len(trajs))
+    )
+    enc = [encode(t, 30.0, 1, small_cfg.dmp) for t in ds.trajectories()]
+    stats = training_stats(enc, ds.labels, 2)
+    quiet = AugmentStats(stats.y0_std * 0, stats.g_std * 0, 0.0, stats.tau_range)
+    lifts = {}
+    for mix in (0.0, 1.0):
+        cfg = dataclasses.replace(small_cfg.augment, noise_std=0.0, shape_mix=mix)
+        grown = grow(ds, enc, 12 + 120, quiet, cfg, np.random.default_rng(0))
+        copies = np.flatnonzero(grown.augmented)
+        lifts[mix] = {
+            p: np.array([lift_of(grown.trajectory(j)) for j in copies if grown.subject[j] == p])
+            for p in (0, 1)
+        }
+    # the paper's copies keep their source's shape
+    assert np.allclose(lifts[0.0][0], 0.15, atol=0.01) and np.allclose(
+        lifts[0.0][1], 0.0, atol=0.01
+    )
+    # mixed copies spread between the two people's shapes, and name their source's person still
+    for person in (0, 1):
+        got = lifts[1.0][person]
+        assert got.min() > -0.01 and got.max() < 0.16
+        assert np.ptp(got) > 0.08, (person, got)

@@ -17,6 +17,16 @@ the *training* recordings of the split only; each subset is grown only from
 its own recordings, and every copy keeps the ``label``, ``subject`` and
 ``recording_id`` of its source, so leakage between subsets can be checked.
 A grown subset holds its originals followed by the copies.
+
+Beyond the paper, ``augment.shape_mix`` > 0 also varies the *path shape*,
+which the paper's copies keep (same forcing weights): a copy takes
+
+    w' = (1 - lambda) w + lambda w_other,   lambda ~ U(0, shape_mix)
+
+with ``w_other`` the weights of another recording of the same slot, by
+another person where the subset has one.  Copies then lie between the
+shapes of the people in the subset, not only around each person's own.
+At 0 (the default) no random numbers are drawn for it.
 """
 
 from __future__ import annotations
@@ -84,14 +94,38 @@ def training_stats(
 
 
 def perturbed_dmp(
-    dmp: CartesianDMP, label: int, stats: AugmentStats, cfg: AugmentConfig, rng: np.random.Generator
+    dmp: CartesianDMP,
+    label: int,
+    stats: AugmentStats,
+    cfg: AugmentConfig,
+    rng: np.random.Generator,
+    weights: np.ndarray | None = None,
 ) -> CartesianDMP:
-    """The encoded recording with perturbed start, goal and duration (same weights)."""
+    """The encoded recording with perturbed start, goal and duration (its weights, or ``weights``)."""
     y0 = dmp.y0_ + rng.normal(0.0, 1.0, 3) * cfg.y0_noise * stats.y0_std
     g = dmp.g_ + rng.normal(0.0, 1.0, 3) * cfg.g_noise * stats.g_std[label]
     tau = dmp.tau_ * float(np.exp(rng.normal(0.0, cfg.tau_noise * stats.log_tau_std)))
     tau = float(np.clip(tau, *stats.tau_range))
-    return CartesianDMP(tau, y0, g, dmp.q0_, dmp.go_, dmp.weights_, dmp.params)
+    w = dmp.weights_ if weights is None else weights
+    return CartesianDMP(tau, y0, g, dmp.q0_, dmp.go_, w, dmp.params)
+
+
+def shape_partners(
+    labels: np.ndarray, subjects: np.ndarray | None, sources: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
+    """For each source recording, another of its slot, by another person where there is one.
+
+    A recording alone in its slot is its own partner (its copies keep its shape).
+    """
+    partners = np.empty(len(sources), int)
+    for i, j in enumerate(sources):
+        same = np.flatnonzero(labels == labels[j])
+        others = same[same != j]
+        if subjects is not None:
+            elsewhere = others[subjects[others] != subjects[j]]
+            others = elsewhere if len(elsewhere) else others
+        partners[i] = rng.choice(others) if len(others) else j
+    return partners
 
 
 def grow(
@@ -113,7 +147,18 @@ def grow(
     sources = np.concatenate([rng.permutation(n) for _ in range((size - n) // max(n, 1) + 1)])[
         : size - n
     ]
-    moved = [perturbed_dmp(encodings[j], int(subset.labels[j]), stats, cfg, rng) for j in sources]
+    mixed = [None] * len(sources)  # the paper's copies keep their source's shape
+    if cfg.shape_mix > 0.0:
+        partners = shape_partners(subset.labels, subset.subject, sources, rng)
+        shares = rng.uniform(0.0, cfg.shape_mix, len(sources))
+        mixed = [
+            (1.0 - a) * encodings[j].weights_ + a * encodings[k].weights_
+            for j, k, a in zip(sources, partners, shares)
+        ]
+    moved = [
+        perturbed_dmp(encodings[j], int(subset.labels[j]), stats, cfg, rng, w)
+        for j, w in zip(sources, mixed)
+    ]
     # Integrate with steps of at most integration_dt; sample at the recording's rate.
     substeps = max(1, math.ceil(1.0 / (subset.rate_hz * cfg.integration_dt) - 1e-9))
     copies = []
