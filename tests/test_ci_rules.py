@@ -15,37 +15,42 @@ from pathlib import Path
 TESTS = Path(__file__).resolve().parent
 
 
-def run_pytest(tmp_path: Path, ci: str | None) -> subprocess.CompletedProcess:
-    (tmp_path / "test_one.py").write_text(
-        "import pytest\n\n"
-        "@pytest.mark.skipif(True, reason='chromium is not installed')\n"
-        # the browser tests' rerun rule: a skip failed under CI is no hang, and gets no rerun
-        "@pytest.mark.flaky(reruns=1, only_rerun=['from pytest-timeout'])\n"
-        "def test_needs_a_browser():\n    pass\n\n"
-        "def test_plain():\n    assert 1 + 1 == 2\n"
-    )
-    # loaded as tests/conftest.py loads it (after the installed plugins), not by -p (before them)
-    (tmp_path / "conftest.py").write_text('pytest_plugins = ["ci_rules"]\n')
+def inner_pytest(
+    tmp_path: Path, source: str, *args: str, ci: str | None = None, timeout: float = 120
+) -> subprocess.CompletedProcess:
+    """A fresh pytest on ``source`` (as test_one.py) in ``tmp_path``, with ``CI`` set only to ``ci``."""
+    (tmp_path / "test_one.py").write_text(source)
     env = {k: v for k, v in os.environ.items() if k != "CI"}
     env["PYTHONPATH"] = str(TESTS)
     if ci is not None:
         env["CI"] = ci
     return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pytest",
-            "-q",
-            "-p",
-            "no:cacheprovider",
-            "test_one.py",
-        ],
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *args],
         cwd=tmp_path,
         env=env,
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=timeout,
     )
+
+
+SKIPS = """import pytest
+
+@pytest.mark.skipif(True, reason='chromium is not installed')
+# the browser tests' rerun rule: a skip failed under CI is no hang, and gets no rerun
+@pytest.mark.flaky(reruns=1, only_rerun=['from pytest-timeout'])
+def test_needs_a_browser():
+    pass
+
+def test_plain():
+    assert 1 + 1 == 2
+"""
+
+
+def run_pytest(tmp_path: Path, ci: str | None) -> subprocess.CompletedProcess:
+    # loaded as tests/conftest.py loads it (after the installed plugins), not by -p (before them)
+    (tmp_path / "conftest.py").write_text('pytest_plugins = ["ci_rules"]\n')
+    return inner_pytest(tmp_path, SKIPS, "test_one.py", ci=ci)
 
 
 def test_a_skip_is_a_skip_on_a_developers_machine(tmp_path):
@@ -99,29 +104,9 @@ def test_fails_its_check_then_its_teardown_blocks(browser):
 
 
 def run_hang(tmp_path: Path, name: str, grace_s: int = 1) -> subprocess.CompletedProcess:
-    (tmp_path / "test_one.py").write_text(HANGS)
-    env = {k: v for k, v in os.environ.items() if k != "CI"}
-    env["PYTHONPATH"] = str(TESTS)
-    return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pytest",
-            "-q",
-            "-p",
-            "watchdog",
-            "-p",
-            "no:cacheprovider",
-            "-o",
-            f"watchdog_grace_s={grace_s}",
-            f"test_one.py::{name}",
-        ],  # fmt: skip
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=100,  # without the watchdog each of these takes 60 s or more
-    )
+    # without the watchdog each of these takes 60 s or more
+    args = ("-p", "watchdog", "-o", f"watchdog_grace_s={grace_s}", f"test_one.py::{name}")
+    return inner_pytest(tmp_path, HANGS, *args, timeout=100)
 
 
 def test_a_test_that_blocks_past_its_timeout_ends_the_run_with_its_stack(tmp_path):
@@ -180,29 +165,8 @@ def test_a_hang_gets_one_more_attempt_and_a_failed_check_none(tmp_path):
 
     assert [m.name for m in ON_A_HANG] == ["timeout", "flaky"]
     assert ON_A_HANG[1].kwargs == {"reruns": 1, "only_rerun": ["from pytest-timeout"]}
-    (tmp_path / "test_one.py").write_text(RERUN)
-    env = {k: v for k, v in os.environ.items() if k != "CI"}
-    env["PYTHONPATH"] = str(TESTS)
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pytest",
-            "-q",
-            "-p",
-            "watchdog",
-            "-p",
-            "no:cacheprovider",
-            "-o",
-            "timeout_func_only=true",
-            "test_one.py",
-        ],  # fmt: skip
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    args = ("-p", "watchdog", "-o", "timeout_func_only=true", "test_one.py")
+    proc = inner_pytest(tmp_path, RERUN, *args, timeout=60)
     last = proc.stdout.strip().splitlines()[-1]
     assert "1 failed, 1 passed, 1 rerun" in last, proc.stdout
     # the hang's stacks are printed before its second attempt: the test's own, the other threads'
