@@ -171,7 +171,7 @@ augment:                         # DMP augmentation of each split (section 4.1.1
   noise_std: 0.003               # m, Gaussian noise added to augmented positions
   smoothing: 5                   # samples, median window that removes outliers before DMP encoding
   integration_dt: 0.005          # s, largest Euler step when integrating augmented DMPs (sampled at the camera rate)
-  shape_mix: 0.0                 # 1, largest share of the path shape (DMP weights) of another person's reach to the same slot blended into a copy (0: the paper's copies, which keep their source's shape)
+  shape_mix: 1.0                 # 1, largest share of the path shape (DMP weights) of another person's reach to the same slot blended into a copy (0: the paper's copies, which keep their source's shape; README, Mixing path shapes)
 
 splits:
   n_splits: 5                    # count of random splits
