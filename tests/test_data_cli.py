@@ -92,11 +92,25 @@ def test_augment_any_dataset_keeps_sources_and_never_mixes_sets(tmp_path):
 
     real = reaches(5, 6, 60.0)  # 5 classes at 60 Hz: nothing like the shipped cell
     real.save(tmp_path / "real.npz")
+    png = tmp_path / "big.png"
     proc = cli(
-        "augment", str(tmp_path / "real.npz"), "--out", str(tmp_path / "big.npz"), "--to", "200"
-    )
+        "augment", str(tmp_path / "real.npz"), "--out", str(tmp_path / "big.npz"), "--to", "200",
+        "--plot", str(png),
+    )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "encode + augment" in proc.stderr and "augmented: 170, original: 30" in proc.stdout
+    # the figure: each class's originals at full strength, its copies (5 to 1) lightened
+    import cv2
+
+    from hrc_viz.data.plot import class_colour, lighter
+
+    image = cv2.imread(str(png))[:, :, ::-1].reshape(-1, 3).astype(int)
+    for k in range(5):
+        full, light = (
+            int((np.abs(image - c).sum(axis=1) < 30).sum())
+            for c in (class_colour(k), lighter(class_colour(k)))
+        )
+        assert full > 50 and light > 2 * full, (k, full, light)
     big = load(tmp_path / "big.npz")
     assert len(big) == 200 and big.n_classes == 5 and big.rate_hz == 60.0
     copies = np.flatnonzero(big.augmented)

@@ -2,7 +2,7 @@
 
 generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{train,val,test}.npz, reference.json
 import-csv  IN.csv --out OUT.npz  users' own recordings (trajectory,t,x,y,z,label) at the configured rate
-augment     IN.npz --out OUT.npz --to N [--seed S]   any dataset grown to N by the paper's DMP perturbation
+augment     IN.npz --out OUT.npz --to N [--seed S] [--plot PNG]   any dataset grown to N by DMP copies
 info        FILE                  counts, lengths, class balance of a dataset file
 demo        --out FILE --seed S   a few recordings per slot (the app's replay demo)
 """
@@ -68,7 +68,9 @@ def main(argv: list[str] | None = None) -> int:
         help="grow any dataset (your own recordings) to N trajectories with DMP copies",
         description="Every recording is encoded as a DMP; copies perturb its start, goal and "
         "duration with spreads estimated from this dataset (scaled by augment.* in config.yaml), "
-        "and keep its label, subject and recording_id. Augment the training set only: "
+        "blend in the path shape of another person's recording of the same class "
+        "(augment.shape_mix; 0 keeps the source's shape, as the paper does), and keep the "
+        "source's label, subject and recording_id. Augment the training set only: "
         "validation and test sets stay real.",
     )
     aug.add_argument("input", metavar="IN.npz")
@@ -77,6 +79,9 @@ def main(argv: list[str] | None = None) -> int:
         "--to", required=True, type=int, metavar="N", help="trajectories in OUT, originals included"
     )
     aug.add_argument("--seed", type=int, default=0)
+    aug.add_argument(
+        "--plot", metavar="FILE.png", help="also draw OUT in the xy plane, the copies light"
+    )
     inf = sub.add_parser("info", help="describe a dataset file")
     inf.add_argument("file")
     demo = sub.add_parser("demo", help="a few recordings per slot for replay")
@@ -125,6 +130,12 @@ def main(argv: list[str] | None = None) -> int:
                 )
             grown.save(args.out)
             print(info(grown, args.out))
+            if args.plot:
+                from hrc_viz.data.plot import plot_augmented
+
+                title = f"{Path(args.out).name}: shape_mix {cfg.augment.shape_mix:g}"
+                plot_augmented(grown, args.plot, title)
+                print(f"drew {args.plot}")
         elif args.command == "info":
             print(info(load(args.file), args.file))
         elif args.command == "demo":

@@ -117,3 +117,26 @@ def plot_by_class(
     plot_xy(
         ds.trajectories(), [class_colour(int(k)) for k in ds.labels], path, title, legend, slots
     )
+
+
+def lighter(colour: tuple[int, int, int], share: float = 0.65) -> tuple[int, int, int]:
+    """``colour`` blended ``share`` of the way to white."""
+    return tuple(int(round(c + (255 - c) * share)) for c in colour)
+
+
+def plot_augmented(
+    ds: Dataset, path: str | Path, title: str, slots: np.ndarray | None = None
+) -> None:
+    """A grown set by class: the copies light, drawn first, the originals over them in full colour."""
+    if ds.augmented is None:
+        raise ValueError("the dataset holds no augmented copies to draw")
+    order = np.concatenate([np.flatnonzero(ds.augmented), np.flatnonzero(~ds.augmented)])
+    colours = [
+        lighter(class_colour(int(ds.labels[j])))
+        if ds.augmented[j]
+        else class_colour(int(ds.labels[j]))
+        for j in order
+    ]
+    legend = [(str(name), class_colour(k)) for k, name in enumerate(ds.class_names)]
+    legend.append(("copies (light)", lighter((0, 0, 0))))
+    plot_xy([ds.trajectory(int(j)) for j in order], colours, path, title, legend, slots)
