@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 
@@ -199,3 +200,15 @@ def test_shape_mix_blends_in_another_persons_path_and_zero_keeps_the_papers_copi
         got = lifts[1.0][person]
         assert got.min() > -0.01 and got.max() < 0.16
         assert np.ptp(got) > 0.08, (person, got)
+
+
+def test_the_paper_copies_overlay_turns_only_the_shape_mixing_off():
+    from pathlib import Path
+
+    from hrc_viz.config import load_config
+
+    shipped = load_config()
+    paper = load_config(Path(__file__).resolve().parents[1] / "assets" / "paper_copies.yaml")
+    assert shipped.augment.shape_mix == 1.0 and paper.augment.shape_mix == 0.0
+    assert dataclasses.replace(paper.augment, shape_mix=1.0) == shipped.augment
+    assert paper.synthetic == shipped.synthetic and paper.intent == shipped.intent
