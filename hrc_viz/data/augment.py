@@ -26,7 +26,7 @@ which the paper's copies keep (same forcing weights): a copy takes
 with ``w_other`` the weights of another recording of the same slot, by
 another person where the subset has one.  Copies then lie between the
 shapes of the people in the subset, not only around each person's own.
-At 0 (the default) no random numbers are drawn for it.
+At 0 (the paper's copies) no random numbers are drawn for it; the default is 1.
 """
 
 from __future__ import annotations
