@@ -1,7 +1,9 @@
-"""The suite's own pytest plugins, each run on a tiny test file in a fresh pytest.
+"""The suite's own rules, the plugins each run on a tiny test file in a fresh pytest.
 
 ``ci_rules``: a skip fails under CI (with and without ``CI`` set).  ``watchdog``: a
-test that blocks past pytest-timeout's raise ends the run with its stack.
+test that blocks past pytest-timeout's raise, or in a teardown after a failure, ends
+the run with its stack.  The browser tests' own: a hang gets one more attempt, a
+failed check none, and no browser starts from a real-time thread.
 """
 
 from __future__ import annotations
@@ -172,3 +174,27 @@ def test_a_hang_gets_one_more_attempt_and_a_failed_check_none(tmp_path):
     # the hang's stacks are printed before its second attempt: the test's own, the other threads'
     assert "a hang gets another attempt" in proc.stdout and "time.sleep(30)" in proc.stdout
     assert "Stack of server" in proc.stdout, proc.stdout
+
+
+def test_a_browser_is_never_started_from_a_real_time_thread():
+    import threading
+
+    import pytest
+    from browser.page_tools import launch
+
+    if os.geteuid() != 0:
+        pytest.skip("only root may raise a thread to real time here")
+    raised: list[BaseException] = []
+
+    def at_real_time():
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))  # this thread only
+        try:
+            launch(None)  # fails before it would touch playwright
+        except BaseException as exc:  # pytest.fail raises an outcome, not an Exception
+            raised.append(exc)
+
+    thread = threading.Thread(target=at_real_time)
+    thread.start()
+    thread.join()
+    assert raised and "runs at real-time priority (policy 1, priority 1)" in str(raised[0])
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the test's own thread was left alone
