@@ -49,10 +49,12 @@ def launch(playwright):
     process's timeouts included (a CI run sat at a browser test for 90 minutes
     so): that is a bug elsewhere, failed here by name.
     """
-    if hasattr(os, "sched_getscheduler") and os.sched_getscheduler(0) != os.SCHED_OTHER:
+    from hrc_viz.robot.franky import thread_scheduling
+
+    if hasattr(os, "sched_getscheduler") and (now := thread_scheduling())[0] != os.SCHED_OTHER:
         pytest.fail(
-            f"the test thread runs at real-time priority (policy {os.sched_getscheduler(0)}, "
-            f"priority {os.sched_getparam(0).sched_priority}); something it called left it there"
+            f"the test thread runs at real-time priority (policy {now[0]}, priority {now[1]}); "
+            "something it called left it there"
         )
     return playwright.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
 
