@@ -73,7 +73,7 @@ def cmd_train(cfg, args) -> None:
     if not info["log"]:  # a baseline: fit, no epochs
         print(f"wrote {args.out}: {args.arch} fit on {info['train_trajectories']} trajectories")
         return
-    last = info["log"][info["best_epoch"] - 1]
+    last = next(e for e in info["log"] if e["epoch"] == info["best_epoch"])
     print(
         f"wrote {args.out}: best epoch {info['best_epoch']} of {info['epochs_run']} "
         f"(budget {info['budget']['max_epochs']} epochs, patience {info['budget']['patience']}), "

@@ -9,7 +9,8 @@ rows and, given its slot, takes ``steps`` preconditioned gradient steps on
     mean_n w_n CE(softmax(z_n W + b), slot) + (l2 / 2) ||[W; b] - [W_0; b_0]||^2
 
 (``w_n`` the training loss's prefix weights ``gamma_n``, normalised; ``W_0``
-the trained layer).  The preconditioner is recursive least squares':
+the trained layer; a model with the end-point prior adds the prior's logits
+of each sample to ``z_n W + b``, as a fixed offset).  The preconditioner is recursive least squares':
 ``A = l2 I + sum over the reaches so far of sum_n w_n z_n z_n^T`` (``z`` with
 a 1 appended for ``b``), and a step is ``lr A^-1 gradient``.  Plain gradient
 steps failed here: the head inputs of all slots share a large common part,
@@ -45,11 +46,18 @@ class HeadAdapter:
     def logits(self, z: np.ndarray) -> np.ndarray:
         return z @ self.w + self.b
 
-    def learn(self, z: np.ndarray, label: int) -> float:
-        """Adapt on one reach's head inputs ``z`` (n, d) whose slot was ``label``; returns its loss before."""
+    def learn(self, z: np.ndarray, label: int, offset: np.ndarray | None = None) -> float:
+        """Adapt on one reach's head inputs ``z`` (n, d) whose slot was ``label``; returns its loss before.
+
+        ``offset`` (n, m): logits added to the layer's at each sample (the end-point prior's), fixed."""
         z = np.asarray(z, np.float64)
         if len(z) == 0:
             return float("nan")
+        offset = np.zeros((len(z), self.w.shape[1])) if offset is None else np.asarray(offset)
+        if offset.shape != (len(z), self.w.shape[1]):
+            raise ValueError(
+                f"offset must have shape {(len(z), self.w.shape[1])}, got {offset.shape}"
+            )
         weights = gamma(len(z), self.alpha)
         weights = weights / weights.sum()
         z1 = np.concatenate([z, np.ones((len(z), 1))], axis=1)
@@ -59,7 +67,7 @@ class HeadAdapter:
         target[label] = 1.0
         first = None
         for _ in range(self.cfg.steps):
-            logits = self.logits(z)
+            logits = self.logits(z) + offset
             logits -= logits.max(axis=1, keepdims=True)
             p = np.exp(logits)
             p /= p.sum(axis=1, keepdims=True)

@@ -51,6 +51,9 @@ class ModelConfig:
     d_model: int = 256
     lstm_layers: int = 3
     dropout: float = 0.0  # LSTM: between its layers and before the output layer, while training
+    end_point_prior: bool = (
+        False  # LSTM: the end-point rule's logits added to the network's (EndPointPrior)
+    )
     tf_layers: int = 4
     tf_heads: int = 4
     tf_head_dim: int = 256  # the paper: full 256 x 256 Wq, Wk, Wv per head
@@ -77,6 +80,15 @@ class ModelConfig:
             raise ValueError(f"dropout must be in [0, 1), got {self.dropout}")
         if any(k % 2 == 0 for k in self.pool_kernels) or self.conv_kernel % 2 == 0:
             raise ValueError("conv and pool kernels must be odd")
+        if self.end_point_prior and not self.arch.startswith("lstm"):
+            raise ValueError(
+                f"end_point_prior is built for the LSTM networks (lstm, lstm-noprep), not {self.arch!r}"
+            )
+        if self.end_point_prior and self.input_dim < 6:
+            raise ValueError(
+                "end_point_prior needs the hand's velocity among the inputs "
+                f"(normalisation velocity or goals, 6 or more channels), got {self.input_dim} channels"
+            )
 
     @property
     def lookahead(self) -> int:
@@ -167,11 +179,69 @@ def front_end(cfg: ModelConfig) -> nn.Module:
     return Embedding(cfg, cfg.d_model) if cfg.arch.endswith("noprep") else Preprocessing(cfg)
 
 
+# --------------------------------------------------------------------------- end-point prior
+
+
+class EndPointPrior(nn.Module):
+    """The end-point rule as logits: where the hand is heading, relative to how far it still is.
+
+    From the input row of the prefix's last sample (``velocity`` or ``goals``
+    normalisation: world position, then velocity per sample) it takes the
+    hand's position ``c`` moved ``lead`` samples ahead at its velocity ``v``,
+    its distance ``d_k`` to each class's mean end point ``e_k`` and
+
+        prior_k = -g (d_k - min_j d_j) / (min_j d_j + r)
+
+    with a gain ``g`` and a radius ``r`` (metres), both learnt.  Its argmax is
+    the end-point baseline's class (``baselines.py``), and since the
+    differences between the ``d_k`` are bounded by how far apart the end
+    points lie, the rule is unsure far from them and sure near one: dividing
+    by ``min d + r`` is what makes it so.  ``set_geometry`` fills the end
+    points and the normalisation's statistics (buffers: they travel in the
+    checkpoint); ``training.fit_prior`` fits ``g`` and ``r`` to the training
+    prefixes before the network trains.
+    """
+
+    def __init__(self, cfg: ModelConfig) -> None:
+        super().__init__()
+        self.register_buffer("end_points", torch.zeros(cfg.n_classes, 3))
+        self.register_buffer("pos_mean", torch.zeros(3))
+        self.register_buffer("pos_std", torch.ones(3))
+        self.register_buffer("vel_std", torch.ones(3))
+        self.register_buffer("lead", torch.tensor(3.0))
+        self.log_gain = nn.Parameter(torch.zeros(()))
+        self.log_radius = nn.Parameter(torch.tensor(math.log(0.05)))
+
+    def set_geometry(self, end_points, mean, std, lead: float) -> None:
+        """Class end points ``(m, 3)`` (m, world), the normalisation's ``mean`` / ``std`` and ``lead`` (samples)."""
+        with torch.no_grad():
+            self.end_points.copy_(torch.as_tensor(end_points, dtype=torch.float32))
+            self.pos_mean.copy_(torch.as_tensor(mean[:3], dtype=torch.float32))
+            self.pos_std.copy_(torch.as_tensor(std[:3], dtype=torch.float32))
+            self.vel_std.copy_(torch.as_tensor(std[3:6], dtype=torch.float32))
+            self.lead.fill_(float(lead))
+
+    def distances(self, x: torch.Tensor) -> torch.Tensor:
+        """``(..., m)``: metres from the hand moved ``lead`` samples ahead to each end point; ``x`` is ``(..., C)``."""
+        c = x[..., :3] * self.pos_std + self.pos_mean
+        ahead = c + self.lead * (x[..., 3:6] * self.vel_std)
+        return torch.linalg.vector_norm(ahead[..., None, :] - self.end_points, dim=-1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        d = self.distances(x)
+        near = d.min(dim=-1, keepdim=True).values
+        return -torch.exp(self.log_gain) * (d - near) / (near + torch.exp(self.log_radius))
+
+
 # --------------------------------------------------------------------------- LSTM
 
 
 class LSTMNet(nn.Module):
     """Preprocessing -> 3 LSTM(256) -> last LSTM's output + first LSTM's input -> FC -> m.
+
+    With ``end_point_prior`` the logits are the FC's plus :class:`EndPointPrior`'s
+    of the same sample, and the FC starts at zero: before training the network
+    *is* the end-point rule, and it learns what to add to it.
 
     ``forward`` returns logits at every step ``(B, T, m)``: with causal (or no)
     preprocessing, step ``n-1`` is exactly the output for prefix ``n``; with the
@@ -189,20 +259,21 @@ class LSTMNet(nn.Module):
         # Identity at 0, so that a model without dropout draws no random numbers for it.
         self.drop = nn.Dropout(cfg.dropout) if cfg.dropout > 0 else nn.Identity()
         self.head = nn.Linear(cfg.d_model, cfg.n_classes)
+        self.prior = EndPointPrior(cfg) if cfg.end_point_prior else None
+        if self.prior is not None:
+            nn.init.zeros_(self.head.weight)
+            nn.init.zeros_(self.head.bias)
 
     def forward(self, x: torch.Tensor, state=None) -> torch.Tensor:
         h = self.front(x)  # (B, T, 256)
         y, _ = self.lstm(h, state)
-        return self.output(y, h)  # (B, T, m)
+        return self.output(y, h, x)  # (B, T, m)
 
-    def output(self, y: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
-        """Logits from the last LSTM layer's outputs ``y`` and the features ``h`` fed to the first."""
-        return self.head(self.drop(y + h))
-
-    def run_lstm(self, h: torch.Tensor, state=None):
-        """The recurrent part on features ``h`` (B, T, 256): logits (B, T, m) and the final state."""
-        y, state = self.lstm(h, state)
-        return self.output(y, h), state
+    def output(self, y: torch.Tensor, h: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        """Logits from the last LSTM layer's outputs ``y``, the features ``h`` fed to the first and the
+        inputs ``x`` of the same samples (which the end-point prior reads)."""
+        logits = self.head(self.drop(y + h))
+        return logits if self.prior is None else logits + self.prior(x)
 
 
 # --------------------------------------------------------------------------- transformer

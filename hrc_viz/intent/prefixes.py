@@ -53,7 +53,7 @@ def _lstm(model: LSTMNet, xs: list[torch.Tensor], pairs: list[tuple[int, int]]) 
     features = model.front(x)  # (B, T, 256); exact for positions that see no padding
     look = model.cfg.lookahead
     if look == 0:
-        logits = model.output(model.lstm(features)[0], features)
+        logits = model.output(model.lstm(features)[0], features, x)
         return torch.stack([logits[b, n - 1] for b, n in pairs])
 
     # Shared LSTM states after each position, stepping one sample at a time.
@@ -87,7 +87,7 @@ def _lstm(model: LSTMNet, xs: list[torch.Tensor], pairs: list[tuple[int, int]]) 
             y, _ = model.lstm(feats, (h, c))
         else:
             y, _ = model.lstm(feats)
-        logits = model.output(y[:, -1], feats[:, -1])
+        logits = model.output(y[:, -1], feats[:, -1], windows[:, -1])
         for j, i in enumerate(members):
             out[i] = logits[j]
     return torch.stack(out)

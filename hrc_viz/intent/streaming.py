@@ -181,6 +181,30 @@ class NumpyLSTM:
         return (y + feat) @ self.head[0] + self.head[1]
 
 
+class NumpyPrior:
+    """:class:`~hrc_viz.intent.models.EndPointPrior` in numpy, for one input row."""
+
+    def __init__(self, prior) -> None:
+        def f64(t):
+            return t.detach().cpu().numpy().astype(np.float64)
+
+        self.end_points, self.mean, self.pos_std, self.vel_std = (
+            f64(prior.end_points),
+            f64(prior.pos_mean),
+            f64(prior.pos_std),
+            f64(prior.vel_std),
+        )
+        self.lead = float(prior.lead)
+        self.gain = float(prior.log_gain.detach().exp())
+        self.radius = float(prior.log_radius.detach().exp())
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, np.float64)
+        ahead = x[:3] * self.pos_std + self.mean + self.lead * x[3:6] * self.vel_std
+        d = np.linalg.norm(ahead - self.end_points, axis=1)
+        return -self.gain * (d - d.min()) / (d.min() + self.radius)
+
+
 class StreamingPredictor:
     """Per-motion predictor: ``reset()`` at onset, ``update(c)`` for each hand sample, returns ``p`` (m,)."""
 
@@ -192,6 +216,7 @@ class StreamingPredictor:
             self.front = NumpyFrontEnd(model)
             self.rnn = NumpyLSTM(model)
             self.look = cfg.lookahead
+            self.prior = None if model.prior is None else NumpyPrior(model.prior)
         self.adapter = (
             None  # a HeadAdapter while adapting to the worker at hand (enable_adaptation)
         )
@@ -215,8 +240,9 @@ class StreamingPredictor:
         """The motion since ``reset`` went to ``label``: adapt on it (when adapting); True if it did."""
         if self.adapter is None or not self._z:
             return False
-        self.adapter.learn(np.array(self._z), int(label))
-        self._z = []
+        offset = np.array(self._offset) if self.prior is not None else None
+        self.adapter.learn(np.array(self._z), int(label), offset)
+        self._z, self._offset = [], []
         return True
 
     @classmethod
@@ -238,6 +264,9 @@ class StreamingPredictor:
         self._recent = np.zeros((0, 3))  # the last filled samples, for the velocity input
         self.p = np.full(self.n_classes, 1.0 / self.n_classes)
         self._z: list[np.ndarray] = []  # head inputs of this motion, while adapting
+        self._offset: list[
+            np.ndarray
+        ] = []  # and the end-point prior's logits, where the model has it
         if self.lstm:
             self.stable = 0  # positions folded into the kept state
             self.state = self.rnn.zero_state()
@@ -275,11 +304,14 @@ class StreamingPredictor:
             # the last min(n, lookahead) are recomputed from it at every update.
             y, _, self.state = self.rnn.run(feats, self.state, keep=newly)
         self.stable = stable_now
+        offset = 0.0 if self.prior is None else self.prior(self.inputs[-1])
         if self.adapter is None:
-            return _softmax(self.rnn.logits(y[-1], feats[-1]).astype(np.float64))
+            return _softmax(self.rnn.logits(y[-1], feats[-1]).astype(np.float64) + offset)
         z = (y[-1] + feats[-1]).astype(np.float64)
         self._z.append(z)
-        return _softmax(self.adapter.logits(z))
+        if self.prior is not None:
+            self._offset.append(offset)
+        return _softmax(self.adapter.logits(z) + offset)
 
     @torch.no_grad()
     def _reencode(self) -> np.ndarray:

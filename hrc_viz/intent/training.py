@@ -19,6 +19,13 @@ How the prefix outputs are computed (:mod:`hrc_viz.intent.prefixes`):
 
 Validation loss and accuracy use the prefixes at 10 %, 20 %, ..., 100 % of
 each validation trajectory, computed exactly.
+
+With the end-point prior (``intent.model.end_point_prior``, LSTM networks on
+``velocity`` or ``goals`` inputs; see ``models.EndPointPrior``) the class end
+points come from the training set, the prior's gain and radius are fitted to
+the training prefixes first (:func:`fit_prior`), and the model before any
+epoch, which is the end-point rule alone, is validated as "epoch 0": if no
+epoch does better on the held-out people, that is the model kept.
 """
 
 from __future__ import annotations
@@ -34,8 +41,8 @@ from tqdm import tqdm
 from hrc_viz.config import IntentConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, prefix_length
 from hrc_viz.intent import baselines, checkpoint
-from hrc_viz.intent.inputs import Normalizer, gamma
-from hrc_viz.intent.models import ModelConfig, build_model
+from hrc_viz.intent.inputs import Normalizer, forward_fill, gamma
+from hrc_viz.intent.models import EndPointPrior, ModelConfig, build_model
 from hrc_viz.intent.prefixes import pad, prefix_logits
 
 
@@ -192,6 +199,49 @@ def validate(model, cfg: ModelConfig, xs, leads, labels, alpha: float) -> tuple[
     return loss, acc
 
 
+PRIOR_INPUTS = ("velocity", "goals")  # normalisations whose rows carry position and velocity
+
+
+def class_end_points(ds: Dataset) -> np.ndarray:
+    """``(m, 3)``: each class's mean last valid sample (the end-point baseline's end points)."""
+    last = [forward_fill(t)[0] for t in ds.trajectories()]
+    labels = np.asarray(ds.labels)
+    ends = []
+    for c in range(ds.n_classes):
+        mine = [f[-1] for f, k in zip(last, labels) if k == c and len(f)]
+        if not mine:
+            raise ValueError(f"class '{ds.class_names[c]}' has no training trajectory")
+        ends.append(np.mean(mine, axis=0))
+    return np.array(ends)
+
+
+@torch.no_grad()
+def fit_prior(prior: EndPointPrior, xs: list[torch.Tensor], labels, alpha: float) -> float:
+    """Set the prior's gain and radius to those of a grid that minimise the training loss of the prior alone.
+
+    The loss is the training loss of the module docstring over every prefix of
+    every trajectory; returns its value at the chosen pair.
+    """
+    x = torch.cat(xs)
+    target = torch.cat([torch.full((len(t),), int(k), device=x.device) for t, k in zip(xs, labels)])
+    weight = torch.cat(
+        [torch.as_tensor(gamma(len(t), alpha) / len(t), dtype=torch.float32) for t in xs]
+    ).to(x.device) / len(xs)
+    d = prior.distances(x)
+    near = d.min(dim=1, keepdim=True).values
+    best = (math.inf, 0.0, 0.0)
+    for radius in np.geomspace(0.005, 0.64, 15):
+        rel = (d - near) / (near + float(radius))
+        for gain in np.geomspace(0.05, 200.0, 49):
+            ce = torch.nn.functional.cross_entropy(-float(gain) * rel, target, reduction="none")
+            loss = float((weight * ce).sum())
+            if loss < best[0]:
+                best = (loss, float(gain), float(radius))
+    prior.log_gain.fill_(math.log(best[1]))
+    prior.log_radius.fill_(math.log(best[2]))
+    return best[0]
+
+
 def train(
     train_ds: Dataset,
     val_ds: Dataset | None,
@@ -227,19 +277,37 @@ def train(
     max_epochs = epochs or tcfg.max_epochs
     patience = patience or tcfg.patience
     normalizer = Normalizer.fit(train_ds.trajectories(), icfg.normalisation, train_ds.labels)
+    sizes = asdict(icfg.model) | (model_overrides or {})
+    prior_note = None
+    if sizes.get("end_point_prior") and not (
+        arch.startswith("lstm") and normalizer.mode in PRIOR_INPUTS
+    ):
+        # A documented safe behaviour, said aloud: the prior needs an LSTM and velocity inputs.
+        prior_note = (
+            f"end_point_prior is off for this model: it needs an LSTM (lstm, lstm-noprep) on "
+            f"{' or '.join(PRIOR_INPUTS)} inputs, got {arch} on {normalizer.mode}"
+        )
+        print(f"note: {prior_note}")
+        sizes["end_point_prior"] = False
     cfg = ModelConfig(
         arch=arch,
         n_classes=train_ds.n_classes,
         prep_mode=icfg.prep_mode,
         tf_attention=icfg.tf_attention,
         input_dim=normalizer.channels,
-        **(asdict(icfg.model) | (model_overrides or {})),
+        **sizes,
     )
     xs, _, labels = _inputs(train_ds, normalizer, dev)
     vxs, vleads, vlabels = _inputs(val_ds, normalizer, dev)
     with torch.device("cpu"):
         model = build_model(cfg)
+    prior_loss = None
+    if cfg.end_point_prior:
+        lead = max(1, int(round(baselines.HORIZON * train_ds.rate_hz)))
+        model.prior.set_geometry(class_end_points(train_ds), normalizer.mean, normalizer.std, lead)
     model.to(dev)
+    if cfg.end_point_prior:
+        prior_loss = fit_prior(model.prior, xs, labels, tcfg.gamma_alpha)
     model.train()
     lr = tcfg.lr_transformer if arch.startswith("transformer") else tcfg.lr
     optim = torch.optim.Adam(model.parameters(), lr=lr)
@@ -248,6 +316,18 @@ def train(
     log = []
     best = (math.inf, None, -1)
     start = time.perf_counter()
+    if cfg.end_point_prior:  # epoch 0: the end-point rule alone, as fitted
+        val_loss, val_acc = validate(model, cfg, vxs, vleads, vlabels, tcfg.gamma_alpha)
+        log.append(
+            {
+                "epoch": 0,
+                "train_loss": prior_loss,
+                "val_loss": val_loss,
+                "val_accuracy_at": val_acc.round(4).tolist(),
+                "seconds": round(time.perf_counter() - start, 1),
+            }
+        )
+        best = (val_loss, _cpu_state(model), 0)
     bar = tqdm(range(1, max_epochs + 1), desc=f"train {arch}", unit="epoch", disable=not progress)
     for epoch in bar:
         order = rng.permutation(len(xs))
@@ -272,11 +352,7 @@ def train(
         }
         log.append(entry)
         if val_loss < best[0]:
-            best = (
-                val_loss,
-                {k_: v.detach().to("cpu", copy=True) for k_, v in model.state_dict().items()},
-                epoch,
-            )
+            best = (val_loss, _cpu_state(model), epoch)
         bar.set_postfix(
             loss=f"{entry['train_loss']:.3f}",
             val_loss=f"{val_loss:.3f}",
@@ -289,7 +365,7 @@ def train(
     model.to("cpu")
     info = {
         "arch": arch,
-        "epochs_run": len(log),
+        "epochs_run": sum(e["epoch"] > 0 for e in log),
         "best_epoch": best[2],
         "budget": {
             "max_epochs": max_epochs,
@@ -308,6 +384,7 @@ def train(
         if cfg.one_pass_prefixes
         else f"{k} sampled prefixes per trajectory and step, each exact",
         "config": asdict(tcfg) | {"normalisation": icfg.normalisation, "lr_used": lr},
+        "end_point_prior": _prior_info(model) if cfg.end_point_prior else prior_note or False,
         "device": _device_name(dev),
         "seconds": round(time.perf_counter() - start, 1),
         "log": log,
@@ -316,6 +393,21 @@ def train(
         out_path, model, cfg, normalizer, list(train_ds.class_names), train_ds.rate_hz, info
     )
     return info
+
+
+def _cpu_state(model) -> dict:
+    return {k: v.detach().to("cpu", copy=True) for k, v in model.state_dict().items()}
+
+
+def _prior_info(model) -> dict:
+    """The kept model's prior, for the training log."""
+    p = model.prior
+    return {
+        "gain": round(float(p.log_gain.detach().exp()), 4),
+        "radius_m": round(float(p.log_radius.detach().exp()), 4),
+        "lead_samples": float(p.lead),
+        "end_points_m": p.end_points.cpu().numpy().round(4).tolist(),
+    }
 
 
 def _fit_baseline(train_ds: Dataset, kind: str, out_path: str) -> dict:

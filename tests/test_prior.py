@@ -1,0 +1,189 @@
+"""The end-point prior: untrained, the LSTM with it is the end-point rule; it streams exactly; it can be kept."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from hrc_viz.config import default_config
+from hrc_viz.data.format import from_trajectories
+from hrc_viz.intent import baselines, checkpoint
+from hrc_viz.intent.evaluate import predict_all
+from hrc_viz.intent.inputs import Normalizer, gamma
+from hrc_viz.intent.models import ModelConfig, build_model
+from hrc_viz.intent.prefixes import prefix_logits
+from hrc_viz.intent.streaming import StreamingPredictor
+from hrc_viz.intent.training import class_end_points, fit_prior, hold_out, train
+
+SMALL = dict(conv_channels=(8, 16), d_model=16)
+ENDS = np.array([[0.30, 0.10, 0.0], [0.30, 0.0, 0.0], [0.30, -0.10, 0.0]])
+
+
+def reaches(seed: int = 0, per_class: int = 6, rate: float = 30.0):
+    """Minimum-jerk reaches of three people to three end points 10 cm apart, bowed sideways."""
+    rng = np.random.default_rng(seed)
+    trajs, labels, subjects = [], [], []
+    for k in range(3):
+        for j in range(per_class):
+            s = np.linspace(0.0, 1.0, int(rng.integers(20, 35)))
+            mj = 10 * s**3 - 15 * s**4 + 6 * s**5
+            start = rng.normal(0.0, 0.02, 3)
+            path = start + (ENDS[k] + rng.normal(0.0, 0.005, 3) - start) * mj[:, None]
+            path[:, 1] += rng.normal(0.0, 0.04) * np.sin(np.pi * s)
+            trajs.append(path)
+            labels.append(k)
+            subjects.append(j % 3)
+    return from_trajectories(trajs, labels, ["a", "b", "c"], rate, subject=subjects)
+
+
+def untrained(arch: str, ds, lead: float):
+    norm = Normalizer.fit(ds.trajectories(), "velocity")
+    torch.manual_seed(0)
+    cfg = ModelConfig(arch=arch, n_classes=3, input_dim=6, end_point_prior=True, **SMALL)
+    model = build_model(cfg).eval()
+    model.prior.set_geometry(class_end_points(ds), norm.mean, norm.std, lead)
+    return model, norm
+
+
+@pytest.mark.parametrize("arch", ["lstm", "lstm-noprep"])
+def test_an_untrained_lstm_with_the_prior_predicts_what_the_end_point_baseline_does(arch):
+    ds = reaches()
+    rule = baselines.fit("end-point", ds)
+    want = [rule.predict_sequence(t) for t in ds.trajectories()]
+    model, norm = untrained(arch, ds, lead=3.0)  # 0.1 s at 30 Hz, the baseline's horizon
+    assert float(model.head.weight.detach().abs().max()) == 0.0  # the network adds nothing yet
+    got = predict_all(model, norm, ds)
+    assert all(np.array_equal(g, w) for g, w in zip(got, want))
+    # the comparison can fail: a prior that looks one sample ahead instead of three disagrees
+    wrong, _ = untrained(arch, ds, lead=1.0)
+    assert not all(np.array_equal(g, w) for g, w in zip(predict_all(wrong, norm, ds), want))
+
+
+def test_the_prior_is_unsure_far_from_the_end_points_and_sure_near_one():
+    ds = reaches()
+    model, norm = untrained("lstm-noprep", ds, lead=3.0)
+    with torch.no_grad():
+        model.prior.log_gain.fill_(np.log(2.0))
+        model.prior.log_radius.fill_(np.log(0.02))
+    far = norm.apply(np.array([[-0.3, 0.05, 0.0]] * 4))[-1]  # 60 cm away, at rest
+    near = norm.apply(np.array([ENDS[0] + [0.0, -0.01, 0.0]] * 4))[-1]  # 1 cm from a's end, at rest
+    p_far, p_near = (
+        torch.softmax(model.prior(torch.from_numpy(x)), dim=0).detach().numpy() for x in (far, near)
+    )
+    assert np.argmax(p_near) == 0 and p_near[0] > 0.9
+    assert p_far.max() < 0.45  # three classes: not far from uniform
+
+
+def test_the_prior_model_streams_exactly_and_adapts_with_the_prior_as_a_fixed_offset(tmp_path):
+    ds = reaches()
+    icfg = default_config().intent
+    icfg = dataclasses.replace(
+        icfg, model=dataclasses.replace(icfg.model, end_point_prior=True, d_model=16)
+    )
+    info = train(ds, None, "lstm-noprep", icfg, str(tmp_path / "p.pt"), epochs=2, patience=5,
+                 progress=False)  # fmt: skip
+    assert info["log"][0]["epoch"] == 0 and info["epochs_run"] == 2
+    model, ckpt = checkpoint.load(tmp_path / "p.pt")
+    assert ckpt["model_config"].end_point_prior and model.prior is not None
+    t = icfg.train
+    kept, _ = hold_out(
+        ds, t.val_fraction, t.seed, t.val_by
+    )  # the end points of the people trained on
+    np.testing.assert_allclose(model.prior.end_points.numpy(), class_end_points(kept), atol=1e-6)
+    with torch.no_grad():  # give the network a say, so that streaming must add both parts
+        model.head.weight.normal_(0.0, 0.5)
+    norm = ckpt["normalizer"]
+    traj = ds.trajectories()[7].astype(np.float64)
+    traj[[0, 9, 10]] = np.nan
+    x = torch.from_numpy(norm.prepare(traj)[0])
+    stream = StreamingPredictor(model, ckpt["model_config"], norm)
+    stream.update(traj[0])
+    with torch.no_grad():
+        ref = torch.softmax(prefix_logits(model, [x], [(0, n) for n in range(1, len(x) + 1)]), 1)
+    got = np.array([stream.update(c) for c in traj[1:]])
+    assert np.abs(got - ref.numpy()).max() < 1e-5
+
+    stream.reset()
+    plain = np.array([stream.update(c) for c in ds.trajectories()[7]])
+    stream.enable_adaptation(icfg.adapt)
+    stream.reset()
+    seen = np.array([stream.update(c) for c in ds.trajectories()[7]])
+    np.testing.assert_allclose(seen, plain, atol=1e-6)  # the adapter starts as the trained model
+    # the loss the adapter reports before its first step is that of what was streamed, prior included
+    w = gamma(len(seen), 5.0)
+    expected = float(-(w / w.sum() * np.log(seen[:, 1] + 1e-12)).sum())
+    z, offset = np.array(stream._z), np.array(stream._offset)
+    assert offset.shape == (len(seen), 3)
+    assert stream.adapter.learn(z, 1, offset) == pytest.approx(expected, rel=1e-6)
+    with pytest.raises(ValueError, match="offset"):
+        stream.adapter.learn(z, 1, offset[:, :2])
+
+
+def test_early_stopping_keeps_the_rule_itself_when_training_only_hurts_new_people(tmp_path, capsys):
+    ds = reaches()
+    icfg = default_config().intent
+    icfg = dataclasses.replace(
+        icfg,
+        model=dataclasses.replace(icfg.model, end_point_prior=True, d_model=16),
+        train=dataclasses.replace(icfg.train, lr=1.0),  # steps this large only wreck the network
+    )
+    info = train(ds, None, "lstm-noprep", icfg, str(tmp_path / "p.pt"), epochs=3, patience=2,
+                 progress=False)  # fmt: skip
+    assert info["best_epoch"] == 0 and info["epochs_run"] == 2
+    assert info["val_held_out_by"] == "subject"
+    prior = info["end_point_prior"]
+    assert 0.05 <= prior["gain"] <= 200.0 and 0.005 <= prior["radius_m"] <= 0.64
+    model, ckpt = checkpoint.load(tmp_path / "p.pt")
+    assert (
+        float(model.head.weight.detach().abs().max()) == 0.0
+    )  # the kept model is the untrained one
+    t = icfg.train
+    rule = baselines.fit("end-point", hold_out(ds, t.val_fraction, t.seed, t.val_by)[0])
+    got = predict_all(model, ckpt["normalizer"], ds)
+    assert all(np.array_equal(g, rule.predict_sequence(t)) for g, t in zip(got, ds.trajectories()))
+
+
+def test_fit_prior_returns_the_loss_of_what_it_chose_and_beats_the_starting_values():
+    ds = reaches(seed=3)
+    model, norm = untrained("lstm-noprep", ds, lead=3.0)
+    xs = [torch.from_numpy(norm.prepare(t)[0]) for t in ds.trajectories()]
+    labels = ds.labels
+
+    def loss() -> float:
+        with torch.no_grad():
+            total = 0.0
+            for x, k in zip(xs, labels):
+                ce = torch.nn.functional.cross_entropy(
+                    model.prior(x), torch.full((len(x),), int(k)), reduction="none"
+                )
+                total += float((torch.as_tensor(gamma(len(x), 5.0)) * ce).sum()) / len(x)
+            return total / len(xs)
+
+    start = loss()
+    fitted = fit_prior(model.prior, xs, labels, 5.0)
+    assert fitted == pytest.approx(loss(), rel=1e-4)
+    assert fitted < start
+
+
+def test_the_prior_is_refused_or_said_to_be_off_where_it_cannot_work(tmp_path, capsys):
+    with pytest.raises(ValueError, match="LSTM"):
+        ModelConfig(arch="transformer", end_point_prior=True, input_dim=6)
+    with pytest.raises(ValueError, match="velocity"):
+        ModelConfig(arch="lstm", end_point_prior=True, input_dim=3)
+    ds = reaches(per_class=3)
+    base = default_config().intent
+    icfg = dataclasses.replace(
+        base,
+        normalisation="world",
+        model=dataclasses.replace(base.model, end_point_prior=True, d_model=16),
+    )
+    info = train(ds, None, "lstm-noprep", icfg, str(tmp_path / "w.pt"), epochs=1, progress=False)
+    assert (
+        "end_point_prior is off" in info["end_point_prior"] and "world" in info["end_point_prior"]
+    )
+    assert "end_point_prior is off" in capsys.readouterr().out
+    model, ckpt = checkpoint.load(tmp_path / "w.pt")
+    assert model.prior is None and not ckpt["model_config"].end_point_prior
