@@ -136,3 +136,35 @@ def test_augment_any_dataset_keeps_sources_and_never_mixes_sets(tmp_path):
         "augment", str(tmp_path / "real.npz"), "--out", str(tmp_path / "x.npz"), "--to", "10"
     )
     assert small.returncode == 2 and "smaller than the dataset's 30" in small.stderr
+
+
+def test_subset_cuts_by_person_with_a_seeded_class_spread_and_names_bad_input(tmp_path):
+    import numpy as np
+
+    from hrc_viz.data.format import from_trajectories, load
+
+    rng = np.random.default_rng(0)
+    trajs = [np.cumsum(rng.normal(0, 0.01, (8, 3)), axis=0) for _ in range(36)]
+    labels = [(j % 12) // 4 for j in range(36)]  # each person: 4 of a, then 4 of b, then 4 of c
+    subjects = [j // 12 for j in range(36)]  # three people, 12 recordings each, 4 per class
+    src = tmp_path / "all.npz"
+    from_trajectories(trajs, labels, ["a", "b", "c"], 30.0, subject=subjects).save(src)
+    out = tmp_path / "part.npz"
+    proc = cli("subset", str(src), "--out", str(out), "--subjects", "2", "0", "--per-subject", "5")
+    assert proc.returncode == 0, proc.stderr
+    assert "10 trajectories" in proc.stdout and "subjects: 2 (0, 2)" in proc.stdout
+    part = load(out)
+    for s in (0, 2):
+        counts = np.bincount(part.labels[part.subject == s], minlength=3)
+        assert sorted(counts.tolist()) == [1, 2, 2]  # 5 spread over 3 classes, none left out
+    again = tmp_path / "again.npz"
+    cli("subset", str(src), "--out", str(again), "--subjects", "2", "0", "--per-subject", "5")
+    assert np.array_equal(load(again).positions, part.positions)  # seeded
+    proc = cli("subset", str(src), "--out", str(out), "--subjects", "1")
+    assert proc.returncode == 0 and "12 trajectories" in proc.stdout  # all of one person's
+    proc = cli("subset", str(src), "--out", str(out), "--subjects", "7")
+    assert proc.returncode == 2 and "no subject 7 in the dataset (it has [0, 1, 2])" in proc.stderr
+    proc = cli("subset", str(src), "--out", str(out), "--subjects", "0", "--per-subject", "13")
+    assert proc.returncode == 2 and "subject 0 has 12 recordings" in proc.stderr
+    proc = cli("subset", str(src), "--out", str(src), "--subjects", "0")
+    assert proc.returncode == 2 and "--out must be another file" in proc.stderr

@@ -1,8 +1,9 @@
-"""CLI: ``python -m hrc_viz.data {generate,import-csv,info,demo}``.
+"""CLI: ``python -m hrc_viz.data {generate,import-csv,augment,subset,info,demo}``.
 
 generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{train,val,test}.npz, reference.json
 import-csv  IN.csv --out OUT.npz  users' own recordings (trajectory,t,x,y,z,label) at the configured rate
 augment     IN.npz --out OUT.npz --to N [--seed S] [--plot PNG]   any dataset grown to N by DMP copies
+subset      IN.npz --out OUT.npz --subjects S.. [--per-subject N --seed S]   some people, N recordings each
 info        FILE                  counts, lengths, class balance of a dataset file
 demo        --out FILE --seed S   a few recordings per slot (the app's replay demo)
 """
@@ -47,6 +48,45 @@ def info(ds: Dataset, name: str) -> str:
     return "\n".join(lines)
 
 
+def subset_people(
+    ds: Dataset, subjects: list[int], per_subject: int | None = None, seed: int = 0
+) -> Dataset:
+    """The recordings of ``subjects``; with ``per_subject``, a seeded ``per_subject`` of each person's
+    (spread over the classes: each class in turn, in a seeded order), kept in file order."""
+    if ds.subject is None:
+        raise DatasetError(
+            "the dataset names no subject per trajectory, so it cannot be cut by person"
+        )
+    known = set(np.unique(ds.subject).tolist())
+    unknown = sorted(set(subjects) - known)
+    if unknown:
+        raise DatasetError(f"no subject {unknown[0]} in the dataset (it has {sorted(known)})")
+    if per_subject is not None and per_subject < 1:
+        raise DatasetError(f"--per-subject must be >= 1, got {per_subject}")
+    rng = np.random.default_rng([seed, 0x5E7])
+    keep = []
+    for s in dict.fromkeys(subjects):
+        mine = np.flatnonzero(ds.subject == s)
+        if per_subject is None:
+            keep.extend(mine.tolist())
+            continue
+        if per_subject > len(mine):
+            raise DatasetError(
+                f"subject {s} has {len(mine)} recordings, fewer than --per-subject {per_subject}"
+            )
+        by_class = [
+            rng.permutation(mine[ds.labels[mine] == k]).tolist() for k in range(ds.n_classes)
+        ]
+        chosen = []
+        for k in rng.permutation(ds.n_classes).tolist() * len(mine):  # round robin over the classes
+            if len(chosen) == per_subject:
+                break
+            if by_class[k]:
+                chosen.append(by_class[k].pop())
+        keep.extend(chosen)
+    return ds.subset(np.sort(np.array(keep, dtype=np.int64)))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m hrc_viz.data",
@@ -82,6 +122,20 @@ def main(argv: list[str] | None = None) -> int:
     aug.add_argument(
         "--plot", metavar="FILE.png", help="also draw OUT in the xy plane, the copies light"
     )
+    sub_ = sub.add_parser(
+        "subset",
+        help="some people's recordings, e.g. to train on a few people and test on others",
+    )
+    sub_.add_argument("input", metavar="IN.npz")
+    sub_.add_argument("--out", required=True, metavar="OUT.npz")
+    sub_.add_argument("--subjects", required=True, type=int, nargs="+", metavar="S")
+    sub_.add_argument(
+        "--per-subject",
+        type=int,
+        metavar="N",
+        help="N recordings of each person, spread over the classes (default: all)",
+    )
+    sub_.add_argument("--seed", type=int, default=0)
     inf = sub.add_parser("info", help="describe a dataset file")
     inf.add_argument("file")
     demo = sub.add_parser("demo", help="a few recordings per slot for replay")
@@ -136,6 +190,12 @@ def main(argv: list[str] | None = None) -> int:
                 title = f"{Path(args.out).name}: shape_mix {cfg.augment.shape_mix:g}"
                 plot_augmented(grown, args.plot, title)
                 print(f"drew {args.plot}")
+        elif args.command == "subset":
+            if Path(args.out).resolve() == Path(args.input).resolve():
+                raise DatasetError("--out must be another file than IN (IN is kept as it is)")
+            part = subset_people(load(args.input), args.subjects, args.per_subject, args.seed)
+            part.save(args.out)
+            print(info(part, args.out))
         elif args.command == "info":
             print(info(load(args.file), args.file))
         elif args.command == "demo":
