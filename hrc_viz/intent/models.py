@@ -214,11 +214,15 @@ class EndPointPrior(nn.Module):
 
     def set_geometry(self, end_points, mean, std, lead: float) -> None:
         """Class end points ``(m, 3)`` (m, world), the normalisation's ``mean`` / ``std`` and ``lead`` (samples)."""
+        dev = self.end_points.device
         with torch.no_grad():
-            self.end_points.copy_(torch.as_tensor(end_points, dtype=torch.float32))
-            self.pos_mean.copy_(torch.as_tensor(mean[:3], dtype=torch.float32))
-            self.pos_std.copy_(torch.as_tensor(std[:3], dtype=torch.float32))
-            self.vel_std.copy_(torch.as_tensor(std[3:6], dtype=torch.float32))
+            for buf, value in (
+                (self.end_points, end_points),
+                (self.pos_mean, mean[:3]),
+                (self.pos_std, std[:3]),
+                (self.vel_std, std[3:6]),
+            ):
+                buf.copy_(torch.as_tensor(value, dtype=torch.float32, device=dev))
             self.lead.fill_(float(lead))
 
     def distances(self, x: torch.Tensor) -> torch.Tensor:

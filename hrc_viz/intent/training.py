@@ -225,8 +225,11 @@ def fit_prior(prior: EndPointPrior, xs: list[torch.Tensor], labels, alpha: float
     x = torch.cat(xs)
     target = torch.cat([torch.full((len(t),), int(k), device=x.device) for t, k in zip(xs, labels)])
     weight = torch.cat(
-        [torch.as_tensor(gamma(len(t), alpha) / len(t), dtype=torch.float32) for t in xs]
-    ).to(x.device) / len(xs)
+        [
+            torch.as_tensor(gamma(len(t), alpha) / len(t), dtype=torch.float32, device=x.device)
+            for t in xs
+        ]
+    ) / len(xs)
     d = prior.distances(x)
     near = d.min(dim=1, keepdim=True).values
     best = (math.inf, 0.0, 0.0)
