@@ -123,15 +123,23 @@ def test_the_prior_model_streams_exactly_and_adapts_with_the_prior_as_a_fixed_of
 
 
 def test_early_stopping_keeps_the_rule_itself_when_training_only_hurts_new_people(tmp_path, capsys):
+    from hrc_viz.intent.__main__ import main
+
     ds = reaches()
+    ds.save(tmp_path / "train.npz")
     icfg = default_config().intent
-    icfg = dataclasses.replace(
-        icfg,
-        model=dataclasses.replace(icfg.model, end_point_prior=True, d_model=16),
-        train=dataclasses.replace(icfg.train, lr=1.0),  # steps this large only wreck the network
+    assert icfg.model.end_point_prior  # the default
+    (tmp_path / "wreck.yaml").write_text(  # steps this large only wreck the network
+        "intent: {model: {d_model: 16}, train: {lr: 1.0}}\n"
     )
-    info = train(ds, None, "lstm-noprep", icfg, str(tmp_path / "p.pt"), epochs=3, patience=2,
-                 progress=False)  # fmt: skip
+    rc = main(["--config", str(tmp_path / "wreck.yaml"), "train", "--data",
+               str(tmp_path / "train.npz"), "--arch", "lstm-noprep", "--out",
+               str(tmp_path / "p.pt"), "--epochs", "3", "--patience", "2"])  # fmt: skip
+    assert rc == 0
+    assert (
+        "best epoch 0 (before any epoch: the end-point prior alone) of 2" in capsys.readouterr().out
+    )
+    info = checkpoint.load(tmp_path / "p.pt")[1]["train"]
     assert info["best_epoch"] == 0 and info["epochs_run"] == 2
     assert info["val_held_out_by"] == "subject"
     prior = info["end_point_prior"]

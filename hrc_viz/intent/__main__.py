@@ -74,8 +74,9 @@ def cmd_train(cfg, args) -> None:
         print(f"wrote {args.out}: {args.arch} fit on {info['train_trajectories']} trajectories")
         return
     last = next(e for e in info["log"] if e["epoch"] == info["best_epoch"])
+    rule = " (before any epoch: the end-point prior alone)" if info["best_epoch"] == 0 else ""
     print(
-        f"wrote {args.out}: best epoch {info['best_epoch']} of {info['epochs_run']} "
+        f"wrote {args.out}: best epoch {info['best_epoch']}{rule} of {info['epochs_run']} "
         f"(budget {info['budget']['max_epochs']} epochs, patience {info['budget']['patience']}), "
         f"{info['seconds']:.0f} s"
     )
