@@ -8,12 +8,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 import yaml
 from conftest import SMALL
 
 from hrc_viz.data.format import load
+from hrc_viz.intent import baselines
+from hrc_viz.intent.evaluate import metrics
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -208,6 +211,25 @@ def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatc
     assert set(result["per_subject"]) == {"0", "1", "2"} and result["ks"] == [0, 2]
     assert (tmp_path / "adapt" / "adaptation.png").stat().st_size > 3000
     assert "| 2 (mean / worst) |" in proc.stdout
+    # ... beside a baseline's fold models on the same later reaches (--compare)
+    rule = tmp_path / "rule"
+    assert (
+        cli("loso", "--data", str(data), "--out", str(rule), "--arch", "end-point").returncode == 0
+    )
+    proc = cli("adaptation", "--loso", str(out), "--data", str(data), "--out",
+               str(tmp_path / "adapt"), "--ks", "0", "2", "--compare", str(rule))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "| end-point, same reaches, not adapted (mean / worst) |" in proc.stdout
+    compare = json.loads((tmp_path / "adapt" / "adaptation.json").read_text())["compare"]
+    recordings = load(data / "recordings.npz")
+    for s in range(3):  # the row is the baseline's accuracy on each subject's reaches after the 2nd
+        later = recordings.subset(np.flatnonzero(recordings.subject == s)[2:])
+        fit = baselines.from_dict(torch.load(rule / f"subject_{s}" / "model.pt", weights_only=True))
+        want = metrics([fit.predict_sequence(t) for t in later.trajectories()], later.labels)
+        assert compare["per_subject"][str(s)] == want["accuracy_at"]
+    proc = cli("adaptation", "--loso", str(out), "--data", str(data), "--out",
+               str(tmp_path / "adapt"), "--compare", str(tmp_path / "nowhere"))  # fmt: skip
+    assert proc.returncode == 2 and "no subject_0/model.pt" in proc.stderr
 
 
 def test_train_augments_its_training_set_on_request_and_validates_on_real_recordings(

@@ -5,7 +5,7 @@ train             --data TRAIN.npz [--val VAL.npz] --arch A --out MODEL.pt   (wr
 evaluate          --model MODEL.pt --data TEST.npz --json OUT.json [--plot XY.png]
 benchmark-splits  --data DIR --out DIR [--epochs N] [--patience N]           (5 architectures x 5 splits, resumable)
 loso              --data DIR --out DIR --arch A [--epochs N]                 (leave one synthetic subject out)
-adaptation        --loso DIR --data DIR --out DIR [--ks 0 5 10 20]           (online adaptation on a new worker)
+adaptation        --loso DIR --data DIR --out DIR [--ks 0 5 10 20] [--compare DIR]   (online adaptation on a new worker)
 """
 
 from __future__ import annotations
@@ -134,7 +134,7 @@ def cmd_adaptation(cfg, args) -> None:
     from hrc_viz.intent.adapt_eval import adaptation_curve
 
     result = adaptation_curve(
-        Path(args.loso), Path(args.data), Path(args.out), args.ks, cfg.intent.adapt
+        Path(args.loso), Path(args.data), Path(args.out), args.ks, cfg.intent.adapt, args.compare
     )
     print((Path(args.out) / "adaptation.md").read_text(), end="")
     print(f"wrote {args.out}/adaptation.{{json,md,png}} over {len(result['per_subject'])} subjects")
@@ -232,6 +232,11 @@ def main(argv: list[str] | None = None) -> int:
     ad.add_argument("--data", required=True, metavar="DIR", help="the data loso ran on")
     ad.add_argument("--out", required=True, metavar="DIR")
     ad.add_argument("--ks", nargs="+", type=int, default=[0, 5, 10, 20])
+    ad.add_argument(
+        "--compare",
+        metavar="DIR",
+        help="another loso output (e.g. of --arch end-point): its row on the same reaches, not adapted",
+    )
     args = parser.parse_args(argv)
     commands = {
         "train": cmd_train,

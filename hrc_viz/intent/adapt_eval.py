@@ -8,6 +8,10 @@ and is scored on the same later reaches for every k (those after the
 largest k), so the rows differ only in what the model has learnt.  ``k = 0``
 is the trained model.  Writes ``adaptation.json``, ``adaptation.md`` and
 ``adaptation.png`` (accuracy at 40 % and 70 % of the motion against k).
+
+``--compare DIR`` names another ``loso`` output (a baseline's, e.g.
+``loso --arch end-point``, or another network's): its fold models are
+scored, unadapted, on the same later reaches, and the table gets their row.
 """
 
 from __future__ import annotations
@@ -20,7 +24,9 @@ import numpy as np
 
 from hrc_viz.config import AdaptConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, load
-from hrc_viz.intent.evaluate import metrics
+from hrc_viz.intent import checkpoint
+from hrc_viz.intent.baselines import Baseline
+from hrc_viz.intent.evaluate import metrics, predict_all
 from hrc_viz.intent.streaming import StreamingPredictor
 
 
@@ -53,7 +59,26 @@ def subject_curve(
     return out
 
 
-def adaptation_curve(loso_dir: Path, data_dir: Path, out_dir: Path, ks, acfg: AdaptConfig) -> dict:
+def compared_curve(model_path: Path, reaches: Dataset, last: int) -> list[float]:
+    """Accuracy at 10..100 % of the (unadapted) model at ``model_path`` on the reaches after ``last``."""
+    model, ckpt = checkpoint.load_evaluable(model_path)
+    test = reaches.subset(np.arange(last, len(reaches)))
+    if isinstance(model, Baseline):
+        predictions = [model.predict_sequence(t) for t in test.trajectories()]
+    else:
+        predictions = predict_all(model, ckpt["normalizer"], test)
+    return metrics(predictions, test.labels)["accuracy_at"]
+
+
+def _compare_name(compare_dir: Path) -> str:
+    summary = compare_dir / "loso.json"
+    arch = json.loads(summary.read_text()).get("arch") if summary.is_file() else None
+    return arch or compare_dir.name
+
+
+def adaptation_curve(
+    loso_dir: Path, data_dir: Path, out_dir: Path, ks, acfg: AdaptConfig, compare_dir=None
+) -> dict:
     recordings = load(Path(data_dir) / "recordings.npz")
     if recordings.subject is None:
         raise ValueError(f"{data_dir}/recordings.npz names no subjects")
@@ -63,12 +88,25 @@ def adaptation_curve(loso_dir: Path, data_dir: Path, out_dir: Path, ks, acfg: Ad
             f"{loso_dir}: no subject_*/model.pt (run python -m hrc_viz.intent loso first)"
         )
     ks = sorted(set(int(k) for k in ks))
-    per_subject = {}
+    if compare_dir is not None:
+        compare_dir = Path(compare_dir)
+        missing = [
+            p.parent.name for p in folds if not (compare_dir / p.parent.name / "model.pt").is_file()
+        ]
+        if missing:
+            raise ValueError(
+                f"--compare {compare_dir}: no {missing[0]}/model.pt (run its loso first)"
+            )
+    per_subject, compared = {}, {}
     for path in folds:
         s = int(path.parent.name.split("_")[1])
         reaches = recordings.subset(np.flatnonzero(recordings.subject == s))
         predictor = StreamingPredictor.from_checkpoint(path, recordings.n_classes)
         per_subject[s] = subject_curve(predictor, reaches, ks, acfg)
+        if compare_dir is not None:
+            compared[s] = compared_curve(
+                compare_dir / path.parent.name / "model.pt", reaches, max(ks)
+            )
         print(
             f"subject {s}: "
             + "  ".join(f"k={k}: {per_subject[s][k][3]:.2f}" for k in ks)
@@ -92,6 +130,14 @@ def adaptation_curve(loso_dir: Path, data_dir: Path, out_dir: Path, ks, acfg: Ad
         "adapt": {"steps": acfg.steps, "lr": acfg.lr, "l2": acfg.l2},
         "loso": str(loso_dir),
     }
+    if compare_dir is not None:
+        result["compare"] = {
+            "loso": str(compare_dir),
+            "name": _compare_name(compare_dir),
+            "accuracy_at_mean": np.mean(list(compared.values()), axis=0).round(4).tolist(),
+            "accuracy_at_min": np.min(list(compared.values()), axis=0).round(4).tolist(),
+            "per_subject": compared,
+        }
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "adaptation.json").write_text(json.dumps(result, indent=1) + "\n")
@@ -102,6 +148,10 @@ def adaptation_curve(loso_dir: Path, data_dir: Path, out_dir: Path, ks, acfg: Ad
     for k in ks:
         lines.append(f"| {k} (mean / worst) | " + " | ".join(
             f"{a:.2f} / {w:.2f}" for a, w in zip(mean[k], worst[k])) + " |")  # fmt: skip
+    if compare_dir is not None:
+        c = result["compare"]
+        lines.append(f"| {c['name']}, same reaches, not adapted (mean / worst) | " + " | ".join(
+            f"{a:.2f} / {w:.2f}" for a, w in zip(c["accuracy_at_mean"], c["accuracy_at_min"])) + " |")  # fmt: skip
     table = "\n".join(lines)
     (out_dir / "adaptation.md").write_text(table + "\n")
     _plot(ks, mean, worst, out_dir / "adaptation.png")
