@@ -25,10 +25,13 @@ def _streaming_at(
     """Median time of the update that brings a predictor from N-1 to N samples."""
     torch.manual_seed(0)
     cfg = ModelConfig(arch=arch, **extra)
-    stream = StreamingPredictor(build_model(cfg).eval(), cfg, norm)
+    model = build_model(cfg).eval()
+    if cfg.end_point_prior:  # four end points along the trajectory itself
+        model.prior.set_geometry(traj[[15, 40, 65, N - 1]], norm.mean, norm.std, 3.0)
+    stream = StreamingPredictor(model, cfg, norm)
     for c in traj[:-1]:
         stream.update(c)
-    kept = ("inputs", "p", "stable", "state")
+    kept = ("inputs", "p", "stable", "state", "_recent")
     saved = {k: getattr(stream, k) for k in kept if hasattr(stream, k)}
 
     def last_update() -> None:
@@ -94,6 +97,19 @@ def intent_rows() -> list[Row]:
             None,
             full * 1e3,
             full / causal_t,
+        )
+    )
+    vel = Normalizer.fit([traj], "velocity")
+    prior = {"input_dim": 6, "end_point_prior": True}
+    prior_t, _ = _streaming_at("lstm", prior, traj, vel)
+    rows.append(
+        Row(
+            "intent_stream_lstm with the end-point prior (velocity inputs, n=90)",
+            prior_t * 1e3,
+            "ms",
+            None,
+            lstm_t * 1e3,
+            prior_t / lstm_t,
         )
     )
     tf_t, _ = _streaming_at("transformer", {}, traj, norm)
