@@ -10,7 +10,8 @@ rows and, given its slot, takes ``steps`` preconditioned gradient steps on
 
 (``w_n`` the training loss's prefix weights ``gamma_n``, normalised; ``W_0``
 the trained layer; a model with the end-point prior adds the prior's logits
-of each sample to ``z_n W + b``, as a fixed offset).  The preconditioner is recursive least squares':
+of each sample to ``z_n W + b``, as a fixed offset).  The preconditioner is
+recursive least squares':
 ``A = l2 I + sum over the reaches so far of sum_n w_n z_n z_n^T`` (``z`` with
 a 1 appended for ``b``), and a step is ``lr A^-1 gradient``.  Plain gradient
 steps failed here: the head inputs of all slots share a large common part,

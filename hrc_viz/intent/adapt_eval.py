@@ -25,8 +25,7 @@ import numpy as np
 from hrc_viz.config import AdaptConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.intent import checkpoint
-from hrc_viz.intent.baselines import Baseline
-from hrc_viz.intent.evaluate import metrics, predict_all
+from hrc_viz.intent.evaluate import metrics, predict_any
 from hrc_viz.intent.streaming import StreamingPredictor
 
 
@@ -63,11 +62,7 @@ def compared_curve(model_path: Path, reaches: Dataset, last: int) -> list[float]
     """Accuracy at 10..100 % of the (unadapted) model at ``model_path`` on the reaches after ``last``."""
     model, ckpt = checkpoint.load_evaluable(model_path)
     test = reaches.subset(np.arange(last, len(reaches)))
-    if isinstance(model, Baseline):
-        predictions = [model.predict_sequence(t) for t in test.trajectories()]
-    else:
-        predictions = predict_all(model, ckpt["normalizer"], test)
-    return metrics(predictions, test.labels)["accuracy_at"]
+    return metrics(predict_any(model, ckpt, test), test.labels)["accuracy_at"]
 
 
 def _compare_name(compare_dir: Path) -> str:

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from hrc_viz.data.format import FRACTIONS, Dataset, prefix_length
+from hrc_viz.intent.baselines import Baseline
 from hrc_viz.intent.prefixes import prefix_logits
 
 
@@ -42,6 +43,19 @@ def predict_all(model, normalizer, ds: Dataset, chunk: int = 16, progress=None) 
             out.append(p)
         if progress is not None:
             progress.update(len(part))
+    return out
+
+
+def predict_any(model, ckpt: dict, ds: Dataset, progress=None) -> list[np.ndarray]:
+    """:func:`predict_all` for a network, or a fitted baseline's own per-sample predictions
+    (``model, ckpt`` as ``checkpoint.load_evaluable`` gives them)."""
+    if not isinstance(model, Baseline):
+        return predict_all(model, ckpt["normalizer"], ds, progress=progress)
+    out = []
+    for traj in ds.trajectories():
+        out.append(model.predict_sequence(traj))
+        if progress is not None:
+            progress.update(1)
     return out
 
 

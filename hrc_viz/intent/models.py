@@ -51,9 +51,7 @@ class ModelConfig:
     d_model: int = 256
     lstm_layers: int = 3
     dropout: float = 0.0  # LSTM: between its layers and before the output layer, while training
-    end_point_prior: bool = (
-        False  # LSTM: the end-point rule's logits added to the network's (EndPointPrior)
-    )
+    end_point_prior: bool = False  # LSTM: the end-point rule's logits added (EndPointPrior)
     tf_layers: int = 4
     tf_heads: int = 4
     tf_head_dim: int = 256  # the paper: full 256 x 256 Wq, Wk, Wv per head

@@ -15,7 +15,7 @@ from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.data.plot import GREEN, RED, class_colour, plot_xy
 from hrc_viz.intent import checkpoint
 from hrc_viz.intent.baselines import Baseline
-from hrc_viz.intent.evaluate import metrics, predict_all
+from hrc_viz.intent.evaluate import metrics, predict_any
 from hrc_viz.workcell import Workcell
 
 NAMES = {
@@ -44,13 +44,7 @@ def evaluate_file(model_path, data_path, json_path, plot_path, cfg: Config) -> d
         )
     baseline = isinstance(model, Baseline)
     with tqdm(total=len(ds), desc="evaluate", unit="traj") as bar:
-        if baseline:
-            predictions = []
-            for traj in ds.trajectories():
-                predictions.append(model.predict_sequence(traj))
-                bar.update(1)
-        else:
-            predictions = predict_all(model, ckpt["normalizer"], ds, progress=bar)
+        predictions = predict_any(model, ckpt, ds, progress=bar)
     arch = model.kind if baseline else ckpt["model_config"].arch
     result = metrics(predictions, ds.labels) | {
         "model": str(model_path),
