@@ -29,11 +29,16 @@ import numpy as np
 import torch
 
 from hrc_viz.data.format import Dataset
-from hrc_viz.intent.inputs import forward_fill
+from hrc_viz.intent.inputs import class_end_points, forward_fill
 
 BASELINES = ("nearest-neighbour", "class-mean", "end-point")
 FORMAT = "hrc_viz.baseline/1"
 HORIZON = 0.1  # s, the end-point baseline's look-ahead
+
+
+def horizon_samples(rate_hz: float) -> int:
+    """``HORIZON`` in samples at ``rate_hz`` (at least one)."""
+    return max(1, int(round(HORIZON * rate_hz)))
 
 
 def _relative(traj: np.ndarray) -> tuple[np.ndarray, int]:
@@ -68,7 +73,7 @@ class Baseline:
             x, lead = forward_fill(traj)
             if len(x) == 0:
                 return out
-            k = max(1, int(round(HORIZON * self.rate_hz)))
+            k = horizon_samples(self.rate_hz)
             n = np.arange(len(x))
             back = np.maximum(n - k, 0)
             steps = np.maximum(n - back, 1)[:, None]
@@ -113,16 +118,13 @@ def fit(kind: str, ds: Dataset) -> Baseline:
     missing = [c for c in range(ds.n_classes) if not np.any(labels == c)]
     if missing:
         raise ValueError(f"class '{ds.class_names[missing[0]]}' has no training trajectory")
-    ends = []
-    for c in range(ds.n_classes):
-        last = [forward_fill(t)[0][-1] for t, k in zip(ds.trajectories(), labels) if k == c]
-        ends.append(np.mean(np.array(last), axis=0))
+    ends = class_end_points([forward_fill(t)[0] for t in ds.trajectories()], labels, ds.n_classes)
     if kind == "class-mean":
         curves = np.array([padded[labels == c].mean(axis=0) for c in range(ds.n_classes)])
         curve_labels = np.arange(ds.n_classes)
     else:
         curves, curve_labels = padded, labels
-    return Baseline(kind, list(ds.class_names), ds.rate_hz, curves, curve_labels, np.array(ends))
+    return Baseline(kind, list(ds.class_names), ds.rate_hz, curves, curve_labels, ends)
 
 
 def save(path: str | Path, baseline: Baseline) -> None:

@@ -106,9 +106,7 @@ class Normalizer:
             raise ValueError(
                 f"labels must be 0..m-1 with every class present, got {classes.tolist()}"
             )
-        ends = np.array(
-            [np.mean([f[-1] for f, j in pairs if labels[j] == c], axis=0) for c in classes]
-        )
+        ends = class_end_points(filled, labels[[j for _, j in pairs]], len(classes))
         d = np.concatenate([_goal_distances(f, velocity(f), ends) for f in filled])
         d_mean, d_std = d.mean(axis=0), np.maximum(d.std(axis=0), 1e-6)
         return cls(
@@ -161,6 +159,19 @@ class Normalizer:
     def from_dict(cls, d: dict) -> Normalizer:
         ends = tuple(tuple(map(float, e)) for e in d.get("end_points", ()))
         return cls(d["mode"], tuple(d["mean"]), tuple(d["std"]), ends)
+
+
+def class_end_points(filled: list[np.ndarray], labels, n_classes: int) -> np.ndarray:
+    """``(m, 3)``: each class's mean last sample over the forward-filled reaches ``filled`` (empty ones
+    skipped): the end points of the end-point baseline, the ``goals`` inputs and the end-point prior."""
+    labels = np.asarray(labels)
+    ends = []
+    for c in range(n_classes):
+        mine = [f[-1] for f, k in zip(filled, labels) if k == c and len(f)]
+        if not mine:
+            raise ValueError(f"class {c} has no reach with a valid sample")
+        ends.append(np.mean(mine, axis=0))
+    return np.array(ends)
 
 
 def velocity(filled: np.ndarray) -> np.ndarray:

@@ -40,7 +40,7 @@ from tqdm import tqdm
 
 from hrc_viz.config import IntentConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, prefix_length
-from hrc_viz.intent import baselines, checkpoint
+from hrc_viz.intent import baselines, checkpoint, inputs
 from hrc_viz.intent.inputs import Normalizer, forward_fill, gamma
 from hrc_viz.intent.models import EndPointPrior, ModelConfig, build_model
 from hrc_viz.intent.prefixes import pad, prefix_logits
@@ -204,15 +204,15 @@ PRIOR_INPUTS = ("velocity", "goals")  # normalisations whose rows carry position
 
 def class_end_points(ds: Dataset) -> np.ndarray:
     """``(m, 3)``: each class's mean last valid sample (the end-point baseline's end points)."""
-    last = [forward_fill(t)[0] for t in ds.trajectories()]
-    labels = np.asarray(ds.labels)
-    ends = []
-    for c in range(ds.n_classes):
-        mine = [f[-1] for f, k in zip(last, labels) if k == c and len(f)]
-        if not mine:
-            raise ValueError(f"class '{ds.class_names[c]}' has no training trajectory")
-        ends.append(np.mean(mine, axis=0))
-    return np.array(ends)
+    filled = [forward_fill(t)[0] for t in ds.trajectories()]
+    missing = [
+        c
+        for c in range(ds.n_classes)
+        if not any(len(f) for f, k in zip(filled, ds.labels) if k == c)
+    ]
+    if missing:
+        raise ValueError(f"class '{ds.class_names[missing[0]]}' has no training trajectory")
+    return inputs.class_end_points(filled, ds.labels, ds.n_classes)
 
 
 @torch.no_grad()
@@ -306,7 +306,7 @@ def train(
         model = build_model(cfg)
     prior_loss = None
     if cfg.end_point_prior:
-        lead = max(1, int(round(baselines.HORIZON * train_ds.rate_hz)))
+        lead = baselines.horizon_samples(train_ds.rate_hz)
         model.prior.set_geometry(class_end_points(train_ds), normalizer.mean, normalizer.std, lead)
     model.to(dev)
     if cfg.end_point_prior:
