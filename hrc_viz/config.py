@@ -273,7 +273,9 @@ class IntentConfig:
     """Intention recognition: the model the app uses and how models are built and trained."""
 
     model_path: str = spec()
-    normalisation: Literal["world", "start", "both", "velocity", "goals"] = spec()
+    normalisation: Literal[
+        "world", "start", "both", "velocity", "start-velocity", "goals", "auto"
+    ] = spec()
     prep_mode: PrepMode = spec()
     tf_attention: TfAttention = spec()
     adapt: AdaptConfig = spec()

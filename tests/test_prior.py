@@ -195,3 +195,146 @@ def test_the_prior_is_refused_or_said_to_be_off_where_it_cannot_work(tmp_path, c
     assert "end_point_prior is off" in capsys.readouterr().out
     model, ckpt = checkpoint.load(tmp_path / "w.pt")
     assert model.prior is None and not ckpt["model_config"].end_point_prior
+
+
+def shifted(ds, by):
+    """``ds`` with every sample moved by the vector ``by``: the same people, working elsewhere in the frame."""
+    return from_trajectories(
+        [t + np.asarray(by) for t in ds.trajectories()],
+        ds.labels,
+        list(ds.class_names),
+        ds.rate_hz,
+        subject=ds.subject,
+    )
+
+
+def test_start_velocity_inputs_and_their_prior_do_not_move_with_where_a_person_works(tmp_path):
+    """normalisation start-velocity: displacement from the reach's first sample, and the velocity."""
+    from hrc_viz.intent.inputs import velocity
+
+    a = np.array([[1.0, 2.0, 0.0], [2.0, 2.0, 0.0], [4.0, 3.0, 0.0], [7.0, 3.0, 0.0], [11.0, 5, 0]])
+    sv = Normalizer.fit([a, a * 2.0], "start-velocity")
+    x = sv.apply(a)
+    assert sv.channels == 6 and sv.mean == (0.0,) * 6
+    np.testing.assert_allclose(x[:, :3] * np.asarray(sv.std[:3]), a - a[0], atol=1e-5)
+    np.testing.assert_allclose(x[:, 3:] * np.asarray(sv.std[3:]), velocity(a), atol=1e-5)
+    np.testing.assert_allclose(sv.apply(a[3:], first=a[0], before=a[:3]), x[3:], atol=1e-6)
+
+    ds = reaches()
+    far = shifted(ds, [0.03, -0.08, 0.0])  # most of the 10 cm between end points
+    norm = Normalizer.fit(ds.trajectories(), "start-velocity")
+    torch.manual_seed(0)
+    cfg = ModelConfig(arch="lstm-noprep", n_classes=3, input_dim=6, end_point_prior=True, **SMALL)
+    model = build_model(cfg).eval()
+    ends = class_end_points(ds, relative=True)
+    model.prior.set_geometry(ends, norm.mean, norm.std, 3.0)
+    here, there = predict_all(model, norm, ds), predict_all(model, norm, far)
+    assert all(np.array_equal(h, t) for h, t in zip(here, there))
+    # at the end of a reach the rule names the class whose mean displacement is nearest to where the
+    # hand is heading (3 samples ahead at its velocity)
+    ahead = [t[-1] - t[0] + 3 * velocity(t)[-1] for t in far.trajectories()]
+    last = [np.argmin(np.linalg.norm(h - ends, axis=1)) for h in ahead]
+    assert [p[-1] for p in there] == last
+    assert np.mean(np.array(last) == far.labels) > 0.9
+    # the check can fail: the world-frame prior sends the shifted people to the wrong end points
+    world, _ = untrained("lstm-noprep", ds, lead=3.0)
+    vel = Normalizer.fit(ds.trajectories(), "velocity")
+    moved = [p[-1] for p in predict_all(world, vel, far)]
+    assert np.mean(np.array(moved) == far.labels) < 0.5
+
+    icfg = default_config().intent
+    icfg = dataclasses.replace(
+        icfg,
+        normalisation="start-velocity",
+        model=dataclasses.replace(icfg.model, end_point_prior=True, d_model=16),
+    )
+    train(ds, None, "lstm-noprep", icfg, str(tmp_path / "s.pt"), epochs=1, patience=5,
+          progress=False)  # fmt: skip
+    model, ckpt = checkpoint.load(tmp_path / "s.pt")
+    assert ckpt["normalizer"].mode == "start-velocity" and model.prior is not None
+    t = icfg.train
+    kept, _ = hold_out(ds, t.val_fraction, t.seed, t.val_by)
+    np.testing.assert_allclose(
+        model.prior.end_points.numpy(), class_end_points(kept, relative=True), atol=1e-6
+    )
+    with torch.no_grad():
+        model.head.weight.normal_(0.0, 0.5)
+    traj = far.trajectories()[4].astype(np.float64)
+    traj[[0, 6]] = np.nan
+    x = torch.from_numpy(ckpt["normalizer"].prepare(traj)[0])
+    stream = StreamingPredictor(model, ckpt["model_config"], ckpt["normalizer"])
+    stream.update(traj[0])
+    with torch.no_grad():
+        ref = torch.softmax(prefix_logits(model, [x], [(0, n) for n in range(1, len(x) + 1)]), 1)
+    got = np.array([stream.update(c) for c in traj[1:]])
+    assert np.abs(got - ref.numpy()).max() < 1e-5
+
+
+def people(frame_moves: bool, n_subjects: int = 4, seed: int = 0):
+    """Reaches of ``n_subjects`` people to three end points 10 cm apart.  Each person starts 6 cm from the
+    others; with ``frame_moves`` their end points move with them (each works elsewhere in the frame)."""
+    rng = np.random.default_rng(seed)
+    trajs, labels, subjects = [], [], []
+    for s in range(n_subjects):
+        where = rng.uniform(-0.06, 0.06, 3) * [1.0, 1.0, 0.0]
+        for k in range(3):
+            for _ in range(5):
+                u = np.linspace(0.0, 1.0, int(rng.integers(20, 35)))
+                mj = 10 * u**3 - 15 * u**4 + 6 * u**5
+                start = where + rng.normal(0.0, 0.01, 3)
+                end = ENDS[k] + (where if frame_moves else 0.0) + rng.normal(0.0, 0.005, 3)
+                trajs.append(start + (end - start) * mj[:, None])
+                labels.append(k)
+                subjects.append(s)
+    return from_trajectories(trajs, labels, ["a", "b", "c"], 30.0, subject=subjects)
+
+
+@pytest.mark.parametrize("frame_moves, want", [(False, "velocity"), (True, "start-velocity")])
+def test_normalisation_auto_picks_the_frame_whose_rule_holds_on_held_out_people(
+    tmp_path, capsys, frame_moves, want
+):
+    from hrc_viz.intent.__main__ import main
+    from hrc_viz.intent.training import choose_frame
+
+    ds = people(frame_moves)
+    t = default_config().intent.train
+    kept, val = hold_out(ds, t.val_fraction, t.seed, t.val_by)
+    assert not set(kept.subject) & set(val.subject)  # whole people held out
+    mode, why = choose_frame(kept, val, 5.0, torch.device("cpu"))
+    assert mode == want, why
+    losses = why["held_out_loss"]
+    assert min(losses, key=losses.get) == want and losses[want] < 0.8 * max(losses.values())
+
+    ds.save(tmp_path / "train.npz")
+    (tmp_path / "auto.yaml").write_text("intent: {normalisation: auto, model: {d_model: 16}}\n")
+    rc = main(["--config", str(tmp_path / "auto.yaml"), "train", "--data",
+               str(tmp_path / "train.npz"), "--arch", "lstm-noprep", "--out",
+               str(tmp_path / "a.pt"), "--epochs", "1"])  # fmt: skip
+    assert rc == 0 and f"normalisation auto: {want} (" in capsys.readouterr().out
+    model, ckpt = checkpoint.load(tmp_path / "a.pt")
+    assert ckpt["normalizer"].mode == want and model.prior is not None
+    assert ckpt["train"]["normalisation_auto"]["chosen"] == want
+    # and the model is the one that mode trains when named: choosing draws no random numbers
+    (tmp_path / "named.yaml").write_text(
+        f"intent: {{normalisation: {want}, model: {{d_model: 16}}}}\n"
+    )
+    main(["--config", str(tmp_path / "named.yaml"), "train", "--data", str(tmp_path / "train.npz"),
+          "--arch", "lstm-noprep", "--out", str(tmp_path / "n.pt"), "--epochs", "1"])  # fmt: skip
+    named = checkpoint.load(tmp_path / "n.pt")[0].state_dict()
+    assert all(torch.equal(v, named[k]) for k, v in model.state_dict().items())
+
+
+def test_normalisation_auto_without_people_to_hold_out_takes_displacements():
+    from hrc_viz.intent.training import choose_frame
+
+    one = people(False, n_subjects=1)  # one person: a random share is all validation can be
+    t = default_config().intent.train
+    kept, val = hold_out(one, t.val_fraction, t.seed, t.val_by)
+    mode, why = choose_frame(kept, val, 5.0, torch.device("cpu"))
+    assert mode == "start-velocity" and "no people held out" in why["why"]
+    # the same kind of reaches with people to hold out give velocity: the answer above is the rule's
+    many = people(False)
+    kept, val = hold_out(many, t.val_fraction, t.seed, t.val_by)
+    assert choose_frame(kept, val, 5.0, torch.device("cpu"))[0] == "velocity"
+    with pytest.raises(ValueError, match="auto"):
+        Normalizer.fit(one.trajectories(), "auto")

@@ -19,7 +19,7 @@ from hrc_viz.cli import run_command
 from hrc_viz.config import load_config
 from hrc_viz.data.format import load
 from hrc_viz.intent.baselines import BASELINES
-from hrc_viz.intent.inputs import MODES as MODES_IN
+from hrc_viz.intent.inputs import CHOICES as MODES_IN
 from hrc_viz.intent.models import ARCHS
 from hrc_viz.sweep import LOCAL, ray_address
 

@@ -21,6 +21,13 @@ Normalisation, ``mode``:
   the start of a reach, 0 at its first sample), over its training std.  6
   channels: where the hand is and where it is going, which is what the
   end-point baseline uses and what does not depend on where a person starts.
+* ``start-velocity``: ``start`` and, beside it, the velocity: how far the
+  hand has come and where it is going, 6 channels, with nothing that depends
+  on where in the frame a person works.  For sets where a new person's whole
+  reach is shifted (they sit elsewhere, the camera moved), where ``world``
+  and ``velocity`` put a new person's end points at the wrong slots; the
+  end-point prior then works on displacements (README, "Where a person
+  works").
 * ``goals``: ``velocity`` and, beside it, for each class, the distance from
   the hand moved ``VELOCITY_WINDOW`` samples ahead at that velocity to the
   class's mean end point in the training set, over the std of those
@@ -37,7 +44,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-MODES = ("world", "start", "both", "velocity", "goals")
+MODES = ("world", "start", "both", "velocity", "start-velocity", "goals")
+CHOICES = MODES + (
+    "auto",
+)  # auto: training chooses velocity or start-velocity (training.choose_frame)
 VELOCITY_WINDOW = 3  # samples (0.1 s at 30 Hz)
 
 
@@ -60,18 +70,19 @@ class Normalizer:
     """A fitted input normalisation (see the module docstring)."""
 
     mode: str
-    # 3 values each (6 for both: world, then start; for velocity: world, then velocity; 6 + m for
-    # goals: world, velocity, then the distance to each class's end point)
+    # 3 values each (6 for both: world, then start; for velocity: world, then velocity; for
+    # start-velocity: start, then velocity; 6 + m for goals: world, velocity, then the distance to
+    # each class's end point)
     mean: tuple[float, ...]
     std: tuple[float, ...]
     end_points: tuple[tuple[float, float, float], ...] = ()  # goals: per class, m (world)
 
     @property
     def channels(self) -> int:
-        """Input channels of the network: 3, 6 for ``both`` and ``velocity``, 6 + m for ``goals``."""
+        """Network input channels: 3, 6 for ``both``, ``velocity`` and ``start-velocity``, 6 + m for ``goals``."""
         if self.mode == "goals":
             return 6 + len(self.end_points)
-        return 6 if self.mode in ("both", "velocity") else 3
+        return 6 if self.mode in ("both", "velocity", "start-velocity") else 3
 
     @classmethod
     def fit(cls, trajectories: list[np.ndarray], mode: str = "world", labels=None) -> Normalizer:
@@ -95,6 +106,7 @@ class Normalizer:
             "start": (s_mean, s_std),
             "both": (np.r_[w_mean, s_mean], np.r_[w_std, s_std]),
             "velocity": (np.r_[w_mean, np.zeros(3)], np.r_[w_std, v_std]),
+            "start-velocity": (np.zeros(6), np.r_[s_std, v_std]),
         }["velocity" if mode == "goals" else mode]  # goals: velocity's, then the distances
         if mode != "goals":
             return cls(mode, tuple(map(float, mean)), tuple(map(float, std)))
@@ -133,10 +145,15 @@ class Normalizer:
             x = filled - np.asarray(self.mean)
         elif self.mode == "start":
             x = filled - start
-        elif self.mode in ("velocity", "goals"):
+        elif self.mode in ("velocity", "start-velocity", "goals"):
             history = filled if before is None or not len(before) else np.r_[before, filled]
             v = velocity(history)[len(history) - len(filled) :]
-            parts = [filled - np.asarray(self.mean[:3]), v]
+            where = (
+                filled - start
+                if self.mode == "start-velocity"
+                else filled - np.asarray(self.mean[:3])
+            )
+            parts = [where, v]
             if self.mode == "goals":
                 d = _goal_distances(filled, v, np.asarray(self.end_points))
                 parts.append(d - np.asarray(self.mean[6:]))

@@ -21,8 +21,9 @@ Validation loss and accuracy use the prefixes at 10 %, 20 %, ..., 100 % of
 each validation trajectory, computed exactly.
 
 With the end-point prior (``intent.model.end_point_prior``, LSTM networks on
-``velocity`` or ``goals`` inputs; see ``models.EndPointPrior``) the class end
-points come from the training set, the prior's gain and radius are fitted to
+``velocity``, ``start-velocity`` or ``goals`` inputs; see ``models.EndPointPrior``)
+the class end points come from the training set (in the inputs' frame: world
+positions, or displacements from the reach's start for ``start-velocity``), the prior's gain and radius are fitted to
 the training prefixes first (:func:`fit_prior`), and the model before any
 epoch, which is the end-point rule alone, is validated as "epoch 0": if no
 epoch does better on the held-out people, that is the model kept.
@@ -199,12 +200,15 @@ def validate(model, cfg: ModelConfig, xs, leads, labels, alpha: float) -> tuple[
     return loss, acc
 
 
-PRIOR_INPUTS = ("velocity", "goals")  # normalisations whose rows carry position and velocity
+PRIOR_INPUTS = ("velocity", "start-velocity", "goals")  # rows that carry position and velocity
 
 
-def class_end_points(ds: Dataset) -> np.ndarray:
-    """``(m, 3)``: each class's mean last valid sample (the end-point baseline's end points)."""
+def class_end_points(ds: Dataset, relative: bool = False) -> np.ndarray:
+    """``(m, 3)``: each class's mean last valid sample (the end-point baseline's end points); ``relative``:
+    less the reach's first valid sample (mean displacements, the frame of ``start-velocity`` inputs)."""
     filled = [forward_fill(t)[0] for t in ds.trajectories()]
+    if relative:
+        filled = [f - f[0] if len(f) else f for f in filled]
     missing = [
         c
         for c in range(ds.n_classes)
@@ -215,22 +219,34 @@ def class_end_points(ds: Dataset) -> np.ndarray:
     return inputs.class_end_points(filled, ds.labels, ds.n_classes)
 
 
+def _prior_weights(
+    xs: list[torch.Tensor], labels, alpha: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Targets and weights over every prefix of every trajectory: the loss of the module docstring."""
+    device = xs[0].device
+    target = torch.cat([torch.full((len(t),), int(k), device=device) for t, k in zip(xs, labels)])
+    return target, torch.cat(
+        [torch.as_tensor(gamma(len(t), alpha) / len(t), dtype=torch.float32, device=device)
+         for t in xs]
+    ) / len(xs)  # fmt: skip
+
+
+@torch.no_grad()
+def prior_loss(prior: EndPointPrior, xs: list[torch.Tensor], labels, alpha: float) -> float:
+    """The loss of the prior alone, at its gain and radius, over every prefix of every trajectory."""
+    target, weight = _prior_weights(xs, labels, alpha)
+    ce = torch.nn.functional.cross_entropy(prior(torch.cat(xs)), target, reduction="none")
+    return float((weight * ce).sum())
+
+
 @torch.no_grad()
 def fit_prior(prior: EndPointPrior, xs: list[torch.Tensor], labels, alpha: float) -> float:
     """Set the prior's gain and radius to those of a grid that minimise the training loss of the prior alone.
 
-    The loss is the training loss of the module docstring over every prefix of
-    every trajectory; returns its value at the chosen pair.
+    The loss is :func:`prior_loss`; returns its value at the chosen pair.
     """
-    x = torch.cat(xs)
-    target = torch.cat([torch.full((len(t),), int(k), device=x.device) for t, k in zip(xs, labels)])
-    weight = torch.cat(
-        [
-            torch.as_tensor(gamma(len(t), alpha) / len(t), dtype=torch.float32, device=x.device)
-            for t in xs
-        ]
-    ) / len(xs)
-    d = prior.distances(x)
+    target, weight = _prior_weights(xs, labels, alpha)
+    d = prior.distances(torch.cat(xs))
     near = d.min(dim=1, keepdim=True).values
     best = (math.inf, 0.0, 0.0)
     for radius in np.geomspace(0.005, 0.64, 15):
@@ -243,6 +259,51 @@ def fit_prior(prior: EndPointPrior, xs: list[torch.Tensor], labels, alpha: float
     prior.log_gain.fill_(math.log(best[1]))
     prior.log_radius.fill_(math.log(best[2]))
     return best[0]
+
+
+FRAMES = ("velocity", "start-velocity")  # what normalisation auto chooses between
+
+
+def choose_frame(
+    train_ds: Dataset, val_ds: Dataset, alpha: float, device: torch.device
+) -> tuple[str, dict]:
+    """``normalisation auto``: ``velocity`` (world positions) or ``start-velocity`` (displacements).
+
+    Where the validation set holds only people the training set does not (whole
+    subjects held out, or a ``--val`` of other people), the end-point rule is
+    fitted in each frame on the training set and the frame whose rule has the
+    lower loss (:func:`prior_loss`) on those people wins: it is the frame in
+    which one person's end points say where another's are.  Where it holds no
+    new people (fewer than 3 subjects, none named, or the same ones), nothing
+    can show that positions in the frame carry over from one person to
+    another, so the choice is the frame that does not depend on where a person
+    works: ``start-velocity``.  Returns the mode and what the log records.
+    """
+    seen = set() if train_ds.subject is None else {int(v) for v in train_ds.subject}
+    new = set() if val_ds.subject is None else {int(v) for v in val_ds.subject}
+    if not seen or not new or seen & new:
+        return "start-velocity", {
+            "chosen": "start-velocity",
+            "why": "no people held out for validation (fewer than 3 subjects, none named, "
+            "or the same ones): displacements, which do not depend on where a person works",
+        }
+    lead = baselines.horizon_samples(train_ds.rate_hz)
+    losses = {}
+    for mode in FRAMES:
+        norm = Normalizer.fit(train_ds.trajectories(), mode)
+        prior = EndPointPrior(ModelConfig(n_classes=train_ds.n_classes, input_dim=6)).to(device)
+        ends = class_end_points(train_ds, relative=mode == "start-velocity")
+        prior.set_geometry(ends, norm.mean, norm.std, lead)
+        xs, _, labels = _inputs(train_ds, norm, device)
+        fit_prior(prior, xs, labels, alpha)
+        vxs, _, vlabels = _inputs(val_ds, norm, device)
+        losses[mode] = round(prior_loss(prior, vxs, vlabels, alpha), 4)
+    chosen = min(FRAMES, key=losses.get)
+    return chosen, {
+        "chosen": chosen,
+        "why": f"the end-point rule's loss on the {len(new)} held-out people",
+        "held_out_loss": losses,
+    }
 
 
 def train(
@@ -279,7 +340,11 @@ def train(
         )
     max_epochs = epochs or tcfg.max_epochs
     patience = patience or tcfg.patience
-    normalizer = Normalizer.fit(train_ds.trajectories(), icfg.normalisation, train_ds.labels)
+    mode, frame = icfg.normalisation, None
+    if mode == "auto":
+        mode, frame = choose_frame(train_ds, val_ds, tcfg.gamma_alpha, dev)
+        print(f"normalisation auto: {mode} ({frame['why']})")
+    normalizer = Normalizer.fit(train_ds.trajectories(), mode, train_ds.labels)
     sizes = asdict(icfg.model) | (model_overrides or {})
     prior_note = None
     if sizes.get("end_point_prior") and not (
@@ -307,7 +372,8 @@ def train(
     prior_loss = None
     if cfg.end_point_prior:
         lead = baselines.horizon_samples(train_ds.rate_hz)
-        model.prior.set_geometry(class_end_points(train_ds), normalizer.mean, normalizer.std, lead)
+        ends = class_end_points(train_ds, relative=normalizer.mode == "start-velocity")
+        model.prior.set_geometry(ends, normalizer.mean, normalizer.std, lead)
     model.to(dev)
     if cfg.end_point_prior:
         prior_loss = fit_prior(model.prior, xs, labels, tcfg.gamma_alpha)
@@ -388,6 +454,7 @@ def train(
         else f"{k} sampled prefixes per trajectory and step, each exact",
         "config": asdict(tcfg) | {"normalisation": icfg.normalisation, "lr_used": lr},
         "end_point_prior": _prior_info(model) if cfg.end_point_prior else prior_note or False,
+        "normalisation_auto": frame,
         "device": _device_name(dev),
         "seconds": round(time.perf_counter() - start, 1),
         "log": log,
