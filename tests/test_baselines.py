@@ -54,6 +54,21 @@ def test_end_point_reads_where_the_hand_ends_and_class_mean_the_mean_path(data):
     assert wrong.predict_sequence(np.repeat(ends.end_points[0][None], 10, axis=0))[-1] != 0
 
 
+def test_end_point_start_reads_displacements_and_does_not_move_with_the_person(data):
+    world = baselines.fit("end-point", data)
+    start = baselines.fit("end-point-start", data)
+    trajs = data.trajectories()
+    own = np.array([start.predict_sequence(t)[-1] for t in trajs])
+    assert np.mean(own == data.labels) > 0.9
+    for k in range(data.n_classes):  # a hand that came class k's mean displacement, from anywhere
+        path = np.linspace(0.0, 1.0, 12)[:, None] * start.end_points[k] + [0.7, -0.4, 0.2]
+        assert start.predict_sequence(np.r_[path, path[-1:].repeat(4, 0)])[-1] == k
+    far = [t + np.array([0.3, -0.2, 0.0]) for t in trajs]  # the same people, elsewhere in the frame
+    assert np.array_equal([start.predict_sequence(t)[-1] for t in far], own)
+    # the world-frame rule, the deliberately wrong one here, loses them
+    assert np.mean([world.predict_sequence(t)[-1] for t in far] == data.labels) < 0.5
+
+
 def test_saved_and_read_back_and_refused_as_a_network(data, tmp_path):
     for kind in BASELINES:
         path = tmp_path / f"{kind}.pt"

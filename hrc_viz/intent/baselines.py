@@ -14,6 +14,9 @@ nothing of the trajectory's total length.
 * ``end-point``: where the hand is now, moved ``horizon`` s ahead at its
   present velocity (over the last ``horizon`` s), and the class whose mean
   end point (world coordinates) is nearest.
+* ``end-point-start``: the same on displacements from the reach's first valid
+  sample, with each class's mean displacement as its end point: the rule for
+  people who work elsewhere in the frame (the ``start-velocity`` inputs' rule).
 
 ``fit(kind, ds)`` gives a :class:`Baseline`; ``save``/``load`` use a plain
 dict of tensors (``hrc_viz.baseline/1``), so ``evaluate`` reads it from the
@@ -31,7 +34,7 @@ import torch
 from hrc_viz.data.format import Dataset
 from hrc_viz.intent.inputs import class_end_points, forward_fill
 
-BASELINES = ("nearest-neighbour", "class-mean", "end-point")
+BASELINES = ("nearest-neighbour", "class-mean", "end-point", "end-point-start")
 FORMAT = "hrc_viz.baseline/1"
 HORIZON = 0.1  # s, the end-point baseline's look-ahead
 
@@ -64,13 +67,13 @@ class Baseline:
     rate_hz: float
     curves: np.ndarray  # (K, T, 3): training trajectories (nearest-neighbour) or class means
     curve_labels: np.ndarray  # (K,)
-    end_points: np.ndarray  # (m, 3): class mean end points, world
+    end_points: np.ndarray  # (m, 3): class mean end points, world (end-point-start: displacements)
 
     def predict_sequence(self, traj: np.ndarray) -> np.ndarray:
         """Predicted class after every sample of ``traj`` (``-1`` before its first valid sample)."""
         out = np.full(len(traj), -1)
-        if self.kind == "end-point":
-            x, lead = forward_fill(traj)
+        if self.kind.startswith("end-point"):
+            x, lead = forward_fill(traj) if self.kind == "end-point" else _relative(traj)
             if len(x) == 0:
                 return out
             k = horizon_samples(self.rate_hz)
@@ -118,7 +121,8 @@ def fit(kind: str, ds: Dataset) -> Baseline:
     missing = [c for c in range(ds.n_classes) if not np.any(labels == c)]
     if missing:
         raise ValueError(f"class '{ds.class_names[missing[0]]}' has no training trajectory")
-    ends = class_end_points([forward_fill(t)[0] for t in ds.trajectories()], labels, ds.n_classes)
+    where = rel if kind == "end-point-start" else [forward_fill(t)[0] for t in ds.trajectories()]
+    ends = class_end_points(where, labels, ds.n_classes)
     if kind == "class-mean":
         curves = np.array([padded[labels == c].mean(axis=0) for c in range(ds.n_classes)])
         curve_labels = np.arange(ds.n_classes)

@@ -27,6 +27,7 @@ NAMES = {
     "nearest-neighbour": "baseline: nearest neighbour",
     "class-mean": "baseline: nearest class mean",
     "end-point": "baseline: nearest end point, 0.1 s ahead",
+    "end-point-start": "baseline: nearest end point from the start, 0.1 s ahead",
 }
 
 
