@@ -151,6 +151,7 @@ synthetic:                       # the synthetic worker (hrc_viz/data/synthetic.
   subject_end_offset: 0.0        # m, half-width of the subjects' habitual fingertip offsets from the slot at the end (0: none)
   subject_swerve: 0.0            # m, largest amplitude of a subject's S-shaped sideways swerve, sin(2 pi m) (0: none)
   subject_pause: [0.0, 0.0]      # s, range of the subjects' mid-reach hesitation ([0, 0]: none)
+  subject_workplace: 0.0         # m, half-width (x and y) of where in the frame a subject works: their whole recorded reach, start and slots, moves by it (generate only; 0: none; README, Where a person works)
   start_jitter: 0.015            # m, half-width of one reach's start around its subject's
   goal_jitter: 0.004             # m, std of the fingertip's end point around the slot
   fingertip_height: 0.03         # m, fingertip above the slot at the end of the reach

@@ -314,6 +314,7 @@ class SyntheticConfig:
     subject_end_offset: float = spec("m", ge=0.0, le=1.0)
     subject_swerve: float = spec("m", ge=0.0, le=1.0)
     subject_pause: Range = spec("s", ge=0.0, le=10.0)
+    subject_workplace: float = spec("m", ge=0.0, le=1.0)
     start_jitter: float = spec("m", ge=0.0, le=1.0)
     goal_jitter: float = spec("m", ge=0.0, le=1.0)
     fingertip_height: float = spec("m", ge=0.0, le=1.0)

@@ -250,3 +250,51 @@ def test_the_diverse_population_starts_in_the_start_area_and_ends_in_the_goal_ar
                 assert cell.start_area.contains(reach[0])
                 assert cell.goal_area.contains(reach[-1])
                 assert len(detect_segments(reach, detector)) == 1
+
+
+def test_a_workplace_moves_a_subjects_whole_reach_and_nothing_else(cell):
+    import dataclasses
+
+    cfg = dataclasses.replace(
+        default_config().synthetic, n_recordings=40, n_subjects=4, outlier_prob=0.0
+    )
+    here = generate_recordings(cell, cfg, RATE, seed=2)
+    there = generate_recordings(
+        cell, dataclasses.replace(cfg, subject_workplace=0.04), RATE, seed=2
+    )
+    assert np.array_equal(here.labels, there.labels)
+    assert np.array_equal(here.subject, there.subject)
+    places = []
+    for s in range(4):
+        mine = np.flatnonzero(here.subject == s)
+        moves = np.concatenate([there.trajectory(j) - here.trajectory(j) for j in mine])
+        moves = moves[np.isfinite(moves[:, 0])]
+        place = moves[0]
+        np.testing.assert_allclose(moves, np.broadcast_to(place, moves.shape), atol=1e-6)  # float32
+        assert place[2] == 0.0 and np.abs(place[:2]).max() <= 0.04
+        places.append(place)
+    assert len({tuple(np.round(p, 6)) for p in places}) == 4  # each person works elsewhere
+    assert np.isnan(here.positions[:, 0]).sum() == np.isnan(there.positions[:, 0]).sum()
+
+
+def test_the_twelve_target_two_person_proxy_moves_the_world_rule_off_and_keeps_the_start_one():
+    """assets/populations/twelve_two_people.yaml: one person's world end points miss the other's targets,
+    their displacements do not (README, Where a person works)."""
+    import dataclasses
+
+    from hrc_viz.config import load_config
+    from hrc_viz.intent import baselines
+
+    cfg = load_config(ROOT / "assets/populations/twelve_two_people.yaml")
+    cell = Workcell.from_config(cfg.workcell)
+    assert cell.n_slots == 12 and cfg.synthetic.n_subjects == 2
+    ds = generate_recordings(cell, dataclasses.replace(cfg.synthetic, n_recordings=240), RATE, 0)
+    one, other = (ds.subset(np.flatnonzero(ds.subject == s)) for s in (0, 1))
+
+    def at_the_end(kind, train):
+        rule = baselines.fit(kind, train)
+        return np.mean([rule.predict_sequence(t)[-1] for t in other.trajectories()] == other.labels)
+
+    assert at_the_end("end-point-start", one) > 0.9
+    assert at_the_end("end-point", one) < 0.6
+    assert at_the_end("end-point", other) > 0.9  # the world rule itself is fine within a person

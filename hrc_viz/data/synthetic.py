@@ -28,6 +28,11 @@ factors are off in the shipped population and on in the diverse one
 * **End offset.**  Where the fingertip ends over a slot, a per-subject
   offset (people hold a ring differently); z is scaled by 0.3.
 * **Swerve.**  An S-shaped sideways component ``w sin(2 pi m)``, per subject.
+* **Workplace** (``subject_workplace``, off in both shipped populations).  The
+  whole reach of a subject, start and slots alike, moved by one offset in
+  x and y: a person who sits elsewhere relative to the camera, or lays out
+  their targets around where they sit.  Drawn from its own seeded stream,
+  so the rest of a population is the same with it as without it.
 * **Hesitation.**  A slow-down of ``pause`` seconds in all (the speed dips to a tenth and
   recovers, on a ``sin^2`` window) that begins at the subject's fraction
   ``pause_at`` of the motion; the reach lasts ``T + pause``.
@@ -196,9 +201,15 @@ def generate_recordings(cell: Workcell, cfg: SyntheticConfig, rate_hz: float, se
     m = cfg.n_recordings
     labels = rng.permutation(np.arange(m) % cell.n_slots)
     who = rng.permutation(np.arange(m) % cfg.n_subjects)
+    place = np.zeros((cfg.n_subjects, 3))
+    if cfg.subject_workplace > 0:  # its own stream: every other draw stays where it was
+        w = cfg.subject_workplace
+        place[:, :2] = np.random.default_rng([seed, 0x3E]).uniform(-w, w, (cfg.n_subjects, 2))
     trajectories = [
         sensor_effects(
-            clean_reach(cell, cfg, subjects[who[j]], int(labels[j]), rate_hz, rng), cfg, rng
+            clean_reach(cell, cfg, subjects[who[j]], int(labels[j]), rate_hz, rng) + place[who[j]],
+            cfg,
+            rng,
         )
         for j in range(m)
     ]
