@@ -274,7 +274,14 @@ class IntentConfig:
 
     model_path: str = spec()
     normalisation: Literal[
-        "world", "start", "both", "velocity", "start-velocity", "goals", "auto"
+        "world",
+        "start",
+        "both",
+        "velocity",
+        "start-velocity",
+        "start-velocity-world",
+        "goals",
+        "auto",
     ] = spec()
     prep_mode: PrepMode = spec()
     tf_attention: TfAttention = spec()

@@ -219,6 +219,14 @@ def test_start_velocity_inputs_and_their_prior_do_not_move_with_where_a_person_w
     np.testing.assert_allclose(x[:, :3] * np.asarray(sv.std[:3]), a - a[0], atol=1e-5)
     np.testing.assert_allclose(x[:, 3:] * np.asarray(sv.std[3:]), velocity(a), atol=1e-5)
     np.testing.assert_allclose(sv.apply(a[3:], first=a[0], before=a[:3]), x[3:], atol=1e-6)
+    # start-velocity-world: the same six channels first (what the prior reads), world position after
+    svw = Normalizer.fit([a, a * 2.0], "start-velocity-world")
+    both = svw.apply(a)
+    assert svw.channels == 9
+    np.testing.assert_allclose(both[:, :6], x, atol=1e-6)
+    np.testing.assert_allclose(
+        both[:, 6:], Normalizer.fit([a, a * 2.0], "world").apply(a), atol=1e-6
+    )
 
     ds = reaches()
     far = shifted(ds, [0.03, -0.08, 0.0])  # most of the 10 cm between end points
@@ -242,32 +250,35 @@ def test_start_velocity_inputs_and_their_prior_do_not_move_with_where_a_person_w
     moved = [p[-1] for p in predict_all(world, vel, far)]
     assert np.mean(np.array(moved) == far.labels) < 0.5
 
-    icfg = default_config().intent
-    icfg = dataclasses.replace(
-        icfg,
-        normalisation="start-velocity",
-        model=dataclasses.replace(icfg.model, end_point_prior=True, d_model=16),
-    )
-    train(ds, None, "lstm-noprep", icfg, str(tmp_path / "s.pt"), epochs=1, patience=5,
-          progress=False)  # fmt: skip
-    model, ckpt = checkpoint.load(tmp_path / "s.pt")
-    assert ckpt["normalizer"].mode == "start-velocity" and model.prior is not None
-    t = icfg.train
-    kept, _ = hold_out(ds, t.val_fraction, t.seed, t.val_by)
-    np.testing.assert_allclose(
-        model.prior.end_points.numpy(), class_end_points(kept, relative=True), atol=1e-6
-    )
-    with torch.no_grad():
-        model.head.weight.normal_(0.0, 0.5)
-    traj = far.trajectories()[4].astype(np.float64)
-    traj[[0, 6]] = np.nan
-    x = torch.from_numpy(ckpt["normalizer"].prepare(traj)[0])
-    stream = StreamingPredictor(model, ckpt["model_config"], ckpt["normalizer"])
-    stream.update(traj[0])
-    with torch.no_grad():
-        ref = torch.softmax(prefix_logits(model, [x], [(0, n) for n in range(1, len(x) + 1)]), 1)
-    got = np.array([stream.update(c) for c in traj[1:]])
-    assert np.abs(got - ref.numpy()).max() < 1e-5
+    for mode in ("start-velocity", "start-velocity-world"):  # both put displacements first
+        icfg = default_config().intent
+        icfg = dataclasses.replace(
+            icfg,
+            normalisation=mode,
+            model=dataclasses.replace(icfg.model, end_point_prior=True, d_model=16),
+        )
+        train(ds, None, "lstm-noprep", icfg, str(tmp_path / f"{mode}.pt"), epochs=1, patience=5,
+              progress=False)  # fmt: skip
+        model, ckpt = checkpoint.load(tmp_path / f"{mode}.pt")
+        assert ckpt["normalizer"].mode == mode and model.prior is not None
+        t = icfg.train
+        kept, _ = hold_out(ds, t.val_fraction, t.seed, t.val_by)
+        np.testing.assert_allclose(
+            model.prior.end_points.numpy(), class_end_points(kept, relative=True), atol=1e-6
+        )
+        with torch.no_grad():
+            model.head.weight.normal_(0.0, 0.5)
+        traj = far.trajectories()[4].astype(np.float64)
+        traj[[0, 6]] = np.nan
+        x = torch.from_numpy(ckpt["normalizer"].prepare(traj)[0])
+        stream = StreamingPredictor(model, ckpt["model_config"], ckpt["normalizer"])
+        stream.update(traj[0])
+        with torch.no_grad():
+            ref = torch.softmax(
+                prefix_logits(model, [x], [(0, n) for n in range(1, len(x) + 1)]), 1
+            )
+        got = np.array([stream.update(c) for c in traj[1:]])
+        assert np.abs(got - ref.numpy()).max() < 1e-5
 
 
 def people(frame_moves: bool, n_subjects: int = 4, seed: int = 0):

@@ -28,6 +28,9 @@ Normalisation, ``mode``:
   and ``velocity`` put a new person's end points at the wrong slots; the
   end-point prior then works on displacements (README, "Where a person
   works").
+* ``start-velocity-world``: ``start-velocity`` and, beside it, ``world``: 9
+  channels, the network sees both frames and the end-point prior, which reads
+  the first six, works on displacements.
 * ``goals``: ``velocity`` and, beside it, for each class, the distance from
   the hand moved ``VELOCITY_WINDOW`` samples ahead at that velocity to the
   class's mean end point in the training set, over the std of those
@@ -44,7 +47,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-MODES = ("world", "start", "both", "velocity", "start-velocity", "goals")
+MODES = ("world", "start", "both", "velocity", "start-velocity", "start-velocity-world", "goals")
 CHOICES = MODES + (
     "auto",
 )  # auto: training chooses velocity or start-velocity (training.choose_frame)
@@ -71,7 +74,8 @@ class Normalizer:
 
     mode: str
     # 3 values each (6 for both: world, then start; for velocity: world, then velocity; for
-    # start-velocity: start, then velocity; 6 + m for goals: world, velocity, then the distance to
+    # start-velocity: start, then velocity; 9 for start-velocity-world: start, velocity, world;
+    # 6 + m for goals: world, velocity, then the distance to
     # each class's end point)
     mean: tuple[float, ...]
     std: tuple[float, ...]
@@ -82,6 +86,8 @@ class Normalizer:
         """Network input channels: 3, 6 for ``both``, ``velocity`` and ``start-velocity``, 6 + m for ``goals``."""
         if self.mode == "goals":
             return 6 + len(self.end_points)
+        if self.mode == "start-velocity-world":
+            return 9
         return 6 if self.mode in ("both", "velocity", "start-velocity") else 3
 
     @classmethod
@@ -107,6 +113,7 @@ class Normalizer:
             "both": (np.r_[w_mean, s_mean], np.r_[w_std, s_std]),
             "velocity": (np.r_[w_mean, np.zeros(3)], np.r_[w_std, v_std]),
             "start-velocity": (np.zeros(6), np.r_[s_std, v_std]),
+            "start-velocity-world": (np.r_[np.zeros(6), w_mean], np.r_[s_std, v_std, w_std]),
         }["velocity" if mode == "goals" else mode]  # goals: velocity's, then the distances
         if mode != "goals":
             return cls(mode, tuple(map(float, mean)), tuple(map(float, std)))
@@ -145,15 +152,13 @@ class Normalizer:
             x = filled - np.asarray(self.mean)
         elif self.mode == "start":
             x = filled - start
-        elif self.mode in ("velocity", "start-velocity", "goals"):
+        elif self.mode in ("velocity", "start-velocity", "start-velocity-world", "goals"):
             history = filled if before is None or not len(before) else np.r_[before, filled]
             v = velocity(history)[len(history) - len(filled) :]
-            where = (
-                filled - start
-                if self.mode == "start-velocity"
-                else filled - np.asarray(self.mean[:3])
-            )
-            parts = [where, v]
+            relative = self.mode.startswith("start-velocity")
+            parts = [filled - start if relative else filled - np.asarray(self.mean[:3]), v]
+            if self.mode == "start-velocity-world":
+                parts.append(filled - np.asarray(self.mean[6:9]))
             if self.mode == "goals":
                 d = _goal_distances(filled, v, np.asarray(self.end_points))
                 parts.append(d - np.asarray(self.mean[6:]))

@@ -200,7 +200,8 @@ def validate(model, cfg: ModelConfig, xs, leads, labels, alpha: float) -> tuple[
     return loss, acc
 
 
-PRIOR_INPUTS = ("velocity", "start-velocity", "goals")  # rows that carry position and velocity
+# rows that carry position and velocity first
+PRIOR_INPUTS = ("velocity", "start-velocity", "start-velocity-world", "goals")
 
 
 def class_end_points(ds: Dataset, relative: bool = False) -> np.ndarray:
@@ -372,7 +373,7 @@ def train(
     prior_loss = None
     if cfg.end_point_prior:
         lead = baselines.horizon_samples(train_ds.rate_hz)
-        ends = class_end_points(train_ds, relative=normalizer.mode == "start-velocity")
+        ends = class_end_points(train_ds, relative=normalizer.mode.startswith("start-velocity"))
         model.prior.set_geometry(ends, normalizer.mean, normalizer.std, lead)
     model.to(dev)
     if cfg.end_point_prior:
