@@ -300,7 +300,7 @@ def people(frame_moves: bool, n_subjects: int = 4, seed: int = 0):
     return from_trajectories(trajs, labels, ["a", "b", "c"], 30.0, subject=subjects)
 
 
-@pytest.mark.parametrize("frame_moves, want", [(False, "velocity"), (True, "start-velocity")])
+@pytest.mark.parametrize("frame_moves, want", [(False, "velocity"), (True, "start-velocity-world")])
 def test_normalisation_auto_picks_the_frame_whose_rule_holds_on_held_out_people(
     tmp_path, capsys, frame_moves, want
 ):
@@ -342,7 +342,7 @@ def test_normalisation_auto_without_people_to_hold_out_takes_displacements():
     t = default_config().intent.train
     kept, val = hold_out(one, t.val_fraction, t.seed, t.val_by)
     mode, why = choose_frame(kept, val, 5.0, torch.device("cpu"))
-    assert mode == "start-velocity" and "no people held out" in why["why"]
+    assert mode == "start-velocity-world" and "no people held out" in why["why"]
     # the same kind of reaches with people to hold out give velocity: the answer above is the rule's
     many = people(False)
     kept, val = hold_out(many, t.val_fraction, t.seed, t.val_by)

@@ -84,8 +84,8 @@ class ModelConfig:
             )
         if self.end_point_prior and self.input_dim < 6:
             raise ValueError(
-                "end_point_prior needs the hand's velocity among the inputs (normalisation "
-                f"velocity, start-velocity or goals, 6 or more channels), got {self.input_dim} channels"
+                "end_point_prior needs the hand's velocity among the inputs (normalisation velocity, "
+                f"start-velocity(-world) or goals, 6 or more channels), got {self.input_dim} channels"
             )
 
     @property
@@ -184,7 +184,7 @@ class EndPointPrior(nn.Module):
     """The end-point rule as logits: where the hand is heading, relative to how far it still is.
 
     From the input row of the prefix's last sample (``velocity`` or ``goals``
-    normalisation: world position, then velocity per sample; ``start-velocity``:
+    normalisation: world position, then velocity per sample; ``start-velocity(-world)``:
     displacement from the reach's start, with end points as mean displacements) it takes the
     hand's position ``c`` moved ``lead`` samples ahead at its velocity ``v``,
     its distance ``d_k`` to each class's mean end point ``e_k`` and

@@ -21,10 +21,10 @@ Validation loss and accuracy use the prefixes at 10 %, 20 %, ..., 100 % of
 each validation trajectory, computed exactly.
 
 With the end-point prior (``intent.model.end_point_prior``, LSTM networks on
-``velocity``, ``start-velocity`` or ``goals`` inputs; see ``models.EndPointPrior``)
+``velocity``, ``start-velocity(-world)`` or ``goals`` inputs; see ``models.EndPointPrior``)
 the class end points come from the training set (in the inputs' frame: world
-positions, or displacements from the reach's start for ``start-velocity``), the prior's gain and radius are fitted to
-the training prefixes first (:func:`fit_prior`), and the model before any
+positions, or displacements from the reach's start for ``start-velocity(-world)``),
+the prior's gain and radius are fitted to the training prefixes first (:func:`fit_prior`), and the model before any
 epoch, which is the end-point rule alone, is validated as "epoch 0": if no
 epoch does better on the held-out people, that is the model kept.
 """
@@ -206,7 +206,7 @@ PRIOR_INPUTS = ("velocity", "start-velocity", "start-velocity-world", "goals")
 
 def class_end_points(ds: Dataset, relative: bool = False) -> np.ndarray:
     """``(m, 3)``: each class's mean last valid sample (the end-point baseline's end points); ``relative``:
-    less the reach's first valid sample (mean displacements, the frame of ``start-velocity`` inputs)."""
+    less the reach's first valid sample (mean displacements, the prior's frame on ``start-velocity(-world)`` inputs)."""
     filled = [forward_fill(t)[0] for t in ds.trajectories()]
     if relative:
         filled = [f - f[0] if len(f) else f for f in filled]
@@ -262,13 +262,16 @@ def fit_prior(prior: EndPointPrior, xs: list[torch.Tensor], labels, alpha: float
     return best[0]
 
 
-FRAMES = ("velocity", "start-velocity")  # what normalisation auto chooses between
+# what normalisation auto chooses between: the end-point prior in world coordinates, or on
+# displacements (the network then sees both frames)
+FRAMES = ("velocity", "start-velocity-world")
 
 
 def choose_frame(
     train_ds: Dataset, val_ds: Dataset, alpha: float, device: torch.device
 ) -> tuple[str, dict]:
-    """``normalisation auto``: ``velocity`` (world positions) or ``start-velocity`` (displacements).
+    """``normalisation auto``: ``velocity`` (the prior on world positions) or ``start-velocity-world``
+    (the prior on displacements from the reach's start; the network sees those and world positions).
 
     Where the validation set holds only people the training set does not (whole
     subjects held out, or a ``--val`` of other people), the end-point rule is
@@ -277,14 +280,15 @@ def choose_frame(
     which one person's end points say where another's are.  Where it holds no
     new people (fewer than 3 subjects, none named, or the same ones), nothing
     can show that positions in the frame carry over from one person to
-    another, so the choice is the frame that does not depend on where a person
-    works: ``start-velocity``.  Returns the mode and what the log records.
+    another, so the prior takes the frame that does not depend on where a
+    person works: ``start-velocity-world``.  Returns the mode and what the log
+    records.
     """
     seen = set() if train_ds.subject is None else {int(v) for v in train_ds.subject}
     new = set() if val_ds.subject is None else {int(v) for v in val_ds.subject}
     if not seen or not new or seen & new:
-        return "start-velocity", {
-            "chosen": "start-velocity",
+        return "start-velocity-world", {
+            "chosen": "start-velocity-world",
             "why": "no people held out for validation (fewer than 3 subjects, none named, "
             "or the same ones): displacements, which do not depend on where a person works",
         }
@@ -293,7 +297,7 @@ def choose_frame(
     for mode in FRAMES:
         norm = Normalizer.fit(train_ds.trajectories(), mode)
         prior = EndPointPrior(ModelConfig(n_classes=train_ds.n_classes, input_dim=6)).to(device)
-        ends = class_end_points(train_ds, relative=mode == "start-velocity")
+        ends = class_end_points(train_ds, relative=mode != "velocity")
         prior.set_geometry(ends, norm.mean, norm.std, lead)
         xs, _, labels = _inputs(train_ds, norm, device)
         fit_prior(prior, xs, labels, alpha)
