@@ -48,9 +48,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 MODES = ("world", "start", "both", "velocity", "start-velocity", "start-velocity-world", "goals")
-CHOICES = MODES + (
-    "auto",
-)  # auto: training chooses velocity or start-velocity (training.choose_frame)
+# auto: training chooses velocity or start-velocity-world (training.choose_frame)
+CHOICES = MODES + ("auto",)
 VELOCITY_WINDOW = 3  # samples (0.1 s at 30 Hz)
 
 
@@ -75,20 +74,25 @@ class Normalizer:
     mode: str
     # 3 values each (6 for both: world, then start; for velocity: world, then velocity; for
     # start-velocity: start, then velocity; 9 for start-velocity-world: start, velocity, world;
-    # 6 + m for goals: world, velocity, then the distance to
-    # each class's end point)
+    # 6 + m for goals: world, velocity, then the distance to each class's end point)
     mean: tuple[float, ...]
     std: tuple[float, ...]
     end_points: tuple[tuple[float, float, float], ...] = ()  # goals: per class, m (world)
 
     @property
     def channels(self) -> int:
-        """Network input channels: 3, 6 for ``both``, ``velocity`` and ``start-velocity``, 6 + m for ``goals``."""
+        """Network input channels: 3; 6 for both, velocity, start-velocity; 9 for start-velocity-world; 6 + m goals."""
         if self.mode == "goals":
             return 6 + len(self.end_points)
         if self.mode == "start-velocity-world":
             return 9
         return 6 if self.mode in ("both", "velocity", "start-velocity") else 3
+
+    @property
+    def relative(self) -> bool:
+        """Whether the first three channels are displacements from the reach's start (start-velocity modes),
+        so that the end-point prior's end points are mean displacements."""
+        return self.mode.startswith("start-velocity")
 
     @classmethod
     def fit(cls, trajectories: list[np.ndarray], mode: str = "world", labels=None) -> Normalizer:
@@ -155,8 +159,7 @@ class Normalizer:
         elif self.mode in ("velocity", "start-velocity", "start-velocity-world", "goals"):
             history = filled if before is None or not len(before) else np.r_[before, filled]
             v = velocity(history)[len(history) - len(filled) :]
-            relative = self.mode.startswith("start-velocity")
-            parts = [filled - start if relative else filled - np.asarray(self.mean[:3]), v]
+            parts = [filled - start if self.relative else filled - np.asarray(self.mean[:3]), v]
             if self.mode == "start-velocity-world":
                 parts.append(filled - np.asarray(self.mean[6:9]))
             if self.mode == "goals":

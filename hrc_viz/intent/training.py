@@ -297,7 +297,7 @@ def choose_frame(
     for mode in FRAMES:
         norm = Normalizer.fit(train_ds.trajectories(), mode)
         prior = EndPointPrior(ModelConfig(n_classes=train_ds.n_classes, input_dim=6)).to(device)
-        ends = class_end_points(train_ds, relative=mode != "velocity")
+        ends = class_end_points(train_ds, relative=norm.relative)
         prior.set_geometry(ends, norm.mean, norm.std, lead)
         xs, _, labels = _inputs(train_ds, norm, device)
         fit_prior(prior, xs, labels, alpha)
@@ -377,7 +377,7 @@ def train(
     prior_loss = None
     if cfg.end_point_prior:
         lead = baselines.horizon_samples(train_ds.rate_hz)
-        ends = class_end_points(train_ds, relative=normalizer.mode.startswith("start-velocity"))
+        ends = class_end_points(train_ds, relative=normalizer.relative)
         model.prior.set_geometry(ends, normalizer.mean, normalizer.std, lead)
     model.to(dev)
     if cfg.end_point_prior:
