@@ -48,6 +48,18 @@ def untrained(arch: str, ds, lead: float):
     return model, norm
 
 
+def streamed_against_batch(model, ckpt, traj):
+    """``(gap, stream)``: the largest difference between what streaming ``traj`` (its first sample
+    missing) gives after each later sample and the batch outputs of the same prefixes; the stream."""
+    x = torch.from_numpy(ckpt["normalizer"].prepare(traj)[0])
+    stream = StreamingPredictor(model, ckpt["model_config"], ckpt["normalizer"])
+    stream.update(traj[0])
+    with torch.no_grad():
+        ref = torch.softmax(prefix_logits(model, [x], [(0, n) for n in range(1, len(x) + 1)]), 1)
+    got = np.array([stream.update(c) for c in traj[1:]])
+    return float(np.abs(got - ref.numpy()).max()), stream
+
+
 @pytest.mark.parametrize("arch", ["lstm", "lstm-noprep"])
 def test_an_untrained_lstm_with_the_prior_predicts_what_the_end_point_baseline_does(arch):
     ds = reaches()
@@ -95,16 +107,10 @@ def test_the_prior_model_streams_exactly_and_adapts_with_the_prior_as_a_fixed_of
     np.testing.assert_allclose(model.prior.end_points.numpy(), class_end_points(kept), atol=1e-6)
     with torch.no_grad():  # give the network a say, so that streaming must add both parts
         model.head.weight.normal_(0.0, 0.5)
-    norm = ckpt["normalizer"]
     traj = ds.trajectories()[7].astype(np.float64)
     traj[[0, 9, 10]] = np.nan
-    x = torch.from_numpy(norm.prepare(traj)[0])
-    stream = StreamingPredictor(model, ckpt["model_config"], norm)
-    stream.update(traj[0])
-    with torch.no_grad():
-        ref = torch.softmax(prefix_logits(model, [x], [(0, n) for n in range(1, len(x) + 1)]), 1)
-    got = np.array([stream.update(c) for c in traj[1:]])
-    assert np.abs(got - ref.numpy()).max() < 1e-5
+    gap, stream = streamed_against_batch(model, ckpt, traj)
+    assert gap < 1e-5
 
     stream.reset()
     plain = np.array([stream.update(c) for c in ds.trajectories()[7]])
@@ -270,15 +276,7 @@ def test_start_velocity_inputs_and_their_prior_do_not_move_with_where_a_person_w
             model.head.weight.normal_(0.0, 0.5)
         traj = far.trajectories()[4].astype(np.float64)
         traj[[0, 6]] = np.nan
-        x = torch.from_numpy(ckpt["normalizer"].prepare(traj)[0])
-        stream = StreamingPredictor(model, ckpt["model_config"], ckpt["normalizer"])
-        stream.update(traj[0])
-        with torch.no_grad():
-            ref = torch.softmax(
-                prefix_logits(model, [x], [(0, n) for n in range(1, len(x) + 1)]), 1
-            )
-        got = np.array([stream.update(c) for c in traj[1:]])
-        assert np.abs(got - ref.numpy()).max() < 1e-5
+        assert streamed_against_batch(model, ckpt, traj)[0] < 1e-5
 
 
 def people(frame_moves: bool, n_subjects: int = 4, seed: int = 0):
