@@ -124,8 +124,11 @@ def test_the_status_text_follows_the_replayed_robot_from_slot_to_slot(browser, w
         return len(goals) >= 2
 
     wait_until(two_goals_shown, 120, "the page's status to show the robot heading for two slots")
+    # The page keeps updating: its time changes.  Not "grows": the 46 s demo
+    # replay starts again from t = 0 when it ends, and under load the wait for
+    # the new cycle to pass the old time can outlast any timeout (CI, stop 24).
     t_before = shown_time(page)
-    wait_until(lambda: shown_time(page) > t_before, 20, "the page's time to move on")
+    wait_until(lambda: shown_time(page) not in (None, t_before), 20, "the page's time to change")
 
 
 def test_slots_show_their_occupancy_colours(browser, web, tmp_path):
