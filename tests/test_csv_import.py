@@ -1,4 +1,4 @@
-"""CSV import of users' recordings: resampling, labels, missing samples, errors with line numbers."""
+"""CSV import of users' recordings: resampling, labels, subjects, missing samples, errors with line numbers."""
 
 from __future__ import annotations
 
@@ -61,8 +61,50 @@ def test_malformed_rows_name_the_line(tmp_path, body, message):
 
 def test_bad_header_and_unknown_class(tmp_path):
     p = tmp_path / "h.csv"
-    p.write_text("id,t,x,y,z,label\n")
-    with pytest.raises(DatasetError, match="line 1: header must be trajectory,t,x,y,z,label"):
-        read_csv(p, 30.0)
+    for header, problem in [
+        ("id,t,x,y,z,label", "missing trajectory; unknown 'id'"),
+        (
+            "trajectory,t,x,y,z,label,subjet",
+            "unknown 'subjet'",
+        ),  # a misspelt subject is not dropped
+        ("trajectory,t,x,y,z,label,t", "repeated t"),
+    ]:
+        p.write_text(header + "\n")
+        with pytest.raises(DatasetError, match="line 1: header must name the columns") as err:
+            read_csv(p, 30.0)
+        assert problem in str(err.value)
     with pytest.raises(DatasetError, match="label 'z' is not among the class names"):
         read_csv(write(tmp_path, "a,0,0,0,0,z\na,1,0,0,0,z\n"), 30.0, class_names=["x", "y"])
+
+
+def test_subjects_are_read_per_trajectory_in_any_column_order(tmp_path):
+    """Person ids come through as written (two files of the same people agree), columns by name."""
+    p = tmp_path / "people.csv"
+    p.write_text(
+        "subject,label,trajectory,t,x,y,z\n"
+        "7,x,a,0,0,0,0\n7,x,a,1,1,1,1\n"
+        "2,y,b,0,0,0,0\n2,y,b,1,0,2,0\n"
+        "7,y,c,0,0,0,0\n7,y,c,1,0,0,3\n"
+    )
+    ds = read_csv(p, 2.0)
+    assert ds.subject.tolist() == [7, 2, 7]
+    assert ds.labels.tolist() == [0, 1, 1]
+    np.testing.assert_allclose(ds.trajectory(1)[-1], [0, 2, 0])
+    np.testing.assert_allclose(ds.trajectory(2)[-1], [0, 0, 3])
+    assert read_csv(write(tmp_path, "a,0,0,0,0,x\na,1,1,1,1,x\n"), 2.0).subject is None
+
+
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        ("a,0,0,0,0,x,P01\na,1,1,1,1,x,P01\n", r"line 2: subject 'P01' is not a person id"),
+        ("a,0,0,0,0,x,-1\na,1,1,1,1,x,-1\n", r"line 2: subject '-1' is not a person id"),
+        ("a,0,0,0,0,x,1\na,1,1,1,1,x,\n", r"line 3: subject '' is not a person id"),
+        ("a,0,0,0,0,x,1\na,1,1,1,1,x,2\n", r"line 3: trajectory 'a' changes subject from 1 to 2"),
+    ],
+)
+def test_bad_subjects_name_the_line(tmp_path, body, message):
+    p = tmp_path / "people.csv"
+    p.write_text("trajectory,t,x,y,z,label,subject\n" + body)
+    with pytest.raises(DatasetError, match=message):
+        read_csv(p, 30.0)

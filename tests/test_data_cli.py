@@ -47,6 +47,14 @@ def test_import_csv_and_errors(tmp_path):
     proc = cli("import-csv", str(csv), "--out", str(tmp_path / "mine.npz"), "--rate", "10")
     assert proc.returncode == 0, proc.stderr
     assert "2 trajectories" in proc.stdout and "0 left: 1" in proc.stdout
+    assert "subjects" not in proc.stdout
+    csv.write_text(  # who made each recording, in a column of its own
+        "trajectory,t,x,y,z,label,subject\nr1,0,0,0,0,left,4\nr1,0.5,0.1,0,0,left,4\n"
+        "r2,0,0,0,0,right,9\nr2,0.4,0,0.1,0,right,9\n"
+    )
+    proc = cli("import-csv", str(csv), "--out", str(tmp_path / "people.npz"), "--rate", "10")
+    assert proc.returncode == 0, proc.stderr
+    assert "subjects: 2 (4, 9)" in proc.stdout
     csv.write_text("trajectory,t,x,y,z,label\nr1,0,0,0,0,left\nr1,oops,0.1,0,0,left\n")
     proc = cli("import-csv", str(csv), "--out", str(tmp_path / "bad.npz"))
     assert proc.returncode == 2 and "line 3: t 'oops' is not a number" in proc.stderr

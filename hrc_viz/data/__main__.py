@@ -1,7 +1,7 @@
 """CLI: ``python -m hrc_viz.data {generate,import-csv,augment,subset,info,demo}``.
 
 generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{train,val,test}.npz, reference.json
-import-csv  IN.csv --out OUT.npz  users' own recordings (trajectory,t,x,y,z,label) at the configured rate
+import-csv  IN.csv --out OUT.npz  users' own recordings (trajectory,t,x,y,z,label[,subject]) at the configured rate
 augment     IN.npz --out OUT.npz --to N [--seed S] [--plot PNG]   any dataset grown to N by DMP copies
 subset      IN.npz --out OUT.npz --subjects S.. [--per-subject N --seed S]   some people, N recordings each
 info        FILE                  counts, lengths, class balance of a dataset file
@@ -98,7 +98,14 @@ def main(argv: list[str] | None = None) -> int:
     gen = sub.add_parser("generate", help="synthetic recordings and the five augmented splits")
     gen.add_argument("--out", required=True, metavar="DIR")
     gen.add_argument("--seed", type=int, default=0)
-    imp = sub.add_parser("import-csv", help="convert a CSV of recordings to the dataset format")
+    imp = sub.add_parser(
+        "import-csv",
+        help="convert a CSV of recordings to the dataset format",
+        description="One row per sample, the columns named in the header in any order: "
+        "trajectory,t,x,y,z,label (t in s, x,y,z in m; empty x,y,z marks a missing sample) and, "
+        "optionally, subject (who made the recording, an integer person id: with it, train holds "
+        "out whole people for early stopping). Each trajectory is resampled to --rate.",
+    )
     imp.add_argument("csv", metavar="IN.csv")
     imp.add_argument("--out", required=True, metavar="OUT.npz")
     imp.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")

@@ -1,11 +1,19 @@
-"""Import users' own recordings from CSV (``trajectory,t,x,y,z,label``), resampled to a fixed rate.
+"""Import users' own recordings from CSV (``trajectory,t,x,y,z,label[,subject]``), resampled to a fixed rate.
 
+* The header names the columns, in any order: ``trajectory, t, x, y, z, label``
+  and, optionally, ``subject``.  An unknown or repeated column name is an error
+  (a misspelt ``subject`` is never silently dropped).
 * One row per sample; rows of a trajectory share its ``trajectory`` id (any
   text) and may come in any order of trajectories, but within one trajectory
   ``t`` (seconds) must increase.  ``x, y, z`` in metres, world frame; an empty
   field or ``nan`` in all three marks a missing sample.
 * ``label`` is a class name, or an integer class index.  With names, classes
   are numbered in sorted order unless ``class_names`` gives the order.
+* ``subject`` is the person who made the recording, a non-negative integer id,
+  the same on every row of a trajectory.  Ids are kept as written, so files of
+  the same people imported separately (a training and a test file) agree.
+  With it, ``train`` can hold out whole people for early stopping and
+  ``normalisation: auto`` can compare frames on them.
 * Each trajectory is resampled linearly onto ``t0, t0 + 1/rate, ...`` up to its
   last sample; a resampled point whose neighbours include a missing sample is
   missing too (nothing is invented across a gap).
@@ -17,6 +25,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +33,7 @@ import numpy as np
 from hrc_viz.data.format import Dataset, DatasetError, from_trajectories
 
 HEADER = ["trajectory", "t", "x", "y", "z", "label"]
+OPTIONAL_COLUMNS = ["subject"]
 
 
 def _number(text: str, what: str, where: str, allow_missing: bool) -> float:
@@ -48,31 +58,27 @@ def read_csv(path: str | Path, rate_hz: float, class_names: list[str] | None = N
         raise DatasetError(f"rate must be a positive number of Hz, got {rate_hz}")
     samples: dict[str, list[tuple[float, float, float, float]]] = {}
     labels: dict[str, str] = {}
+    subjects: dict[str, int] = {}
     with path.open(newline="") as fh:
         reader = csv.reader(fh)
-        header = next(reader, None)
-        if header is None or [h.strip() for h in header] != HEADER:
-            raise DatasetError(
-                f"{path} line 1: header must be {','.join(HEADER)}, got {','.join(header or [])!r}"
-            )
+        columns = _columns(next(reader, None), path)
+        with_subject = "subject" in columns
         for row in reader:
             where = f"{path} line {reader.line_num}"
             if not row or all(not c.strip() for c in row):
                 continue
-            if len(row) != len(HEADER):
+            if len(row) != len(columns):
                 raise DatasetError(
-                    f"{where}: expected {len(HEADER)} fields ({','.join(HEADER)}), got {len(row)}"
+                    f"{where}: expected {len(columns)} fields ({','.join(columns)}), got {len(row)}"
                 )
-            traj, t_text, x_text, y_text, z_text, label = (c.strip() for c in row)
+            field = dict(zip(columns, (c.strip() for c in row)))
+            traj, label = field["trajectory"], field["label"]
             if not traj:
                 raise DatasetError(f"{where}: empty trajectory id")
             if not label:
                 raise DatasetError(f"{where}: empty label")
-            t = _number(t_text, "t", where, allow_missing=False)
-            xyz = [
-                _number(v, name, where, allow_missing=True)
-                for v, name in zip((x_text, y_text, z_text), "xyz")
-            ]
+            t = _number(field["t"], "t", where, allow_missing=False)
+            xyz = [_number(field[name], name, where, allow_missing=True) for name in "xyz"]
             if any(math.isnan(v) for v in xyz) and not all(math.isnan(v) for v in xyz):
                 raise DatasetError(f"{where}: a missing sample needs x, y and z all empty or nan")
             previous = samples.setdefault(traj, [])
@@ -84,6 +90,12 @@ def read_csv(path: str | Path, rate_hz: float, class_names: list[str] | None = N
                 raise DatasetError(
                     f"{where}: trajectory {traj!r} changes label from {labels[traj]!r} to {label!r}"
                 )
+            if with_subject:
+                subject = _subject(field["subject"], where)
+                if subjects.setdefault(traj, subject) != subject:
+                    raise DatasetError(
+                        f"{where}: trajectory {traj!r} changes subject from {subjects[traj]} to {subject}"
+                    )
             previous.append((t, *xyz))
     if not samples:
         raise DatasetError(f"{path}: no samples after the header")
@@ -98,10 +110,42 @@ def read_csv(path: str | Path, rate_hz: float, class_names: list[str] | None = N
             )
         trajectories.append(resample(arr[:, 0], arr[:, 1:], rate_hz))
         label_ids.append(index[labels[traj_id]])
+    subject = [subjects[traj_id] for traj_id in samples] if with_subject else None
     try:
-        return from_trajectories(trajectories, label_ids, names, rate_hz)
+        return from_trajectories(trajectories, label_ids, names, rate_hz, subject=subject)
     except DatasetError as exc:
         raise DatasetError(f"{path}: {exc}") from None
+
+
+def _columns(header: list[str] | None, path: Path) -> list[str]:
+    """The header's column names, checked: all of HEADER, optionally ``subject``, nothing else."""
+    expected = f"{','.join(HEADER)} (and optionally {','.join(OPTIONAL_COLUMNS)}), in any order"
+    if header is None:
+        raise DatasetError(f"{path} line 1: no header; the columns must be {expected}")
+    columns = [h.strip() for h in header]
+    problems = []
+    missing = [c for c in HEADER if c not in columns]
+    unknown = [c for c in columns if c not in HEADER + OPTIONAL_COLUMNS]
+    repeated = sorted({c for c in columns if columns.count(c) > 1})
+    if missing:
+        problems.append(f"missing {','.join(missing)}")
+    if unknown:
+        problems.append(f"unknown {','.join(repr(c) for c in unknown)}")
+    if repeated:
+        problems.append(f"repeated {','.join(repeated)}")
+    if problems:
+        raise DatasetError(
+            f"{path} line 1: header must name the columns {expected}; {'; '.join(problems)}"
+        )
+    return columns
+
+
+def _subject(text: str, where: str) -> int:
+    if not re.fullmatch(r"[0-9]+", text):
+        raise DatasetError(
+            f"{where}: subject {text!r} is not a person id (a non-negative integer: 0, 1, 2, ...)"
+        )
+    return int(text)
 
 
 def _classes(
