@@ -261,3 +261,45 @@ def test_a_baseline_is_trained_and_evaluated_by_the_same_commands(data, tmp_path
     result = json.loads(out.read_text())
     assert result["arch"] == "end-point" and result["train_budget"] == "none (fit)"
     assert result["accuracy_at"][-1] > 0.5  # at the end the hand is at its slot
+
+
+def test_a_test_csv_missing_a_class_is_refused_with_the_fix_then_evaluates(tmp_path):
+    """A user's own CSVs end to end: a test person who never reached one class gets other class
+    numbers, so evaluate names the classes and the --class-names that makes them agree."""
+    ends = {"a": (0.3, 0.0), "b": (0.0, 0.3), "c": (-0.3, 0.0)}
+
+    def write(path, classes, subject):
+        rows = ["trajectory,t,x,y,z,label,subject"]
+        for k, name in enumerate(classes):
+            for r in range(3):
+                for i, s in enumerate(np.linspace(0.0, 1.0, 12)):
+                    x, y = (s * e + 0.01 * r for e in ends[name])
+                    rows.append(f"{name}{k}{r},{i / 30:.4f},{x:.4f},{y:.4f},0,{name},{subject}")
+        path.write_text("\n".join(rows) + "\n")
+
+    write(tmp_path / "train.csv", "abc", 0)
+    write(tmp_path / "test.csv", "ab", 1)  # this person never reached c
+    for name in ("train", "test"):
+        proc = cli("import-csv", str(tmp_path / f"{name}.csv"), "--out", str(tmp_path / f"{name}.npz"),
+                   module="hrc_viz.data")  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+    model = tmp_path / "m.pt"
+    proc = cli("train", "--data", str(tmp_path / "train.npz"), "--arch", "end-point",
+               "--out", str(model))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    evaluate = ("evaluate", "--model", str(model), "--data", str(tmp_path / "test.npz"),
+                "--json", str(tmp_path / "r.json"))  # fmt: skip
+    proc = cli(*evaluate)
+    assert proc.returncode == 2
+    assert "has classes ['a', 'b'], the model was trained on ['a', 'b', 'c']" in proc.stderr
+    assert "import it with --class-names a,b,c" in proc.stderr
+    proc = cli("train", "--data", str(tmp_path / "train.npz"), "--val", str(tmp_path / "test.npz"),
+               "--arch", "lstm", "--out", str(tmp_path / "v.pt"))  # fmt: skip
+    assert proc.returncode == 2 and "validation classes ['a', 'b'] differ" in proc.stderr
+    assert "the same --class-names" in proc.stderr
+    proc = cli("import-csv", str(tmp_path / "test.csv"), "--out", str(tmp_path / "test.npz"),
+               "--class-names", "a,b,c", module="hrc_viz.data")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    proc = cli(*evaluate)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "r.json").read_text())["accuracy_at"][-1] == 1.0

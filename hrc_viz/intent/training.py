@@ -341,7 +341,9 @@ def train(
         train_ds, val_ds = hold_out(train_ds, tcfg.val_fraction, tcfg.seed, tcfg.val_by)
     if list(val_ds.class_names) != list(train_ds.class_names):
         raise ValueError(
-            f"validation classes {list(val_ds.class_names)} differ from training classes {list(train_ds.class_names)}"
+            f"validation classes {[str(c) for c in val_ds.class_names]} differ from training "
+            f"classes {[str(c) for c in train_ds.class_names]} (a CSV in which some class never occurs: import both "
+            "with the same --class-names)"
         )
     max_epochs = epochs or tcfg.max_epochs
     patience = patience or tcfg.patience
