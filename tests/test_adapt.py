@@ -13,7 +13,7 @@ from hrc_viz.data.format import from_trajectories
 from hrc_viz.intent.inputs import Normalizer
 from hrc_viz.intent.models import ModelConfig, build_model
 from hrc_viz.intent.streaming import StreamingPredictor
-from hrc_viz.intent.training import hold_out
+from hrc_viz.intent.training import held_out_what, hold_out
 
 ACFG = default_config().intent.adapt
 
@@ -122,3 +122,21 @@ def test_early_stopping_holds_out_whole_people():
     two = from_trajectories(trajs[:20], np.arange(20) % 4, list("abcd"), 30.0, subject=subject[:20])
     train, val = hold_out(two, 0.2, seed=0, by="subject")  # 2 people: random share instead
     assert set(train.subject) & set(val.subject)
+
+
+def test_train_says_what_early_stopping_holds_out():
+    """People held out by name; a random share with the reason (a user's CSV without subjects)."""
+    rng = np.random.default_rng(3)
+    trajs = [rng.normal(0, 1, (10, 3)) for _ in range(50)]
+    subject = np.repeat(np.arange(5), 10)
+    ds = from_trajectories(trajs, np.arange(50) % 4, list("abcd"), 30.0, subject=subject)
+    _, val = hold_out(ds, 0.2, seed=0, by="subject")
+    people = ", ".join(str(s) for s in sorted(set(val.subject.tolist())))
+    said = held_out_what(val, "subject", 5)
+    assert said == f"{len(val)} trajectories of held-out people (subject {people})"
+    nobody = dataclasses.replace(ds, subject=None)
+    _, val = hold_out(nobody, 0.2, seed=0, by="subject")
+    said = held_out_what(val, "subject", 0)
+    assert said.startswith(f"a random {len(val)} trajectories") and "subject column" in said
+    assert "from 3 on" in held_out_what(val, "subject", 2)
+    assert "val_by: random" in held_out_what(val, "random", 5)

@@ -73,6 +73,20 @@ def hold_out(
     return ds.subset(train), ds.subset(val)
 
 
+def held_out_what(val_ds: Dataset, by: str, named: int) -> str:
+    """What :func:`hold_out` kept for validation, in words (``named``: subjects TRAIN named)."""
+    if by == "subject" and named >= 3:
+        people = ", ".join(str(int(s)) for s in np.unique(val_ds.subject))
+        return f"{len(val_ds)} trajectories of held-out people (subject {people})"
+    why = {
+        0: "TRAIN names no subject; a CSV names them in a subject column",
+        1: "TRAIN names 1 subject; whole people are held out from 3 on",
+        2: "TRAIN names 2 subjects; whole people are held out from 3 on",
+    }
+    reason = "val_by: random" if by != "subject" else why[named]
+    return f"a random {len(val_ds)} trajectories ({reason})"
+
+
 def _hold_out_subjects(ds: Dataset, fraction: float, seed: int) -> tuple[Dataset, Dataset]:
     """Whole subjects, in a seeded order, until at least ``fraction`` of the trajectories (never all but one)."""
     rng = np.random.default_rng([seed, 0x5B])
@@ -338,12 +352,14 @@ def train(
     rng = np.random.default_rng([tcfg.seed, 0x7A1])
     held_out = val_ds is None
     if held_out:
+        named = 0 if train_ds.subject is None else len(np.unique(train_ds.subject))
         train_ds, val_ds = hold_out(train_ds, tcfg.val_fraction, tcfg.seed, tcfg.val_by)
+        print(f"early stopping on {held_out_what(val_ds, tcfg.val_by, named)}")
     if list(val_ds.class_names) != list(train_ds.class_names):
         raise ValueError(
             f"validation classes {[str(c) for c in val_ds.class_names]} differ from training "
-            f"classes {[str(c) for c in train_ds.class_names]} (a CSV in which some class never occurs: import both "
-            "with the same --class-names)"
+            f"classes {[str(c) for c in train_ds.class_names]} (a CSV in which some class never "
+            "occurs: import both with the same --class-names)"
         )
     max_epochs = epochs or tcfg.max_epochs
     patience = patience or tcfg.patience
