@@ -102,7 +102,7 @@ control:
 
 intent:
   model_path: models/lstm.pt     # path relative to the project root; the app's default model
-  normalisation: auto            # input representation: auto (training picks velocity or start-velocity-world from held-out people, start-velocity-world without them; README, Where a person works) | world (standardised world xyz) | start (displacement from the reach's first sample) | both (6 channels) | velocity (world xyz and velocity, 6 channels) | start-velocity (displacement and velocity) | start-velocity-world (those and world xyz, 9 channels) | goals (velocity and the distance to each class's end point, 6 + m channels); the shipped models use world
+  normalisation: auto            # input representation: auto (training picks velocity or start-velocity-world from held-out people; without them start-velocity-world, unless world end points are clearly better on the random share; README, Where a person works) | world (standardised world xyz) | start (displacement from the reach's first sample) | both (6 channels) | velocity (world xyz and velocity, 6 channels) | start-velocity (displacement and velocity) | start-velocity-world (those and world xyz, 9 channels) | goals (velocity and the distance to each class's end point, 6 + m channels); the shipped models use world
   prep_mode: centred             # preprocessing windows: centred (paper, W = 16 samples look-ahead 15) | causal (look back only)
   tf_attention: full             # transformer attention within a prefix: full (paper) | causal (masked, one pass gives every prefix)
   adapt:                         # online adaptation to the worker at hand: the LSTM's output layer learns from each finished reach

@@ -52,7 +52,7 @@ def test_import_csv_and_errors(tmp_path):
         "trajectory,t,x,y,z,label,subject\nr1,0,0,0,0,left,4\nr1,0.5,0.1,0,0,left,4\n"
         "r2,0,0,0,0,right,9\nr2,0.4,0,0.1,0,right,9\n"
     )
-    proc = cli("import-csv", str(csv), "--out", str(tmp_path / "people.npz"), "--rate", "10")
+    proc = cli("import", str(csv), "--out", str(tmp_path / "people.npz"), "--rate", "10")  # alias
     assert proc.returncode == 0, proc.stderr
     assert "subjects: 2 (4, 9)" in proc.stdout
     csv.write_text("trajectory,t,x,y,z,label\nr1,0,0,0,0,left\nr1,oops,0.1,0,0,left\n")

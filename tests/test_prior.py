@@ -333,14 +333,26 @@ def test_normalisation_auto_picks_the_frame_whose_rule_holds_on_held_out_people(
     assert all(torch.equal(v, named[k]) for k, v in model.state_dict().items())
 
 
-def test_normalisation_auto_without_people_to_hold_out_takes_displacements():
-    from hrc_viz.intent.training import choose_frame
+def test_normalisation_auto_without_people_to_hold_out_takes_displacements_unless_world_is_clearly_better():
+    from hrc_viz.intent.training import WORLD_MARGIN, choose_frame
 
     one = people(False, n_subjects=1)  # one person: a random share is all validation can be
     t = default_config().intent.train
     kept, val = hold_out(one, t.val_fraction, t.seed, t.val_by)
     mode, why = choose_frame(kept, val, 5.0, torch.device("cpu"))
     assert mode == "start-velocity-world" and "no people held out" in why["why"]
+    loss = why["held_out_loss"]  # world a little better within one person: not enough to say
+    assert 0 < 1 - loss["velocity"] / loss["start-velocity-world"] < WORLD_MARGIN
+    # several people in one file without their names: a random share mixes them, and where they
+    # start in different places but share the targets, world end points are clearly better there
+    unnamed = dataclasses.replace(people(False), subject=None)
+    kept, val = hold_out(unnamed, t.val_fraction, t.seed, t.val_by)
+    mode, why = choose_frame(kept, val, 5.0, torch.device("cpu"))
+    assert mode == "velocity" and "targets stay put" in why["why"], why
+    # ... and where each person's targets move with them, displacements stay
+    unnamed = dataclasses.replace(people(True), subject=None)
+    kept, val = hold_out(unnamed, t.val_fraction, t.seed, t.val_by)
+    assert choose_frame(kept, val, 5.0, torch.device("cpu"))[0] == "start-velocity-world"
     # the same kind of reaches with people to hold out give velocity: the answer above is the rule's
     many = people(False)
     kept, val = hold_out(many, t.val_fraction, t.seed, t.val_by)

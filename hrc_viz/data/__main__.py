@@ -1,7 +1,7 @@
 """CLI: ``python -m hrc_viz.data {generate,import-csv,augment,subset,info,demo}``.
 
 generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{train,val,test}.npz, reference.json
-import-csv  IN.csv --out OUT.npz  users' own recordings (trajectory,t,x,y,z,label[,subject]) at the configured rate
+import-csv  IN.csv --out OUT.npz  (or import) your recordings (trajectory,t,x,y,z,label[,subject]), resampled
 augment     IN.npz --out OUT.npz --to N [--seed S] [--plot PNG]   any dataset grown to N by DMP copies
 subset      IN.npz --out OUT.npz --subjects S.. [--per-subject N --seed S]   some people, N recordings each
 info        FILE                  counts, lengths, class balance of a dataset file
@@ -100,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     gen.add_argument("--seed", type=int, default=0)
     imp = sub.add_parser(
         "import-csv",
-        help="convert a CSV of recordings to the dataset format",
+        aliases=["import"],
+        help="convert a CSV of recordings to the dataset format (also: import)",
         description="One row per sample, the columns named in the header in any order: "
         "trajectory,t,x,y,z,label (t in s, x,y,z in m; empty x,y,z marks a missing sample) and, "
         "optionally, subject (who made the recording, an integer person id: with it, train holds "
@@ -170,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
                     for f, a in zip(FRACTIONS, report["accuracy_at_mean"])
                 )
             )
-        elif args.command == "import-csv":
+        elif args.command in ("import-csv", "import"):
             from hrc_viz.data.csv_import import read_csv
 
             names = args.class_names.split(",") if args.class_names else None

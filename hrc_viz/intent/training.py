@@ -279,6 +279,10 @@ def fit_prior(prior: EndPointPrior, xs: list[torch.Tensor], labels, alpha: float
 # what normalisation auto chooses between: the end-point prior in world coordinates, or on
 # displacements (the network then sees both frames)
 FRAMES = ("velocity", "start-velocity-world")
+# Without held-out people, world coordinates must beat displacements by this share of the
+# displacement rule's held-out loss (README, Where a person works: measured on random shares,
+# one person's recordings differed by -6 to +6 %, several unnamed people's by 24-31 %).
+WORLD_MARGIN = 0.15
 
 
 def choose_frame(
@@ -287,25 +291,23 @@ def choose_frame(
     """``normalisation auto``: ``velocity`` (the prior on world positions) or ``start-velocity-world``
     (the prior on displacements from the reach's start; the network sees those and world positions).
 
-    Where the validation set holds only people the training set does not (whole
-    subjects held out, or a ``--val`` of other people), the end-point rule is
-    fitted in each frame on the training set and the frame whose rule has the
-    lower loss (:func:`prior_loss`) on those people wins: it is the frame in
-    which one person's end points say where another's are.  Where it holds no
-    new people (fewer than 3 subjects, none named, or the same ones), nothing
-    can show that positions in the frame carry over from one person to
-    another, so the prior takes the frame that does not depend on where a
-    person works: ``start-velocity-world``.  Returns the mode and what the log
-    records.
+    The end-point rule is fitted in each frame on the training set and its loss
+    (:func:`prior_loss`) taken on the validation set.  Where that set holds
+    only people the training set does not (whole subjects held out, or a
+    ``--val`` of other people), the frame with the lower loss wins: it is the
+    frame in which one person's end points say where another's are.  Where it
+    holds no new people (fewer than 3 subjects, none named, or the same ones),
+    nothing can show that positions in the frame carry over from one person
+    to another, so the frame that does not depend on where a person works,
+    ``start-velocity-world``, is kept unless world coordinates are clearly
+    better even there (loss lower by :data:`WORLD_MARGIN`): then the targets
+    stay put in the frame while the reach's start moves (several people in
+    one file without their names, say), and displacements would blur them.
+    Returns the mode and what the log records.
     """
     seen = set() if train_ds.subject is None else {int(v) for v in train_ds.subject}
     new = set() if val_ds.subject is None else {int(v) for v in val_ds.subject}
-    if not seen or not new or seen & new:
-        return "start-velocity-world", {
-            "chosen": "start-velocity-world",
-            "why": "no people held out for validation (fewer than 3 subjects, none named, "
-            "or the same ones): displacements, which do not depend on where a person works",
-        }
+    people = bool(seen and new and not seen & new)
     lead = baselines.horizon_samples(train_ds.rate_hz)
     losses = {}
     for mode in FRAMES:
@@ -317,12 +319,27 @@ def choose_frame(
         fit_prior(prior, xs, labels, alpha)
         vxs, _, vlabels = _inputs(val_ds, norm, device)
         losses[mode] = round(prior_loss(prior, vxs, vlabels, alpha), 4)
-    chosen = min(FRAMES, key=losses.get)
-    return chosen, {
-        "chosen": chosen,
-        "why": f"the end-point rule's loss on the {len(new)} held-out people",
-        "held_out_loss": losses,
-    }
+    if people:
+        chosen = min(FRAMES, key=losses.get)
+        why = f"the end-point rule's loss on the {len(new)} held-out people"
+    else:
+        world, moved = losses["velocity"], losses["start-velocity-world"]
+        lower = 1.0 - world / moved
+        chosen = "velocity" if lower > WORLD_MARGIN else "start-velocity-world"
+        than = f"{abs(lower):.0%} {'below' if lower > 0 else 'above'}"
+        why = (
+            "no people held out for validation (fewer than 3 subjects, none named, or the same "
+            f"ones); on the held-out recordings the world rule's loss is {world:.3f}, {than} the "
+            f"displacement rule's {moved:.3f}: "
+            + (
+                f"more than {WORLD_MARGIN:.0%} below, so the targets stay put in the frame while "
+                "the reach's start moves"
+                if chosen == "velocity"
+                else f"not {WORLD_MARGIN:.0%} below, so displacements, which do not depend on "
+                "where a person works"
+            )
+        )
+    return chosen, {"chosen": chosen, "why": why, "held_out_loss": losses}
 
 
 def train(
