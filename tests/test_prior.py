@@ -302,7 +302,6 @@ def people(frame_moves: bool, n_subjects: int = 4, seed: int = 0):
 def test_normalisation_auto_picks_the_frame_whose_rule_holds_on_held_out_people(
     tmp_path, capsys, frame_moves, want
 ):
-    from hrc_viz.intent.__main__ import main
     from hrc_viz.intent.training import choose_frame
 
     ds = people(frame_moves)
@@ -314,6 +313,14 @@ def test_normalisation_auto_picks_the_frame_whose_rule_holds_on_held_out_people(
     losses = why["held_out_loss"]
     assert min(losses, key=losses.get) == want and losses[want] < 0.8 * max(losses.values())
 
+    auto_trains_what_the_named_mode_does(ds, want, tmp_path, capsys)
+
+
+def auto_trains_what_the_named_mode_does(ds, want: str, tmp_path, capsys) -> None:
+    """``train`` with ``normalisation: auto`` on ``ds`` says and keeps ``want``, and its model is
+    the one that mode trains when named: choosing draws no random numbers."""
+    from hrc_viz.intent.__main__ import main
+
     ds.save(tmp_path / "train.npz")
     (tmp_path / "auto.yaml").write_text("intent: {normalisation: auto, model: {d_model: 16}}\n")
     rc = main(["--config", str(tmp_path / "auto.yaml"), "train", "--data",
@@ -323,7 +330,6 @@ def test_normalisation_auto_picks_the_frame_whose_rule_holds_on_held_out_people(
     model, ckpt = checkpoint.load(tmp_path / "a.pt")
     assert ckpt["normalizer"].mode == want and model.prior is not None
     assert ckpt["train"]["normalisation_auto"]["chosen"] == want
-    # and the model is the one that mode trains when named: choosing draws no random numbers
     (tmp_path / "named.yaml").write_text(
         f"intent: {{normalisation: {want}, model: {{d_model: 16}}}}\n"
     )
@@ -333,7 +339,9 @@ def test_normalisation_auto_picks_the_frame_whose_rule_holds_on_held_out_people(
     assert all(torch.equal(v, named[k]) for k, v in model.state_dict().items())
 
 
-def test_normalisation_auto_without_people_to_hold_out_takes_displacements_unless_world_is_clearly_better():
+def test_normalisation_auto_without_people_to_hold_out_takes_displacements_unless_world_is_clearly_better(
+    tmp_path, capsys
+):
     from hrc_viz.intent.training import WORLD_MARGIN, choose_frame
 
     one = people(False, n_subjects=1)  # one person: a random share is all validation can be
@@ -349,6 +357,7 @@ def test_normalisation_auto_without_people_to_hold_out_takes_displacements_unles
     kept, val = hold_out(unnamed, t.val_fraction, t.seed, t.val_by)
     mode, why = choose_frame(kept, val, 5.0, torch.device("cpu"))
     assert mode == "velocity" and "targets stay put" in why["why"], why
+    auto_trains_what_the_named_mode_does(unnamed, "velocity", tmp_path, capsys)
     # ... and where each person's targets move with them, displacements stay
     unnamed = dataclasses.replace(people(True), subject=None)
     kept, val = hold_out(unnamed, t.val_fraction, t.seed, t.val_by)
