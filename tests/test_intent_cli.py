@@ -303,3 +303,26 @@ def test_a_test_csv_missing_a_class_is_refused_with_the_fix_then_evaluates(tmp_p
     proc = cli(*evaluate)
     assert proc.returncode == 0, proc.stderr
     assert json.loads((tmp_path / "r.json").read_text())["accuracy_at"][-1] == 1.0
+
+
+def test_integer_labels_from_1_are_flagged_at_import_and_refused_by_train_with_the_reason(tmp_path):
+    """Labels 1..3 are class indices, so class 0 is empty: said at import, and train says why."""
+    rows = ["trajectory,t,x,y,z,label"]
+    for k in (1, 2, 3):
+        for r in range(3):
+            rows += [
+                f"r{k}{r},{i / 30:.4f},{0.1 * k * i:.3f},{0.01 * r:.3f},0,{k}" for i in range(8)
+            ]
+    (tmp_path / "one_based.csv").write_text("\n".join(rows) + "\n")
+    data = str(tmp_path / "one_based.npz")
+    proc = cli("import", str(tmp_path / "one_based.csv"), "--out", data, module="hrc_viz.data")
+    assert proc.returncode == 0, proc.stderr
+    assert "note: no trajectory of class '0' (integer labels are class indices counted from 0" in (
+        proc.stdout
+    )
+    for arch in ("end-point", "lstm"):
+        proc = cli("train", "--data", data, "--arch", arch, "--out", str(tmp_path / "m.pt"))
+        assert proc.returncode == 2, proc.stdout
+        assert "class '0' has no training trajectory (integer labels are class indices" in (
+            proc.stderr
+        )

@@ -18,7 +18,7 @@ import numpy as np
 
 from hrc_viz.cli import run_command
 from hrc_viz.config import ConfigError, load_config
-from hrc_viz.data.format import FRACTIONS, Dataset, DatasetError, load
+from hrc_viz.data.format import FRACTIONS, Dataset, DatasetError, empty_classes, load
 
 
 def info(ds: Dataset, name: str) -> str:
@@ -178,6 +178,12 @@ def main(argv: list[str] | None = None) -> int:
             ds = read_csv(args.csv, args.rate or cfg.camera.rate_hz, names)
             ds.save(args.out)
             print(info(ds, args.out))
+            empty, hint = empty_classes(ds)
+            if empty:
+                print(
+                    f"note: no trajectory of class {', '.join(repr(str(ds.class_names[k])) for k in empty)}"
+                    f" ({hint})"
+                )
         elif args.command == "augment":
             from tqdm import tqdm
 

@@ -165,6 +165,27 @@ def concatenate(parts: list[Dataset]) -> Dataset:
     )
 
 
+def empty_classes(ds: Dataset) -> tuple[list[int], str]:
+    """The classes with no trajectory in ``ds``, and a hint on why they may be empty ("" if none)."""
+    empty = [k for k in range(ds.n_classes) if not np.any(ds.labels == k)]
+    if not empty:
+        return [], ""
+    if empty[0] == 0 and all(str(n).isdigit() for n in ds.class_names):
+        return empty, (
+            "integer labels are class indices counted from 0, so labels 1..N leave class 0 empty: "
+            "renumber them from 0, or write them as names (e.g. slot_1)"
+        )
+    return empty, "a file may lack a class its --class-names name; training needs every class"
+
+
+def no_training_trajectory(ds: Dataset, k: int) -> str:
+    """The error for training on ``ds`` whose class ``k`` has no (valid) trajectory."""
+    hint = empty_classes(ds)[1]
+    return f"class '{ds.class_names[k]}' has no training trajectory" + (
+        f" ({hint})" if hint else ""
+    )
+
+
 def save_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
     """``np.savez`` with fixed zip timestamps and order, so equal arrays give equal bytes."""
     path = Path(path)

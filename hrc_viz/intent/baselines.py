@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hrc_viz.data.format import Dataset
+from hrc_viz.data.format import Dataset, no_training_trajectory
 from hrc_viz.intent.inputs import class_end_points, forward_fill
 
 BASELINES = ("nearest-neighbour", "class-mean", "end-point", "end-point-start")
@@ -120,7 +120,7 @@ def fit(kind: str, ds: Dataset) -> Baseline:
     labels = np.asarray(ds.labels)
     missing = [c for c in range(ds.n_classes) if not np.any(labels == c)]
     if missing:
-        raise ValueError(f"class '{ds.class_names[missing[0]]}' has no training trajectory")
+        raise ValueError(no_training_trajectory(ds, missing[0]))
     where = rel if kind == "end-point-start" else [forward_fill(t)[0] for t in ds.trajectories()]
     ends = class_end_points(where, labels, ds.n_classes)
     if kind == "class-mean":

@@ -40,7 +40,7 @@ import torch
 from tqdm import tqdm
 
 from hrc_viz.config import IntentConfig
-from hrc_viz.data.format import FRACTIONS, Dataset, prefix_length
+from hrc_viz.data.format import FRACTIONS, Dataset, no_training_trajectory, prefix_length
 from hrc_viz.intent import baselines, checkpoint, inputs
 from hrc_viz.intent.inputs import Normalizer, forward_fill, gamma
 from hrc_viz.intent.models import EndPointPrior, ModelConfig, build_model
@@ -230,7 +230,7 @@ def class_end_points(ds: Dataset, relative: bool = False) -> np.ndarray:
         if not any(len(f) for f, k in zip(filled, ds.labels) if k == c)
     ]
     if missing:
-        raise ValueError(f"class '{ds.class_names[missing[0]]}' has no training trajectory")
+        raise ValueError(no_training_trajectory(ds, missing[0]))
     return inputs.class_end_points(filled, ds.labels, ds.n_classes)
 
 
