@@ -68,9 +68,10 @@ def test_bad_header_and_unknown_class(tmp_path):
             "unknown 'subjet'",
         ),  # a misspelt subject is not dropped
         ("trajectory,t,x,y,z,label,t", "repeated t"),
+        ("trajectory;t;x;y;z;label", "separated by commas"),
     ]:
         p.write_text(header + "\n")
-        with pytest.raises(DatasetError, match="line 1: header must name the columns") as err:
+        with pytest.raises(DatasetError, match="line 1: ") as err:
             read_csv(p, 30.0)
         assert problem in str(err.value)
     with pytest.raises(DatasetError, match="label 'z' is not among the class names"):
@@ -108,3 +109,13 @@ def test_bad_subjects_name_the_line(tmp_path, body, message):
     p.write_text("trajectory,t,x,y,z,label,subject\n" + body)
     with pytest.raises(DatasetError, match=message):
         read_csv(p, 30.0)
+
+
+def test_a_spreadsheets_csv_with_a_byte_order_mark_and_capitalised_columns(tmp_path):
+    p = tmp_path / "excel.csv"
+    p.write_bytes(
+        "\ufeffTrajectory,T,X,Y,Z,Label,Subject\r\na,0,0,0,0,x,3\r\na,1,1,1,1,x,3\r\n".encode()
+    )
+    ds = read_csv(p, 1.0)
+    assert ds.subject.tolist() == [3] and list(ds.class_names) == ["x"]
+    np.testing.assert_allclose(ds.trajectory(0), [[0, 0, 0], [1, 1, 1]])

@@ -1,8 +1,10 @@
 """Import users' own recordings from CSV (``trajectory,t,x,y,z,label[,subject]``), resampled to a fixed rate.
 
-* The header names the columns, in any order: ``trajectory, t, x, y, z, label``
-  and, optionally, ``subject``.  An unknown or repeated column name is an error
-  (a misspelt ``subject`` is never silently dropped).
+* The header names the columns, in any order and any case: ``trajectory, t, x,
+  y, z, label`` and, optionally, ``subject``.  An unknown or repeated column
+  name is an error (a misspelt ``subject`` is never silently dropped), and so
+  is a file whose fields are not separated by commas.  A spreadsheet's UTF-8
+  byte-order mark is skipped.
 * One row per sample; rows of a trajectory share its ``trajectory`` id (any
   text) and may come in any order of trajectories, but within one trajectory
   ``t`` (seconds) must increase.  ``x, y, z`` in metres, world frame; an empty
@@ -59,7 +61,7 @@ def read_csv(path: str | Path, rate_hz: float, class_names: list[str] | None = N
     samples: dict[str, list[tuple[float, float, float, float]]] = {}
     labels: dict[str, str] = {}
     subjects: dict[str, int] = {}
-    with path.open(newline="") as fh:
+    with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark
         reader = csv.reader(fh)
         columns = _columns(next(reader, None), path)
         with_subject = "subject" in columns
@@ -122,7 +124,12 @@ def _columns(header: list[str] | None, path: Path) -> list[str]:
     expected = f"{','.join(HEADER)} (and optionally {','.join(OPTIONAL_COLUMNS)}), in any order"
     if header is None:
         raise DatasetError(f"{path} line 1: no header; the columns must be {expected}")
-    columns = [h.strip() for h in header]
+    columns = [h.strip().lower() for h in header]
+    if len(columns) == 1 and any(sep in columns[0] for sep in ";\t"):
+        raise DatasetError(
+            f"{path} line 1: the header is one field, {header[0]!r}: the columns must be separated "
+            f"by commas ({expected})"
+        )
     problems = []
     missing = [c for c in HEADER if c not in columns]
     unknown = [c for c in columns if c not in HEADER + OPTIONAL_COLUMNS]
