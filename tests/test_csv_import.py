@@ -119,3 +119,16 @@ def test_a_spreadsheets_csv_with_a_byte_order_mark_and_capitalised_columns(tmp_p
     ds = read_csv(p, 1.0)
     assert ds.subject.tolist() == [3] and list(ds.class_names) == ["x"]
     np.testing.assert_allclose(ds.trajectory(0), [[0, 0, 0], [1, 1, 1]])
+
+
+def test_units_of_time_and_length_are_converted_and_milliseconds_read_as_seconds_refused(tmp_path):
+    p = tmp_path / "ms.csv"
+    p.write_text(HEADER + "a,0,0,0,0,x\na,500,100,200,300,x\na,1000,200,400,600,x\n")
+    ds = read_csv(p, 4.0, t_unit="ms", unit="mm")
+    np.testing.assert_allclose(ds.trajectory(0)[[0, 2, 4]], [[0, 0, 0], [0.1, 0.2, 0.3],
+                                                             [0.2, 0.4, 0.6]], atol=1e-6)  # fmt: skip
+    assert len(ds.trajectory(0)) == 5  # 1 s at 4 Hz
+    with pytest.raises(DatasetError, match=r"trajectory 'a' lasts 1000 s, .*\(--t-unit ms\)"):
+        read_csv(p, 4.0)
+    with pytest.raises(DatasetError, match="units must be"):
+        read_csv(p, 4.0, unit="inch")

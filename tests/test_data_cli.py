@@ -54,7 +54,12 @@ def test_import_csv_and_errors(tmp_path):
     )
     proc = cli("import", str(csv), "--out", str(tmp_path / "people.npz"), "--rate", "10")  # alias
     assert proc.returncode == 0, proc.stderr
-    assert "subjects: 2 (4, 9)" in proc.stdout
+    assert "subjects: 2 (4, 9)" in proc.stdout and "note:" not in proc.stdout
+    csv.write_text("trajectory,t,x,y,z,label\nr1,0,0,0,0,left\nr1,0.5,300,0,0,left\n")  # mm
+    proc = cli("import", str(csv), "--out", str(tmp_path / "mm.npz"))
+    assert proc.returncode == 0 and "are x,y,z in mm? (--unit mm" in proc.stdout
+    proc = cli("import", str(csv), "--out", str(tmp_path / "m.npz"), "--unit", "mm")
+    assert proc.returncode == 0 and "note:" not in proc.stdout
     csv.write_text("trajectory,t,x,y,z,label\nr1,0,0,0,0,left\nr1,oops,0.1,0,0,left\n")
     proc = cli("import-csv", str(csv), "--out", str(tmp_path / "bad.npz"))
     assert proc.returncode == 2 and "line 3: t 'oops' is not a number" in proc.stderr

@@ -111,6 +111,12 @@ def main(argv: list[str] | None = None) -> int:
     imp.add_argument("--out", required=True, metavar="OUT.npz")
     imp.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")
     imp.add_argument("--class-names", help="comma-separated class names, in class-index order")
+    imp.add_argument(
+        "--t-unit", choices=["s", "ms", "us"], default="s", help="unit of t (default s)"
+    )
+    imp.add_argument(
+        "--unit", choices=["m", "cm", "mm"], default="m", help="unit of x, y, z (default m)"
+    )
     aug = sub.add_parser(
         "augment",
         help="grow any dataset (your own recordings) to N trajectories with DMP copies",
@@ -175,9 +181,15 @@ def main(argv: list[str] | None = None) -> int:
             from hrc_viz.data.csv_import import read_csv
 
             names = args.class_names.split(",") if args.class_names else None
-            ds = read_csv(args.csv, args.rate or cfg.camera.rate_hz, names)
+            ds = read_csv(args.csv, args.rate or cfg.camera.rate_hz, names, args.t_unit, args.unit)
             ds.save(args.out)
             print(info(ds, args.out))
+            span = float(np.nanmax(np.nanmax(ds.positions, 0) - np.nanmin(ds.positions, 0)))
+            if span > 5.0:  # m: a workcell is about one
+                print(
+                    f"note: the positions span {span:g} m, more than a workcell: are x,y,z in mm? "
+                    "(--unit mm; training and evaluation do not mind, the app's workcell does)"
+                )
             empty, hint = empty_classes(ds)
             if empty:
                 print(

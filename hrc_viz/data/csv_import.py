@@ -7,7 +7,8 @@
   byte-order mark is skipped.
 * One row per sample; rows of a trajectory share its ``trajectory`` id (any
   text) and may come in any order of trajectories, but within one trajectory
-  ``t`` (seconds) must increase.  ``x, y, z`` in metres, world frame; an empty
+  ``t`` must increase.  ``t`` in seconds and ``x, y, z`` in metres, world frame
+  (or the units given: ``t_unit``, ``unit``); an empty
   field or ``nan`` in all three marks a missing sample.
 * ``label`` is a class name, or an integer class index.  With names, classes
   are numbered in sorted order unless ``class_names`` gives the order.
@@ -51,13 +52,35 @@ def _number(text: str, what: str, where: str, allow_missing: bool) -> float:
     return value
 
 
-def read_csv(path: str | Path, rate_hz: float, class_names: list[str] | None = None) -> Dataset:
-    """Read and resample a CSV of recordings into a :class:`Dataset` at ``rate_hz``."""
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
+LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
+LONGEST_S = 60.0  # s: a reach lasts seconds; a longer trajectory means t is not in seconds
+
+
+def read_csv(
+    path: str | Path,
+    rate_hz: float,
+    class_names: list[str] | None = None,
+    t_unit: str = "s",
+    unit: str = "m",
+) -> Dataset:
+    """Read and resample a CSV of recordings into a :class:`Dataset` at ``rate_hz``.
+
+    ``t_unit`` (s, ms, us) and ``unit`` (m, cm, mm) say what the file's ``t``
+    and ``x, y, z`` are in; the dataset is in seconds and metres.  A trajectory
+    lasting over :data:`LONGEST_S` after conversion is refused (t in ms read as
+    s would otherwise be resampled into thousands of samples).
+    """
     path = Path(path)
     if not path.is_file():
         raise DatasetError(f"CSV file not found: {path}")
     if not (rate_hz > 0 and math.isfinite(rate_hz)):
         raise DatasetError(f"rate must be a positive number of Hz, got {rate_hz}")
+    if t_unit not in TIME_UNITS or unit not in LENGTH_UNITS:
+        raise DatasetError(
+            f"units must be t in {'/'.join(TIME_UNITS)} and x,y,z in {'/'.join(LENGTH_UNITS)}, "
+            f"got {t_unit!r} and {unit!r}"
+        )
     samples: dict[str, list[tuple[float, float, float, float]]] = {}
     labels: dict[str, str] = {}
     subjects: dict[str, int] = {}
@@ -105,10 +128,15 @@ def read_csv(path: str | Path, rate_hz: float, class_names: list[str] | None = N
     names, index = _classes(list(labels.values()), class_names, path)
     trajectories, label_ids = [], []
     for traj_id, rows in samples.items():
-        arr = np.array(rows)
+        arr = np.array(rows) * ([TIME_UNITS[t_unit]] + [LENGTH_UNITS[unit]] * 3)
         if len(arr) < 2:
             raise DatasetError(
                 f"{path}: trajectory {traj_id!r} has only {len(arr)} sample; need at least 2"
+            )
+        if arr[-1, 0] - arr[0, 0] > LONGEST_S:
+            raise DatasetError(
+                f"{path}: trajectory {traj_id!r} lasts {arr[-1, 0] - arr[0, 0]:g} s, more than a "
+                f"reach ({LONGEST_S:g} s): is t in ms? (--t-unit ms)"
             )
         trajectories.append(resample(arr[:, 0], arr[:, 1:], rate_hz))
         label_ids.append(index[labels[traj_id]])
