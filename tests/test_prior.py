@@ -348,7 +348,11 @@ def test_normalisation_auto_without_people_to_hold_out_takes_displacements_unles
     t = default_config().intent.train
     kept, val = hold_out(one, t.val_fraction, t.seed, t.val_by)
     mode, why = choose_frame(kept, val, 5.0, torch.device("cpu"))
-    assert mode == "start-velocity-world" and "no people held out" in why["why"]
+    assert mode == "start-velocity-world" and "names 1 person and none is held out" in why["why"]
+    unnamed_one = dataclasses.replace(one, subject=None)
+    kept, val = hold_out(unnamed_one, t.val_fraction, t.seed, t.val_by)
+    mode, why = choose_frame(kept, val, 5.0, torch.device("cpu"))
+    assert mode == "start-velocity-world" and "names no people" in why["why"]
     loss = why["held_out_loss"]  # world a little better within one person: not enough to say
     assert 0 < 1 - loss["velocity"] / loss["start-velocity-world"] < WORLD_MARGIN
     # several people in one file without their names: a random share mixes them, and where they
@@ -358,6 +362,10 @@ def test_normalisation_auto_without_people_to_hold_out_takes_displacements_unles
     mode, why = choose_frame(kept, val, 5.0, torch.device("cpu"))
     assert mode == "velocity" and "targets stay put" in why["why"], why
     auto_trains_what_the_named_mode_does(unnamed, "velocity", tmp_path, capsys)
+    # the same recordings said to be one person's: then nothing says how another person works
+    said_one = dataclasses.replace(unnamed, subject=np.zeros(len(unnamed), np.int64))
+    kept, val = hold_out(said_one, t.val_fraction, t.seed, t.val_by)
+    assert choose_frame(kept, val, 5.0, torch.device("cpu"))[0] == "start-velocity-world"
     # ... and where each person's targets move with them, displacements stay
     unnamed = dataclasses.replace(people(True), subject=None)
     kept, val = hold_out(unnamed, t.val_fraction, t.seed, t.val_by)

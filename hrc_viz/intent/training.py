@@ -279,9 +279,9 @@ def fit_prior(prior: EndPointPrior, xs: list[torch.Tensor], labels, alpha: float
 # what normalisation auto chooses between: the end-point prior in world coordinates, or on
 # displacements (the network then sees both frames)
 FRAMES = ("velocity", "start-velocity-world")
-# Without held-out people, world coordinates must beat displacements by this share of the
-# displacement rule's held-out loss (README, Where a person works: measured on random shares,
-# one person's recordings differed by -6 to +6 %, several unnamed people's by 24-31 %).
+# Where TRAIN names no people, world coordinates must beat displacements by this share of the
+# displacement rule's loss on the random share held out (README, Several people, no names: on
+# such shares one person's recordings differed by -6 to +6 %, several unnamed people's by 24-31 %).
 WORLD_MARGIN = 0.15
 
 
@@ -292,17 +292,21 @@ def choose_frame(
     (the prior on displacements from the reach's start; the network sees those and world positions).
 
     The end-point rule is fitted in each frame on the training set and its loss
-    (:func:`prior_loss`) taken on the validation set.  Where that set holds
-    only people the training set does not (whole subjects held out, or a
-    ``--val`` of other people), the frame with the lower loss wins: it is the
-    frame in which one person's end points say where another's are.  Where it
-    holds no new people (fewer than 3 subjects, none named, or the same ones),
-    nothing can show that positions in the frame carry over from one person
-    to another, so the frame that does not depend on where a person works,
-    ``start-velocity-world``, is kept unless world coordinates are clearly
-    better even there (loss lower by :data:`WORLD_MARGIN`): then the targets
-    stay put in the frame while the reach's start moves (several people in
-    one file without their names, say), and displacements would blur them.
+    (:func:`prior_loss`) taken on the validation set.  Then:
+
+    * that set holds only people the training set does not (whole subjects
+      held out, or a ``--val`` of other people): the frame with the lower loss
+      wins, the frame in which one person's end points say where another's are;
+    * the training set names its people but none is held out (1 or 2 people,
+      or a ``--val`` of the same ones): nothing can show that positions in the
+      frame carry over from one person to another, so the frame that does not
+      depend on where a person works, ``start-velocity-world``;
+    * it names nobody: the same, unless world coordinates are clearly better
+      even on the random share (loss lower by :data:`WORLD_MARGIN`).  Then the
+      targets stay put in the frame while the reach's start moves, as where
+      several people's recordings come without their names, and displacements
+      would blur them.
+
     Returns the mode and what the log records.
     """
     seen = set() if train_ds.subject is None else {int(v) for v in train_ds.subject}
@@ -319,18 +323,24 @@ def choose_frame(
         fit_prior(prior, xs, labels, alpha)
         vxs, _, vlabels = _inputs(val_ds, norm, device)
         losses[mode] = round(prior_loss(prior, vxs, vlabels, alpha), 4)
+    world, moved = losses["velocity"], losses["start-velocity-world"]
+    lower = 1.0 - world / moved
     if people:
         chosen = min(FRAMES, key=losses.get)
         why = f"the end-point rule's loss on the {len(new)} held-out people"
+    elif seen:
+        chosen = "start-velocity-world"
+        why = (
+            f"TRAIN names {len(seen)} {'person' if len(seen) == 1 else 'people'} and none is held "
+            "out for validation (whole people from 3 on): displacements, which do not depend on "
+            "where a person works"
+        )
     else:
-        world, moved = losses["velocity"], losses["start-velocity-world"]
-        lower = 1.0 - world / moved
         chosen = "velocity" if lower > WORLD_MARGIN else "start-velocity-world"
         than = f"{abs(lower):.0%} {'below' if lower > 0 else 'above'}"
         why = (
-            "no people held out for validation (fewer than 3 subjects, none named, or the same "
-            f"ones); on the held-out recordings the world rule's loss is {world:.3f}, {than} the "
-            f"displacement rule's {moved:.3f}: "
+            "TRAIN names no people, so none are held out; on the held-out recordings the world "
+            f"rule's loss is {world:.3f}, {than} the displacement rule's {moved:.3f}: "
             + (
                 f"more than {WORLD_MARGIN:.0%} below, so the targets stay put in the frame while "
                 "the reach's start moves"
