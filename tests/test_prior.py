@@ -339,9 +339,7 @@ def auto_trains_what_the_named_mode_does(ds, want: str, tmp_path, capsys) -> Non
     assert all(torch.equal(v, named[k]) for k, v in model.state_dict().items())
 
 
-def test_normalisation_auto_without_people_to_hold_out_takes_displacements_unless_world_is_clearly_better(
-    tmp_path, capsys
-):
+def test_normalisation_auto_without_people_held_out_for_early_stopping(tmp_path, capsys):
     from hrc_viz.intent.training import WORLD_MARGIN, choose_frame
 
     one = people(False, n_subjects=1)  # one person: a random share is all validation can be
@@ -362,6 +360,20 @@ def test_normalisation_auto_without_people_to_hold_out_takes_displacements_unles
     mode, why = choose_frame(kept, val, 5.0, torch.device("cpu"))
     assert mode == "velocity" and "targets stay put" in why["why"], why
     auto_trains_what_the_named_mode_does(unnamed, "velocity", tmp_path, capsys)
+    # two people: too few to hold one out for early stopping, so the rule is fitted on each and
+    # scored on the other (6 cm apart here), in both kinds of population
+    for moves, want in ((False, "velocity"), (True, "start-velocity-world")):
+        two = people(moves, n_subjects=2, seed=2)
+        kept, val = hold_out(two, t.val_fraction, t.seed, t.val_by)
+        mode, why = choose_frame(kept, val, 5.0, torch.device("cpu"))
+        assert mode == want and "fitted on each (0, 1) and scored on the other" in why["why"]
+        loss = why["held_out_loss"]
+        assert loss[want] < 0.2 * max(loss.values())
+    # ... unless one of them lacks a class: then there is no rule to fit on them
+    lacking = two.subset(np.flatnonzero((two.subject == 0) | (two.labels != 2)))
+    kept, val = hold_out(lacking, t.val_fraction, t.seed, t.val_by)
+    mode, why = choose_frame(kept, val, 5.0, torch.device("cpu"))
+    assert mode == "start-velocity-world" and "names 2 people and none is held out" in why["why"]
     # the same recordings said to be one person's: then nothing says how another person works
     said_one = dataclasses.replace(unnamed, subject=np.zeros(len(unnamed), np.int64))
     kept, val = hold_out(said_one, t.val_fraction, t.seed, t.val_by)

@@ -285,6 +285,33 @@ FRAMES = ("velocity", "start-velocity-world")
 WORLD_MARGIN = 0.15
 
 
+def rule_losses(
+    fit_ds: Dataset, test_ds: Dataset, alpha: float, device: torch.device
+) -> dict[str, float]:
+    """The end-point rule's loss (:func:`prior_loss`) on ``test_ds`` in each of :data:`FRAMES`,
+    fitted on ``fit_ds``."""
+    lead = baselines.horizon_samples(fit_ds.rate_hz)
+    losses = {}
+    for mode in FRAMES:
+        norm = Normalizer.fit(fit_ds.trajectories(), mode)
+        prior = EndPointPrior(ModelConfig(n_classes=fit_ds.n_classes, input_dim=6)).to(device)
+        ends = class_end_points(fit_ds, relative=norm.relative)
+        prior.set_geometry(ends, norm.mean, norm.std, lead)
+        xs, _, labels = _inputs(fit_ds, norm, device)
+        fit_prior(prior, xs, labels, alpha)
+        vxs, _, vlabels = _inputs(test_ds, norm, device)
+        losses[mode] = round(prior_loss(prior, vxs, vlabels, alpha), 4)
+    return losses
+
+
+def _every_class(ds: Dataset) -> bool:
+    """Whether each named person in ``ds`` has a trajectory of every class."""
+    return all(
+        set(ds.labels[ds.subject == s].tolist()) == set(range(ds.n_classes))
+        for s in np.unique(ds.subject)
+    )
+
+
 def choose_frame(
     train_ds: Dataset, val_ds: Dataset, alpha: float, device: torch.device
 ) -> tuple[str, dict]:
@@ -297,8 +324,11 @@ def choose_frame(
     * that set holds only people the training set does not (whole subjects
       held out, or a ``--val`` of other people): the frame with the lower loss
       wins, the frame in which one person's end points say where another's are;
-    * the training set names its people but none is held out (1 or 2 people,
-      or a ``--val`` of the same ones): nothing can show that positions in the
+    * it names exactly 2 people (too few to hold one out for early stopping),
+      each with every class: the rule is fitted on each and scored on the
+      other, and the lower mean loss wins;
+    * it names its people but none is held out otherwise (1 person, or a
+      ``--val`` of the same ones): nothing can show that positions in the
       frame carry over from one person to another, so the frame that does not
       depend on where a person works, ``start-velocity-world``;
     * it names nobody: the same, unless world coordinates are clearly better
@@ -312,22 +342,22 @@ def choose_frame(
     seen = set() if train_ds.subject is None else {int(v) for v in train_ds.subject}
     new = set() if val_ds.subject is None else {int(v) for v in val_ds.subject}
     people = bool(seen and new and not seen & new)
-    lead = baselines.horizon_samples(train_ds.rate_hz)
-    losses = {}
-    for mode in FRAMES:
-        norm = Normalizer.fit(train_ds.trajectories(), mode)
-        prior = EndPointPrior(ModelConfig(n_classes=train_ds.n_classes, input_dim=6)).to(device)
-        ends = class_end_points(train_ds, relative=norm.relative)
-        prior.set_geometry(ends, norm.mean, norm.std, lead)
-        xs, _, labels = _inputs(train_ds, norm, device)
-        fit_prior(prior, xs, labels, alpha)
-        vxs, _, vlabels = _inputs(val_ds, norm, device)
-        losses[mode] = round(prior_loss(prior, vxs, vlabels, alpha), 4)
+    losses = rule_losses(train_ds, val_ds, alpha, device)
     world, moved = losses["velocity"], losses["start-velocity-world"]
     lower = 1.0 - world / moved
     if people:
         chosen = min(FRAMES, key=losses.get)
         why = f"the end-point rule's loss on the {len(new)} held-out people"
+    elif len(seen) == 2 and _every_class(train_ds):
+        a, b = sorted(seen)
+        one, other = (train_ds.subset(np.flatnonzero(train_ds.subject == s)) for s in (a, b))
+        across = [rule_losses(one, other, alpha, device), rule_losses(other, one, alpha, device)]
+        losses = {m: round((across[0][m] + across[1][m]) / 2, 4) for m in FRAMES}
+        chosen = min(FRAMES, key=losses.get)
+        why = (
+            f"TRAIN names 2 people, too few to hold one out for early stopping: the end-point "
+            f"rule fitted on each ({a}, {b}) and scored on the other"
+        )
     elif seen:
         chosen = "start-velocity-world"
         why = (
