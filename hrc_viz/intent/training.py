@@ -294,7 +294,9 @@ def rule_losses(
     losses = {}
     for mode in FRAMES:
         norm = Normalizer.fit(fit_ds.trajectories(), mode)
-        prior = EndPointPrior(ModelConfig(n_classes=fit_ds.n_classes, input_dim=6)).to(device)
+        with torch.device("cpu"):  # made on the CPU and moved, as the networks are
+            prior = EndPointPrior(ModelConfig(n_classes=fit_ds.n_classes, input_dim=6))
+        prior = prior.to(device)
         ends = class_end_points(fit_ds, relative=norm.relative)
         prior.set_geometry(ends, norm.mean, norm.std, lead)
         xs, _, labels = _inputs(fit_ds, norm, device)
