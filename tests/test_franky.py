@@ -76,7 +76,11 @@ def test_a_replayed_worker_for_20_s_the_measured_tcp_follows_the_dmp(sim):
     travelled = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
     assert robot.commands > 5000 and travelled > 1.0, (robot.commands, travelled)
     assert sup.metrics.robot_parts >= 1
-    assert abs(sup.t - 20.0) < 0.2  # the loop ran on the robot's clock
+    # The loop ran on the robot's clock: never ahead of it (a wall-clock or free-running loop would
+    # be, franky-sim running slower than real time), and behind it only by the periods it missed
+    # (sup.t counts ticks; a tick that comes late finds the robot's clock further on: 0.23 s of 20
+    # on a machine with both cores busy).
+    assert 19.0 < sup.t < 20.2, sup.t
     assert max(errors) < 0.01, f"measured TCP {max(errors) * 1e3:.1f} mm from the DMP's"
 
 
