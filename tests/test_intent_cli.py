@@ -326,3 +326,9 @@ def test_integer_labels_from_1_are_flagged_at_import_and_refused_by_train_with_t
         assert "class '0' has no training trajectory (integer labels are class indices" in (
             proc.stderr
         )
+    gap = [rows[0]] + [
+        r[: r.rindex(",")] + {"1": ",0", "2": ",1", "3": ",3"}[r[-1]] for r in rows[1:]
+    ]
+    (tmp_path / "gap.csv").write_text("\n".join(gap) + "\n")  # labels 0, 1, 3: class 2 is empty
+    proc = cli("import", str(tmp_path / "gap.csv"), "--out", data, module="hrc_viz.data")
+    assert "a number no label uses (2) is an empty class" in proc.stdout

@@ -170,12 +170,17 @@ def empty_classes(ds: Dataset) -> tuple[list[int], str]:
     empty = [k for k in range(ds.n_classes) if not np.any(ds.labels == k)]
     if not empty:
         return [], ""
-    if empty[0] == 0 and all(str(n).isdigit() for n in ds.class_names):
+    if all(str(n).isdigit() for n in ds.class_names):
+        if empty[0] == 0:
+            return empty, (
+                "integer labels are class indices counted from 0, so labels 1..N leave class 0 "
+                "empty: renumber them from 0, or write them as names (e.g. slot_1)"
+            )
         return empty, (
-            "integer labels are class indices counted from 0, so labels 1..N leave class 0 empty: "
-            "renumber them from 0, or write them as names (e.g. slot_1)"
+            f"integer labels are class indices, so a number no label uses ({empty[0]}) is an "
+            "empty class: renumber them without gaps, or write them as names"
         )
-    return empty, "a file may lack a class its --class-names name; training needs every class"
+    return empty, "--class-names names a class this file lacks; training needs every class"
 
 
 def no_training_trajectory(ds: Dataset, k: int) -> str:
