@@ -109,27 +109,29 @@ def test_the_supervisor_teaches_the_model_each_placed_reach_when_switched_on():
         assert (reaches > 0) is expect
 
 
-def test_early_stopping_holds_out_whole_people():
+def five_people(n: int = 50):
+    """``n`` random trajectories of four classes, 10 by each person in turn."""
     rng = np.random.default_rng(3)
-    trajs = [rng.normal(0, 1, (10, 3)) for _ in range(50)]
-    subject = np.repeat(np.arange(5), 10)
-    ds = from_trajectories(trajs, np.arange(50) % 4, list("abcd"), 30.0, subject=subject)
+    trajs = [rng.normal(0, 1, (10, 3)) for _ in range(50)][:n]
+    subject = np.repeat(np.arange(5), 10)[:n]
+    return from_trajectories(trajs, np.arange(n) % 4, list("abcd"), 30.0, subject=subject)
+
+
+def test_early_stopping_holds_out_whole_people():
+    ds = five_people()
     train, val = hold_out(ds, 0.2, seed=0, by="subject")
     assert set(train.subject) & set(val.subject) == set()  # no person on both sides
     assert len(val) >= 10 and len(set(train.subject)) >= 2
     train, val = hold_out(ds, 0.2, seed=0, by="random")
     assert set(train.subject) & set(val.subject)  # a random share mixes people: what subject avoids
-    two = from_trajectories(trajs[:20], np.arange(20) % 4, list("abcd"), 30.0, subject=subject[:20])
+    two = five_people(20)
     train, val = hold_out(two, 0.2, seed=0, by="subject")  # 2 people: random share instead
     assert set(train.subject) & set(val.subject)
 
 
 def test_train_says_what_early_stopping_holds_out():
     """People held out by name; a random share with the reason (a user's CSV without subjects)."""
-    rng = np.random.default_rng(3)
-    trajs = [rng.normal(0, 1, (10, 3)) for _ in range(50)]
-    subject = np.repeat(np.arange(5), 10)
-    ds = from_trajectories(trajs, np.arange(50) % 4, list("abcd"), 30.0, subject=subject)
+    ds = five_people()
     _, val = hold_out(ds, 0.2, seed=0, by="subject")
     people = ", ".join(str(s) for s in sorted(set(val.subject.tolist())))
     said = held_out_what(val, "subject", 5)
