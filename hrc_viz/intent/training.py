@@ -344,13 +344,7 @@ def choose_frame(
     seen = set() if train_ds.subject is None else {int(v) for v in train_ds.subject}
     new = set() if val_ds.subject is None else {int(v) for v in val_ds.subject}
     people = bool(seen and new and not seen & new)
-    losses = rule_losses(train_ds, val_ds, alpha, device)
-    world, moved = losses["velocity"], losses["start-velocity-world"]
-    lower = 1.0 - world / moved
-    if people:
-        chosen = min(FRAMES, key=losses.get)
-        why = f"the end-point rule's loss on the {len(new)} held-out people"
-    elif len(seen) == 2 and _every_class(train_ds):
+    if not people and len(seen) == 2 and _every_class(train_ds):
         a, b = sorted(seen)
         one, other = (train_ds.subset(np.flatnonzero(train_ds.subject == s)) for s in (a, b))
         across = [rule_losses(one, other, alpha, device), rule_losses(other, one, alpha, device)]
@@ -360,6 +354,11 @@ def choose_frame(
             f"TRAIN names 2 people, too few to hold one out for early stopping: the end-point "
             f"rule fitted on each ({a}, {b}) and scored on the other"
         )
+        return chosen, {"chosen": chosen, "why": why, "held_out_loss": losses}
+    losses = rule_losses(train_ds, val_ds, alpha, device)
+    if people:
+        chosen = min(FRAMES, key=losses.get)
+        why = f"the end-point rule's loss on the {len(new)} held-out people"
     elif seen:
         chosen = "start-velocity-world"
         why = (
@@ -368,6 +367,8 @@ def choose_frame(
             "where a person works"
         )
     else:
+        world, moved = losses["velocity"], losses["start-velocity-world"]
+        lower = 1.0 - world / moved
         chosen = "velocity" if lower > WORLD_MARGIN else "start-velocity-world"
         than = f"{abs(lower):.0%} {'below' if lower > 0 else 'above'}"
         why = (
