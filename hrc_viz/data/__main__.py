@@ -18,6 +18,7 @@ import numpy as np
 
 from hrc_viz.cli import run_command
 from hrc_viz.config import ConfigError, load_config
+from hrc_viz.data.csv_import import LENGTH_UNITS, TIME_UNITS
 from hrc_viz.data.format import FRACTIONS, Dataset, DatasetError, empty_classes, load
 
 
@@ -111,11 +112,9 @@ def main(argv: list[str] | None = None) -> int:
     imp.add_argument("--out", required=True, metavar="OUT.npz")
     imp.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")
     imp.add_argument("--class-names", help="comma-separated class names, in class-index order")
+    imp.add_argument("--t-unit", choices=TIME_UNITS, default="s", help="unit of t (default s)")
     imp.add_argument(
-        "--t-unit", choices=["s", "ms", "us"], default="s", help="unit of t (default s)"
-    )
-    imp.add_argument(
-        "--unit", choices=["m", "cm", "mm"], default="m", help="unit of x, y, z (default m)"
+        "--unit", choices=LENGTH_UNITS, default="m", help="unit of x, y, z (default m)"
     )
     aug = sub.add_parser(
         "augment",
