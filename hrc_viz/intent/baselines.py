@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hrc_viz.data.format import Dataset, no_training_trajectory
+from hrc_viz.data.format import Dataset, empty_classes, no_training_trajectory
 from hrc_viz.intent.inputs import class_end_points, forward_fill
 
 BASELINES = ("nearest-neighbour", "class-mean", "end-point", "end-point-start")
@@ -118,7 +118,7 @@ def fit(kind: str, ds: Dataset) -> Baseline:
     longest = max(len(r) for r in rel)
     padded = _padded(rel, longest)
     labels = np.asarray(ds.labels)
-    missing = [c for c in range(ds.n_classes) if not np.any(labels == c)]
+    missing, _ = empty_classes(ds)
     if missing:
         raise ValueError(no_training_trajectory(ds, missing[0]))
     where = rel if kind == "end-point-start" else [forward_fill(t)[0] for t in ds.trajectories()]

@@ -36,10 +36,11 @@ def evaluate_file(model_path, data_path, json_path, plot_path, cfg: Config) -> d
     model, ckpt = checkpoint.load_evaluable(model_path)
     ds = load(data_path)
     if list(ds.class_names) != list(ckpt["class_names"]):
+        trained = [str(c) for c in ckpt["class_names"]]
         raise ValueError(
             f"{data_path} has classes {[str(c) for c in ds.class_names]}, the model was trained "
-            f"on {[str(c) for c in ckpt['class_names']]} (a CSV in which some class never occurs: import it with "
-            f"--class-names {','.join(map(str, ckpt['class_names']))})"
+            f"on {trained} (a CSV in which some class never occurs: import it with "
+            f"--class-names {','.join(trained)})"
         )
     if abs(ds.rate_hz - ckpt["rate_hz"]) > 1e-9:
         raise ValueError(
