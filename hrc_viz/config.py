@@ -239,6 +239,12 @@ class IntentTrainConfig:
     prefixes_per_trajectory: int = spec("prefixes sampled per trajectory and step (0: all)", ge=0)
     val_fraction: float = spec("1 (share of TRAIN held out when no --val)", gt=0.0, lt=1.0)
     val_by: Literal["random", "subject"] = spec()
+    workplace_shift: float = spec(
+        "m (half-width of the random x, y offset given to the world positions of "
+        "start-velocity-world inputs in training; 0: none)",
+        ge=0.0,
+        le=1.0,
+    )
     seed: int = spec("seed")
     threads: int = spec("torch threads", ge=1, le=256)
     device: Literal["auto", "cpu", "cuda"] = spec()

@@ -26,6 +26,17 @@ from hrc_viz.sweep import LOCAL, ray_address
 MODELS = ARCHS + BASELINES  # networks, then the baselines every table shows beside them
 
 
+def _shift_metres(text: str) -> float:
+    """``--workplace-shift``: metres, 0 to 1 (as ``intent.train.workplace_shift`` in the config)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected metres, got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be 0 to 1 m (0: none), got {text}")
+    return value
+
+
 def _icfg(cfg, args):
     icfg = cfg.intent
     changes = {}
@@ -36,6 +47,8 @@ def _icfg(cfg, args):
         train["prefixes_per_trajectory"] = args.prefixes
     if getattr(args, "device", None):
         train["device"] = args.device
+    if getattr(args, "workplace_shift", None) is not None:
+        train["workplace_shift"] = args.workplace_shift
     if train:
         changes["train"] = dataclasses.replace(icfg.train, **train)
     return dataclasses.replace(icfg, **changes)
@@ -184,6 +197,13 @@ def main(argv: list[str] | None = None) -> int:
         "--prefixes", type=int, help="prefixes sampled per trajectory and step (default: config)"
     )
     tr.add_argument("--normalisation", choices=MODES_IN)
+    tr.add_argument(
+        "--workplace-shift",
+        type=_shift_metres,
+        metavar="M",
+        help="half-width in metres of the random x, y offset given to the world positions of "
+        "start-velocity-world inputs (default: intent.train.workplace_shift; 0: none)",
+    )
     tr.add_argument(
         "--augment",
         type=int,

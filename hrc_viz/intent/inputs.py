@@ -94,6 +94,15 @@ class Normalizer:
         so that the end-point prior's end points are mean displacements."""
         return self.mode.startswith("start-velocity")
 
+    @property
+    def shiftable(self) -> int | None:
+        """First of the world-position channels that training may move by where a person works
+        (``intent.train.workplace_shift``): 6 for ``start-velocity-world``, whose end-point prior
+        reads the displacements; ``None`` for the other modes, where the world frame is what the
+        inputs, the rule or the goals are built on, where there is no world position (``start``,
+        ``start-velocity``), or, for ``both``, a representation kept as compared in the README."""
+        return 6 if self.mode == "start-velocity-world" else None
+
     @classmethod
     def fit(cls, trajectories: list[np.ndarray], mode: str = "world", labels=None) -> Normalizer:
         """Statistics of ``trajectories``; ``labels`` (class per trajectory) are needed by ``goals`` only."""

@@ -27,6 +27,15 @@ positions, or displacements from the reach's start for ``start-velocity(-world)`
 the prior's gain and radius are fitted to the training prefixes first (:func:`fit_prior`), and the model before any
 epoch, which is the end-point rule alone, is validated as "epoch 0": if no
 epoch does better on the held-out people, that is the model kept.
+
+On ``start-velocity-world`` inputs (what ``normalisation: auto`` takes where it
+cannot show that world positions carry over from one person to another) each
+training trajectory's world positions are moved by an offset of its own, drawn
+again every epoch, uniform within ``intent.train.workplace_shift`` metres in x
+and y (:func:`shift_world`); validation reaches of the training people are
+moved once.  The network then reads where the hand is in the frame only as
+coarsely as a new person's place may differ; the prior, on displacements, is
+untouched (README, "Where a person works").
 """
 
 from __future__ import annotations
@@ -306,6 +315,56 @@ def rule_losses(
     return losses
 
 
+def shift_world(
+    xs: list[torch.Tensor], normalizer: Normalizer, half_width: float, rng: np.random.Generator
+) -> list[torch.Tensor]:
+    """``xs`` with each trajectory's world positions (the channels :attr:`Normalizer.shiftable`)
+    moved by an offset of its own, uniform in ``[-half_width, half_width]`` metres in x and in y
+    (z kept): the same reach, made by someone who works elsewhere on the table.  Displacements
+    and velocity, which the end-point prior reads, do not change."""
+    c = normalizer.shiftable
+    std = np.asarray(normalizer.std[c : c + 2], dtype=np.float64)
+    out = []
+    for x in xs:
+        d = np.zeros(x.shape[1])
+        d[c : c + 2] = rng.uniform(-half_width, half_width, 2) / std
+        out.append(x + torch.as_tensor(d, dtype=x.dtype, device=x.device))
+    return out
+
+
+def workplace_shift(
+    metres: float, normalizer: Normalizer, auto: bool, train_ds: Dataset, val_ds: Dataset
+) -> tuple[np.ndarray | None, str]:
+    """Whether training moves the world positions (``intent.train.workplace_shift``), and why.
+
+    Returns ``(moved, why)``: ``moved`` is ``None`` where nothing is moved, else which validation
+    trajectories are moved too (once): those of people who are also in TRAIN, or all where either
+    set names nobody.  Reaches of other people are kept as recorded: they already are someone
+    working elsewhere.
+    """
+    if metres == 0:
+        return None, "off (intent.train.workplace_shift: 0)"
+    if normalizer.shiftable is None:
+        if normalizer.mode.startswith("start"):
+            return None, f"not applied: {normalizer.mode} inputs have no world positions"
+        if normalizer.mode == "both":
+            return None, "not applied: both inputs are kept as recorded (start-velocity-world only)"
+        how = "; normalisation auto chose it" if auto else ""
+        return None, (
+            f"not applied: {normalizer.mode} inputs work in the world frame, where the targets are "
+            f"(moving them would move the targets){how}"
+        )
+    if val_ds.subject is None or train_ds.subject is None:
+        moved = np.ones(len(val_ds), bool)
+    else:
+        moved = np.isin(val_ds.subject, train_ds.subject)
+    return moved, (
+        f"world positions moved by up to {metres:g} m in x and y, a new offset per trajectory and "
+        f"epoch; {int(moved.sum())} of {len(val_ds)} validation trajectories moved once"
+        + (" (the others are people not in TRAIN)" if not moved.all() else "")
+    )
+
+
 def _every_class(ds: Dataset) -> bool:
     """Whether each named person in ``ds`` has a trajectory of every class."""
     return all(
@@ -450,6 +509,18 @@ def train(
     )
     xs, _, labels = _inputs(train_ds, normalizer, dev)
     vxs, vleads, vlabels = _inputs(val_ds, normalizer, dev)
+    moved, shift_note = workplace_shift(
+        tcfg.workplace_shift, normalizer, frame is not None, train_ds, val_ds
+    )
+    if tcfg.workplace_shift > 0:
+        print(f"workplace shift: {shift_note}")
+    if moved is not None:
+        shift_rng = np.random.default_rng([tcfg.seed, 0x5F1])  # its own stream: batches unchanged
+        val_moved = shift_world(
+            [vxs[j] for j in np.flatnonzero(moved)], normalizer, tcfg.workplace_shift, shift_rng
+        )
+        for j, x in zip(np.flatnonzero(moved), val_moved):
+            vxs[j] = x
     with torch.device("cpu"):
         model = build_model(cfg)
     prior_loss = None
@@ -483,11 +554,12 @@ def train(
     bar = tqdm(range(1, max_epochs + 1), desc=f"train {arch}", unit="epoch", disable=not progress)
     for epoch in bar:
         order = rng.permutation(len(xs))
+        exs = xs if moved is None else shift_world(xs, normalizer, tcfg.workplace_shift, shift_rng)
         total, steps = 0.0, 0
         for lo in range(0, len(order), tcfg.batch_size):
             idx = order[lo : lo + tcfg.batch_size]
             loss = batch_loss(
-                model, cfg, [xs[i] for i in idx], labels[idx], tcfg.gamma_alpha, k, rng
+                model, cfg, [exs[i] for i in idx], labels[idx], tcfg.gamma_alpha, k, rng
             )
             optim.zero_grad()
             loss.backward()
@@ -538,6 +610,7 @@ def train(
         "config": asdict(tcfg) | {"normalisation": icfg.normalisation, "lr_used": lr},
         "end_point_prior": _prior_info(model) if cfg.end_point_prior else prior_note or False,
         "normalisation_auto": frame,
+        "workplace_shift": shift_note,
         "device": _device_name(dev),
         "seconds": round(time.perf_counter() - start, 1),
         "log": log,
