@@ -168,7 +168,7 @@ def test_the_cli_sets_the_shift_and_refuses_a_negative_one(tmp_path, capsys):
     (tmp_path / "small.yaml").write_text("intent: {model: {d_model: 16}}\n")
     args = ["--config", str(tmp_path / "small.yaml"), "train", "--data", str(tmp_path / "one.npz"),
             "--arch", "lstm-noprep", "--epochs", "1"]  # fmt: skip
-    assert main(args + ["--out", str(tmp_path / "on.pt")]) == 0  # the default: one person, moved
+    assert main(args + ["--out", str(tmp_path / "on.pt"), "--workplace-shift", "0.1"]) == 0
     out = capsys.readouterr().out
     assert "normalisation auto: start-velocity-world" in out
     assert "workplace shift: world positions moved by up to 0.1 m" in out
