@@ -28,14 +28,16 @@ the prior's gain and radius are fitted to the training prefixes first (:func:`fi
 epoch, which is the end-point rule alone, is validated as "epoch 0": if no
 epoch does better on the held-out people, that is the model kept.
 
-On ``start-velocity-world`` inputs (what ``normalisation: auto`` takes where it
+With ``intent.train.workplace_shift`` above 0 (the default is 0), on
+``start-velocity-world`` inputs (what ``normalisation: auto`` takes where it
 cannot show that world positions carry over from one person to another) each
 training trajectory's world positions are moved by an offset of its own, drawn
-again every epoch, uniform within ``intent.train.workplace_shift`` metres in x
-and y (:func:`shift_world`); validation reaches of the training people are
-moved once.  The network then reads where the hand is in the frame only as
-coarsely as a new person's place may differ; the prior, on displacements, is
-untouched (README, "Where a person works").
+again every epoch, uniform within that many metres in x and y
+(:func:`shift_world`); validation reaches of the training people are moved
+once.  The network then reads where the hand is in the frame only as coarsely
+as a new person's place may differ; the prior, on displacements, is untouched
+(README, "How far away the new person works": it pays only where the new
+person works further away than anyone recorded, so it is off by default).
 """
 
 from __future__ import annotations
