@@ -518,10 +518,10 @@ def train(
         print(f"workplace shift: {shift_note}")
     if moved is not None:
         shift_rng = np.random.default_rng([tcfg.seed, 0x5F1])  # its own stream: batches unchanged
-        val_moved = shift_world(
-            [vxs[j] for j in np.flatnonzero(moved)], normalizer, tcfg.workplace_shift, shift_rng
-        )
-        for j, x in zip(np.flatnonzero(moved), val_moved):
+        idx = np.flatnonzero(moved)
+        for j, x in zip(
+            idx, shift_world([vxs[j] for j in idx], normalizer, tcfg.workplace_shift, shift_rng)
+        ):
             vxs[j] = x
     with torch.device("cpu"):
         model = build_model(cfg)
