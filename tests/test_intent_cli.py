@@ -197,12 +197,21 @@ def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatc
         1,
         2,
     }
-    # Resumable: the command finds every fold done and only re-summarises.
+    # Resumable: with the same settings every fold is found done and only re-summarised ...
     stamp = (out / "subject_0" / "model.pt").stat().st_mtime_ns
-    proc = cli("loso", "--data", str(data), "--out", str(out), "--arch", "lstm-noprep")
-    assert proc.returncode == 0, proc.stderr
+    again = leave_one_subject_out(cfg, icfg, data, out, "lstm-noprep", 1, 1)
     assert (out / "subject_0" / "model.pt").stat().st_mtime_ns == stamp
-    assert json.loads(proc.stdout)["accuracy_at_mean"] == summary["accuracy_at_mean"]
+    assert again["accuracy_at_mean"] == summary["accuracy_at_mean"]
+    # ... and with others (the command's: the shipped config, no epoch limit) it says what differs
+    proc = cli("loso", "--data", str(data), "--out", str(out), "--arch", "lstm-noprep")
+    assert proc.returncode == 2, proc.stderr
+    for differs in (
+        "augment was 40, now 1190",
+        "epochs was 1, now None",
+        "prefixes_per_trajectory",
+    ):
+        assert differs in proc.stderr
+    assert (out / "subject_0" / "model.pt").stat().st_mtime_ns == stamp
     # Online adaptation on each held-out subject, from the fold models just trained
     proc = cli("adaptation", "--loso", str(out), "--data", str(data), "--out",
                str(tmp_path / "adapt"), "--ks", "0", "2")  # fmt: skip
@@ -230,6 +239,66 @@ def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatc
     proc = cli("adaptation", "--loso", str(out), "--data", str(data), "--out",
                str(tmp_path / "adapt"), "--compare", str(tmp_path / "nowhere"))  # fmt: skip
     assert proc.returncode == 2 and "no subject_0/model.pt" in proc.stderr
+
+
+def test_loso_takes_a_dataset_file_with_or_without_copies_and_refuses_stale_folds(data, tmp_path):
+    """A user's own file (import-csv, subset) is held out person by person; --augment 0 trains on
+    the recordings as they are; a fold made with another model or file is never reused."""
+    recordings = load(data / "recordings.npz")
+    mine = tmp_path / "mine.npz"
+    people = (3, 4, 5)  # any two of them have reaches to every slot
+    recordings.subset(np.flatnonzero(np.isin(recordings.subject, people))).save(mine)
+    mine_ds = load(mine)
+    out = tmp_path / "nn"
+    proc = cli("loso", "--data", str(mine), "--out", str(out), "--arch", "nearest-neighbour",
+               "--augment", "0")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    table = (out / "loso.md").read_text()
+    assert proc.stdout.startswith(table) and "over 3 subjects" in proc.stdout
+    for s in people:
+        fit = baselines.from_dict(torch.load(out / f"subject_{s}" / "model.pt", weights_only=True))
+        others = mine_ds.subset(np.flatnonzero(mine_ds.subject != s))
+        assert len(fit.curves) == len(others)  # the others' recordings, no copies, nobody else
+        test = mine_ds.subset(np.flatnonzero(mine_ds.subject == s))
+        want = metrics([fit.predict_sequence(t) for t in test.trajectories()], test.labels)
+        row = f"| subject {s} | {len(test)} | " + " | ".join(
+            f"{v:.2f}" for v in want["accuracy_at"]
+        )
+        assert row in table
+    assert f"| **mean** | {len(mine_ds)} |" in table and "no copies" in table
+    # with copies: each fold grows the others' recordings to N (the copies name their people)
+    grown = tmp_path / "nn_grown"
+    proc = cli("loso", "--data", str(mine), "--out", str(grown), "--arch", "nearest-neighbour",
+               "--augment", "30")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    fit = baselines.from_dict(torch.load(grown / "subject_4" / "model.pt", weights_only=True))
+    assert len(fit.curves) == 30 and "grown to 30 with DMP copies" in proc.stdout
+    # stale folds: another model, or the same name on other recordings, is refused, not reused
+    proc = cli(
+        "loso", "--data", str(mine), "--out", str(out), "--arch", "end-point", "--augment", "0"
+    )
+    assert proc.returncode == 2 and "arch was 'nearest-neighbour', now 'end-point'" in proc.stderr
+    recordings.subset(np.flatnonzero(np.isin(recordings.subject, (*people, 6)))).save(mine)
+    proc = cli("loso", "--data", str(mine), "--out", str(out), "--arch", "nearest-neighbour",
+               "--augment", "0")  # fmt: skip
+    assert proc.returncode == 2 and "data_sha256 was another file" in proc.stderr
+    # bad input, each named
+    for args, says in (
+        (("--data", str(tmp_path / "nowhere.npz")), "no such file or directory"),
+        (("--data", str(tmp_path)), "has no recordings.npz"),
+        (("--data", str(mine), "--augment", "5"), "--augment 5: a fold trains on up to"),
+    ):
+        proc = cli("loso", *args, "--out", str(tmp_path / "x"), "--arch", "end-point")
+        assert proc.returncode == 2 and says in proc.stderr, proc.stderr
+    one = tmp_path / "one.npz"
+    recordings.subset(np.flatnonzero(recordings.subject == 3)).save(one)
+    dataclasses.replace(load(one), subject=None).save(tmp_path / "nobody.npz")
+    for path, says in (
+        (one, "names one subject (3)"),
+        (tmp_path / "nobody.npz", "names no subjects"),
+    ):
+        proc = cli("loso", "--data", str(path), "--out", str(tmp_path / "x"), "--arch", "end-point")
+        assert proc.returncode == 2 and says in proc.stderr, proc.stderr
 
 
 def test_train_augments_its_training_set_on_request_and_validates_on_real_recordings(

@@ -4,8 +4,8 @@ train             --data TRAIN.npz [--val VAL.npz] --arch A --out MODEL.pt   (wr
                   [--device auto|cpu|cuda]
 evaluate          --model MODEL.pt --data TEST.npz --json OUT.json [--plot XY.png]
 benchmark-splits  --data DIR --out DIR [--epochs N] [--patience N]           (5 architectures x 5 splits, resumable)
-loso              --data DIR --out DIR --arch A [--epochs N]                 (leave one synthetic subject out)
-adaptation        --loso DIR --data DIR --out DIR [--ks 0 5 10 20] [--compare DIR]   (online adaptation on a new worker)
+loso              --data DIR|FILE --out DIR --arch A [--epochs N] [--augment N]   (leave one subject out)
+adaptation        --loso DIR --data DIR|FILE --out DIR [--ks 0 5 10 20] [--compare DIR]   (adapt to a new worker)
 """
 
 from __future__ import annotations
@@ -139,8 +139,10 @@ def cmd_loso(cfg, args) -> None:
         args.epochs,
         args.patience,
         ray=ray_address(args.ray),
+        augment=args.augment,
     )
-    print(json.dumps({k: v for k, v in summary.items() if k != "per_subject"}, indent=2))
+    print((Path(args.out) / "loso.md").read_text(), end="")
+    print(f"wrote {args.out}/loso.{{json,md}} over {len(summary['per_subject'])} subjects")
 
 
 def cmd_adaptation(cfg, args) -> None:
@@ -235,13 +237,24 @@ def main(argv: list[str] | None = None) -> int:
     _ray_option(bs, "the (split, architecture) tasks")
     lo = sub.add_parser("loso", help="leave-one-subject-out evaluation")
     lo.add_argument(
-        "--data", required=True, metavar="DIR", help="output of python -m hrc_viz.data generate"
+        "--data",
+        required=True,
+        metavar="PATH",
+        help="a directory of python -m hrc_viz.data generate, or a dataset file that names "
+        "who made each recording (import-csv with a subject column, subset)",
     )
     lo.add_argument("--out", required=True, metavar="DIR")
     lo.add_argument("--arch", default="lstm", choices=MODELS)
     lo.add_argument("--epochs", type=int)
     lo.add_argument("--patience", type=int)
     lo.add_argument("--normalisation", choices=MODES_IN)
+    lo.add_argument(
+        "--augment",
+        type=int,
+        metavar="N",
+        help="grow each fold's training people to N trajectories with DMP copies "
+        "(default: augment.train + augment.val; 0: train on the recordings as they are)",
+    )
     _device_option(lo)
     _ray_option(lo, "the folds")
     ad = sub.add_parser(
@@ -249,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
         help="online adaptation on new workers: accuracy after adapting on k of their reaches",
     )
     ad.add_argument("--loso", required=True, metavar="DIR", help="output of loso (an LSTM arch)")
-    ad.add_argument("--data", required=True, metavar="DIR", help="the data loso ran on")
+    ad.add_argument("--data", required=True, metavar="PATH", help="the data loso ran on")
     ad.add_argument("--out", required=True, metavar="DIR")
     ad.add_argument("--ks", nargs="+", type=int, default=[0, 5, 10, 20])
     ad.add_argument(

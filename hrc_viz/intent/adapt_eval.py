@@ -74,9 +74,12 @@ def _compare_name(compare_dir: Path) -> str:
 def adaptation_curve(
     loso_dir: Path, data_dir: Path, out_dir: Path, ks, acfg: AdaptConfig, compare_dir=None
 ) -> dict:
-    recordings = load(Path(data_dir) / "recordings.npz")
+    from hrc_viz.intent.report import recordings_file
+
+    path = recordings_file(data_dir)
+    recordings = load(path)
     if recordings.subject is None:
-        raise ValueError(f"{data_dir}/recordings.npz names no subjects")
+        raise ValueError(f"{path} names no subjects")
     folds = sorted(Path(loso_dir).glob("subject_*/model.pt"))
     if not folds:
         raise ValueError(

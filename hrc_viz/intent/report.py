@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -14,7 +15,7 @@ from hrc_viz.data.augment import augment_dataset
 from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.data.plot import GREEN, RED, class_colour, plot_xy
 from hrc_viz.intent import checkpoint
-from hrc_viz.intent.baselines import Baseline
+from hrc_viz.intent.baselines import BASELINES, Baseline
 from hrc_viz.intent.evaluate import metrics, predict_any
 from hrc_viz.workcell import Workcell
 
@@ -289,33 +290,136 @@ def box_plot(results: dict[str, np.ndarray], path, title: str) -> None:
 # --------------------------------------------------------------------------- leave one subject out
 
 
+def recordings_file(data: Path) -> Path:
+    """The recordings behind ``--data``: a directory of ``generate`` (its ``recordings.npz``) or a dataset file."""
+    data = Path(data)
+    if data.is_dir():
+        path = data / "recordings.npz"
+        if not path.is_file():
+            raise ValueError(
+                f"{data} has no recordings.npz: give a directory of python -m hrc_viz.data "
+                "generate, or a dataset file (import-csv, subset)"
+            )
+        return path
+    if not data.is_file():
+        raise ValueError(f"{data}: no such file or directory")
+    return data
+
+
+def _subjects_of(recordings: Dataset, path: Path) -> list[int]:
+    if recordings.subject is None:
+        raise ValueError(
+            f"{path} names no subjects: leave-one-subject-out needs who made each recording "
+            "(import-csv takes a subject column)"
+        )
+    subjects = [int(s) for s in np.unique(recordings.subject)]
+    if len(subjects) < 2:
+        raise ValueError(f"{path} names one subject ({subjects[0]}): nobody is left to hold out")
+    return subjects
+
+
+def _loso_size(cfg: Config, recordings: Dataset, subjects, augment: int | None) -> int:
+    """Trajectories each fold trains on: ``augment`` (default: ``augment.train + augment.val``; 0: the recordings)."""
+    size = cfg.augment.train + cfg.augment.val if augment is None else int(augment)
+    largest = max(int(np.sum(recordings.subject != s)) for s in subjects)
+    if size < 0 or 0 < size < largest:
+        raise ValueError(
+            f"--augment {size}: a fold trains on up to {largest} recordings; give 0 (no copies) "
+            f"or at least {largest}"
+        )
+    return size
+
+
+def fold_settings(cfg: Config, icfg: IntentConfig, data: Path, arch, epochs, patience, size):
+    """Everything that shapes a fold's result, as plain JSON (not threads or device, which only
+    change where and how fast it runs): a fold done with other settings is not reused."""
+    import hashlib
+
+    train = dataclasses.asdict(icfg.train)
+    for key in ("threads", "device"):
+        train.pop(key)
+    return {
+        "data_sha256": hashlib.sha256(Path(data).read_bytes()).hexdigest(),
+        "arch": arch,
+        "epochs": epochs,
+        "patience": patience,
+        "augment": size,
+        "normalisation": icfg.normalisation,
+        "prep_mode": icfg.prep_mode,
+        "tf_attention": icfg.tf_attention,
+        "model": dataclasses.asdict(icfg.model),
+        "train": train,
+        "augment_config": dataclasses.asdict(cfg.augment) if size else None,
+        "dmp": dataclasses.asdict(cfg.dmp) if size else None,
+    }
+
+
+def _differences(old: dict, new: dict, prefix: str = "") -> list[str]:
+    out = []
+    for key in sorted(set(old) | set(new)):
+        a, b = old.get(key), new.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += _differences(a, b, f"{prefix}{key}.")
+        elif a != b:
+            shown = "another file" if key == "data_sha256" else f"{a!r}, now {b!r}"
+            out.append(f"{prefix}{key} was {shown}")
+    return out
+
+
+def check_done_fold(fold: Path, settings: dict) -> bool:
+    """Whether ``fold`` holds a result of these ``settings`` (then it is skipped); a result of
+    others, or of unknown ones, is an error that says what differs."""
+    if not (fold / "eval.json").is_file():
+        return False
+    recorded = fold / "settings.json"
+    if not recorded.is_file():
+        raise ValueError(
+            f"{fold} holds a result without the settings it was made with; give another --out, "
+            "or remove it to run again"
+        )
+    diff = _differences(json.loads(recorded.read_text()), settings)
+    if diff:
+        raise ValueError(
+            f"{fold} was made with other settings ({'; '.join(diff)}); give another --out, "
+            "or remove it to run again"
+        )
+    return True
+
+
 def leave_one_subject_out(
     cfg: Config,
     icfg: IntentConfig,
-    data_dir: Path,
+    data: Path,
     out_dir: Path,
     arch: str,
     epochs,
     patience,
     ray: str | None = None,
+    augment: int | None = None,
 ) -> dict:
-    """Train on all synthetic subjects but one (augmented as the splits are), test on that subject's recordings.
+    """Train on every subject but one, test on that subject's recordings; once per subject.
 
-    One task per held-out subject (:mod:`hrc_viz.sweep`): here, or Ray tasks
-    with ``ray``; folds done in an earlier run are skipped.
+    ``data`` is a directory of ``generate`` or a dataset file naming its
+    subjects.  Each fold grows the others' recordings to ``augment``
+    trajectories with DMP copies (default ``augment.train + augment.val``, as
+    the splits are; 0: trains on the recordings as they are).  One task per
+    held-out subject (:mod:`hrc_viz.sweep`): here, or Ray tasks with ``ray``;
+    folds done in an earlier run with the same settings are skipped, and one
+    done with others is an error.  Writes ``loso.json`` and ``loso.md``.
     """
     from hrc_viz.sweep import Task, TaskFailure, run_tasks
 
-    recordings = load(data_dir / "recordings.npz")
-    if recordings.subject is None:
-        raise ValueError(f"{data_dir / 'recordings.npz'} has no subject field")
+    path = recordings_file(data)
+    recordings = load(path)
+    subjects = _subjects_of(recordings, path)
+    size = _loso_size(cfg, recordings, subjects, augment)
+    settings = fold_settings(cfg, icfg, path, arch, epochs, patience, size)
     out_dir.mkdir(parents=True, exist_ok=True)
-    subjects = [int(s) for s in np.unique(recordings.subject)]
-    args = (cfg, icfg, data_dir, out_dir, arch, epochs, patience)
+    args = (cfg, icfg, path, out_dir, arch, epochs, patience, size, settings)
     tasks = [
         Task(f"subject {s}", _loso_fold, (*args, s))
         for s in subjects
-        if not (out_dir / f"subject_{s}" / "eval.json").is_file()
+        if not check_done_fold(out_dir / f"subject_{s}", settings)
     ]
     failures = [
         r
@@ -327,47 +431,84 @@ def leave_one_subject_out(
     if failures:
         listed = "; ".join(str(f) for f in failures)
         raise ValueError(f"{len(failures)} of {len(tasks)} folds failed: {listed}")
-    per_subject, settle, budget = {}, {}, None
+    per_subject, settle, inputs, budget = {}, {}, {}, None
     for s in subjects:
         result = json.loads((out_dir / f"subject_{s}" / "eval.json").read_text())
         per_subject[s] = result["accuracy_at"]
         settle[s] = result["settle"]["median"]
+        if arch not in BASELINES:
+            info = json.loads((out_dir / f"subject_{s}" / "train.json").read_text())
+            auto = info.get("normalisation_auto") or {}
+            inputs[s] = auto.get("chosen", info["config"]["normalisation"])
         # as trained, prefix count included (also for folds of an earlier run)
         budget = result.get("train_budget")
     acc = np.array(list(per_subject.values()))
     summary = {
         "arch": arch,
         "normalisation": icfg.normalisation,
+        "data": str(path),
+        "augment": size,
         "fractions": FRACTIONS.tolist(),
         "accuracy_at_mean": acc.mean(axis=0).round(4).tolist(),
         "accuracy_at_min": acc.min(axis=0).round(4).tolist(),
         "settle_median_per_subject": settle,
+        "inputs_per_subject": inputs or None,
         "per_subject": per_subject,
         "budget": budget,
     }
     (out_dir / "loso.json").write_text(json.dumps(summary, indent=1) + "\n")
+    (out_dir / "loso.md").write_text(loso_table(summary, recordings))
     return summary
 
 
+def loso_table(summary: dict, recordings: Dataset) -> str:
+    """Markdown: one row per held-out subject (with their count of reaches), the mean and the worst."""
+    cells = lambda row: " | ".join(f"{v:.2f}" for v in row)  # noqa: E731
+    header = "| held out | reaches | " + " | ".join(f"{int(f * 100)} %" for f in FRACTIONS)
+    lines = [header + " |", "|" + "---|" * (len(FRACTIONS) + 2)]
+    for s, row in summary["per_subject"].items():
+        lines.append(
+            f"| subject {s} | {int(np.sum(recordings.subject == int(s)))} | {cells(row)} |"
+        )
+    lines.append(f"| **mean** | {len(recordings)} | {cells(summary['accuracy_at_mean'])} |")
+    lines.append(f"| **worst** | | {cells(summary['accuracy_at_min'])} |")
+    grown = f"grown to {summary['augment']} with DMP copies" if summary["augment"] else "no copies"
+    note = f"{NAMES[summary['arch']]}, {summary['data']}"
+    chosen = summary["inputs_per_subject"]
+    if chosen:
+        counts = {
+            m: sum(1 for v in chosen.values() if v == m) for m in dict.fromkeys(chosen.values())
+        }
+        picked = ", ".join(f"{m} in {n} of {len(chosen)} folds" for m, n in counts.items())
+        note += f", inputs {summary['normalisation']}" + (
+            f" ({picked})" if summary["normalisation"] == "auto" else ""
+        )
+    return (
+        "\n".join(lines)
+        + f"\n\n{note}; each fold trains on the other subjects' recordings ({grown}).\n"
+    )
+
+
 def _loso_fold(
-    cfg, icfg, data_dir: Path, out_dir: Path, arch: str, epochs, patience, s: int
+    cfg, icfg, path: Path, out_dir: Path, arch: str, epochs, patience, size, settings, s: int
 ) -> bool:
-    """Hold subject ``s`` out: augment the others' recordings, train, evaluate on ``s``'s own."""
+    """Hold subject ``s`` out: the others' recordings (grown to ``size``), train, evaluate on ``s``'s own."""
     from hrc_viz.intent.training import train
 
-    recordings = load(data_dir / "recordings.npz")
-    grown = augment_dataset(
-        recordings.subset(np.flatnonzero(recordings.subject != s)),
-        cfg.augment.train + cfg.augment.val,
-        cfg.augment,
-        cfg.dmp,
-        np.random.default_rng([int(s), 0x1050]),
-    )
+    recordings = load(path)
+    others = recordings.subset(np.flatnonzero(recordings.subject != s))
+    if size:
+        others = augment_dataset(
+            others, size, cfg.augment, cfg.dmp, np.random.default_rng([int(s), 0x1050])
+        )
     fold = out_dir / f"subject_{s}"
+    (fold / "settings.json").unlink(missing_ok=True)
     model_path = fold / "model.pt"
-    train(grown, None, arch, icfg, str(model_path), epochs, patience)
+    info = train(others, None, arch, icfg, str(model_path), epochs, patience)
+    (fold / "train.json").write_text(json.dumps(info, indent=1) + "\n")
     test = recordings.subset(np.flatnonzero(recordings.subject == s))
     evaluate_file(model_path, _save(test, fold / "test.npz"), fold / "eval.json", None, cfg)
+    (fold / "settings.json").write_text(json.dumps(settings, indent=1) + "\n")
     return True
 
 
