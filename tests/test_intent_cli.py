@@ -147,6 +147,10 @@ def test_benchmark_splits_is_resumable(data, tmp_path):
     proc = cli(*args)
     assert proc.returncode == 0
     assert (out / "split_1" / "pf" / "model.pt").stat().st_mtime_ns == stamp  # nothing retrained
+    # a result of other settings is not mixed into the table: the run says what differs
+    proc = cli(*args[:-3], "2", *args[-2:])
+    assert args[-3] == "1" and proc.returncode == 2 and "epochs was 1, now 2" in proc.stderr
+    assert (out / "split_1" / "pf" / "model.pt").stat().st_mtime_ns == stamp
     assert (
         (out / "fig5a.png").is_file()
         and (out / "fig5b.png").is_file()
@@ -281,7 +285,7 @@ def test_loso_takes_a_dataset_file_with_or_without_copies_and_refuses_stale_fold
     recordings.subset(np.flatnonzero(np.isin(recordings.subject, (*people, 6)))).save(mine)
     proc = cli("loso", "--data", str(mine), "--out", str(out), "--arch", "nearest-neighbour",
                "--augment", "0")  # fmt: skip
-    assert proc.returncode == 2 and "data_sha256 was another file" in proc.stderr
+    assert proc.returncode == 2 and "data_sha256 was other data" in proc.stderr
     # bad input, each named
     for args, says in (
         (("--data", str(tmp_path / "nowhere.npz")), "no such file or directory"),

@@ -106,15 +106,20 @@ def benchmark_splits(
     from hrc_viz.sweep import Task, TaskFailure, run_tasks
 
     out_dir.mkdir(parents=True, exist_ok=True)
+    settings = {
+        (s, arch): fold_settings(cfg, icfg, _split_files(data_dir, s), arch, epochs, patience, 0)
+        for s in splits
+        for arch in archs
+    }
     tasks = [
         Task(
             f"split {s} / {arch}",
             _protocol_task,
-            (cfg, icfg, data_dir, out_dir, s, arch, epochs, patience),
+            (cfg, icfg, data_dir, out_dir, s, arch, epochs, patience, settings[s, arch]),
         )
         for s in splits
         for arch in archs
-        if not (out_dir / f"split_{s}" / arch / "eval.json").is_file()  # done in an earlier run
+        if not check_done(out_dir / f"split_{s}" / arch, settings[s, arch])  # done earlier
     ]
     results = run_tasks(
         tasks,
@@ -144,19 +149,27 @@ def task_gpus(icfg: IntentConfig) -> float:
     return 1.0 if icfg.train.device == "cuda" else 0.0
 
 
+def _split_files(data_dir: Path, s: int) -> list[Path]:
+    split = data_dir / f"split_{s}"
+    files = [split / f"{part}.npz" for part in ("train", "val", "test")]
+    for path in files:
+        if not path.is_file():
+            raise ValueError(
+                f"{split}: no {path.name}; run python -m hrc_viz.data generate --out {data_dir}"
+            )
+    return files
+
+
 def _protocol_task(
-    cfg, icfg, data_dir: Path, out_dir: Path, s: int, arch: str, epochs, patience
+    cfg, icfg, data_dir: Path, out_dir: Path, s: int, arch: str, epochs, patience, settings
 ) -> bool:
     """Train ``arch`` on split ``s`` and evaluate it on the split's test set (files under ``out_dir``)."""
     from hrc_viz.intent.training import train
 
     run = out_dir / f"split_{s}" / arch
     run.mkdir(parents=True, exist_ok=True)
+    (run / "settings.json").unlink(missing_ok=True)
     split = data_dir / f"split_{s}"
-    if not (split / "train.npz").is_file():
-        raise ValueError(
-            f"{split}: no train.npz; run python -m hrc_viz.data generate --out {data_dir}"
-        )
     info = train(
         load(split / "train.npz"),
         load(split / "val.npz"),
@@ -174,6 +187,7 @@ def _protocol_task(
         run / "test_xy.png" if s == 1 else None,
         cfg,
     )
+    (run / "settings.json").write_text(json.dumps(settings, indent=1) + "\n")
     return True
 
 
@@ -330,16 +344,21 @@ def _loso_size(cfg: Config, recordings: Dataset, subjects, augment: int | None) 
     return size
 
 
-def fold_settings(cfg: Config, icfg: IntentConfig, data: Path, arch, epochs, patience, size):
-    """Everything that shapes a fold's result, as plain JSON (not threads or device, which only
-    change where and how fast it runs): a fold done with other settings is not reused."""
+def fold_settings(cfg: Config, icfg: IntentConfig, files, arch, epochs, patience, size):
+    """Everything that shapes a task's result (a fold's, a split's), as plain JSON: the content of
+    its data ``files``, the model and how it is trained, and ``size`` for DMP copies made on the
+    way (0: none).  Not threads or device, which only change where and how fast it runs.  A task
+    done with other settings is not reused (:func:`check_done`)."""
     import hashlib
 
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(hashlib.sha256(Path(path).read_bytes()).digest())
     train = dataclasses.asdict(icfg.train)
     for key in ("threads", "device"):
         train.pop(key)
     return {
-        "data_sha256": hashlib.sha256(Path(data).read_bytes()).hexdigest(),
+        "data_sha256": digest.hexdigest(),
         "arch": arch,
         "epochs": epochs,
         "patience": patience,
@@ -361,12 +380,12 @@ def _differences(old: dict, new: dict, prefix: str = "") -> list[str]:
         if isinstance(a, dict) and isinstance(b, dict):
             out += _differences(a, b, f"{prefix}{key}.")
         elif a != b:
-            shown = "another file" if key == "data_sha256" else f"{a!r}, now {b!r}"
+            shown = "other data" if key == "data_sha256" else f"{a!r}, now {b!r}"
             out.append(f"{prefix}{key} was {shown}")
     return out
 
 
-def check_done_fold(fold: Path, settings: dict) -> bool:
+def check_done(fold: Path, settings: dict) -> bool:
     """Whether ``fold`` holds a result of these ``settings`` (then it is skipped); a result of
     others, or of unknown ones, is an error that says what differs."""
     if not (fold / "eval.json").is_file():
@@ -413,13 +432,13 @@ def leave_one_subject_out(
     recordings = load(path)
     subjects = _subjects_of(recordings, path)
     size = _loso_size(cfg, recordings, subjects, augment)
-    settings = fold_settings(cfg, icfg, path, arch, epochs, patience, size)
+    settings = fold_settings(cfg, icfg, [path], arch, epochs, patience, size)
     out_dir.mkdir(parents=True, exist_ok=True)
     args = (cfg, icfg, path, out_dir, arch, epochs, patience, size, settings)
     tasks = [
         Task(f"subject {s}", _loso_fold, (*args, s))
         for s in subjects
-        if not check_done_fold(out_dir / f"subject_{s}", settings)
+        if not check_done(out_dir / f"subject_{s}", settings)
     ]
     failures = [
         r
