@@ -69,6 +69,26 @@ def test_end_point_start_reads_displacements_and_does_not_move_with_the_person(d
     assert np.mean([world.predict_sequence(t)[-1] for t in far] == data.labels) < 0.5
 
 
+def test_heading_reads_the_direction_of_the_first_tenth_of_a_reach_wherever_and_however_far(data):
+    heading = baselines.fit("heading", data)
+    start = baselines.fit("end-point-start", data)
+    tenth = []
+    for k in range(data.n_classes):  # a hand that has come a tenth of class k's way, from anywhere
+        path = np.linspace(0.0, 0.1, 6)[:, None] * heading.end_points[k] + [0.7, -0.4, 0.2]
+        assert heading.predict_sequence(path)[-1] == k
+        tenth.append(start.predict_sequence(path)[-1])
+    assert tenth != list(range(data.n_classes))  # the end-point rule, wrong this early
+    trajs = data.trajectories()
+    own = [heading.predict_sequence(t) for t in trajs]
+    half = [heading.predict_sequence(0.5 * (t - t[0]) + t[0]) for t in trajs]  # half as far
+    assert all(np.array_equal(a, b) for a, b in zip(own, half))
+    common = np.bincount(data.labels).argmax()
+    assert heading.predict_sequence(np.repeat(trajs[0][:1], 4, axis=0)).tolist() == [common] * 4
+    wrong = baselines.fit("heading", data)
+    wrong.end_points = -wrong.end_points  # a deliberately wrong model fails the check
+    assert wrong.predict_sequence(path)[-1] != data.n_classes - 1
+
+
 def test_saved_and_read_back_and_refused_as_a_network(data, tmp_path):
     for kind in BASELINES:
         path = tmp_path / f"{kind}.pt"

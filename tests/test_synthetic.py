@@ -298,3 +298,35 @@ def test_the_twelve_target_two_person_proxy_moves_the_world_rule_off_and_keeps_t
     assert at_the_end("end-point-start", one) > 0.9
     assert at_the_end("end-point", one) < 0.6
     assert at_the_end("end-point", other) > 0.9  # the world rule itself is fine within a person
+
+
+def test_on_the_straight_proxy_the_heading_tells_a_new_persons_target_early_and_not_on_the_other():
+    """assets/populations/twelve_straight.yaml: people who go straight for the target show it in the
+    direction they have come by 40 % of the motion; on twelve_two_people.yaml, whose people aim at the
+    grid's middle first, bow and hesitate, it does not (README, Heading)."""
+    import dataclasses
+
+    from hrc_viz.config import load_config
+    from hrc_viz.data.format import prefix_length
+    from hrc_viz.intent import baselines
+
+    def at_40(name):
+        cfg = load_config(ROOT / f"assets/populations/{name}.yaml")
+        cell = Workcell.from_config(cfg.workcell)
+        ds = generate_recordings(
+            cell, dataclasses.replace(cfg.synthetic, n_recordings=360), RATE, 0
+        )
+        one, other = (ds.subset(np.flatnonzero(ds.subject == s)) for s in (0, 1))
+        out = {}
+        for kind in ("heading", "end-point-start"):
+            rule = baselines.fit(kind, one)
+            cut = [
+                rule.predict_sequence(t)[prefix_length(len(t), 0.4) - 1]
+                for t in other.trajectories()
+            ]
+            out[kind] = np.mean(np.array(cut) == other.labels)
+        return out
+
+    straight, bowed = at_40("twelve_straight"), at_40("twelve_two_people")
+    assert straight["heading"] > 0.3 and straight["end-point-start"] < 0.25  # chance: 1 in 12
+    assert bowed["heading"] < 0.2

@@ -1,6 +1,6 @@
 """Simple baselines, trained and evaluated by the same CLI as the networks: a network must beat them.
 
-All three are causal: the prediction after sample n uses samples 1..n only
+All of them are causal: the prediction after sample n uses samples 1..n only
 (missing samples carried forward, none before the first valid one), and
 nothing of the trajectory's total length.
 
@@ -17,6 +17,12 @@ nothing of the trajectory's total length.
 * ``end-point-start``: the same on displacements from the reach's first valid
   sample, with each class's mean displacement as its end point: the rule for
   people who work elsewhere in the frame (the ``start-velocity`` inputs' rule).
+* ``heading``: the direction the hand has come from the reach's first valid
+  sample, and the class whose mean displacement points most nearly that way
+  (largest cosine).  It needs neither how far the hand has come nor how fast,
+  so it can tell targets apart early in a straight reach, where the end-point
+  rules still see the hand nearest to whatever is nearest the start.  Before
+  the hand has moved at all it says the class most common in training.
 
 ``fit(kind, ds)`` gives a :class:`Baseline`; ``save``/``load`` use a plain
 dict of tensors (``hrc_viz.baseline/1``), so ``evaluate`` reads it from the
@@ -34,7 +40,7 @@ import torch
 from hrc_viz.data.format import Dataset, empty_classes, no_training_trajectory
 from hrc_viz.intent.inputs import class_end_points, forward_fill
 
-BASELINES = ("nearest-neighbour", "class-mean", "end-point", "end-point-start")
+BASELINES = ("nearest-neighbour", "class-mean", "end-point", "end-point-start", "heading")
 FORMAT = "hrc_viz.baseline/1"
 HORIZON = 0.1  # s, the end-point baseline's look-ahead
 
@@ -67,11 +73,23 @@ class Baseline:
     rate_hz: float
     curves: np.ndarray  # (K, T, 3): training trajectories (nearest-neighbour) or class means
     curve_labels: np.ndarray  # (K,)
-    end_points: np.ndarray  # (m, 3): class mean end points, world (end-point-start: displacements)
+    end_points: (
+        np.ndarray
+    )  # (m, 3): class mean end points, world (end-point-start, heading: displacements)
 
     def predict_sequence(self, traj: np.ndarray) -> np.ndarray:
         """Predicted class after every sample of ``traj`` (``-1`` before its first valid sample)."""
         out = np.full(len(traj), -1)
+        if self.kind == "heading":
+            x, lead = _relative(traj)
+            if len(x) == 0:
+                return out
+            ends = self.end_points / np.linalg.norm(self.end_points, axis=1, keepdims=True)
+            cosine = x @ ends.T / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-300)
+            moved = np.linalg.norm(x, axis=1) > 0
+            common = int(np.bincount(self.curve_labels, minlength=len(ends)).argmax())
+            out[lead:] = np.where(moved, np.argmax(cosine, axis=1), common)
+            return out
         if self.kind.startswith("end-point"):
             x, lead = forward_fill(traj) if self.kind == "end-point" else _relative(traj)
             if len(x) == 0:
@@ -121,8 +139,16 @@ def fit(kind: str, ds: Dataset) -> Baseline:
     missing, _ = empty_classes(ds)
     if missing:
         raise ValueError(no_training_trajectory(ds, missing[0]))
-    where = rel if kind == "end-point-start" else [forward_fill(t)[0] for t in ds.trajectories()]
+    world = kind in ("end-point", "nearest-neighbour", "class-mean")
+    where = [forward_fill(t)[0] for t in ds.trajectories()] if world else rel
     ends = class_end_points(where, labels, ds.n_classes)
+    if kind == "heading":
+        still = np.flatnonzero(np.linalg.norm(ends, axis=1) == 0)
+        if len(still):
+            raise ValueError(
+                f"class {ds.class_names[still[0]]!r} ends, on average, where its reaches start: "
+                "it has no heading"
+            )
     if kind == "class-mean":
         curves = np.array([padded[labels == c].mean(axis=0) for c in range(ds.n_classes)])
         curve_labels = np.arange(ds.n_classes)

@@ -29,6 +29,7 @@ NAMES = {
     "class-mean": "baseline: nearest class mean",
     "end-point": "baseline: nearest end point, 0.1 s ahead",
     "end-point-start": "baseline: nearest end point from the start, 0.1 s ahead",
+    "heading": "baseline: heading from the start",
 }
 
 
