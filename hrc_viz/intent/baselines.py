@@ -73,9 +73,8 @@ class Baseline:
     rate_hz: float
     curves: np.ndarray  # (K, T, 3): training trajectories (nearest-neighbour) or class means
     curve_labels: np.ndarray  # (K,)
-    end_points: (
-        np.ndarray
-    )  # (m, 3): class mean end points, world (end-point-start, heading: displacements)
+    # (m, 3): class mean end points, world (end-point-start, heading: displacements)
+    end_points: np.ndarray
 
     def predict_sequence(self, traj: np.ndarray) -> np.ndarray:
         """Predicted class after every sample of ``traj`` (``-1`` before its first valid sample)."""
@@ -85,10 +84,10 @@ class Baseline:
             if len(x) == 0:
                 return out
             ends = self.end_points / np.linalg.norm(self.end_points, axis=1, keepdims=True)
-            cosine = x @ ends.T / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-300)
-            moved = np.linalg.norm(x, axis=1) > 0
+            far = np.linalg.norm(x, axis=1, keepdims=True)
+            cosine = x @ ends.T / np.maximum(far, 1e-300)
             common = int(np.bincount(self.curve_labels, minlength=len(ends)).argmax())
-            out[lead:] = np.where(moved, np.argmax(cosine, axis=1), common)
+            out[lead:] = np.where(far[:, 0] > 0, np.argmax(cosine, axis=1), common)
             return out
         if self.kind.startswith("end-point"):
             x, lead = forward_fill(traj) if self.kind == "end-point" else _relative(traj)

@@ -107,8 +107,9 @@ def benchmark_splits(
     from hrc_viz.sweep import Task, TaskFailure, run_tasks
 
     out_dir.mkdir(parents=True, exist_ok=True)
+    files = {s: _split_files(data_dir, s) for s in splits}
     settings = {
-        (s, arch): fold_settings(cfg, icfg, _split_files(data_dir, s), arch, epochs, patience, 0)
+        (s, arch): fold_settings(cfg, icfg, files[s], arch, epochs, patience, 0)
         for s in splits
         for arch in archs
     }
