@@ -245,6 +245,12 @@ class IntentTrainConfig:
         ge=0.0,
         le=1.0,
     )
+    time_warp: float = spec(
+        "1 (largest factor by which a training reach is made slower or faster, drawn log-uniform "
+        "per trajectory and epoch; 1: none)",
+        ge=1.0,
+        le=10.0,
+    )
     seed: int = spec("seed")
     threads: int = spec("torch threads", ge=1, le=256)
     device: Literal["auto", "cpu", "cuda"] = spec()

@@ -37,6 +37,27 @@ def _shift_metres(text: str) -> float:
     return value
 
 
+def _warp_factor(text: str) -> float:
+    """``--time-warp``: a factor, 1 to 10 (as ``intent.train.time_warp`` in the config)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a factor, got {text!r}") from None
+    if not 1.0 <= value <= 10.0:
+        raise argparse.ArgumentTypeError(f"must be 1 to 10 (1: none), got {text}")
+    return value
+
+
+def _warp_option(parser) -> None:
+    parser.add_argument(
+        "--time-warp",
+        type=_warp_factor,
+        metavar="W",
+        help="replay each training reach up to W times slower or faster, a new factor per "
+        "trajectory and epoch (default: intent.train.time_warp; 1: none)",
+    )
+
+
 def _icfg(cfg, args):
     icfg = cfg.intent
     changes = {}
@@ -49,6 +70,8 @@ def _icfg(cfg, args):
         train["device"] = args.device
     if getattr(args, "workplace_shift", None) is not None:
         train["workplace_shift"] = args.workplace_shift
+    if getattr(args, "time_warp", None) is not None:
+        train["time_warp"] = args.time_warp
     if train:
         changes["train"] = dataclasses.replace(icfg.train, **train)
     return dataclasses.replace(icfg, **changes)
@@ -206,6 +229,7 @@ def main(argv: list[str] | None = None) -> int:
         help="half-width in metres of the random x, y offset given to the world positions of "
         "start-velocity-world inputs (default: intent.train.workplace_shift; 0: none)",
     )
+    _warp_option(tr)
     tr.add_argument(
         "--augment",
         type=int,
@@ -255,6 +279,7 @@ def main(argv: list[str] | None = None) -> int:
         help="grow each fold's training people to N trajectories with DMP copies "
         "(default: augment.train + augment.val; 0: train on the recordings as they are)",
     )
+    _warp_option(lo)
     _device_option(lo)
     _ray_option(lo, "the folds")
     ad = sub.add_parser(

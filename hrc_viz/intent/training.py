@@ -38,6 +38,13 @@ once.  The network then reads where the hand is in the frame only as coarsely
 as a new person's place may differ; the prior, on displacements, is untouched
 (README, "How far away the new person works": it pays only where the new
 person works further away than anyone recorded, so it is off by default).
+
+With ``intent.train.time_warp`` above 1, each training reach is replayed slower
+or faster every epoch (:func:`warp_time`: resampled to ``r`` times its length,
+``r`` log-uniform in ``[1/w, w]``, a new ``r`` per trajectory and epoch) before
+it is normalised; validation reaches stay as recorded.  A network trained on
+one person's pace then meets another's (README, "How fast the new person
+moves").
 """
 
 from __future__ import annotations
@@ -334,6 +341,29 @@ def shift_world(
     return out
 
 
+def warp_time(
+    filled: list[np.ndarray], factor: float, rng: np.random.Generator
+) -> list[np.ndarray]:
+    """Each forward-filled reach ``(n, 3)`` replayed slower or faster: resampled, by linear
+    interpolation at the same rate, to ``round(n * r)`` samples (at least 2) with ``r`` drawn
+    log-uniform in ``[1 / factor, factor]``, one per reach.  Start, end and path stay; the time
+    fractions of the reach (where the prefixes are scored) map onto themselves, so the label and
+    what "40 % of the reach" means do not change: the same reach, made by someone faster or
+    slower.  A reach of fewer than 2 samples is returned as it is."""
+    if factor < 1.0:
+        raise ValueError(f"time warp factor must be at least 1 (1: none), got {factor}")
+    out = []
+    for f in filled:
+        n = len(f)
+        r = float(np.exp(rng.uniform(-math.log(factor), math.log(factor))))
+        if n < 2:
+            out.append(f)
+            continue
+        t = np.linspace(0.0, n - 1.0, max(2, int(round(n * r))))
+        out.append(np.stack([np.interp(t, np.arange(n), f[:, a]) for a in range(3)], axis=1))
+    return out
+
+
 def workplace_shift(
     metres: float, normalizer: Normalizer, auto: bool, train_ds: Dataset, val_ds: Dataset
 ) -> tuple[np.ndarray | None, str]:
@@ -510,6 +540,10 @@ def train(
         **sizes,
     )
     xs, _, labels = _inputs(train_ds, normalizer, dev)
+    if tcfg.time_warp > 1.0:
+        print(f"time warp: each training reach replayed up to {tcfg.time_warp:g}x slower or faster")
+        warp_rng = np.random.default_rng([tcfg.seed, 0x7E4])  # its own stream: batches unchanged
+        filled = [forward_fill(t)[0] for t in train_ds.trajectories()]
     vxs, vleads, vlabels = _inputs(val_ds, normalizer, dev)
     moved, shift_note = workplace_shift(
         tcfg.workplace_shift, normalizer, frame is not None, train_ds, val_ds
@@ -556,7 +590,14 @@ def train(
     bar = tqdm(range(1, max_epochs + 1), desc=f"train {arch}", unit="epoch", disable=not progress)
     for epoch in bar:
         order = rng.permutation(len(xs))
-        exs = xs if moved is None else shift_world(xs, normalizer, tcfg.workplace_shift, shift_rng)
+        exs = xs
+        if tcfg.time_warp > 1.0:
+            exs = [
+                torch.as_tensor(normalizer.apply(f), device=dev)
+                for f in warp_time(filled, tcfg.time_warp, warp_rng)
+            ]
+        if moved is not None:
+            exs = shift_world(exs, normalizer, tcfg.workplace_shift, shift_rng)
         total, steps = 0.0, 0
         for lo in range(0, len(order), tcfg.batch_size):
             idx = order[lo : lo + tcfg.batch_size]
@@ -613,6 +654,9 @@ def train(
         "end_point_prior": _prior_info(model) if cfg.end_point_prior else prior_note or False,
         "normalisation_auto": frame,
         "workplace_shift": shift_note,
+        "time_warp": f"up to {tcfg.time_warp:g}x slower or faster, a new factor per trajectory and epoch"
+        if tcfg.time_warp > 1.0
+        else "off (intent.train.time_warp: 1)",
         "device": _device_name(dev),
         "seconds": round(time.perf_counter() - start, 1),
         "log": log,

@@ -1,0 +1,142 @@
+"""intent.train.time_warp: training reaches replayed slower or faster, as a person of another pace makes them."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from hrc_viz.config import default_config
+from hrc_viz.data.format import from_trajectories
+from hrc_viz.intent import checkpoint, training
+from hrc_viz.intent.training import train, warp_time
+
+ENDS = np.array([[0.30, 0.10, 0.0], [0.30, 0.0, 0.0], [0.30, -0.10, 0.0]])
+
+
+def reaches(seed: int = 0, per_class: int = 8, samples=(20, 30)):
+    """Minimum-jerk reaches of one person to three end points 10 cm apart."""
+    rng = np.random.default_rng(seed)
+    trajs, labels = [], []
+    for k in range(3):
+        for _ in range(per_class):
+            u = np.linspace(0.0, 1.0, int(rng.integers(*samples)))
+            mj = 10 * u**3 - 15 * u**4 + 6 * u**5
+            start = rng.normal(0.0, 0.01, 3)
+            trajs.append(start + (ENDS[k] + rng.normal(0.0, 0.005, 3) - start) * mj[:, None])
+            labels.append(k)
+    return from_trajectories(trajs, labels, ["a", "b", "c"], 30.0, subject=[0] * len(trajs))
+
+
+def on_polyline(points: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Distance of each of ``points`` to the piecewise-linear path through ``f``'s samples."""
+    a, b = f[:-1], f[1:]
+    ab = b - a
+    t = np.clip(((points[:, None] - a) * ab).sum(-1) / np.maximum((ab**2).sum(-1), 1e-18), 0, 1)
+    nearest = a + t[..., None] * ab
+    return np.linalg.norm(points[:, None] - nearest, axis=-1).min(axis=1)
+
+
+def test_a_warped_reach_keeps_its_start_end_and_path_and_takes_a_new_pace():
+    filled = [t for t in reaches().trajectories()]
+    rng = np.random.default_rng(0)
+    warped = warp_time(filled, 2.5, rng)
+    ratios = np.array([len(w) / len(f) for w, f in zip(warped, filled)])
+    assert np.all(ratios >= 1 / 2.5 - 1 / len(filled[0])) and np.all(ratios <= 2.5 + 0.05)
+    assert ratios.min() < 0.7 and ratios.max() > 1.5  # slower and faster ones, not one pace
+    for w, f in zip(warped, filled):
+        np.testing.assert_allclose(w[0], f[0], atol=1e-12)
+        np.testing.assert_allclose(w[-1], f[-1], atol=1e-12)
+        assert on_polyline(w, f).max() < 1e-9  # on the recorded path
+    again = warp_time(filled, 2.5, rng)
+    assert [len(w) for w in again] != [len(w) for w in warped]  # a new factor each time
+    same = warp_time(filled, 1.0, rng)
+    assert all(np.array_equal(w, f) for w, f in zip(same, filled))
+
+
+def test_a_warp_below_one_is_refused():
+    with pytest.raises(ValueError, match="time warp factor must be at least 1"):
+        warp_time([np.zeros((5, 3))], 0.5, np.random.default_rng(0))
+
+
+def config(warp: float):
+    icfg = default_config().intent
+    return dataclasses.replace(
+        icfg,
+        normalisation="start-velocity-world",
+        model=dataclasses.replace(icfg.model, d_model=16),
+        train=dataclasses.replace(icfg.train, time_warp=warp),
+    )
+
+
+def test_training_learns_from_warped_reaches_and_validates_on_recorded_ones(
+    tmp_path, monkeypatch, capsys
+):
+    ds = reaches()
+    seen, checked = [], []
+    real_loss, real_validate = training.batch_loss, training.validate
+
+    def loss(model, cfg, xs, *rest):
+        seen.append(sorted(len(x) for x in xs))
+        return real_loss(model, cfg, xs, *rest)
+
+    def validate(model, cfg, xs, *rest):
+        checked.append([x.clone() for x in xs])
+        return real_validate(model, cfg, xs, *rest)
+
+    monkeypatch.setattr(training, "batch_loss", loss)
+    monkeypatch.setattr(training, "validate", validate)
+    icfg = config(2.5)
+    t = icfg.train
+    kept, val = training.hold_out(ds, t.val_fraction, t.seed, t.val_by)
+    assert t.batch_size >= len(kept)  # one batch per epoch
+    info = train(ds, None, "lstm-noprep", icfg, str(tmp_path / "m.pt"), epochs=2, patience=5,
+                 progress=False)  # fmt: skip
+    assert "time warp: each training reach replayed up to 2.5x slower or faster" in (
+        capsys.readouterr().out
+    )
+    assert info["time_warp"].startswith("up to 2.5x")
+    recorded = sorted(int(n) for n in kept.lengths)
+    assert len(seen) == 2 and seen[0] != recorded and seen[1] != seen[0]
+    assert sum(seen[0]) != sum(recorded)
+    vlen = sorted(int(n) for n in val.lengths)
+    for epoch in checked:  # validation: the recorded reaches, every epoch
+        assert sorted(len(x) for x in epoch) == vlen
+        assert all(torch.equal(a, b) for a, b in zip(epoch, checked[0]))
+
+
+def test_without_a_warp_training_sees_the_recorded_reaches(tmp_path, monkeypatch):
+    ds = reaches()
+    seen = []
+    real_loss = training.batch_loss
+
+    def loss(model, cfg, xs, *rest):
+        seen.append(sorted(len(x) for x in xs))
+        return real_loss(model, cfg, xs, *rest)
+
+    monkeypatch.setattr(training, "batch_loss", loss)
+    icfg = config(1.0)
+    kept, _ = training.hold_out(ds, icfg.train.val_fraction, icfg.train.seed, icfg.train.val_by)
+    info = train(ds, None, "lstm-noprep", icfg, str(tmp_path / "m.pt"), epochs=2, patience=5,
+                 progress=False)  # fmt: skip
+    assert info["time_warp"].startswith("off")
+    assert seen == [sorted(int(n) for n in kept.lengths)] * 2
+
+
+def test_the_cli_sets_the_warp_and_refuses_one_below_one(tmp_path, capsys):
+    from hrc_viz.intent.__main__ import main
+
+    reaches().save(tmp_path / "one.npz")
+    (tmp_path / "small.yaml").write_text("intent: {model: {d_model: 16}}\n")
+    args = ["--config", str(tmp_path / "small.yaml"), "train", "--data", str(tmp_path / "one.npz"),
+            "--arch", "lstm-noprep", "--epochs", "1"]  # fmt: skip
+    assert main(args + ["--out", str(tmp_path / "on.pt"), "--time-warp", "2"]) == 0
+    assert "time warp: each training reach replayed up to 2x" in capsys.readouterr().out
+    assert checkpoint.load(tmp_path / "on.pt")[1]["train"]["time_warp"].startswith("up to 2x")
+    assert main(args + ["--out", str(tmp_path / "off.pt"), "--time-warp", "1"]) == 0
+    assert checkpoint.load(tmp_path / "off.pt")[1]["train"]["time_warp"].startswith("off")
+    with pytest.raises(SystemExit):
+        main(args + ["--out", str(tmp_path / "bad.pt"), "--time-warp", "0.5"])
+    assert "--time-warp: must be 1 to 10 (1: none), got 0.5" in capsys.readouterr().err
