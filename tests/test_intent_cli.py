@@ -282,6 +282,11 @@ def test_loso_takes_a_dataset_file_with_or_without_copies_and_refuses_stale_fold
         "loso", "--data", str(mine), "--out", str(out), "--arch", "end-point", "--augment", "0"
     )
     assert proc.returncode == 2 and "arch was 'nearest-neighbour', now 'end-point'" in proc.stderr
+    # no warp is recorded as folds made before intent.train.time_warp existed; a warp is not
+    assert "time_warp" not in json.loads((out / "subject_3" / "settings.json").read_text())["train"]
+    proc = cli("loso", "--data", str(mine), "--out", str(out), "--arch", "nearest-neighbour",
+               "--augment", "0", "--time-warp", "2")  # fmt: skip
+    assert proc.returncode == 2 and "train.time_warp was None, now 2.0" in proc.stderr
     recordings.subset(np.flatnonzero(np.isin(recordings.subject, (*people, 6)))).save(mine)
     proc = cli("loso", "--data", str(mine), "--out", str(out), "--arch", "nearest-neighbour",
                "--augment", "0")  # fmt: skip

@@ -359,6 +359,8 @@ def fold_settings(cfg: Config, icfg: IntentConfig, files, arch, epochs, patience
     train = dataclasses.asdict(icfg.train)
     for key in ("threads", "device"):
         train.pop(key)
+    if train["time_warp"] == 1.0:  # off: recorded as by tasks made before the warp existed
+        train.pop("time_warp")
     return {
         "data_sha256": digest.hexdigest(),
         "arch": arch,
