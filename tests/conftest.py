@@ -1,4 +1,5 @@
-"""Shared test fixtures: a small data protocol config (fast), built on the shipped config.yaml.
+"""Shared test fixtures: a small data protocol config (fast), built on the shipped config.yaml,
+and a spy on what training feeds its steps and its validation.
 
 Two plugins of the suite's own are loaded here: ``ci_rules`` (a skip fails under CI)
 and ``watchdog`` (a test that hangs ends the run with every thread's stack, instead of
@@ -25,3 +26,25 @@ SMALL = {
 def small_cfg():
     """The shipped config with a small recording set and small splits."""
     return from_dict(merge(yaml.safe_load(DEFAULT_PATH.read_text()), SMALL))
+
+
+@pytest.fixture
+def training_spy(monkeypatch):
+    """``(seen, checked)``: per training step and per validation, the input tensors (cloned) that
+    ``hrc_viz.intent.training`` passed to ``batch_loss`` and ``validate``; both still run."""
+    from hrc_viz.intent import training
+
+    seen, checked = [], []
+    real_loss, real_validate = training.batch_loss, training.validate
+
+    def loss(model, cfg, xs, *rest):
+        seen.append([x.clone() for x in xs])
+        return real_loss(model, cfg, xs, *rest)
+
+    def validate(model, cfg, xs, *rest):
+        checked.append([x.clone() for x in xs])
+        return real_validate(model, cfg, xs, *rest)
+
+    monkeypatch.setattr(training, "batch_loss", loss)
+    monkeypatch.setattr(training, "validate", validate)
+    return seen, checked

@@ -13,20 +13,19 @@ from hrc_viz.data.format import from_trajectories
 from hrc_viz.intent import checkpoint, training
 from hrc_viz.intent.training import train, warp_time
 
-ENDS = np.array([[0.30, 0.10, 0.0], [0.30, 0.0, 0.0], [0.30, -0.10, 0.0]])
+TARGETS = np.array([[0.25, 0.20, 0.05], [0.40, 0.0, 0.05], [0.25, -0.20, 0.05]])
 
 
-def reaches(seed: int = 0, per_class: int = 8, samples=(20, 30)):
-    """Minimum-jerk reaches of one person to three end points 10 cm apart."""
+def reaches(seed: int = 0, per_class: int = 8):
+    """One person's reaches to three targets: a cosine speed profile with a lift, 15-35 samples."""
     rng = np.random.default_rng(seed)
-    trajs, labels = [], []
-    for k in range(3):
-        for _ in range(per_class):
-            u = np.linspace(0.0, 1.0, int(rng.integers(*samples)))
-            mj = 10 * u**3 - 15 * u**4 + 6 * u**5
-            start = rng.normal(0.0, 0.01, 3)
-            trajs.append(start + (ENDS[k] + rng.normal(0.0, 0.005, 3) - start) * mj[:, None])
-            labels.append(k)
+    trajs = []
+    for k in np.repeat(np.arange(3), per_class):
+        u = 0.5 - 0.5 * np.cos(np.pi * np.linspace(0.0, 1.0, int(rng.integers(15, 35))))
+        path = TARGETS[k] + rng.normal(0.0, 0.004, 3)
+        lift = np.array([0.0, 0.0, 0.06]) * np.sin(np.pi * u)[:, None]
+        trajs.append(path * u[:, None] + lift)
+    labels = np.repeat(np.arange(3), per_class)
     return from_trajectories(trajs, labels, ["a", "b", "c"], 30.0, subject=[0] * len(trajs))
 
 
@@ -61,34 +60,20 @@ def test_a_warp_below_one_is_refused():
         warp_time([np.zeros((5, 3))], 0.5, np.random.default_rng(0))
 
 
-def config(warp: float):
+def small(warp: float):
+    """A 16-unit network on ``start-velocity-world`` inputs, trained with ``time_warp: warp``."""
     icfg = default_config().intent
-    return dataclasses.replace(
-        icfg,
-        normalisation="start-velocity-world",
-        model=dataclasses.replace(icfg.model, d_model=16),
-        train=dataclasses.replace(icfg.train, time_warp=warp),
-    )
+    t = dataclasses.replace(icfg.train, time_warp=warp)
+    m = dataclasses.replace(icfg.model, d_model=16)
+    return dataclasses.replace(icfg, normalisation="start-velocity-world", model=m, train=t)
 
 
 def test_training_learns_from_warped_reaches_and_validates_on_recorded_ones(
-    tmp_path, monkeypatch, capsys
+    tmp_path, training_spy, capsys
 ):
     ds = reaches()
-    seen, checked = [], []
-    real_loss, real_validate = training.batch_loss, training.validate
-
-    def loss(model, cfg, xs, *rest):
-        seen.append(sorted(len(x) for x in xs))
-        return real_loss(model, cfg, xs, *rest)
-
-    def validate(model, cfg, xs, *rest):
-        checked.append([x.clone() for x in xs])
-        return real_validate(model, cfg, xs, *rest)
-
-    monkeypatch.setattr(training, "batch_loss", loss)
-    monkeypatch.setattr(training, "validate", validate)
-    icfg = config(2.5)
+    fed, checked = training_spy
+    icfg = small(2.5)
     t = icfg.train
     kept, val = training.hold_out(ds, t.val_fraction, t.seed, t.val_by)
     assert t.batch_size >= len(kept)  # one batch per epoch
@@ -99,6 +84,7 @@ def test_training_learns_from_warped_reaches_and_validates_on_recorded_ones(
     )
     assert info["time_warp"].startswith("up to 2.5x")
     recorded = sorted(int(n) for n in kept.lengths)
+    seen = [sorted(len(x) for x in step) for step in fed]
     assert len(seen) == 2 and seen[0] != recorded and seen[1] != seen[0]
     assert sum(seen[0]) != sum(recorded)
     vlen = sorted(int(n) for n in val.lengths)
@@ -107,22 +93,17 @@ def test_training_learns_from_warped_reaches_and_validates_on_recorded_ones(
         assert all(torch.equal(a, b) for a, b in zip(epoch, checked[0]))
 
 
-def test_without_a_warp_training_sees_the_recorded_reaches(tmp_path, monkeypatch):
+def test_without_a_warp_training_sees_the_recorded_reaches(tmp_path, training_spy):
     ds = reaches()
-    seen = []
-    real_loss = training.batch_loss
-
-    def loss(model, cfg, xs, *rest):
-        seen.append(sorted(len(x) for x in xs))
-        return real_loss(model, cfg, xs, *rest)
-
-    monkeypatch.setattr(training, "batch_loss", loss)
-    icfg = config(1.0)
+    fed, _ = training_spy
+    icfg = small(1.0)
     kept, _ = training.hold_out(ds, icfg.train.val_fraction, icfg.train.seed, icfg.train.val_by)
     info = train(ds, None, "lstm-noprep", icfg, str(tmp_path / "m.pt"), epochs=2, patience=5,
                  progress=False)  # fmt: skip
     assert info["time_warp"].startswith("off")
-    assert seen == [sorted(int(n) for n in kept.lengths)] * 2
+    assert [sorted(len(x) for x in step) for step in fed] == [
+        sorted(int(n) for n in kept.lengths)
+    ] * 2
 
 
 def test_the_cli_sets_the_warp_and_refuses_one_below_one(tmp_path, capsys):

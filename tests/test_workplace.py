@@ -100,22 +100,10 @@ def config(mode: str, shift: float):
 
 
 def test_training_learns_from_moved_reaches_and_validates_on_moved_ones(
-    tmp_path, monkeypatch, capsys
+    tmp_path, training_spy, capsys
 ):
     ds = one_person()
-    seen, checked = [], []
-    real_loss, real_validate = training.batch_loss, training.validate
-
-    def loss(model, cfg, xs, *rest):
-        seen.append([x.clone() for x in xs])
-        return real_loss(model, cfg, xs, *rest)
-
-    def validate(model, cfg, xs, *rest):
-        checked.append([x.clone() for x in xs])
-        return real_validate(model, cfg, xs, *rest)
-
-    monkeypatch.setattr(training, "batch_loss", loss)
-    monkeypatch.setattr(training, "validate", validate)
+    seen, checked = training_spy
     icfg = config("start-velocity-world", 0.1)
     t = icfg.train
     kept, val = training.hold_out(ds, t.val_fraction, t.seed, t.val_by)

@@ -26,26 +26,26 @@ from hrc_viz.sweep import LOCAL, ray_address
 MODELS = ARCHS + BASELINES  # networks, then the baselines every table shows beside them
 
 
-def _shift_metres(text: str) -> float:
-    """``--workplace-shift``: metres, 0 to 1 (as ``intent.train.workplace_shift`` in the config)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected metres, got {text!r}") from None
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"must be 0 to 1 m (0: none), got {text}")
-    return value
+def _bounded(what: str, lo: float, hi: float, unit: str, none: float):
+    """An argparse type: a number ``lo`` to ``hi`` (``none``: off), named ``what`` in its errors."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(
+                f"must be {lo:g} to {hi:g}{unit} ({none:g}: none), got {text}"
+            )
+        return value
+
+    return parse
 
 
-def _warp_factor(text: str) -> float:
-    """``--time-warp``: a factor, 1 to 10 (as ``intent.train.time_warp`` in the config)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a factor, got {text!r}") from None
-    if not 1.0 <= value <= 10.0:
-        raise argparse.ArgumentTypeError(f"must be 1 to 10 (1: none), got {text}")
-    return value
+# --workplace-shift, --time-warp: as intent.train.workplace_shift and time_warp in the config
+_shift_metres = _bounded("metres", 0.0, 1.0, " m", 0.0)
+_warp_factor = _bounded("a factor", 1.0, 10.0, "", 1.0)
 
 
 def _warp_option(parser) -> None:
