@@ -39,7 +39,7 @@ def on_polyline(points: np.ndarray, f: np.ndarray) -> np.ndarray:
 
 
 def test_a_warped_reach_keeps_its_start_end_and_path_and_takes_a_new_pace():
-    filled = [t for t in reaches().trajectories()]
+    filled = reaches().trajectories()
     rng = np.random.default_rng(0)
     warped = warp_time(filled, 2.5, rng)
     ratios = np.array([len(w) / len(f) for w, f in zip(warped, filled)])
