@@ -4,7 +4,8 @@ generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{tra
 import-csv  IN.csv --out OUT.npz  (or import) your recordings (trajectory,t,x,y,z,label[,subject]), resampled
 augment     IN.npz --out OUT.npz --to N [--seed S] [--plot PNG]   any dataset grown to N by DMP copies
 subset      IN.npz --out OUT.npz --subjects S.. [--per-subject N --seed S]   some people, N recordings each
-info        FILE                  counts, lengths, class balance of a dataset file
+info        FILE [OTHER ...]      counts, lengths, class balance, each person's pace and place;
+                                  how OTHER's people differ from FILE's
 demo        --out FILE --seed S   a few recordings per slot (the app's replay demo)
 """
 
@@ -149,8 +150,16 @@ def main(argv: list[str] | None = None) -> int:
         help="N recordings of each person, spread over the classes (default: all)",
     )
     sub_.add_argument("--seed", type=int, default=0)
-    inf = sub.add_parser("info", help="describe a dataset file")
-    inf.add_argument("file")
+    inf = sub.add_parser(
+        "info",
+        help="describe a dataset file (and how other files' people differ from its)",
+        description="Counts, lengths, class balance and, per person, the median reach time, "
+        "start-to-end distance and start point. With further files (e.g. a few recordings of the people "
+        "to be recognised), how their reaches differ from FILE's in pace and in place, with "
+        "the train option that answers each difference.",
+    )
+    inf.add_argument("file", metavar="FILE")
+    inf.add_argument("others", nargs="*", metavar="OTHER")
     demo = sub.add_parser("demo", help="a few recordings per slot for replay")
     demo.add_argument("--out", required=True, metavar="FILE")
     demo.add_argument("--seed", type=int, default=0)
@@ -222,7 +231,16 @@ def main(argv: list[str] | None = None) -> int:
             part.save(args.out)
             print(info(part, args.out))
         elif args.command == "info":
-            print(info(load(args.file), args.file))
+            from hrc_viz.data.describe import comparison_lines, people_lines
+
+            ref = load(args.file)
+            print(info(ref, args.file))
+            print("\n".join(people_lines(ref)))
+            for name in args.others:
+                other = load(name)
+                print(info(other, name))
+                print("\n".join(people_lines(other)))
+                print("\n".join(comparison_lines(ref, args.file, other, name)))
         elif args.command == "demo":
             from hrc_viz.data.generate import demo_set
 
