@@ -114,10 +114,22 @@ def test_the_cli_sets_the_warp_and_refuses_one_below_one(tmp_path, capsys):
     args = ["--config", str(tmp_path / "small.yaml"), "train", "--data", str(tmp_path / "one.npz"),
             "--arch", "lstm-noprep", "--epochs", "1"]  # fmt: skip
     assert main(args + ["--out", str(tmp_path / "on.pt"), "--time-warp", "2"]) == 0
-    assert "time warp: each training reach replayed up to 2x" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "time warp: each training reach replayed up to 2x" in out
+    assert "holds one person's reaches" not in out  # the user has chosen
     assert checkpoint.load(tmp_path / "on.pt")[1]["train"]["time_warp"].startswith("up to 2x")
     assert main(args + ["--out", str(tmp_path / "off.pt"), "--time-warp", "1"]) == 0
     assert checkpoint.load(tmp_path / "off.pt")[1]["train"]["time_warp"].startswith("off")
+    # one person and neither option: train says how to find out whether either applies
+    assert (
+        f"`python -m hrc_viz.data info {tmp_path / 'one.npz'} NEW.npz`" in capsys.readouterr().out
+    )
+    two = reaches(per_class=4)
+    two = dataclasses.replace(two, subject=np.arange(len(two)) % 2)
+    two.save(tmp_path / "two.npz")
+    args[args.index(str(tmp_path / "one.npz"))] = str(tmp_path / "two.npz")
+    assert main(args + ["--out", str(tmp_path / "two.pt")]) == 0
+    assert "holds one person's reaches" not in capsys.readouterr().out
     with pytest.raises(SystemExit):
         main(args + ["--out", str(tmp_path / "bad.pt"), "--time-warp", "0.5"])
     assert "--time-warp: must be 1 to 10 (1: none), got 0.5" in capsys.readouterr().err

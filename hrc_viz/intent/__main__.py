@@ -96,11 +96,21 @@ def cmd_train(cfg, args) -> None:
             train_ds = augment_dataset(
                 train_ds, args.augment, cfg.augment, cfg.dmp, np.random.default_rng(0), bar
             )
+    icfg = _icfg(cfg, args)
+    people = set() if train_ds.subject is None else set(train_ds.subject.tolist())
+    alone = len(people) == 1 and args.arch not in BASELINES  # the two options train networks
+    if alone and icfg.train.time_warp == 1.0 and icfg.train.workplace_shift == 0.0:
+        print(
+            f"note: {args.data} holds one person's reaches, so nothing in it shows whether the "
+            "people to be recognised move at this pace or work in this place; "
+            f"`python -m hrc_viz.data info {args.data} NEW.npz` on a few of their recordings "
+            "tells, and names --time-warp or --workplace-shift where they differ"
+        )
     info = train(
         train_ds,
         val_ds,
         args.arch,
-        _icfg(cfg, args),
+        icfg,
         args.out,
         epochs=args.epochs,
         patience=args.patience,
