@@ -3,6 +3,7 @@ the train option that answers each difference (``hrc_viz.data.describe``)."""
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -53,6 +54,13 @@ def test_pace_and_place_of_another_person():
     text = "\n".join(comparison_lines(ref, "a.npz", fast, "b.npz"))
     assert "2.00x faster" in text and "`train --time-warp 2`" in text
     assert "--workplace-shift" not in text  # the same place
+    assert "Hz" not in text
+
+    # the same reaches at 60 Hz: twice the samples, the same pace
+    at60 = dataclasses.replace(straight(NAMES, 40, seed=7), rate_hz=60.0)
+    text = "\n".join(comparison_lines(ref, "a.npz", at60, "b.npz"))
+    assert "take 1.00x as long" in text and "hint" not in text
+    assert "sampled at 60 Hz against 30 Hz" in text
 
 
 def test_alike_people_get_no_hint():

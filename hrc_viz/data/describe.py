@@ -134,6 +134,11 @@ def comparison_lines(ref: Dataset, ref_name: str, other: Dataset, other_name: st
         f"  start: its median start is {100 * np.linalg.norm(c.start_shift):.1f} cm from "
         f"{ref_name}'s ({_cm(c.start_shift)})"
     )
+    if abs(other.rate_hz - ref.rate_hz) > 1e-9:
+        lines.append(
+            f"  note: sampled at {other.rate_hz:g} Hz against {ref.rate_hz:g} Hz (the pace above "
+            f"is in seconds); a model trained on {ref_name} refuses it: import both at one --rate"
+        )
     if slower >= PACE_HINT:
         warp = min(10.0, math.ceil(2 * slower - 0.1) / 2)  # the next half up, 5 % of slack
         lines.append(
