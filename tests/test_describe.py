@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hrc_viz.data import from_trajectories
+from hrc_viz.data import DatasetError, from_trajectories
 from hrc_viz.data.describe import compare, comparison_lines, people_lines
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -110,6 +110,13 @@ def test_augmented_copies_are_left_out():
     np.testing.assert_allclose(c.end_shift, 0.0, atol=0.006)
 
 
+def test_an_empty_file_is_described_and_refused_for_comparison():
+    empty = from_trajectories([], [], NAMES, 30.0)
+    assert people_lines(empty) == ["  how each person moves: no reaches"]
+    with pytest.raises(DatasetError, match="no reaches cannot be compared"):
+        compare(straight(NAMES, 20), empty)
+
+
 def test_people_lines_one_row_per_person():
     ds = from_trajectories(
         straight(NAMES, 20).trajectories() + straight(NAMES, 50, seed=6).trajectories(),
@@ -125,20 +132,29 @@ def test_people_lines_one_row_per_person():
     assert lines[-1].endswith("(2.5x)")
 
 
-def test_info_cli_compares_files(tmp_path):
-    straight(NAMES, 20, subject=np.zeros(12, np.int64)).save(tmp_path / "train.npz")
-    straight(NAMES, 44, shift=(0.1, 0.0, 0.0), seed=1).save(tmp_path / "new.npz")
-    proc = subprocess.run(
-        [sys.executable, "-m", "hrc_viz.data", "info", "train.npz", "new.npz"],
-        cwd=tmp_path,
+def info_cli(cwd: Path, *files: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "hrc_viz.data", "info", *files],
+        cwd=cwd,
         capture_output=True,
         text=True,
         timeout=120,
         env={"PYTHONPATH": str(ROOT), "PATH": ""},
     )
+
+
+def test_info_cli_compares_files(tmp_path):
+    straight(NAMES, 20, subject=np.zeros(12, np.int64)).save(tmp_path / "train.npz")
+    straight(NAMES, 44, shift=(0.1, 0.0, 0.0), seed=1).save(tmp_path / "new.npz")
+    proc = info_cli(tmp_path, "train.npz", "new.npz")
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     assert out.index("train.npz: 12 trajectories") < out.index("new.npz: 12 trajectories")
     assert "new.npz against train.npz (3 of 3 classes in common)" in out
     assert "--time-warp 2.5" in out and "--workplace-shift 0.1" in out
     assert "how each person moves" in out and "\n       all      12" in out
+
+    from_trajectories([], [], NAMES, 30.0).save(tmp_path / "empty.npz")
+    proc = info_cli(tmp_path, "train.npz", "empty.npz")
+    assert proc.returncode == 2 and "empty.npz: 0 trajectories at 30 Hz, 3 classes" in proc.stdout
+    assert "error: a file with no reaches cannot be compared" in proc.stderr

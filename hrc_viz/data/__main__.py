@@ -24,6 +24,8 @@ from hrc_viz.data.format import FRACTIONS, Dataset, DatasetError, empty_classes,
 
 
 def info(ds: Dataset, name: str) -> str:
+    if not len(ds):
+        return f"{name}: 0 trajectories at {ds.rate_hz:g} Hz, {ds.n_classes} classes"
     seconds = ds.lengths / ds.rate_hz
     missing = int(np.isnan(ds.positions[:, 0]).sum())
     lines = [

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hrc_viz.data.format import Dataset, fill_missing
+from hrc_viz.data.format import Dataset, DatasetError, fill_missing
 
 PACE_HINT = 1.5  # this many times slower or faster: the warp is worth a try
 PLACE_HINT = 0.05  # m in x or y between class end points: the shift is worth a try
@@ -59,6 +59,8 @@ def people_lines(ds: Dataset) -> list[str]:
     """One line per named person (or one for the whole file): reaches, median time, distance
     from start to end (not the path, which sensor noise lengthens), start."""
     r = reaches(ds)
+    if not len(r.labels):
+        return ["  how each person moves: no reaches"]
     groups = (
         [("all", np.ones(len(r.labels), bool))]
         if r.subject is None
@@ -91,6 +93,8 @@ class Comparison:
 
 def compare(ref: Dataset, other: Dataset) -> Comparison:
     a, b = reaches(ref), reaches(other)
+    if not len(a.labels) or not len(b.labels):
+        raise DatasetError("a file with no reaches cannot be compared")
     shared = [c for c in a.class_names if c in b.class_names]
     ratios, shifts = [], []
     for c in shared:
