@@ -38,8 +38,8 @@ NAMES = list(ENDS)
 
 
 def test_pace_and_place_of_another_person():
-    ref = straight(NAMES, 20)
-    slow = straight(NAMES, 44, shift=(0.1, -0.02, 0.0), seed=1)
+    ref = straight(NAMES, 21)  # 20 sample intervals
+    slow = straight(NAMES, 45, shift=(0.1, -0.02, 0.0), seed=1)
     c = compare(ref, slow)
     assert c.shared == NAMES
     assert c.pace == pytest.approx(44 / 20)
@@ -49,7 +49,7 @@ def test_pace_and_place_of_another_person():
     assert "`train --time-warp 2.5`" in text  # rounded up to the next half
     assert "`train --workplace-shift 0.1`" in text
 
-    fast = straight(NAMES, 10, seed=2)
+    fast = straight(NAMES, 11, seed=2)
     assert compare(ref, fast).pace == pytest.approx(0.5)
     text = "\n".join(comparison_lines(ref, "a.npz", fast, "b.npz"))
     assert "2.00x faster" in text and "`train --time-warp 2`" in text
@@ -57,15 +57,15 @@ def test_pace_and_place_of_another_person():
     assert "Hz" not in text
 
     # the same reaches at 60 Hz: twice the samples, the same pace
-    at60 = dataclasses.replace(straight(NAMES, 40, seed=7), rate_hz=60.0)
+    at60 = dataclasses.replace(straight(NAMES, 41, seed=7), rate_hz=60.0)
     text = "\n".join(comparison_lines(ref, "a.npz", at60, "b.npz"))
     assert "take 1.00x as long" in text and "hint" not in text
     assert "sampled at 60 Hz against 30 Hz" in text
 
 
 def test_alike_people_get_no_hint():
-    ref = straight(NAMES, 30)
-    alike = straight(NAMES, 33, shift=(0.03, 0.02, 0.0), seed=3)  # 1.1x, 3 cm: within the hints
+    ref = straight(NAMES, 31)
+    alike = straight(NAMES, 34, shift=(0.03, 0.02, 0.0), seed=3)  # 1.1x, 3 cm: within the hints
     text = "\n".join(comparison_lines(ref, "a.npz", alike, "b.npz"))
     assert "take 1.10x as long" in text
     assert "hint" not in text
@@ -119,7 +119,7 @@ def test_an_empty_file_is_described_and_refused_for_comparison():
 
 def test_people_lines_one_row_per_person():
     ds = from_trajectories(
-        straight(NAMES, 20).trajectories() + straight(NAMES, 50, seed=6).trajectories(),
+        straight(NAMES, 21).trajectories() + straight(NAMES, 51, seed=6).trajectories(),
         np.tile(np.repeat(np.arange(3), 4), 2),
         NAMES,
         30.0,
@@ -127,7 +127,7 @@ def test_people_lines_one_row_per_person():
     )
     lines = people_lines(ds)
     rows = {line.split()[0]: line.split() for line in lines[2:4]}
-    assert rows["7"][1:3] == ["12", f"{20 / 30:.2f}"]
+    assert rows["7"][1:3] == ["12", f"{20 / 30:.2f}"]  # first to last sample
     assert rows["9"][1:3] == ["12", f"{50 / 30:.2f}"]
     assert lines[-1].endswith("(2.5x)")
 
@@ -144,8 +144,8 @@ def info_cli(cwd: Path, *files: str) -> subprocess.CompletedProcess:
 
 
 def test_info_cli_compares_files(tmp_path):
-    straight(NAMES, 20, subject=np.zeros(12, np.int64)).save(tmp_path / "train.npz")
-    straight(NAMES, 44, shift=(0.1, 0.0, 0.0), seed=1).save(tmp_path / "new.npz")
+    straight(NAMES, 21, subject=np.zeros(12, np.int64)).save(tmp_path / "train.npz")
+    straight(NAMES, 45, shift=(0.1, 0.0, 0.0), seed=1).save(tmp_path / "new.npz")
     proc = info_cli(tmp_path, "train.npz", "new.npz")
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout

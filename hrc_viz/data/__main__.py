@@ -26,7 +26,7 @@ from hrc_viz.data.format import FRACTIONS, Dataset, DatasetError, empty_classes,
 def info(ds: Dataset, name: str) -> str:
     if not len(ds):
         return f"{name}: 0 trajectories at {ds.rate_hz:g} Hz, {ds.n_classes} classes"
-    seconds = ds.lengths / ds.rate_hz
+    seconds = (ds.lengths - 1) / ds.rate_hz  # first to last sample
     missing = int(np.isnan(ds.positions[:, 0]).sum())
     lines = [
         f"{name}: {len(ds)} trajectories, {len(ds.positions)} samples at {ds.rate_hz:g} Hz, {ds.n_classes} classes",
@@ -194,6 +194,10 @@ def main(argv: list[str] | None = None) -> int:
             ds = read_csv(args.csv, args.rate or cfg.camera.rate_hz, names, args.t_unit, args.unit)
             ds.save(args.out)
             print(info(ds, args.out))
+            if ds.subject is not None:
+                from hrc_viz.data.describe import people_lines
+
+                print("\n".join(people_lines(ds)))
             span = float(np.nanmax(np.nanmax(ds.positions, 0) - np.nanmin(ds.positions, 0)))
             if span > 5.0:  # m: a workcell is about one
                 print(

@@ -32,7 +32,7 @@ PLACE_HINT = 0.05  # m in x or y between class end points: the shift is worth a 
 class Reaches:
     """Per-reach figures of a dataset's original recordings."""
 
-    seconds: np.ndarray  # (M,) reach time: samples / rate
+    seconds: np.ndarray  # (M,) reach time, first to last sample: (samples - 1) / rate
     start: np.ndarray  # (M, 3) m
     end: np.ndarray  # (M, 3) m
     labels: np.ndarray  # (M,)
@@ -46,7 +46,7 @@ def reaches(ds: Dataset) -> Reaches:
         keep = np.flatnonzero(~ds.augmented)
     filled = [fill_missing(ds.trajectory(int(j))) for j in keep]
     return Reaches(
-        seconds=ds.lengths[keep] / ds.rate_hz,
+        seconds=(ds.lengths[keep] - 1) / ds.rate_hz,
         start=np.array([t[0] for t in filled]).reshape(-1, 3),
         end=np.array([t[-1] for t in filled]).reshape(-1, 3),
         labels=ds.labels[keep],
