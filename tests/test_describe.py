@@ -47,12 +47,14 @@ def test_pace_and_place_of_another_person():
     text = "\n".join(comparison_lines(ref, "a.npz", slow, "b.npz"))
     assert "take 2.20x as long" in text
     assert "`train --time-warp 2.5`" in text  # rounded up to the next half
+    assert "not on every seed, where the new people were the slower" in text
     assert "`train --workplace-shift 0.1`" in text
 
     fast = straight(NAMES, 11, seed=2)
     assert compare(ref, fast).pace == pytest.approx(0.5)
     text = "\n".join(comparison_lines(ref, "a.npz", fast, "b.npz"))
     assert "2.00x faster" in text and "`train --time-warp 2`" in text
+    assert "not on every seed" not in text
     assert "--workplace-shift" not in text  # the same place
     assert "Hz" not in text
 

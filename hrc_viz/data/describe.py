@@ -148,7 +148,12 @@ def comparison_lines(ref: Dataset, ref_name: str, other: Dataset, other_name: st
         lines.append(
             f"  hint: the paces differ {slower:.1f}-fold; `train --time-warp {warp:g}` replays "
             f"{ref_name}'s reaches up to {warp:g}x slower or faster (README: How fast the new "
-            "person moves)"
+            "person moves"
+            + (
+                "; it paid less, and not on every seed, where the new people were the slower)"
+                if c.pace > 1.0
+                else ")"
+            )
         )
     if c.end_shift is not None and np.abs(c.end_shift[:2]).max() >= PLACE_HINT:
         move = min(1.0, round(20 * np.abs(c.end_shift[:2]).max()) / 20)  # to 5 cm
