@@ -100,7 +100,7 @@ def compare(ref: Dataset, other: Dataset) -> Comparison:
     for c in shared:
         ia = a.labels == a.class_names.index(c)
         ib = b.labels == b.class_names.index(c)
-        if ia.any() and ib.any():
+        if ia.any() and ib.any():  # a reach has >= 2 samples (the format), so time > 0
             ratios.append(np.median(b.seconds[ib]) / np.median(a.seconds[ia]))
             shifts.append(np.median(b.end[ib], axis=0) - np.median(a.end[ia], axis=0))
     pace = (
@@ -155,10 +155,11 @@ def comparison_lines(ref: Dataset, ref_name: str, other: Dataset, other_name: st
                 else ")"
             )
         )
-    if c.end_shift is not None and np.abs(c.end_shift[:2]).max() >= PLACE_HINT:
-        move = min(1.0, round(20 * np.abs(c.end_shift[:2]).max()) / 20)  # to 5 cm
+    moved = 0.0 if c.end_shift is None else float(np.abs(c.end_shift[:2]).max())  # m, x or y
+    if moved >= PLACE_HINT:
+        move = min(1.0, round(20 * moved) / 20)  # to 5 cm
         lines.append(
-            f"  hint: the end points moved {100 * np.abs(c.end_shift[:2]).max():.0f} cm in x or y; "
+            f"  hint: the end points moved {100 * moved:.0f} cm in x or y; "
             f"`train --workplace-shift {move:g}` moves {ref_name}'s world positions by up to "
             f"{move:g} m in training, where the inputs are start-velocity-world (README: How far "
             "away the new person works)"
