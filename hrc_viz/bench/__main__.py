@@ -15,6 +15,7 @@ from hrc_viz.bench import franky as _franky  # noqa: F401
 from hrc_viz.bench import intent as _intent  # noqa: F401
 from hrc_viz.bench import robot as _robot  # noqa: F401
 from hrc_viz.bench import supervisor as _supervisor  # noqa: F401
+from hrc_viz.cli import run_command
 
 
 def _pin_one_core() -> str:
@@ -64,4 +65,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_command(main))  # `bench | head` ends quietly
