@@ -33,6 +33,25 @@ def test_integer_labels_and_given_names(tmp_path):
     assert ds.labels.tolist() == [2, 0] and list(ds.class_names) == ["p", "q", "r"]
 
 
+def test_labels_counted_from_one(tmp_path):
+    """Labels 1..3 with first_label=1 are classes 0..2, named as written; 0 and names are refused."""
+    body = "a,0,0,0,0,3\na,1,1,1,1,3\nb,0,0,0,0,1\nb,1,0,0,0,1\nc,0,0,0,0,2\nc,1,0,0,0,2\n"
+    ds = read_csv(write(tmp_path, body), 5.0, first_label=1)
+    assert ds.labels.tolist() == [2, 0, 1] and list(ds.class_names) == ["1", "2", "3"]
+    ds = read_csv(write(tmp_path, body), 5.0, class_names=["p", "q", "r"], first_label=1)
+    assert ds.labels.tolist() == [2, 0, 1] and list(ds.class_names) == ["p", "q", "r"]
+    with pytest.raises(
+        DatasetError, match=r"integer labels must be >= 1 \(counted from --first-label 1\), got 0"
+    ):
+        read_csv(write(tmp_path, body + "d,0,0,0,0,0\nd,1,0,0,0,0\n"), 5.0, first_label=1)
+    with pytest.raises(DatasetError, match="label 3 needs at least 3 class names, got 2"):
+        read_csv(write(tmp_path, body), 5.0, class_names=["p", "q"], first_label=1)
+    with pytest.raises(
+        DatasetError, match="--first-label counts integer labels, but label 'x' is a name"
+    ):
+        read_csv(write(tmp_path, "a,0,0,0,0,x\na,1,1,1,1,x\n"), 5.0, first_label=1)
+
+
 def test_missing_samples_stay_missing(tmp_path):
     body = "a,0,0,0,0,x\na,0.1,,,,x\na,0.2,2,2,2,x\na,0.3,3,3,3,x\n"
     ds = read_csv(write(tmp_path, body), 20.0)

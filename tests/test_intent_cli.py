@@ -384,7 +384,8 @@ def test_a_test_csv_missing_a_class_is_refused_with_the_fix_then_evaluates(tmp_p
 
 
 def test_integer_labels_from_1_are_flagged_at_import_and_refused_by_train_with_the_reason(tmp_path):
-    """Labels 1..3 are class indices, so class 0 is empty: said at import, and train says why."""
+    """Labels 1..3 are class indices, so class 0 is empty: said at import, and train says why;
+    ``--first-label 1`` imports them as classes 0..2."""
     rows = ["trajectory,t,x,y,z,label"]
     for k in (1, 2, 3):
         for r in range(3):
@@ -398,12 +399,25 @@ def test_integer_labels_from_1_are_flagged_at_import_and_refused_by_train_with_t
     assert "note: no trajectory of class '0' (integer labels are class indices counted from 0" in (
         proc.stdout
     )
+    assert "import them with --first-label 1" in proc.stdout
     for arch in ("end-point", "lstm"):
         proc = cli("train", "--data", data, "--arch", arch, "--out", str(tmp_path / "m.pt"))
         assert proc.returncode == 2, proc.stdout
         assert "class '0' has no training trajectory (integer labels are class indices" in (
             proc.stderr
         )
+    proc = cli(
+        "import",
+        str(tmp_path / "one_based.csv"),
+        "--out",
+        data,
+        "--first-label",
+        "1",
+        module="hrc_viz.data",
+    )
+    assert proc.returncode == 0 and "note:" not in proc.stdout, proc.stdout + proc.stderr
+    proc = cli("train", "--data", data, "--arch", "end-point", "--out", str(tmp_path / "m.pt"))
+    assert proc.returncode == 0, proc.stderr
     gap = [rows[0]] + [
         r[: r.rindex(",")] + {"1": ",0", "2": ",1", "3": ",3"}[r[-1]] for r in rows[1:]
     ]

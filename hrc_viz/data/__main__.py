@@ -115,6 +115,13 @@ def main(argv: list[str] | None = None) -> int:
     imp.add_argument("--out", required=True, metavar="OUT.npz")
     imp.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")
     imp.add_argument("--class-names", help="comma-separated class names, in class-index order")
+    imp.add_argument(
+        "--first-label",
+        type=int,
+        default=0,
+        metavar="N",
+        help="integer labels count from N (default 0; 1 for labels 1..N, named as written)",
+    )
     imp.add_argument("--t-unit", choices=TIME_UNITS, default="s", help="unit of t (default s)")
     imp.add_argument(
         "--unit", choices=LENGTH_UNITS, default="m", help="unit of x, y, z (default m)"
@@ -191,7 +198,14 @@ def main(argv: list[str] | None = None) -> int:
             from hrc_viz.data.csv_import import read_csv
 
             names = args.class_names.split(",") if args.class_names else None
-            ds = read_csv(args.csv, args.rate or cfg.camera.rate_hz, names, args.t_unit, args.unit)
+            ds = read_csv(
+                args.csv,
+                args.rate or cfg.camera.rate_hz,
+                names,
+                args.t_unit,
+                args.unit,
+                args.first_label,
+            )
             ds.save(args.out)
             print(info(ds, args.out))
             if ds.subject is not None:

@@ -10,8 +10,10 @@
   ``t`` must increase.  ``t`` in seconds and ``x, y, z`` in metres, world frame
   (or the units given: ``t_unit``, ``unit``); an empty
   field or ``nan`` in all three marks a missing sample.
-* ``label`` is a class name, or an integer class index.  With names, classes
-  are numbered in sorted order unless ``class_names`` gives the order.
+* ``label`` is a class name, or an integer class index counted from
+  ``first_label`` (0 unless given: labels 1..N need ``first_label=1``, and
+  their classes are named as written, "1".."N").  With names, classes are
+  numbered in sorted order unless ``class_names`` gives the order.
 * ``subject`` is the person who made the recording, a non-negative integer id,
   the same on every row of a trajectory.  Ids are kept as written, so files of
   the same people imported separately (a training and a test file) agree.
@@ -63,13 +65,15 @@ def read_csv(
     class_names: list[str] | None = None,
     t_unit: str = "s",
     unit: str = "m",
+    first_label: int = 0,
 ) -> Dataset:
     """Read and resample a CSV of recordings into a :class:`Dataset` at ``rate_hz``.
 
     ``t_unit`` (s, ms, us) and ``unit`` (m, cm, mm) say what the file's ``t``
     and ``x, y, z`` are in; the dataset is in seconds and metres.  A trajectory
     lasting over :data:`LONGEST_S` after conversion is refused (t in ms read as
-    s would otherwise be resampled into thousands of samples).
+    s would otherwise be resampled into thousands of samples).  Integer labels
+    are class indices counted from ``first_label``.
     """
     path = Path(path)
     if not path.is_file():
@@ -125,7 +129,7 @@ def read_csv(
     if not samples:
         raise DatasetError(f"{path}: no samples after the header")
 
-    names, index = _classes(list(labels.values()), class_names, path)
+    names, index = _classes(list(labels.values()), class_names, path, first_label)
     trajectories, label_ids = [], []
     for traj_id, rows in samples.items():
         arr = np.array(rows) * ([TIME_UNITS[t_unit]] + [LENGTH_UNITS[unit]] * 3)
@@ -184,18 +188,28 @@ def _subject(text: str, where: str) -> int:
 
 
 def _classes(
-    labels: list[str], class_names: list[str] | None, path: Path
+    labels: list[str], class_names: list[str] | None, path: Path, first_label: int = 0
 ) -> tuple[list[str], dict[str, int]]:
     if all(lab.lstrip("-").isdigit() for lab in labels):
         ids = sorted({int(lab) for lab in labels})
-        if ids[0] < 0:
-            raise DatasetError(f"{path}: integer labels must be >= 0, got {ids[0]}")
-        names = class_names or [str(i) for i in range(ids[-1] + 1)]
-        if ids[-1] >= len(names):
+        if ids[0] < first_label:
+            counted = "" if first_label == 0 else f" (counted from --first-label {first_label})"
             raise DatasetError(
-                f"{path}: label {ids[-1]} needs at least {ids[-1] + 1} class names, got {len(names)}"
+                f"{path}: integer labels must be >= {first_label}{counted}, got {ids[0]}"
             )
-        return list(names), {lab: int(lab) for lab in labels}
+        names = class_names or [str(i + first_label) for i in range(ids[-1] - first_label + 1)]
+        if ids[-1] - first_label >= len(names):
+            raise DatasetError(
+                f"{path}: label {ids[-1]} needs at least {ids[-1] - first_label + 1} class names, "
+                f"got {len(names)}"
+            )
+        return list(names), {lab: int(lab) - first_label for lab in labels}
+    if first_label != 0:
+        name = next(lab for lab in labels if not lab.lstrip("-").isdigit())
+        raise DatasetError(
+            f"{path}: --first-label counts integer labels, but label {name!r} is a name "
+            "(names need no count: leave --first-label out)"
+        )
     names = class_names or sorted(set(labels))
     unknown = sorted(set(labels) - set(names))
     if unknown:

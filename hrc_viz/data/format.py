@@ -174,7 +174,7 @@ def empty_classes(ds: Dataset) -> tuple[list[int], str]:
         if empty[0] == 0:
             return empty, (
                 "integer labels are class indices counted from 0, so labels 1..N leave class 0 "
-                "empty: renumber them from 0, or write them as names (e.g. slot_1)"
+                "empty: import them with --first-label 1, or write them as names (e.g. slot_1)"
             )
         return empty, (
             f"integer labels are class indices, so a number no label uses ({empty[0]}) is an "
