@@ -1,4 +1,4 @@
-"""CLI: ``python -m hrc_viz.intent {train,evaluate,benchmark-splits,loso}``.
+"""CLI: ``python -m hrc_viz.intent {train,evaluate,benchmark-splits,loso,adaptation,compare}``.
 
 train             --data TRAIN.npz [--val VAL.npz] --arch A --out MODEL.pt   (writes MODEL.json beside it)
                   [--device auto|cpu|cuda]
@@ -6,6 +6,7 @@ evaluate          --model MODEL.pt --data TEST.npz --json OUT.json [--plot XY.pn
 benchmark-splits  --data DIR --out DIR [--epochs N] [--patience N]           (5 architectures x 5 splits, resumable)
 loso              --data DIR|FILE --out DIR --arch A [--epochs N] [--augment N]   (leave one subject out)
 adaptation        --loso DIR --data DIR|FILE --out DIR [--ks 0 5 10 20] [--compare DIR]   (adapt to a new worker)
+compare           --data TRAIN.npz --test TEST.npz --out DIR [--archs A ...]   (networks beside the baselines)
 """
 
 from __future__ import annotations
@@ -188,6 +189,25 @@ def cmd_adaptation(cfg, args) -> None:
     print(f"wrote {args.out}/adaptation.{{json,md,png}} over {len(result['per_subject'])} subjects")
 
 
+def cmd_compare(cfg, args) -> None:
+    from hrc_viz.intent.compare import DEFAULT_ARCHS, compare
+
+    compare(
+        cfg,
+        _icfg(cfg, args),
+        Path(args.data),
+        Path(args.test),
+        Path(args.out),
+        args.archs or DEFAULT_ARCHS,
+        args.epochs,
+        args.patience,
+        Path(args.val) if args.val else None,
+        ray=ray_address(args.ray),
+    )
+    print((Path(args.out) / "compare.md").read_text(), end="")
+    print(f"wrote {args.out}/compare.{{json,md,png}} and each model in {args.out}/ARCH/")
+
+
 def _device_option(parser) -> None:
     parser.add_argument(
         "--device",
@@ -305,6 +325,31 @@ def main(argv: list[str] | None = None) -> int:
         metavar="DIR",
         help="another loso output (e.g. of --arch end-point): its row on the same reaches, not adapted",
     )
+    co = sub.add_parser(
+        "compare",
+        help="networks and baselines trained on one file, tested on another: one table",
+        description="Trains each model of --archs on TRAIN as train does (early stopping on a "
+        "share of TRAIN, whole people where it names 3 or more, or on --val), evaluates each on "
+        "TEST, and writes DIR/compare.md (a row per model, and where each network is below the "
+        "best baseline), compare.json and compare.png (accuracy vs motion seen). Resumable: a "
+        "model already in DIR made with the same settings is reused.",
+    )
+    co.add_argument("--data", required=True, metavar="TRAIN.npz")
+    co.add_argument("--test", required=True, metavar="TEST.npz", help="ideally people not in TRAIN")
+    co.add_argument("--val", metavar="VAL.npz", help="validation set (default: a share of TRAIN)")
+    co.add_argument("--out", required=True, metavar="DIR")
+    co.add_argument(
+        "--archs",
+        nargs="+",
+        choices=MODELS,
+        help="networks and baselines (default: lstm and the five baselines)",
+    )
+    co.add_argument("--epochs", type=int, help="epoch budget (default: intent.train.max_epochs)")
+    co.add_argument("--patience", type=int, help="early-stopping patience (default: config)")
+    co.add_argument("--normalisation", choices=MODES_IN)
+    _warp_option(co)
+    _device_option(co)
+    _ray_option(co, "the models")
     args = parser.parse_args(argv)
     commands = {
         "train": cmd_train,
@@ -312,6 +357,7 @@ def main(argv: list[str] | None = None) -> int:
         "benchmark-splits": cmd_benchmark,
         "loso": cmd_loso,
         "adaptation": cmd_adaptation,
+        "compare": cmd_compare,
     }
     # ConfigError, DatasetError and CheckpointError are ValueErrors
     return run_command(lambda: commands[args.command](load_config(args.config), args), ValueError)

@@ -1,0 +1,262 @@
+"""Networks and baselines on a user's own training and test files: one table, a verdict, a plot.
+
+``python -m hrc_viz.intent compare --data TRAIN.npz --test TEST.npz --out DIR``
+trains each model of ``--archs`` (default: the paper's LSTM and the five
+baselines) on TRAIN with the config's training (early stopping, inputs),
+evaluates each on TEST, and writes ``DIR/compare.{md,json,png}``.  Each model
+is one task (:mod:`hrc_viz.sweep`: here, or on Ray), in ``DIR/ARCH/``; a model
+already there made with the same settings is reused, one made with others is
+an error that says what differs (as ``loso`` and ``benchmark-splits`` do).
+
+The verdict says, for each network, where it falls below the best baseline:
+a network that does not beat them is reported as such.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hrc_viz.config import Config, IntentConfig
+from hrc_viz.data.format import FRACTIONS, Dataset, load
+from hrc_viz.data.plot import class_colour
+from hrc_viz.intent.baselines import BASELINES
+from hrc_viz.intent.report import NAMES, check_done, evaluate_file, fold_settings, task_gpus
+
+DEFAULT_ARCHS = ["lstm", *BASELINES]
+CHANCE = (150, 150, 150)  # BGR, the plot's chance line
+
+
+def compare(
+    cfg: Config,
+    icfg: IntentConfig,
+    train_path: Path,
+    test_path: Path,
+    out_dir: Path,
+    archs: list[str],
+    epochs=None,
+    patience=None,
+    val_path: Path | None = None,
+    ray: str | None = None,
+) -> dict:
+    """Train every model of ``archs`` on ``train_path``, evaluate it on ``test_path``; the summary."""
+    from hrc_viz.sweep import Task, TaskFailure, run_tasks
+
+    archs = list(dict.fromkeys(archs))  # each once, in the order given
+    files = [Path(p) for p in (train_path, val_path, test_path) if p is not None]
+    train_ds, test_ds = load(train_path), load(test_path)
+    _check_alike(train_ds, train_path, test_ds, test_path)
+    if val_path is not None:
+        _check_alike(train_ds, train_path, load(val_path), val_path)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    settings = {a: fold_settings(cfg, icfg, files, a, epochs, patience, 0) for a in archs}
+    tasks = [
+        Task(
+            arch,
+            _compare_task,
+            (cfg, icfg, train_path, val_path, test_path, out_dir / arch, arch, epochs, patience)
+            + (settings[arch],),
+        )
+        for arch in archs
+        if not check_done(out_dir / arch, settings[arch])  # done in an earlier run
+    ]
+    results = run_tasks(
+        tasks, ray, num_cpus=icfg.train.threads, num_gpus=task_gpus(icfg), desc="models"
+    )
+    failures = [r for r in results.values() if isinstance(r, TaskFailure)]
+    done = [a for a in archs if (out_dir / a / "eval.json").is_file()]
+    summary = summarise(out_dir, done, train_path, test_path, shared_people(train_ds, test_ds))
+    if failures:
+        listed = "; ".join(str(f) for f in failures)
+        raise ValueError(
+            f"{len(failures)} of {len(tasks)} models failed: {listed} (the others' results are "
+            f"in {out_dir}; run again to retry the failed ones)"
+        )
+    return summary
+
+
+def _check_alike(train: Dataset, train_path, other: Dataset, other_path) -> None:
+    """Refuse, before any training, a file that no model trained on TRAIN could be evaluated on."""
+    if list(other.class_names) != list(train.class_names):
+        names = ",".join(str(c) for c in train.class_names)
+        raise ValueError(
+            f"{other_path} has classes {[str(c) for c in other.class_names]}, {train_path} has "
+            f"{[str(c) for c in train.class_names]} (a CSV in which some class never occurs: "
+            f"import it with --class-names {names})"
+        )
+    if abs(other.rate_hz - train.rate_hz) > 1e-9:
+        raise ValueError(
+            f"{other_path} is sampled at {other.rate_hz:g} Hz, {train_path} at {train.rate_hz:g} Hz "
+            "(import both with the same --rate)"
+        )
+
+
+def shared_people(train: Dataset, test: Dataset) -> list[int]:
+    """The people (``subject``) in both files; empty where either names none."""
+    if train.subject is None or test.subject is None:
+        return []
+    return sorted(set(train.subject.tolist()) & set(test.subject.tolist()))
+
+
+def _compare_task(
+    cfg, icfg, train_path, val_path, test_path, run: Path, arch, epochs, patience, settings
+) -> bool:
+    """Train ``arch`` on TRAIN (validated on VAL, or a share of TRAIN) and evaluate it on TEST."""
+    from hrc_viz.intent.training import train
+
+    run.mkdir(parents=True, exist_ok=True)
+    (run / "settings.json").unlink(missing_ok=True)
+    val = load(val_path) if val_path is not None else None
+    info = train(load(train_path), val, arch, icfg, str(run / "model.pt"), epochs, patience)
+    (run / "train.json").write_text(json.dumps(info, indent=1) + "\n")
+    evaluate_file(run / "model.pt", test_path, run / "eval.json", None, cfg)
+    (run / "settings.json").write_text(json.dumps(settings, indent=1) + "\n")
+    return True
+
+
+def summarise(out_dir: Path, archs, train_path, test_path, shared: list[int]) -> dict:
+    """``compare.json``, ``compare.md`` and ``compare.png`` from each model's results in ``out_dir``."""
+    models = {}
+    for arch in archs:
+        result = json.loads((out_dir / arch / "eval.json").read_text())
+        info = json.loads((out_dir / arch / "train.json").read_text())
+        auto = info.get("normalisation_auto") or {}
+        models[arch] = {
+            "accuracy_at": result["accuracy_at"],
+            "settle_median": result["settle"]["median"],
+            "never_settles": result["settle"]["never"],
+            "best_epoch": info.get("best_epoch") if info.get("log") else None,
+            "epochs_run": info.get("epochs_run") if info.get("log") else None,
+            "inputs": None
+            if arch in BASELINES
+            else auto.get("chosen", info.get("config", {}).get("normalisation")),
+        }
+    summary = {
+        "train": str(train_path),
+        "test": str(test_path),
+        "test_trajectories": json.loads((out_dir / archs[0] / "eval.json").read_text())[
+            "n_trajectories"
+        ]
+        if archs
+        else 0,
+        "people_in_both": shared,
+        "classes": len(load(test_path).class_names),
+        "fractions": FRACTIONS.tolist(),
+        "models": models,
+        "verdict": verdict_lines({a: m["accuracy_at"] for a, m in models.items()}),
+    }
+    (out_dir / "compare.json").write_text(json.dumps(summary, indent=1) + "\n")
+    (out_dir / "compare.md").write_text(table(summary))
+    if models:
+        accuracy = {a: m["accuracy_at"] for a, m in models.items()}
+        plot_curves(accuracy, out_dir / "compare.png", summary["classes"])
+    return summary
+
+
+def verdict_lines(accuracy: dict[str, list[float]]) -> list[str]:
+    """For each network: where it is below the best baseline (named, with both figures), or that it never is.
+
+    Ties count as level, not below.  Empty where there is no network or no baseline to compare.
+    """
+    networks = [a for a in accuracy if a not in BASELINES]
+    baselines = [a for a in accuracy if a in BASELINES]
+    if not networks or not baselines:
+        return []
+    lines = []
+    for net in networks:
+        below = []
+        for i, f in enumerate(FRACTIONS):
+            best = max(baselines, key=lambda b: accuracy[b][i])  # first named wins a tie
+            if accuracy[net][i] < accuracy[best][i]:
+                below.append(
+                    f"{int(round(f * 100))} % ({accuracy[net][i]:.2f} against `{best}` "
+                    f"{accuracy[best][i]:.2f})"
+                )
+        if not below:
+            lines.append(f"`{net}`: level with or above every baseline at every cut of the motion")
+        else:
+            lines.append(
+                f"`{net}`: below the best baseline at {len(below)} of {len(FRACTIONS)} cuts: "
+                + "; ".join(below)
+            )
+    return lines
+
+
+def table(summary: dict) -> str:
+    """Markdown: one row per model (the best of each column in bold), the verdict, and notes."""
+    models = summary["models"]
+    header = "| model | inputs | best epoch | " + " | ".join(
+        f"{int(round(f * 100))} %" for f in FRACTIONS
+    )
+    lines = [
+        header + " | right and stays right after (median) |",
+        "|" + "---|" * (len(FRACTIONS) + 4),
+    ]
+    best = [
+        max((m["accuracy_at"][i] for m in models.values()), default=0)
+        for i in range(len(FRACTIONS))
+    ]
+    for arch, m in models.items():
+        cells = " | ".join(
+            f"**{v:.2f}**" if v == best[i] else f"{v:.2f}" for i, v in enumerate(m["accuracy_at"])
+        )
+        epoch = "fit" if m["best_epoch"] is None else f"{m['best_epoch']} of {m['epochs_run']}"
+        settle = "-" if m["settle_median"] is None else f"{m['settle_median']:.2f}"
+        lines.append(
+            f"| {NAMES[arch]} | {m['inputs'] or '-'} | {epoch} | {cells} | {settle} "
+            f"(never: {m['never_settles']:.0%}) |"
+        )
+    text = "\n".join(lines) + (
+        f"\n\nTrained on {summary['train']}, tested on {summary['test']} "
+        f"({summary['test_trajectories']} trajectories): accuracy after each share of the motion.\n"
+    )
+    if summary["verdict"]:
+        text += "\n" + "\n".join(f"* {line}" for line in summary["verdict"]) + "\n"
+    if summary["people_in_both"]:
+        text += (
+            f"\nnote: people {', '.join(map(str, summary['people_in_both']))} are in both files; "
+            "accuracy on people the models trained on says little about a new person "
+            "(`python -m hrc_viz.data subset` cuts a file by person).\n"
+        )
+    return text
+
+
+def plot_curves(accuracy: dict[str, list[float]], path: Path, classes: int) -> None:
+    """Accuracy against the share of the motion seen: networks thick, baselines thin, chance grey."""
+    w, h, left, right, top, bottom = 760, 420, 55, 250, 45, 45
+    img = np.full((h, w, 3), 255, np.uint8)
+    x = lambda f: int(round(left + (f - 0.1) / 0.9 * (w - left - right)))  # noqa: E731
+    y = lambda a: int(round(h - bottom - a * (h - top - bottom)))  # noqa: E731
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for a in np.linspace(0, 1, 6):
+        cv2.line(img, (left, y(a)), (w - right, y(a)), (225, 225, 225), 1)
+        cv2.putText(img, f"{a:.1f}", (left - 35, y(a) + 4), font, 0.4, (80, 80, 80), 1)
+    for f in FRACTIONS:
+        cv2.putText(img, f"{int(round(f * 100))}%", (x(f) - 12, h - bottom + 18), font, 0.4,
+                    (80, 80, 80), 1, cv2.LINE_AA)  # fmt: skip
+    chance = 1.0 / classes
+    for xa in range(left, w - right, 12):  # dashed
+        cv2.line(img, (xa, y(chance)), (min(xa + 6, w - right), y(chance)), CHANCE, 1)
+    cv2.putText(img, f"chance (1/{classes})", (w - right - 95, y(chance) - 6), font, 0.38, CHANCE,
+                1, cv2.LINE_AA)  # fmt: skip
+    for i, (arch, acc) in enumerate(accuracy.items()):
+        colour = class_colour(i)[::-1]  # RGB -> BGR
+        thick = 1 if arch in BASELINES else 3
+        points = [(x(f), y(a)) for f, a in zip(FRACTIONS, acc)]
+        for p, q in zip(points, points[1:]):
+            cv2.line(img, p, q, colour, thick, cv2.LINE_AA)
+        for p in points:
+            cv2.circle(img, p, thick + 1, colour, -1)
+        ly = top + 10 + 22 * i  # the legend, right of the plot
+        cv2.line(img, (w - right + 15, ly), (w - right + 45, ly), colour, thick, cv2.LINE_AA)
+        cv2.putText(img, NAMES[arch].removeprefix("baseline: "), (w - right + 52, ly + 4), font,
+                    0.4, (0, 0, 0), 1, cv2.LINE_AA)  # fmt: skip
+    cv2.putText(img, "accuracy on the test file vs share of the motion seen", (left, 22), font,
+                0.5, (0, 0, 0), 1, cv2.LINE_AA)  # fmt: skip
+    cv2.putText(img, "thick: networks; thin: baselines", (left, 38), font, 0.38, (90, 90, 90), 1,
+                cv2.LINE_AA)  # fmt: skip
+    ok, buf = cv2.imencode(".png", img)
+    path.write_bytes(buf.tobytes())

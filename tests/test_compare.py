@@ -1,0 +1,136 @@
+"""``python -m hrc_viz.intent compare``: networks beside the baselines on a user's own train and
+test files, one table, a verdict that says where a network is below the best baseline, a plot."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import yaml
+
+from hrc_viz.data import from_trajectories
+from hrc_viz.data.plot import class_colour
+from hrc_viz.intent.compare import plot_curves, verdict_lines
+
+ROOT = Path(__file__).resolve().parent.parent
+ENDS = [(0.3, 0.2, 0.0), (0.4, 0.0, 0.0), (0.3, -0.2, 0.0)]
+
+
+def reaches(people, per_class=3, names=("a", "b", "c"), seed=0):
+    """Straight reaches of 20-30 samples to three end points, ``per_class`` per class and person."""
+    rng = np.random.default_rng(seed)
+    trajs, labels, subject = [], [], []
+    for person in people:
+        for k, end in enumerate(ENDS):
+            for _ in range(per_class):
+                s = np.linspace(0.0, 1.0, int(rng.integers(20, 31)))[:, None]
+                start = rng.normal(0.0, 0.01, 3)
+                trajs.append(start + s * (np.array(end) + rng.normal(0.0, 0.01, 3) - start))
+                labels.append(k)
+                subject.append(person)
+    return from_trajectories(trajs, labels, list(names), 30.0, subject=subject)
+
+
+def cli(tmp_path, *args):
+    small = tmp_path / "small.yaml"  # a tiny network: the command, not the network, is tested
+    small.write_text(
+        yaml.safe_dump(
+            {"intent": {"model": {"d_model": 16, "lstm_layers": 1}, "train": {"threads": 1}}}
+        )
+    )
+    return subprocess.run(
+        [sys.executable, "-m", "hrc_viz.intent", "--config", str(small), "compare", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def test_compare_trains_each_model_once_tables_them_and_refuses_other_settings(tmp_path):
+    reaches([0, 1, 2]).save(tmp_path / "train.npz")
+    reaches([3], seed=1).save(tmp_path / "test.npz")
+    out = tmp_path / "cmp"
+    args = ["--data", str(tmp_path / "train.npz"), "--test", str(tmp_path / "test.npz")]
+    args += ["--out", str(out), "--archs", "lstm-noprep", "end-point", "heading", "--epochs", "1"]
+    proc = cli(tmp_path, *args)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "compare.json").read_text())
+    assert list(summary["models"]) == ["lstm-noprep", "end-point", "heading"]
+    for arch, m in summary["models"].items():  # each row is that model's own evaluation
+        assert m["accuracy_at"] == json.loads((out / arch / "eval.json").read_text())["accuracy_at"]
+    assert summary["people_in_both"] == [] and "note: people" not in proc.stdout
+    for name in ("LSTM w/o prep.", "baseline: nearest end point, 0.1 s ahead", "baseline: heading"):
+        assert f"| {name}" in proc.stdout
+    assert summary["verdict"] and summary["verdict"][0].startswith("`lstm-noprep`: ")
+    assert f"* {summary['verdict'][0]}" in proc.stdout
+    assert cv2.imread(str(out / "compare.png")).shape == (420, 760, 3)
+
+    trained = (out / "lstm-noprep" / "model.pt").stat().st_mtime_ns
+    table = (out / "compare.md").read_text()
+    assert table in proc.stdout
+    again = cli(tmp_path, *args)  # the same settings: every model reused
+    assert again.returncode == 0, again.stderr
+    assert (out / "lstm-noprep" / "model.pt").stat().st_mtime_ns == trained
+    assert (out / "compare.md").read_text() == table and again.stdout.startswith(table)
+
+    other = cli(tmp_path, *[a if a != "1" else "2" for a in args])  # --epochs 2
+    assert other.returncode == 2
+    assert "was made with other settings (epochs was 1, now 2)" in other.stderr
+
+
+def test_files_no_model_could_be_evaluated_on_are_refused_before_training(tmp_path):
+    reaches([0, 1]).save(tmp_path / "train.npz")
+    reaches([2], names=("a", "b", "x")).save(tmp_path / "test.npz")
+    out = tmp_path / "cmp"
+    proc = cli(tmp_path, "--data", str(tmp_path / "train.npz"), "--test", str(tmp_path / "test.npz"),
+               "--out", str(out), "--archs", "lstm-noprep", "--epochs", "1")  # fmt: skip
+    assert proc.returncode == 2
+    assert "has classes ['a', 'b', 'x']" in proc.stderr and "--class-names a,b,c" in proc.stderr
+    assert not (out / "lstm-noprep").exists()  # nothing was trained first
+
+
+def test_people_in_both_files_are_noted(tmp_path):
+    reaches([0, 1]).save(tmp_path / "train.npz")
+    reaches([1, 2], seed=1).save(tmp_path / "test.npz")
+    proc = cli(tmp_path, "--data", str(tmp_path / "train.npz"), "--test", str(tmp_path / "test.npz"),
+               "--out", str(tmp_path / "cmp"), "--archs", "end-point")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "note: people 1 are in both files" in proc.stdout
+
+
+def test_the_verdict_names_the_best_baseline_at_each_cut_where_a_network_is_below_it():
+    net = [0.5] * 10
+    # the second baseline is the best at 40 % (0.6 > 0.5), the first at 70 % ties the network
+    acc = {
+        "lstm": net,
+        "end-point": [0.2, 0.2, 0.2, 0.3, 0.2, 0.2, 0.5, 0.2, 0.2, 0.2],
+        "heading": [0.1, 0.1, 0.1, 0.6, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1],
+    }
+    assert verdict_lines(acc) == [
+        "`lstm`: below the best baseline at 1 of 10 cuts: 40 % (0.50 against `heading` 0.60)"
+    ]
+    acc["heading"][3] = 0.5  # a tie is level, not below
+    assert verdict_lines(acc) == [
+        "`lstm`: level with or above every baseline at every cut of the motion"
+    ]
+    assert verdict_lines({"lstm": net}) == [] and verdict_lines({"heading": net}) == []
+
+
+def test_the_plot_draws_networks_thick_and_baselines_thin_at_their_accuracy(tmp_path):
+    path = tmp_path / "c.png"
+    plot_curves({"lstm": [0.8] * 10, "end-point": [0.4] * 10}, path, 4)
+    img = cv2.imread(str(path))
+    x = 300  # mid-plot; y of accuracy a: 420 - 45 - a * (420 - 45 - 45)
+    column = img[:, x].astype(int)
+
+    def rows_of(k):  # rows of column x in the colour of the k-th model
+        return np.flatnonzero(np.abs(column - class_colour(k)[::-1]).sum(axis=1) < 30)
+
+    net, base = rows_of(0), rows_of(1)
+    assert abs(net.mean() - (375 - 0.8 * 330)) <= 2 and len(net) >= 3
+    assert abs(base.mean() - (375 - 0.4 * 330)) <= 2 and 1 <= len(base) <= 2
