@@ -625,6 +625,7 @@ def train(
             val_loss=f"{val_loss:.3f}",
             val_acc=f"{val_acc.mean():.3f}",
             best=best[2],
+            refresh=False,  # shown with the count of epochs done (it read 0/30 beside epoch 1's figures)
         )
         if epoch - best[2] >= patience:
             break
