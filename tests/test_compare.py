@@ -64,6 +64,7 @@ def test_compare_trains_each_model_once_tables_them_and_refuses_other_settings(t
     for arch, m in summary["models"].items():  # each row is that model's own evaluation
         assert m["accuracy_at"] == json.loads((out / arch / "eval.json").read_text())["accuracy_at"]
     assert summary["people_in_both"] == [] and "note: people" not in proc.stdout
+    assert "(9 trajectories: one of them is 11.1 points)" in proc.stdout
     for name in ("LSTM w/o prep.", "baseline: nearest end point, 0.1 s ahead", "baseline: heading"):
         assert f"| {name}" in proc.stdout
     assert summary["verdict"] and summary["verdict"][0].startswith("`lstm-noprep`: ")

@@ -209,9 +209,10 @@ def table(summary: dict) -> str:
             f"| {NAMES[arch]} | {m['inputs'] or '-'} | {epoch} | {cells} | {settle} "
             f"(never: {m['never_settles']:.0%}) |"
         )
+    n = summary["test_trajectories"]
     text = "\n".join(lines) + (
-        f"\n\nTrained on {summary['train']}, tested on {summary['test']} "
-        f"({summary['test_trajectories']} trajectories): accuracy after each share of the motion.\n"
+        f"\n\nTrained on {summary['train']}, tested on {summary['test']} ({n} trajectories: "
+        f"one of them is {100 / max(n, 1):.1f} points): accuracy after each share of the motion.\n"
     )
     if summary["verdict"]:
         text += "\n" + "\n".join(f"* {line}" for line in summary["verdict"]) + "\n"
