@@ -73,6 +73,8 @@ def run_tasks(
     local_cpus: int | None = None,
 ) -> dict[str, object]:
     """Run ``tasks``; their results (or :class:`TaskFailure`) by task name, in the tasks' order."""
+    if not tasks:  # all done in an earlier run: no empty progress bar, no Ray started for nothing
+        return {}
     if ray is None:
         results = {}
         for task in tqdm(tasks, desc=desc, unit="task"):

@@ -39,6 +39,13 @@ def test_sequential_and_ray_runs_agree_and_a_failure_is_named_and_contained():
         assert "ValueError: math domain error" in str(failure)
 
 
+def test_nothing_to_run_starts_no_ray_and_draws_no_bar(monkeypatch, capsys):
+    """Every task done in an earlier run (a resumed sweep): Ray is not even imported."""
+    monkeypatch.setitem(sys.modules, "ray", None)  # importing it now raises ImportError
+    assert run_tasks([], ray="local") == {} and run_tasks([]) == {}
+    assert capsys.readouterr().err == ""
+
+
 def test_the_ray_option_reads_the_environment(monkeypatch):
     monkeypatch.delenv("RAY_ADDRESS", raising=False)
     assert ray_address(None) is None and ray_address("local") == "local"
