@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hrc_viz.data.csv_import import read_csv
+from hrc_viz.data.csv_import import column_map, ignored_columns, read_csv
 from hrc_viz.data.format import DatasetError
 
 HEADER = "trajectory,t,x,y,z,label\n"
@@ -151,3 +151,56 @@ def test_units_of_time_and_length_are_converted_and_milliseconds_read_as_seconds
         read_csv(p, 4.0)
     with pytest.raises(DatasetError, match="units must be"):
         read_csv(p, 4.0, unit="inch")
+
+
+def test_an_exports_own_column_names_are_mapped_and_its_other_columns_ignored_and_named(tmp_path):
+    rows = [(f"r{k}", t, 0.1 * t, k, 0.0, f"slot_{k}", 7 - k) for k in (1, 2) for t in range(4)]
+    plain = tmp_path / "plain.csv"
+    plain.write_text(
+        "trajectory,t,x,y,z,label,subject\n" + "".join(",".join(map(str, r)) + "\n" for r in rows)
+    )
+    export = tmp_path / "export.csv"  # other names, other order, two columns more
+    export.write_text(
+        "Frame,Participant,Trial,Time,pos_x,pos_y,pos_z,Target,Confidence\n"
+        + "".join(
+            f"{i},{r[6]},{r[0]},{r[1]},{r[2]},{r[3]},{r[4]},{r[5]},0.9\n"
+            for i, r in enumerate(rows)
+        )
+    )
+    mapping = column_map(
+        "trajectory=Trial,t=Time,x=pos_x,y=pos_y,z=pos_z,label=Target,subject=Participant"
+    )
+    a, b = read_csv(plain, 2.0), read_csv(export, 2.0, columns=mapping)
+    np.testing.assert_array_equal(a.positions, b.positions)
+    assert a.labels.tolist() == b.labels.tolist() and a.subject.tolist() == b.subject.tolist() == [
+        6,
+        5,
+    ]
+    assert list(a.class_names) == list(b.class_names)
+    assert ignored_columns(export, mapping) == ["Frame", "Confidence"]
+    with pytest.raises(
+        DatasetError,
+        match=r"unknown 'frame',.*\(a file with other names or more columns: --columns",
+    ):
+        read_csv(export, 2.0)
+    no_subject = dict(mapping)
+    del no_subject["subject"]  # an optional column not named: Participant is ignored, not guessed
+    assert read_csv(export, 2.0, columns=no_subject).subject is None
+    assert ignored_columns(export, no_subject) == ["Frame", "Participant", "Confidence"]
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("time=t", r"'time' is not a column of the format"),
+        ("t=Time,x=nope", r"no column 'nope' for x \(--columns x=nope\); the header has"),
+        ("t=Time,x=Time", r"column of the file is given for two"),
+        ("t=Time,y", r"'y' is not FORMAT=YOURS"),
+        ("t=Time,T=Time", r"'T' is given twice"),
+    ],
+)
+def test_bad_column_maps_are_refused_with_the_reason(tmp_path, text, message):
+    export = tmp_path / "e.csv"
+    export.write_text("trajectory,Time,x,y,z,label\na,0,0,0,0,p\na,1,1,1,1,p\n")
+    with pytest.raises(DatasetError, match=message):
+        read_csv(export, 2.0, columns=column_map(text))

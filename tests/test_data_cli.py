@@ -62,6 +62,13 @@ def test_import_csv_and_errors(tmp_path):
     assert proc.returncode == 0 and "are x,y,z in mm? (--unit mm" in proc.stdout
     proc = cli("import", str(csv), "--out", str(tmp_path / "m.npz"), "--unit", "mm")
     assert proc.returncode == 0 and "note:" not in proc.stdout
+    csv.write_text("trial,time,x,y,z,label,frame\nr1,0,0,0,0,left,1\nr1,0.5,0.1,0,0,left,2\n")
+    proc = cli("import", str(csv), "--out", str(tmp_path / "export.npz"), "--rate", "10",
+               "--columns", "trajectory=trial,t=time")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "1 trajectories" in proc.stdout and "  ignored columns: frame\n" in proc.stdout
+    proc = cli("import", str(csv), "--out", str(tmp_path / "export.npz"))
+    assert proc.returncode == 2 and "--columns t=time,x=pos_x,... names yours" in proc.stderr
     csv.write_text("trajectory,t,x,y,z,label\nr1,0,0,0,0,left\nr1,oops,0.1,0,0,left\n")
     proc = cli("import-csv", str(csv), "--out", str(tmp_path / "bad.npz"))
     assert proc.returncode == 2 and "line 3: t 'oops' is not a number" in proc.stderr

@@ -116,6 +116,12 @@ def main(argv: list[str] | None = None) -> int:
     imp.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")
     imp.add_argument("--class-names", help="comma-separated class names, in class-index order")
     imp.add_argument(
+        "--columns",
+        metavar="FORMAT=YOURS,...",
+        help="your file's names for the columns, e.g. trajectory=trial,t=time,x=pos_x,label=target,"
+        "subject=participant (those not given keep their names); other columns are then ignored",
+    )
+    imp.add_argument(
         "--first-label",
         type=int,
         default=0,
@@ -195,9 +201,10 @@ def main(argv: list[str] | None = None) -> int:
                 )
             )
         elif args.command in ("import-csv", "import"):
-            from hrc_viz.data.csv_import import read_csv
+            from hrc_viz.data.csv_import import column_map, ignored_columns, read_csv
 
             names = args.class_names.split(",") if args.class_names else None
+            columns = column_map(args.columns) if args.columns is not None else None
             ds = read_csv(
                 args.csv,
                 args.rate or cfg.camera.rate_hz,
@@ -205,9 +212,12 @@ def main(argv: list[str] | None = None) -> int:
                 args.t_unit,
                 args.unit,
                 args.first_label,
+                columns,
             )
             ds.save(args.out)
             print(info(ds, args.out))
+            if columns is not None and (ignored := ignored_columns(args.csv, columns)):
+                print(f"  ignored columns: {', '.join(ignored)}")
             if ds.subject is not None:
                 from hrc_viz.data.describe import people_lines
 
@@ -269,6 +279,8 @@ def main(argv: list[str] | None = None) -> int:
             ds = demo_set(cfg, args.seed, args.per_slot)
             ds.save(args.out)
             print(info(ds, args.out))
+            if columns is not None and (ignored := ignored_columns(args.csv, columns)):
+                print(f"  ignored columns: {', '.join(ignored)}")
 
     # ValueError: a dataset augment cannot grow (already augmented, too few samples, --to too small)
     return run_command(command, ConfigError, DatasetError, ValueError)

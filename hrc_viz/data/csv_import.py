@@ -5,6 +5,10 @@
   name is an error (a misspelt ``subject`` is never silently dropped), and so
   is a file whose fields are not separated by commas.  A spreadsheet's UTF-8
   byte-order mark is skipped.
+* A file whose columns have other names (an export's ``time``, ``pos_x``,
+  ``participant``) is read with ``columns``, a map from this format's names
+  to the file's (``{"t": "time", ...}``).  With it, the file's other columns
+  are ignored, and :func:`ignored_columns` says which.
 * One row per sample; rows of a trajectory share its ``trajectory`` id (any
   text) and may come in any order of trajectories, but within one trajectory
   ``t`` must increase.  ``t`` in seconds and ``x, y, z`` in metres, world frame
@@ -66,6 +70,7 @@ def read_csv(
     t_unit: str = "s",
     unit: str = "m",
     first_label: int = 0,
+    columns: dict[str, str] | None = None,
 ) -> Dataset:
     """Read and resample a CSV of recordings into a :class:`Dataset` at ``rate_hz``.
 
@@ -73,7 +78,8 @@ def read_csv(
     and ``x, y, z`` are in; the dataset is in seconds and metres.  A trajectory
     lasting over :data:`LONGEST_S` after conversion is refused (t in ms read as
     s would otherwise be resampled into thousands of samples).  Integer labels
-    are class indices counted from ``first_label``.
+    are class indices counted from ``first_label``.  ``columns`` maps this
+    format's column names to the file's; the file's other columns are then ignored.
     """
     path = Path(path)
     if not path.is_file():
@@ -90,7 +96,7 @@ def read_csv(
     subjects: dict[str, int] = {}
     with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark
         reader = csv.reader(fh)
-        columns = _columns(next(reader, None), path)
+        columns = _columns(next(reader, None), path, columns)
         with_subject = "subject" in columns
         for row in reader:
             where = f"{path} line {reader.line_num}"
@@ -100,7 +106,7 @@ def read_csv(
                 raise DatasetError(
                     f"{where}: expected {len(columns)} fields ({','.join(columns)}), got {len(row)}"
                 )
-            field = dict(zip(columns, (c.strip() for c in row)))
+            field = {name: c.strip() for name, c in zip(columns, row) if name is not None}
             traj, label = field["trajectory"], field["label"]
             if not traj:
                 raise DatasetError(f"{where}: empty trajectory id")
@@ -151,8 +157,15 @@ def read_csv(
         raise DatasetError(f"{path}: {exc}") from None
 
 
-def _columns(header: list[str] | None, path: Path) -> list[str]:
-    """The header's column names, checked: all of HEADER, optionally ``subject``, nothing else."""
+def _columns(
+    header: list[str] | None, path: Path, mapping: dict[str, str] | None = None
+) -> list[str | None]:
+    """This format's name of each of the header's columns (``None``: ignored), checked.
+
+    Without ``mapping``: all of HEADER, optionally ``subject``, nothing else.
+    With it (this format's name -> the file's), the file's names it gives
+    stand for this format's, and columns it does not name are ignored.
+    """
     expected = f"{','.join(HEADER)} (and optionally {','.join(OPTIONAL_COLUMNS)}), in any order"
     if header is None:
         raise DatasetError(f"{path} line 1: no header; the columns must be {expected}")
@@ -162,6 +175,8 @@ def _columns(header: list[str] | None, path: Path) -> list[str]:
             f"{path} line 1: the header is one field, {header[0]!r}: the columns must be separated "
             f"by commas ({expected})"
         )
+    if mapping is not None:
+        return _mapped(columns, path, mapping)
     problems = []
     missing = [c for c in HEADER if c not in columns]
     unknown = [c for c in columns if c not in HEADER + OPTIONAL_COLUMNS]
@@ -173,10 +188,52 @@ def _columns(header: list[str] | None, path: Path) -> list[str]:
     if repeated:
         problems.append(f"repeated {','.join(repeated)}")
     if problems:
+        hint = (
+            " (a file with other names or more columns: --columns t=time,x=pos_x,... names "
+            "yours, and the others are then ignored)"
+            if unknown
+            else ""
+        )
         raise DatasetError(
-            f"{path} line 1: header must name the columns {expected}; {'; '.join(problems)}"
+            f"{path} line 1: header must name the columns {expected}; {'; '.join(problems)}{hint}"
         )
     return columns
+
+
+def _mapped(columns: list[str], path: Path, mapping: dict[str, str]) -> list[str | None]:
+    ours = HEADER + OPTIONAL_COLUMNS
+    wrong = [name for name in mapping if name not in ours]
+    if wrong:
+        raise DatasetError(
+            f"--columns: {wrong[0]!r} is not a column of the format ({','.join(ours)}); give "
+            "FORMAT=YOURS, e.g. t=time"
+        )
+    theirs = {name: mapping.get(name, name).strip().lower() for name in ours}
+    named = []
+    for name, their in theirs.items():
+        if columns.count(their) > 1:
+            raise DatasetError(f"{path} line 1: column {their!r} ({name}) is repeated")
+        if their in columns:
+            named.append(name)
+        elif name in HEADER or name in mapping:
+            given = f" (--columns {name}={mapping[name]})" if name in mapping else ""
+            raise DatasetError(
+                f"{path} line 1: no column {their!r} for {name}{given}; the header has "
+                f"{','.join(columns)}"
+            )
+    taken = [theirs[name] for name in named]
+    if len(set(taken)) < len(taken):
+        raise DatasetError("--columns: one column of the file is given for two of the format's")
+    by_theirs = {theirs[name]: name for name in named}
+    return [by_theirs.get(c) for c in columns]
+
+
+def ignored_columns(path: str | Path, mapping: dict[str, str]) -> list[str]:
+    """The header's columns that ``read_csv(..., columns=mapping)`` ignores, as the file names them."""
+    with Path(path).open(newline="", encoding="utf-8-sig") as fh:
+        header = next(csv.reader(fh), None)
+    columns = _columns(header, Path(path), mapping)
+    return [h.strip() for h, name in zip(header or [], columns) if name is None]
 
 
 def _subject(text: str, where: str) -> int:
@@ -232,3 +289,16 @@ def resample(times: np.ndarray, positions: np.ndarray, rate_hz: float) -> np.nda
     )  # a sample exactly on the grid needs no neighbour
     exact_right = np.isclose(grid, times[right])[:, None]
     return np.where(exact_right, positions[right], out)
+
+
+def column_map(text: str) -> dict[str, str]:
+    """``--columns``' ``FORMAT=YOURS,...`` as a map, checked (each pair once, both names given)."""
+    mapping: dict[str, str] = {}
+    for pair in text.split(","):
+        ours, sep, theirs = (part.strip() for part in pair.partition("="))
+        if not (sep and ours and theirs):
+            raise DatasetError(f"--columns: {pair.strip()!r} is not FORMAT=YOURS (e.g. t=time)")
+        if ours.lower() in mapping:
+            raise DatasetError(f"--columns: {ours!r} is given twice")
+        mapping[ours.lower()] = theirs
+    return mapping
