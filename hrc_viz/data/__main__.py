@@ -109,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
         description="One row per sample, the columns named in the header in any order: "
         "trajectory,t,x,y,z,label (t in s, x,y,z in m; empty x,y,z marks a missing sample) and, "
         "optionally, subject (who made the recording, an integer person id: with it, train holds "
-        "out whole people for early stopping). Each trajectory is resampled to --rate.",
+        "out whole people for early stopping). A file with other column names or more columns: "
+        "--columns. Each trajectory is resampled to --rate.",
     )
     imp.add_argument("csv", metavar="IN.csv")
     imp.add_argument("--out", required=True, metavar="OUT.npz")
