@@ -14,7 +14,7 @@ import yaml
 
 from hrc_viz.data import from_trajectories
 from hrc_viz.data.plot import class_colour
-from hrc_viz.intent.compare import plot_curves, verdict_lines
+from hrc_viz.intent.compare import plot_curves, summarise, table, verdict_lines
 
 ROOT = Path(__file__).resolve().parent.parent
 ENDS = [(0.3, 0.2, 0.0), (0.4, 0.0, 0.0), (0.3, -0.2, 0.0)]
@@ -65,6 +65,7 @@ def test_compare_trains_each_model_once_tables_them_and_refuses_other_settings(t
         assert m["accuracy_at"] == json.loads((out / arch / "eval.json").read_text())["accuracy_at"]
     assert summary["people_in_both"] == [] and "note: people" not in proc.stdout
     assert "(9 trajectories: one of them is 11.1 points)" in proc.stdout
+    assert "validation file is the test file" not in proc.stdout
     for name in ("LSTM w/o prep.", "baseline: nearest end point, 0.1 s ahead", "baseline: heading"):
         assert f"| {name}" in proc.stdout
     assert summary["verdict"] and summary["verdict"][0].startswith("`lstm-noprep`: ")
@@ -135,3 +136,29 @@ def test_the_plot_draws_networks_thick_and_baselines_thin_at_their_accuracy(tmp_
     net, base = rows_of(0), rows_of(1)
     assert abs(net.mean() - (375 - 0.8 * 330)) <= 2 and len(net) >= 3
     assert abs(base.mean() - (375 - 0.4 * 330)) <= 2 and 1 <= len(base) <= 2
+
+
+def test_a_network_kept_at_epoch_0_and_validation_on_the_test_file_are_said(tmp_path):
+    reaches([0]).save(tmp_path / "train.npz")
+    reaches([1], seed=1).save(tmp_path / "test.npz")
+    reaches([1], seed=1).save(tmp_path / "val.npz")  # the same reaches under another name
+    for arch, best in (("lstm", 0), ("transformer", 3), ("end-point", None)):
+        (tmp_path / arch).mkdir()
+        settle = {"median": 0.5, "never": 0.0}
+        (tmp_path / arch / "eval.json").write_text(
+            json.dumps({"accuracy_at": [0.5] * 10, "settle": settle, "n_trajectories": 9})
+        )
+        log = [] if best is None else [{"epoch": 0}, {"epoch": 1}]
+        (tmp_path / arch / "train.json").write_text(
+            json.dumps({"best_epoch": best, "epochs_run": 4, "log": log, "config": {}})
+        )
+    files = (tmp_path / "train.npz", tmp_path / "test.npz")
+    summary = summarise(
+        tmp_path, ["lstm", "transformer", "end-point"], *files, [], tmp_path / "val.npz"
+    )
+    epoch0 = [line for line in summary["verdict"] if "best epoch was 0" in line]
+    assert len(epoch0) == 1 and epoch0[0].startswith("`lstm`: ")
+    assert "validation file is the test file" in table(summary)
+    reaches([1], seed=2).save(tmp_path / "val.npz")  # other reaches of the same person
+    summary = summarise(tmp_path, ["lstm", "end-point"], *files, [], tmp_path / "val.npz")
+    assert "validation file is the test file" not in table(summary)

@@ -68,7 +68,8 @@ def compare(
     )
     failures = [r for r in results.values() if isinstance(r, TaskFailure)]
     done = [a for a in archs if (out_dir / a / "eval.json").is_file()]
-    summary = summarise(out_dir, done, train_path, test_path, shared_people(train_ds, test_ds))
+    shared = shared_people(train_ds, test_ds)
+    summary = summarise(out_dir, done, train_path, test_path, shared, val_path)
     if failures:
         listed = "; ".join(str(f) for f in failures)
         raise ValueError(
@@ -117,7 +118,13 @@ def _compare_task(
     return True
 
 
-def summarise(out_dir: Path, archs, train_path, test_path, shared: list[int]) -> dict:
+def _same_content(a: Path, b: Path) -> bool:
+    return Path(a).read_bytes() == Path(b).read_bytes()
+
+
+def summarise(
+    out_dir: Path, archs, train_path, test_path, shared: list[int], val_path: Path | None = None
+) -> dict:
     """``compare.json``, ``compare.md`` and ``compare.png`` from each model's results in ``out_dir``."""
     models = {}
     for arch in archs:
@@ -146,7 +153,14 @@ def summarise(out_dir: Path, archs, train_path, test_path, shared: list[int]) ->
         "classes": len(load(test_path).class_names),
         "fractions": FRACTIONS.tolist(),
         "models": models,
-        "verdict": verdict_lines({a: m["accuracy_at"] for a, m in models.items()}),
+        "verdict": verdict_lines({a: m["accuracy_at"] for a, m in models.items()})
+        + [
+            f"`{a}`: its best epoch was 0, the end-point rule it starts from (its prior): "
+            "no epoch of training did better on the validation reaches"
+            for a, m in models.items()
+            if m["best_epoch"] == 0
+        ],
+        "validated_on_test": val_path is not None and _same_content(val_path, test_path),
     }
     (out_dir / "compare.json").write_text(json.dumps(summary, indent=1) + "\n")
     (out_dir / "compare.md").write_text(table(summary))
@@ -216,6 +230,11 @@ def table(summary: dict) -> str:
     )
     if summary["verdict"]:
         text += "\n" + "\n".join(f"* {line}" for line in summary["verdict"]) + "\n"
+    if summary["validated_on_test"]:
+        text += (
+            "\nnote: the validation file is the test file, so early stopping chose each "
+            "network's epoch on the test reaches: its figures are optimistic.\n"
+        )
     if summary["people_in_both"]:
         text += (
             f"\nnote: people {', '.join(map(str, summary['people_in_both']))} are in both files; "
