@@ -10,6 +10,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 import yaml
 
 from hrc_viz.data import from_trajectories
@@ -162,3 +163,26 @@ def test_a_network_kept_at_epoch_0_and_validation_on_the_test_file_are_said(tmp_
     reaches([1], seed=2).save(tmp_path / "val.npz")  # other reaches of the same person
     summary = summarise(tmp_path, ["lstm", "end-point"], *files, [], tmp_path / "val.npz")
     assert "validation file is the test file" not in table(summary)
+
+
+def test_a_model_that_fails_is_named_after_the_others_are_tabled(tmp_path, monkeypatch, small_cfg):
+    from hrc_viz.intent import training
+    from hrc_viz.intent.compare import compare
+
+    reaches([0, 1]).save(tmp_path / "train.npz")
+    reaches([2], seed=1).save(tmp_path / "test.npz")
+    real = training.train
+
+    def train(train_ds, val_ds, arch, *rest, **kw):
+        if arch == "heading":
+            raise RuntimeError("boom")
+        return real(train_ds, val_ds, arch, *rest, **kw)
+
+    monkeypatch.setattr(training, "train", train)
+    out = tmp_path / "cmp"
+    files = (tmp_path / "train.npz", tmp_path / "test.npz", out)
+    with pytest.raises(
+        ValueError, match=r"1 of 2 models failed: heading: RuntimeError: boom \(the others"
+    ):
+        compare(small_cfg, small_cfg.intent, *files, ["end-point", "heading"])
+    assert list(json.loads((out / "compare.json").read_text())["models"]) == ["end-point"]

@@ -24,7 +24,14 @@ from hrc_viz.config import Config, IntentConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.data.plot import class_colour
 from hrc_viz.intent.baselines import BASELINES
-from hrc_viz.intent.report import NAMES, check_done, evaluate_file, fold_settings, task_gpus
+from hrc_viz.intent.report import (
+    NAMES,
+    check_done,
+    evaluate_file,
+    fold_settings,
+    raise_failures,
+    task_gpus,
+)
 
 DEFAULT_ARCHS = ["lstm", *BASELINES]
 CHANCE = (150, 150, 150)  # BGR, the plot's chance line
@@ -70,12 +77,7 @@ def compare(
     done = [a for a in archs if (out_dir / a / "eval.json").is_file()]
     shared = shared_people(train_ds, test_ds)
     summary = summarise(out_dir, done, train_path, test_path, shared, val_path)
-    if failures:
-        listed = "; ".join(str(f) for f in failures)
-        raise ValueError(
-            f"{len(failures)} of {len(tasks)} models failed: {listed} (the others' results are "
-            f"in {out_dir}; run again to retry the failed ones)"
-        )
+    raise_failures(failures, len(tasks), "models", out_dir)
     return summary
 
 

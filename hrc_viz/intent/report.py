@@ -133,13 +133,18 @@ def benchmark_splits(
     )
     failures = [r for r in results.values() if isinstance(r, TaskFailure)]
     table = summarise(out_dir, archs, splits)
+    raise_failures(failures, len(tasks), "protocol tasks", out_dir)
+    return table
+
+
+def raise_failures(failures: list, total: int, what: str, out_dir: Path) -> None:
+    """After a resumable sweep has summarised what did run: its failed tasks, if any, as one error."""
     if failures:
         listed = "; ".join(str(f) for f in failures)
         raise ValueError(
-            f"{len(failures)} of {len(tasks)} protocol tasks failed: {listed} "
+            f"{len(failures)} of {total} {what} failed: {listed} "
             f"(the others' results are in {out_dir}; run again to retry the failed ones)"
         )
-    return table
 
 
 def task_gpus(icfg: IntentConfig) -> float:
