@@ -280,8 +280,6 @@ def main(argv: list[str] | None = None) -> int:
             ds = demo_set(cfg, args.seed, args.per_slot)
             ds.save(args.out)
             print(info(ds, args.out))
-            if columns is not None and (ignored := ignored_columns(args.csv, columns)):
-                print(f"  ignored columns: {', '.join(ignored)}")
 
     # ValueError: a dataset augment cannot grow (already augmented, too few samples, --to too small)
     return run_command(command, ConfigError, DatasetError, ValueError)
