@@ -112,7 +112,11 @@ def test_the_slot_policy_dropdown_picks_the_robots_policy(browser, web):
 
 
 def test_the_status_text_follows_the_replayed_robot_from_slot_to_slot(browser, web):
-    web.loop.send("speed", 4.0)
+    # Real time: the robot heads for a slot for about 3 s each time (2.5 s taught motion and
+    # placing), long enough for polls of a slow page on a loaded machine to catch it; at 4x
+    # speed each window was under a second of wall time, and a fresh-clone run of .ci/run
+    # timed out here after 120 s.
+    web.loop.send("speed", 1.0)
     web.loop.start()
     page = open_page(browser, web)
     goals: set[str] = set()
@@ -123,7 +127,15 @@ def test_the_status_text_follows_the_replayed_robot_from_slot_to_slot(browser, w
             goals.add(text.split("goal slot")[1].split()[0])
         return len(goals) >= 2
 
-    wait_until(two_goals_shown, 120, "the page's status to show the robot heading for two slots")
+    def seen() -> str:  # a failure says whether the page or the loop stood still
+        view = web.loop.supervisor.view()
+        return (
+            f"the page's status to show the robot heading for two slots (goals seen: "
+            f"{sorted(goals)}; the page last showed {status_text(page)!r}; the loop is at "
+            f"t = {view.t:.1f} s, goal {view.goal})"
+        )
+
+    wait_until(two_goals_shown, 120, seen)
     # The page keeps updating: its time changes.  Not "grows": the 46 s demo
     # replay starts again from t = 0 when it ends, and under load the wait for
     # the new cycle to pass the old time can outlast any timeout (CI, stop 24).
