@@ -155,13 +155,13 @@ def test_a_network_kept_at_epoch_0_and_validation_on_the_test_file_are_said(tmp_
         )
     files = (tmp_path / "train.npz", tmp_path / "test.npz")
     summary = summarise(
-        tmp_path, ["lstm", "transformer", "end-point"], *files, [], tmp_path / "val.npz"
+        tmp_path, ["lstm", "transformer", "end-point"], *files, 3, [], tmp_path / "val.npz"
     )
     epoch0 = [line for line in summary["verdict"] if "best epoch was 0" in line]
     assert len(epoch0) == 1 and epoch0[0].startswith("`lstm`: ")
     assert "validation file is the test file" in table(summary)
     reaches([1], seed=2).save(tmp_path / "val.npz")  # other reaches of the same person
-    summary = summarise(tmp_path, ["lstm", "end-point"], *files, [], tmp_path / "val.npz")
+    summary = summarise(tmp_path, ["lstm", "end-point"], *files, 3, [], tmp_path / "val.npz")
     assert "validation file is the test file" not in table(summary)
 
 

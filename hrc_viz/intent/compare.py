@@ -76,7 +76,7 @@ def compare(
     failures = [r for r in results.values() if isinstance(r, TaskFailure)]
     done = [a for a in archs if (out_dir / a / "eval.json").is_file()]
     shared = shared_people(train_ds, test_ds)
-    summary = summarise(out_dir, done, train_path, test_path, shared, val_path)
+    summary = summarise(out_dir, done, train_path, test_path, test_ds.n_classes, shared, val_path)
     raise_failures(failures, len(tasks), "models", out_dir)
     return summary
 
@@ -125,12 +125,19 @@ def _same_content(a: Path, b: Path) -> bool:
 
 
 def summarise(
-    out_dir: Path, archs, train_path, test_path, shared: list[int], val_path: Path | None = None
+    out_dir: Path,
+    archs,
+    train_path,
+    test_path,
+    classes: int,
+    shared: list[int],
+    val_path: Path | None = None,
 ) -> dict:
     """``compare.json``, ``compare.md`` and ``compare.png`` from each model's results in ``out_dir``."""
-    models = {}
+    models, n_test = {}, 0
     for arch in archs:
         result = json.loads((out_dir / arch / "eval.json").read_text())
+        n_test = result["n_trajectories"]  # the same TEST for every model
         info = json.loads((out_dir / arch / "train.json").read_text())
         auto = info.get("normalisation_auto") or {}
         models[arch] = {
@@ -146,13 +153,9 @@ def summarise(
     summary = {
         "train": str(train_path),
         "test": str(test_path),
-        "test_trajectories": json.loads((out_dir / archs[0] / "eval.json").read_text())[
-            "n_trajectories"
-        ]
-        if archs
-        else 0,
+        "test_trajectories": n_test,
         "people_in_both": shared,
-        "classes": len(load(test_path).class_names),
+        "classes": classes,
         "fractions": FRACTIONS.tolist(),
         "models": models,
         "verdict": verdict_lines({a: m["accuracy_at"] for a, m in models.items()})
