@@ -30,6 +30,7 @@ from hrc_viz.intent.report import (
     evaluate_file,
     fold_settings,
     raise_failures,
+    refuse_unlike,
     task_gpus,
 )
 
@@ -83,18 +84,15 @@ def compare(
 
 def _check_alike(train: Dataset, train_path, other: Dataset, other_path) -> None:
     """Refuse, before any training, a file that no model trained on TRAIN could be evaluated on."""
-    if list(other.class_names) != list(train.class_names):
-        names = ",".join(str(c) for c in train.class_names)
-        raise ValueError(
-            f"{other_path} has classes {[str(c) for c in other.class_names]}, {train_path} has "
-            f"{[str(c) for c in train.class_names]} (a CSV in which some class never occurs: "
-            f"import it with --class-names {names})"
-        )
-    if abs(other.rate_hz - train.rate_hz) > 1e-9:
-        raise ValueError(
-            f"{other_path} is sampled at {other.rate_hz:g} Hz, {train_path} at {train.rate_hz:g} Hz "
-            "(import both with the same --rate)"
-        )
+    refuse_unlike(
+        other,
+        other_path,
+        train.class_names,
+        train.rate_hz,
+        f"{train_path} has",
+        f"{train_path} at",
+        " (import both with the same --rate)",
+    )
 
 
 def shared_people(train: Dataset, test: Dataset) -> list[int]:

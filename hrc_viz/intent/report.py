@@ -37,17 +37,14 @@ def evaluate_file(model_path, data_path, json_path, plot_path, cfg: Config) -> d
     """Evaluate ``model_path`` on ``data_path``; write every number to ``json_path`` (and a Figure 6-style plot)."""
     model, ckpt = checkpoint.load_evaluable(model_path)
     ds = load(data_path)
-    if list(ds.class_names) != list(ckpt["class_names"]):
-        trained = [str(c) for c in ckpt["class_names"]]
-        raise ValueError(
-            f"{data_path} has classes {[str(c) for c in ds.class_names]}, the model was trained "
-            f"on {trained} (a CSV in which some class never occurs: import it with "
-            f"--class-names {','.join(trained)})"
-        )
-    if abs(ds.rate_hz - ckpt["rate_hz"]) > 1e-9:
-        raise ValueError(
-            f"{data_path} is sampled at {ds.rate_hz:g} Hz, the model was trained at {ckpt['rate_hz']:g} Hz"
-        )
+    refuse_unlike(
+        ds,
+        data_path,
+        ckpt["class_names"],
+        ckpt["rate_hz"],
+        "the model was trained on",
+        "the model was trained at",
+    )
     baseline = isinstance(model, Baseline)
     with tqdm(total=len(ds), desc="evaluate", unit="traj") as bar:
         predictions = predict_any(model, ckpt, ds, progress=bar)
@@ -70,6 +67,29 @@ def evaluate_file(model_path, data_path, json_path, plot_path, cfg: Config) -> d
             Workcell.from_config(cfg.workcell).slot_positions,
         )
     return result
+
+
+def refuse_unlike(
+    ds: Dataset,
+    path,
+    class_names,
+    rate_hz: float,
+    classes_of: str,
+    rate_of: str,
+    rate_hint: str = "",
+) -> None:
+    """Refuse ``ds`` (read from ``path``) where a model of ``class_names`` at ``rate_hz`` cannot be
+    evaluated on it; ``classes_of`` and ``rate_of`` say in the error what those came from."""
+    if list(ds.class_names) != list(class_names):
+        names = [str(c) for c in class_names]
+        raise ValueError(
+            f"{path} has classes {[str(c) for c in ds.class_names]}, {classes_of} {names} (a CSV "
+            f"in which some class never occurs: import it with --class-names {','.join(names)})"
+        )
+    if abs(ds.rate_hz - rate_hz) > 1e-9:
+        raise ValueError(
+            f"{path} is sampled at {ds.rate_hz:g} Hz, {rate_of} {rate_hz:g} Hz{rate_hint}"
+        )
 
 
 def plot_correctness(
