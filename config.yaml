@@ -115,6 +115,7 @@ intent:
     lstm_layers: 3               # layers, stacked LSTM layers (paper)
     dropout: 0.0                 # 1, share of the LSTM's features dropped while training (between layers and before the output layer; 0: none, as in the paper)
     end_point_prior: true        # the LSTM's logits start from the end-point rule's and learn what to add (velocity or goals inputs; README, End-point prior)
+    heading_prior: false         # and from the heading rule's: which way the hand set off (start-velocity inputs only; README, Heading)
   train:                         # section 4.1.2
     lr: 1.0e-3                   # 1, Adam learning rate (paper)
     lr_transformer: 3.0e-4       # 1, Adam learning rate of transformer / transformer-noprep (at 1e-3 it stayed at chance; README)

@@ -278,6 +278,7 @@ class IntentModelConfig:
         "1 (share of LSTM features dropped while training; 0: none)", ge=0.0, lt=1.0
     )
     end_point_prior: bool = spec()
+    heading_prior: bool = spec()
 
 
 @dataclass(frozen=True)

@@ -52,6 +52,7 @@ class ModelConfig:
     lstm_layers: int = 3
     dropout: float = 0.0  # LSTM: between its layers and before the output layer, while training
     end_point_prior: bool = False  # LSTM: the end-point rule's logits added (EndPointPrior)
+    heading_prior: bool = False  # and the heading rule's (displacement inputs only; EndPointPrior)
     tf_layers: int = 4
     tf_heads: int = 4
     tf_head_dim: int = 256  # the paper: full 256 x 256 Wq, Wk, Wv per head
@@ -86,6 +87,10 @@ class ModelConfig:
             raise ValueError(
                 "end_point_prior needs the hand's velocity among the inputs (normalisation velocity, "
                 f"start-velocity(-world) or goals, 6 or more channels), got {self.input_dim} channels"
+            )
+        if self.heading_prior and not self.end_point_prior:
+            raise ValueError(
+                "heading_prior is a term of the end-point prior: it needs end_point_prior"
             )
 
     @property
@@ -199,6 +204,20 @@ class EndPointPrior(nn.Module):
     points and the normalisation's statistics (buffers: they travel in the
     checkpoint); ``training.fit_prior`` fits ``g`` and ``r`` to the training
     prefixes before the network trains.
+
+    With ``heading_prior`` (inputs whose first channels are displacements from
+    the reach's start, so ``c`` is the displacement ``D`` and ``e_k`` the class's
+    mean displacement) the heading rule's logits are added:
+
+        heading_k = g_h (D . e_k / |e_k|) / (|D| + r_h)
+
+    the cosine between the way the hand has come and the class's way, times
+    ``|D| / (|D| + r_h)``: 0 before the hand has moved, so the rule is unsure
+    at the start of the reach, and the cosine once the hand is far from the
+    start compared with ``r_h``.  Its argmax alone is the ``heading``
+    baseline's class.  The end-point term says where the hand will stop, late
+    in the reach; the heading term which way it set off, early, and it needs
+    neither the person's speed nor their reach length (README, *Heading*).
     """
 
     def __init__(self, cfg: ModelConfig) -> None:
@@ -210,6 +229,10 @@ class EndPointPrior(nn.Module):
         self.register_buffer("lead", torch.tensor(3.0))
         self.log_gain = nn.Parameter(torch.zeros(()))
         self.log_radius = nn.Parameter(torch.tensor(math.log(0.05)))
+        self.heading = cfg.heading_prior
+        if self.heading:
+            self.log_heading_gain = nn.Parameter(torch.zeros(()))
+            self.log_heading_radius = nn.Parameter(torch.tensor(math.log(0.05)))
 
     def set_geometry(self, end_points, mean, std, lead: float) -> None:
         """Class end points ``(m, 3)`` (m, world), the normalisation's ``mean`` / ``std`` and ``lead`` (samples)."""
@@ -230,10 +253,24 @@ class EndPointPrior(nn.Module):
         ahead = c + self.lead * (x[..., 3:6] * self.vel_std)
         return torch.linalg.vector_norm(ahead[..., None, :] - self.end_points, dim=-1)
 
+    def cosines(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(D . e_k / |e_k|, |D|)``, ``(..., m)`` and ``(..., 1)``: the heading term's parts (metres)."""
+        disp = x[..., :3] * self.pos_std + self.pos_mean
+        ways = self.end_points / torch.linalg.vector_norm(
+            self.end_points, dim=-1, keepdim=True
+        ).clamp_min(1e-9)
+        return disp @ ways.T, torch.linalg.vector_norm(disp, dim=-1, keepdim=True)
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         d = self.distances(x)
         near = d.min(dim=-1, keepdim=True).values
-        return -torch.exp(self.log_gain) * (d - near) / (near + torch.exp(self.log_radius))
+        out = -torch.exp(self.log_gain) * (d - near) / (near + torch.exp(self.log_radius))
+        if self.heading:
+            along, far = self.cosines(x)
+            out = out + torch.exp(self.log_heading_gain) * along / (
+                far + torch.exp(self.log_heading_radius)
+            )
+        return out
 
 
 # --------------------------------------------------------------------------- LSTM

@@ -197,12 +197,25 @@ class NumpyPrior:
         self.lead = float(prior.lead)
         self.gain = float(prior.log_gain.detach().exp())
         self.radius = float(prior.log_radius.detach().exp())
+        self.heading = None
+        if prior.heading:
+            norms = np.maximum(np.linalg.norm(self.end_points, axis=1, keepdims=True), 1e-9)
+            self.heading = (
+                self.end_points / norms,
+                float(prior.log_heading_gain.detach().exp()),
+                float(prior.log_heading_radius.detach().exp()),
+            )
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, np.float64)
         ahead = x[:3] * self.pos_std + self.mean + self.lead * x[3:6] * self.vel_std
         d = np.linalg.norm(ahead - self.end_points, axis=1)
-        return -self.gain * (d - d.min()) / (d.min() + self.radius)
+        out = -self.gain * (d - d.min()) / (d.min() + self.radius)
+        if self.heading is not None:
+            ways, gain, radius = self.heading
+            disp = x[:3] * self.pos_std + self.mean
+            out = out + gain * (ways @ disp) / (np.linalg.norm(disp) + radius)
+        return out
 
 
 class StreamingPredictor:

@@ -26,7 +26,10 @@ the class end points come from the training set (in the inputs' frame: world
 positions, or displacements from the reach's start for ``start-velocity(-world)``),
 the prior's gain and radius are fitted to the training prefixes first (:func:`fit_prior`), and the model before any
 epoch, which is the end-point rule alone, is validated as "epoch 0": if no
-epoch does better on the held-out people, that is the model kept.
+epoch does better on the held-out people, that is the model kept.  With
+``intent.model.heading_prior`` as well (displacement inputs only) the prior
+carries the heading rule's term too, fitted after the end-point term's
+(:func:`fit_prior`), and epoch 0 is the two rules together.
 
 With ``intent.train.workplace_shift`` above 0 (the default is 0), on
 ``start-velocity-world`` inputs (what ``normalisation: auto`` takes where it
@@ -272,26 +275,67 @@ def prior_loss(prior: EndPointPrior, xs: list[torch.Tensor], labels, alpha: floa
     return float((weight * ce).sum())
 
 
+RADII = np.geomspace(0.005, 0.64, 15)  # m, the end-point term's radius grid
+GAINS = np.geomspace(0.05, 200.0, 49)  # 1, its gain grid
+# the heading term's: radii up to well beyond a reach (where the term is linear in D), so gains
+# up to 5000 give slopes up to ~1000 per metre
+HEADING_RADII = np.geomspace(0.005, 5.12, 11)  # m
+HEADING_GAINS = np.geomspace(0.05, 5000.0, 51)  # 1
+
+
+def _grid(make, target, weight, radii, gains) -> tuple[float, float, float]:
+    """``(loss, gain, radius)`` minimising the weighted cross-entropy of ``gain * make(radius)`` (+ its offset)."""
+    best = (math.inf, 0.0, 0.0)
+    for radius in radii:
+        part, offset = make(float(radius))
+        for gain in gains:
+            ce = torch.nn.functional.cross_entropy(
+                offset + float(gain) * part, target, reduction="none"
+            )
+            loss = float((weight * ce).sum())
+            if loss < best[0]:
+                best = (loss, float(gain), float(radius))
+    return best
+
+
 @torch.no_grad()
 def fit_prior(prior: EndPointPrior, xs: list[torch.Tensor], labels, alpha: float) -> float:
     """Set the prior's gain and radius to those of a grid that minimise the training loss of the prior alone.
 
-    The loss is :func:`prior_loss`; returns its value at the chosen pair.
+    The loss is :func:`prior_loss`; returns its value at the chosen pair.  With the heading
+    term, its gain and radius are fitted on a grid of their own with the end-point term as
+    it stands, then the end-point term again with the heading term's, then the heading term
+    again: each round can only lower the loss.
     """
     target, weight = _prior_weights(xs, labels, alpha)
-    d = prior.distances(torch.cat(xs))
+    x = torch.cat(xs)
+    d = prior.distances(x)
     near = d.min(dim=1, keepdim=True).values
-    best = (math.inf, 0.0, 0.0)
-    for radius in np.geomspace(0.005, 0.64, 15):
-        rel = (d - near) / (near + float(radius))
-        for gain in np.geomspace(0.05, 200.0, 49):
-            ce = torch.nn.functional.cross_entropy(-float(gain) * rel, target, reduction="none")
-            loss = float((weight * ce).sum())
-            if loss < best[0]:
-                best = (loss, float(gain), float(radius))
-    prior.log_gain.fill_(math.log(best[1]))
-    prior.log_radius.fill_(math.log(best[2]))
-    return best[0]
+    heading = torch.zeros_like(d)
+
+    def end_point(radius):
+        return -(d - near) / (near + radius), heading
+
+    loss, gain, radius = _grid(end_point, target, weight, RADII, GAINS)
+    if prior.heading:
+        along, far = prior.cosines(x)
+        for last in (False, True):
+            rule = -gain * (d - near) / (near + radius)
+            loss, h_gain, h_radius = _grid(
+                lambda r, rule=rule: (along / (far + r), rule),
+                target,
+                weight,
+                HEADING_RADII,
+                HEADING_GAINS,
+            )
+            heading = h_gain * along / (far + h_radius)
+            if not last:
+                loss, gain, radius = _grid(end_point, target, weight, RADII, GAINS)
+        prior.log_heading_gain.fill_(math.log(h_gain))
+        prior.log_heading_radius.fill_(math.log(h_radius))
+    prior.log_gain.fill_(math.log(gain))
+    prior.log_radius.fill_(math.log(radius))
+    return loss
 
 
 # what normalisation auto chooses between: the end-point prior in world coordinates, or on
@@ -491,8 +535,6 @@ def train(
     """Train ``arch`` on ``train_ds`` and write the best checkpoint to ``out_path``; return the training log.
 
     ``device`` (default ``intent.train.device``): ``auto``, ``cpu`` or ``cuda``.
-    The weights are initialised on the CPU and then moved, so one seed gives the
-    same initial weights on any device; the checkpoint holds CPU tensors.
     """
     tcfg = icfg.train
     if arch in baselines.BASELINES:
@@ -531,6 +573,15 @@ def train(
         )
         print(f"note: {prior_note}")
         sizes["end_point_prior"] = False
+    heading_note = None
+    if sizes.get("heading_prior") and not (sizes["end_point_prior"] and normalizer.relative):
+        # The heading term reads displacements from the reach's start: the start-velocity inputs.
+        heading_note = (
+            "heading_prior is off for this model: it needs the end-point prior on displacements "
+            f"(start-velocity or start-velocity-world inputs), got {arch} on {normalizer.mode}"
+        )
+        print(f"note: {heading_note}")
+        sizes["heading_prior"] = False
     cfg = ModelConfig(
         arch=arch,
         n_classes=train_ds.n_classes,
@@ -653,6 +704,7 @@ def train(
         else f"{k} sampled prefixes per trajectory and step, each exact",
         "config": asdict(tcfg) | {"normalisation": icfg.normalisation, "lr_used": lr},
         "end_point_prior": _prior_info(model) if cfg.end_point_prior else prior_note or False,
+        "heading_prior": _heading_info(model) if cfg.heading_prior else heading_note or False,
         "normalisation_auto": frame,
         "workplace_shift": shift_note,
         "time_warp": f"up to {tcfg.time_warp:g}x slower or faster, a new factor per trajectory and epoch"
@@ -680,6 +732,15 @@ def _prior_info(model) -> dict:
         "radius_m": round(float(p.log_radius.detach().exp()), 4),
         "lead_samples": float(p.lead),
         "end_points_m": p.end_points.cpu().numpy().round(4).tolist(),
+    }
+
+
+def _heading_info(model) -> dict:
+    """The kept model's heading term, for the training log."""
+    p = model.prior
+    return {
+        "gain": round(float(p.log_heading_gain.detach().exp()), 4),
+        "radius_m": round(float(p.log_heading_radius.detach().exp()), 4),
     }
 
 
