@@ -83,6 +83,18 @@ def cmd_train(cfg, args) -> None:
 
     train_ds = load(args.data)
     val_ds = load(args.val) if args.val else None
+    watch = None
+    if args.watch:
+        from hrc_viz.intent.report import refuse_unlike
+
+        if args.arch in BASELINES:
+            raise ValueError(
+                f"--watch follows a network's epochs and {args.arch} has none: evaluate it on "
+                f"{args.watch} instead"
+            )
+        watch = load(args.watch)
+        refuse_unlike(watch, args.watch, train_ds.class_names, train_ds.rate_hz,
+                      f"{args.data} has", f"{args.data} at")  # fmt: skip
     if args.augment:
         import numpy as np
         from tqdm import tqdm
@@ -115,6 +127,7 @@ def cmd_train(cfg, args) -> None:
         args.out,
         epochs=args.epochs,
         patience=args.patience,
+        watch=watch,
     )
     Path(args.out).with_suffix(".json").write_text(json.dumps(info, indent=2) + "\n")
     if not info["log"]:  # a baseline: fit, no epochs
@@ -131,6 +144,13 @@ def cmd_train(cfg, args) -> None:
         "validation accuracy at 10 %..100 %: "
         + " ".join(f"{a:.2f}" for a in last["val_accuracy_at"])
     )
+    if watch is not None:
+        from hrc_viz.intent import watch as watching
+
+        png = Path(args.out).with_suffix(".watch.png")
+        watching.plot(info, png, Path(args.watch).name)
+        print(watching.summary(info, args.watch))
+        print(f"wrote {png}")
 
 
 def cmd_evaluate(cfg, args) -> None:
@@ -258,6 +278,12 @@ def main(argv: list[str] | None = None) -> int:
         metavar="M",
         help="half-width in metres of the random x, y offset given to the world positions of "
         "start-velocity-world inputs (default: intent.train.workplace_shift; 0: none)",
+    )
+    tr.add_argument(
+        "--watch",
+        metavar="NEW.npz",
+        help="recordings (of a new person) scored after every epoch and never used to choose it: "
+        "the log keeps the figures, MODEL.watch.png plots them beside validation",
     )
     _warp_option(tr)
     tr.add_argument(

@@ -531,10 +531,17 @@ def train(
     progress: bool = True,
     model_overrides: dict | None = None,
     device: str | None = None,
+    watch: Dataset | None = None,
 ) -> dict:
     """Train ``arch`` on ``train_ds`` and write the best checkpoint to ``out_path``; return the training log.
 
     ``device`` (default ``intent.train.device``): ``auto``, ``cpu`` or ``cuda``.
+    ``watch`` (a network only; its classes and rate those of ``train_ds``): a file whose loss and
+    accuracy at the ten cuts are logged after every epoch (``watch_loss``,
+    ``watch_accuracy_at``), and never used to choose the epoch: what training does to people
+    it does not see, beside what early stopping sees.
+    The weights are initialised on the CPU and then moved, so one seed gives the
+    same initial weights on any device; the checkpoint holds CPU tensors.
     """
     tcfg = icfg.train
     if arch in baselines.BASELINES:
@@ -596,6 +603,17 @@ def train(
         warp_rng = np.random.default_rng([tcfg.seed, 0x7E4])  # its own stream: batches unchanged
         filled = [forward_fill(t)[0] for t in train_ds.trajectories()]
     vxs, vleads, vlabels = _inputs(val_ds, normalizer, dev)
+    watched = None if watch is None else _inputs(watch, normalizer, dev)
+
+    def checked(model) -> dict:
+        """Validation loss and accuracy (what chooses the epoch), and the watched file's."""
+        val_loss, val_acc = validate(model, cfg, vxs, vleads, vlabels, tcfg.gamma_alpha)
+        out = {"val_loss": val_loss, "val_accuracy_at": val_acc.round(4).tolist()}
+        if watched is not None:
+            w_loss, w_acc = validate(model, cfg, *watched, tcfg.gamma_alpha)
+            out |= {"watch_loss": w_loss, "watch_accuracy_at": w_acc.round(4).tolist()}
+        return out
+
     moved, shift_note = workplace_shift(
         tcfg.workplace_shift, normalizer, frame is not None, train_ds, val_ds
     )
@@ -627,17 +645,13 @@ def train(
     best = (math.inf, None, -1)
     start = time.perf_counter()
     if cfg.end_point_prior:  # epoch 0: the end-point rule alone, as fitted
-        val_loss, val_acc = validate(model, cfg, vxs, vleads, vlabels, tcfg.gamma_alpha)
+        scores = checked(model)
         log.append(
-            {
-                "epoch": 0,
-                "train_loss": prior_loss,
-                "val_loss": val_loss,
-                "val_accuracy_at": val_acc.round(4).tolist(),
-                "seconds": round(time.perf_counter() - start, 1),
-            }
+            {"epoch": 0, "train_loss": prior_loss}
+            | scores
+            | {"seconds": round(time.perf_counter() - start, 1)}
         )
-        best = (val_loss, _cpu_state(model), 0)
+        best = (scores["val_loss"], _cpu_state(model), 0)
     bar = tqdm(range(1, max_epochs + 1), desc=f"train {arch}", unit="epoch", disable=not progress)
     for epoch in bar:
         order = rng.permutation(len(xs))
@@ -660,14 +674,13 @@ def train(
             optim.step()
             total += float(loss.detach())
             steps += 1
-        val_loss, val_acc = validate(model, cfg, vxs, vleads, vlabels, tcfg.gamma_alpha)
-        entry = {
-            "epoch": epoch,
-            "train_loss": total / steps,
-            "val_loss": val_loss,
-            "val_accuracy_at": val_acc.round(4).tolist(),
-            "seconds": round(time.perf_counter() - start, 1),
-        }
+        scores = checked(model)
+        val_loss, val_acc = scores["val_loss"], np.asarray(scores["val_accuracy_at"])
+        entry = (
+            {"epoch": epoch, "train_loss": total / steps}
+            | scores
+            | {"seconds": round(time.perf_counter() - start, 1)}
+        )
         log.append(entry)
         if val_loss < best[0]:
             best = (val_loss, _cpu_state(model), epoch)
@@ -711,6 +724,13 @@ def train(
         if tcfg.time_warp > 1.0
         else "off (intent.train.time_warp: 1)",
         "device": _device_name(dev),
+        "watched": None
+        if watch is None
+        else {
+            "trajectories": len(watch),
+            "subjects": None if watch.subject is None else sorted({int(v) for v in watch.subject}),
+            "use": "logged after every epoch, never used to choose the epoch",
+        },
         "seconds": round(time.perf_counter() - start, 1),
         "log": log,
     }
