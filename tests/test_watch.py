@@ -103,8 +103,8 @@ def test_the_epoch_is_chosen_on_validation_even_where_the_watched_file_disagrees
     watched = [e["watch_loss"] for e in info["log"]]
     assert np.argmin(watched) != np.argmin(val)  # the two disagree here ...
     assert info["best_epoch"] == info["log"][int(np.argmin(val))]["epoch"]  # ... validation decides
-    lowest = info["log"][int(np.argmin(watched))]["epoch"]
-    assert f"epoch {lowest}, the lowest loss on it" in capsys.readouterr().out
+    assert int(np.argmin(watched)) == 0  # the prior alone, before training learnt the swap away
+    assert "epoch 0 (the prior alone; also the lowest loss on it)" in capsys.readouterr().out
 
 
 def test_a_file_unlike_the_training_file_or_a_baseline_is_refused_before_training(

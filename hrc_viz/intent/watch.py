@@ -43,9 +43,11 @@ def summary(info: dict, path) -> str:
         + " / ".join(f"{_at(kept, 'val_accuracy_at', c):.2f}" for c in CUTS)
         + ")",
     ]
-    if log[0]["epoch"] == 0 and kept["epoch"] != 0:
-        lines.append(f"  epoch 0 (the prior alone): {row(log[0])}")
-    if lowest["epoch"] != kept["epoch"]:
+    prior = log[0]["epoch"] == 0 and kept["epoch"] != 0
+    if prior:
+        also = "; also the lowest loss on it" if lowest["epoch"] == 0 else ""
+        lines.append(f"  epoch 0 (the prior alone{also}): {row(log[0])}")
+    if lowest["epoch"] != kept["epoch"] and not (prior and lowest["epoch"] == 0):
         lines.append(f"  epoch {lowest['epoch']}, the lowest loss on it: {row(lowest)}")
     return "\n".join(lines)
 
