@@ -48,3 +48,28 @@ def training_spy(monkeypatch):
     monkeypatch.setattr(training, "batch_loss", loss)
     monkeypatch.setattr(training, "validate", validate)
     return seen, checked
+
+
+@pytest.fixture
+def streamed_against_batch():
+    """``(gap, stream, ref)`` for ``(model, ckpt, traj)``: the largest difference between what
+    streaming ``traj`` (its first sample missing) gives after each later sample and the batch
+    outputs ``ref`` of the same prefixes; the stream."""
+    import numpy as np
+    import torch
+
+    from hrc_viz.intent.prefixes import prefix_logits
+    from hrc_viz.intent.streaming import StreamingPredictor
+
+    def run(model, ckpt, traj):
+        x = torch.from_numpy(ckpt["normalizer"].prepare(traj)[0])
+        stream = StreamingPredictor(model, ckpt["model_config"], ckpt["normalizer"])
+        stream.update(traj[0])
+        with torch.no_grad():
+            ref = torch.softmax(
+                prefix_logits(model, [x], [(0, n) for n in range(1, len(x) + 1)]), 1
+            ).numpy()
+        got = np.array([stream.update(c) for c in traj[1:]])
+        return float(np.abs(got - ref).max()), stream, ref
+
+    return run

@@ -15,8 +15,6 @@ from hrc_viz.intent import baselines, checkpoint
 from hrc_viz.intent.evaluate import predict_all
 from hrc_viz.intent.inputs import Normalizer
 from hrc_viz.intent.models import ModelConfig, build_model
-from hrc_viz.intent.prefixes import prefix_logits
-from hrc_viz.intent.streaming import StreamingPredictor
 from hrc_viz.intent.training import class_end_points, fit_prior, prior_loss
 
 SMALL = dict(conv_channels=(8, 16), d_model=16)
@@ -95,7 +93,9 @@ def test_the_heading_term_is_unsure_before_the_hand_has_moved_and_sure_once_it_h
     assert np.argmax(p_moved) == 2 and p_moved[2] > 0.5  # straight ahead: the middle target
 
 
-def test_a_model_with_the_heading_term_streams_exactly_and_round_trips(tmp_path):
+def test_a_model_with_the_heading_term_streams_exactly_and_round_trips(
+    tmp_path, streamed_against_batch
+):
     from hrc_viz.intent.training import train
 
     ds = straight(0, per_class=4)
@@ -117,19 +117,14 @@ def test_a_model_with_the_heading_term_streams_exactly_and_round_trips(tmp_path)
         model.head.weight.normal_(0.0, 0.5)
     traj = straight(1).trajectories()[3].astype(np.float64)
     traj[[0, 5, 6]] = np.nan
-    x = torch.from_numpy(ckpt["normalizer"].prepare(traj)[0])
-    stream = StreamingPredictor(model, ckpt["model_config"], ckpt["normalizer"])
-    stream.update(traj[0])
-    with torch.no_grad():
-        ref = torch.softmax(prefix_logits(model, [x], [(0, n) for n in range(1, len(x) + 1)]), 1)
-    got = np.array([stream.update(c) for c in traj[1:]])
-    assert float(np.abs(got - ref.numpy()).max()) < 1e-5
+    gap, stream, ref = streamed_against_batch(model, ckpt, traj)
+    assert gap < 1e-5
     # the check can fail: a stream whose heading term is dropped differs
     stream.prior.heading = None
     stream.reset()
     stream.update(traj[0])
     off = np.array([stream.update(c) for c in traj[1:]])
-    assert float(np.abs(off - ref.numpy()).max()) > 1e-3
+    assert float(np.abs(off - ref).max()) > 1e-3
 
 
 def accuracy_at(model, norm, ds) -> np.ndarray:

@@ -14,8 +14,6 @@ from hrc_viz.intent import baselines, checkpoint
 from hrc_viz.intent.evaluate import predict_all
 from hrc_viz.intent.inputs import Normalizer, gamma
 from hrc_viz.intent.models import ModelConfig, build_model
-from hrc_viz.intent.prefixes import prefix_logits
-from hrc_viz.intent.streaming import StreamingPredictor
 from hrc_viz.intent.training import class_end_points, fit_prior, hold_out, train
 
 SMALL = dict(conv_channels=(8, 16), d_model=16)
@@ -48,18 +46,6 @@ def untrained(arch: str, ds, lead: float):
     return model, norm
 
 
-def streamed_against_batch(model, ckpt, traj):
-    """``(gap, stream)``: the largest difference between what streaming ``traj`` (its first sample
-    missing) gives after each later sample and the batch outputs of the same prefixes; the stream."""
-    x = torch.from_numpy(ckpt["normalizer"].prepare(traj)[0])
-    stream = StreamingPredictor(model, ckpt["model_config"], ckpt["normalizer"])
-    stream.update(traj[0])
-    with torch.no_grad():
-        ref = torch.softmax(prefix_logits(model, [x], [(0, n) for n in range(1, len(x) + 1)]), 1)
-    got = np.array([stream.update(c) for c in traj[1:]])
-    return float(np.abs(got - ref.numpy()).max()), stream
-
-
 @pytest.mark.parametrize("arch", ["lstm", "lstm-noprep"])
 def test_an_untrained_lstm_with_the_prior_predicts_what_the_end_point_baseline_does(arch):
     ds = reaches()
@@ -89,7 +75,9 @@ def test_the_prior_is_unsure_far_from_the_end_points_and_sure_near_one():
     assert p_far.max() < 0.45  # three classes: not far from uniform
 
 
-def test_the_prior_model_streams_exactly_and_adapts_with_the_prior_as_a_fixed_offset(tmp_path):
+def test_the_prior_model_streams_exactly_and_adapts_with_the_prior_as_a_fixed_offset(
+    tmp_path, streamed_against_batch
+):
     ds = reaches()
     icfg = default_config().intent
     icfg = dataclasses.replace(
@@ -109,7 +97,7 @@ def test_the_prior_model_streams_exactly_and_adapts_with_the_prior_as_a_fixed_of
         model.head.weight.normal_(0.0, 0.5)
     traj = ds.trajectories()[7].astype(np.float64)
     traj[[0, 9, 10]] = np.nan
-    gap, stream = streamed_against_batch(model, ckpt, traj)
+    gap, stream, _ = streamed_against_batch(model, ckpt, traj)
     assert gap < 1e-5
 
     stream.reset()
@@ -214,7 +202,9 @@ def shifted(ds, by):
     )
 
 
-def test_start_velocity_inputs_and_their_prior_do_not_move_with_where_a_person_works(tmp_path):
+def test_start_velocity_inputs_and_their_prior_do_not_move_with_where_a_person_works(
+    tmp_path, streamed_against_batch
+):
     """normalisation start-velocity: displacement from the reach's first sample, and the velocity."""
     from hrc_viz.intent.inputs import velocity
 
