@@ -66,7 +66,7 @@ def plot(info: dict, path: Path, watched_name: str) -> None:
     for a in np.linspace(0, 1, 6):
         cv2.line(img, (left, y(a)), (w - right, y(a)), (225, 225, 225), 1)
         cv2.putText(img, f"{a:.1f}", (left - 35, y(a) + 4), font, 0.4, grey, 1)
-    for ep in np.unique(np.linspace(epochs[0], epochs[-1], min(len(epochs), 9)).round()):
+    for ep in range(epochs[0], epochs[-1] + 1, -(-span // 8)):  # at most 9 ticks, evenly spaced
         cv2.putText(img, f"{int(ep)}", (x(ep) - 6, h - bottom + 18), font, 0.4, grey, 1,
                     cv2.LINE_AA)  # fmt: skip
     cv2.putText(img, "epoch", (w - right - 40, h - 8), font, 0.4, grey, 1, cv2.LINE_AA)
