@@ -536,12 +536,13 @@ def train(
     """Train ``arch`` on ``train_ds`` and write the best checkpoint to ``out_path``; return the training log.
 
     ``device`` (default ``intent.train.device``): ``auto``, ``cpu`` or ``cuda``.
+    The weights are initialised on the CPU and then moved, so one seed gives the
+    same initial weights on any device; the checkpoint holds CPU tensors.
+
     ``watch`` (a network only; its classes and rate those of ``train_ds``): a file whose loss and
     accuracy at the ten cuts are logged after every epoch (``watch_loss``,
     ``watch_accuracy_at``), and never used to choose the epoch: what training does to people
     it does not see, beside what early stopping sees.
-    The weights are initialised on the CPU and then moved, so one seed gives the
-    same initial weights on any device; the checkpoint holds CPU tensors.
     """
     tcfg = icfg.train
     if arch in baselines.BASELINES:
