@@ -311,9 +311,9 @@ def fit_prior(prior: EndPointPrior, xs: list[torch.Tensor], labels, alpha: float
     x = torch.cat(xs)
     d = prior.distances(x)
     near = d.min(dim=1, keepdim=True).values
-    heading = torch.zeros_like(d)
+    heading = torch.zeros_like(d)  # the heading term's logits as fitted so far (none yet)
 
-    def end_point(radius):
+    def end_point(radius):  # the end-point term's part, offset by the heading term at call time
         return -(d - near) / (near + radius), heading
 
     loss, gain, radius = _grid(end_point, target, weight, RADII, GAINS)
