@@ -190,3 +190,49 @@ def test_subset_cuts_by_person_with_a_seeded_class_spread_and_names_bad_input(tm
     assert proc.returncode == 2 and "subject 0 has 12 recordings" in proc.stderr
     proc = cli("subset", str(src), "--out", str(src), "--subjects", "0")
     assert proc.returncode == 2 and "--out must be another file" in proc.stderr
+
+
+def test_subset_rest_is_every_other_recording_of_the_file(tmp_path):
+    import numpy as np
+
+    from hrc_viz.data.format import from_trajectories, load
+
+    rng = np.random.default_rng(1)
+    trajs = [np.cumsum(rng.normal(0, 0.01, (6 + j % 3, 3)), axis=0) for j in range(24)]
+    labels = [j % 3 for j in range(24)]
+    subjects = [j // 12 for j in range(24)]  # two people, 12 recordings each
+    src = tmp_path / "new.npz"
+    from_trajectories(trajs, labels, ["a", "b", "c"], 30.0, subject=subjects).save(src)
+    few, rest = tmp_path / "few.npz", tmp_path / "rest.npz"
+    args = ("subset", str(src), "--out", str(few), "--subjects", "1", "--per-subject", "3")
+    proc = cli(*args, "--rest", str(rest))
+    assert proc.returncode == 0, proc.stderr
+    assert "3 trajectories" in proc.stdout and "21 trajectories" in proc.stdout
+    whole, a, b = load(src), load(few), load(rest)
+    assert sorted(a.labels.tolist()) == [0, 1, 2]  # one per class
+    # Together the two files hold each recording of IN once: no reach lost, none in both.
+    rows = {
+        t.tobytes(): (k, s) for t, k, s in zip(whole.trajectories(), whole.labels, whole.subject)
+    }
+    parts = [t.tobytes() for t in a.trajectories()] + [t.tobytes() for t in b.trajectories()]
+    assert sorted(parts) == sorted(rows)
+    for part in (a, b):  # each recording keeps its class and person
+        for t, k, s in zip(part.trajectories(), part.labels, part.subject):
+            assert rows[t.tobytes()] == (k, s)
+    cli(
+        "subset",
+        str(src),
+        "--out",
+        str(tmp_path / "again.npz"),
+        "--subjects",
+        "1",
+        "--per-subject",
+        "3",
+    )
+    assert np.array_equal(
+        load(tmp_path / "again.npz").positions, a.positions
+    )  # OUT as without --rest
+    proc = cli(*args, "--rest", str(few))
+    assert proc.returncode == 2 and "--rest must be another file than IN and --out" in proc.stderr
+    proc = cli("subset", str(src), "--out", str(few), "--subjects", "0", "1", "--rest", str(rest))
+    assert proc.returncode == 2 and "nothing is left for --rest" in proc.stderr

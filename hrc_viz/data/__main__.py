@@ -4,6 +4,7 @@ generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{tra
 import-csv  IN.csv --out OUT.npz  (or import) your recordings (trajectory,t,x,y,z,label[,subject]), resampled
 augment     IN.npz --out OUT.npz --to N [--seed S] [--plot PNG]   any dataset grown to N by DMP copies
 subset      IN.npz --out OUT.npz --subjects S.. [--per-subject N --seed S]   some people, N recordings each
+            [--rest REST.npz]                 and every other recording of IN
 info        FILE [OTHER ...]      counts, lengths, class balance, each person's pace and place;
                                   how OTHER's people differ from FILE's
 demo        --out FILE --seed S   a few recordings per slot (the app's replay demo)
@@ -57,6 +58,13 @@ def subset_people(
 ) -> Dataset:
     """The recordings of ``subjects``; with ``per_subject``, a seeded ``per_subject`` of each person's
     (spread over the classes: each class in turn, in a seeded order), kept in file order."""
+    return ds.subset(subset_indices(ds, subjects, per_subject, seed))
+
+
+def subset_indices(
+    ds: Dataset, subjects: list[int], per_subject: int | None = None, seed: int = 0
+) -> np.ndarray:
+    """The sorted indices of :func:`subset_people`'s recordings in ``ds``."""
     if ds.subject is None:
         raise DatasetError(
             "the dataset names no subject per trajectory, so it cannot be cut by person"
@@ -88,7 +96,7 @@ def subset_people(
             if by_class[k]:
                 chosen.append(by_class[k].pop())
         keep.extend(chosen)
-    return ds.subset(np.sort(np.array(keep, dtype=np.int64)))
+    return np.sort(np.array(keep, dtype=np.int64))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -166,6 +174,12 @@ def main(argv: list[str] | None = None) -> int:
         help="N recordings of each person, spread over the classes (default: all)",
     )
     sub_.add_argument("--seed", type=int, default=0)
+    sub_.add_argument(
+        "--rest",
+        metavar="REST.npz",
+        help="also write every recording of IN that is not in OUT (e.g. a new person's other "
+        "reaches, beside a few of them in OUT)",
+    )
     inf = sub.add_parser(
         "info",
         help="describe a dataset file (and how other files' people differ from its)",
@@ -256,11 +270,25 @@ def main(argv: list[str] | None = None) -> int:
                 plot_augmented(grown, args.plot, title)
                 print(f"drew {args.plot}")
         elif args.command == "subset":
-            if Path(args.out).resolve() == Path(args.input).resolve():
+            paths = {"--out": Path(args.out).resolve(), "IN": Path(args.input).resolve()}
+            if paths["--out"] == paths["IN"]:
                 raise DatasetError("--out must be another file than IN (IN is kept as it is)")
-            part = subset_people(load(args.input), args.subjects, args.per_subject, args.seed)
+            if args.rest is not None and Path(args.rest).resolve() in paths.values():
+                raise DatasetError("--rest must be another file than IN and --out")
+            ds = load(args.input)
+            keep = subset_indices(ds, args.subjects, args.per_subject, args.seed)
+            rest = np.setdiff1d(np.arange(len(ds)), keep)
+            if args.rest is not None and len(rest) < 1:
+                raise DatasetError(
+                    f"nothing is left for --rest: OUT takes all {len(ds)} recordings of IN"
+                )
+            part = ds.subset(keep)
             part.save(args.out)
             print(info(part, args.out))
+            if args.rest is not None:
+                others = ds.subset(rest)
+                others.save(args.rest)
+                print(info(others, args.rest))
         elif args.command == "info":
             from hrc_viz.data.describe import comparison_lines, people_lines
 
