@@ -63,7 +63,10 @@ def test_compare_trains_each_model_once_tables_them_and_refuses_other_settings(t
     summary = json.loads((out / "compare.json").read_text())
     assert list(summary["models"]) == ["lstm-noprep", "end-point", "heading"]
     for arch, m in summary["models"].items():  # each row is that model's own evaluation
-        assert m["accuracy_at"] == json.loads((out / arch / "eval.json").read_text())["accuracy_at"]
+        own = json.loads((out / arch / "eval.json").read_text())
+        assert m["accuracy_at"] == own["accuracy_at"] and m["told"] == own["told"]
+        t = m["told"]
+        assert f"| {t['wrong']:.0%} ({t['first_wrong']:.0%}) |" in proc.stdout
     assert summary["people_in_both"] == [] and "note: people" not in proc.stdout
     assert "(9 trajectories: one of them is 11.1 points)" in proc.stdout
     assert "validation file is the test file" not in proc.stdout

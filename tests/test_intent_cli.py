@@ -80,6 +80,11 @@ def test_train_then_evaluate(data, tmp_path):
     result = json.loads(out.read_text())
     assert len(result["accuracy_at"]) == 10 and all(0.0 <= a <= 1.0 for a in result["accuracy_at"])
     assert set(result["settle"]) == {"q1", "median", "q3", "never"}
+    assert len(result["confidence_at"]) == 10 and "confidence at 10 %..100 %" in proc.stdout
+    told = result["told"]
+    assert told["confidence"] == 0.5 and told["hold_samples"] == 2  # the shipped config's filter
+    assert 0.0 <= told["first_wrong"] <= told["wrong"] <= 1.0
+    assert "the robot would be told (p >= 0.5 for 2 samples)" in proc.stdout
     assert (tmp_path / "xy.png").stat().st_size > 5000
 
 
@@ -338,6 +343,7 @@ def test_a_baseline_is_trained_and_evaluated_by_the_same_commands(data, tmp_path
     assert proc.returncode == 0, proc.stderr
     result = json.loads(out.read_text())
     assert result["arch"] == "end-point" and result["train_budget"] == "none (fit)"
+    assert result["confidence_at"] == [1.0] * 10 and "a baseline names one class" in proc.stdout
     assert result["accuracy_at"][-1] > 0.5  # at the end the hand is at its slot
 
 

@@ -158,9 +158,29 @@ def cmd_evaluate(cfg, args) -> None:
 
     result = evaluate_file(args.model, args.data, args.json, args.plot, cfg)
     print("accuracy at 10 %..100 %: " + " ".join(f"{a:.2f}" for a in result["accuracy_at"]))
+    if result["arch"] in BASELINES:
+        print("confidence: 1 after every sample (a baseline names one class, it has no p)")
+    else:
+        print("confidence at 10 %..100 %: " + " ".join(f"{a:.2f}" for a in result["confidence_at"]))
     s = result["settle"]
     print(
         f"right-and-stays-right after (median, quartiles): {s['median']} ({s['q1']}-{s['q3']}); never: {s['never']:.1%}"
+    )
+    print(told_line(result["told"]))
+
+
+def told_line(t: dict) -> str:
+    """``evaluate``'s line on what the supervisor's filter would have told the robot."""
+    r = t["right_at"]
+    at = (
+        ""
+        if r["median"] is None
+        else f"; right slot first named after {r['median']:.0%} of the motion ({r['q1']:.0%}-{r['q3']:.0%})"
+    )
+    return (
+        f"the robot would be told (p >= {t['confidence']:g} for {t['hold_samples']} samples): a wrong slot "
+        f"in {t['wrong']:.0%} of reaches (first named wrong in {t['first_wrong']:.0%}), never the right one "
+        f"in {t['never_right']:.0%}{at}"
     )
 
 

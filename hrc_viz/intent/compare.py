@@ -142,6 +142,7 @@ def summarise(
             "accuracy_at": result["accuracy_at"],
             "settle_median": result["settle"]["median"],
             "never_settles": result["settle"]["never"],
+            "told": result.get("told"),  # absent from an evaluation made before evaluate had it
             "best_epoch": info.get("best_epoch") if info.get("log") else None,
             "epochs_run": info.get("epochs_run") if info.get("log") else None,
             "inputs": None
@@ -209,8 +210,8 @@ def table(summary: dict) -> str:
         f"{int(round(f * 100))} %" for f in FRACTIONS
     )
     lines = [
-        header + " | right and stays right after (median) |",
-        "|" + "---|" * (len(FRACTIONS) + 4),
+        header + " | right and stays right after (median) | robot told a wrong slot (first) |",
+        "|" + "---|" * (len(FRACTIONS) + 5),
     ]
     best = [
         max((m["accuracy_at"][i] for m in models.values()), default=0)
@@ -222,14 +223,20 @@ def table(summary: dict) -> str:
         )
         epoch = "fit" if m["best_epoch"] is None else f"{m['best_epoch']} of {m['epochs_run']}"
         settle = "-" if m["settle_median"] is None else f"{m['settle_median']:.2f}"
+        t = m.get("told")
+        told = "-" if t is None else f"{t['wrong']:.0%} ({t['first_wrong']:.0%})"
         lines.append(
             f"| {NAMES[arch]} | {m['inputs'] or '-'} | {epoch} | {cells} | {settle} "
-            f"(never: {m['never_settles']:.0%}) |"
+            f"(never: {m['never_settles']:.0%}) | {told} |"
         )
     n = summary["test_trajectories"]
     text = "\n".join(lines) + (
         f"\n\nTrained on {summary['train']}, tested on {summary['test']} ({n} trajectories: "
-        f"one of them is {100 / max(n, 1):.1f} points): accuracy after each share of the motion.\n"
+        f"one of them is {100 / max(n, 1):.1f} points): accuracy after each share of the motion. "
+        "*Robot told a wrong slot*: the share of reaches in which the supervisor's filter "
+        "(`supervisor.prediction_confidence`, `prediction_hold_samples`) would have named a "
+        "wrong slot at some point (in brackets: the first slot it named was wrong); a baseline "
+        "names its class with certainty, so the filter hears each of its changes.\n"
     )
     if summary["verdict"]:
         text += "\n" + "\n".join(f"* {line}" for line in summary["verdict"]) + "\n"

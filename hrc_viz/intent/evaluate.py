@@ -9,8 +9,20 @@
   trajectories that settle, plus the share that never does.
 * ``correct``: per trajectory, per sample, whether the prediction after that
   sample was right (for Figure 6-style plots).
+* ``confidence_at``: the mean probability of the predicted class at the same
+  cuts, beside ``accuracy_at``: where it is above the accuracy, the model is
+  surer than it is right.
+* ``told``: what the supervisor's filter (:class:`~hrc_viz.supervisor.intent.PredictionFilter`,
+  ``supervisor.prediction_confidence`` for ``prediction_hold_samples`` samples)
+  would have told the robot during each reach: the share of reaches in which
+  it named a wrong slot at some point, in which the first slot it named was
+  wrong, in which it never named the right one, and the share of the motion
+  after which it first named the right one (quartiles).  A baseline's
+  prediction is a probability of 1 for its class, so it is told whenever the
+  class holds for the samples asked.
 
-Leading missing samples give no prediction and count as wrong.
+Leading missing samples give no prediction and count as wrong (a uniform
+``p`` for ``told``, as the streaming predictor gives before its first sample).
 """
 
 from __future__ import annotations
@@ -24,8 +36,10 @@ from hrc_viz.intent.prefixes import prefix_logits
 
 
 @torch.no_grad()
-def predict_all(model, normalizer, ds: Dataset, chunk: int = 16, progress=None) -> list[np.ndarray]:
-    """Predicted class after every sample of every trajectory (``-1`` where there is no prediction yet)."""
+def probabilities_all(
+    model, normalizer, ds: Dataset, chunk: int = 16, progress=None
+) -> list[np.ndarray]:
+    """p(class) ``(L, m)`` after every sample of every trajectory (NaN rows where there is no prediction yet)."""
     out = []
     trajs = ds.trajectories()
     for lo in range(0, len(trajs), chunk):
@@ -34,15 +48,51 @@ def predict_all(model, normalizer, ds: Dataset, chunk: int = 16, progress=None) 
             torch.from_numpy(x) if len(x) else torch.zeros(1, normalizer.channels) for x, _ in part
         ]
         pairs = [(b, n) for b, (x, _) in enumerate(part) for n in range(1, len(x) + 1)]
-        pred = prefix_logits(model, xs, pairs).argmax(dim=1).numpy() if pairs else np.zeros(0, int)
+        probs = (
+            torch.softmax(prefix_logits(model, xs, pairs).double(), dim=1).numpy()
+            if pairs
+            else np.zeros((0, ds.n_classes))
+        )
         j = 0
         for x, lead in part:
-            p = np.full(len(x) + lead, -1)
-            p[lead:] = pred[j : j + len(x)]
+            p = np.full((len(x) + lead, ds.n_classes), np.nan)
+            p[lead:] = probs[j : j + len(x)]
             j += len(x)
             out.append(p)
         if progress is not None:
             progress.update(len(part))
+    return out
+
+
+def classes_of(probabilities: list[np.ndarray]) -> list[np.ndarray]:
+    """The predicted class of each row (``-1`` for a NaN row: no prediction yet)."""
+    out = []
+    for p in probabilities:
+        c = np.full(len(p), -1)
+        valid = ~np.isnan(p).any(axis=1)
+        c[valid] = p[valid].argmax(axis=1)
+        out.append(c)
+    return out
+
+
+def predict_all(model, normalizer, ds: Dataset, chunk: int = 16, progress=None) -> list[np.ndarray]:
+    """Predicted class after every sample of every trajectory (``-1`` where there is no prediction yet)."""
+    return classes_of(probabilities_all(model, normalizer, ds, chunk, progress))
+
+
+def probabilities_any(model, ckpt: dict, ds: Dataset, progress=None) -> list[np.ndarray]:
+    """:func:`probabilities_all` for a network; for a fitted baseline, a probability of 1 for the class it
+    predicts after each sample (``model, ckpt`` as ``checkpoint.load_evaluable`` gives them)."""
+    if not isinstance(model, Baseline):
+        return probabilities_all(model, ckpt["normalizer"], ds, progress=progress)
+    out = []
+    for traj in ds.trajectories():
+        c = model.predict_sequence(traj)
+        p = np.full((len(c), ds.n_classes), np.nan)
+        p[c >= 0] = np.eye(ds.n_classes)[c[c >= 0]]
+        out.append(p)
+        if progress is not None:
+            progress.update(1)
     return out
 
 
@@ -57,6 +107,70 @@ def predict_any(model, ckpt: dict, ds: Dataset, progress=None) -> list[np.ndarra
         if progress is not None:
             progress.update(1)
     return out
+
+
+class _Rows:
+    """An :class:`~hrc_viz.supervisor.intent.IntentModel` that gives a reach's p(class) rows in turn."""
+
+    def __init__(self, rows: np.ndarray) -> None:
+        m = rows.shape[1]
+        self.rows = np.where(np.isnan(rows).any(axis=1, keepdims=True), 1.0 / m, rows)
+        self.i = 0
+
+    def reset(self) -> None:
+        self.i = 0
+
+    def update(self, c: np.ndarray) -> np.ndarray:
+        self.i += 1
+        return self.rows[self.i - 1]
+
+
+def named_slots(rows: np.ndarray, confidence: float, hold: int) -> list[tuple[int, int]]:
+    """``(sample, slot)`` each time the supervisor's filter, fed one reach's p(class) ``rows``, names a new slot."""
+    from hrc_viz.supervisor.events import EventLog
+    from hrc_viz.supervisor.intent import PredictionFilter
+
+    log = EventLog()
+    filt = PredictionFilter(_Rows(rows), confidence, hold, log)
+    filt.start_motion(np.zeros((0, 3)))
+    slots = []
+    for i in range(len(rows)):
+        filt.update(np.zeros(3))
+        if len(log.events) > len(slots):
+            slots.append((i, int(log.events[-1].slot)))
+    return slots
+
+
+def told(probabilities: list[np.ndarray], labels: np.ndarray, confidence: float, hold: int) -> dict:
+    """What the supervisor's filter would tell the robot during each reach (module docstring: ``told``)."""
+    wrong = first_wrong = 0
+    right_at = []
+    for rows, label in zip(probabilities, labels):
+        slots = named_slots(rows, confidence, hold)
+        wrong += any(s != label for _, s in slots)
+        first_wrong += bool(slots) and slots[0][1] != label
+        first_right = next((i for i, s in slots if s == label), None)
+        if first_right is not None:
+            right_at.append((first_right + 1) / len(rows))
+    n = max(len(labels), 1)
+    quart = np.percentile(right_at, [25, 50, 75]).round(4).tolist() if right_at else [None] * 3
+    return {
+        "confidence": confidence,
+        "hold_samples": hold,
+        "wrong": round(wrong / n, 4),
+        "first_wrong": round(first_wrong / n, 4),
+        "never_right": round(1 - len(right_at) / n, 4),
+        "right_at": {"q1": quart[0], "median": quart[1], "q3": quart[2]},
+    }
+
+
+def confidence_at(probabilities: list[np.ndarray]) -> list[float]:
+    """Mean probability of the predicted class at each cut of ``FRACTIONS`` (1/m for no prediction yet)."""
+    out = []
+    for f in FRACTIONS:
+        rows = [p[prefix_length(len(p), f) - 1] for p in probabilities]
+        out.append(float(np.mean([1.0 / len(r) if np.isnan(r).any() else r.max() for r in rows])))
+    return [round(c, 4) for c in out]
 
 
 def settle_fraction(correct: np.ndarray) -> float | None:

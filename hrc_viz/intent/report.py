@@ -16,7 +16,13 @@ from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.data.plot import GREEN, RED, class_colour, plot_xy
 from hrc_viz.intent import checkpoint
 from hrc_viz.intent.baselines import BASELINES, Baseline
-from hrc_viz.intent.evaluate import metrics, predict_any
+from hrc_viz.intent.evaluate import (
+    classes_of,
+    confidence_at,
+    metrics,
+    probabilities_any,
+    told,
+)
 from hrc_viz.workcell import Workcell
 
 NAMES = {
@@ -47,9 +53,15 @@ def evaluate_file(model_path, data_path, json_path, plot_path, cfg: Config) -> d
     )
     baseline = isinstance(model, Baseline)
     with tqdm(total=len(ds), desc="evaluate", unit="traj") as bar:
-        predictions = predict_any(model, ckpt, ds, progress=bar)
+        probabilities = probabilities_any(model, ckpt, ds, progress=bar)
+    predictions = classes_of(probabilities)
     arch = model.kind if baseline else ckpt["model_config"].arch
+    sup = cfg.supervisor
     result = metrics(predictions, ds.labels) | {
+        "confidence_at": confidence_at(probabilities),
+        "told": told(
+            probabilities, ds.labels, sup.prediction_confidence, sup.prediction_hold_samples
+        ),
         "model": str(model_path),
         "data": str(data_path),
         "arch": arch,
