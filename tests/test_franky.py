@@ -79,8 +79,9 @@ def test_a_replayed_worker_for_20_s_the_measured_tcp_follows_the_dmp(sim):
     # The loop ran on the robot's clock: never ahead of it (a wall-clock or free-running loop would
     # be, franky-sim running slower than real time), and behind it only by the periods it missed
     # (sup.t counts ticks; a tick that comes late finds the robot's clock further on: 0.23 s of 20
-    # on a machine with both cores busy).
-    assert 19.0 < sup.t < 20.2, sup.t
+    # on a machine with both cores busy, 1.17 s with a third process on them).  A loop that waited
+    # two of the robot's periods per tick would be at 10 s.
+    assert 16.0 < sup.t < 20.2, sup.t
     assert max(errors) < 0.01, f"measured TCP {max(errors) * 1e3:.1f} mm from the DMP's"
 
 
