@@ -16,7 +16,7 @@ from conftest import SMALL
 
 from hrc_viz.data.format import load
 from hrc_viz.intent import baselines
-from hrc_viz.intent.evaluate import metrics
+from hrc_viz.intent.evaluate import metrics, probabilities_any, told
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -270,10 +270,11 @@ def test_loso_takes_a_dataset_file_with_or_without_copies_and_refuses_stale_fold
         assert len(fit.curves) == len(others)  # the others' recordings, no copies, nobody else
         test = mine_ds.subset(np.flatnonzero(mine_ds.subject == s))
         want = metrics([fit.predict_sequence(t) for t in test.trajectories()], test.labels)
+        wrong = told(probabilities_any(fit, {}, test), test.labels, 0.5, 2)["wrong"]
         row = f"| subject {s} | {len(test)} | " + " | ".join(
             f"{v:.2f}" for v in want["accuracy_at"]
         )
-        assert row in table
+        assert f"{row} | {wrong:.0%} |" in table
     assert f"| **mean** | {len(mine_ds)} |" in table and "no copies" in table
     # with copies: each fold grows the others' recordings to N (the copies name their people)
     grown = tmp_path / "nn_grown"

@@ -491,11 +491,13 @@ def leave_one_subject_out(
     if failures:
         listed = "; ".join(str(f) for f in failures)
         raise ValueError(f"{len(failures)} of {len(tasks)} folds failed: {listed}")
-    per_subject, settle, inputs, budget = {}, {}, {}, None
+    per_subject, settle, inputs, budget, told_wrong = {}, {}, {}, None, {}
     for s in subjects:
         result = json.loads((out_dir / f"subject_{s}" / "eval.json").read_text())
         per_subject[s] = result["accuracy_at"]
         settle[s] = result["settle"]["median"]
+        # absent from a fold evaluated before evaluate had it
+        told_wrong[s] = result["told"]["wrong"] if "told" in result else None
         if arch not in BASELINES:
             info = json.loads((out_dir / f"subject_{s}" / "train.json").read_text())
             auto = info.get("normalisation_auto") or {}
@@ -512,6 +514,7 @@ def leave_one_subject_out(
         "accuracy_at_mean": acc.mean(axis=0).round(4).tolist(),
         "accuracy_at_min": acc.min(axis=0).round(4).tolist(),
         "settle_median_per_subject": settle,
+        "told_wrong_per_subject": told_wrong,
         "inputs_per_subject": inputs or None,
         "per_subject": per_subject,
         "budget": budget,
@@ -524,14 +527,22 @@ def leave_one_subject_out(
 def loso_table(summary: dict, recordings: Dataset) -> str:
     """Markdown: one row per held-out subject (with their count of reaches), the mean and the worst."""
     cells = lambda row: " | ".join(f"{v:.2f}" for v in row)  # noqa: E731
+    share = lambda v: "-" if v is None else f"{v:.0%}"  # noqa: E731
     header = "| held out | reaches | " + " | ".join(f"{int(f * 100)} %" for f in FRACTIONS)
-    lines = [header + " |", "|" + "---|" * (len(FRACTIONS) + 2)]
+    lines = [header + " | robot told a wrong slot |", "|" + "---|" * (len(FRACTIONS) + 3)]
+    wrong = summary.get("told_wrong_per_subject") or {}
     for s, row in summary["per_subject"].items():
         lines.append(
-            f"| subject {s} | {int(np.sum(recordings.subject == int(s)))} | {cells(row)} |"
+            f"| subject {s} | {int(np.sum(recordings.subject == int(s)))} | {cells(row)} "
+            f"| {share(wrong.get(s))} |"
         )
-    lines.append(f"| **mean** | {len(recordings)} | {cells(summary['accuracy_at_mean'])} |")
-    lines.append(f"| **worst** | | {cells(summary['accuracy_at_min'])} |")
+    known = [v for v in wrong.values() if v is not None]
+    mean = float(np.mean(known)) if known and len(known) == len(wrong) else None
+    lines.append(
+        f"| **mean** | {len(recordings)} | {cells(summary['accuracy_at_mean'])} | {share(mean)} |"
+    )
+    worst = max(known) if mean is not None else None
+    lines.append(f"| **worst** | | {cells(summary['accuracy_at_min'])} | {share(worst)} |")
     grown = f"grown to {summary['augment']} with DMP copies" if summary["augment"] else "no copies"
     note = f"{NAMES[summary['arch']]}, {summary['data']}"
     chosen = summary["inputs_per_subject"]
@@ -545,7 +556,9 @@ def loso_table(summary: dict, recordings: Dataset) -> str:
         )
     return (
         "\n".join(lines)
-        + f"\n\n{note}; each fold trains on the other subjects' recordings ({grown}).\n"
+        + f"\n\n{note}; each fold trains on the other subjects' recordings ({grown}). "
+        "*Robot told a wrong slot*: the share of the held-out person's reaches in which the "
+        "supervisor's filter would have named a wrong slot at some point (`evaluate`'s `told`).\n"
     )
 
 
