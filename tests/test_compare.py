@@ -15,7 +15,7 @@ import yaml
 
 from hrc_viz.data import from_trajectories
 from hrc_viz.data.plot import class_colour
-from hrc_viz.intent.compare import plot_curves, summarise, table, verdict_lines
+from hrc_viz.intent.compare import plot_curves, summarise, table, told_lines, verdict_lines
 
 ROOT = Path(__file__).resolve().parent.parent
 ENDS = [(0.3, 0.2, 0.0), (0.4, 0.0, 0.0), (0.3, -0.2, 0.0)]
@@ -67,6 +67,13 @@ def test_compare_trains_each_model_once_tables_them_and_refuses_other_settings(t
         assert m["accuracy_at"] == own["accuracy_at"] and m["told"] == own["told"]
         t = m["told"]
         assert f"| {t['wrong']:.0%} ({t['first_wrong']:.0%}) |" in proc.stdout
+    told = {a: m["told"]["wrong"] for a, m in summary["models"].items()}
+    line = next(v for v in summary["verdict"] if "would be told a wrong slot" in v)
+    assert line.startswith(
+        f"`lstm-noprep`: the robot would be told a wrong slot in {told['lstm-noprep']:.0%}"
+    )
+    fewer = [b for b in ("end-point", "heading") if told[b] < told["lstm-noprep"]]
+    assert all(f"`{b}` (" in line for b in fewer) and (bool(fewer) != ("every baseline" in line))
     assert summary["people_in_both"] == [] and "note: people" not in proc.stdout
     assert "(9 trajectories: one of them is 11.1 points)" in proc.stdout
     assert "validation file is the test file" not in proc.stdout
@@ -125,6 +132,20 @@ def test_the_verdict_names_the_best_baseline_at_each_cut_where_a_network_is_belo
         "`lstm`: level with or above every baseline at every cut of the motion"
     ]
     assert verdict_lines({"lstm": net}) == [] and verdict_lines({"heading": net}) == []
+
+
+def test_the_verdict_names_the_baselines_with_which_the_robot_is_told_fewer_wrong_slots():
+    told = {"lstm": {"wrong": 0.2}, "end-point": {"wrong": 0.9}, "heading": {"wrong": 0.1}}
+    assert told_lines(told) == [
+        "`lstm`: the robot would be told a wrong slot in 20% of reaches; fewer with `heading` (10%)"
+    ]
+    told["heading"]["wrong"] = 0.2  # as many is not fewer
+    assert told_lines(told) == [
+        "`lstm`: the robot would be told a wrong slot in 20% of reaches, with every baseline in "
+        "more or as many (20% the fewest)"
+    ]
+    assert told_lines({"lstm": None, "heading": {"wrong": 0.1}}) == []  # an older evaluation
+    assert told_lines({"lstm": {"wrong": 0.2}}) == []  # no baseline to compare
 
 
 def test_the_plot_draws_networks_thick_and_baselines_thin_at_their_accuracy(tmp_path):

@@ -158,6 +158,7 @@ def summarise(
         "fractions": FRACTIONS.tolist(),
         "models": models,
         "verdict": verdict_lines({a: m["accuracy_at"] for a, m in models.items()})
+        + told_lines({a: m["told"] for a, m in models.items()})
         + [
             f"`{a}`: its best epoch was 0, the end-point rule it starts from (its prior): "
             "no epoch of training did better on the validation reaches"
@@ -199,6 +200,29 @@ def verdict_lines(accuracy: dict[str, list[float]]) -> list[str]:
             lines.append(
                 f"`{net}`: below the best baseline at {len(below)} of {len(FRACTIONS)} cuts: "
                 + "; ".join(below)
+            )
+    return lines
+
+
+def told_lines(told: dict[str, dict | None]) -> list[str]:
+    """For each network: whether the robot would be told a wrong slot in fewer reaches than with every
+    baseline, or which baselines do better.  Empty where an evaluation has no ``told`` (made before it)."""
+    if any(t is None for t in told.values()):
+        return []
+    networks = [a for a in told if a not in BASELINES]
+    baselines = [a for a in told if a in BASELINES]
+    lines = []
+    for net in networks if baselines else []:
+        fewer = [b for b in baselines if told[b]["wrong"] < told[net]["wrong"]]
+        mine = (
+            f"`{net}`: the robot would be told a wrong slot in {told[net]['wrong']:.0%} of reaches"
+        )
+        if not fewer:
+            best = min(told[b]["wrong"] for b in baselines)
+            lines.append(f"{mine}, with every baseline in more or as many ({best:.0%} the fewest)")
+        else:
+            lines.append(
+                f"{mine}; fewer with " + ", ".join(f"`{b}` ({told[b]['wrong']:.0%})" for b in fewer)
             )
     return lines
 
