@@ -99,14 +99,7 @@ def probabilities_any(model, ckpt: dict, ds: Dataset, progress=None) -> list[np.
 def predict_any(model, ckpt: dict, ds: Dataset, progress=None) -> list[np.ndarray]:
     """:func:`predict_all` for a network, or a fitted baseline's own per-sample predictions
     (``model, ckpt`` as ``checkpoint.load_evaluable`` gives them)."""
-    if not isinstance(model, Baseline):
-        return predict_all(model, ckpt["normalizer"], ds, progress=progress)
-    out = []
-    for traj in ds.trajectories():
-        out.append(model.predict_sequence(traj))
-        if progress is not None:
-            progress.update(1)
-    return out
+    return classes_of(probabilities_any(model, ckpt, ds, progress))
 
 
 class _Rows:
