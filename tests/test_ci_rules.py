@@ -99,7 +99,7 @@ def test_times_out_then_its_teardown_blocks(browser):
     time.sleep(60)
 
 
-@pytest.mark.timeout(30)
+@pytest.mark.timeout(2)
 def test_fails_its_check_then_its_teardown_blocks(browser):
     assert 1 + 1 == 3
 """
@@ -124,7 +124,7 @@ def test_a_teardown_that_blocks_after_a_failure_ends_the_run_too(tmp_path):
     # plugin cancel every pending dump; the watchdog must still end the teardown's hang
     for name, within_s in (
         ("test_times_out_then_its_teardown_blocks", 1 + 1),
-        ("test_fails_its_check_then_its_teardown_blocks", 30 + 1),
+        ("test_fails_its_check_then_its_teardown_blocks", 2 + 1),
     ):
         start = time.monotonic()
         proc = run_hang(tmp_path, name)
