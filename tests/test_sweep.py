@@ -94,8 +94,9 @@ def test_an_unreachable_cluster_is_a_clear_error_at_once():
 
 
 def protocol(data: Path, out: Path, config: Path, *extra: str) -> subprocess.CompletedProcess:
+    # a network and a baseline: two models per split, where a second network (pf) cost 20 s
     args = ["benchmark-splits", "--data", str(data), "--out", str(out), "--archs", "lstm-noprep",
-            "pf", "--splits", "1", "2", "--epochs", "1", "--prefixes", "2", *extra]  # fmt: skip
+            "end-point", "--splits", "1", "2", "--epochs", "1", "--prefixes", "2", *extra]  # fmt: skip
     env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
     return subprocess.run(
         [sys.executable, "-m", "hrc_viz.intent", "--config", str(config), *args],
@@ -125,25 +126,27 @@ def test_the_protocol_on_a_local_ray_gives_the_sequential_numbers_keeps_results_
     assert on_ray.returncode == 0, on_ray.stderr
     seq = json.loads((tmp_path / "seq" / "summary.json").read_text())
     ray = json.loads((tmp_path / "ray" / "summary.json").read_text())
-    assert set(seq) == {"lstm-noprep", "pf", "budgets"} and seq == ray
+    assert set(seq) == {"lstm-noprep", "end-point", "budgets"} and seq == ray
 
     # a second run, on a cluster started by `ray start --head` and given by its
     # address as a user would, finds everything done and retrains nothing
-    stamp = (tmp_path / "ray" / "split_1" / "pf" / "model.pt").stat().st_mtime_ns
-    with ray_head() as address:
-        again = protocol(data, tmp_path / "ray", config, "--ray", address)
-    assert again.returncode == 0, again.stderr
-    assert (tmp_path / "ray" / "split_1" / "pf" / "model.pt").stat().st_mtime_ns == stamp
-
-    # a corrupt split file fails its own tasks, named, and the other split's results are kept
+    stamp = (tmp_path / "ray" / "split_1" / "lstm-noprep" / "model.pt").stat().st_mtime_ns
     broken = tmp_path / "broken"
     shutil.copytree(data, broken)
     (broken / "split_2" / "test.npz").write_bytes(b"not a dataset")
-    failed = protocol(broken, tmp_path / "partial", config, "--ray")
+    with ray_head() as address:
+        again = protocol(data, tmp_path / "ray", config, "--ray", address)
+        assert again.returncode == 0, again.stderr
+        assert (
+            tmp_path / "ray" / "split_1" / "lstm-noprep" / "model.pt"
+        ).stat().st_mtime_ns == stamp
+        # on the same cluster (a third start of Ray would cost 10 s): a corrupt split file fails
+        # its own tasks, named, and the other split's results are kept
+        failed = protocol(broken, tmp_path / "partial", config, "--ray", address)
     assert failed.returncode == 2
     assert "2 of 4 protocol tasks failed" in failed.stderr
-    assert "split 2 / lstm-noprep" in failed.stderr and "split 2 / pf" in failed.stderr
-    for arch in ("lstm-noprep", "pf"):
+    assert "split 2 / lstm-noprep" in failed.stderr and "split 2 / end-point" in failed.stderr
+    for arch in ("lstm-noprep", "end-point"):
         assert (tmp_path / "partial" / "split_1" / arch / "eval.json").is_file()
 
 
