@@ -90,6 +90,10 @@ def test_the_d_s_slider_follows_the_keyboard_and_changes_the_supervisor(browser,
 
 
 def test_the_slot_policy_dropdown_picks_the_robots_policy(browser, web):
+    # Paused: the loop thread applies the page's commands as it does between ticks, and a page
+    # that is not redrawing the moving cell answers at once (with the cell moving, software
+    # WebGL draws 2-3 frames/s here and each of the four clicks waited seconds for a frame).
+    web.loop.send("play", False)
     web.loop.start()
     page = open_page(browser, web)
     box = page.get_by_label("Slot policy")
@@ -248,6 +252,7 @@ def test_dragging_the_hand_with_the_mouse_gives_onset_a_prediction_and_a_switch(
 def test_clicking_reach_slot_sends_the_hand_there_and_the_page_shows_the_prediction(browser, web):
     loop = web.loop
     loop.send("model", "oracle")
+    loop.send("play", False)  # paused while the person sets the page up: see the slot policy test
     loop.start()
     page = open_page(browser, web)
     reach_speed = page.get_by_role("slider").nth(2)
@@ -257,6 +262,7 @@ def test_clicking_reach_slot_sends_the_hand_there_and_the_page_shows_the_predict
     wait_until(lambda: reach_speed.get_attribute("aria-valuenow") == "0.5", 15, "reach speed 0.5")
     page.get_by_role("button", name="3", exact=True).click()
     wait_until(lambda: loop.state.mode == "virtual hand", 15, "the mode to become virtual hand")
+    loop.send("play", True)
     wait_until(
         lambda: "prediction: slot 3" in status_text(page),
         60,
@@ -294,10 +300,14 @@ def test_the_replay_slider_jumps_to_a_moment_and_the_page_shows_it(browser, web)
 
 
 def test_two_tabs_share_the_session_and_closing_one_leaves_the_other(browser, web):
+    web.loop.send("play", False)  # the tabs open on a paused cell (see the slot policy test) ...
     web.loop.start()
     first, second = open_page(browser, web), open_page(browser, web)
     first.close()
-    before = shown_time(second)
+    (before,) = wait_until(  # (t,): a time of 0.0 s is shown too
+        lambda: (t := shown_time(second)) is not None and (t,), 20, "the tab to show the time"
+    )
+    web.loop.send("play", True)  # ... that then runs
     wait_until(lambda: shown_time(second) > before + 0.5, 20, "the remaining tab's time to move on")
     assert web.loop.running
 
