@@ -17,6 +17,7 @@ from conftest import SMALL
 from hrc_viz.data.format import load
 from hrc_viz.intent import baselines
 from hrc_viz.intent.evaluate import metrics, probabilities_any, told
+from hrc_viz.intent.report import evaluate_file
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -238,13 +239,29 @@ def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatc
                str(tmp_path / "adapt"), "--ks", "0", "2", "--compare", str(rule))  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "| end-point, same reaches, not adapted (mean / worst) |" in proc.stdout
-    compare = json.loads((tmp_path / "adapt" / "adaptation.json").read_text())["compare"]
+    assert "| robot told a wrong slot |" in proc.stdout
+    adapted = json.loads((tmp_path / "adapt" / "adaptation.json").read_text())
+    compare = adapted["compare"]
     recordings = load(data / "recordings.npz")
     for s in range(3):  # the row is the baseline's accuracy on each subject's reaches after the 2nd
         later = recordings.subset(np.flatnonzero(recordings.subject == s)[2:])
         fit = baselines.from_dict(torch.load(rule / f"subject_{s}" / "model.pt", weights_only=True))
         want = metrics([fit.predict_sequence(t) for t in later.trajectories()], later.labels)
         assert compare["per_subject"][str(s)] == want["accuracy_at"]
+        # what the robot would be told on those reaches: k = 0 (the fold model, streamed) and the
+        # baseline say what `evaluate` (batch outputs) says of the same models on the same reaches
+        later.save(tmp_path / f"later_{s}.npz")
+        for model, told_there in (
+            (out, adapted["told_per_subject"][str(s)]["0"]),
+            (rule, compare["told_per_subject"][str(s)]),
+        ):
+            ev = evaluate_file(model / f"subject_{s}" / "model.pt", tmp_path / f"later_{s}.npz",
+                               tmp_path / "ev.json", None, small_cfg)  # fmt: skip
+            assert told_there == ev["told"], (s, model.name)
+    for k in ("0", "2"):
+        wrong = [adapted["told_per_subject"][s][k]["wrong"] for s in ("0", "1", "2")]
+        assert adapted["told_wrong_mean"][k] == round(float(np.mean(wrong)), 4)
+        assert adapted["told_wrong_max"][k] == max(wrong)
     proc = cli("adaptation", "--loso", str(out), "--data", str(data), "--out",
                str(tmp_path / "adapt"), "--compare", str(tmp_path / "nowhere"))  # fmt: skip
     assert proc.returncode == 2 and "no subject_0/model.pt" in proc.stderr

@@ -223,8 +223,9 @@ def cmd_adaptation(cfg, args) -> None:
     from hrc_viz.intent.adapt_eval import adaptation_curve
 
     result = adaptation_curve(
-        Path(args.loso), Path(args.data), Path(args.out), args.ks, cfg.intent.adapt, args.compare
-    )
+        Path(args.loso), Path(args.data), Path(args.out), args.ks, cfg.intent.adapt,
+        cfg.supervisor, args.compare,
+    )  # fmt: skip
     print((Path(args.out) / "adaptation.md").read_text(), end="")
     print(f"wrote {args.out}/adaptation.{{json,md,png}} over {len(result['per_subject'])} subjects")
 

@@ -8,6 +8,10 @@ and is scored on the same later reaches for every k (those after the
 largest k), so the rows differ only in what the model has learnt.  ``k = 0``
 is the trained model.  Writes ``adaptation.json``, ``adaptation.md`` and
 ``adaptation.png`` (accuracy at 40 % and 70 % of the motion against k).
+Beside the accuracy, each row says in what share of those reaches the
+supervisor's filter (``prediction_confidence``, ``prediction_hold_samples``)
+would have told the robot a wrong slot at some point (``evaluate``'s
+``told``), mean and worst person.
 
 ``--compare DIR`` names another ``loso`` output (a baseline's, e.g.
 ``loso --arch end-point``, or another network's): its fold models are
@@ -22,29 +26,34 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hrc_viz.config import AdaptConfig
+from hrc_viz.config import AdaptConfig, SupervisorConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.intent import checkpoint
-from hrc_viz.intent.evaluate import metrics, predict_any
+from hrc_viz.intent.evaluate import classes_of, metrics, probabilities_any, told
 from hrc_viz.intent.streaming import StreamingPredictor
 
 
 def stream(predictor: StreamingPredictor, traj: np.ndarray) -> np.ndarray:
-    """Predicted class after every sample of one reach (from a fresh ``reset``)."""
+    """p(class) after every sample of one reach (from a fresh ``reset``), (n, m)."""
     predictor.reset()
-    return np.array([int(np.argmax(predictor.update(c))) for c in traj])
+    return np.array([predictor.update(c) for c in traj])
 
 
 def subject_curve(
-    predictor: StreamingPredictor, reaches: Dataset, ks: list[int], acfg: AdaptConfig
-) -> dict[int, list[float]]:
-    """Accuracy at 10..100 % on the reaches after ``max(ks)``, adapted on the first k, for each k."""
+    predictor: StreamingPredictor,
+    reaches: Dataset,
+    ks: list[int],
+    acfg: AdaptConfig,
+    tell: SupervisorConfig,
+) -> tuple[dict[int, list[float]], dict[int, dict]]:
+    """Accuracy at 10..100 % on the reaches after ``max(ks)``, adapted on the first k, and ``told`` on them, per k."""
     last = max(ks)
     if len(reaches) <= last:
         raise ValueError(f"a subject has {len(reaches)} reaches; need more than {last}")
     trajs = reaches.trajectories()
     test = range(last, len(reaches))
-    out = {}
+    labels = reaches.labels[list(test)]
+    accuracy, what_told = {}, {}
     for k in ks:
         predictor.disable_adaptation()
         if not predictor.enable_adaptation(acfg):
@@ -52,17 +61,26 @@ def subject_curve(
         for j in range(k):
             stream(predictor, trajs[j])
             predictor.learn(int(reaches.labels[j]))
-        predictions = [stream(predictor, trajs[j]) for j in test]
-        out[k] = metrics(predictions, reaches.labels[list(test)])["accuracy_at"]
+        probabilities = [stream(predictor, trajs[j]) for j in test]
+        accuracy[k] = metrics(classes_of(probabilities), labels)["accuracy_at"]
+        what_told[k] = told(
+            probabilities, labels, tell.prediction_confidence, tell.prediction_hold_samples
+        )
     predictor.disable_adaptation()
-    return out
+    return accuracy, what_told
 
 
-def compared_curve(model_path: Path, reaches: Dataset, last: int) -> list[float]:
-    """Accuracy at 10..100 % of the (unadapted) model at ``model_path`` on the reaches after ``last``."""
+def compared_curve(
+    model_path: Path, reaches: Dataset, last: int, tell: SupervisorConfig
+) -> tuple[list[float], dict]:
+    """Accuracy at 10..100 % and ``told`` of the (unadapted) model at ``model_path`` on the reaches after ``last``."""
     model, ckpt = checkpoint.load_evaluable(model_path)
     test = reaches.subset(np.arange(last, len(reaches)))
-    return metrics(predict_any(model, ckpt, test), test.labels)["accuracy_at"]
+    probabilities = probabilities_any(model, ckpt, test)
+    return (
+        metrics(classes_of(probabilities), test.labels)["accuracy_at"],
+        told(probabilities, test.labels, tell.prediction_confidence, tell.prediction_hold_samples),
+    )
 
 
 def _compare_name(compare_dir: Path) -> str:
@@ -71,8 +89,20 @@ def _compare_name(compare_dir: Path) -> str:
     return arch or compare_dir.name
 
 
+def _wrong(per_subject: dict) -> tuple[float, float]:
+    """Mean and worst share of reaches told a wrong slot, over the subjects' ``told``."""
+    wrong = [t["wrong"] for t in per_subject.values()]
+    return round(float(np.mean(wrong)), 4), round(float(np.max(wrong)), 4)
+
+
 def adaptation_curve(
-    loso_dir: Path, data_dir: Path, out_dir: Path, ks, acfg: AdaptConfig, compare_dir=None
+    loso_dir: Path,
+    data_dir: Path,
+    out_dir: Path,
+    ks,
+    acfg: AdaptConfig,
+    tell: SupervisorConfig,
+    compare_dir=None,
 ) -> dict:
     from hrc_viz.intent.report import recordings_file
 
@@ -95,15 +125,15 @@ def adaptation_curve(
             raise ValueError(
                 f"--compare {compare_dir}: no {missing[0]}/model.pt (run its loso first)"
             )
-    per_subject, compared = {}, {}
+    per_subject, told_per_subject, compared, compared_told = {}, {}, {}, {}
     for path in folds:
         s = int(path.parent.name.split("_")[1])
         reaches = recordings.subset(np.flatnonzero(recordings.subject == s))
         predictor = StreamingPredictor.from_checkpoint(path, recordings.n_classes)
-        per_subject[s] = subject_curve(predictor, reaches, ks, acfg)
+        per_subject[s], told_per_subject[s] = subject_curve(predictor, reaches, ks, acfg, tell)
         if compare_dir is not None:
-            compared[s] = compared_curve(
-                compare_dir / path.parent.name / "model.pt", reaches, max(ks)
+            compared[s], compared_told[s] = compared_curve(
+                compare_dir / path.parent.name / "model.pt", reaches, max(ks), tell
             )
         print(
             f"subject {s}: "
@@ -116,12 +146,20 @@ def adaptation_curve(
     worst = {
         k: np.min([per_subject[s][k] for s in per_subject], axis=0).round(4).tolist() for k in ks
     }
+    wrong = {k: _wrong({s: t[k] for s, t in told_per_subject.items()}) for k in ks}
     result = {
         "ks": ks,
         "fractions": FRACTIONS.tolist(),
         "accuracy_at_mean": mean,
         "accuracy_at_min": worst,
         "per_subject": per_subject,
+        "told": {
+            "confidence": tell.prediction_confidence,
+            "hold_samples": tell.prediction_hold_samples,
+        },
+        "told_wrong_mean": {k: wrong[k][0] for k in ks},
+        "told_wrong_max": {k: wrong[k][1] for k in ks},
+        "told_per_subject": told_per_subject,
         "test_reaches_per_subject": {
             s: int(np.sum(recordings.subject == s)) - max(ks) for s in per_subject
         },
@@ -135,21 +173,34 @@ def adaptation_curve(
             "accuracy_at_mean": np.mean(list(compared.values()), axis=0).round(4).tolist(),
             "accuracy_at_min": np.min(list(compared.values()), axis=0).round(4).tolist(),
             "per_subject": compared,
+            **dict(zip(("told_wrong_mean", "told_wrong_max"), _wrong(compared_told))),
+            "told_per_subject": compared_told,
         }
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "adaptation.json").write_text(json.dumps(result, indent=1) + "\n")
     header = (
-        "| reaches adapted on (k) | " + " | ".join(f"{int(f * 100)} %" for f in FRACTIONS) + " |"
+        "| reaches adapted on (k) | "
+        + " | ".join(f"{int(f * 100)} %" for f in FRACTIONS)
+        + " | robot told a wrong slot |"
     )
-    lines = [header, "|" + "---|" * (len(FRACTIONS) + 1)]
+    lines = [header, "|" + "---|" * (len(FRACTIONS) + 2)]
+    pct = lambda mean_, worst_: f"{mean_:.0%} / {worst_:.0%}"  # noqa: E731
     for k in ks:
         lines.append(f"| {k} (mean / worst) | " + " | ".join(
-            f"{a:.2f} / {w:.2f}" for a, w in zip(mean[k], worst[k])) + " |")  # fmt: skip
+            f"{a:.2f} / {w:.2f}" for a, w in zip(mean[k], worst[k]))
+            + f" | {pct(result['told_wrong_mean'][k], result['told_wrong_max'][k])} |")  # fmt: skip
     if compare_dir is not None:
         c = result["compare"]
         lines.append(f"| {c['name']}, same reaches, not adapted (mean / worst) | " + " | ".join(
-            f"{a:.2f} / {w:.2f}" for a, w in zip(c["accuracy_at_mean"], c["accuracy_at_min"])) + " |")  # fmt: skip
+            f"{a:.2f} / {w:.2f}" for a, w in zip(c["accuracy_at_mean"], c["accuracy_at_min"]))
+            + f" | {pct(c['told_wrong_mean'], c['told_wrong_max'])} |")  # fmt: skip
+    lines.append(
+        f"\n*Robot told a wrong slot*: the share of a person's scored reaches in which the "
+        f"supervisor's filter (p >= {tell.prediction_confidence}, held "
+        f"{tell.prediction_hold_samples} samples) would have "
+        "named a wrong slot at some point; mean and worst person."
+    )
     table = "\n".join(lines)
     (out_dir / "adaptation.md").write_text(table + "\n")
     _plot(ks, mean, worst, out_dir / "adaptation.png")
