@@ -94,7 +94,7 @@ def test_an_unreachable_cluster_is_a_clear_error_at_once():
 
 
 def protocol(data: Path, out: Path, config: Path, *extra: str) -> subprocess.CompletedProcess:
-    # a network and a baseline: two models per split, where a second network (pf) cost 20 s
+    # a network and a baseline: two models per split (a second network, pf, cost about 7 s a run)
     args = ["benchmark-splits", "--data", str(data), "--out", str(out), "--archs", "lstm-noprep",
             "end-point", "--splits", "1", "2", "--epochs", "1", "--prefixes", "2", *extra]  # fmt: skip
     env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}

@@ -196,7 +196,7 @@ def adaptation_curve(
             f"{a:.2f} / {w:.2f}" for a, w in zip(c["accuracy_at_mean"], c["accuracy_at_min"]))
             + f" | {pct(c['told_wrong_mean'], c['told_wrong_max'])} |")  # fmt: skip
     lines.append(
-        f"\n*Robot told a wrong slot*: the share of a person's scored reaches in which the "
+        "\n*Robot told a wrong slot*: the share of a person's scored reaches in which the "
         f"supervisor's filter (p >= {tell.prediction_confidence}, held "
         f"{tell.prediction_hold_samples} samples) would have "
         "named a wrong slot at some point; mean and worst person."
