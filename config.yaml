@@ -66,6 +66,7 @@ supervisor:                      # the loop of Figure 2 (hrc_viz/supervisor.py)
     place_time: 0.5              # s, the hand rests at the slot after a reach
     return_time: 1.2             # s, from the slot back to the start area
     approach_time: 0.3           # s, within the start area to the next recording's first sample
+    patience: 5.0                # s, a worker held mid-reach by the robot at their slot (costly conflicts) waits at most this long per reach, then reaches on
 
 dmp:                             # third-order Cartesian DMPs, eqs. 2-9; D = 2 sqrt(K), H = sqrt(K)
   K_p: 100.0                     # 1 (stiffness in phase-normalised time, position)

@@ -25,8 +25,10 @@ the hand has left; a part that finds its slot taken goes back with its agent
 carries it, so the wasted reach counts); nothing is placed twice.  The
 ``costly`` model adds what the ``free`` (earlier) accounting left out: a
 worker whose slot has the robot at it (placing or hovering there, or its TCP
-within 10 cm of it) stops mid-reach and waits until the robot has left, and
-that wait counts as the worker's idle time.  The ``free`` model lets the
+within 10 cm of it) stops mid-reach and waits until the robot has left, or
+for at most ``supervisor.worker.patience`` (5 s) in one reach and then reaches
+on (a robot that crawls towards the hand at the speed scaling's k_tau may
+never leave), and that wait counts as the worker's idle time.  The ``free`` model lets the
 worker's replay run on regardless, so a conflict costs the worker nothing.
 
 Figures per cell, from a per-sample trace of the run:

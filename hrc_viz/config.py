@@ -111,6 +111,7 @@ class WorkerConfig:
     place_time: float = spec("s", ge=0.0)
     return_time: float = spec("s", gt=0.0)
     approach_time: float = spec("s", gt=0.0)
+    patience: float = spec("s", gt=0.0)
 
 
 @dataclass(frozen=True)

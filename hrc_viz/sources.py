@@ -70,7 +70,11 @@ class WorkerReplay(HandSource):
     ``hold``, if set, is asked at every sample of a reach with the reach's
     slot: while it says True the worker stands still where the hand is (not
     ``busy``) and the rest of the timeline waits; ``held_time`` adds up those
-    waits, and ``reaches`` holds each reach's real start and end.
+    waits, and ``reaches`` holds each reach's real start and end.  A worker
+    held for ``patience`` s in one reach stops asking and reaches on, as a
+    person would: otherwise a robot that creeps towards the hand's slot at
+    the speed scaling's crawl and a worker who waits for it to leave would
+    both wait for good.
     """
 
     LIFT = 0.05  # m, of the return path at mid-way
@@ -102,6 +106,8 @@ class WorkerReplay(HandSource):
         self.hold: Callable[[int], bool] | None = None
         self.held_time = 0.0  # s the worker has stood still so
         self._held = 0  # samples the timeline is behind the clock
+        self._patience = max(1, int(round(self.worker.patience * self.rate_hz)))  # samples
+        self._held_in: tuple[int, int] | None = None  # (reach, samples held in it) of the last hold
         self._last_raw: int | None = None
         self._last_sample: np.ndarray | None = None
         self.current: tuple[int, int] | None = None  # (dataset index, label) of the reach under way
@@ -215,7 +221,13 @@ class WorkerReplay(HandSource):
         if self.hold is None or self._last_raw is None or raw <= self._last_raw or not self._pieces:
             return False
         piece = self._pieces[0]
-        return piece.kind == "reach" and self.hold(piece.target)
+        if piece.kind != "reach":
+            return False
+        held = self._held_in[1] if self._held_in and self._held_in[0] == piece.reach else 0
+        if held >= self._patience or not self.hold(piece.target):
+            return False
+        self._held_in = (piece.reach, held + raw - self._last_raw)
+        return True
 
     def duration(self) -> float:
         """The replay's length in s (one that ends after its last reach; ``inf`` for an endless one)."""

@@ -412,6 +412,27 @@ def test_worker_replay_holds_mid_reach_while_told_and_reports_the_real_reach_tim
     np.testing.assert_allclose(run_held[start + 36 :][:50], run_free[start + 6 :][:50])
 
 
+def test_a_held_worker_waits_at_most_its_patience_in_each_reach_then_reaches_on():
+    """A robot crawling at the speed scaling's k_tau towards the hand's slot never leaves it: the
+    worker must give up waiting, or both stand still for good (a benchmark cell once held 216 of 300 s)."""
+    ds = load(DEMO)
+    patience = CFG.supervisor.worker.patience
+    free = WorkerReplay.from_order(ds, [0, 1], CFG)
+    held = WorkerReplay.from_order(ds, [0, 1], CFG)
+    held.hold = lambda slot: True  # the robot never leaves
+    n = int(round((free.duration() + 2 * patience + 1.0) * RATE))
+    for i in range(n):
+        free.read(i / RATE)
+        held.read(i / RATE)
+    assert held.finished((n - 1) / RATE)
+    assert held.held_time == pytest.approx(2 * patience, abs=1 / RATE)
+    for (t0, t1, j, _), (h0, h1, k, _), late in zip(
+        free.reaches, held.reaches, (patience, 2 * patience)
+    ):
+        assert j == k and h0 == pytest.approx(t0 + late - patience, abs=1.5 / RATE)
+        assert h1 == pytest.approx(t1 + late, abs=1.5 / RATE)  # waited, then the whole reach
+
+
 def test_conflicts_count_reach_ends_and_arrivals_and_which_came_before_onset():
     """A conflict: the robot aims at a reach's slot as it ends, or starts placing where the worker reaches."""
     from hrc_viz.collaboration import count_conflicts
@@ -487,13 +508,19 @@ def test_the_confidence_policy_hovers_while_the_worker_is_undecided_and_places_a
 
 
 def costly_session(policy, seconds: float = 60.0):
-    """The benchmark's avoiding worker, who waits mid-reach while the robot is at its slot, for ``seconds``."""
+    """The benchmark's avoiding worker, who waits mid-reach while the robot is at its slot, for ``seconds``.
+
+    This worker never runs out of patience, so that the policy alone must keep the two from waiting
+    for each other.
+    """
     from hrc_viz.collaboration import FreeSlotWorker
 
     ds = load(DEMO)
     sup = supervisor(predictor=FixedIntent([[0.25] * 4]), policy=policy)  # a worker never predicted
     worker = FreeSlotWorker(ds, np.random.default_rng(0), sup)
-    source = WorkerReplay(ds, worker.next_reach, CFG)
+    endless = dataclasses.replace(CFG.supervisor.worker, patience=1e9)
+    cfg = dataclasses.replace(CFG, supervisor=dataclasses.replace(CFG.supervisor, worker=endless))
+    source = WorkerReplay(ds, worker.next_reach, cfg)
     source.hold = worker.robot_at
     run(sup, source, seconds)
     return sup, source
