@@ -569,13 +569,31 @@ def _convert(tp: Any, value: Any, key: str, meta: Any) -> Any:
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{key} = {value!r}: must be a number{unit}")
+            raise ConfigError(f"{key} = {value!r}: must be a number{unit}{_yaml_text_hint(value)}")
         value = float(value)
         if not math.isfinite(value):
             raise ConfigError(f"{key} = {value!r}: must be finite{unit}")
         _check_range(key, value, meta, unit)
         return value
     raise TypeError(f"{key}: unsupported field type {tp!r}")
+
+
+def _yaml_text_hint(value: Any) -> str:
+    """Why YAML read a number as text: ``1.0e9`` and ``1e9`` need a signed exponent (``1.0e+9``)."""
+    if not isinstance(value, str):
+        return ""
+    try:
+        number = float(value)
+    except ValueError:
+        return ""
+    if "e" not in value.lower():
+        return ""
+    mantissa, exponent = value.lower().split("e", 1)
+    if "." not in mantissa:
+        mantissa += ".0"
+    if exponent[:1] not in "+-":
+        exponent = "+" + exponent
+    return f"; YAML reads {value} as text, write {mantissa}e{exponent} (= {number:g})"
 
 
 def _check_range(key: str, value: float, meta: Any, unit: str) -> None:

@@ -51,6 +51,11 @@ def test_wrong_type_names_key_and_value(tmp_path):
         load_config(write(tmp_path, "dmp:\n  n_basis: 2.5\n"))
     with pytest.raises(ConfigError, match=r"safety\.d_s = 'far': must be a number \(m\)"):
         load_config(write(tmp_path, "safety:\n  d_s: far\n"))
+    # YAML 1.1 reads an exponent without a sign as text: the error says how to write it
+    with pytest.raises(
+        ConfigError, match=r"'1e9': must be a number \(s\); YAML reads 1e9 as text, write 1\.0e\+9"
+    ):
+        load_config(write(tmp_path, "supervisor:\n  worker: {patience: 1e9}\n"))
 
 
 def test_out_of_range_names_allowed_range(tmp_path):
