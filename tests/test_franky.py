@@ -184,6 +184,43 @@ def test_a_simulator_killed_mid_motion_is_a_clear_error_and_a_stopped_loop(tmp_p
         robot.close()
 
 
+class Vanished:
+    """franky's Robot once the network to the robot is gone: still "in control", but its state
+    cannot be read (franky raises ``RuntimeError: Net Exception``, seen when franky-sim was killed)."""
+
+    def __init__(self, robot) -> None:
+        self._robot = robot
+
+    def __getattr__(self, name):
+        return getattr(self._robot, name)
+
+    @property
+    def state(self):
+        raise RuntimeError("Net Exception")
+
+
+def test_a_state_that_cannot_be_read_is_a_robot_error_and_a_stop(sim):
+    robot = FrankyRobot(sim.host, CFG, START)
+    try:
+        sup = Supervisor(CFG, robot=robot, motions=MOTIONS)
+        away = START.position + np.array([0.0, 0.0, 0.6])
+        while sup.phase is not RobotPhase.TO_SLOT:
+            sup.tick(away, PERIOD)
+        robot._robot = Vanished(robot._robot)
+        expected = (
+            f"Franka at {sim.host}: reading the robot's state failed: "
+            "RuntimeError: Net Exception; the robot is stopped"
+        )
+        with pytest.raises(RobotError) as info:
+            sup.tick(away, PERIOD)
+        assert str(info.value) == expected
+        assert robot._tracker is None  # the tracker was stopped
+        with pytest.raises(RobotError, match="Net Exception"):  # and it stays stopped
+            robot.state()
+    finally:
+        robot.close()
+
+
 def test_a_refused_connection_names_the_address():
     pytest.importorskip(
         "franky", reason="the franky extra is not installed (make test installs it)"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import time
 
 import numpy as np
@@ -9,6 +10,8 @@ import pytest
 
 from hrc_viz.config import default_config
 from hrc_viz.data import load
+from hrc_viz.robot import Pose, SimulatedPanda, taught_motions
+from hrc_viz.robot.franky import RobotError
 from hrc_viz.safety import minimum_jerk
 from hrc_viz.ui.loop import AppLoop
 
@@ -102,6 +105,61 @@ def test_the_thread_runs_the_supervisor_and_stops():
     assert loop.supervisor.t >= 1.0, "the loop thread did not advance the supervisor"
     loop.stop()
     assert not loop.running
+
+
+class BreakingRobot(SimulatedPanda):
+    """A robot of the caller's whose ``command`` raises ``error`` from its ``after``-th call on."""
+
+    def __init__(self, error: Exception, after: int) -> None:
+        motions = taught_motions(CFG)
+        super().__init__(CFG, Pose(motions.pick_position, motions.pick_orientation))
+        self.error, self.after, self.closed = error, after, False
+
+    def reset(self, start: Pose) -> None:
+        pass  # an external robot is brought back to the start on each reset; this one stays
+
+    def command(self, pose: Pose) -> None:
+        self.after -= 1
+        if self.after < 0:
+            raise self.error
+        super().command(pose)
+
+    def close(self) -> None:
+        self.closed = True
+
+
+@pytest.mark.parametrize(
+    "error, closed, says",
+    [
+        (
+            RobotError("Franka at 127.0.0.9: reflex; the robot is stopped"),
+            False,  # a robot fault has stopped the robot itself
+            r"^Franka at 127\.0\.0\.9: reflex; the robot is stopped$",
+        ),
+        (
+            ValueError("a bug"),
+            True,  # anything else: the loop stops the robot
+            r"^the loop stopped on an error: ValueError: a bug; the robot is stopped$",
+        ),
+    ],
+)
+def test_an_error_in_a_tick_stops_the_loop_says_why_and_stops_the_robot(error, closed, says, capfd):
+    robot = BreakingRobot(error, after=20)
+    loop = make_loop(robot=robot)
+    loop.send("speed", 4.0)
+    loop.start()
+    try:
+        deadline = time.monotonic() + 60.0
+        while loop.state.playing and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not loop.state.playing, "the loop went on after the error"
+        assert loop.running, "the loop thread died: the page would freeze without a word"
+        assert re.search(says, loop.state.message), loop.state.message
+        assert robot.closed is closed
+        if not isinstance(error, RobotError):  # the traceback is kept
+            assert "ValueError: a bug" in capfd.readouterr().err
+    finally:
+        loop.stop()
 
 
 def test_the_slot_policy_command_changes_the_supervisors_policy_and_survives_a_reset():

@@ -24,7 +24,8 @@ torque loop runs in franky's own thread):
   the robot reports, not what was commanded.
 * **Failures stop the robot.**  A refused connection, a version mismatch,
   a robot that starts with errors, a reflex or control error during the
-  motion, no new state for ``state_timeout`` s (connection lost) and a
+  motion, no new state for ``state_timeout`` s (connection lost), a state
+  franky cannot read (its own network error once the robot is gone) and a
   target out of reach each raise :class:`RobotError` with the host and what
   happened; the tracker is stopped (the arm brakes to rest under damping),
   and every later call raises the same error: nothing moves again until a
@@ -194,7 +195,7 @@ class FrankyRobot(RobotInterface):
     @keeps_scheduling
     def state(self) -> RobotState:
         self._alive()
-        st = self._robot.state
+        st = self._read_state()
         q = np.array(st.q, dtype=float)
         position, orientation = self.panda.tcp_pose(q)
         error = float(np.linalg.norm(position - self._cmd_position))
@@ -205,7 +206,7 @@ class FrankyRobot(RobotInterface):
         """Bring the arm to ``start`` (slowly, with a planned joint motion), then stream targets from there."""
         self._stop_tracker()
         self._alive()
-        q_now = np.array(self._robot.state.q, dtype=float)
+        q_now = np.array(self._read_state().q, dtype=float)
         solved = self.ik.solve(q_now, start.position, start.orientation)
         if solved.position_error > self.fcfg.reach_tolerance:
             self._fail(
@@ -224,7 +225,7 @@ class FrankyRobot(RobotInterface):
         self._q_cmd = solved.q
         self._cmd_position = np.asarray(start.position, float)
         settle = time.perf_counter() + 2.0  # the arm comes to rest before streaming starts
-        while time.perf_counter() < settle and np.abs(self._robot.state.dq).max() > 0.005:
+        while time.perf_counter() < settle and np.abs(self._read_state().dq).max() > 0.005:
             time.sleep(0.01)
         try:
             self._tracker = f.JointImpedanceTracker(
@@ -262,8 +263,24 @@ class FrankyRobot(RobotInterface):
                 "is the robot on and FCI enabled in Desk, or franky-sim running (make sim)?"
             ) from None
 
+    def _read_state(self):
+        """franky's latest robot state; a failed read (franky raises its own network errors
+        once the robot is gone, e.g. ``RuntimeError: Net Exception``) is a fault that stops the robot."""
+        try:
+            return self._robot.state
+        except Exception as exc:
+            self._fail(f"reading the robot's state failed: {type(exc).__name__}: {exc}")
+
+    def _in_control(self) -> bool:
+        try:
+            return bool(self._robot.is_in_control)
+        except Exception as exc:
+            self._fail(
+                f"asking whether the robot is in control failed: {type(exc).__name__}: {exc}"
+            )
+
     def _robot_time(self) -> float:
-        return float(self._robot.state.time.to_sec())
+        return float(self._read_state().time.to_sec())
 
     def _send(self, q: np.ndarray, dq: np.ndarray) -> None:
         try:
@@ -277,7 +294,7 @@ class FrankyRobot(RobotInterface):
         deadline = time.perf_counter() + self.fcfg.state_timeout
         last_seen = None
         while True:
-            if not self._robot.is_in_control:
+            if not self._in_control():
                 self._fail(self._why_stopped())
             now = self._robot_time()
             if now >= target:

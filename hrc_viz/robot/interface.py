@@ -55,6 +55,10 @@ class RobotInterface(ABC):
     def hold(self, period: float) -> None:
         """Keep the last commanded pose for ``period`` s (a robot with its own clock waits here)."""
 
+    def close(self) -> None:
+        """Stop moving and let the robot go (a simulated robot has nothing to stop)."""
+        return None
+
 
 class SimulatedPanda(RobotInterface):
     """The pinocchio Panda driven by damped-least-squares IK on a simulated clock."""

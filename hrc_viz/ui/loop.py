@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import dataclasses
 import queue
+import sys
 import threading
 import time
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -369,6 +371,33 @@ class AppLoop:
         """Whether the robot has ended its cycle (picking or waiting at the loading area)."""
         return self.supervisor.phase in RESTING
 
+    def _halt(self, exc: Exception) -> None:
+        """Stop playing after an error in a tick and say why in ``state.message``.
+
+        A :class:`RobotError` has already stopped the robot and names why.  Any
+        other error (a bug, a model that fails) leaves the supervisor in an
+        unknown state, so the loop fails towards stopping: a robot of the
+        caller's (a Franka) is closed, its tracker stopped; the traceback goes
+        to stderr, so that nothing is silently lost.
+        """
+        message = str(exc)
+        if not isinstance(exc, RobotError):
+            traceback.print_exception(exc, file=sys.stderr)
+            message = f"the loop stopped on an error: {type(exc).__name__}: {exc}"
+            if self.robot is not None:
+                try:
+                    self.robot.close()
+                    message += "; the robot is stopped"
+                except Exception as closing:
+                    message += (
+                        f"; stopping the robot failed too: {type(closing).__name__}: {closing}"
+                    )
+        with self.lock:
+            self.state.playing = False
+            self.state.message = message
+        if self.on_tick is not None:
+            self.on_tick(self)
+
     def _run(self) -> None:
         next_time = time.perf_counter()
         while not self._stop.is_set():
@@ -377,12 +406,8 @@ class AppLoop:
             if self.state.playing:
                 try:
                     self.tick()
-                except RobotError as exc:  # the robot is stopped: so is the loop, and it says why
-                    with self.lock:
-                        self.state.playing = False
-                        self.state.message = str(exc)
-                    if self.on_tick is not None:
-                        self.on_tick(self)
+                except Exception as exc:  # a robot fault or any other error: the loop stops
+                    self._halt(exc)
                 next_time += period / max(self.state.speed, 1e-3)
             else:
                 next_time = time.perf_counter() + period
