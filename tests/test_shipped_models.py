@@ -1,0 +1,55 @@
+"""The shipped models come from the data and the config that ``models/README.md`` says.
+
+The defaults moved on after the shipped models were trained (path shapes mixed
+into the copies, other inputs): ``models/shipped.yaml`` lays back over
+``config.yaml`` what they were trained with.  Each checkpoint's input
+statistics are fit on its training set, so they tell which data it saw.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from hrc_viz.config import load_config
+from hrc_viz.data import load
+from hrc_viz.data.generate import generate
+from hrc_viz.intent.inputs import Normalizer
+
+ROOT = Path(__file__).resolve().parent.parent
+SHIPPED = ("lstm", "pf", "transformer")
+
+
+@pytest.fixture(scope="module")
+def split_1(tmp_path_factory):
+    """Split 1 as ``models/README.md``'s first command makes it."""
+    cfg = load_config(ROOT / "models" / "shipped.yaml")
+    out = tmp_path_factory.mktemp("shipped_data")
+    generate(cfg, out, seed=0, progress=False)
+    return cfg, load(out / "split_1" / "train.npz"), load(out / "split_1" / "val.npz")
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_each_shipped_model_was_trained_on_split_1_as_shipped_yaml_makes_it(split_1, name):
+    cfg, train, val = split_1
+    ckpt = torch.load(ROOT / "models" / f"{name}.pt", map_location="cpu", weights_only=False)
+    mode = ckpt["normalizer"]["mode"]
+    assert mode == cfg.intent.normalisation
+    fitted = Normalizer.fit(train.trajectories(), mode)
+    # the statistics of exactly these recordings (today's defaults give others: 2e-3 m apart)
+    np.testing.assert_allclose(ckpt["normalizer"]["mean"], fitted.mean, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ckpt["normalizer"]["std"], fitted.std, rtol=0, atol=1e-12)
+    assert (ckpt["train"]["train_trajectories"], ckpt["train"]["val_trajectories"]) == (
+        len(train),
+        len(val),
+    )
+    trained = ckpt["train"]["config"]
+    for key in ("lr", "batch_size", "gamma_alpha", "seed"):
+        assert trained[key] == getattr(cfg.intent.train, key), key
+    sizes = cfg.intent.model
+    model = ckpt["model_config"]
+    assert (model["d_model"], model["lstm_layers"]) == (sizes.d_model, sizes.lstm_layers)
+    assert not model.get("end_point_prior", False)  # world inputs: the prior is off
