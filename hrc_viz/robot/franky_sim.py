@@ -51,6 +51,25 @@ def franky_sim_command() -> list[str]:
     return [str(exe), "-s", "mujoco"]
 
 
+SIM_NICE = -10  # franky-sim's niceness where the user may raise it (root, or a nice limit)
+
+
+def _raise_priority(pid: int) -> None:
+    """Give the simulator a larger share of the CPU than ordinary processes, where allowed.
+
+    The simulator stands in for a robot's own real-time controller: starved by
+    a busy process beside it, its arm lags its targets (a replay's measured TCP
+    12 mm from the DMP with one CPU-bound process on this 2-core machine,
+    against 5-6 mm alone).  Set at once after the start, before it starts its
+    threads, which inherit it.  Where lowering the niceness is not allowed it
+    runs as it is.
+    """
+    try:
+        os.setpriority(os.PRIO_PROCESS, pid, SIM_NICE)
+    except (PermissionError, OSError):
+        pass
+
+
 class SimProcess:
     """A running franky-sim at ``host``; a context manager that always stops it."""
 
@@ -70,6 +89,7 @@ class SimProcess:
                 stderr=subprocess.STDOUT,
                 start_new_session=True,  # a Ctrl+C in the terminal is the caller's to handle
             )
+        _raise_priority(self.process.pid)
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if self.process.poll() is not None:
