@@ -202,9 +202,10 @@ def test_dragging_the_hand_with_the_mouse_gives_onset_a_prediction_and_a_switch(
     camera = client_camera(web)
     start = np.array(web.cfg.workcell.start_area.center, float)
     loop.send("mode", "virtual hand")
-    # a tenth of real time: the robot's 2.5 s reach takes 25 s, longer than a drag takes to
+    # a twentieth of real time: the robot's 2.4 s reach takes 48 s, longer than a drag takes to
     # render in software WebGL, so the hand is predicted while the robot is still on its way
-    loop.send("speed", 0.1)
+    # (at a tenth, a slow CI run once took 23 s from the robot setting off to the drag's onset)
+    loop.send("speed", 0.05)
     loop.start()
     # the robot has picked and is on its way to slot 1 (index 0), which neighbours slot 2
     wait_until(lambda: loop.supervisor.goal == 0, 30, "the robot to head for slot 1")
