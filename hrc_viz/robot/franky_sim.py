@@ -66,7 +66,7 @@ def _raise_priority(pid: int) -> None:
     """
     try:
         os.setpriority(os.PRIO_PROCESS, pid, SIM_NICE)
-    except (PermissionError, OSError):
+    except OSError:  # PermissionError among them
         pass
 
 
