@@ -18,9 +18,9 @@ from hrc_viz.config import load_config
 from hrc_viz.data import load
 from hrc_viz.data.generate import generate
 from hrc_viz.intent.inputs import Normalizer
+from hrc_viz.intent.shipped import SHIPPED, model_file
 
 ROOT = Path(__file__).resolve().parent.parent
-SHIPPED = ("lstm", "pf", "transformer")
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +35,7 @@ def split_1(tmp_path_factory):
 @pytest.mark.parametrize("name", SHIPPED)
 def test_each_shipped_model_was_trained_on_split_1_as_shipped_yaml_makes_it(split_1, name):
     cfg, train, val = split_1
-    ckpt = torch.load(ROOT / "models" / f"{name}.pt", map_location="cpu", weights_only=False)
+    ckpt = torch.load(model_file(name), map_location="cpu", weights_only=False)
     mode = ckpt["normalizer"]["mode"]
     assert mode == cfg.intent.normalisation
     fitted = Normalizer.fit(train.trajectories(), mode)
