@@ -86,6 +86,14 @@ def test_train_then_evaluate(data, tmp_path):
     assert told["confidence"] == 0.5 and told["hold_samples"] == 2  # the shipped config's filter
     assert 0.0 <= told["first_wrong"] <= told["wrong"] <= 1.0
     assert "the robot would be told (p >= 0.5 for 2 samples)" in proc.stdout
+    # ... and at the other default thresholds, the config's own among them, one line each
+    by = result["told_by_threshold"]
+    assert list(by) == ["0.5", "0.7", "0.9"] and by["0.5"] == told
+    assert [t["confidence"] for t in by.values()] == [0.5, 0.7, 0.9]
+    assert by["0.9"]["wrong"] <= by["0.7"]["wrong"] <= by["0.5"]["wrong"]
+    assert "with another supervisor.prediction_confidence" in proc.stdout
+    assert "  the robot would be told (p >= 0.7 for 2 samples)" in proc.stdout
+    assert "  the robot would be told (p >= 0.9 for 2 samples)" in proc.stdout
     assert (tmp_path / "xy.png").stat().st_size > 5000
 
 
@@ -100,6 +108,9 @@ def test_clear_errors(data, tmp_path):
         str(tmp_path / "o.json"),
     )
     assert proc.returncode == 2 and "model file not found" in proc.stderr
+    proc = cli("evaluate", "--model", str(tmp_path / "none.pt"), "--data", str(tmp_path / "x.npz"),
+               "--json", str(tmp_path / "o.json"), "--thresholds", "0.7", "1.5")  # fmt: skip
+    assert proc.returncode == 2 and "a threshold is a probability, 0 to 1; got 1.5" in proc.stderr
     proc = cli(
         "train",
         "--data",
@@ -363,6 +374,8 @@ def test_a_baseline_is_trained_and_evaluated_by_the_same_commands(data, tmp_path
     assert result["arch"] == "end-point" and result["train_budget"] == "none (fit)"
     assert result["confidence_at"] == [1.0] * 10 and "a baseline names one class" in proc.stdout
     assert result["accuracy_at"][-1] > 0.5  # at the end the hand is at its slot
+    # p is 1 for the named class: another threshold would tell the robot the same, so none is shown
+    assert "told_by_threshold" not in result and "prediction_confidence" not in proc.stdout
 
 
 def test_a_test_csv_missing_a_class_is_refused_with_the_fix_then_evaluates(tmp_path):

@@ -11,7 +11,13 @@ import torch
 from hrc_viz.config import default_config
 from hrc_viz.data.format import FRACTIONS, load, prefix_length
 from hrc_viz.intent import checkpoint
-from hrc_viz.intent.evaluate import confidence_at, named_slots, probabilities_all, told
+from hrc_viz.intent.evaluate import (
+    confidence_at,
+    named_slots,
+    probabilities_all,
+    told,
+    told_by_threshold,
+)
 from hrc_viz.intent.streaming import StreamingPredictor
 from hrc_viz.supervisor.events import EventLog
 from hrc_viz.supervisor.intent import PredictionFilter
@@ -40,6 +46,27 @@ def test_told_counts_the_slots_the_filter_names_by_hand():
     assert low["wrong"] == low["first_wrong"] == low["never_right"] == 1.0
     assert confidence_at([a, c])[0] == round((0.6 + 0.55) / 2, 4)
     assert confidence_at([b])[0] == 0.5  # no prediction yet: 1/m
+
+
+def test_told_by_threshold_is_told_at_each_threshold():
+    # Wrong (slot 1) at 0.8 for three samples, then right (slot 0) at 0.95.
+    a = np.array([[0.2, 0.8]] * 3 + [[0.95, 0.05]] * 3)
+    by = told_by_threshold([a], np.array([0]), [0.9, 0.5, 0.7, 0.5], 2)
+    assert list(by) == ["0.5", "0.7", "0.9"]  # rising, once each
+    assert by["0.5"]["wrong"] == by["0.7"]["wrong"] == 1.0  # 0.8 is enough: slot 1 named
+    assert by["0.9"]["wrong"] == 0.0 and by["0.9"]["right_at"]["median"] == round(5 / 6, 4)
+    assert by["0.5"]["right_at"]["median"] == round(5 / 6, 4)  # named at sample 4 either way
+    # On random p(class): each entry is told() there, and a higher threshold never tells a wrong
+    # slot in more reaches (a class held at p >= 0.9 is held at p >= 0.5 too).
+    rng = np.random.default_rng(0)
+    rows = [rng.dirichlet(np.ones(4) * 0.3, size=int(n)) for n in rng.integers(5, 40, 60)]
+    labels = rng.integers(0, 4, 60)
+    grid = [0.3, 0.5, 0.7, 0.9, 0.95]
+    by = told_by_threshold(rows, labels, grid, 2)
+    for c in grid:
+        assert by[f"{c:g}"] == told(rows, labels, c, 2)
+    wrong = [by[f"{c:g}"]["wrong"] for c in grid]
+    assert wrong == sorted(wrong, reverse=True) and wrong[0] > wrong[-1], wrong
 
 
 @pytest.mark.parametrize("name", ["lstm", "transformer"])

@@ -2,7 +2,7 @@
 
 train             --data TRAIN.npz [--val VAL.npz] --arch A --out MODEL.pt   (writes MODEL.json beside it)
                   [--device auto|cpu|cuda]
-evaluate          --model MODEL.pt --data TEST.npz --json OUT.json [--plot XY.png]
+evaluate          --model MODEL.pt --data TEST.npz --json OUT.json [--plot XY.png] [--thresholds C ...]
 benchmark-splits  --data DIR --out DIR [--epochs N] [--patience N]           (5 architectures x 5 splits, resumable)
 loso              --data DIR|FILE --out DIR --arch A [--epochs N] [--augment N]   (leave one subject out)
 adaptation        --loso DIR --data DIR|FILE --out DIR [--ks 0 5 10 20] [--compare DIR]   (adapt to a new worker)
@@ -20,6 +20,7 @@ from hrc_viz.cli import run_command
 from hrc_viz.config import load_config
 from hrc_viz.data.format import load
 from hrc_viz.intent.baselines import BASELINES
+from hrc_viz.intent.evaluate import THRESHOLDS
 from hrc_viz.intent.inputs import CHOICES as MODES_IN
 from hrc_viz.intent.models import ARCHS
 from hrc_viz.sweep import LOCAL, ray_address
@@ -47,6 +48,17 @@ def _bounded(what: str, lo: float, hi: float, unit: str, none: float):
 # --workplace-shift, --time-warp: as intent.train.workplace_shift and time_warp in the config
 _shift_metres = _bounded("metres", 0.0, 1.0, " m", 0.0)
 _warp_factor = _bounded("a factor", 1.0, 10.0, "", 1.0)
+
+
+def _threshold(text: str) -> float:
+    """An argparse type: a probability threshold, as ``supervisor.prediction_confidence``."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a probability, got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"a threshold is a probability, 0 to 1; got {text}")
+    return value
 
 
 def _warp_option(parser) -> None:
@@ -156,7 +168,7 @@ def cmd_train(cfg, args) -> None:
 def cmd_evaluate(cfg, args) -> None:
     from hrc_viz.intent.report import evaluate_file
 
-    result = evaluate_file(args.model, args.data, args.json, args.plot, cfg)
+    result = evaluate_file(args.model, args.data, args.json, args.plot, cfg, args.thresholds)
     print("accuracy at 10 %..100 %: " + " ".join(f"{a:.2f}" for a in result["accuracy_at"]))
     if result["arch"] in BASELINES:
         print("confidence: 1 after every sample (a baseline names one class, it has no p)")
@@ -167,6 +179,15 @@ def cmd_evaluate(cfg, args) -> None:
         f"right-and-stays-right after (median, quartiles): {s['median']} ({s['q1']}-{s['q3']}); never: {s['never']:.1%}"
     )
     print(told_line(result["told"]))
+    others = {
+        c: t
+        for c, t in result.get("told_by_threshold", {}).items()
+        if t["confidence"] != result["told"]["confidence"]
+    }
+    if others:
+        print("with another supervisor.prediction_confidence (a --config overlay):")
+        for t in others.values():
+            print("  " + told_line(t))
 
 
 def told_line(t: dict) -> str:
@@ -321,6 +342,15 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--json", required=True, metavar="OUT.json")
     ev.add_argument(
         "--plot", metavar="XY.png", help="Figure 6-style plot: green where right, red where wrong"
+    )
+    ev.add_argument(
+        "--thresholds",
+        type=_threshold,
+        nargs="+",
+        metavar="C",
+        default=list(THRESHOLDS),
+        help="for a network, also say what the robot would be told with "
+        "supervisor.prediction_confidence at each C (default: %(default)s)",
     )
     bs = sub.add_parser(
         "benchmark-splits", help="the whole protocol: architectures x splits (resumable)"

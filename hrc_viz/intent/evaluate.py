@@ -20,6 +20,10 @@
   after which it first named the right one (quartiles).  A baseline's
   prediction is a probability of 1 for its class, so it is told whenever the
   class holds for the samples asked.
+* ``told_by_threshold`` (networks): ``told`` again at other thresholds
+  (:data:`THRESHOLDS` by default), so that one run says which threshold
+  keeps a new person's wrong slots from the robot and what it costs in how
+  late the right one is named.  A baseline's is the same at every threshold.
 
 Leading missing samples give no prediction and count as wrong (a uniform
 ``p`` for ``told``, as the streaming predictor gives before its first sample).
@@ -155,6 +159,16 @@ def told(probabilities: list[np.ndarray], labels: np.ndarray, confidence: float,
         "never_right": round(1 - len(right_at) / n, 4),
         "right_at": {"q1": quart[0], "median": quart[1], "q3": quart[2]},
     }
+
+
+THRESHOLDS = (0.5, 0.7, 0.9)  # evaluate's ``told`` at these too (``--thresholds``)
+
+
+def told_by_threshold(
+    probabilities: list[np.ndarray], labels: np.ndarray, thresholds, hold: int
+) -> dict[str, dict]:
+    """``told`` at each of ``thresholds`` (keys as ``f"{c:g}"``, in rising order)."""
+    return {f"{c:g}": told(probabilities, labels, c, hold) for c in sorted(set(thresholds))}
 
 
 def confidence_at(probabilities: list[np.ndarray]) -> list[float]:

@@ -17,11 +17,13 @@ from hrc_viz.data.plot import GREEN, RED, class_colour, plot_xy
 from hrc_viz.intent import checkpoint
 from hrc_viz.intent.baselines import BASELINES, Baseline
 from hrc_viz.intent.evaluate import (
+    THRESHOLDS,
     classes_of,
     confidence_at,
     metrics,
     probabilities_any,
     told,
+    told_by_threshold,
 )
 from hrc_viz.workcell import Workcell
 
@@ -39,8 +41,13 @@ NAMES = {
 }
 
 
-def evaluate_file(model_path, data_path, json_path, plot_path, cfg: Config) -> dict:
-    """Evaluate ``model_path`` on ``data_path``; write every number to ``json_path`` (and a Figure 6-style plot)."""
+def evaluate_file(
+    model_path, data_path, json_path, plot_path, cfg: Config, thresholds=THRESHOLDS
+) -> dict:
+    """Evaluate ``model_path`` on ``data_path``; write every number to ``json_path`` (and a Figure 6-style plot).
+
+    For a network, ``told`` is also given at each of ``thresholds`` and the config's own
+    (``told_by_threshold``)."""
     model, ckpt = checkpoint.load_evaluable(model_path)
     ds = load(data_path)
     refuse_unlike(
@@ -62,6 +69,15 @@ def evaluate_file(model_path, data_path, json_path, plot_path, cfg: Config) -> d
         "told": told(
             probabilities, ds.labels, sup.prediction_confidence, sup.prediction_hold_samples
         ),
+    }
+    if not baseline:  # a baseline's p is 1 for its class: every threshold tells the same
+        result["told_by_threshold"] = told_by_threshold(
+            probabilities,
+            ds.labels,
+            [*thresholds, sup.prediction_confidence],
+            sup.prediction_hold_samples,
+        )
+    result |= {
         "model": str(model_path),
         "data": str(data_path),
         "arch": arch,
