@@ -36,13 +36,10 @@ def reaches(people, per_class=3, names=("a", "b", "c"), seed=0):
     return from_trajectories(trajs, labels, list(names), 30.0, subject=subject)
 
 
-def cli(tmp_path, *args):
+def cli(tmp_path, *args, supervisor=None):
     small = tmp_path / "small.yaml"  # a tiny network: the command, not the network, is tested
-    small.write_text(
-        yaml.safe_dump(
-            {"intent": {"model": {"d_model": 16, "lstm_layers": 1}, "train": {"threads": 1}}}
-        )
-    )
+    config = {"intent": {"model": {"d_model": 16, "lstm_layers": 1}, "train": {"threads": 1}}}
+    small.write_text(yaml.safe_dump(config | ({"supervisor": supervisor} if supervisor else {})))
     return subprocess.run(
         [sys.executable, "-m", "hrc_viz.intent", "--config", str(small), "compare", *args],
         cwd=ROOT,
@@ -90,6 +87,22 @@ def test_compare_trains_each_model_once_tables_them_and_refuses_other_settings(t
     assert again.returncode == 0, again.stderr
     assert (out / "lstm-noprep" / "model.pt").stat().st_mtime_ns == trained
     assert (out / "compare.md").read_text() == table and again.stdout.startswith(table)
+
+    # Another filter: the models are reused, but what the robot would be told is evaluated again,
+    # at the config's threshold, not read from the earlier run's evaluation.
+    sure = cli(tmp_path, *args, supervisor={"prediction_confidence": 0.999})
+    assert sure.returncode == 0, sure.stderr
+    assert (out / "lstm-noprep" / "model.pt").stat().st_mtime_ns == trained
+    assert "evaluated with another filter (p >= 0.5 for 2 samples" in sure.stderr
+    for arch in ("lstm-noprep", "end-point"):
+        own = json.loads((out / arch / "eval.json").read_text())
+        assert own["told"]["confidence"] == 0.999
+        assert json.loads((out / "compare.json").read_text())["models"][arch]["told"] == own["told"]
+    network = json.loads((out / "lstm-noprep" / "eval.json").read_text())
+    assert list(network["told_by_threshold"]) == ["0.5", "0.7", "0.9", "0.999"]
+    again = cli(tmp_path, *args)  # back to the shipped filter: evaluated again, the same table
+    assert "evaluated with another filter (p >= 0.999" in again.stderr
+    assert (out / "compare.md").read_text() == table
 
     other = cli(tmp_path, *[a if a != "1" else "2" for a in args])  # --epochs 2
     assert other.returncode == 2

@@ -223,6 +223,18 @@ def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatc
     again = leave_one_subject_out(cfg, icfg, data, out, "lstm-noprep", 1, 1)
     assert (out / "subject_0" / "model.pt").stat().st_mtime_ns == stamp
     assert again["accuracy_at_mean"] == summary["accuracy_at_mean"]
+    # ... a fold evaluated with another filter is evaluated again (not trained), so the table's
+    # robot-told share is the config's threshold's ...
+    sure = dataclasses.replace(
+        cfg, supervisor=dataclasses.replace(cfg.supervisor, prediction_confidence=0.999)
+    )
+    leave_one_subject_out(sure, icfg, data, out, "lstm-noprep", 1, 1)
+    assert (out / "subject_0" / "model.pt").stat().st_mtime_ns == stamp
+    for s in range(3):
+        ev = json.loads((out / f"subject_{s}" / "eval.json").read_text())
+        assert ev["told"]["confidence"] == 0.999 and "0.999" in ev["told_by_threshold"]
+    back = leave_one_subject_out(cfg, icfg, data, out, "lstm-noprep", 1, 1)
+    assert back["told_wrong_per_subject"] == summary["told_wrong_per_subject"]
     # ... and with others (the command's: the shipped config, no epoch limit) it says what differs
     proc = cli("loso", "--data", str(data), "--out", str(out), "--arch", "lstm-noprep")
     assert proc.returncode == 2, proc.stderr

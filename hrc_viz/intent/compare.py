@@ -30,6 +30,7 @@ from hrc_viz.intent.report import (
     evaluate_file,
     fold_settings,
     raise_failures,
+    refresh_told,
     refuse_unlike,
     task_gpus,
 )
@@ -76,6 +77,8 @@ def compare(
     )
     failures = [r for r in results.values() if isinstance(r, TaskFailure)]
     done = [a for a in archs if (out_dir / a / "eval.json").is_file()]
+    for arch in done:  # models of an earlier run: their robot-told share at today's filter
+        refresh_told(out_dir / arch, out_dir / arch / "model.pt", test_path, cfg)
     shared = shared_people(train_ds, test_ds)
     summary = summarise(out_dir, done, train_path, test_path, test_ds.n_classes, shared, val_path)
     raise_failures(failures, len(tasks), "models", out_dir)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 from pathlib import Path
 
 import cv2
@@ -462,6 +463,30 @@ def check_done(fold: Path, settings: dict) -> bool:
     return True
 
 
+def refresh_told(fold: Path, model_path: Path, test_path: Path, cfg: Config) -> bool:
+    """Re-evaluate a reused ``fold`` whose evaluation's filter is not the config's (or predates
+    ``told``), so that a table never shows what another ``supervisor.prediction_confidence`` or
+    ``prediction_hold_samples`` would have told the robot.  The model is not trained again (the
+    filter shapes no training).  Whether it re-evaluated."""
+    result = json.loads((fold / "eval.json").read_text())
+    sup = cfg.supervisor
+    t = result.get("told")
+    if t and (t["confidence"], t["hold_samples"]) == (
+        sup.prediction_confidence,
+        sup.prediction_hold_samples,
+    ):
+        return False
+    was = "no told" if not t else f"p >= {t['confidence']:g} for {t['hold_samples']} samples"
+    print(
+        f"{fold}: evaluated with another filter ({was}; the config's is p >= "
+        f"{sup.prediction_confidence:g} for {sup.prediction_hold_samples} samples): "
+        "evaluating its model again",
+        file=sys.stderr,
+    )
+    evaluate_file(model_path, test_path, fold / "eval.json", None, cfg)
+    return True
+
+
 def leave_one_subject_out(
     cfg: Config,
     icfg: IntentConfig,
@@ -507,6 +532,9 @@ def leave_one_subject_out(
     if failures:
         listed = "; ".join(str(f) for f in failures)
         raise ValueError(f"{len(failures)} of {len(tasks)} folds failed: {listed}")
+    for s in subjects:  # folds of an earlier run: their robot-told share at today's filter
+        fold = out_dir / f"subject_{s}"
+        refresh_told(fold, fold / "model.pt", fold / "test.npz", cfg)
     per_subject, settle, inputs, budget, told_wrong = {}, {}, {}, None, {}
     for s in subjects:
         result = json.loads((out_dir / f"subject_{s}" / "eval.json").read_text())
