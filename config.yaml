@@ -47,7 +47,7 @@ robot:                           # the simulated Franka Panda (example-robot-dat
     state_timeout: 2.0           # s, no new robot state for this long: connection lost, stop (a backstop: a real robot stops itself within ms of lost packets)
 
 supervisor:                      # the loop of Figure 2 (hrc_viz/supervisor.py)
-  prediction_confidence: 0.5     # 1, a new predicted slot needs at least this probability ...
+  prediction_confidence: 0.5     # 1, a new predicted slot needs at least this probability ... (also a slider in the web app's Model panel)
   prediction_hold_samples: 2     # samples, ... for this many hand samples in a row before the robot reacts
   pick_time: 0.5                 # s, the robot picks a part at its loading area
   place_time: 0.5                # s, the robot places a part in a slot

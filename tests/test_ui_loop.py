@@ -162,6 +162,44 @@ def test_an_error_in_a_tick_stops_the_loop_says_why_and_stops_the_robot(error, c
         loop.stop()
 
 
+class Unsure:
+    """An intention model that says p = 0.7 for slot 2 after every sample."""
+
+    def reset(self) -> None:
+        pass
+
+    def update(self, c: np.ndarray) -> np.ndarray:
+        return np.array([0.1, 0.7, 0.1, 0.1])
+
+
+def told_slots(loop: AppLoop) -> list[int]:
+    """Drag the hand to slot 2 and back to the start area: the slots the robot was told."""
+    for position in [*drag_path(1), *drag_path(1)[::-1]]:
+        loop.send("hand", position)
+        drain_and_tick(loop)
+    return [e.slot for e in loop.supervisor.events if e.kind == "prediction"]
+
+
+def test_the_threshold_command_decides_what_the_robot_is_told_and_survives_a_reset():
+    loop = AppLoop(CFG, load(DEMO), DEMO, {"unsure": Unsure}, with_robot=False)
+    loop.send("model", "unsure")
+    loop.send("mode", "virtual hand")
+    loop.send("confidence", 0.8)
+    loop.send("reset")
+    loop.apply_commands()
+    assert loop.supervisor.intent.confidence == 0.8  # kept by the reset
+    assert told_slots(loop) == []  # 0.7 < 0.8: never told
+    loop.send("confidence", 0.6)  # from the next sample: the next reach is told slot 2
+    assert told_slots(loop) == [1]
+    loop.send("confidence", 1.5)
+    loop.apply_commands()
+    assert "a prediction threshold is a probability, 0 to 1; got 1.5" in loop.state.message
+    assert (
+        loop.supervisor.intent.confidence == 0.6
+        and loop.cfg.supervisor.prediction_confidence == 0.6
+    )
+
+
 def test_the_slot_policy_command_changes_the_supervisors_policy_and_survives_a_reset():
     loop = make_loop()
     assert loop.supervisor.policy.name == CFG.supervisor.policy

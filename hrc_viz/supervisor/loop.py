@@ -277,6 +277,13 @@ class Supervisor:
                 model.disable_adaptation()
         return able
 
+    def set_prediction_confidence(self, confidence: float) -> None:
+        """The p(slot) a new predicted slot needs (``supervisor.prediction_confidence``), from the next
+        hand sample on (UI: Prediction threshold)."""
+        if not 0.0 <= confidence <= 1.0:
+            raise ValueError(f"a prediction threshold is a probability, 0 to 1; got {confidence}")
+        self.intent.confidence = float(confidence)
+
     def set_policy(self, policy: SlotPolicy) -> None:
         """Decide the robot's slots by ``policy`` from the next hand sample on."""
         self.cycle.policy = policy

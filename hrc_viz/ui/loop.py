@@ -182,6 +182,11 @@ class AppLoop:
             self.cfg = dataclasses.replace(self.cfg, dmp=dmp)
             self.motions = taught_motions(self.cfg)
             sup.set_motions(self.motions)
+        elif command == "confidence":
+            c = float(args[0])
+            sup.set_prediction_confidence(c)
+            sup_cfg = dataclasses.replace(self.cfg.supervisor, prediction_confidence=c)
+            self.cfg = dataclasses.replace(self.cfg, supervisor=sup_cfg)  # kept by a reset or seek
         elif command == "policy":
             sup.set_policy(make_policy(args[0], self.cfg.supervisor.slot_separation))
             st.policy = args[0]

@@ -13,8 +13,9 @@ steer the same session; closing a tab changes nothing for the others):
 * **Robot DMPs**: alpha_x and K_p; the taught motions are re-fitted and used
   from the robot's next reach on.
 * **Model**: LSTM, transformer, P&F, none (fixed plan) or the oracle, from the
-  next motion onset on; the robot's slot policy (paper, time, confidence), from
-  the next hand sample on.
+  next motion onset on; the robot's slot policy (paper, time, confidence,
+  anticipate) and the prediction threshold (``supervisor.prediction_confidence``),
+  from the next hand sample on; adapting to this worker.
 """
 
 from __future__ import annotations
@@ -242,7 +243,19 @@ class WebApp:
                 tuple(POLICIES),
                 initial_value=loop.state.policy,
                 hint="paper: same/adjacent slot -> farthest free, else retreat; time: nearest safe "
-                "slot, hover instead of retreat; confidence: least risk under the whole p(slot)",
+                "slot, hover instead of retreat; confidence: least risk under the whole p(slot); "
+                "anticipate: confidence, with the worker's next slot learnt from their order",
+            )
+            confidence = cfg.supervisor.prediction_confidence
+            threshold = gui.add_slider(
+                "Prediction threshold",
+                min(0.3, confidence),
+                max(0.99, confidence),
+                0.01,
+                confidence,
+                hint="p(slot) a new predicted slot needs, for "
+                f"{cfg.supervisor.prediction_hold_samples} samples in a row, before the robot "
+                "reacts (supervisor.prediction_confidence); higher: fewer wrong slots, told later",
             )
             adapt = gui.add_checkbox(
                 "Adapt to this worker",
@@ -290,6 +303,7 @@ class WebApp:
         reset.on_click(lambda _e: loop.send("reset"))
         model.on_update(lambda _e: loop.send("model", model.value))
         policy.on_update(lambda _e: loop.send("policy", policy.value))
+        threshold.on_update(lambda _e: loop.send("confidence", threshold.value))
         adapt.on_update(lambda _e: loop.send("adapt", adapt.value))
 
         @self.d_s.on_update

@@ -64,8 +64,8 @@ def test_page_loads_connects_and_shows_the_panels(browser, web):
                   "Adapt to this worker"):  # fmt: skip
         assert page.get_by_text(label, exact=True).count() >= 1, label
     assert page.get_by_text("Intention model", exact=True).count() == 1
-    # replay time, speed, reach speed, d_s, d_u, alpha_x, K_p
-    assert page.get_by_role("slider").count() == 7
+    # replay time, speed, reach speed, d_s, d_u, alpha_x, K_p, prediction threshold
+    assert page.get_by_role("slider").count() == 8
 
 
 def test_the_d_s_slider_follows_the_keyboard_and_changes_the_supervisor(browser, web):
@@ -112,6 +112,17 @@ def test_the_slot_policy_dropdown_picks_the_robots_policy(browser, web):
         lambda: web.loop.supervisor.policy.name == "anticipate",
         15,
         "the supervisor to use the anticipate policy",
+    )
+    # In the same panel, the prediction threshold: two key presses, two steps of 0.01
+    thumb = page.get_by_role("slider").nth(7)
+    assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(0.5)
+    thumb.focus()
+    for _ in range(2):
+        page.keyboard.press("ArrowRight")
+    wait_until(
+        lambda: web.loop.supervisor.intent.confidence == pytest.approx(0.52),
+        15,
+        "the supervisor to take the threshold 0.52",
     )
 
 
