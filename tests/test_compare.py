@@ -15,7 +15,14 @@ import yaml
 
 from hrc_viz.data import from_trajectories
 from hrc_viz.data.plot import class_colour
-from hrc_viz.intent.compare import plot_curves, summarise, table, told_lines, verdict_lines
+from hrc_viz.intent.compare import (
+    plot_curves,
+    summarise,
+    table,
+    threshold_lines,
+    told_lines,
+    verdict_lines,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 ENDS = [(0.3, 0.2, 0.0), (0.4, 0.0, 0.0), (0.3, -0.2, 0.0)]
@@ -77,6 +84,7 @@ def test_compare_trains_each_model_once_tables_them_and_refuses_other_settings(t
     for name in ("LSTM w/o prep.", "baseline: nearest end point, 0.1 s ahead", "baseline: heading"):
         assert f"| {name}" in proc.stdout
     assert summary["verdict"] and summary["verdict"][0].startswith("`lstm-noprep`: ")
+    assert any(v.startswith("`lstm-noprep` at p >= 0.9: ") for v in summary["verdict"])
     assert f"* {summary['verdict'][0]}" in proc.stdout
     assert cv2.imread(str(out / "compare.png")).shape == (420, 760, 3)
 
@@ -145,6 +153,26 @@ def test_the_verdict_names_the_best_baseline_at_each_cut_where_a_network_is_belo
         "`lstm`: level with or above every baseline at every cut of the motion"
     ]
     assert verdict_lines({"lstm": net}) == [] and verdict_lines({"heading": net}) == []
+
+
+def test_the_verdict_says_what_the_highest_threshold_would_tell_the_robot():
+    def t(c, wrong, median):
+        return {"confidence": c, "wrong": wrong, "right_at": {"median": median}}
+
+    models = {
+        "lstm": {"told": t(0.5, 0.49, 0.71), "told_by_threshold": {"0.5": t(0.5, 0.49, 0.71),
+                 "0.7": t(0.7, 0.13, 0.74), "0.9": t(0.9, 0.0, 0.76)}},
+        "end-point": {"told": t(0.5, 1.0, 0.39), "told_by_threshold": None},  # a baseline
+        "lstm-noprep": {"told": t(0.9, 0.2, None), "told_by_threshold": {"0.5": t(0.5, 0.4, 0.5),
+                        "0.9": t(0.9, 0.2, None)}},  # the config's is the highest: nothing to add
+    }  # fmt: skip
+    assert threshold_lines(models) == [
+        "`lstm` at p >= 0.9: the robot would be told a wrong slot in 0% of reaches (49% at 0.5), "
+        "the right one first named after 76% of the motion (71% at 0.5)"
+    ]
+    models["lstm"]["told_by_threshold"]["0.95"] = t(0.95, 0.0, None)
+    assert threshold_lines(models)[0].endswith("the right one never named (71% at 0.5)")
+    assert threshold_lines({"lstm": {"told": None, "told_by_threshold": None}}) == []  # older
 
 
 def test_the_verdict_names_the_baselines_with_which_the_robot_is_told_fewer_wrong_slots():

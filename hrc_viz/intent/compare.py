@@ -146,6 +146,7 @@ def summarise(
             "settle_median": result["settle"]["median"],
             "never_settles": result["settle"]["never"],
             "told": result.get("told"),  # absent from an evaluation made before evaluate had it
+            "told_by_threshold": result.get("told_by_threshold"),  # networks only
             "best_epoch": info.get("best_epoch") if info.get("log") else None,
             "epochs_run": info.get("epochs_run") if info.get("log") else None,
             "inputs": None
@@ -162,6 +163,7 @@ def summarise(
         "models": models,
         "verdict": verdict_lines({a: m["accuracy_at"] for a, m in models.items()})
         + told_lines({a: m["told"] for a, m in models.items()})
+        + threshold_lines(models)
         + [
             f"`{a}`: its best epoch was 0, the end-point rule it starts from (its prior): "
             "no epoch of training did better on the validation reaches"
@@ -227,6 +229,32 @@ def told_lines(told: dict[str, dict | None]) -> list[str]:
             lines.append(
                 f"{mine}; fewer with " + ", ".join(f"`{b}` ({told[b]['wrong']:.0%})" for b in fewer)
             )
+    return lines
+
+
+def threshold_lines(models: dict[str, dict]) -> list[str]:
+    """For each network evaluated at more than one threshold: what the highest would tell the
+    robot, beside the config's."""
+    lines = []
+    for arch, m in models.items():
+        by, own = m.get("told_by_threshold"), m.get("told")
+        if not by or not own:
+            continue
+        top = by[max(by, key=float)]
+        if top["confidence"] == own["confidence"]:
+            continue
+        at, was = top["right_at"]["median"], own["right_at"]["median"]
+        was = "never" if was is None else f"{was:.0%}"
+        right = (
+            f"the right one never named ({was} at {own['confidence']:g})"
+            if at is None
+            else f"the right one first named after {at:.0%} of the motion ({was} at "
+            f"{own['confidence']:g})"
+        )
+        lines.append(
+            f"`{arch}` at p >= {top['confidence']:g}: the robot would be told a wrong slot in "
+            f"{top['wrong']:.0%} of reaches ({own['wrong']:.0%} at {own['confidence']:g}), {right}"
+        )
     return lines
 
 
