@@ -218,6 +218,16 @@ def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatc
         1,
         2,
     }
+    # What the robot would be told at other thresholds: each fold's own, and the table's line
+    by = summary["told_wrong_by_threshold"]
+    assert list(by) == ["0.5", "0.7", "0.9"] and by["0.5"] == summary["told_wrong_per_subject"]
+    for c in ("0.7", "0.9"):
+        for s in range(3):
+            ev = json.loads((out / f"subject_{s}" / "eval.json").read_text())
+            assert by[c][s] == ev["told_by_threshold"][c]["wrong"]
+        mean, worst = np.mean(list(by[c].values())), max(by[c].values())
+        assert f"{c}: {mean:.0%} / {worst:.0%}" in (out / "loso.md").read_text()
+    assert "worst person): 0.7: " in (out / "loso.md").read_text()  # 0.5 is the column already
     # Resumable: with the same settings every fold is found done and only re-summarised ...
     stamp = (out / "subject_0" / "model.pt").stat().st_mtime_ns
     again = leave_one_subject_out(cfg, icfg, data, out, "lstm-noprep", 1, 1)

@@ -536,12 +536,15 @@ def leave_one_subject_out(
         fold = out_dir / f"subject_{s}"
         refresh_told(fold, fold / "model.pt", fold / "test.npz", cfg)
     per_subject, settle, inputs, budget, told_wrong = {}, {}, {}, None, {}
+    by_threshold: dict[str, dict] = {}  # threshold -> subject -> share told a wrong slot
     for s in subjects:
         result = json.loads((out_dir / f"subject_{s}" / "eval.json").read_text())
         per_subject[s] = result["accuracy_at"]
         settle[s] = result["settle"]["median"]
         # absent from a fold evaluated before evaluate had it
         told_wrong[s] = result["told"]["wrong"] if "told" in result else None
+        for c, t in (result.get("told_by_threshold") or {}).items():  # networks
+            by_threshold.setdefault(c, {})[s] = t["wrong"]
         if arch not in BASELINES:
             info = json.loads((out_dir / f"subject_{s}" / "train.json").read_text())
             auto = info.get("normalisation_auto") or {}
@@ -559,6 +562,12 @@ def leave_one_subject_out(
         "accuracy_at_min": acc.min(axis=0).round(4).tolist(),
         "settle_median_per_subject": settle,
         "told_wrong_per_subject": told_wrong,
+        "told_confidence": cfg.supervisor.prediction_confidence,
+        # the same at other thresholds, where every fold has it
+        "told_wrong_by_threshold": {
+            c: v for c, v in by_threshold.items() if len(v) == len(subjects)
+        }
+        or None,
         "inputs_per_subject": inputs or None,
         "per_subject": per_subject,
         "budget": budget,
@@ -587,6 +596,19 @@ def loso_table(summary: dict, recordings: Dataset) -> str:
     )
     worst = max(known) if mean is not None else None
     lines.append(f"| **worst** | | {cells(summary['accuracy_at_min'])} | {share(worst)} |")
+    others = {
+        c: list(v.values())
+        for c, v in (summary.get("told_wrong_by_threshold") or {}).items()
+        if float(c) != summary.get("told_confidence")
+    }
+    if others:
+        lines.append(
+            "\nRobot told a wrong slot at other thresholds (`supervisor.prediction_confidence`; "
+            "mean / worst person): "
+            + "; ".join(
+                f"{c}: {share(float(np.mean(v)))} / {share(max(v))}" for c, v in others.items()
+            )
+        )
     grown = f"grown to {summary['augment']} with DMP copies" if summary["augment"] else "no copies"
     note = f"{NAMES[summary['arch']]}, {summary['data']}"
     chosen = summary["inputs_per_subject"]
