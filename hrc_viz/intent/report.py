@@ -23,7 +23,6 @@ from hrc_viz.intent.evaluate import (
     confidence_at,
     metrics,
     probabilities_any,
-    told,
     told_by_threshold,
 )
 from hrc_viz.workcell import Workcell
@@ -65,19 +64,19 @@ def evaluate_file(
     predictions = classes_of(probabilities)
     arch = model.kind if baseline else ckpt["model_config"].arch
     sup = cfg.supervisor
+    # a baseline's p is 1 for its class: every threshold tells the same, so only the config's
+    by = told_by_threshold(
+        probabilities,
+        ds.labels,
+        [sup.prediction_confidence] + ([] if baseline else list(thresholds)),
+        sup.prediction_hold_samples,
+    )
     result = metrics(predictions, ds.labels) | {
         "confidence_at": confidence_at(probabilities),
-        "told": told(
-            probabilities, ds.labels, sup.prediction_confidence, sup.prediction_hold_samples
-        ),
+        "told": by[f"{sup.prediction_confidence:g}"],
     }
-    if not baseline:  # a baseline's p is 1 for its class: every threshold tells the same
-        result["told_by_threshold"] = told_by_threshold(
-            probabilities,
-            ds.labels,
-            [*thresholds, sup.prediction_confidence],
-            sup.prediction_hold_samples,
-        )
+    if not baseline:
+        result["told_by_threshold"] = by
     result |= {
         "model": str(model_path),
         "data": str(data_path),
