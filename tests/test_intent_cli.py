@@ -381,6 +381,13 @@ def test_train_augments_its_training_set_on_request_and_validates_on_real_record
     held = [s for s in log["val_subjects"]]
     assert log["train_trajectories"] == 150 and held
     assert log["val_trajectories"] == int(sum((recordings.subject == s).sum() for s in held))
+    # held out of TRAIN by person before the copies were made, and the log and the output say so
+    assert log["val_held_out_from_train"] and log["val_held_out_by"] == "subject"
+    people = ", ".join(str(s) for s in held)
+    assert (
+        f"early stopping on {log['val_trajectories']} trajectories of held-out people "
+        f"(subject {people})" in proc.stdout
+    ), proc.stdout
 
 
 def test_a_baseline_is_trained_and_evaluated_by_the_same_commands(data, tmp_path):

@@ -95,7 +95,7 @@ def cmd_train(cfg, args) -> None:
 
     train_ds = load(args.data)
     val_ds = load(args.val) if args.val else None
-    watch = None
+    watch, held_out_by = None, None
     if args.watch:
         from hrc_viz.intent.report import refuse_unlike
 
@@ -112,11 +112,14 @@ def cmd_train(cfg, args) -> None:
         from tqdm import tqdm
 
         from hrc_viz.data.augment import augment_dataset
-        from hrc_viz.intent.training import hold_out
+        from hrc_viz.intent.training import held_out_what, hold_out
 
         if val_ds is None:  # hold out real recordings first: no copy of one may validate
             tcfg = cfg.intent.train
+            named = 0 if train_ds.subject is None else len(np.unique(train_ds.subject))
             train_ds, val_ds = hold_out(train_ds, tcfg.val_fraction, tcfg.seed, tcfg.val_by)
+            held_out_by = tcfg.val_by
+            print(f"early stopping on {held_out_what(val_ds, tcfg.val_by, named)}")
         with tqdm(total=args.augment, desc="augment TRAIN", unit="traj") as bar:
             train_ds = augment_dataset(
                 train_ds, args.augment, cfg.augment, cfg.dmp, np.random.default_rng(0), bar
@@ -140,6 +143,7 @@ def cmd_train(cfg, args) -> None:
         epochs=args.epochs,
         patience=args.patience,
         watch=watch,
+        held_out_by=held_out_by,
     )
     Path(args.out).with_suffix(".json").write_text(json.dumps(info, indent=2) + "\n")
     if not info["log"]:  # a baseline: fit, no epochs

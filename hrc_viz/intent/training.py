@@ -532,6 +532,7 @@ def train(
     model_overrides: dict | None = None,
     device: str | None = None,
     watch: Dataset | None = None,
+    held_out_by: str | None = None,
 ) -> dict:
     """Train ``arch`` on ``train_ds`` and write the best checkpoint to ``out_path``; return the training log.
 
@@ -543,6 +544,10 @@ def train(
     accuracy at the ten cuts are logged after every epoch (``watch_loss``,
     ``watch_accuracy_at``), and never used to choose the epoch: what training does to people
     it does not see, beside what early stopping sees.
+
+    ``held_out_by``: ``val_ds`` was held out of the training recordings by the caller, by this
+    rule (``train --augment`` holds out before it makes copies), so that the log says so rather
+    than "given (--val)".
     """
     tcfg = icfg.train
     if arch in baselines.BASELINES:
@@ -551,8 +556,9 @@ def train(
     torch.set_num_threads(tcfg.threads)
     torch.manual_seed(tcfg.seed)
     rng = np.random.default_rng([tcfg.seed, 0x7A1])
-    held_out = val_ds is None
-    if held_out:
+    held_out = val_ds is None or held_out_by is not None
+    if val_ds is None:
+        held_out_by = tcfg.val_by
         named = 0 if train_ds.subject is None else len(np.unique(train_ds.subject))
         train_ds, val_ds = hold_out(train_ds, tcfg.val_fraction, tcfg.seed, tcfg.val_by)
         print(f"early stopping on {held_out_what(val_ds, tcfg.val_by, named)}")
@@ -709,7 +715,7 @@ def train(
         "train_trajectories": len(train_ds),
         "val_trajectories": len(val_ds),
         "val_held_out_from_train": held_out,
-        "val_held_out_by": tcfg.val_by if held_out else "given (--val)",
+        "val_held_out_by": held_out_by if held_out else "given (--val)",
         "val_subjects": sorted({int(v) for v in val_ds.subject})
         if val_ds.subject is not None
         else None,
