@@ -15,8 +15,9 @@ With no slot to go to the worker waits in the start area.  The robot's
 intention model: ``none`` (no intention recognition: the fixed plan, lowest
 free slot, with the collision slow-down only; its slot policy does not
 matter and is shown as ``fixed``), the shipped ``lstm``, ``transformer``,
-``pf`` (``models/*.pt``), or the ``oracle`` (the worker's true slot from
-onset, the upper bound).  The slot policy is one of ``hrc_viz.policy``'s.
+``pf`` (``models/*.pt``, trained on split 1), ``lstm-people`` (today's default
+config trained on six people of the diverse population), or the ``oracle``
+(the worker's true slot from onset, the upper bound).  The slot policy is one of ``hrc_viz.policy``'s.
 
 **What a conflict costs.**  Under both models the robot meets a hand in its
 way as the cell would: speed scaling stops it within d_u and it goes on when
@@ -79,7 +80,7 @@ from tqdm import tqdm
 from hrc_viz.cli import run_command
 from hrc_viz.config import Config, load_config
 from hrc_viz.data import Dataset, DatasetError, load
-from hrc_viz.intent.shipped import MODELS_DIR, SHIPPED, model_file
+from hrc_viz.intent.shipped import ALL, MODELS_DIR, model_file
 from hrc_viz.onset import Phase
 from hrc_viz.policy import POLICIES, make_policy
 from hrc_viz.robot.taught import TaughtMotions, taught_motions
@@ -88,7 +89,7 @@ from hrc_viz.supervisor import EventKind, IntentModel, OracleIntent, RobotPhase,
 from hrc_viz.supervisor.loop import STAND_STILL
 from hrc_viz.sweep import LOCAL, ray_address
 
-MODELS = ("none", *SHIPPED, "oracle")
+MODELS = ("none", *ALL, "oracle")
 WORKERS = ("avoiding", "own-order")
 CONFLICT_MODELS = ("costly", "free")
 FIXED = "fixed"  # the slot policy shown for the model "none" (the fixed plan)
@@ -654,11 +655,13 @@ MARKERS = {
     "oracle": "square",
     "transformer": "triangle",
     "pf": "diamond",
+    "lstm-people": "down",
 }
 
 
 def _marker(image: np.ndarray, at: tuple[int, int], shape: str, colour) -> None:
-    """A filled marker of about 12 px at ``at``: circle, square, triangle or diamond."""
+    """A filled marker of about 12 px at ``at``: circle, square, triangle, down (a triangle
+    pointing down) or diamond."""
     import cv2
 
     x, y = at
@@ -668,6 +671,7 @@ def _marker(image: np.ndarray, at: tuple[int, int], shape: str, colour) -> None:
     corners = {
         "square": [(-5, -5), (5, -5), (5, 5), (-5, 5)],
         "triangle": [(0, -7), (7, 5), (-7, 5)],
+        "down": [(0, 7), (7, -5), (-7, -5)],
         "diamond": [(0, -7), (7, 0), (0, 7), (-7, 0)],
     }[shape]
     points = np.array([(x + dx, y + dy) for dx, dy in corners], np.int32)

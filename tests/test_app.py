@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -55,9 +57,12 @@ def test_headless_replays_every_demo_trajectory():
     assert "robot placed" in proc.stdout.splitlines()[-1]
 
 
-def test_shipped_lstm_predicts_the_slot_and_the_robot_keeps_out_of_the_workers_way():
+@pytest.mark.parametrize("model", ["lstm", "lstm-people"])
+def test_shipped_lstm_predicts_the_slot_and_the_robot_keeps_out_of_the_workers_way(model):
+    """The app's default model and the one for new people (its Intention model menu), streamed."""
     from hrc_viz.config import load_config
     from hrc_viz.data import load
+    from hrc_viz.intent.shipped import model_file
     from hrc_viz.intent.streaming import StreamingPredictor
     from hrc_viz.supervisor import EventKind
     from hrc_viz.supervisor import run as run_supervisor
@@ -65,7 +70,8 @@ def test_shipped_lstm_predicts_the_slot_and_the_robot_keeps_out_of_the_workers_w
 
     cfg = load_config()
     demo = load(ROOT / "assets" / "demo_recordings.npz")
-    predictor = StreamingPredictor.from_checkpoint(ROOT / cfg.intent.model_path, demo.n_classes)
+    path = ROOT / cfg.intent.model_path if model == "lstm" else model_file(model)
+    predictor = StreamingPredictor.from_checkpoint(path, demo.n_classes)
     supervisor, source = replay_session(cfg, demo, range(len(demo)), predictor)
     run_supervisor(supervisor, source, 1e9)
     right = 0

@@ -53,3 +53,37 @@ def test_each_shipped_model_was_trained_on_split_1_as_shipped_yaml_makes_it(spli
     model = ckpt["model_config"]
     assert (model["d_model"], model["lstm_layers"]) == (sizes.d_model, sizes.lstm_layers)
     assert not model.get("end_point_prior", False)  # world inputs: the prior is off
+
+
+def test_the_model_for_new_people_was_trained_on_six_diverse_people_as_models_readme_says():
+    """``lstm-people``: the diverse population's people 0-5 (``subset``), two of them held out
+    whole for early stopping, the other four grown to 1,190 by ``train --augment``, with today's
+    default config; people 6 and 7, on whom models/README.md measures it, are in none of it."""
+    from hrc_viz.data.augment import augment_dataset
+    from hrc_viz.data.synthetic import generate_recordings
+    from hrc_viz.intent.training import hold_out
+    from hrc_viz.workcell import Workcell
+
+    diverse = load_config(ROOT / "assets" / "populations" / "diverse.yaml")
+    cell = Workcell.from_config(diverse.workcell)
+    recordings = generate_recordings(cell, diverse.synthetic, diverse.camera.rate_hz, 0)
+    six = recordings.subset(np.flatnonzero(recordings.subject <= 5))
+    cfg = load_config()  # train ran without --config
+    tcfg = cfg.intent.train
+    train, val = hold_out(six, tcfg.val_fraction, tcfg.seed, tcfg.val_by)
+    grown = augment_dataset(train, 1190, cfg.augment, cfg.dmp, np.random.default_rng(0))
+    ckpt = torch.load(model_file("lstm-people"), map_location="cpu", weights_only=False)
+    log = ckpt["train"]
+    assert log["normalisation_auto"]["chosen"] == ckpt["normalizer"]["mode"] == "velocity"
+    fitted = Normalizer.fit(grown.trajectories(), "velocity", grown.labels)
+    np.testing.assert_allclose(ckpt["normalizer"]["mean"], fitted.mean, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ckpt["normalizer"]["std"], fitted.std, rtol=0, atol=1e-12)
+    assert (log["train_trajectories"], log["val_trajectories"]) == (len(grown), len(val))
+    assert log["val_subjects"] == sorted(np.unique(val.subject).tolist())
+    assert set(grown.subject.tolist()) | set(log["val_subjects"]) == {0, 1, 2, 3, 4, 5}
+    for key in ("lr", "batch_size", "gamma_alpha", "seed", "val_by"):
+        assert log["config"][key] == getattr(tcfg, key), key
+    assert log["config"]["normalisation"] == cfg.intent.normalisation == "auto"
+    model, sizes = ckpt["model_config"], cfg.intent.model
+    assert (model["d_model"], model["lstm_layers"]) == (sizes.d_model, sizes.lstm_layers)
+    assert model["end_point_prior"] == sizes.end_point_prior is True
