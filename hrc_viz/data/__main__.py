@@ -8,6 +8,7 @@ subset      IN.npz --out OUT.npz --subjects S.. [--per-subject N --seed S]   som
 info        FILE [OTHER ...]      counts, lengths, class balance, each person's pace and place;
                                   how OTHER's people differ from FILE's
 demo        --out FILE --seed S   a few recordings per slot (the app's replay demo)
+drags       --out FILE --seed S   scripted mouse drags of the app's hand to each slot (data/drags.py)
 """
 
 from __future__ import annotations
@@ -194,6 +195,11 @@ def main(argv: list[str] | None = None) -> int:
     demo.add_argument("--out", required=True, metavar="FILE")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--per-slot", type=int, default=3)
+    drags = sub.add_parser(
+        "drags", help="scripted mouse drags of the web app's hand, to evaluate a model on"
+    )
+    drags.add_argument("--out", required=True, metavar="FILE")
+    drags.add_argument("--seed", type=int, default=0, help="the pointer's jitter (default 0)")
     args = parser.parse_args(argv)
 
     def command() -> None:
@@ -306,6 +312,12 @@ def main(argv: list[str] | None = None) -> int:
             if args.per_slot < 1:
                 raise DatasetError(f"--per-slot must be >= 1, got {args.per_slot}")
             ds = demo_set(cfg, args.seed, args.per_slot)
+            ds.save(args.out)
+            print(info(ds, args.out))
+        elif args.command == "drags":
+            from hrc_viz.data.drags import mouse_drags
+
+            ds = mouse_drags(cfg.workcell, cfg.camera.rate_hz, args.seed)
             ds.save(args.out)
             print(info(ds, args.out))
 
