@@ -236,7 +236,12 @@ class WebApp:
             )
         with gui.add_folder("Model"):
             model = gui.add_dropdown(
-                "Intention model", self.model_choices, initial_value=loop.state.model
+                "Intention model",
+                self.model_choices,
+                initial_value=loop.state.model,
+                hint="lstm, transformer, pf: trained on the demo's people (split 1); lstm-people: "
+                "on six more varied people, for a person unlike the demo's or a dragged hand; "
+                "none: the fixed plan; oracle: the true slot from onset",
             )
             policy = gui.add_dropdown(
                 "Slot policy",

@@ -85,9 +85,10 @@ def wait_until(condition, timeout: float, what, poll: float = 0.1):
 def make_app(**kwargs):
     from hrc_viz.config import load_config
     from hrc_viz.data import load
+    from hrc_viz.intent.shipped import shipped_models
     from hrc_viz.ui.web import WebApp
 
-    models = {"lstm": ROOT / "models" / "lstm.pt"}
+    models = shipped_models()  # what app.py offers; each is loaded only when it is chosen
     return WebApp(load_config(), free_port(), load(ROOT / DEMO), DEMO, models, [DEMO], **kwargs)
 
 

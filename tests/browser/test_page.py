@@ -113,6 +113,20 @@ def test_the_slot_policy_dropdown_picks_the_robots_policy(browser, web):
         15,
         "the supervisor to use the anticipate policy",
     )
+    # In the same panel, the model for people unlike the demo's: the supervisor's model changes
+    model = page.get_by_label("Intention model")
+    assert model.input_value() == "lstm"
+    model.click()
+    page.get_by_role("option", name="lstm-people", exact=True).click()
+
+    def uses_lstm_people() -> bool:  # lstm.pt reads world coordinates, lstm-people velocities
+        models = web.loop.supervisor.intent.models()
+        return any(
+            getattr(m, "normalizer", None) and m.normalizer.mode == "velocity" for m in models
+        )
+
+    wait_until(uses_lstm_people, 15, "the supervisor to use lstm-people")
+    assert web.loop.state.model == "lstm-people"
     # In the same panel, the prediction threshold: two key presses, two steps of 0.01
     thumb = page.get_by_role("slider").nth(7)
     assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(0.5)
