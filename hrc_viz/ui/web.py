@@ -240,8 +240,8 @@ class WebApp:
                 self.model_choices,
                 initial_value=loop.state.model,
                 hint="lstm, transformer, pf: trained on the demo's people (split 1); lstm-people: "
-                "on six more varied people, for a person unlike the demo's or a dragged hand; "
-                "none: the fixed plan; oracle: the true slot from onset",
+                "on six more varied people, for a person unlike the demo's; none: the fixed "
+                "plan; oracle: the true slot from onset",
             )
             policy = gui.add_dropdown(
                 "Slot policy",
