@@ -17,7 +17,8 @@ free slot, with the collision slow-down only; its slot policy does not
 matter and is shown as ``fixed``), the shipped ``lstm``, ``transformer``,
 ``pf`` (``models/*.pt``, trained on split 1), ``lstm-people`` (today's default
 config trained on six people of the diverse population), or the ``oracle``
-(the worker's true slot from onset, the upper bound).  The slot policy is one of ``hrc_viz.policy``'s.
+(the worker's true slot from onset, the upper bound).  The slot policy is one
+of ``hrc_viz.policy``'s.
 
 **What a conflict costs.**  Under both models the robot meets a hand in its
 way as the cell would: speed scaling stops it within d_u and it goes on when

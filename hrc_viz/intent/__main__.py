@@ -112,14 +112,11 @@ def cmd_train(cfg, args) -> None:
         from tqdm import tqdm
 
         from hrc_viz.data.augment import augment_dataset
-        from hrc_viz.intent.training import held_out_what, hold_out
+        from hrc_viz.intent.training import hold_out_and_say
 
         if val_ds is None:  # hold out real recordings first: no copy of one may validate
-            tcfg = cfg.intent.train
-            named = 0 if train_ds.subject is None else len(np.unique(train_ds.subject))
-            train_ds, val_ds = hold_out(train_ds, tcfg.val_fraction, tcfg.seed, tcfg.val_by)
-            held_out_by = tcfg.val_by
-            print(f"early stopping on {held_out_what(val_ds, tcfg.val_by, named)}")
+            held_out_by = cfg.intent.train.val_by
+            train_ds, val_ds = hold_out_and_say(train_ds, cfg.intent.train)
         with tqdm(total=args.augment, desc="augment TRAIN", unit="traj") as bar:
             train_ds = augment_dataset(
                 train_ds, args.augment, cfg.augment, cfg.dmp, np.random.default_rng(0), bar

@@ -108,6 +108,14 @@ def held_out_what(val_ds: Dataset, by: str, named: int) -> str:
     return f"a random {len(val_ds)} trajectories ({reason})"
 
 
+def hold_out_and_say(ds: Dataset, tcfg) -> tuple[Dataset, Dataset]:
+    """:func:`hold_out` by ``tcfg``'s rule (``intent.train``), printing what it kept for early stopping."""
+    named = 0 if ds.subject is None else len(np.unique(ds.subject))
+    train, val = hold_out(ds, tcfg.val_fraction, tcfg.seed, tcfg.val_by)
+    print(f"early stopping on {held_out_what(val, tcfg.val_by, named)}")
+    return train, val
+
+
 def _hold_out_subjects(ds: Dataset, fraction: float, seed: int) -> tuple[Dataset, Dataset]:
     """Whole subjects, in a seeded order, until at least ``fraction`` of the trajectories (never all but one)."""
     rng = np.random.default_rng([seed, 0x5B])
@@ -556,12 +564,10 @@ def train(
     torch.set_num_threads(tcfg.threads)
     torch.manual_seed(tcfg.seed)
     rng = np.random.default_rng([tcfg.seed, 0x7A1])
-    held_out = val_ds is None or held_out_by is not None
     if val_ds is None:
         held_out_by = tcfg.val_by
-        named = 0 if train_ds.subject is None else len(np.unique(train_ds.subject))
-        train_ds, val_ds = hold_out(train_ds, tcfg.val_fraction, tcfg.seed, tcfg.val_by)
-        print(f"early stopping on {held_out_what(val_ds, tcfg.val_by, named)}")
+        train_ds, val_ds = hold_out_and_say(train_ds, tcfg)
+    held_out = held_out_by is not None
     if list(val_ds.class_names) != list(train_ds.class_names):
         raise ValueError(
             f"validation classes {[str(c) for c in val_ds.class_names]} differ from training "
