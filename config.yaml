@@ -129,6 +129,7 @@ intent:
     val_by: subject              # how that share is drawn: subject (whole people; random below 3 subjects) or random (per label); README: Early stopping on held-out people
     workplace_shift: 0.0         # m, half-width of a random x, y offset given to the world positions of start-velocity-world inputs, per trajectory and epoch (0: none; README, How far away the new person works)
     time_warp: 1.0               # 1, largest factor by which each training reach is replayed slower or faster, drawn log-uniform in [1/w, w] per trajectory and epoch (1: none; README, How fast the new person moves)
+    residual_l2: 0.0             # 1, weight of a penalty on what the network adds to the end-point prior: its logits' mean square (centred) per prefix, weighted as the loss (without a prior: all its logits; 0: none; README, Holding the network near the rule)
     seed: 0                      # seed of initialisation, batching, prefix sampling and the held-out share
     threads: 2                   # torch CPU threads
     device: cpu                  # where training runs: auto (a CUDA GPU where torch sees one), cpu or cuda

@@ -252,6 +252,12 @@ class IntentTrainConfig:
         ge=1.0,
         le=10.0,
     )
+    residual_l2: float = spec(
+        "1 (weight of the mean squared logit the network adds to the end-point prior, or of its "
+        "logits without one, per prefix; 0: none)",
+        ge=0.0,
+        le=1e4,
+    )
     seed: int = spec("seed")
     threads: int = spec("torch threads", ge=1, le=256)
     device: Literal["auto", "cpu", "cuda"] = spec()

@@ -48,6 +48,7 @@ def _bounded(what: str, lo: float, hi: float, unit: str, none: float):
 # --workplace-shift, --time-warp: as intent.train.workplace_shift and time_warp in the config
 _shift_metres = _bounded("metres", 0.0, 1.0, " m", 0.0)
 _warp_factor = _bounded("a factor", 1.0, 10.0, "", 1.0)
+_penalty_weight = _bounded("a weight", 0.0, 1e4, "", 0.0)  # --residual-l2
 
 
 def _threshold(text: str) -> float:
@@ -71,6 +72,16 @@ def _warp_option(parser) -> None:
     )
 
 
+def _residual_option(parser) -> None:
+    parser.add_argument(
+        "--residual-l2",
+        type=_penalty_weight,
+        metavar="R",
+        help="weight of the pull of the network towards its end-point prior: R times the mean "
+        "square of the logits it adds, per prefix (default: intent.train.residual_l2; 0: none)",
+    )
+
+
 def _icfg(cfg, args):
     icfg = cfg.intent
     changes = {}
@@ -85,6 +96,8 @@ def _icfg(cfg, args):
         train["workplace_shift"] = args.workplace_shift
     if getattr(args, "time_warp", None) is not None:
         train["time_warp"] = args.time_warp
+    if getattr(args, "residual_l2", None) is not None:
+        train["residual_l2"] = args.residual_l2
     if train:
         changes["train"] = dataclasses.replace(icfg.train, **train)
     return dataclasses.replace(icfg, **changes)
@@ -329,6 +342,7 @@ def main(argv: list[str] | None = None) -> int:
         "the log keeps the figures, MODEL.watch.png plots them beside validation",
     )
     _warp_option(tr)
+    _residual_option(tr)
     tr.add_argument(
         "--augment",
         type=int,
@@ -388,6 +402,7 @@ def main(argv: list[str] | None = None) -> int:
         "(default: augment.train + augment.val; 0: train on the recordings as they are)",
     )
     _warp_option(lo)
+    _residual_option(lo)
     _device_option(lo)
     _ray_option(lo, "the folds")
     ad = sub.add_parser(
@@ -426,6 +441,7 @@ def main(argv: list[str] | None = None) -> int:
     co.add_argument("--patience", type=int, help="early-stopping patience (default: config)")
     co.add_argument("--normalisation", choices=MODES_IN)
     _warp_option(co)
+    _residual_option(co)
     _device_option(co)
     _ray_option(co, "the models")
     args = parser.parse_args(argv)

@@ -161,10 +161,35 @@ def _inputs(
     return xs, leads, ds.labels
 
 
+def residual_square(model, logits: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
+    """Per prefix, the mean square of what the network adds to the end-point prior's logits.
+
+    ``logits`` ``(..., m)`` are the model's for prefixes whose last input rows are ``rows``
+    ``(..., C)``; without a prior the network's logits are all its own.  Centred over the
+    classes, since adding a constant to every logit changes no probability.
+    """
+    prior = getattr(model, "prior", None)
+    own = logits if prior is None else logits - prior(rows)
+    own = own - own.mean(dim=-1, keepdim=True)
+    return own.pow(2).mean(dim=-1)
+
+
 def batch_loss(
-    model, cfg: ModelConfig, xs, labels, alpha: float, k: int, rng: np.random.Generator
+    model,
+    cfg: ModelConfig,
+    xs,
+    labels,
+    alpha: float,
+    k: int,
+    rng: np.random.Generator,
+    residual_l2: float = 0.0,
 ) -> torch.Tensor:
-    """The gamma-weighted prefix loss of a batch of trajectories (see the module docstring)."""
+    """The gamma-weighted prefix loss of a batch of trajectories (see the module docstring).
+
+    With ``residual_l2 > 0`` each prefix's cross-entropy gets ``residual_l2`` times
+    :func:`residual_square` added, weighted as it is: a pull of the network towards
+    its end-point prior (``intent.train.residual_l2``).
+    """
     device = xs[0].device
     if cfg.one_pass_prefixes:
         x, lengths = pad(xs)
@@ -176,6 +201,8 @@ def batch_loss(
             ce = torch.nn.functional.cross_entropy(
                 logits[b, :L], torch.full((L,), int(labels[b]), device=device), reduction="none"
             )
+            if residual_l2 > 0:
+                ce = ce + residual_l2 * residual_square(model, logits[b, :L], xs[b])
             w = torch.as_tensor(gamma(L, alpha), dtype=torch.float32, device=device)
             losses.append((w * ce).sum() / L)
         return torch.stack(losses).mean()
@@ -197,6 +224,9 @@ def batch_loss(
     ce = torch.nn.functional.cross_entropy(
         logits, torch.tensor(targets, device=device), reduction="none"
     )
+    if residual_l2 > 0:
+        rows = torch.stack([xs[b][n - 1] for b, n in pairs])
+        ce = ce + residual_l2 * residual_square(model, logits, rows)
     return (torch.tensor(weights, dtype=torch.float32, device=device) * ce).sum() / len(xs)
 
 
@@ -613,6 +643,11 @@ def train(
     xs, _, labels = _inputs(train_ds, normalizer, dev)
     if tcfg.time_warp > 1.0:
         print(f"time warp: each training reach replayed up to {tcfg.time_warp:g}x slower or faster")
+    if tcfg.residual_l2 > 0:
+        what = (
+            "what the network adds to the end-point prior" if cfg.end_point_prior else "its logits"
+        )
+        print(f"residual penalty: {tcfg.residual_l2:g} x the mean square of {what}, per prefix")
         warp_rng = np.random.default_rng([tcfg.seed, 0x7E4])  # its own stream: batches unchanged
         filled = [forward_fill(t)[0] for t in train_ds.trajectories()]
     vxs, vleads, vlabels = _inputs(val_ds, normalizer, dev)
@@ -680,7 +715,14 @@ def train(
         for lo in range(0, len(order), tcfg.batch_size):
             idx = order[lo : lo + tcfg.batch_size]
             loss = batch_loss(
-                model, cfg, [exs[i] for i in idx], labels[idx], tcfg.gamma_alpha, k, rng
+                model,
+                cfg,
+                [exs[i] for i in idx],
+                labels[idx],
+                tcfg.gamma_alpha,
+                k,
+                rng,
+                tcfg.residual_l2,
             )
             optim.zero_grad()
             loss.backward()
