@@ -343,6 +343,11 @@ def test_loso_takes_a_dataset_file_with_or_without_copies_and_refuses_stale_fold
     proc = cli("loso", "--data", str(mine), "--out", str(out), "--arch", "nearest-neighbour",
                "--augment", "0", "--time-warp", "2")  # fmt: skip
     assert proc.returncode == 2 and "train.time_warp was None, now 2.0" in proc.stderr
+    settings = json.loads((out / "subject_3" / "settings.json").read_text())["train"]
+    assert "residual_l2" not in settings  # so for the penalty
+    proc = cli("loso", "--data", str(mine), "--out", str(out), "--arch", "nearest-neighbour",
+               "--augment", "0", "--residual-l2", "0.5")  # fmt: skip
+    assert proc.returncode == 2 and "train.residual_l2 was None, now 0.5" in proc.stderr
     recordings.subset(np.flatnonzero(np.isin(recordings.subject, (*people, 6)))).save(mine)
     proc = cli("loso", "--data", str(mine), "--out", str(out), "--arch", "nearest-neighbour",
                "--augment", "0")  # fmt: skip

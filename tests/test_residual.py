@@ -121,3 +121,23 @@ def test_a_strong_penalty_keeps_training_near_the_rule_and_none_lets_it_leave():
             far[weight] = max(float(residual_square(model, model(x[None])[0], x).max()) for x in xs)
     assert far[0.0] > 1.0  # the network has learnt logits of its own
     assert far[30.0] < 0.1 * far[0.0]  # held near the rule
+
+
+def test_the_cli_sets_the_penalty_says_so_and_refuses_a_negative_one(tmp_path, capsys):
+    from hrc_viz.intent import checkpoint
+    from hrc_viz.intent.__main__ import main
+
+    reaches(per_class=4).save(tmp_path / "r.npz")
+    (tmp_path / "small.yaml").write_text("intent: {model: {d_model: 16}}\n")
+    args = ["--config", str(tmp_path / "small.yaml"), "train", "--data", str(tmp_path / "r.npz"),
+            "--arch", "lstm-noprep", "--epochs", "1"]  # fmt: skip
+    assert main(args + ["--out", str(tmp_path / "on.pt"), "--residual-l2", "0.5"]) == 0
+    said = "residual penalty: 0.5 x the mean square of what the network adds to the end-point prior"
+    assert said in capsys.readouterr().out
+    assert checkpoint.load(tmp_path / "on.pt")[1]["train"]["config"]["residual_l2"] == 0.5
+    assert main(args + ["--out", str(tmp_path / "off.pt")]) == 0
+    assert "residual penalty" not in capsys.readouterr().out  # off by default
+    assert checkpoint.load(tmp_path / "off.pt")[1]["train"]["config"]["residual_l2"] == 0.0
+    with pytest.raises(SystemExit):
+        main(args + ["--out", str(tmp_path / "bad.pt"), "--residual-l2", "-1"])
+    assert "--residual-l2: must be 0 to 10000 (0: none), got -1" in capsys.readouterr().err

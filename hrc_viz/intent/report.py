@@ -414,6 +414,8 @@ def fold_settings(cfg: Config, icfg: IntentConfig, files, arch, epochs, patience
         train.pop(key)
     if train["time_warp"] == 1.0:  # off: recorded as by tasks made before the warp existed
         train.pop("time_warp")
+    if train["residual_l2"] == 0.0:  # off: likewise, as before the penalty existed
+        train.pop("residual_l2")
     return {
         "data_sha256": digest.hexdigest(),
         "arch": arch,
