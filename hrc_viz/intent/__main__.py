@@ -62,7 +62,8 @@ def _threshold(text: str) -> float:
     return value
 
 
-def _warp_option(parser) -> None:
+def _training_options(parser) -> None:
+    """--time-warp and --residual-l2, which train, loso and compare take alike."""
     parser.add_argument(
         "--time-warp",
         type=_warp_factor,
@@ -70,9 +71,6 @@ def _warp_option(parser) -> None:
         help="replay each training reach up to W times slower or faster, a new factor per "
         "trajectory and epoch (default: intent.train.time_warp; 1: none)",
     )
-
-
-def _residual_option(parser) -> None:
     parser.add_argument(
         "--residual-l2",
         type=_penalty_weight,
@@ -341,8 +339,7 @@ def main(argv: list[str] | None = None) -> int:
         help="recordings (of a new person) scored after every epoch and never used to choose it: "
         "the log keeps the figures, MODEL.watch.png plots them beside validation",
     )
-    _warp_option(tr)
-    _residual_option(tr)
+    _training_options(tr)
     tr.add_argument(
         "--augment",
         type=int,
@@ -401,8 +398,7 @@ def main(argv: list[str] | None = None) -> int:
         help="grow each fold's training people to N trajectories with DMP copies "
         "(default: augment.train + augment.val; 0: train on the recordings as they are)",
     )
-    _warp_option(lo)
-    _residual_option(lo)
+    _training_options(lo)
     _device_option(lo)
     _ray_option(lo, "the folds")
     ad = sub.add_parser(
@@ -440,8 +436,7 @@ def main(argv: list[str] | None = None) -> int:
     co.add_argument("--epochs", type=int, help="epoch budget (default: intent.train.max_epochs)")
     co.add_argument("--patience", type=int, help="early-stopping patience (default: config)")
     co.add_argument("--normalisation", choices=MODES_IN)
-    _warp_option(co)
-    _residual_option(co)
+    _training_options(co)
     _device_option(co)
     _ray_option(co, "the models")
     args = parser.parse_args(argv)
