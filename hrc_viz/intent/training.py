@@ -643,13 +643,13 @@ def train(
     xs, _, labels = _inputs(train_ds, normalizer, dev)
     if tcfg.time_warp > 1.0:
         print(f"time warp: each training reach replayed up to {tcfg.time_warp:g}x slower or faster")
+        warp_rng = np.random.default_rng([tcfg.seed, 0x7E4])  # its own stream: batches unchanged
+        filled = [forward_fill(t)[0] for t in train_ds.trajectories()]
     if tcfg.residual_l2 > 0:
         what = (
             "what the network adds to the end-point prior" if cfg.end_point_prior else "its logits"
         )
         print(f"residual penalty: {tcfg.residual_l2:g} x the mean square of {what}, per prefix")
-        warp_rng = np.random.default_rng([tcfg.seed, 0x7E4])  # its own stream: batches unchanged
-        filled = [forward_fill(t)[0] for t in train_ds.trajectories()]
     vxs, vleads, vlabels = _inputs(val_ds, normalizer, dev)
     watched = None if watch is None else _inputs(watch, normalizer, dev)
 
