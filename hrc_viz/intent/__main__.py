@@ -45,10 +45,11 @@ def _bounded(what: str, lo: float, hi: float, unit: str, none: float):
     return parse
 
 
-# --workplace-shift, --time-warp: as intent.train.workplace_shift and time_warp in the config
+# --workplace-shift, --time-warp, --residual-l2: as intent.train.workplace_shift, time_warp and
+# residual_l2 in the config
 _shift_metres = _bounded("metres", 0.0, 1.0, " m", 0.0)
 _warp_factor = _bounded("a factor", 1.0, 10.0, "", 1.0)
-_penalty_weight = _bounded("a weight", 0.0, 1e4, "", 0.0)  # --residual-l2
+_penalty_weight = _bounded("a weight", 0.0, 1e4, "", 0.0)
 
 
 def _threshold(text: str) -> float:

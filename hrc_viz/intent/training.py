@@ -48,6 +48,12 @@ or faster every epoch (:func:`warp_time`: resampled to ``r`` times its length,
 it is normalised; validation reaches stay as recorded.  A network trained on
 one person's pace then meets another's (README, "How fast the new person
 moves").
+
+With ``intent.train.residual_l2`` above 0, each prefix's cross-entropy gets that
+weight times the mean square of what the network adds to the end-point prior
+(:func:`residual_square`), weighted as the cross-entropy; validation, which
+chooses the epoch, stays the cross-entropy alone (README, "Holding the network
+near the rule": it pays on one proxy and costs on another, so it is off).
 """
 
 from __future__ import annotations
