@@ -114,13 +114,64 @@ def test_subjects_are_read_per_trajectory_in_any_column_order(tmp_path):
     assert read_csv(write(tmp_path, "a,0,0,0,0,x\na,1,1,1,1,x\n"), 2.0).subject is None
 
 
+def people(tmp_path, *subjects: str):
+    """A CSV of one two-sample reach per entry of ``subjects``, as written in its subject column."""
+    p = tmp_path / "people.csv"
+    p.write_text(
+        "trajectory,t,x,y,z,label,subject\n"
+        + "".join(f"r{i},0,0,0,0,x,{s}\nr{i},1,1,1,1,x,{s}\n" for i, s in enumerate(subjects))
+    )
+    return p
+
+
+def test_subject_names_are_read_as_the_number_they_carry_and_say_so(tmp_path):
+    """P01 -> 1 in every file named that way, so a training and a test file of the same people agree."""
+    notes: list[str] = []
+    train = read_csv(people(tmp_path, "P03", "P12", "P03", "P07"), 2.0, notes=notes)
+    assert train.subject.tolist() == [3, 12, 3, 7]
+    assert notes == [
+        "subject names read as person ids, the number in each name: P03 -> 3, P07 -> 7, "
+        "P12 -> 12 (name a test file's people the same way and their ids agree)"
+    ]
+    test = read_csv(people(tmp_path, "P12", "P07"), 2.0)
+    assert test.subject.tolist() == [12, 7]
+    assert read_csv(people(tmp_path, "sub-07", "sub-12"), 2.0).subject.tolist() == [7, 12]
+    integers: list[str] = []
+    assert read_csv(people(tmp_path, "3", "7"), 2.0, notes=integers).subject.tolist() == [3, 7]
+    assert integers == []  # integers need no note
+    many: list[str] = []
+    read_csv(people(tmp_path, *(f"S{i:02d}" for i in range(9))), 2.0, notes=many)
+    assert "S02 -> 2, ..., S07 -> 7, S08 -> 8 (" in many[0]
+
+
 @pytest.mark.parametrize(
     "body, message",
     [
-        ("a,0,0,0,0,x,P01\na,1,1,1,1,x,P01\n", r"line 2: subject 'P01' is not a person id"),
+        ("a,0,0,0,0,x,alice\na,1,1,1,1,x,alice\n", r"line 2: subject 'alice' is not a person id"),
+        ("a,0,0,0,0,x,P01_s2\na,1,1,1,1,x,P01_s2\n", r"'P01_s2' .* only one number"),
         ("a,0,0,0,0,x,-1\na,1,1,1,1,x,-1\n", r"line 2: subject '-1' is not a person id"),
-        ("a,0,0,0,0,x,1\na,1,1,1,1,x,\n", r"line 3: subject '' is not a person id"),
-        ("a,0,0,0,0,x,1\na,1,1,1,1,x,2\n", r"line 3: trajectory 'a' changes subject from 1 to 2"),
+        ("a,0,0,0,0,x,3.0\na,1,1,1,1,x,3.0\n", r"line 2: subject '3.0' is not a person id"),
+        ("a,0,0,0,0,x,1\na,1,1,1,1,x,\n", r"line 3: empty subject"),
+        (
+            "a,0,0,0,0,x,1\na,1,1,1,1,x,2\n",
+            r"line 3: trajectory 'a' changes subject from '1' to '2'",
+        ),
+        (
+            "a,0,0,0,0,x,P01\na,1,1,1,1,x,P01\nb,0,0,0,0,x,S02\nb,1,1,1,1,x,S02\n",
+            r"line 4: subject 'S02' is not named like 'P01' \(.*line 2\)",
+        ),
+        (
+            "a,0,0,0,0,x,P1\na,1,1,1,1,x,P1\nb,0,0,0,0,x,P01\nb,1,1,1,1,x,P01\n",
+            r"line 4: subjects 'P1' \(.*line 2\) and 'P01' both read as person 1",
+        ),
+        (
+            "a,0,0,0,0,x,07\na,1,0,0,0,x,07\nb,0,0,0,0,x,7\nb,1,0,0,0,x,7\n",
+            r"line 4: subjects '07' .* both read as person 7",
+        ),
+        (
+            "a,0,0,0,0,x,1\na,1,0,0,0,x,1\nb,0,0,0,0,x,P2\nb,1,0,0,0,x,P2\n",
+            r"line 4: subject 'P2' is not named like '1'",
+        ),
     ],
 )
 def test_bad_subjects_name_the_line(tmp_path, body, message):

@@ -57,6 +57,13 @@ def test_import_csv_and_errors(tmp_path):
     assert "subjects: 2 (4, 9)" in proc.stdout and "note:" not in proc.stdout
     assert "how each person moves" in proc.stdout  # each person's pace, right after import
     assert "\n         9       1    0.40" in proc.stdout  # r2: 0.4 s, first to last sample
+    csv.write_text(csv.read_text().replace(",4\n", ",P04\n").replace(",9\n", ",P09\n"))
+    proc = cli("import", str(csv), "--out", str(tmp_path / "named.npz"), "--rate", "10")
+    assert proc.returncode == 0, proc.stderr
+    assert "subjects: 2 (4, 9)" in proc.stdout  # the people of the integer ids above
+    assert "  subject names read as person ids, the number in each name: P04 -> 4, P09 -> 9" in (
+        proc.stdout
+    )
     csv.write_text("trajectory,t,x,y,z,label\nr1,0,0,0,0,left\nr1,0.5,300,0,0,left\n")  # mm
     proc = cli("import", str(csv), "--out", str(tmp_path / "mm.npz"))
     assert proc.returncode == 0 and "are x,y,z in mm? (--unit mm" in proc.stdout

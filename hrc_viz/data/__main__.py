@@ -117,9 +117,9 @@ def main(argv: list[str] | None = None) -> int:
         help="convert a CSV of recordings to the dataset format (also: import)",
         description="One row per sample, the columns named in the header in any order: "
         "trajectory,t,x,y,z,label (t in s, x,y,z in m; empty x,y,z marks a missing sample) and, "
-        "optionally, subject (who made the recording, an integer person id: with it, train holds "
-        "out whole people for early stopping). A file with other column names or more columns: "
-        "--columns. Each trajectory is resampled to --rate.",
+        "optionally, subject (who made the recording, an integer person id or a name with one "
+        "number, P01 read as 1: with it, train holds out whole people for early stopping). A file "
+        "with other column names or more columns: --columns. Each trajectory is resampled to --rate.",
     )
     imp.add_argument("csv", metavar="IN.csv")
     imp.add_argument("--out", required=True, metavar="OUT.npz")
@@ -226,6 +226,7 @@ def main(argv: list[str] | None = None) -> int:
 
             names = args.class_names.split(",") if args.class_names else None
             columns = column_map(args.columns) if args.columns is not None else None
+            notes: list[str] = []
             ds = read_csv(
                 args.csv,
                 args.rate or cfg.camera.rate_hz,
@@ -234,11 +235,14 @@ def main(argv: list[str] | None = None) -> int:
                 args.unit,
                 args.first_label,
                 columns,
+                notes,
             )
             ds.save(args.out)
             print(info(ds, args.out))
             if columns is not None and (ignored := ignored_columns(args.csv, columns)):
                 print(f"  ignored columns: {', '.join(ignored)}")
+            for note in notes:
+                print(f"  {note}")
             if ds.subject is not None:
                 from hrc_viz.data.describe import people_lines
 

@@ -18,9 +18,14 @@
   ``first_label`` (0 unless given: labels 1..N need ``first_label=1``, and
   their classes are named as written, "1".."N").  With names, classes are
   numbered in sorted order unless ``class_names`` gives the order.
-* ``subject`` is the person who made the recording, a non-negative integer id,
-  the same on every row of a trajectory.  Ids are kept as written, so files of
-  the same people imported separately (a training and a test file) agree.
+* ``subject`` is the person who made the recording, the same on every row of a
+  trajectory: a non-negative integer id, or a name that carries one (``P01``,
+  ``S3``, ``sub-12``: the same text around one number in every name of the
+  file), read as that number.  Ids are kept as written, so files of the same
+  people imported separately (a training and a test file) agree.  Names
+  without a number, names of different shapes (``P01`` and ``S02``) or two
+  names of one number (``P1`` and ``P01``) are refused: numbering them here
+  would give the same person another id in another file.
   With it, ``train`` can hold out whole people for early stopping and
   ``normalisation: auto`` can compare frames on them.
 * Each trajectory is resampled linearly onto ``t0, t0 + 1/rate, ...`` up to its
@@ -71,6 +76,7 @@ def read_csv(
     unit: str = "m",
     first_label: int = 0,
     columns: dict[str, str] | None = None,
+    notes: list[str] | None = None,
 ) -> Dataset:
     """Read and resample a CSV of recordings into a :class:`Dataset` at ``rate_hz``.
 
@@ -80,6 +86,8 @@ def read_csv(
     s would otherwise be resampled into thousands of samples).  Integer labels
     are class indices counted from ``first_label``.  ``columns`` maps this
     format's column names to the file's; the file's other columns are then ignored.
+    Where person ids were read from names (``P01`` -> 1), a line saying so is
+    appended to ``notes``.
     """
     path = Path(path)
     if not path.is_file():
@@ -93,7 +101,8 @@ def read_csv(
         )
     samples: dict[str, list[tuple[float, float, float, float]]] = {}
     labels: dict[str, str] = {}
-    subjects: dict[str, int] = {}
+    subjects: dict[str, str] = {}
+    first_seen: dict[str, str] = {}  # subject text -> where it first appears
     with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark
         reader = csv.reader(fh)
         columns = _columns(next(reader, None), path, columns)
@@ -126,15 +135,19 @@ def read_csv(
                     f"{where}: trajectory {traj!r} changes label from {labels[traj]!r} to {label!r}"
                 )
             if with_subject:
-                subject = _subject(field["subject"], where)
+                subject = field["subject"]
+                if not subject:
+                    raise DatasetError(f"{where}: empty subject (who made the recording)")
+                first_seen.setdefault(subject, where)
                 if subjects.setdefault(traj, subject) != subject:
                     raise DatasetError(
-                        f"{where}: trajectory {traj!r} changes subject from {subjects[traj]} to {subject}"
+                        f"{where}: trajectory {traj!r} changes subject from {subjects[traj]!r} to {subject!r}"
                     )
             previous.append((t, *xyz))
     if not samples:
         raise DatasetError(f"{path}: no samples after the header")
 
+    ids = _subject_ids(first_seen, notes) if with_subject else {}
     names, index = _classes(list(labels.values()), class_names, path, first_label)
     trajectories, label_ids = [], []
     for traj_id, rows in samples.items():
@@ -150,7 +163,7 @@ def read_csv(
             )
         trajectories.append(resample(arr[:, 0], arr[:, 1:], rate_hz))
         label_ids.append(index[labels[traj_id]])
-    subject = [subjects[traj_id] for traj_id in samples] if with_subject else None
+    subject = [ids[subjects[traj_id]] for traj_id in samples] if with_subject else None
     try:
         return from_trajectories(trajectories, label_ids, names, rate_hz, subject=subject)
     except DatasetError as exc:
@@ -236,12 +249,61 @@ def ignored_columns(path: str | Path, mapping: dict[str, str]) -> list[str]:
     return [h.strip() for h, name in zip(header or [], columns) if name is None]
 
 
-def _subject(text: str, where: str) -> int:
-    if not re.fullmatch(r"[0-9]+", text):
+NAMED_ID = re.compile(r"([^0-9]*)([0-9]+)([^0-9]*)")  # text around one number: P01, sub-3, 12b
+SIGNED = re.compile(r"[+-][0-9.]+|[0-9]*\.[0-9]*")  # -1, +2, 3.0: numbers, not names of one
+
+
+def _subject_ids(first_seen: dict[str, str], notes: list[str] | None) -> dict[str, int]:
+    """Person id of each subject text (``first_seen``: text -> where it first appears).
+
+    Integers are kept as written.  Names are read as the number they carry
+    where every name has the same text around one number and no two names
+    give one number, so that another file of the same people, named the same
+    way, gets the same ids; anything else is refused, naming the line.
+    """
+    shapes: dict[tuple[str, str], str] = {}  # (before, after) -> the first text of that shape
+    ids: dict[str, int] = {}
+    for text, where in first_seen.items():
+        if SIGNED.fullmatch(text):
+            raise DatasetError(
+                f"{where}: subject {text!r} is not a person id (a non-negative integer: 0, 1, 2, ...)"
+            )
+        match = NAMED_ID.fullmatch(text)
+        if match is None:
+            many = re.search(r"[0-9]", text) is not None
+            raise DatasetError(
+                f"{where}: subject {text!r} is not a person id: a non-negative integer (0, 1, 2, "
+                f"...) or a name with {'only ' if many else ''}one number in it (P01, S3), read as "
+                "that number"
+            )
+        shapes.setdefault((match[1], match[3]), text)
+        ids[text] = int(match[2])
+    if len(shapes) > 1:
+        (a, b), (c, d) = list(shapes)[:2]
+        one, other = shapes[(a, b)], shapes[(c, d)]
         raise DatasetError(
-            f"{where}: subject {text!r} is not a person id (a non-negative integer: 0, 1, 2, ...)"
+            f"{first_seen[other]}: subject {other!r} is not named like {one!r} "
+            f"({first_seen[one]}): person ids are read from names only where every name has the "
+            "same text around its number; give each person an integer id (0, 1, 2, ...)"
         )
-    return int(text)
+    by_id: dict[int, str] = {}
+    for text, person in ids.items():
+        if by_id.setdefault(person, text) != text:
+            raise DatasetError(
+                f"{first_seen[text]}: subjects {by_id[person]!r} ({first_seen[by_id[person]]}) and "
+                f"{text!r} both read as person {person}; give each person an integer id (0, 1, 2, ...)"
+            )
+    named = [text for text in ids if not text.isdigit()]
+    if named and notes is not None:
+        shown = sorted(ids, key=ids.get)
+        pairs = [f"{t} -> {ids[t]}" for t in (shown if len(shown) <= 6 else shown[:3] + shown[-2:])]
+        if len(shown) > 6:
+            pairs.insert(3, "...")
+        notes.append(
+            f"subject names read as person ids, the number in each name: {', '.join(pairs)} "
+            "(name a test file's people the same way and their ids agree)"
+        )
+    return ids
 
 
 def _classes(
