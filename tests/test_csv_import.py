@@ -87,7 +87,7 @@ def test_bad_header_and_unknown_class(tmp_path):
             "unknown 'subjet'",
         ),  # a misspelt subject is not dropped
         ("trajectory,t,x,y,z,label,t", "repeated t"),
-        ("trajectory;t;x;y;z;label", "separated by commas"),
+        ("trajectory|t|x|y|z|label", "separated by commas, tabs or semicolons"),
     ]:
         p.write_text(header + "\n")
         with pytest.raises(DatasetError, match="line 1: ") as err:
@@ -179,6 +179,41 @@ def test_bad_subjects_name_the_line(tmp_path, body, message):
     p.write_text("trajectory,t,x,y,z,label,subject\n" + body)
     with pytest.raises(DatasetError, match=message):
         read_csv(p, 30.0)
+
+
+def test_tab_and_semicolon_separated_files_read_as_the_comma_file_and_say_so(tmp_path):
+    """A TSV export, and a spreadsheet's semicolons with decimal commas (0,25 is 0.25)."""
+    rows = [("a", "0", "0", "0.1", "0.2", "x", "3"), ("a", "0.5", "0.25", "0.1", "1.5", "x", "3")]
+    rows += [("b", "0", "-0.5", "0", "0", "y", "4"), ("b", "0.5", "", "", "", "y", "4")]
+    rows += [("b", "1", "0.5", "0", "0", "y", "4")]  # b's middle sample missing
+    header = ("trajectory", "t", "x", "y", "z", "label", "subject")
+    files = {}
+    for name, sep in (("comma", ","), ("tab", "\t"), ("semicolon", ";")):
+        lines = [header] + [
+            tuple(f.replace(".", ",") if sep == ";" else f for f in r) for r in rows
+        ]
+        files[name] = tmp_path / f"{name}.csv"
+        files[name].write_text("".join(sep.join(r) + "\n" for r in lines))
+    assert "0,25" in files["semicolon"].read_text()
+    notes: dict[str, list[str]] = {name: [] for name in files}
+    read = {name: read_csv(f, 4.0, notes=notes[name]) for name, f in files.items()}
+    for name in ("tab", "semicolon"):
+        np.testing.assert_array_equal(read[name].positions, read["comma"].positions)
+        assert read[name].subject.tolist() == [3, 4]
+        assert read[name].labels.tolist() == read["comma"].labels.tolist()
+    np.testing.assert_allclose(read["comma"].trajectory(0)[-1], [0.25, 0.1, 1.5])
+    assert np.isnan(read["semicolon"].trajectory(1)[1:4]).all()  # touching the gap
+    assert notes == {
+        "comma": [],
+        "tab": ["tab.csv: fields separated by tabs"],
+        "semicolon": [
+            "semicolon.csv: fields separated by semicolons, and a decimal comma in a number "
+            "read as a point"
+        ],
+    }
+    with pytest.raises(DatasetError, match=r"line 2: x '0,25' is not a number"):
+        files["comma"].write_text("trajectory\tt\tx\ty\tz\tlabel\na\t0\t0,25\t0\t0\tx\n")
+        read_csv(files["comma"], 4.0)  # decimal commas only where semicolons separate
 
 
 def test_a_spreadsheets_csv_with_a_byte_order_mark_and_capitalised_columns(tmp_path):

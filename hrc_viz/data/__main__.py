@@ -115,7 +115,8 @@ def main(argv: list[str] | None = None) -> int:
         "import-csv",
         aliases=["import"],
         help="convert a CSV of recordings to the dataset format (also: import)",
-        description="One row per sample, the columns named in the header in any order: "
+        description="One row per sample, the columns named in the header in any order "
+        "(separated by commas, or tabs, or semicolons with decimal commas): "
         "trajectory,t,x,y,z,label (t in s, x,y,z in m; empty x,y,z marks a missing sample) and, "
         "optionally, subject (who made the recording, an integer person id or a name with one "
         "number, P01 read as 1: with it, train holds out whole people for early stopping). A file "

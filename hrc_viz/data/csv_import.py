@@ -2,9 +2,10 @@
 
 * The header names the columns, in any order and any case: ``trajectory, t, x,
   y, z, label`` and, optionally, ``subject``.  An unknown or repeated column
-  name is an error (a misspelt ``subject`` is never silently dropped), and so
-  is a file whose fields are not separated by commas.  A spreadsheet's UTF-8
-  byte-order mark is skipped.
+  name is an error (a misspelt ``subject`` is never silently dropped).  Fields
+  are separated by commas, or, where the header has none, by tabs (a TSV
+  export) or semicolons (a spreadsheet set to decimal commas, whose ``0,25``
+  is then read as 0.25).  A spreadsheet's UTF-8 byte-order mark is skipped.
 * A file whose columns have other names (an export's ``time``, ``pos_x``,
   ``participant``) is read with ``columns``, a map from this format's names
   to the file's (``{"t": "time", ...}``).  With it, the file's other columns
@@ -50,10 +51,14 @@ HEADER = ["trajectory", "t", "x", "y", "z", "label"]
 OPTIONAL_COLUMNS = ["subject"]
 
 
-def _number(text: str, what: str, where: str, allow_missing: bool) -> float:
+def _number(
+    text: str, what: str, where: str, allow_missing: bool, decimal_comma: bool = False
+) -> float:
     text = text.strip()
     if allow_missing and text.lower() in ("", "nan"):
         return math.nan
+    if decimal_comma and text.count(",") == 1 and "." not in text:
+        text = text.replace(",", ".")
     try:
         value = float(text)
     except ValueError:
@@ -104,8 +109,10 @@ def read_csv(
     subjects: dict[str, str] = {}
     first_seen: dict[str, str] = {}  # subject text -> where it first appears
     with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark
-        reader = csv.reader(fh)
+        delimiter = _delimiter(fh, path, notes)
+        reader = csv.reader(fh, delimiter=delimiter)
         columns = _columns(next(reader, None), path, columns)
+        comma = delimiter == ";"
         with_subject = "subject" in columns
         for row in reader:
             where = f"{path} line {reader.line_num}"
@@ -121,8 +128,11 @@ def read_csv(
                 raise DatasetError(f"{where}: empty trajectory id")
             if not label:
                 raise DatasetError(f"{where}: empty label")
-            t = _number(field["t"], "t", where, allow_missing=False)
-            xyz = [_number(field[name], name, where, allow_missing=True) for name in "xyz"]
+            t = _number(field["t"], "t", where, allow_missing=False, decimal_comma=comma)
+            xyz = [
+                _number(field[name], name, where, allow_missing=True, decimal_comma=comma)
+                for name in "xyz"
+            ]
             if any(math.isnan(v) for v in xyz) and not all(math.isnan(v) for v in xyz):
                 raise DatasetError(f"{where}: a missing sample needs x, y and z all empty or nan")
             previous = samples.setdefault(traj, [])
@@ -170,6 +180,24 @@ def read_csv(
         raise DatasetError(f"{path}: {exc}") from None
 
 
+DELIMITERS = {",": "commas", "\t": "tabs", ";": "semicolons"}
+
+
+def _delimiter(fh, path: Path, notes: list[str] | None) -> str:
+    """What separates the fields: a comma, or where the header has none a tab, else a semicolon.
+
+    Reads the header line and rewinds ``fh``.  Anything but commas is noted.
+    """
+    start = fh.tell()
+    header = fh.readline()
+    fh.seek(start)
+    found = next((d for d in DELIMITERS if d in header), ",")
+    if found != "," and notes is not None:
+        decimal = ", and a decimal comma in a number read as a point" if found == ";" else ""
+        notes.append(f"{path.name}: fields separated by {DELIMITERS[found]}{decimal}")
+    return found
+
+
 def _columns(
     header: list[str] | None, path: Path, mapping: dict[str, str] | None = None
 ) -> list[str | None]:
@@ -183,10 +211,10 @@ def _columns(
     if header is None:
         raise DatasetError(f"{path} line 1: no header; the columns must be {expected}")
     columns = [h.strip().lower() for h in header]
-    if len(columns) == 1 and any(sep in columns[0] for sep in ";\t"):
+    if len(columns) == 1:
         raise DatasetError(
             f"{path} line 1: the header is one field, {header[0]!r}: the columns must be separated "
-            f"by commas ({expected})"
+            f"by commas, tabs or semicolons ({expected})"
         )
     if mapping is not None:
         return _mapped(columns, path, mapping)
@@ -244,7 +272,7 @@ def _mapped(columns: list[str], path: Path, mapping: dict[str, str]) -> list[str
 def ignored_columns(path: str | Path, mapping: dict[str, str]) -> list[str]:
     """The header's columns that ``read_csv(..., columns=mapping)`` ignores, as the file names them."""
     with Path(path).open(newline="", encoding="utf-8-sig") as fh:
-        header = next(csv.reader(fh), None)
+        header = next(csv.reader(fh, delimiter=_delimiter(fh, Path(path), None)), None)
     columns = _columns(header, Path(path), mapping)
     return [h.strip() for h, name in zip(header or [], columns) if name is None]
 
