@@ -139,6 +139,14 @@ def test_subject_names_are_read_as_the_number_they_carry_and_say_so(tmp_path):
     integers: list[str] = []
     assert read_csv(people(tmp_path, "3", "7"), 2.0, notes=integers).subject.tolist() == [3, 7]
     assert integers == []  # integers need no note
+    decimals: list[str] = []  # a table with gaps writes its integer column as 3.0
+    assert read_csv(people(tmp_path, "3.0", "12.0"), 2.0, notes=decimals).subject.tolist() == [
+        3,
+        12,
+    ]
+    assert decimals[0].startswith(
+        "subject ids written as decimals read as integers: 3.0 -> 3, 12.0"
+    )
     many: list[str] = []
     read_csv(people(tmp_path, *(f"S{i:02d}" for i in range(9))), 2.0, notes=many)
     assert "S02 -> 2, ..., S07 -> 7, S08 -> 8 (" in many[0]
@@ -150,7 +158,11 @@ def test_subject_names_are_read_as_the_number_they_carry_and_say_so(tmp_path):
         ("a,0,0,0,0,x,alice\na,1,1,1,1,x,alice\n", r"line 2: subject 'alice' is not a person id"),
         ("a,0,0,0,0,x,P01_s2\na,1,1,1,1,x,P01_s2\n", r"'P01_s2' .* only one number"),
         ("a,0,0,0,0,x,-1\na,1,1,1,1,x,-1\n", r"line 2: subject '-1' is not a person id"),
-        ("a,0,0,0,0,x,3.0\na,1,1,1,1,x,3.0\n", r"line 2: subject '3.0' is not a person id"),
+        ("a,0,0,0,0,x,2.5\na,1,1,1,1,x,2.5\n", r"line 2: subject '2.5' is not a person id"),
+        (
+            "a,0,0,0,0,x,3\na,1,0,0,0,x,3\nb,0,0,0,0,x,3.0\nb,1,0,0,0,x,3.0\n",
+            r"both read as person 3",
+        ),
         ("a,0,0,0,0,x,1\na,1,1,1,1,x,\n", r"line 3: empty subject"),
         (
             "a,0,0,0,0,x,1\na,1,1,1,1,x,2\n",

@@ -278,13 +278,14 @@ def ignored_columns(path: str | Path, mapping: dict[str, str]) -> list[str]:
 
 
 NAMED_ID = re.compile(r"([^0-9]*)([0-9]+)([^0-9]*)")  # text around one number: P01, sub-3, 12b
-SIGNED = re.compile(r"[+-][0-9.]+|[0-9]*\.[0-9]*")  # -1, +2, 3.0: numbers, not names of one
+WHOLE = re.compile(r"([0-9]+)\.0*")  # 3.0: an integer id as a table with gaps writes it
+SIGNED = re.compile(r"[+-][0-9.]+|[0-9]*\.[0-9]*")  # -1, +2, 2.5: numbers, not names of one
 
 
 def _subject_ids(first_seen: dict[str, str], notes: list[str] | None) -> dict[str, int]:
     """Person id of each subject text (``first_seen``: text -> where it first appears).
 
-    Integers are kept as written.  Names are read as the number they carry
+    Integers are kept as written (``3.0`` too, as 3).  Names are read as the number they carry
     where every name has the same text around one number and no two names
     give one number, so that another file of the same people, named the same
     way, gets the same ids; anything else is refused, naming the line.
@@ -292,6 +293,10 @@ def _subject_ids(first_seen: dict[str, str], notes: list[str] | None) -> dict[st
     shapes: dict[tuple[str, str], str] = {}  # (before, after) -> the first text of that shape
     ids: dict[str, int] = {}
     for text, where in first_seen.items():
+        if whole := WHOLE.fullmatch(text):
+            shapes.setdefault(("", ""), text)
+            ids[text] = int(whole[1])
+            continue
         if SIGNED.fullmatch(text):
             raise DatasetError(
                 f"{where}: subject {text!r} is not a person id (a non-negative integer: 0, 1, 2, ...)"
@@ -323,12 +328,17 @@ def _subject_ids(first_seen: dict[str, str], notes: list[str] | None) -> dict[st
             )
     named = [text for text in ids if not text.isdigit()]
     if named and notes is not None:
+        how = (
+            "subject ids written as decimals read as integers"
+            if all(WHOLE.fullmatch(text) for text in ids)
+            else "subject names read as person ids, the number in each name"
+        )
         shown = sorted(ids, key=ids.get)
         pairs = [f"{t} -> {ids[t]}" for t in (shown if len(shown) <= 6 else shown[:3] + shown[-2:])]
         if len(shown) > 6:
             pairs.insert(3, "...")
         notes.append(
-            f"subject names read as person ids, the number in each name: {', '.join(pairs)} "
+            f"{how}: {', '.join(pairs)} "
             "(name a test file's people the same way and their ids agree)"
         )
     return ids
