@@ -285,10 +285,11 @@ SIGNED = re.compile(r"[+-][0-9.]+|[0-9]*\.[0-9]*")  # -1, +2, 2.5: numbers, not 
 def _subject_ids(first_seen: dict[str, str], notes: list[str] | None) -> dict[str, int]:
     """Person id of each subject text (``first_seen``: text -> where it first appears).
 
-    Integers are kept as written (``3.0`` too, as 3).  Names are read as the number they carry
-    where every name has the same text around one number and no two names
-    give one number, so that another file of the same people, named the same
-    way, gets the same ids; anything else is refused, naming the line.
+    Integers are kept as written (``3.0`` too, as 3).  Names are read as the
+    number they carry where every name has the same text around one number
+    and no two names give one number, so that another file of the same
+    people, named the same way, gets the same ids; anything else is refused,
+    naming the line.
     """
     shapes: dict[tuple[str, str], str] = {}  # (before, after) -> the first text of that shape
     ids: dict[str, int] = {}
@@ -312,8 +313,7 @@ def _subject_ids(first_seen: dict[str, str], notes: list[str] | None) -> dict[st
         shapes.setdefault((match[1], match[3]), text)
         ids[text] = int(match[2])
     if len(shapes) > 1:
-        (a, b), (c, d) = list(shapes)[:2]
-        one, other = shapes[(a, b)], shapes[(c, d)]
+        one, other = list(shapes.values())[:2]
         raise DatasetError(
             f"{first_seen[other]}: subject {other!r} is not named like {one!r} "
             f"({first_seen[one]}): person ids are read from names only where every name has the "
