@@ -83,6 +83,34 @@ def test_import_csv_and_errors(tmp_path):
     assert proc.returncode == 2 and "dataset file not found" in proc.stderr
 
 
+def test_merge_joins_one_reach_files_and_refuses_a_file_given_twice(tmp_path):
+    import numpy as np
+
+    from hrc_viz.data.format import from_trajectories, load
+
+    names = ["slot_1", "slot_2"]
+    files = []
+    for k, (label, person) in enumerate([(0, 3), (1, 3), (1, 4)]):
+        reach = np.linspace([0, 0, 0], [0.1 * (label + 1), 0.2, 0], 5 + k)
+        files.append(str(tmp_path / f"reach_{k}.npz"))
+        from_trajectories([reach], [label], names, 30.0, subject=[person]).save(files[-1])
+    out = tmp_path / "mine.npz"
+    proc = cli("merge", *files, "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert "3 trajectories" in proc.stdout and "subjects: 2 (3, 4)" in proc.stdout
+    assert "how each person moves" in proc.stdout
+    ds = load(out)
+    assert ds.lengths.tolist() == [5, 6, 7] and ds.subject.tolist() == [3, 3, 4]
+    assert "note:" not in proc.stdout
+    proc = cli("merge", *files[1:], "--out", str(out))  # no reach to slot_1
+    assert "note: no trajectory of class 'slot_1' (no merged file has one" in proc.stdout
+    proc = cli("merge", files[0], files[1], files[0], "--out", str(out))
+    assert proc.returncode == 2 and "reach_0.npz is given twice" in proc.stderr
+    from_trajectories([np.zeros((3, 3))], [0], names, 30.0).save(tmp_path / "nobody.npz")
+    proc = cli("merge", files[0], str(tmp_path / "nobody.npz"), "--out", str(out))
+    assert proc.returncode == 2 and "nobody.npz does not say who made its recordings" in proc.stderr
+
+
 def test_shipped_demo_set_is_what_the_demo_command_makes(tmp_path):
     proc = cli("demo", "--out", str(tmp_path / "demo.npz"), "--seed", "0", "--per-slot", "3")
     assert proc.returncode == 0, proc.stderr

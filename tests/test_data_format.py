@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 
 import numpy as np
@@ -14,6 +15,7 @@ from hrc_viz.data.format import (
     fill_missing,
     from_trajectories,
     load,
+    merge,
     prefix_length,
     save_npz,
 )
@@ -123,6 +125,45 @@ def test_subset_and_concatenate():
     np.testing.assert_array_equal(sub.trajectory(0), ds.trajectory(2))
     both = concatenate([ds, sub])
     assert len(both) == 5 and both.subject.tolist() == [0, 0, 1, 1, 0]
+
+
+def test_merge_joins_files_in_order_and_keeps_whose_and_which_recording():
+    ds = small()  # names its people, no recording ids
+    other = from_trajectories(
+        [np.full((2, 3), 7.0), np.full((6, 3), 8.0)],
+        [1, 0],
+        ["a", "b"],
+        30.0,
+        subject=[5, 5],
+        recording_id=[3, 9],
+        augmented=[False, True],
+    )
+    both = merge([("ds.npz", ds), ("other.npz", other)])
+    assert both.labels.tolist() == [0, 1, 1, 1, 0] and both.lengths.tolist() == [4, 3, 5, 2, 6]
+    np.testing.assert_array_equal(both.trajectory(4), other.trajectory(1))
+    assert both.subject.tolist() == [0, 0, 1, 5, 5]
+    # other's ids as written; ds's recordings get new ones above them, never one of other's
+    assert both.recording_id.tolist() == [10, 11, 12, 3, 9]
+    assert both.augmented.tolist() == [False, False, False, False, True]
+    plain = merge([("x.npz", ds), ("y.npz", ds.subset([1]))])
+    assert plain.recording_id is None and plain.augmented is None
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (
+            dict(class_names=np.array(["b", "a"])),
+            r"y.npz: classes \['b', 'a'\] are not x.npz's \['a', 'b'\]",
+        ),
+        (dict(rate_hz=29.97), r"y.npz: 29.97 Hz, where x.npz is at 30 Hz"),
+        (dict(subject=None), r"y.npz does not say who made its recordings .* x.npz does"),
+    ],
+)
+def test_merge_refuses_files_that_do_not_fit_together(change, message):
+    ds = small()
+    with pytest.raises(DatasetError, match=message):
+        merge([("x.npz", ds), ("y.npz", dataclasses.replace(ds, **change))])
 
 
 def test_fill_missing_and_prefix_length():

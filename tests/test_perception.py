@@ -210,6 +210,28 @@ def test_a_recording_without_hands_gives_missing_samples_not_zeros(tmp_path):
     assert source.read(0.0) is None and not source.finished(0.1) and source.finished(0.2)
 
 
+def test_a_tracked_reach_is_resampled_at_its_frames_timestamps_to_the_datasets_rate():
+    """A camera drops frames and runs near, not at, its rate: the dataset gets one uniform rate."""
+    from hrc_viz.perception.recording import Recording, tracked_dataset
+
+    cam = Camera.identity_pose(intrinsic_matrix(600, 600, 32, 24))
+    # 29.5 Hz with the frame at 4/29.5 s dropped, and one frame where no hand was found
+    t = np.delete(np.arange(9) / 29.5, 4)
+    n = len(t)
+    rec = Recording(np.zeros((n, 4, 4, 3), np.uint8), np.zeros((n, 4, 4), np.uint16), 0.001, cam, t)
+    positions = np.stack([t, 2 * t, np.zeros(n)], axis=1)  # x = t: linear, so exact when resampled
+    positions[6] = np.nan
+    ds = tracked_dataset(rec, positions, 2, ["a", "b", "c"], 30.0, subject=7)
+    assert ds.rate_hz == 30.0 and ds.labels.tolist() == [2] and ds.subject.tolist() == [7]
+    grid = np.arange(len(ds.positions)) / 30.0
+    assert grid[-1] <= t[-1] < grid[-1] + 1 / 30.0  # up to the last frame
+    out = ds.trajectory(0)
+    gap = (grid > t[5]) & (grid < t[7])  # beside the frame without a hand
+    assert gap.any() and np.isnan(out[gap]).all()
+    np.testing.assert_allclose(out[~gap], np.stack([grid, 2 * grid, 0 * grid], 1)[~gap], atol=1e-6)
+    assert tracked_dataset(rec, positions, 0, ["a"], 30.0).subject is None
+
+
 @needs_mediapipe
 @needs_photo
 def test_mediapipe_finds_the_index_fingertip_in_the_real_photo_and_lifts_it_to_the_world():
@@ -257,6 +279,8 @@ def test_track_cli_turns_a_recording_into_a_trajectory_with_missing_samples(tmp_
             str(out),
             "--label",
             "2",
+            "--subject",
+            "4",
         ],
         cwd=ROOT,
         capture_output=True,
@@ -267,9 +291,12 @@ def test_track_cli_turns_a_recording_into_a_trajectory_with_missing_samples(tmp_
     ds = load(out)
     positions = ds.trajectory(0)
     assert ds.labels.tolist() == [2] and ds.rate_hz == pytest.approx(30.0)
+    assert ds.subject.tolist() == [4]
     assert np.isnan(positions[1]).all() and np.isfinite(positions[[0, 2]]).all()
     np.testing.assert_allclose(positions[0], cam.pixel_to_world(303.0, 98.0, 0.62), atol=0.006)
-    assert "found in 2 of 3 frames" in proc.stdout
+    assert (
+        "found in 2 of 3 frames" in proc.stdout and "resampled to 3 samples at 30 Hz" in proc.stdout
+    )
 
 
 def test_without_mediapipe_the_tracker_says_how_to_install_it(monkeypatch):

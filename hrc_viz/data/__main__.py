@@ -1,7 +1,8 @@
-"""CLI: ``python -m hrc_viz.data {generate,import-csv,augment,subset,info,demo}``.
+"""CLI: ``python -m hrc_viz.data {generate,import-csv,merge,augment,subset,info,demo,drags}``.
 
 generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{train,val,test}.npz, reference.json
 import-csv  IN.csv --out OUT.npz  (or import) your recordings (trajectory,t,x,y,z,label[,subject]), resampled
+merge       A.npz B.npz ... --out OUT.npz   dataset files (e.g. perception track's, one reach each) as one
 augment     IN.npz --out OUT.npz --to N [--seed S] [--plot PNG]   any dataset grown to N by DMP copies
 subset      IN.npz --out OUT.npz --subjects S.. [--per-subject N --seed S]   some people, N recordings each
             [--rest REST.npz]                 and every other recording of IN
@@ -22,7 +23,16 @@ import numpy as np
 from hrc_viz.cli import run_command
 from hrc_viz.config import ConfigError, load_config
 from hrc_viz.data.csv_import import LENGTH_UNITS, TIME_UNITS
-from hrc_viz.data.format import FRACTIONS, Dataset, DatasetError, empty_classes, load
+from hrc_viz.data.format import FRACTIONS, Dataset, DatasetError, empty_classes, load, merge
+
+
+def empty_note(ds: Dataset, why: str = "") -> str:
+    """A note naming the classes without a trajectory and why they may be empty ("" if none)."""
+    empty, hint = empty_classes(ds)
+    if not empty:
+        return ""
+    names = ", ".join(repr(str(ds.class_names[k])) for k in empty)
+    return f"note: no trajectory of class {names} ({why or hint})"
 
 
 def info(ds: Dataset, name: str) -> str:
@@ -143,6 +153,15 @@ def main(argv: list[str] | None = None) -> int:
     imp.add_argument(
         "--unit", choices=LENGTH_UNITS, default="m", help="unit of x, y, z (default m)"
     )
+    mer = sub.add_parser(
+        "merge",
+        help="join dataset files into one (e.g. perception track's, one reach each)",
+        description="Join dataset files with the same classes and rate into one, in the order "
+        "given: perception track's one-reach files, or imports of several sessions. Who made "
+        "each recording (subject) is kept where every file says, and refused where only some do.",
+    )
+    mer.add_argument("inputs", nargs="+", metavar="IN.npz")
+    mer.add_argument("--out", required=True, metavar="OUT.npz")
     aug = sub.add_parser(
         "augment",
         help="grow any dataset (your own recordings) to N trajectories with DMP copies",
@@ -254,12 +273,22 @@ def main(argv: list[str] | None = None) -> int:
                     f"note: the positions span {span:g} m, more than a workcell: are x,y,z in mm? "
                     "(--unit mm; training and evaluation do not mind, the app's workcell does)"
                 )
-            empty, hint = empty_classes(ds)
-            if empty:
-                print(
-                    f"note: no trajectory of class {', '.join(repr(str(ds.class_names[k])) for k in empty)}"
-                    f" ({hint})"
-                )
+            if note := empty_note(ds):
+                print(note)
+        elif args.command == "merge":
+            resolved = [Path(name).resolve() for name in args.inputs]
+            twice = next((n for n, r in zip(args.inputs, resolved) if resolved.count(r) > 1), None)
+            if twice is not None:
+                raise DatasetError(f"{twice} is given twice: its recordings would be counted twice")
+            ds = merge([(name, load(name)) for name in args.inputs])
+            ds.save(args.out)
+            print(info(ds, args.out))
+            if ds.subject is not None:
+                from hrc_viz.data.describe import people_lines
+
+                print("\n".join(people_lines(ds)))
+            if note := empty_note(ds, "no merged file has one; training needs every class"):
+                print(note)
         elif args.command == "augment":
             from tqdm import tqdm
 

@@ -165,6 +165,71 @@ def concatenate(parts: list[Dataset]) -> Dataset:
     )
 
 
+def merge(named: list[tuple[str, Dataset]]) -> Dataset:
+    """Join datasets from separate files (``(name, dataset)`` pairs) into one, or say why not.
+
+    They must have the same classes, in the same order, and the same rate.
+    ``subject`` is kept where every file names its people and refused where
+    only some do (the others' recordings would lose whose they are).
+    ``recording_id`` is kept as written where every file has it (ids name
+    recordings across files, as augmented copies name their source); where
+    only some have it, the others' recordings get new ids above them.
+    ``augmented`` is False for the recordings of files that do not say.
+    """
+    if not named:
+        raise DatasetError("nothing to merge")
+    first_name, first = named[0]
+    for name, ds in named[1:]:
+        if list(ds.class_names) != list(first.class_names):
+            raise DatasetError(
+                f"{name}: classes {list(map(str, ds.class_names))} are not {first_name}'s "
+                f"{list(map(str, first.class_names))}: merged files need the same classes in the "
+                "same order (import-csv --class-names gives the order)"
+            )
+        if not np.isclose(ds.rate_hz, first.rate_hz, rtol=1e-9, atol=0.0):
+            raise DatasetError(
+                f"{name}: {ds.rate_hz:g} Hz, where {first_name} is at {first.rate_hz:g} Hz: merged "
+                "files need one rate (import-csv --rate and perception track --rate resample)"
+            )
+    named_people = [name for name, ds in named if ds.subject is not None]
+    if named_people and len(named_people) < len(named):
+        nobody = next(name for name, ds in named if ds.subject is None)
+        raise DatasetError(
+            f"{nobody} does not say who made its recordings (no subject), and {named_people[0]} "
+            "does: merged, they would lose whose they are (perception track --subject and a CSV's "
+            "subject column name them)"
+        )
+    ids = None
+    if any(ds.recording_id is not None for _, ds in named):
+        given = [ds.recording_id for _, ds in named if ds.recording_id is not None]
+        start = 1 + max((int(g.max()) for g in given if len(g)), default=-1)
+        parts = []
+        for _, ds in named:
+            if ds.recording_id is None:
+                parts.append(np.arange(start, start + len(ds)))
+                start += len(ds)
+            else:
+                parts.append(ds.recording_id)
+        ids = np.concatenate(parts)
+    augmented = None
+    if any(ds.augmented is not None for _, ds in named):
+        augmented = np.concatenate(
+            [np.zeros(len(ds), bool) if ds.augmented is None else ds.augmented for _, ds in named]
+        )
+    trajs = [
+        ds.positions[ds.offsets[j] : ds.offsets[j + 1]] for _, ds in named for j in range(len(ds))
+    ]
+    return from_trajectories(
+        trajs,
+        np.concatenate([ds.labels for _, ds in named]),
+        first.class_names,
+        first.rate_hz,
+        subject=np.concatenate([ds.subject for _, ds in named]) if named_people else None,
+        recording_id=ids,
+        augmented=augmented,
+    )
+
+
 def empty_classes(ds: Dataset) -> tuple[list[int], str]:
     """The classes with no trajectory in ``ds``, and a hint on why they may be empty ("" if none)."""
     empty = [k for k in range(ds.n_classes) if not np.any(ds.labels == k)]

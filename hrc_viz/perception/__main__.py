@@ -1,7 +1,8 @@
 """CLI: ``python -m hrc_viz.perception {calibrate,track}``.
 
 calibrate IMAGES... --board 9x6 --square 0.025 --out camera.yaml   (the last image's board is the world frame)
-track RECORDING --out traj.npz [--label SLOT]                      (an RGB-D recording -> a dataset trajectory)
+track RECORDING --out traj.npz [--label SLOT] [--subject S]       (an RGB-D recording -> a dataset trajectory;
+                                                                    data merge joins such files)
 """
 
 from __future__ import annotations
@@ -53,14 +54,20 @@ def cmd_track(args) -> int:
     import numpy as np
 
     from hrc_viz.config import load_config
-    from hrc_viz.data import from_trajectories
     from hrc_viz.perception.hand import HandTracker
-    from hrc_viz.perception.recording import load_recording, track_recording
+    from hrc_viz.perception.recording import load_recording, track_recording, tracked_dataset
 
     cfg = load_config(args.config)
     names = [s.name for s in cfg.workcell.slots]
     if not 0 <= args.label < len(names):
         print(f"error: --label {args.label} out of range 0..{len(names) - 1}", file=sys.stderr)
+        return 2
+    if args.subject is not None and args.subject < 0:
+        print(f"error: --subject {args.subject}: a person id is >= 0", file=sys.stderr)
+        return 2
+    rate = cfg.camera.rate_hz if args.rate is None else args.rate
+    if not (rate > 0 and np.isfinite(rate)):
+        print(f"error: --rate {rate}: a rate is a positive number of Hz", file=sys.stderr)
         return 2
     recording = load_recording(args.recording)
     tracker = HandTracker(recording.camera)
@@ -72,9 +79,12 @@ def cmd_track(args) -> int:
             file=sys.stderr,
         )
         return 2
-    from_trajectories([positions], [args.label], names, recording.rate_hz).save(args.out)
+    ds = tracked_dataset(recording, positions, args.label, names, rate, args.subject)
+    ds.save(args.out)
     print(
-        f"fingertip found in {found} of {len(recording)} frames (the rest are missing samples, NaN); wrote {args.out}"
+        f"fingertip found in {found} of {len(recording)} frames (the rest are missing samples, NaN); "
+        f"frames at {recording.rate_hz:.4g} Hz (median), resampled to {len(ds.positions)} samples "
+        f"at {rate:g} Hz; wrote {args.out}"
     )
     return 0
 
@@ -102,6 +112,19 @@ def main(argv: list[str] | None = None) -> int:
     tr.add_argument("recording", metavar="RECORDING.npz")
     tr.add_argument("--out", required=True, metavar="traj.npz")
     tr.add_argument("--label", type=int, default=0, help="slot index of the reach (default 0)")
+    tr.add_argument(
+        "--subject",
+        type=int,
+        metavar="S",
+        help="who made the reach, a person id (train holds out whole people with it)",
+    )
+    tr.add_argument(
+        "--rate",
+        type=float,
+        metavar="HZ",
+        help="resample to HZ at the frames' timestamps (default camera.rate_hz), the rate "
+        "the other files of a dataset have",
+    )
     args = parser.parse_args(argv)
     commands = {"calibrate": cmd_calibrate, "track": cmd_track}
     errors = (CalibrationError, PerceptionError, RecordingError, ValueError)

@@ -115,6 +115,36 @@ def track_recording(recording: Recording, tracker: HandTracker) -> np.ndarray:
     return out
 
 
+def tracked_dataset(
+    recording: Recording,
+    positions: np.ndarray,
+    label: int,
+    class_names: list[str],
+    rate_hz: float,
+    subject: int | None = None,
+):
+    """The tracked ``positions`` (one per frame) as a one-reach dataset, resampled to ``rate_hz``.
+
+    A camera's frames do not come at one rate (a dropped frame leaves a gap
+    in the timestamps), and the dataset format has one per file, so the
+    positions are resampled linearly at the frames' timestamps onto a
+    uniform grid, as ``import-csv`` does; a grid point beside a frame where
+    the hand was not found stays missing.  ``subject`` names who made it.
+    """
+    from hrc_viz.data.csv_import import resample
+    from hrc_viz.data.format import from_trajectories
+
+    t = np.asarray(recording.timestamps, dtype=float)
+    trajectory = resample(t, np.asarray(positions, dtype=float), rate_hz)
+    return from_trajectories(
+        [trajectory],
+        [label],
+        class_names,
+        rate_hz,
+        subject=None if subject is None else [subject],
+    )
+
+
 class RecordingSource(HandSource):
     """Replays a recording at its timestamps: ``read(t)`` tracks the latest frame at or before ``t``."""
 
