@@ -11,7 +11,6 @@ import pytest
 from hrc_viz.data.format import (
     Dataset,
     DatasetError,
-    concatenate,
     fill_missing,
     from_trajectories,
     load,
@@ -118,13 +117,12 @@ def test_not_a_dataset(tmp_path):
         load(tmp_path / "missing.npz")
 
 
-def test_subset_and_concatenate():
+def test_subset():
     ds = small()
     sub = ds.subset([2, 0])
     np.testing.assert_array_equal(sub.labels, [1, 0])
     np.testing.assert_array_equal(sub.trajectory(0), ds.trajectory(2))
-    both = concatenate([ds, sub])
-    assert len(both) == 5 and both.subject.tolist() == [0, 0, 1, 1, 0]
+    assert sub.subject.tolist() == [1, 0]
 
 
 def test_merge_joins_files_in_order_and_keeps_whose_and_which_recording():

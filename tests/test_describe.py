@@ -91,19 +91,25 @@ def test_augmented_copies_are_left_out():
     """Copies are perturbed on purpose: only the recordings say how a person moves."""
     rec = straight(NAMES, 20)
     long_copies = straight(NAMES, 60, shift=(0.2, 0.0, 0.0), seed=5)
-    from hrc_viz.data.format import concatenate
+    from hrc_viz.data.format import merge
 
-    both = concatenate(
+    both = merge(
         [
-            from_trajectories(
-                rec.trajectories(), rec.labels, NAMES, 30.0, augmented=np.zeros(len(rec), bool)
+            (
+                "recordings",
+                from_trajectories(
+                    rec.trajectories(), rec.labels, NAMES, 30.0, augmented=np.zeros(len(rec), bool)
+                ),
             ),
-            from_trajectories(
-                long_copies.trajectories(),
-                long_copies.labels,
-                NAMES,
-                30.0,
-                augmented=np.ones(len(long_copies), bool),
+            (
+                "copies",
+                from_trajectories(
+                    long_copies.trajectories(),
+                    long_copies.labels,
+                    NAMES,
+                    30.0,
+                    augmented=np.ones(len(long_copies), bool),
+                ),
             ),
         ]
     )

@@ -38,7 +38,7 @@ import numpy as np
 
 from hrc_viz import quaternion as quat
 from hrc_viz.config import AugmentConfig, DMPConfig
-from hrc_viz.data.format import Dataset, concatenate, fill_missing, from_trajectories
+from hrc_viz.data.format import Dataset, fill_missing, from_trajectories, merge
 from hrc_viz.dmp import CartesianDMP
 from hrc_viz.dmp.batch import rollout_positions, samples_for
 
@@ -179,18 +179,9 @@ def grow(
         recording_id=field("recording_id"),
         augmented=np.ones(len(sources), bool),
     )
-    originals = subset
-    if originals.augmented is None:
-        originals = from_trajectories(
-            [originals.trajectory(j) for j in range(n)],
-            originals.labels,
-            originals.class_names,
-            originals.rate_hz,
-            subject=originals.subject,
-            recording_id=originals.recording_id,
-            augmented=np.zeros(n, bool),
-        )
-    return concatenate([originals, augmented])
+    return merge(
+        [("the recordings", subset), ("their copies", augmented)]
+    )  # originals: not augmented
 
 
 def augment_dataset(

@@ -139,32 +139,6 @@ def from_trajectories(
     )
 
 
-def concatenate(parts: list[Dataset]) -> Dataset:
-    """Join datasets with the same classes and rate."""
-    if not parts:
-        raise ValueError("nothing to concatenate")
-    first = parts[0]
-    for p in parts[1:]:
-        if list(p.class_names) != list(first.class_names) or p.rate_hz != first.rate_hz:
-            raise ValueError("datasets to join must have the same class_names and rate_hz")
-    trajs = [
-        t
-        for p in parts
-        for t in (p.positions[p.offsets[j] : p.offsets[j + 1]] for j in range(len(p)))
-    ]
-    optional = {}
-    for key in OPTIONAL:
-        values = [getattr(p, key) for p in parts]
-        optional[key] = None if any(v is None for v in values) else np.concatenate(values)
-    return from_trajectories(
-        trajs,
-        np.concatenate([p.labels for p in parts]),
-        first.class_names,
-        first.rate_hz,
-        **optional,
-    )
-
-
 def merge(named: list[tuple[str, Dataset]]) -> Dataset:
     """Join datasets from separate files (``(name, dataset)`` pairs) into one, or say why not.
 
