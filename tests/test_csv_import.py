@@ -69,6 +69,10 @@ def test_missing_samples_stay_missing(tmp_path):
         ("a,0,0,0,0,x\na,1,1,1,1,y\n", r"line 3: trajectory 'a' changes label"),
         ("a,0,0,,0,x\na,1,1,1,1,x\n", r"line 2: a missing sample needs x, y and z"),
         ("a,0,0,0,0,x\n", r"trajectory 'a' has only 1 sample"),
+        (
+            "a,0,0,0,0,x\na,1,1,1,1,x\nt7,0,,,,x\nt7,1,0,0,0,x\n",  # the hand seen once
+            r"trajectory 't7' has 1 valid sample at 30 Hz \(1 in the file\); a reach needs at least 2",
+        ),
         ("a,0,0,0,0,\n", r"line 2: empty label"),
         ("a,0,inf,0,0,x\n", r"line 2: x must be finite"),
     ],

@@ -171,7 +171,15 @@ def read_csv(
                 f"{path}: trajectory {traj_id!r} lasts {arr[-1, 0] - arr[0, 0]:g} s, more than a "
                 f"reach ({LONGEST_S:g} s): is t in ms? (--t-unit ms)"
             )
-        trajectories.append(resample(arr[:, 0], arr[:, 1:], rate_hz))
+        resampled = resample(arr[:, 0], arr[:, 1:], rate_hz)
+        valid = int(np.isfinite(resampled[:, 0]).sum())
+        if valid < 2:
+            raise DatasetError(
+                f"{path}: trajectory {traj_id!r} has {valid} valid sample{'' if valid == 1 else 's'} "
+                f"at {rate_hz:g} Hz ({int(np.isfinite(arr[:, 1]).sum())} in the file); a reach needs "
+                "at least 2: leave it out of the file"
+            )
+        trajectories.append(resampled)
         label_ids.append(index[labels[traj_id]])
     subject = [ids[subjects[traj_id]] for traj_id in samples] if with_subject else None
     try:
