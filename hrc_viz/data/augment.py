@@ -179,9 +179,8 @@ def grow(
         recording_id=field("recording_id"),
         augmented=np.ones(len(sources), bool),
     )
-    return merge(
-        [("the recordings", subset), ("their copies", augmented)]
-    )  # originals: not augmented
+    # merge marks the originals not augmented where the subset does not say
+    return merge([("the recordings", subset), ("their copies", augmented)])
 
 
 def augment_dataset(

@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hrc_viz.data.format import save_npz
+from hrc_viz.data.csv_import import resample
+from hrc_viz.data.format import Dataset, from_trajectories, save_npz
 from hrc_viz.perception.camera import Camera
 from hrc_viz.perception.hand import HandTracker, PerceptionError
 from hrc_viz.sources import HandSource
@@ -122,7 +123,7 @@ def tracked_dataset(
     class_names: list[str],
     rate_hz: float,
     subject: int | None = None,
-):
+) -> Dataset:
     """The tracked ``positions`` (one per frame) as a one-reach dataset, resampled to ``rate_hz``.
 
     A camera's frames do not come at one rate (a dropped frame leaves a gap
@@ -131,9 +132,6 @@ def tracked_dataset(
     uniform grid, as ``import-csv`` does; a grid point beside a frame where
     the hand was not found stays missing.  ``subject`` names who made it.
     """
-    from hrc_viz.data.csv_import import resample
-    from hrc_viz.data.format import from_trajectories
-
     t = np.asarray(recording.timestamps, dtype=float)
     trajectory = resample(t, np.asarray(positions, dtype=float), rate_hz)
     return from_trajectories(
