@@ -204,3 +204,37 @@ def detect_segments(positions: np.ndarray, detector: OnsetDetector) -> list[tupl
     detector.reset()
     events = [e for c in positions for e in detector.update(c)] + detector.finish()
     return [(e.start, e.end) for e in events if e.kind == "segment"]
+
+
+def labelled_reaches(
+    positions: np.ndarray, detector: OnsetDetector, cell
+) -> list[tuple[int, int, int]]:
+    """The reaches in a stream of hand positions ``(n, 3)``, as the supervisor sees them.
+
+    Each is ``(start, end, slot)``: its segment (``[start, end)``, pre and post
+    samples included, what the intention model is given live) and the slot it
+    went to, the slot of ``cell`` (a :class:`~hrc_viz.workcell.Workcell`)
+    nearest to the last hand position seen in the goal area between cessation
+    and the hand leaving it, as the supervisor labels a finished reach.
+    Aborted motions (back to the start area first) are not reaches.
+    """
+    positions = np.asarray(positions, dtype=float)
+    if positions.ndim != 2 or positions.shape[1] != 3:
+        raise ValueError(f"positions must have shape (n, 3), got {positions.shape}")
+    detector.reset()
+    out: list[tuple[int, int, int]] = []
+    cessation = None
+    events = [e for c in positions for e in detector.update(c)] + detector.finish()
+    for event in events:
+        if event.kind == "cessation":
+            cessation = event.index
+        elif event.kind == "segment":
+            point = None
+            for c in positions[cessation:]:
+                if not np.all(np.isfinite(c)):
+                    continue  # a lost sample neither places nor leaves
+                if not cell.goal_area.contains(c):
+                    break
+                point = c
+            out.append((event.start, event.end, cell.nearest_slot(point)))
+    return out

@@ -100,3 +100,45 @@ def test_bad_input():
         detector().update(np.zeros(2))
     with pytest.raises(ValueError, match="debounce_samples"):
         OnsetDetector(START, GOAL, 0)
+
+
+def test_labelled_reaches_are_the_supervisors_segments_with_the_slot_each_went_to():
+    """Rest, reach to slot_3, back, a motion that turns back (no reach), reach to slot_1, stream ends."""
+    from hrc_viz.config import load_config
+    from hrc_viz.onset import labelled_reaches
+    from hrc_viz.workcell import Workcell
+
+    cfg = load_config()
+    cell = Workcell.from_config(cfg.workcell)
+    start = np.asarray(cfg.workcell.start_area.center, float)
+    slot = [np.asarray(s.position, float) + [0, 0, 0.02] for s in cfg.workcell.slots]
+    beside = start + [0.3, 0.0, 0.0]  # outside both areas
+
+    def go(a, b, n):
+        return np.linspace(a, b, n + 1)[1:]
+
+    stream = np.concatenate(
+        [
+            np.tile(start, (6, 1)),
+            go(start, slot[2], 12),
+            np.tile(slot[2], (5, 1)),
+            go(slot[2], start, 12),
+            np.tile(start, (6, 1)),
+            go(start, beside, 6),
+            go(beside, start, 6),  # back to the start area first: an abort
+            np.tile(start, (4, 1)),
+            go(start, slot[0], 12),
+            np.tile(slot[0], (3, 1)),
+        ]
+    )
+    stream[40] = np.nan  # a lost sample on the way back changes nothing
+    detector = OnsetDetector.from_config(cell, cfg.onset)
+    found = labelled_reaches(stream, detector, cell)
+    assert [(a, b) for a, b, _ in found] == detect_segments(stream, detector)
+    assert [k for _, _, k in found] == [2, 0]
+    assert len(found) == 2 and all(b > a for a, b, _ in found)
+    # a hand that enters the goal area near slot_2 and places at slot_4 is slot_4's reach
+    drift = np.concatenate(
+        [np.tile(start, (6, 1)), go(start, slot[1], 12), go(slot[1], slot[3], 6)]
+    )
+    assert [k for _, _, k in labelled_reaches(drift, detector, cell)] == [3]

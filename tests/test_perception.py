@@ -232,6 +232,49 @@ def test_a_tracked_reach_is_resampled_at_its_frames_timestamps_to_the_datasets_r
     assert tracked_dataset(rec, positions, 0, ["a"], 30.0).subject is None
 
 
+def _session(cfg) -> np.ndarray:
+    """A worker's hand at 30 Hz: rest, a reach to slot_4, back, rest, a reach to slot_2, back."""
+    start = np.asarray(cfg.workcell.start_area.center, float)
+    slot = [np.asarray(s.position, float) + [0, 0, 0.02] for s in cfg.workcell.slots]
+    legs = [(start, 8), (slot[3], 15), (slot[3], 6), (start, 15), (start, 8), (slot[1], 15)]
+    legs += [(slot[1], 6), (start, 12)]
+    stream, here = [np.tile(start, (8, 1))], start
+    for to, n in legs:
+        stream.append(np.linspace(here, to, n + 1)[1:])
+        here = to
+    return np.concatenate(stream)
+
+
+def test_a_tracked_session_is_cut_into_its_reaches_each_labelled_with_its_slot():
+    """One recording, two reaches: the dataset holds what the supervisor would have seen of each."""
+    from hrc_viz.config import load_config
+    from hrc_viz.onset import OnsetDetector, labelled_reaches
+    from hrc_viz.perception.hand import PerceptionError
+    from hrc_viz.perception.recording import Recording, tracked_dataset
+    from hrc_viz.workcell import Workcell
+
+    cfg = load_config()
+    cell = Workcell.from_config(cfg.workcell)
+    names = [s.name for s in cfg.workcell.slots]
+    start = np.asarray(cfg.workcell.start_area.center, float)
+    positions = _session(cfg)
+    t = np.arange(len(positions)) / 30.0  # frames on the 30 Hz grid: resampling changes nothing
+    n = len(t)
+    rec = Recording(np.zeros((n, 4, 4, 3), np.uint8), np.zeros((n, 4, 4), np.uint16), 0.001,
+                    Camera.identity_pose(intrinsic_matrix(600, 600, 32, 24)), t)  # fmt: skip
+    segment = (OnsetDetector.from_config(cell, cfg.onset), cell)
+    ds = tracked_dataset(rec, positions, None, names, 30.0, subject=5, segment=segment)
+    expected = labelled_reaches(positions, *segment)
+    assert ds.labels.tolist() == [3, 1] == [k for _, _, k in expected]
+    assert ds.subject.tolist() == [5, 5]
+    for j, (a, b, _) in enumerate(expected):
+        np.testing.assert_allclose(ds.trajectory(j), positions[a:b], atol=1e-6)
+    assert len(ds.positions) < len(positions)  # the rests between reaches are left out
+    still = np.tile(start, (n, 1))
+    with pytest.raises(PerceptionError, match="no reach found"):
+        tracked_dataset(rec, still, None, names, 30.0, segment=segment)
+
+
 @needs_mediapipe
 @needs_photo
 def test_mediapipe_finds_the_index_fingertip_in_the_real_photo_and_lifts_it_to_the_world():
@@ -294,9 +337,48 @@ def test_track_cli_turns_a_recording_into_a_trajectory_with_missing_samples(tmp_
     assert ds.subject.tolist() == [4]
     assert np.isnan(positions[1]).all() and np.isfinite(positions[[0, 2]]).all()
     np.testing.assert_allclose(positions[0], cam.pixel_to_world(303.0, 98.0, 0.62), atol=0.006)
-    assert (
-        "found in 2 of 3 frames" in proc.stdout and "resampled to 3 samples at 30 Hz" in proc.stdout
+    assert "found in 2 of 3 frames" in proc.stdout and "resampled to 30 Hz" in proc.stdout
+    assert "1 trajectory, 3 samples" in proc.stdout
+
+
+def test_track_segment_cli_writes_each_reach_of_a_session_and_refuses_a_label_beside_it(
+    tmp_path, monkeypatch, capsys
+):
+    """As a user runs it, with a stand-in for MediaPipe that reads each frame's hand from a table."""
+    import hrc_viz.perception.hand as hand
+    from hrc_viz.config import load_config
+    from hrc_viz.data import load
+    from hrc_viz.perception.__main__ import main
+    from hrc_viz.perception.recording import Recording
+
+    positions = _session(load_config())
+    n = len(positions)
+
+    class TableTracker:  # frame i holds i in its first pixel
+        def __init__(self, camera, *args):
+            pass
+
+        def track(self, color, depth):
+            return positions[int(color[0, 0, 0])].copy()
+
+    monkeypatch.setattr(hand, "HandTracker", TableTracker)
+    frames = np.broadcast_to(np.arange(n, dtype=np.uint8)[:, None, None, None], (n, 4, 4, 3))
+    cam = Camera.identity_pose(intrinsic_matrix(600, 600, 2, 2))
+    rec = tmp_path / "session.npz"
+    Recording(frames.copy(), np.zeros((n, 4, 4), np.uint16), 0.001, cam, np.arange(n) / 30.0).save(
+        rec
     )
+    out = tmp_path / "reaches.npz"
+    assert main(["track", str(rec), "--segment", "--subject", "5", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert (
+        "2 reaches, from onset to cessation as the supervisor sees them: slot_1 0, slot_2 1, "
+        in (printed)
+    )
+    ds = load(out)
+    assert ds.labels.tolist() == [3, 1] and ds.subject.tolist() == [5, 5]
+    assert main(["track", str(rec), "--segment", "--label", "1", "--out", str(out)]) == 2
+    assert "--segment labels each reach with the slot it went to" in capsys.readouterr().err
 
 
 def test_without_mediapipe_the_tracker_says_how_to_install_it(monkeypatch):

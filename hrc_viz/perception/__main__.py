@@ -1,8 +1,8 @@
 """CLI: ``python -m hrc_viz.perception {calibrate,track}``.
 
 calibrate IMAGES... --board 9x6 --square 0.025 --out camera.yaml   (the last image's board is the world frame)
-track RECORDING --out traj.npz [--label SLOT] [--subject S]       (an RGB-D recording -> a dataset trajectory;
-                                                                    data merge joins such files)
+track RECORDING --out traj.npz [--label SLOT | --segment] [--subject S]   (an RGB-D recording -> dataset
+                                   trajectories: the whole recording, or each reach in it; data merge joins files)
 """
 
 from __future__ import annotations
@@ -59,6 +59,14 @@ def cmd_track(args) -> int:
 
     cfg = load_config(args.config)
     names = [s.name for s in cfg.workcell.slots]
+    if args.segment and args.label is not None:
+        print(
+            "error: --segment labels each reach with the slot it went to; leave out --label",
+            file=sys.stderr,
+        )
+        return 2
+    if args.label is None:
+        args.label = 0
     if not 0 <= args.label < len(names):
         print(f"error: --label {args.label} out of range 0..{len(names) - 1}", file=sys.stderr)
         return 2
@@ -79,12 +87,24 @@ def cmd_track(args) -> int:
             file=sys.stderr,
         )
         return 2
-    ds = tracked_dataset(recording, positions, args.label, names, rate, args.subject)
+    segment = None
+    if args.segment:
+        from hrc_viz.onset import OnsetDetector
+        from hrc_viz.workcell import Workcell
+
+        cell = Workcell.from_config(cfg.workcell)
+        segment = (OnsetDetector.from_config(cell, cfg.onset), cell)
+    ds = tracked_dataset(recording, positions, args.label, names, rate, args.subject, segment)
     ds.save(args.out)
     print(
         f"fingertip found in {found} of {len(recording)} frames (the rest are missing samples, NaN); "
-        f"frames at {recording.rate_hz:.4g} Hz (median), resampled to {len(ds.positions)} samples "
-        f"at {rate:g} Hz; wrote {args.out}"
+        f"frames at {recording.rate_hz:.4g} Hz (median), resampled to {rate:g} Hz"
+    )
+    if segment is not None:
+        slots = ", ".join(f"{names[k]} {int(np.sum(ds.labels == k))}" for k in range(len(names)))
+        print(f"{len(ds)} reaches, from onset to cessation as the supervisor sees them: {slots}")
+    print(
+        f"wrote {args.out}: {len(ds)} trajector{'y' if len(ds) == 1 else 'ies'}, {len(ds.positions)} samples"
     )
     return 0
 
@@ -111,7 +131,15 @@ def main(argv: list[str] | None = None) -> int:
     tr = sub.add_parser("track", help="an RGB-D recording -> a trajectory in the dataset format")
     tr.add_argument("recording", metavar="RECORDING.npz")
     tr.add_argument("--out", required=True, metavar="traj.npz")
-    tr.add_argument("--label", type=int, default=0, help="slot index of the reach (default 0)")
+    tr.add_argument(
+        "--label", type=int, help="slot index of the reach, the whole recording (default 0)"
+    )
+    tr.add_argument(
+        "--segment",
+        action="store_true",
+        help="cut the recording into its reaches, from the start area to the goal area (as the "
+        "supervisor's onset and cessation), each labelled with the slot it went to",
+    )
     tr.add_argument(
         "--subject",
         type=int,

@@ -28,9 +28,11 @@ import numpy as np
 
 from hrc_viz.data.csv_import import resample
 from hrc_viz.data.format import Dataset, from_trajectories, save_npz
+from hrc_viz.onset import OnsetDetector, labelled_reaches
 from hrc_viz.perception.camera import Camera
 from hrc_viz.perception.hand import HandTracker, PerceptionError
 from hrc_viz.sources import HandSource
+from hrc_viz.workcell import Workcell
 
 
 class RecordingError(ValueError):
@@ -119,27 +121,44 @@ def track_recording(recording: Recording, tracker: HandTracker) -> np.ndarray:
 def tracked_dataset(
     recording: Recording,
     positions: np.ndarray,
-    label: int,
+    label: int | None,
     class_names: list[str],
     rate_hz: float,
     subject: int | None = None,
+    segment: tuple[OnsetDetector, Workcell] | None = None,
 ) -> Dataset:
-    """The tracked ``positions`` (one per frame) as a one-reach dataset, resampled to ``rate_hz``.
+    """The tracked ``positions`` (one per frame) as a dataset at ``rate_hz``: one reach, or each reach.
 
     A camera's frames do not come at one rate (a dropped frame leaves a gap
     in the timestamps), and the dataset format has one per file, so the
     positions are resampled linearly at the frames' timestamps onto a
     uniform grid, as ``import-csv`` does; a grid point beside a frame where
     the hand was not found stays missing.  ``subject`` names who made it.
+
+    Without ``segment`` the whole recording is one reach to slot ``label``.
+    With ``segment`` (the supervisor's onset detector and workcell) it is cut
+    into the reaches the supervisor would see, from onset (less the pre
+    samples) to cessation (and the post samples), each labelled with the slot
+    it went to (:func:`~hrc_viz.onset.labelled_reaches`); ``label`` is not used.
     """
     t = np.asarray(recording.timestamps, dtype=float)
-    trajectory = resample(t, np.asarray(positions, dtype=float), rate_hz)
+    stream = resample(t, np.asarray(positions, dtype=float), rate_hz)
+    if segment is None:
+        pieces = [(0, len(stream), label)]
+    else:
+        pieces = labelled_reaches(stream, *segment)
+        if not pieces:
+            raise PerceptionError(
+                "no reach found: the hand never went from the start area to the goal area and "
+                "back out of it (workcell.start_area, workcell.goal_area); without segmenting, "
+                "the whole recording is one reach to the slot given"
+            )
     return from_trajectories(
-        [trajectory],
-        [label],
+        [stream[start:end] for start, end, _ in pieces],
+        [slot for _, _, slot in pieces],
         class_names,
         rate_hz,
-        subject=None if subject is None else [subject],
+        subject=None if subject is None else [subject] * len(pieces),
     )
 
 
