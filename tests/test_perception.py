@@ -212,16 +212,14 @@ def test_a_recording_without_hands_gives_missing_samples_not_zeros(tmp_path):
 
 def test_a_tracked_reach_is_resampled_at_its_frames_timestamps_to_the_datasets_rate():
     """A camera drops frames and runs near, not at, its rate: the dataset gets one uniform rate."""
-    from hrc_viz.perception.recording import Recording, tracked_dataset
+    from hrc_viz.perception.recording import tracked_dataset
 
-    cam = Camera.identity_pose(intrinsic_matrix(600, 600, 32, 24))
     # 29.5 Hz with the frame at 4/29.5 s dropped, and one frame where no hand was found
     t = np.delete(np.arange(9) / 29.5, 4)
     n = len(t)
-    rec = Recording(np.zeros((n, 4, 4, 3), np.uint8), np.zeros((n, 4, 4), np.uint16), 0.001, cam, t)
     positions = np.stack([t, 2 * t, np.zeros(n)], axis=1)  # x = t: linear, so exact when resampled
     positions[6] = np.nan
-    ds = tracked_dataset(rec, positions, 2, ["a", "b", "c"], 30.0, subject=7)
+    ds = tracked_dataset(t, positions, 2, ["a", "b", "c"], 30.0, subject=7)
     assert ds.rate_hz == 30.0 and ds.labels.tolist() == [2] and ds.subject.tolist() == [7]
     grid = np.arange(len(ds.positions)) / 30.0
     assert grid[-1] <= t[-1] < grid[-1] + 1 / 30.0  # up to the last frame
@@ -229,7 +227,7 @@ def test_a_tracked_reach_is_resampled_at_its_frames_timestamps_to_the_datasets_r
     gap = (grid > t[5]) & (grid < t[7])  # beside the frame without a hand
     assert gap.any() and np.isnan(out[gap]).all()
     np.testing.assert_allclose(out[~gap], np.stack([grid, 2 * grid, 0 * grid], 1)[~gap], atol=1e-6)
-    assert tracked_dataset(rec, positions, 0, ["a"], 30.0).subject is None
+    assert tracked_dataset(t, positions, 0, ["a"], 30.0).subject is None
 
 
 def _session(cfg) -> np.ndarray:
@@ -250,7 +248,7 @@ def test_a_tracked_session_is_cut_into_its_reaches_each_labelled_with_its_slot()
     from hrc_viz.config import load_config
     from hrc_viz.onset import OnsetDetector, labelled_reaches
     from hrc_viz.perception.hand import PerceptionError
-    from hrc_viz.perception.recording import Recording, tracked_dataset
+    from hrc_viz.perception.recording import tracked_dataset
     from hrc_viz.workcell import Workcell
 
     cfg = load_config()
@@ -260,10 +258,8 @@ def test_a_tracked_session_is_cut_into_its_reaches_each_labelled_with_its_slot()
     positions = _session(cfg)
     t = np.arange(len(positions)) / 30.0  # frames on the 30 Hz grid: resampling changes nothing
     n = len(t)
-    rec = Recording(np.zeros((n, 4, 4, 3), np.uint8), np.zeros((n, 4, 4), np.uint16), 0.001,
-                    Camera.identity_pose(intrinsic_matrix(600, 600, 32, 24)), t)  # fmt: skip
     segment = (OnsetDetector.from_config(cell, cfg.onset), cell)
-    ds = tracked_dataset(rec, positions, None, names, 30.0, subject=5, segment=segment)
+    ds = tracked_dataset(t, positions, None, names, 30.0, subject=5, segment=segment)
     expected = labelled_reaches(positions, *segment)
     assert ds.labels.tolist() == [3, 1] == [k for _, _, k in expected]
     assert ds.subject.tolist() == [5, 5]
@@ -272,7 +268,7 @@ def test_a_tracked_session_is_cut_into_its_reaches_each_labelled_with_its_slot()
     assert len(ds.positions) < len(positions)  # the rests between reaches are left out
     still = np.tile(start, (n, 1))
     with pytest.raises(PerceptionError, match="no reach found"):
-        tracked_dataset(rec, still, None, names, 30.0, segment=segment)
+        tracked_dataset(t, still, None, names, 30.0, segment=segment)
 
 
 @needs_mediapipe
@@ -379,6 +375,94 @@ def test_track_segment_cli_writes_each_reach_of_a_session_and_refuses_a_label_be
     assert ds.labels.tolist() == [3, 1] and ds.subject.tolist() == [5, 5]
     assert main(["track", str(rec), "--segment", "--label", "1", "--out", str(out)]) == 2
     assert "--segment labels each reach with the slot it went to" in capsys.readouterr().err
+
+
+class _LiveSession:
+    """A stand-in for a live camera: the session's hand, one frame per read, on a clock it advances."""
+
+    def __init__(self, positions, lost=(), stop_at=None):
+        self.positions, self.lost, self.stop_at = positions, set(lost), stop_at
+        self.i, self.now, self.closed = 0, 0.0, False
+        self.rate_hz = 30.0
+
+    def monotonic(self):
+        return self.now
+
+    def read(self, t):
+        if self.i == self.stop_at:
+            raise KeyboardInterrupt  # the user's Ctrl-C
+        self.now += 1 / 30 + (0.004 if self.i % 3 == 0 else -0.002)  # frames come unevenly
+        i = min(self.i, len(self.positions) - 1)
+        self.i += 1
+        return None if i in self.lost else self.positions[i].copy()
+
+    def close(self):
+        self.closed = True
+
+
+def test_capture_times_each_live_frame_and_keeps_what_it_has_on_ctrl_c(monkeypatch):
+    from types import SimpleNamespace
+
+    import hrc_viz.perception.recording as recording
+    from hrc_viz.config import load_config
+
+    positions = _session(load_config())
+    live = _LiveSession(positions, lost=(10, 11))
+    monkeypatch.setattr(recording, "time", SimpleNamespace(monotonic=live.monotonic))
+    t, p = recording.capture(live, seconds=2.0)
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0) and t[-1] <= 2.0 + 1e-9
+    assert 55 <= len(t) <= 62  # frames 31-37 ms apart for 2 s
+    np.testing.assert_allclose(np.diff(t)[:3], [1 / 30 - 0.002, 1 / 30 - 0.002, 1 / 30 + 0.004])
+    assert np.isnan(p[10:12]).all() and np.isfinite(np.delete(p, [10, 11], 0)).all()
+    np.testing.assert_array_equal(p[:10], positions[:10])
+    stopped = _LiveSession(positions, stop_at=25)
+    monkeypatch.setattr(recording, "time", SimpleNamespace(monotonic=stopped.monotonic))
+    t, p = recording.capture(stopped, seconds=60.0)
+    assert len(t) == len(p) == 25  # Ctrl-C after 25 frames: the 25 are kept
+
+
+def test_capture_cli_writes_the_reaches_of_a_live_session(tmp_path, monkeypatch, capsys):
+    from types import SimpleNamespace
+
+    import hrc_viz.perception.calibration as calibration
+    import hrc_viz.perception.recording as recording
+    from hrc_viz.config import load_config
+    from hrc_viz.data import load
+    from hrc_viz.perception.__main__ import main
+
+    positions = _session(load_config())
+    live = _LiveSession(positions)
+    monkeypatch.setattr(recording, "time", SimpleNamespace(monotonic=live.monotonic))
+    monkeypatch.setattr(recording, "RealSenseSource", lambda camera, fps: live)
+    monkeypatch.setattr(calibration, "load_camera", lambda path: None)
+    out = tmp_path / "live.npz"
+    seconds = str(len(positions) / 30.0)
+    argv = ["capture", "--camera", "cam.yaml", "--seconds", seconds, "--segment", "--subject", "2"]
+    assert main([*argv, "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "capturing" in printed and "2 reaches, from onset to cessation" in printed
+    ds = load(out)
+    assert ds.labels.tolist() == [3, 1] and ds.subject.tolist() == [2, 2] and ds.rate_hz == 30.0
+    assert live.closed  # the camera is let go
+    assert main(["capture", "--camera", "cam.yaml", "--seconds", "0", "--out", str(out)]) == 2
+    assert "--seconds 0.0: give 0 < seconds" in capsys.readouterr().err
+
+
+def test_capture_without_a_realsense_says_what_is_missing(tmp_path, monkeypatch, capsys):
+    import hrc_viz.perception.calibration as calibration
+    from hrc_viz.perception.__main__ import main
+
+    monkeypatch.setattr(
+        calibration,
+        "load_camera",
+        lambda path: Camera.identity_pose(intrinsic_matrix(600, 600, 32, 24)),
+    )
+    out = str(tmp_path / "live.npz")
+    assert main(["capture", "--camera", "cam.yaml", "--seconds", "1", "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert "pyrealsense2 is not installed: pip install -e '.[realsense]'" in err or (
+        "no Intel RealSense camera is attached" in err
+    )
 
 
 def test_without_mediapipe_the_tracker_says_how_to_install_it(monkeypatch):

@@ -1,8 +1,9 @@
-"""CLI: ``python -m hrc_viz.perception {calibrate,track}``.
+"""CLI: ``python -m hrc_viz.perception {calibrate,track,capture}``.
 
 calibrate IMAGES... --board 9x6 --square 0.025 --out camera.yaml   (the last image's board is the world frame)
 track RECORDING --out traj.npz [--label SLOT | --segment] [--subject S]   (an RGB-D recording -> dataset
                                    trajectories: the whole recording, or each reach in it; data merge joins files)
+capture --camera camera.yaml --seconds S --out traj.npz [...]     (the same, live from a RealSense)
 """
 
 from __future__ import annotations
@@ -50,43 +51,36 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
-def cmd_track(args) -> int:
+def _reach_options(args, n_slots: int, default_rate: float) -> float:
+    """Check track's and capture's --label, --segment, --subject, --rate; return the rate."""
     import numpy as np
 
-    from hrc_viz.config import load_config
-    from hrc_viz.perception.hand import HandTracker
-    from hrc_viz.perception.recording import load_recording, track_recording, tracked_dataset
-
-    cfg = load_config(args.config)
-    names = [s.name for s in cfg.workcell.slots]
     if args.segment and args.label is not None:
-        print(
-            "error: --segment labels each reach with the slot it went to; leave out --label",
-            file=sys.stderr,
-        )
-        return 2
+        raise ValueError("--segment labels each reach with the slot it went to; leave out --label")
     if args.label is None:
         args.label = 0
-    if not 0 <= args.label < len(names):
-        print(f"error: --label {args.label} out of range 0..{len(names) - 1}", file=sys.stderr)
-        return 2
+    if not 0 <= args.label < n_slots:
+        raise ValueError(f"--label {args.label} out of range 0..{n_slots - 1}")
     if args.subject is not None and args.subject < 0:
-        print(f"error: --subject {args.subject}: a person id is >= 0", file=sys.stderr)
-        return 2
-    rate = cfg.camera.rate_hz if args.rate is None else args.rate
+        raise ValueError(f"--subject {args.subject}: a person id is >= 0")
+    rate = default_rate if args.rate is None else args.rate
     if not (rate > 0 and np.isfinite(rate)):
-        print(f"error: --rate {rate}: a rate is a positive number of Hz", file=sys.stderr)
-        return 2
-    recording = load_recording(args.recording)
-    tracker = HandTracker(recording.camera)
-    positions = track_recording(recording, tracker)
+        raise ValueError(f"--rate {rate}: a rate is a positive number of Hz")
+    return rate
+
+
+def _write_reaches(args, cfg, what: str, timestamps, positions, rate: float) -> int:
+    """Tracked ``positions`` at frame ``timestamps`` -> ``args.out`` (one reach or each), said."""
+    import numpy as np
+
+    from hrc_viz.perception.recording import tracked_dataset
+
+    names = [s.name for s in cfg.workcell.slots]
     found = int(np.all(np.isfinite(positions), axis=1).sum())
     if found < 2:
-        print(
-            f"error: {args.recording}: the fingertip was found in {found} of {len(recording)} frames; need 2",
-            file=sys.stderr,
+        raise ValueError(
+            f"{what}: the fingertip was found in {found} of {len(positions)} frames; need 2"
         )
-        return 2
     segment = None
     if args.segment:
         from hrc_viz.onset import OnsetDetector
@@ -94,11 +88,12 @@ def cmd_track(args) -> int:
 
         cell = Workcell.from_config(cfg.workcell)
         segment = (OnsetDetector.from_config(cell, cfg.onset), cell)
-    ds = tracked_dataset(recording, positions, args.label, names, rate, args.subject, segment)
+    ds = tracked_dataset(timestamps, positions, args.label, names, rate, args.subject, segment)
     ds.save(args.out)
+    frame_rate = 1.0 / float(np.median(np.diff(timestamps)))
     print(
-        f"fingertip found in {found} of {len(recording)} frames (the rest are missing samples, NaN); "
-        f"frames at {recording.rate_hz:.4g} Hz (median), resampled to {rate:g} Hz"
+        f"fingertip found in {found} of {len(positions)} frames (the rest are missing samples, NaN); "
+        f"frames at {frame_rate:.4g} Hz (median), resampled to {rate:g} Hz"
     )
     if segment is not None:
         slots = ", ".join(f"{names[k]} {int(np.sum(ds.labels == k))}" for k in range(len(names)))
@@ -107,6 +102,68 @@ def cmd_track(args) -> int:
         f"wrote {args.out}: {len(ds)} trajector{'y' if len(ds) == 1 else 'ies'}, {len(ds.positions)} samples"
     )
     return 0
+
+
+def cmd_track(args) -> int:
+    from hrc_viz.config import load_config
+    from hrc_viz.perception.hand import HandTracker
+    from hrc_viz.perception.recording import load_recording, track_recording
+
+    cfg = load_config(args.config)
+    rate = _reach_options(args, len(cfg.workcell.slots), cfg.camera.rate_hz)
+    recording = load_recording(args.recording)
+    positions = track_recording(recording, HandTracker(recording.camera))
+    return _write_reaches(args, cfg, str(args.recording), recording.timestamps, positions, rate)
+
+
+MAX_CAPTURE_S = 3600.0  # s: an hour of fingertip positions is a few MB
+
+
+def cmd_capture(args) -> int:
+    from hrc_viz.config import load_config
+    from hrc_viz.perception.calibration import load_camera
+    from hrc_viz.perception.recording import RealSenseSource, capture
+
+    cfg = load_config(args.config)
+    rate = _reach_options(args, len(cfg.workcell.slots), cfg.camera.rate_hz)
+    if not 0 < args.seconds <= MAX_CAPTURE_S:
+        raise ValueError(f"--seconds {args.seconds}: give 0 < seconds <= {MAX_CAPTURE_S:g}")
+    source = RealSenseSource(load_camera(args.camera), fps=int(round(cfg.camera.rate_hz)))
+    try:
+        print(
+            f"capturing {args.seconds:g} s from the camera (Ctrl-C ends it early, keeping what it has)"
+        )
+        timestamps, positions = capture(source, args.seconds)
+    finally:
+        source.close()
+    return _write_reaches(args, cfg, "the camera", timestamps, positions, rate)
+
+
+def _reach_arguments(p) -> None:
+    """track's and capture's options for what is written."""
+    p.add_argument("--out", required=True, metavar="OUT.npz")
+    p.add_argument(
+        "--label", type=int, help="slot index of the reach, the whole recording (default 0)"
+    )
+    p.add_argument(
+        "--segment",
+        action="store_true",
+        help="cut the recording into its reaches, from the start area to the goal area (as the "
+        "supervisor's onset and cessation), each labelled with the slot it went to",
+    )
+    p.add_argument(
+        "--subject",
+        type=int,
+        metavar="S",
+        help="who made the reach, a person id (train holds out whole people with it)",
+    )
+    p.add_argument(
+        "--rate",
+        type=float,
+        metavar="HZ",
+        help="resample to HZ at the frames' timestamps (default camera.rate_hz), the rate "
+        "the other files of a dataset have",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -130,31 +187,19 @@ def main(argv: list[str] | None = None) -> int:
     cal.add_argument("--out", required=True, metavar="camera.yaml")
     tr = sub.add_parser("track", help="an RGB-D recording -> a trajectory in the dataset format")
     tr.add_argument("recording", metavar="RECORDING.npz")
-    tr.add_argument("--out", required=True, metavar="traj.npz")
-    tr.add_argument(
-        "--label", type=int, help="slot index of the reach, the whole recording (default 0)"
+    cap = sub.add_parser(
+        "capture",
+        help="the live camera's fingertip for SECONDS -> a dataset (an Intel RealSense)",
+        description="Track the fingertip live (MediaPipe on the RealSense's colour and aligned "
+        "depth, in the world frame of --camera, a file of calibrate) for --seconds, and write "
+        "what track writes for a recording; no frame is kept. Ctrl-C ends it early.",
     )
-    tr.add_argument(
-        "--segment",
-        action="store_true",
-        help="cut the recording into its reaches, from the start area to the goal area (as the "
-        "supervisor's onset and cessation), each labelled with the slot it went to",
-    )
-    tr.add_argument(
-        "--subject",
-        type=int,
-        metavar="S",
-        help="who made the reach, a person id (train holds out whole people with it)",
-    )
-    tr.add_argument(
-        "--rate",
-        type=float,
-        metavar="HZ",
-        help="resample to HZ at the frames' timestamps (default camera.rate_hz), the rate "
-        "the other files of a dataset have",
-    )
+    cap.add_argument("--camera", required=True, metavar="camera.yaml", help="from calibrate")
+    cap.add_argument("--seconds", required=True, type=float, help="how long to capture")
+    for p in (tr, cap):
+        _reach_arguments(p)
     args = parser.parse_args(argv)
-    commands = {"calibrate": cmd_calibrate, "track": cmd_track}
+    commands = {"calibrate": cmd_calibrate, "track": cmd_track, "capture": cmd_capture}
     errors = (CalibrationError, PerceptionError, RecordingError, ValueError)
     return run_command(lambda: commands[args.command](args), *errors)
 

@@ -21,6 +21,7 @@ interface.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -119,7 +120,7 @@ def track_recording(recording: Recording, tracker: HandTracker) -> np.ndarray:
 
 
 def tracked_dataset(
-    recording: Recording,
+    timestamps: np.ndarray,
     positions: np.ndarray,
     label: int | None,
     class_names: list[str],
@@ -127,7 +128,7 @@ def tracked_dataset(
     subject: int | None = None,
     segment: tuple[OnsetDetector, Workcell] | None = None,
 ) -> Dataset:
-    """The tracked ``positions`` (one per frame) as a dataset at ``rate_hz``: one reach, or each reach.
+    """Tracked ``positions`` (one per frame, at ``timestamps`` s) as a dataset at ``rate_hz``.
 
     A camera's frames do not come at one rate (a dropped frame leaves a gap
     in the timestamps), and the dataset format has one per file, so the
@@ -141,7 +142,7 @@ def tracked_dataset(
     samples) to cessation (and the post samples), each labelled with the slot
     it went to (:func:`~hrc_viz.onset.labelled_reaches`); ``label`` is not used.
     """
-    t = np.asarray(recording.timestamps, dtype=float)
+    t = np.asarray(timestamps, dtype=float)
     stream = resample(t, np.asarray(positions, dtype=float), rate_hz)
     if segment is None:
         pieces = [(0, len(stream), label)]
@@ -160,6 +161,38 @@ def tracked_dataset(
         rate_hz,
         subject=None if subject is None else [subject] * len(pieces),
     )
+
+
+def capture(source: HandSource, seconds: float) -> tuple[np.ndarray, np.ndarray]:
+    """Read a live ``source`` for ``seconds``: frame times (n,) s from the first, positions (n, 3).
+
+    A frame without a hand is a missing sample (NaN).  Each frame is timed
+    when ``source.read`` returns it (a live camera's read waits for its next
+    frame).  Ctrl-C ends the capture early and keeps what it has; a progress
+    bar counts the seconds.
+    """
+    from tqdm import tqdm
+
+    times: list[float] = []
+    points: list[np.ndarray] = []
+    start = time.monotonic()
+    bar = tqdm(total=round(seconds), unit="s", desc="capture")
+    try:
+        while True:
+            point = source.read(time.monotonic() - start)
+            now = time.monotonic() - start
+            if now > seconds:
+                break
+            times.append(now)
+            points.append(np.full(3, np.nan) if point is None else np.asarray(point, float))
+            bar.update(int(now) - bar.n)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        bar.close()
+    if not times:
+        return np.zeros(0), np.zeros((0, 3))
+    return np.asarray(times) - times[0], np.stack(points)
 
 
 class RecordingSource(HandSource):
