@@ -447,6 +447,23 @@ def test_capture_cli_writes_the_reaches_of_a_live_session(tmp_path, monkeypatch,
     assert main(["capture", "--camera", "cam.yaml", "--seconds", "0", "--out", str(out)]) == 2
     assert "--seconds 0.0: give 0 < seconds" in capsys.readouterr().err
 
+    class Unplugged(_LiveSession):
+        def read(self, t):
+            raise RuntimeError("Frame didn't arrive within 5000")
+
+    gone = Unplugged(positions)
+    monkeypatch.setattr(recording, "RealSenseSource", lambda camera, fps: gone)
+    assert main(["capture", "--camera", "cam.yaml", "--seconds", "1", "--out", str(out)]) == 2
+    assert "the RealSense stopped giving frames: Frame didn't arrive" in capsys.readouterr().err
+    assert gone.closed
+
+    def refuses(camera, fps):
+        raise RuntimeError("Couldn't resolve requests")
+
+    monkeypatch.setattr(recording, "RealSenseSource", refuses)
+    assert main(["capture", "--camera", "cam.yaml", "--seconds", "1", "--out", str(out)]) == 2
+    assert "the RealSense did not start 30 Hz colour and depth: Couldn't" in capsys.readouterr().err
+
 
 def test_capture_without_a_realsense_says_what_is_missing(tmp_path, monkeypatch, capsys):
     import hrc_viz.perception.calibration as calibration

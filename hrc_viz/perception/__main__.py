@@ -122,18 +122,27 @@ MAX_CAPTURE_S = 3600.0  # s: an hour of fingertip positions is a few MB
 def cmd_capture(args) -> int:
     from hrc_viz.config import load_config
     from hrc_viz.perception.calibration import load_camera
+    from hrc_viz.perception.hand import PerceptionError
     from hrc_viz.perception.recording import RealSenseSource, capture
 
     cfg = load_config(args.config)
     rate = _reach_options(args, len(cfg.workcell.slots), cfg.camera.rate_hz)
     if not 0 < args.seconds <= MAX_CAPTURE_S:
         raise ValueError(f"--seconds {args.seconds}: give 0 < seconds <= {MAX_CAPTURE_S:g}")
-    source = RealSenseSource(load_camera(args.camera), fps=int(round(cfg.camera.rate_hz)))
+    camera, fps = load_camera(args.camera), int(round(cfg.camera.rate_hz))
+    try:  # pyrealsense2 raises RuntimeError for a stream it cannot give or a frame that never came
+        source = RealSenseSource(camera, fps=fps)
+    except RuntimeError as exc:
+        raise PerceptionError(
+            f"the RealSense did not start {fps} Hz colour and depth: {exc}"
+        ) from None
     try:
         print(
             f"capturing {args.seconds:g} s from the camera (Ctrl-C ends it early, keeping what it has)"
         )
         timestamps, positions = capture(source, args.seconds)
+    except RuntimeError as exc:
+        raise PerceptionError(f"the RealSense stopped giving frames: {exc}") from None
     finally:
         source.close()
     return _write_reaches(args, cfg, "the camera", timestamps, positions, rate)
