@@ -30,7 +30,7 @@ from enum import Enum
 
 import numpy as np
 
-from hrc_viz.workcell import Box
+from hrc_viz.workcell import Box, Workcell
 
 
 class Phase(Enum):
@@ -198,33 +198,33 @@ class _Debounce:
 
 def detect_segments(positions: np.ndarray, detector: OnsetDetector) -> list[tuple[int, int]]:
     """Run ``detector`` (reset first) over a whole trajectory ``(n, 3)``; return its segments ``[start, end)``."""
+    return [(e.start, e.end) for e in _run(positions, detector)[1] if e.kind == "segment"]
+
+
+def _run(positions: np.ndarray, detector: OnsetDetector) -> tuple[np.ndarray, list[MotionEvent]]:
+    """``positions`` checked as ``(n, 3)``, and every event ``detector`` (reset first) gives on them."""
     positions = np.asarray(positions, dtype=float)
     if positions.ndim != 2 or positions.shape[1] != 3:
         raise ValueError(f"positions must have shape (n, 3), got {positions.shape}")
     detector.reset()
-    events = [e for c in positions for e in detector.update(c)] + detector.finish()
-    return [(e.start, e.end) for e in events if e.kind == "segment"]
+    return positions, [e for c in positions for e in detector.update(c)] + detector.finish()
 
 
 def labelled_reaches(
-    positions: np.ndarray, detector: OnsetDetector, cell
+    positions: np.ndarray, detector: OnsetDetector, cell: Workcell
 ) -> list[tuple[int, int, int]]:
     """The reaches in a stream of hand positions ``(n, 3)``, as the supervisor sees them.
 
     Each is ``(start, end, slot)``: its segment (``[start, end)``, pre and post
     samples included, what the intention model is given live) and the slot it
-    went to, the slot of ``cell`` (a :class:`~hrc_viz.workcell.Workcell`)
-    nearest to the last hand position seen in the goal area between cessation
-    and the hand leaving it, as the supervisor labels a finished reach.
+    went to: the slot of ``cell`` nearest to the last hand position seen in
+    the goal area between cessation and the hand leaving it, as the
+    supervisor labels a finished reach.
     Aborted motions (back to the start area first) are not reaches.
     """
-    positions = np.asarray(positions, dtype=float)
-    if positions.ndim != 2 or positions.shape[1] != 3:
-        raise ValueError(f"positions must have shape (n, 3), got {positions.shape}")
-    detector.reset()
+    positions, events = _run(positions, detector)
     out: list[tuple[int, int, int]] = []
     cessation = None
-    events = [e for c in positions for e in detector.update(c)] + detector.finish()
     for event in events:
         if event.kind == "cessation":
             cessation = event.index
