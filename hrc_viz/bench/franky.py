@@ -8,6 +8,11 @@
 * **command-to-state latency**: robot time from a 5 mm TCP step command
   until the measured TCP has moved 0.5 mm (10 %) towards it: the
   controller's and the link's delay together, on the robot's own clock.
+* **run-on after a pause**: the loop stops commanding for 0.5 s at the
+  taught motion's fastest step; the measured TCP's distance from the last
+  target then, in mm and in seconds of travel at that target's speed.  The
+  tracker keeps the last target's velocity, so a late loop lets the arm run
+  on; its spring stops it ahead of the target (README, Driving a Franka).
 """
 
 from __future__ import annotations
@@ -67,6 +72,13 @@ def franky_rows() -> list[Row]:
                     if moved >= 0.0005 or now.time - t0 > 1.0:
                         latencies.append(now.time - t0)
                         break
+            speed = np.linalg.norm(np.diff(y, axis=0), axis=1) / dt
+            fastest = int(np.argmax(speed)) + 1
+            robot.reset(start)
+            for k in range(fastest + 1):
+                robot.command(Pose(y[k], o[k]))
+            time.sleep(0.5)  # the pause: no command
+            ran = float(np.linalg.norm(robot.state().tcp.position - y[fastest]))
         finally:
             robot.close()
     return [
@@ -84,6 +96,16 @@ def franky_rows() -> list[Row]:
         Row(
             "franky command-to-state latency (5 mm step to 10 % moved), median",
             statistics.median(latencies) * 1e3,
+            "ms",
+        ),
+        Row(
+            f"franky run-on past the last target after a 0.5 s pause at {speed.max():.2f} m/s",
+            ran * 1e3,
+            "mm",
+        ),
+        Row(
+            "franky run-on after the pause, as time at the target's speed",
+            ran / speed.max() * 1e3,
             "ms",
         ),
     ]
