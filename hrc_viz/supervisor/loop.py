@@ -76,7 +76,7 @@ class SupervisorView:
     motion_active: bool
     k_tau: float
     distance: float
-    hand_missing_for: float
+    hand_missing_for: float  # s the hand has gone unseen at the last sample: 0 if it saw the hand
 
 
 class Supervisor:
@@ -111,6 +111,7 @@ class Supervisor:
             motions, sup, self.placements, self.log, self.metrics, robot, policy
         )
         self.t = 0.0
+        self._sample_t = 0.0  # the last hand sample's time (t is then one period further)
         self.k_tau = 1.0
         self.distance = math.inf
         self._slowed = False
@@ -126,6 +127,7 @@ class Supervisor:
         seen = hand is not None and bool(np.all(np.isfinite(hand)))
         c = np.asarray(hand, float) if seen else NAN3
         self.tracking.update(c if seen else None, self.t, period)
+        self._sample_t = self.t
         self.metrics.tracking_stops = self.tracking.stops
         self._motion(c, seen)
         self.cycle.decide(self.intent.human_slot, self.intent.p)
@@ -249,7 +251,7 @@ class Supervisor:
             motion_active=self.detector.active,
             k_tau=self.k_tau,
             distance=self.distance,
-            hand_missing_for=self.tracking.missing_for(self.t),
+            hand_missing_for=self.tracking.missing_for(self._sample_t),
         )
 
     # ------------------------------------------------------------------ what others change
