@@ -5,7 +5,9 @@ The supervisor (``hrc_viz.supervisor``) runs the worker of the replay file
 shipped LSTM (``intent.model_path``) predicts the worker's slot as the hand
 moves, the robot's DMPs switch away and slow down near the hand, and both
 fill the casting model.  ``--headless`` prints what happened instead of
-serving the web page.
+serving the web page.  ``--camera camera.yaml`` (a live RealSense) or
+``--frames REC.npz`` (an RGB-D recording) makes the fingertip the camera
+tracks the worker's hand.
 """
 
 from __future__ import annotations
@@ -20,9 +22,10 @@ from hrc_viz.cli import run_command
 from hrc_viz.config import load_config
 from hrc_viz.data import load
 from hrc_viz.intent.shipped import shipped_models
+from hrc_viz.perception.hand import PerceptionError
 from hrc_viz.robot.franky import RobotError, parse_robot_url
-from hrc_viz.supervisor import event_lines, finish, run, summary
-from hrc_viz.supervisor.replay import reach_report, replay_session
+from hrc_viz.supervisor import Supervisor, event_lines, finish, run, summary
+from hrc_viz.supervisor.replay import reach_report, replay_session, seen_reach_report
 
 ROOT = Path(__file__).resolve().parent
 DEMO = ROOT / "assets" / "demo_recordings.npz"
@@ -46,6 +49,8 @@ def serve(
     model_files: dict[str, Path],
     model: str,
     robot=None,
+    camera=None,
+    camera_label: str = "",
 ) -> None:
     from hrc_viz.ui.web import WebApp
 
@@ -56,7 +61,16 @@ def serve(
     candidates = [replay_path, DEMO, *sorted((ROOT / "data").glob("split_*/test.npz"))]
     files = list(dict.fromkeys(shown(p) for p in candidates))
     app = WebApp(
-        cfg, port, replay, shown(replay_path), model_files, files, model=model, robot=robot
+        cfg,
+        port,
+        replay,
+        shown(replay_path),
+        model_files,
+        files,
+        model=model,
+        robot=robot,
+        camera=camera,
+        camera_label=camera_label,
     )
     print(f"hrc_viz: open http://localhost:{port} (Ctrl+C to stop)", flush=True)
     app.serve_forever()
@@ -72,6 +86,23 @@ def _franky(cfg, host: str):
     robot = FrankyRobot(host, cfg, Pose(motions.pick_position, motions.pick_orientation))
     print(f"hrc_viz: connected to {robot.label}; the arm is at the pick pose", flush=True)
     return robot
+
+
+def _camera(cfg, args: argparse.Namespace):
+    """The camera hand source of ``--camera`` (a live RealSense) or ``--frames`` (a recording), or None."""
+    if args.camera:
+        from hrc_viz.perception.recording import open_realsense
+
+        print(f"hrc_viz: starting the RealSense ({args.camera}) ...", flush=True)
+        return open_realsense(args.camera, int(round(cfg.camera.rate_hz)))
+    if args.frames:
+        from hrc_viz.perception import hand
+        from hrc_viz.perception.recording import RecordingSource, load_recording
+
+        recording = load_recording(args.frames)
+        tracker = hand.HandTracker(recording.camera)
+        return RecordingSource(recording, tracker, rate_hz=cfg.camera.rate_hz)
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -108,14 +139,32 @@ def main(argv: list[str] | None = None) -> int:
         help="drive a Franka (real, or franky-sim: make sim) at HOST through franky instead of the "
         "simulated Panda (README: Driving a Franka)",
     )
+    hand = parser.add_mutually_exclusive_group()
+    hand.add_argument(
+        "--camera",
+        metavar="CAMERA.yaml",
+        help="the worker's hand from a live Intel RealSense, calibrated by `python -m "
+        "hrc_viz.perception calibrate` (README: A camera as the hand)",
+    )
+    hand.add_argument(
+        "--frames",
+        metavar="REC.npz",
+        help="the worker's hand from an RGB-D recording, tracked as a live camera's frames",
+    )
+    parser.add_argument(
+        "--seconds",
+        type=float,
+        help="headless with --camera: stop after this many seconds (default: Ctrl+C)",
+    )
     parser.add_argument(
         "--export-viser",
         metavar="OUT.viser",
         help="record the replay (or --trajectory J) as a .viser file and a self-contained OUT.html, then exit",
     )
     args = parser.parse_args(argv)
-    # ConfigError, DatasetError and bad model files are ValueErrors; RobotError: the Franka
-    return run_command(lambda: _run(args), ValueError, RobotError)
+    # ConfigError, DatasetError and bad model files are ValueErrors; RobotError: the Franka;
+    # PerceptionError: the camera (or MediaPipe missing)
+    return run_command(lambda: _run(args), ValueError, RobotError, PerceptionError)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -135,6 +184,9 @@ def _run(args: argparse.Namespace) -> int:
     host = parse_robot_url(args.robot) if args.robot else None
     if host is not None and args.export_viser:
         raise ValueError("--export-viser records the simulated Panda; leave out --robot")
+    _check_camera_options(args)
+    if args.headless and (args.camera or args.frames):
+        return _headless_camera(cfg, args, predictor, host)
     if args.headless:
         indices = range(len(replay)) if args.trajectory is None else [args.trajectory]
         robot = _franky(cfg, host) if host else None
@@ -176,15 +228,69 @@ def _run(args: argparse.Namespace) -> int:
     port = args.port or cfg.app.port
     if not port_is_free(cfg.app.host, port):
         raise ValueError(f"port {port} is already in use; pick another with --port N")
-    robot = _franky(cfg, host) if host else None
+    camera = _camera(cfg, args)
     try:
-        replay_path = Path(args.replay) if args.replay else DEMO
-        serve(cfg, port, replay_path, replay, model_files, model, robot)
-    except KeyboardInterrupt:
-        pass
+        robot = _franky(cfg, host) if host else None
+        try:
+            replay_path = Path(args.replay) if args.replay else DEMO
+            label = args.camera or args.frames or ""
+            serve(cfg, port, replay_path, replay, model_files, model, robot, camera, label)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            if robot is not None:
+                robot.close()
     finally:
-        if robot is not None:
-            robot.close()
+        if camera is not None:
+            camera.close()
+    return 0
+
+
+def _check_camera_options(args: argparse.Namespace) -> None:
+    given = "--camera" if args.camera else "--frames" if args.frames else None
+    if given is None:
+        if args.seconds is not None:
+            raise ValueError("--seconds is for --headless with --camera")
+        return
+    if args.oracle:
+        raise ValueError(
+            f"--oracle needs a replay's recorded slots; with {given} nothing knows where the hand "
+            "is going"
+        )
+    if args.trajectory is not None:
+        raise ValueError(f"--trajectory picks a reach of the replay; leave it out with {given}")
+    if args.export_viser:
+        raise ValueError(f"--export-viser records the replay; leave out {given}")
+    if args.seconds is not None and not (args.headless and args.camera and args.seconds > 0):
+        raise ValueError(
+            "--seconds S (S > 0) is for --headless with --camera: a recording ends by itself"
+        )
+
+
+def _headless_camera(cfg, args: argparse.Namespace, predictor, host: str | None) -> int:
+    """The supervisor on the camera's hand until the recording ends, --seconds pass or Ctrl+C."""
+    camera = _camera(cfg, args)
+    try:
+        robot = _franky(cfg, host) if host else None
+        try:
+            supervisor = Supervisor(cfg, predictor=predictor, robot=robot)
+            if args.camera:
+                print("hrc_viz: the camera's hand drives the cell (Ctrl+C stops)", flush=True)
+            try:
+                run(supervisor, camera, duration=args.seconds or 1e9)
+            except KeyboardInterrupt:
+                pass
+            if robot is None:  # the simulated robot ends its cycle, for the summary; a real
+                rest = np.array(cfg.workcell.start_area.center)  # arm stops where it is: the
+                finish(supervisor, rest, 1.0 / camera.rate_hz)  # worker's hand is not seen now
+        finally:
+            if robot is not None:
+                robot.close()
+    finally:
+        camera.close()
+    names = [s.name for s in cfg.workcell.slots]
+    print("\n".join(seen_reach_report(supervisor, names)) or "no reach seen")
+    print(summary(supervisor))
     return 0
 
 

@@ -140,3 +140,131 @@ def test_export_viser_writes_a_recording_and_a_self_contained_page(tmp_path):
     assert "wrote" in proc.stdout and "open" in proc.stdout
     proc = run("app.py", "--export-viser", str(tmp_path / "demo.mp4"), "--trajectory", "0")
     assert proc.returncode == 2 and "must end in .viser" in proc.stderr
+
+
+HAND_PHOTO = ROOT / "tests" / "data" / "hand.jpg"
+
+
+def test_headless_frames_the_camera_sees_the_worker_and_the_supervisor_reacts(tmp_path):
+    """The real hand photo, seen by MediaPipe where a worker's fingertip goes, through app.py."""
+    import cv2
+    import numpy as np
+    from camera_session import photo_recording, session
+
+    from hrc_viz.config import load_config
+
+    pytest.importorskip(
+        "mediapipe", reason="the camera extra is not installed (make test installs it)"
+    )
+    positions = session(load_config())
+    positions[86:89] = np.nan  # three frames without a hand, on the way back
+    photo_recording(positions, tmp_path / "session.npz", cv2.imread(str(HAND_PHOTO)))
+    proc = run("app.py", "--headless", "--frames", str(tmp_path / "session.npz"))
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    reaches = [line for line in lines if line.startswith("reach ")]
+    assert len(reaches) == 2, proc.stdout
+    assert reaches[0].startswith("reach 1 at ") and "worker placed in slot_4" in reaches[0]
+    assert reaches[1].startswith("reach 2 at ") and "worker placed in slot_2" in reaches[1]
+    assert all("predicted slot_" in line for line in reaches), reaches  # the LSTM was told
+    assert "worker 2," in lines[-1] and "robot placed" in lines[-1]
+
+
+class LiveCamera:
+    """A live camera giving a worker's session frame by frame, then Ctrl-C (a person ending the run)."""
+
+    rate_hz = 30.0
+    target = None
+
+    def __init__(self, positions) -> None:
+        self.positions, self.i, self.closed = positions, 0, False
+
+    def read(self, t):
+        if self.i >= len(self.positions):
+            raise KeyboardInterrupt
+        self.i += 1
+        return self.positions[self.i - 1].copy()
+
+    def finished(self, t):
+        return False
+
+    def close(self) -> None:
+        self.closed = True
+
+
+def load_app():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("hrc_viz_app", ROOT / "app.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def camera_file(tmp_path) -> Path:
+    path = tmp_path / "camera.yaml"
+    path.write_text(
+        "intrinsics: {alpha: 600.0, beta: 600.0, gamma: 0.0, u0: 320.0, v0: 240.0}\n"
+        "R: [[1, 0, 0], [0, -1, 0], [0, 0, -1]]\nt: [0.0, 0.0, 1.0]\n"
+    )
+    return path
+
+
+@pytest.mark.parametrize("seconds, frames", [(None, 93), ("1.5", 45)])
+def test_headless_camera_runs_until_ctrl_c_or_seconds_and_lets_the_camera_go(
+    tmp_path, monkeypatch, capsys, seconds, frames
+):
+    from camera_session import session
+
+    import hrc_viz.perception.recording as recording
+    from hrc_viz.config import load_config
+
+    live = LiveCamera(session(load_config()))
+    opened = []
+    monkeypatch.setattr(
+        recording, "RealSenseSource", lambda camera, fps: opened.append(fps) or live
+    )
+    args = ["--headless", "--no-model", "--camera", str(camera_file(tmp_path))]
+    assert load_app().main(args + (["--seconds", seconds] if seconds else [])) == 0
+    out = capsys.readouterr().out
+    assert opened == [30] and live.closed and live.i == frames
+    reaches = [line for line in out.splitlines() if line.startswith("reach ")]
+    if seconds is None:  # both reaches, then Ctrl-C
+        assert len(reaches) == 2 and "worker placed in slot_4" in reaches[0]
+        assert "worker placed in slot_2" in reaches[1]
+    else:  # 1.5 s: the first reach only
+        assert len(reaches) == 1 and "worker placed in slot_4" in reaches[0]
+    assert "Ctrl+C stops" in out and "robot placed" in out.splitlines()[-1]
+
+
+def test_camera_options_that_cannot_go_together_are_refused_by_name(tmp_path):
+    rec, cam = str(tmp_path / "rec.npz"), str(camera_file(tmp_path))
+    cases = [
+        (["--frames", rec, "--oracle"], "--oracle needs a replay's recorded slots; with --frames"),
+        (["--camera", cam, "--trajectory", "1"], "--trajectory picks a reach of the replay"),
+        (
+            ["--frames", rec, "--seconds", "3"],
+            "--seconds S (S > 0) is for --headless with --camera",
+        ),
+        (
+            ["--camera", cam, "--seconds", "0"],
+            "--seconds S (S > 0) is for --headless with --camera",
+        ),
+        (["--seconds", "3"], "--seconds is for --headless with --camera"),
+        (["--frames", rec], "recording not found"),
+    ]
+    for args, says in cases:
+        proc = run("app.py", "--headless", *args)
+        assert proc.returncode == 2 and says in proc.stderr, (args, proc.stderr)
+    proc = run("app.py", "--headless", "--camera", cam, "--frames", rec)
+    assert proc.returncode == 2 and "not allowed with argument" in proc.stderr
+
+
+def test_headless_camera_without_pyrealsense2_says_what_to_install(tmp_path):
+    import importlib.util
+
+    if importlib.util.find_spec("pyrealsense2") is not None:
+        pytest.fail("pyrealsense2 is installed here: this test checks the message without it")
+    proc = run("app.py", "--headless", "--camera", str(camera_file(tmp_path)))
+    assert proc.returncode == 2
+    assert "pyrealsense2 is not installed: pip install -e '.[realsense]'" in proc.stderr

@@ -10,6 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from camera_session import TableTracker, session, table_recording
 
 from hrc_viz.perception.calibration import (
     CalibrationError,
@@ -230,19 +231,6 @@ def test_a_tracked_reach_is_resampled_at_its_frames_timestamps_to_the_datasets_r
     assert tracked_dataset(t, positions, 0, ["a"], 30.0).subject is None
 
 
-def _session(cfg) -> np.ndarray:
-    """A worker's hand at 30 Hz: rest, a reach to slot_4, back, rest, a reach to slot_2, back."""
-    start = np.asarray(cfg.workcell.start_area.center, float)
-    slot = [np.asarray(s.position, float) + [0, 0, 0.02] for s in cfg.workcell.slots]
-    legs = [(start, 8), (slot[3], 15), (slot[3], 6), (start, 15), (start, 8), (slot[1], 15)]
-    legs += [(slot[1], 6), (start, 12)]
-    stream, here = [np.tile(start, (8, 1))], start
-    for to, n in legs:
-        stream.append(np.linspace(here, to, n + 1)[1:])
-        here = to
-    return np.concatenate(stream)
-
-
 def test_a_tracked_session_is_cut_into_its_reaches_each_labelled_with_its_slot():
     """One recording, two reaches: the dataset holds what the supervisor would have seen of each."""
     from hrc_viz.config import load_config
@@ -255,7 +243,7 @@ def test_a_tracked_session_is_cut_into_its_reaches_each_labelled_with_its_slot()
     cell = Workcell.from_config(cfg.workcell)
     names = [s.name for s in cfg.workcell.slots]
     start = np.asarray(cfg.workcell.start_area.center, float)
-    positions = _session(cfg)
+    positions = session(cfg)
     t = np.arange(len(positions)) / 30.0  # frames on the 30 Hz grid: resampling changes nothing
     n = len(t)
     segment = (OnsetDetector.from_config(cell, cfg.onset), cell)
@@ -345,25 +333,10 @@ def test_track_segment_cli_writes_each_reach_of_a_session_and_refuses_a_label_be
     from hrc_viz.config import load_config
     from hrc_viz.data import load
     from hrc_viz.perception.__main__ import main
-    from hrc_viz.perception.recording import Recording
 
-    positions = _session(load_config())
-    n = len(positions)
-
-    class TableTracker:  # frame i holds i in its first pixel
-        def __init__(self, camera, *args):
-            pass
-
-        def track(self, color, depth):
-            return positions[int(color[0, 0, 0])].copy()
-
-    monkeypatch.setattr(hand, "HandTracker", TableTracker)
-    frames = np.broadcast_to(np.arange(n, dtype=np.uint8)[:, None, None, None], (n, 4, 4, 3))
-    cam = Camera.identity_pose(intrinsic_matrix(600, 600, 2, 2))
-    rec = tmp_path / "session.npz"
-    Recording(frames.copy(), np.zeros((n, 4, 4), np.uint16), 0.001, cam, np.arange(n) / 30.0).save(
-        rec
-    )
+    positions = session(load_config())
+    monkeypatch.setattr(hand, "HandTracker", lambda camera, *args: TableTracker(positions))
+    rec = table_recording(positions, tmp_path / "session.npz")
     out = tmp_path / "reaches.npz"
     assert main(["track", str(rec), "--segment", "--subject", "5", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
@@ -406,7 +379,7 @@ def test_capture_times_each_live_frame_and_keeps_what_it_has_on_ctrl_c(monkeypat
     import hrc_viz.perception.recording as recording
     from hrc_viz.config import load_config
 
-    positions = _session(load_config())
+    positions = session(load_config())
     live = _LiveSession(positions, lost=(10, 11))
     monkeypatch.setattr(recording, "time", SimpleNamespace(monotonic=live.monotonic))
     t, p = recording.capture(live, seconds=2.0)
@@ -430,7 +403,7 @@ def test_capture_cli_writes_the_reaches_of_a_live_session(tmp_path, monkeypatch,
     from hrc_viz.data import load
     from hrc_viz.perception.__main__ import main
 
-    positions = _session(load_config())
+    positions = session(load_config())
     live = _LiveSession(positions)
     monkeypatch.setattr(recording, "time", SimpleNamespace(monotonic=live.monotonic))
     monkeypatch.setattr(recording, "RealSenseSource", lambda camera, fps: live)
@@ -507,3 +480,50 @@ def test_realsense_source_without_the_package_or_a_camera_is_a_clear_error():
         PerceptionError, match="pyrealsense2 is not installed|no Intel RealSense camera"
     ):
         RealSenseSource(Camera.identity_pose(intrinsic_matrix(600, 600, 320, 240)))
+
+
+def test_a_realsense_that_stops_giving_frames_is_an_error_naming_it_after_its_timeout():
+    """The live source's read, with a scripted pipeline in place of pyrealsense2's."""
+    from hrc_viz.perception.hand import PerceptionError
+    from hrc_viz.perception.recording import RealSenseSource
+
+    class Frames:  # a frame set without its colour frame: read gives a missing sample
+        def get_color_frame(self):
+            return None
+
+        def get_depth_frame(self):
+            return None
+
+    class Pipeline:  # pyrealsense2 raises RuntimeError when no frame comes in the time given
+        def __init__(self, frames):
+            self.frames, self.waits = frames, []
+
+        def wait_for_frames(self, timeout_ms):
+            self.waits.append(timeout_ms)
+            if self.frames:
+                self.frames -= 1
+                return Frames()
+            raise RuntimeError(f"Frame didn't arrive within {timeout_ms}")
+
+    class Align:
+        def process(self, frames):
+            return frames
+
+    def source(frames):
+        live = object.__new__(RealSenseSource)  # no camera here: only read's own logic
+        live.pipeline, live.align = Pipeline(frames), Align()
+        live.frame_timeout, live._timeout = 1.0, 5.0
+        return live
+
+    never = source(0)
+    with pytest.raises(PerceptionError) as lost:
+        never.read(0.0)
+    assert str(lost.value) == (
+        "the RealSense gave no frame for 5 s (Frame didn't arrive within 5000): is it still "
+        "plugged in?"
+    )
+    unplugged = source(1)  # the first frame may take the camera's start-up, later ones 1 s
+    assert unplugged.read(0.0) is None
+    with pytest.raises(PerceptionError, match="no frame for 1 s .*within 1000"):
+        unplugged.read(0.04)
+    assert never.pipeline.waits == [5000] and unplugged.pipeline.waits == [5000, 1000]

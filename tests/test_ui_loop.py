@@ -332,3 +332,103 @@ def test_the_adapt_switch_teaches_the_lstm_each_reach_and_survives_a_reset():
     loop.send("adapt", False)
     loop.apply_commands()
     assert not loop.supervisor.adapting
+
+
+def camera_loop(tmp_path, positions, **kwargs) -> AppLoop:
+    """The loop with a recorded camera (a table for MediaPipe) as its camera source."""
+    from camera_session import TableTracker, table_recording
+
+    from hrc_viz.perception.recording import RecordingSource, load_recording
+
+    recording = load_recording(table_recording(positions, tmp_path / "session.npz"))
+    camera = RecordingSource(recording, TableTracker(positions), rate_hz=CFG.camera.rate_hz)
+    return make_loop(camera=camera, camera_label="session.npz", **kwargs)
+
+
+def test_with_a_camera_the_loop_starts_in_camera_mode_and_the_tracked_hand_drives_the_supervisor(
+    tmp_path,
+):
+    from camera_session import session
+
+    from hrc_viz.supervisor.events import EventKind
+
+    positions = session(CFG)
+    positions[86:89] = np.nan  # the hand unseen for three frames on its way back from slot_2
+    loop = camera_loop(tmp_path, positions)
+    assert loop.modes == ("virtual hand", "replay", "camera") and loop.state.mode == "camera"
+    hands, missing = [], []
+    for _ in range(len(positions)):
+        loop.tick()
+        hands.append(loop.supervisor.view().hand)
+        missing.append(loop.supervisor.view().hand_missing_for)
+    seen = np.isfinite(positions).all(axis=1)
+    np.testing.assert_allclose(np.array(hands)[seen], positions[seen])  # each frame, in order
+    assert max(np.array(missing)[seen]) < 1e-9
+    # the lost frames are lost tracking (the supervisor's fail-safe), not a hand held still
+    np.testing.assert_allclose(np.array(missing)[~seen], [1 / 30, 2 / 30, 3 / 30], atol=1e-9)
+    assert loop.state.view.hand_missing_for == 0.0  # the status then says "hand: seen"
+    placed = [e.slot for e in loop.supervisor.events if e.kind is EventKind.HUMAN_PLACE]
+    assert placed == [3, 1]  # the worker's two reaches, seen through the camera
+    assert loop.camera.duration() == pytest.approx((len(positions) - 1) / 30.0)
+    loop.tick()  # the recording is over: it starts again, with an empty casting model
+    assert loop.state.mode == "camera" and loop.source_time == pytest.approx(1 / 30.0)
+    assert not [e for e in loop.supervisor.events if e.kind is EventKind.HUMAN_PLACE]
+    loop.send("mode", "replay")
+    drain_and_tick(loop)
+    assert loop.source is not loop.camera and loop.state.mode == "replay"
+    loop.send("mode", "camera")
+    drain_and_tick(loop)
+    assert loop.source is loop.camera and loop.state.message == ""
+
+
+def test_without_a_camera_the_camera_mode_is_refused_and_says_how_to_get_one():
+    loop = make_loop()
+    assert "camera" not in loop.modes and loop.state.mode == "replay"
+    loop.send("mode", "camera")
+    drain_and_tick(loop)
+    assert loop.state.mode == "replay"
+    assert "mode 'camera': one of virtual hand, replay" in loop.state.message
+    assert "--camera or --frames" in loop.state.message
+
+
+class FailingCamera:
+    """A live camera that gives ``frames`` frames at the start area, then fails as an unplugged one does."""
+
+    rate_hz = 30.0
+    target = None
+
+    def __init__(self, frames: int) -> None:
+        self.frames = frames
+
+    def read(self, t):
+        from hrc_viz.perception.hand import PerceptionError
+
+        self.frames -= 1
+        if self.frames < 0:
+            raise PerceptionError(
+                "the RealSense gave no frame for 1 s (timeout): is it still plugged in?"
+            )
+        return np.array(CFG.workcell.start_area.center, float)
+
+    def finished(self, t):
+        return False
+
+
+def test_a_camera_that_fails_stops_the_loop_and_the_robot_and_names_the_camera(capfd):
+    robot = BreakingRobot(RobotError("never"), after=10**9)
+    loop = make_loop(robot=robot, camera=FailingCamera(frames=20), camera_label="camera.yaml")
+    loop.start()
+    try:
+        deadline = time.monotonic() + 60.0
+        while loop.state.playing and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not loop.state.playing, "the loop went on without a camera"
+        assert loop.running
+        assert loop.state.message == (
+            "the loop stopped: the camera failed: the RealSense gave no frame for 1 s (timeout): "
+            "is it still plugged in?; the robot is stopped"
+        )
+        assert robot.closed  # towards stopping: the robot is let go with its tracker stopped
+        assert "Traceback" not in capfd.readouterr().err  # a known cause, said in words
+    finally:
+        loop.stop()

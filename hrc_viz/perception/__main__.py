@@ -121,26 +121,21 @@ MAX_CAPTURE_S = 3600.0  # s: an hour of fingertip positions is a few MB
 
 def cmd_capture(args) -> int:
     from hrc_viz.config import load_config
-    from hrc_viz.perception.calibration import load_camera
     from hrc_viz.perception.hand import PerceptionError
-    from hrc_viz.perception.recording import RealSenseSource, capture
+    from hrc_viz.perception.recording import capture, open_realsense
 
     cfg = load_config(args.config)
     rate = _reach_options(args, len(cfg.workcell.slots), cfg.camera.rate_hz)
     if not 0 < args.seconds <= MAX_CAPTURE_S:
         raise ValueError(f"--seconds {args.seconds}: give 0 < seconds <= {MAX_CAPTURE_S:g}")
-    camera, fps = load_camera(args.camera), int(round(cfg.camera.rate_hz))
-    try:  # pyrealsense2 raises RuntimeError for a stream it cannot give or a frame that never came
-        source = RealSenseSource(camera, fps=fps)
-    except RuntimeError as exc:
-        raise PerceptionError(
-            f"the RealSense did not start {fps} Hz colour and depth: {exc}"
-        ) from None
+    source = open_realsense(args.camera, int(round(cfg.camera.rate_hz)))
     try:
         print(
             f"capturing {args.seconds:g} s from the camera (Ctrl-C ends it early, keeping what it has)"
         )
         timestamps, positions = capture(source, args.seconds)
+    except PerceptionError:
+        raise  # the source's own message names what happened
     except RuntimeError as exc:
         raise PerceptionError(f"the RealSense stopped giving frames: {exc}") from None
     finally:

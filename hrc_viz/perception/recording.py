@@ -196,12 +196,22 @@ def capture(source: HandSource, seconds: float) -> tuple[np.ndarray, np.ndarray]
 
 
 class RecordingSource(HandSource):
-    """Replays a recording at its timestamps: ``read(t)`` tracks the latest frame at or before ``t``."""
+    """Replays a recording at its timestamps: ``read(t)`` tracks the latest frame at or before ``t``.
 
-    def __init__(self, recording: Recording, tracker: HandTracker) -> None:
+    It is sampled at ``rate_hz`` (default: the recording's own median frame
+    rate); give the supervisor's ``camera.rate_hz`` so that the model and the
+    onset detector get the rate they were made for, whatever rate the camera
+    ran at.
+    """
+
+    def __init__(
+        self, recording: Recording, tracker: HandTracker, rate_hz: float | None = None
+    ) -> None:
         self.recording = recording
         self.tracker = tracker
-        self.rate_hz = recording.rate_hz
+        self.rate_hz = float(rate_hz) if rate_hz is not None else recording.rate_hz
+        if not self.rate_hz > 0:
+            raise ValueError(f"sampling rate {self.rate_hz} Hz: must be > 0")
         self._t0 = float(recording.timestamps[0])
         self._cache: tuple[int, np.ndarray | None] | None = None
 
@@ -218,11 +228,25 @@ class RecordingSource(HandSource):
     def finished(self, t: float) -> bool:
         return t > self.recording.timestamps[-1] - self._t0
 
+    def duration(self) -> float:
+        """Seconds from the first frame to the last."""
+        return float(self.recording.timestamps[-1] - self._t0)
+
+    def close(self) -> None:
+        close = getattr(self.tracker, "close", None)
+        if close is not None:
+            close()
+
 
 class RealSenseSource(HandSource):
     """A live Intel RealSense colour + aligned depth stream.
 
-    Needs the ``realsense`` extra: ``pip install -e '.[realsense]'``.
+    ``read`` waits for the next frame (so a loop that reads it runs at the
+    camera's pace) and ignores ``t``.  A camera that gives no frame for
+    ``frame_timeout`` s (unplugged, or its stream stopped) is a
+    :class:`PerceptionError` naming it, never a silent wait: the first frame
+    may take ``first_frame_timeout`` s, while the camera starts.  Needs the
+    ``realsense`` extra: ``pip install -e '.[realsense]'``.
     """
 
     def __init__(
@@ -232,6 +256,8 @@ class RealSenseSource(HandSource):
         height: int = 480,
         fps: int = 30,
         depth_window: int = 2,
+        frame_timeout: float = 1.0,
+        first_frame_timeout: float = 5.0,
     ) -> None:
         try:
             import pyrealsense2 as rs
@@ -253,9 +279,18 @@ class RealSenseSource(HandSource):
         self.depth_scale = profile.get_device().first_depth_sensor().get_depth_scale()
         self.align = rs.align(rs.stream.color)
         self.tracker = HandTracker(camera, depth_window)
+        self.frame_timeout, self._timeout = frame_timeout, first_frame_timeout
 
     def read(self, t: float) -> np.ndarray | None:
-        frames = self.align.process(self.pipeline.wait_for_frames())
+        try:  # pyrealsense2 raises RuntimeError for a frame that did not come in time
+            frames = self.pipeline.wait_for_frames(int(self._timeout * 1000))
+        except RuntimeError as exc:
+            raise PerceptionError(
+                f"the RealSense gave no frame for {self._timeout:g} s ({exc}): is it still "
+                "plugged in?"
+            ) from None
+        self._timeout = self.frame_timeout
+        frames = self.align.process(frames)
         color, depth = frames.get_color_frame(), frames.get_depth_frame()
         if not color or not depth:
             return None
@@ -266,3 +301,23 @@ class RealSenseSource(HandSource):
     def close(self) -> None:
         self.pipeline.stop()
         self.tracker.close()
+
+
+def open_realsense(camera_file: str | Path, fps: int) -> RealSenseSource:
+    """The RealSense seen through the calibrated camera of ``camera_file``, streaming at ``fps``.
+
+    A camera file that cannot be read is a ``CalibrationError``; a missing
+    package, no camera, or a stream the camera cannot give is a
+    :class:`PerceptionError` that says which.
+    """
+    from hrc_viz.perception.calibration import load_camera
+
+    camera = load_camera(camera_file)
+    try:  # pyrealsense2 raises RuntimeError for a stream it cannot give
+        return RealSenseSource(camera, fps=fps)
+    except RuntimeError as exc:
+        if isinstance(exc, PerceptionError):
+            raise
+        raise PerceptionError(
+            f"the RealSense did not start {fps} Hz colour and depth: {exc}"
+        ) from None

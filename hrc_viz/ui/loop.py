@@ -1,4 +1,4 @@
-"""The app's loop thread: the supervisor on the wall clock, fed by the virtual hand or a replay, steered by a queue.
+"""The app's loop thread: the supervisor on the wall clock, fed by a virtual hand, replay or camera, steered by a queue.
 
 GUI callbacks run in viser's thread pool; they never touch the supervisor.
 They put commands on :attr:`AppLoop.commands` (a ``queue.Queue``, through
@@ -7,6 +7,13 @@ samples (:meth:`AppLoop.apply_commands`), so the loop never waits on
 the UI and the supervisor is only ever used from one thread.  After each
 sample the loop publishes a :class:`~hrc_viz.supervisor.SupervisorView` (under
 a lock) and calls the ``on_tick`` observer (the scene update).
+
+With a camera (``python app.py --camera camera.yaml``, a live RealSense, or
+``--frames REC.npz``, an RGB-D recording) the loop has a third mode,
+``camera``: the tracked fingertip is the hand.  A live camera's ``read``
+waits for its next frame, so the loop runs at the camera's pace.  A frame
+without a hand is a missing sample (the supervisor's lost-tracking stop); a
+camera that fails stops the loop like any other error, the robot with it.
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ import numpy as np
 
 from hrc_viz.config import Config
 from hrc_viz.data import Dataset, load
+from hrc_viz.perception.hand import PerceptionError
 from hrc_viz.policy import make_policy
 from hrc_viz.robot import Pose, RobotInterface, SimulatedPanda, taught_motions
 from hrc_viz.robot.franky import RobotError
@@ -34,6 +42,7 @@ from hrc_viz.supervisor.loop import RESTING
 from hrc_viz.ui.decision import explain
 
 MODES = ("virtual hand", "replay")
+CAMERA = "camera"  # the third mode, where the app was given a camera
 
 
 @dataclass
@@ -74,12 +83,21 @@ class AppLoop:
         on_tick: Callable[[AppLoop], None] | None = None,
         with_robot: bool = True,
         robot: RobotInterface | None = None,
+        camera: HandSource | None = None,
+        camera_label: str = "",
     ) -> None:
-        """``robot``: a robot of the caller's (a Franka) instead of a fresh simulated Panda per reset."""
+        """``robot``: a robot of the caller's (a Franka) instead of a fresh simulated Panda per reset.
+
+        ``camera``: a camera hand source (``camera_label`` names it, e.g. its
+        file); the loop then starts in mode ``camera``.
+        """
         self.cfg = cfg
         self.commands: queue.Queue = queue.Queue()
         self.lock = threading.Lock()
+        self.camera, self.camera_label = camera, camera_label
+        self.modes = MODES if camera is None else (*MODES, CAMERA)
         self.state = LoopState(
+            mode="replay" if camera is None else CAMERA,
             model=model,
             replay_file=replay_file,
             policy=cfg.supervisor.policy,
@@ -142,6 +160,8 @@ class AppLoop:
             indices = range(len(self._replay)) if st.trajectory is None else [st.trajectory]
             self.source: HandSource = WorkerReplay.from_order(self._replay, indices, cfg)
             self._replay_duration = self.source.duration()  # lays out the whole (finite) replay
+        elif st.mode == CAMERA:
+            self.source = self.camera  # a recording starts again from its first frame
         else:
             self.source = self.virtual_hand
         robot = None
@@ -198,6 +218,11 @@ class AppLoop:
             st.model = args[0]
             sup.set_predictor(self._predictor(st.model, self.source))
         elif command == "mode":
+            if args[0] not in self.modes:
+                raise ValueError(
+                    f"mode {args[0]!r}: one of {', '.join(self.modes)}"
+                    + ("" if self.camera else " (camera: start the app with --camera or --frames)")
+                )
             st.mode = args[0]
             self._reset()
         elif command == "replay_file":
@@ -310,8 +335,8 @@ class AppLoop:
             hand, target = np.asarray(hand_override, float), None
         else:
             if source.finished(self.source_time):
-                if self.state.mode == "replay":
-                    self._reset()  # the replay starts again
+                if self.state.mode in ("replay", CAMERA):
+                    self._reset()  # the replay (or the camera's recording) starts again
                 else:  # scripted reaches are over: the virtual hand stays where they ended
                     hand = self.supervisor.view().hand
                     if hand is not None:
@@ -383,12 +408,17 @@ class AppLoop:
         other error (a bug, a model that fails) leaves the supervisor in an
         unknown state, so the loop fails towards stopping: a robot of the
         caller's (a Franka) is closed, its tracker stopped; the traceback goes
-        to stderr, so that nothing is silently lost.
+        to stderr, so that nothing is silently lost.  A camera that fails
+        (:class:`PerceptionError`, which names why) stops the robot the same
+        way, without the traceback.
         """
         message = str(exc)
         if not isinstance(exc, RobotError):
-            traceback.print_exception(exc, file=sys.stderr)
-            message = f"the loop stopped on an error: {type(exc).__name__}: {exc}"
+            if isinstance(exc, PerceptionError):
+                message = f"the loop stopped: the camera failed: {exc}"
+            else:
+                traceback.print_exception(exc, file=sys.stderr)
+                message = f"the loop stopped on an error: {type(exc).__name__}: {exc}"
             if self.robot is not None:
                 try:
                     self.robot.close()

@@ -6,8 +6,10 @@ steer the same session; closing a tab changes nothing for the others):
 * **Status**: onset state, the worker's predicted slot and confidence, the
   robot's phase and goal, k_tau, hand-TCP distance, tracking; p(slot) bars and
   a uPlot of p(slot) over the current motion.
-* **Hand**: mode (virtual hand: drag the orange gizmo; replay), the replay
-  file, trajectory (-1: all, in order), play / pause, speed, step, reset.
+* **Hand**: mode (virtual hand: drag the orange gizmo; replay; camera, where
+  the app was started with ``--camera`` or ``--frames``: the tracked
+  fingertip), the replay file, trajectory (-1: all, in order), play / pause,
+  speed, step, reset.
 * **Safety**: d_s and d_u (d_u < d_s is kept: a d_u at or above d_s is
   lowered to just below it).
 * **Robot DMPs**: alpha_x and K_p; the taught motions are re-fitted and used
@@ -31,7 +33,7 @@ from hrc_viz.config import Config
 from hrc_viz.data import Dataset
 from hrc_viz.policy import POLICIES
 from hrc_viz.ui.drag import on_table_plane, vertical
-from hrc_viz.ui.loop import MODES, AppLoop
+from hrc_viz.ui.loop import CAMERA, AppLoop
 from hrc_viz.ui.robot_view import RobotView
 from hrc_viz.ui.scene import RIGHT, SLOT_COLOURS, UNKNOWN, WRONG, WorkcellScene, slot_colour
 from hrc_viz.workcell import Workcell
@@ -41,7 +43,7 @@ LEGEND = """\
 - **magenta sphere**: the worker's hand; drag it (Shift + drag: up and down)
 - **slots**: grey free, orange filled by the worker, blue filled by the robot
 - **trail** of the current reach: green while the prediction is right, red while wrong
-  (replay); in the predicted slot's colour (virtual hand)
+  (replay); in the predicted slot's colour (virtual hand, camera)
 - **blue line**: the robot's remaining DMP path; **small blue sphere**: its goal
 - boxes: start area (yellow), casting model (green), loading area (blue)
 """
@@ -65,6 +67,8 @@ class WebApp:
         replay_files: list[str],
         model: str = "lstm",
         robot=None,
+        camera=None,
+        camera_label: str = "",
     ) -> None:
         from hrc_viz.intent.streaming import StreamingPredictor
 
@@ -83,7 +87,15 @@ class WebApp:
         self.model_choices = (*model_files, "none", "oracle")
         self._gui_lock = threading.Lock()
         self.loop = AppLoop(
-            cfg, replay, replay_file, predictors, model=model, on_tick=self.render, robot=robot
+            cfg,
+            replay,
+            replay_file,
+            predictors,
+            model=model,
+            on_tick=self.render,
+            robot=robot,
+            camera=camera,
+            camera_label=camera_label,
         )
         self.robot_view = RobotView(
             self.server,
@@ -170,9 +182,10 @@ class WebApp:
         with gui.add_folder("Hand"):
             mode = self.mode = gui.add_dropdown(
                 "Mode",
-                MODES,
+                loop.modes,
                 initial_value=loop.state.mode,
-                hint="virtual hand: drag the magenta hand (Shift + drag: up and down)",
+                hint="virtual hand: drag the magenta hand (Shift + drag: up and down)"
+                + ("; camera: the fingertip the camera tracks" if loop.camera else ""),
             )
 
             replay_file = gui.add_dropdown(
@@ -367,13 +380,17 @@ class WebApp:
                 for _, k in trail
             ]
             self.scene.set_trail(points, colours)
-            replay = "-"
+            source = "replay: -"
             if mode == "replay":
                 self._show_replay_time(source_time, loop.replay_duration)
-                replay = f"{source_time:.1f} of {loop.replay_duration:.1f} s"
+                source = f"replay: {source_time:.1f} of {loop.replay_duration:.1f} s"
                 if reach is not None:
-                    replay += f", trajectory {reach[0]} (recorded slot {reach[1] + 1})"
-            self._update_status(view, probabilities, message, decision, replay)
+                    source += f", trajectory {reach[0]} (recorded slot {reach[1] + 1})"
+            elif mode == CAMERA:
+                source = f"camera: {loop.camera_label}"
+                if hasattr(loop.camera, "duration"):  # a recording, played again and again
+                    source += f", {source_time:.1f} of {loop.camera.duration():.1f} s"
+            self._update_status(view, probabilities, message, decision, source)
 
     def _show_replay_time(self, t: float, duration: float) -> None:
         top = max(round(duration, 1), 0.1)
@@ -381,7 +398,7 @@ class WebApp:
             self.replay_time.max = top
         self.replay_time.value = min(round(t, 1), top)
 
-    def _update_status(self, view, probabilities, message: str, decision: str, replay: str) -> None:
+    def _update_status(self, view, probabilities, message: str, decision: str, source: str) -> None:
         p = view.p if view.p is not None else np.zeros(len(self.bars))
         for bar, value in zip(self.bars, p):
             bar.value = float(100.0 * value)
@@ -394,7 +411,7 @@ class WebApp:
         worker = "-" if view.human_slot is None else f"slot {view.human_slot + 1}"
         goal = "-" if view.goal is None else f"slot {view.goal + 1}"
         tracking = (
-            "seen" if view.hand_missing_for < 1e-9 else f"missing {view.hand_missing_for:.1f} s"
+            "seen" if view.hand_missing_for < 1e-9 else f"missing {view.hand_missing_for:.2f} s"
         )
         self.status.content = (
             f"t = {view.t:.1f} s &nbsp; onset: **{view.onset_phase}** &nbsp; hand: {tracking}  \n"
@@ -402,7 +419,7 @@ class WebApp:
             f"robot: **{view.phase.value}**, goal {goal} &nbsp; k_tau = {view.k_tau:.3f} &nbsp; "
             f"hand-TCP = {view.distance:.3f} m  \n"
             f"decision: {decision or '-'}  \n"
-            f"replay: {replay}" + self._adapt_line() + self._robot_line()
+            f"{source}" + self._adapt_line() + self._robot_line()
         )
         rows = probabilities[-PLOT_SAMPLES:]
         columns = [np.full(PLOT_SAMPLES, np.nan) for _ in self.bars]

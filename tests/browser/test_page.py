@@ -370,3 +370,50 @@ def test_exported_page_plays_offline(browser, tmp_path):
         return float(np.abs(after[rows].astype(int) - before[rows].astype(int)).mean()) > 0.5
 
     wait_until(frames_differ, 60, "the drawn frame to change as the recording plays", poll=0.5)
+
+
+@pytest.fixture
+def camera_web(tmp_path):
+    """The app with a camera: a recorded session, its frames read by a table for MediaPipe."""
+    from camera_session import TableTracker, session, table_recording
+
+    from hrc_viz.config import load_config
+    from hrc_viz.perception.recording import RecordingSource, load_recording
+
+    positions = session(load_config())
+    recording = load_recording(table_recording(positions, tmp_path / "session.npz"))
+    camera = RecordingSource(recording, TableTracker(positions), rate_hz=30.0)
+    app = make_app(camera=camera, camera_label="session.npz")
+    yield app
+    app.loop.stop()
+    app.server.stop()
+
+
+def test_with_a_camera_the_page_starts_in_camera_mode_and_shows_the_worker_it_sees(
+    browser, camera_web
+):
+    web = camera_web
+    web.loop.send("speed", 0.5)  # the 3 s session at half speed: each reach shows for about 2 s
+    web.loop.start()
+    page = open_page(browser, web)
+    mode = page.get_by_role("combobox", name="Mode", exact=True)
+    assert mode.input_value() == "camera"
+    wait_until(
+        lambda: (
+            "camera: session.npz," in status_text(page)
+            and "prediction: slot 4" in status_text(page)
+        ),
+        90,
+        lambda: f"the page to show the camera's reach to slot 4 (it showed {status_text(page)!r})",
+    )
+    # Paused, the page answers the clicks at once (a moving cell takes seconds per frame here);
+    # the loop applies the commands, and redraws, while paused
+    web.loop.send("play", False)
+    mode.click()  # as a person switches to the replay and back
+    page.get_by_role("option", name="replay", exact=True).click()
+    wait_until(lambda: "replay: " in status_text(page), 30, "the status to show the replay")
+    assert web.loop.source is not web.loop.camera
+    mode.click()
+    page.get_by_role("option", name="camera", exact=True).click()
+    wait_until(lambda: "camera: session.npz" in status_text(page), 30, "the camera back")
+    assert web.loop.source is web.loop.camera
