@@ -35,6 +35,7 @@ class HandSource(ABC):
     rate_hz: float
     target: int | None = None
     busy: bool = True
+    live: bool = False  # True: read waits for the world (a camera's next frame), t is not used
 
     @abstractmethod
     def read(self, t: float) -> np.ndarray | None:

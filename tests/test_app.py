@@ -237,7 +237,7 @@ def test_headless_camera_runs_until_ctrl_c_or_seconds_and_lets_the_camera_go(
     assert "Ctrl+C stops" in out and "robot placed" in out.splitlines()[-1]
 
 
-def test_camera_options_that_cannot_go_together_are_refused_by_name(tmp_path):
+def test_camera_options_that_cannot_go_together_are_refused_by_name(tmp_path, capsys):
     rec, cam = str(tmp_path / "rec.npz"), str(camera_file(tmp_path))
     cases = [
         (["--frames", rec, "--oracle"], "--oracle needs a replay's recorded slots; with --frames"),
@@ -253,11 +253,15 @@ def test_camera_options_that_cannot_go_together_are_refused_by_name(tmp_path):
         (["--seconds", "3"], "--seconds is for --headless with --camera"),
         (["--frames", rec], "recording not found"),
     ]
+    app = load_app()  # in this process: each run here is a second, not a new interpreter's start
     for args, says in cases:
-        proc = run("app.py", "--headless", *args)
-        assert proc.returncode == 2 and says in proc.stderr, (args, proc.stderr)
-    proc = run("app.py", "--headless", "--camera", cam, "--frames", rec)
-    assert proc.returncode == 2 and "not allowed with argument" in proc.stderr
+        assert app.main(["--headless", "--no-model", *args]) == 2, args
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and says in err, (args, err)
+    with pytest.raises(SystemExit) as refused:
+        app.main(["--headless", "--camera", cam, "--frames", rec])
+    assert refused.value.code == 2
+    assert "not allowed with argument" in capsys.readouterr().err
 
 
 def test_headless_camera_without_pyrealsense2_says_what_to_install(tmp_path):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import threading
 import time
 
 import numpy as np
@@ -396,6 +397,7 @@ class FailingCamera:
 
     rate_hz = 30.0
     target = None
+    live = True
 
     def __init__(self, frames: int) -> None:
         self.frames = frames
@@ -432,3 +434,38 @@ def test_a_camera_that_fails_stops_the_loop_and_the_robot_and_names_the_camera(c
         assert "Traceback" not in capfd.readouterr().err  # a known cause, said in words
     finally:
         loop.stop()
+
+
+class Waits(threading.Event):
+    """The loop's stop event, keeping the waits the loop made between its ticks while playing."""
+
+    def __init__(self, loop: AppLoop) -> None:
+        super().__init__()
+        self.loop, self.waits = loop, []
+
+    def wait(self, timeout=None):
+        if timeout is not None and self.loop.state.playing:
+            self.waits.append(timeout)
+        return super().wait(timeout)
+
+
+@pytest.mark.parametrize("live", [True, False])
+def test_a_live_camera_sets_the_loops_pace_and_the_speed_adds_no_wait(live):
+    camera = FailingCamera(frames=40)  # a live camera's read waits for its frame
+    camera.live = live
+    loop = make_loop(camera=camera, camera_label="camera.yaml")
+    loop._stop = Waits(loop)
+    loop.send("speed", 0.25)  # at a quarter speed a paced loop waits 4 periods per tick
+    loop.start()
+    try:
+        deadline = time.monotonic() + 60.0
+        while loop.state.playing and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        loop.stop()
+    assert not loop.state.playing and camera.frames < 0  # every frame read, then the failure
+    waits = loop._stop.waits
+    if live:
+        assert waits == [], waits  # no wait of the loop's own
+    else:  # the same source, not live: paced by the wall clock at the speed asked
+        assert len(waits) >= 30 and np.median(waits) > 3.0 / 30, waits

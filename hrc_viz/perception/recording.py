@@ -242,7 +242,7 @@ class RealSenseSource(HandSource):
     """A live Intel RealSense colour + aligned depth stream.
 
     ``read`` waits for the next frame (so a loop that reads it runs at the
-    camera's pace) and ignores ``t``.  A camera that gives no frame for
+    camera's pace: ``live``) and ignores ``t``.  A camera that gives no frame for
     ``frame_timeout`` s (unplugged, or its stream stopped) is a
     :class:`PerceptionError` naming it, never a silent wait: the first frame
     may take ``first_frame_timeout`` s, while the camera starts.  Needs the
@@ -259,6 +259,7 @@ class RealSenseSource(HandSource):
         frame_timeout: float = 1.0,
         first_frame_timeout: float = 5.0,
     ) -> None:
+        self.live = True
         try:
             import pyrealsense2 as rs
         except ImportError:

@@ -11,7 +11,9 @@ a lock) and calls the ``on_tick`` observer (the scene update).
 With a camera (``python app.py --camera camera.yaml``, a live RealSense, or
 ``--frames REC.npz``, an RGB-D recording) the loop has a third mode,
 ``camera``: the tracked fingertip is the hand.  A live camera's ``read``
-waits for its next frame, so the loop runs at the camera's pace.  A frame
+waits for its next frame, so the loop runs at the camera's pace: it adds no
+wait of its own, whatever the speed (a slower loop would fall behind the
+camera, and the hand it shows would lag the worker's).  A frame
 without a hand is a missing sample (the supervisor's lost-tracking stop); a
 camera that fails stops the loop like any other error, the robot with it.
 """
@@ -443,6 +445,9 @@ class AppLoop:
                     self.tick()
                 except Exception as exc:  # a robot fault or any other error: the loop stops
                     self._halt(exc)
+                if getattr(self.source, "live", False):  # the camera's next frame sets the pace
+                    next_time = time.perf_counter()
+                    continue
                 next_time += period / max(self.state.speed, 1e-3)
             else:
                 next_time = time.perf_counter() + period
