@@ -222,12 +222,12 @@ def test_headless_camera_runs_until_ctrl_c_or_seconds_and_lets_the_camera_go(
     live = LiveCamera(session(load_config()))
     opened = []
     monkeypatch.setattr(
-        recording, "RealSenseSource", lambda camera, fps: opened.append(fps) or live
+        recording, "RealSenseSource", lambda camera, fps, track: opened.append((fps, track)) or live
     )
     args = ["--headless", "--no-model", "--camera", str(camera_file(tmp_path))]
     assert load_app().main(args + (["--seconds", seconds] if seconds else [])) == 0
     out = capsys.readouterr().out
-    assert opened == [30] and live.closed and live.i == frames
+    assert opened == [(30, True)] and live.closed and live.i == frames
     reaches = [line for line in out.splitlines() if line.startswith("reach ")]
     if seconds is None:  # both reaches, then Ctrl-C
         assert len(reaches) == 2 and "worker placed in slot_4" in reaches[0]

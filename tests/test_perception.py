@@ -406,7 +406,7 @@ def test_capture_cli_writes_the_reaches_of_a_live_session(tmp_path, monkeypatch,
     positions = session(load_config())
     live = _LiveSession(positions)
     monkeypatch.setattr(recording, "time", SimpleNamespace(monotonic=live.monotonic))
-    monkeypatch.setattr(recording, "RealSenseSource", lambda camera, fps: live)
+    monkeypatch.setattr(recording, "RealSenseSource", lambda camera, fps, track: live)
     monkeypatch.setattr(calibration, "load_camera", lambda path: None)
     out = tmp_path / "live.npz"
     seconds = str(len(positions) / 30.0)
@@ -425,12 +425,12 @@ def test_capture_cli_writes_the_reaches_of_a_live_session(tmp_path, monkeypatch,
             raise RuntimeError("Frame didn't arrive within 5000")
 
     gone = Unplugged(positions)
-    monkeypatch.setattr(recording, "RealSenseSource", lambda camera, fps: gone)
+    monkeypatch.setattr(recording, "RealSenseSource", lambda camera, fps, track: gone)
     assert main(["capture", "--camera", "cam.yaml", "--seconds", "1", "--out", str(out)]) == 2
     assert "the RealSense stopped giving frames: Frame didn't arrive" in capsys.readouterr().err
     assert gone.closed
 
-    def refuses(camera, fps):
+    def refuses(camera, fps, track):
         raise RuntimeError("Couldn't resolve requests")
 
     monkeypatch.setattr(recording, "RealSenseSource", refuses)
@@ -511,7 +511,7 @@ def test_a_realsense_that_stops_giving_frames_is_an_error_naming_it_after_its_ti
 
     def source(frames):
         live = object.__new__(RealSenseSource)  # no camera here: only read's own logic
-        live.pipeline, live.align = Pipeline(frames), Align()
+        live.pipeline, live.align, live.tracker = Pipeline(frames), Align(), _NoHandTracker()
         live.frame_timeout, live._timeout = 1.0, 5.0
         return live
 
@@ -527,3 +527,91 @@ def test_a_realsense_that_stops_giving_frames_is_an_error_naming_it_after_its_ti
     with pytest.raises(PerceptionError, match="no frame for 1 s .*within 1000"):
         unplugged.read(0.04)
     assert never.pipeline.waits == [5000] and unplugged.pipeline.waits == [5000, 1000]
+
+
+class _LiveFrames(_LiveSession):
+    """A live camera's raw frames: frame i holds i in its first pixel (see camera_session)."""
+
+    depth_scale = 0.001
+
+    def __init__(self, positions, incomplete=(), stop_at=None):
+        super().__init__(positions, stop_at=stop_at)
+        self.incomplete = set(incomplete)
+        self.camera = Camera.identity_pose(intrinsic_matrix(600, 600, 2, 2))
+
+    def frame(self):
+        if self.i == self.stop_at:
+            raise KeyboardInterrupt  # the user's Ctrl-C
+        self.now += 1 / 30 + (0.004 if self.i % 3 == 0 else -0.002)
+        i, self.i = self.i, self.i + 1
+        if i in self.incomplete:
+            return None  # a frame set without its depth frame
+        return np.full((4, 4, 3), i % 256, np.uint8), np.full((4, 4), 700 + i, np.uint16)
+
+
+def test_record_keeps_each_complete_frame_timed_as_it_arrives_and_ctrl_c_keeps_them(monkeypatch):
+    from types import SimpleNamespace
+
+    import hrc_viz.perception.recording as recording
+    from hrc_viz.config import load_config
+    from hrc_viz.perception.hand import PerceptionError
+
+    live = _LiveFrames(session(load_config()), incomplete=(5,))
+    monkeypatch.setattr(recording, "time", SimpleNamespace(monotonic=live.monotonic))
+    rec = recording.record(live, seconds=1.0)
+    kept = [int(c[0, 0, 0]) for c in rec.color]
+    assert kept == [i for i in range(len(kept) + 1) if i != 5]  # all but the incomplete one
+    assert rec.timestamps[0] == 0.0 and np.all(np.diff(rec.timestamps) > 0)
+    assert rec.timestamps[-1] <= 1.0 and 28 <= len(rec) <= 31
+    np.testing.assert_allclose(rec.timestamps[1:3], [1 / 30 - 0.002, 2 / 30 - 0.004])
+    assert rec.depth[:, 0, 0].tolist() == [700 + i for i in kept] and rec.depth.dtype == np.uint16
+    assert rec.camera is live.camera and rec.depth_scale == 0.001
+    stopped = _LiveFrames(session(load_config()), stop_at=12)
+    monkeypatch.setattr(recording, "time", SimpleNamespace(monotonic=stopped.monotonic))
+    assert len(recording.record(stopped, seconds=60.0)) == 12  # Ctrl-C: the 12 are kept
+    nothing = _LiveFrames(session(load_config()), stop_at=0)
+    with pytest.raises(PerceptionError, match="no complete frame"):
+        recording.record(nothing, seconds=1.0)
+
+
+def test_record_cli_writes_a_recording_that_track_cuts_into_its_reaches(
+    tmp_path, monkeypatch, capsys
+):
+    """As a user records a worker with the camera, then turns the file into training data."""
+    from types import SimpleNamespace
+
+    import hrc_viz.perception.calibration as calibration
+    import hrc_viz.perception.hand as hand
+    import hrc_viz.perception.recording as recording
+    from hrc_viz.config import load_config
+    from hrc_viz.data import load
+    from hrc_viz.perception.__main__ import main
+
+    positions = session(load_config())
+    live = _LiveFrames(positions)
+    opened = []
+    monkeypatch.setattr(recording, "time", SimpleNamespace(monotonic=live.monotonic))
+    monkeypatch.setattr(
+        recording, "RealSenseSource", lambda camera, fps, track: opened.append(track) or live
+    )
+    monkeypatch.setattr(calibration, "load_camera", lambda path: live.camera)
+    out = tmp_path / "worker.npz"
+    seconds = str(len(positions) / 30.0)
+    assert main(["record", "--camera", "cam.yaml", "--seconds", seconds, "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert opened == [False] and live.closed  # no hand tracker needed, and the camera let go
+    assert f"recorded {len(positions) - 1} frames (4 x 4)" in printed
+    assert "python app.py --frames " + str(out) in printed
+    rec = recording.load_recording(out)
+    assert len(rec) == len(positions) - 1 and 29.0 < rec.rate_hz < 33.0  # frames 31-37 ms apart
+    np.testing.assert_array_equal(rec.camera.A, live.camera.A)
+    # the recording, tracked (a table for MediaPipe) and cut into the reaches the supervisor sees
+    monkeypatch.setattr(hand, "HandTracker", lambda camera, *args: TableTracker(positions))
+    reaches = tmp_path / "reaches.npz"
+    assert main(["track", str(out), "--segment", "--subject", "3", "--out", str(reaches)]) == 0
+    assert load(reaches).labels.tolist() == [3, 1]
+    too_long = ["record", "--camera", "cam.yaml", "--seconds", "61", "--out", str(out)]
+    assert main(too_long) == 2
+    assert "--seconds 61.0: give 0 < seconds <= 60 (the frames are kept in memory" in (
+        capsys.readouterr().err
+    )

@@ -1,9 +1,11 @@
-"""CLI: ``python -m hrc_viz.perception {calibrate,track,capture}``.
+"""CLI: ``python -m hrc_viz.perception {calibrate,record,track,capture}``.
 
 calibrate IMAGES... --board 9x6 --square 0.025 --out camera.yaml   (the last image's board is the world frame)
 track RECORDING --out traj.npz [--label SLOT | --segment] [--subject S]   (an RGB-D recording -> dataset
                                    trajectories: the whole recording, or each reach in it; data merge joins files)
 capture --camera camera.yaml --seconds S --out traj.npz [...]     (the same, live from a RealSense)
+record --camera camera.yaml --seconds S --out REC.npz            (a RealSense's frames -> an RGB-D recording,
+                                   for track and for python app.py --frames)
 """
 
 from __future__ import annotations
@@ -143,6 +145,42 @@ def cmd_capture(args) -> int:
     return _write_reaches(args, cfg, "the camera", timestamps, positions, rate)
 
 
+MAX_RECORD_S = 60.0  # s: 640 x 480 colour and depth at 30 Hz is 2.8 GB a minute in memory
+
+
+def cmd_record(args) -> int:
+    from hrc_viz.config import load_config
+    from hrc_viz.perception.recording import open_realsense, record
+
+    cfg = load_config(args.config)
+    if not 0 < args.seconds <= MAX_RECORD_S:
+        raise ValueError(
+            f"--seconds {args.seconds}: give 0 < seconds <= {MAX_RECORD_S:g} (the frames are kept "
+            "in memory, 2.8 GB a minute; record several files for a longer session)"
+        )
+    source = open_realsense(args.camera, int(round(cfg.camera.rate_hz)), track=False)
+    try:
+        print(
+            f"recording {args.seconds:g} s from the camera (Ctrl-C ends it early, keeping what it has)"
+        )
+        rec = record(source, args.seconds)
+    finally:
+        source.close()
+    print(f"writing {args.out} ({len(rec)} frames: about as long as they took) ...", flush=True)
+    rec.save(args.out)
+    h, w = rec.color.shape[1:3]
+    span = float(rec.timestamps[-1])
+    print(
+        f"recorded {len(rec)} frames ({w} x {h}) in {span:.1f} s, {rec.rate_hz:.1f} Hz median: "
+        f"wrote {args.out}"
+    )
+    print(
+        f"next: python -m hrc_viz.perception track {args.out} --segment --subject S --out "
+        f"reaches.npz, or play it as the camera: python app.py --frames {args.out}"
+    )
+    return 0
+
+
 def _reach_arguments(p) -> None:
     """track's and capture's options for what is written."""
     p.add_argument("--out", required=True, metavar="OUT.npz")
@@ -202,8 +240,28 @@ def main(argv: list[str] | None = None) -> int:
     cap.add_argument("--seconds", required=True, type=float, help="how long to capture")
     for p in (tr, cap):
         _reach_arguments(p)
+    rec = sub.add_parser(
+        "record",
+        help="the live camera's frames for SECONDS -> an RGB-D recording (an Intel RealSense)",
+        description="Record the RealSense's colour and aligned depth frames with the calibration "
+        "of --camera (a file of calibrate), each frame timed when it arrives, for track and for "
+        "python app.py --frames. No MediaPipe is needed. Ctrl-C ends it early.",
+    )
+    rec.add_argument("--camera", required=True, metavar="camera.yaml", help="from calibrate")
+    rec.add_argument(
+        "--seconds",
+        required=True,
+        type=float,
+        help=f"how long to record (at most {MAX_RECORD_S:g})",
+    )
+    rec.add_argument("--out", required=True, metavar="REC.npz")
     args = parser.parse_args(argv)
-    commands = {"calibrate": cmd_calibrate, "track": cmd_track, "capture": cmd_capture}
+    commands = {
+        "calibrate": cmd_calibrate,
+        "track": cmd_track,
+        "capture": cmd_capture,
+        "record": cmd_record,
+    }
     errors = (CalibrationError, PerceptionError, RecordingError, ValueError)
     return run_command(lambda: commands[args.command](args), *errors)
 

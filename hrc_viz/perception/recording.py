@@ -73,6 +73,7 @@ class Recording:
                 "t": self.camera.t,
                 "timestamps": self.timestamps,
             },
+            level=1,  # camera frames: 46 MB/s of raw frames written, not 12, at the same size
         )
 
 
@@ -245,8 +246,10 @@ class RealSenseSource(HandSource):
     camera's pace: ``live``) and ignores ``t``.  A camera that gives no frame for
     ``frame_timeout`` s (unplugged, or its stream stopped) is a
     :class:`PerceptionError` naming it, never a silent wait: the first frame
-    may take ``first_frame_timeout`` s, while the camera starts.  Needs the
-    ``realsense`` extra: ``pip install -e '.[realsense]'``.
+    may take ``first_frame_timeout`` s, while the camera starts.  ``frame``
+    gives the raw aligned frames instead (``python -m hrc_viz.perception
+    record``); opened with ``track=False`` it needs no MediaPipe, and ``read``
+    is refused.  Needs the ``realsense`` extra: ``pip install -e '.[realsense]'``.
     """
 
     def __init__(
@@ -258,8 +261,10 @@ class RealSenseSource(HandSource):
         depth_window: int = 2,
         frame_timeout: float = 1.0,
         first_frame_timeout: float = 5.0,
+        track: bool = True,
     ) -> None:
         self.live = True
+        self.camera = camera
         try:
             import pyrealsense2 as rs
         except ImportError:
@@ -279,10 +284,12 @@ class RealSenseSource(HandSource):
         profile = self.pipeline.start(config)
         self.depth_scale = profile.get_device().first_depth_sensor().get_depth_scale()
         self.align = rs.align(rs.stream.color)
-        self.tracker = HandTracker(camera, depth_window)
+        self.tracker = HandTracker(camera, depth_window) if track else None
         self.frame_timeout, self._timeout = frame_timeout, first_frame_timeout
 
-    def read(self, t: float) -> np.ndarray | None:
+    def frame(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The next colour frame (H, W, 3) uint8 BGR and its aligned depth (H, W) uint16 (0: none),
+        copied out of the camera's buffers; ``None`` for a frame set without one of them."""
         try:  # pyrealsense2 raises RuntimeError for a frame that did not come in time
             frames = self.pipeline.wait_for_frames(int(self._timeout * 1000))
         except RuntimeError as exc:
@@ -295,17 +302,65 @@ class RealSenseSource(HandSource):
         color, depth = frames.get_color_frame(), frames.get_depth_frame()
         if not color or not depth:
             return None
-        depth_m = np.asanyarray(depth.get_data()).astype(float) * self.depth_scale
-        depth_m[depth_m == 0] = np.nan
-        return self.tracker.track(np.asanyarray(color.get_data()), depth_m)
+        return np.array(color.get_data(), np.uint8), np.array(depth.get_data(), np.uint16)
+
+    def read(self, t: float) -> np.ndarray | None:
+        if self.tracker is None:
+            raise PerceptionError("this RealSense was opened without a hand tracker (track=False)")
+        got = self.frame()
+        if got is None:
+            return None
+        color, depth = got
+        depth_m = depth.astype(float) * self.depth_scale
+        depth_m[depth == 0] = np.nan
+        return self.tracker.track(color, depth_m)
 
     def close(self) -> None:
         self.pipeline.stop()
-        self.tracker.close()
+        if self.tracker is not None:
+            self.tracker.close()
 
 
-def open_realsense(camera_file: str | Path, fps: int) -> RealSenseSource:
-    """The RealSense seen through the calibrated camera of ``camera_file``, streaming at ``fps``.
+def record(source: RealSenseSource, seconds: float) -> Recording:
+    """The live camera's frames for ``seconds``, as a recording: each frame timed when it arrives.
+
+    A frame set without colour or depth is left out.  Ctrl-C ends the
+    recording early and keeps what it has; a progress bar counts the seconds.
+    No frame at all is a :class:`PerceptionError`.
+    """
+    from tqdm import tqdm
+
+    colors: list[np.ndarray] = []
+    depths: list[np.ndarray] = []
+    times: list[float] = []
+    start = time.monotonic()
+    bar = tqdm(total=round(seconds), unit="s", desc="record")
+    try:
+        while True:
+            got = source.frame()
+            now = time.monotonic() - start
+            if now > seconds:
+                break
+            if got is not None and (not times or now > times[-1]):
+                colors.append(got[0])
+                depths.append(got[1])
+                times.append(now)
+            bar.update(int(now) - bar.n)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        bar.close()
+    if not times:
+        raise PerceptionError("the RealSense gave no complete frame (colour and depth) to record")
+    t = np.asarray(times)
+    return Recording(
+        np.stack(colors), np.stack(depths), source.depth_scale, source.camera, t - t[0]
+    )
+
+
+def open_realsense(camera_file: str | Path, fps: int, track: bool = True) -> RealSenseSource:
+    """The RealSense seen through the calibrated camera of ``camera_file``, streaming at ``fps``
+    (``track``: with MediaPipe's hand tracker, for ``read``).
 
     A camera file that cannot be read is a ``CalibrationError``; a missing
     package, no camera, or a stream the camera cannot give is a
@@ -315,7 +370,7 @@ def open_realsense(camera_file: str | Path, fps: int) -> RealSenseSource:
 
     camera = load_camera(camera_file)
     try:  # pyrealsense2 raises RuntimeError for a stream it cannot give
-        return RealSenseSource(camera, fps=fps)
+        return RealSenseSource(camera, fps=fps, track=track)
     except RuntimeError as exc:
         if isinstance(exc, PerceptionError):
             raise
