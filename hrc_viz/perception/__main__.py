@@ -181,6 +181,12 @@ def cmd_record(args) -> int:
     return 0
 
 
+def _live_arguments(p, seconds: str) -> None:
+    """capture's and record's camera options."""
+    p.add_argument("--camera", required=True, metavar="camera.yaml", help="from calibrate")
+    p.add_argument("--seconds", required=True, type=float, help=seconds)
+
+
 def _reach_arguments(p) -> None:
     """track's and capture's options for what is written."""
     p.add_argument("--out", required=True, metavar="OUT.npz")
@@ -236,8 +242,7 @@ def main(argv: list[str] | None = None) -> int:
         "depth, in the world frame of --camera, a file of calibrate) for --seconds, and write "
         "what track writes for a recording; no frame is kept. Ctrl-C ends it early.",
     )
-    cap.add_argument("--camera", required=True, metavar="camera.yaml", help="from calibrate")
-    cap.add_argument("--seconds", required=True, type=float, help="how long to capture")
+    _live_arguments(cap, "how long to capture")
     for p in (tr, cap):
         _reach_arguments(p)
     rec = sub.add_parser(
@@ -247,13 +252,7 @@ def main(argv: list[str] | None = None) -> int:
         "of --camera (a file of calibrate), each frame timed when it arrives, for track and for "
         "python app.py --frames. No MediaPipe is needed. Ctrl-C ends it early.",
     )
-    rec.add_argument("--camera", required=True, metavar="camera.yaml", help="from calibrate")
-    rec.add_argument(
-        "--seconds",
-        required=True,
-        type=float,
-        help=f"how long to record (at most {MAX_RECORD_S:g})",
-    )
+    _live_arguments(rec, f"how long to record (at most {MAX_RECORD_S:g})")
     rec.add_argument("--out", required=True, metavar="REC.npz")
     args = parser.parse_args(argv)
     commands = {

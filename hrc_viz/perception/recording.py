@@ -164,6 +164,27 @@ def tracked_dataset(
     )
 
 
+def _read_for(seconds: float, read, keep, desc: str) -> None:
+    """``keep(now, read(now))`` until ``seconds`` have passed (``now``: s since the start, when read
+    returned); a progress bar counts the seconds, and Ctrl-C ends it early."""
+    from tqdm import tqdm
+
+    start = time.monotonic()
+    bar = tqdm(total=round(seconds), unit="s", desc=desc)
+    try:
+        while True:
+            got = read(time.monotonic() - start)
+            now = time.monotonic() - start
+            if now > seconds:
+                break
+            keep(now, got)
+            bar.update(int(now) - bar.n)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        bar.close()
+
+
 def capture(source: HandSource, seconds: float) -> tuple[np.ndarray, np.ndarray]:
     """Read a live ``source`` for ``seconds``: frame times (n,) s from the first, positions (n, 3).
 
@@ -172,25 +193,14 @@ def capture(source: HandSource, seconds: float) -> tuple[np.ndarray, np.ndarray]
     frame).  Ctrl-C ends the capture early and keeps what it has; a progress
     bar counts the seconds.
     """
-    from tqdm import tqdm
-
     times: list[float] = []
     points: list[np.ndarray] = []
-    start = time.monotonic()
-    bar = tqdm(total=round(seconds), unit="s", desc="capture")
-    try:
-        while True:
-            point = source.read(time.monotonic() - start)
-            now = time.monotonic() - start
-            if now > seconds:
-                break
-            times.append(now)
-            points.append(np.full(3, np.nan) if point is None else np.asarray(point, float))
-            bar.update(int(now) - bar.n)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        bar.close()
+
+    def keep(now: float, point) -> None:
+        times.append(now)
+        points.append(np.full(3, np.nan) if point is None else np.asarray(point, float))
+
+    _read_for(seconds, source.read, keep, "capture")
     if not times:
         return np.zeros(0), np.zeros((0, 3))
     return np.asarray(times) - times[0], np.stack(points)
@@ -328,28 +338,17 @@ def record(source: RealSenseSource, seconds: float) -> Recording:
     recording early and keeps what it has; a progress bar counts the seconds.
     No frame at all is a :class:`PerceptionError`.
     """
-    from tqdm import tqdm
-
     colors: list[np.ndarray] = []
     depths: list[np.ndarray] = []
     times: list[float] = []
-    start = time.monotonic()
-    bar = tqdm(total=round(seconds), unit="s", desc="record")
-    try:
-        while True:
-            got = source.frame()
-            now = time.monotonic() - start
-            if now > seconds:
-                break
-            if got is not None and (not times or now > times[-1]):
-                colors.append(got[0])
-                depths.append(got[1])
-                times.append(now)
-            bar.update(int(now) - bar.n)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        bar.close()
+
+    def keep(now: float, got) -> None:
+        if got is not None and (not times or now > times[-1]):  # timestamps strictly increase
+            colors.append(got[0])
+            depths.append(got[1])
+            times.append(now)
+
+    _read_for(seconds, lambda t: source.frame(), keep, "record")
     if not times:
         raise PerceptionError("the RealSense gave no complete frame (colour and depth) to record")
     t = np.asarray(times)
