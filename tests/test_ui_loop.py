@@ -27,6 +27,13 @@ def make_loop(**kwargs) -> AppLoop:
     return AppLoop(CFG, load(DEMO), DEMO, predictors, with_robot=False, **kwargs)
 
 
+def wait_until_paused(loop: AppLoop, timeout: float = 60.0) -> None:
+    """Until the running loop stops playing (an error paused it), or ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while loop.state.playing and time.monotonic() < deadline:
+        time.sleep(0.05)
+
+
 def drain_and_tick(loop: AppLoop, n: int = 1) -> None:
     loop.apply_commands()
     for _ in range(n):
@@ -150,9 +157,7 @@ def test_an_error_in_a_tick_stops_the_loop_says_why_and_stops_the_robot(error, c
     loop.send("speed", 4.0)
     loop.start()
     try:
-        deadline = time.monotonic() + 60.0
-        while loop.state.playing and time.monotonic() < deadline:
-            time.sleep(0.05)
+        wait_until_paused(loop)
         assert not loop.state.playing, "the loop went on after the error"
         assert loop.running, "the loop thread died: the page would freeze without a word"
         assert re.search(says, loop.state.message), loop.state.message
@@ -421,9 +426,7 @@ def test_a_camera_that_fails_stops_the_loop_and_the_robot_and_names_the_camera(c
     loop = make_loop(robot=robot, camera=FailingCamera(frames=20), camera_label="camera.yaml")
     loop.start()
     try:
-        deadline = time.monotonic() + 60.0
-        while loop.state.playing and time.monotonic() < deadline:
-            time.sleep(0.05)
+        wait_until_paused(loop)
         assert not loop.state.playing, "the loop went on without a camera"
         assert loop.running
         assert loop.state.message == (
@@ -458,9 +461,7 @@ def test_a_live_camera_sets_the_loops_pace_and_the_speed_adds_no_wait(live):
     loop.send("speed", 0.25)  # at a quarter speed a paced loop waits 4 periods per tick
     loop.start()
     try:
-        deadline = time.monotonic() + 60.0
-        while loop.state.playing and time.monotonic() < deadline:
-            time.sleep(0.05)
+        wait_until_paused(loop)
     finally:
         loop.stop()
     assert not loop.state.playing and camera.frames < 0  # every frame read, then the failure
