@@ -470,3 +470,24 @@ def test_a_live_camera_sets_the_loops_pace_and_the_speed_adds_no_wait(live):
         assert waits == [], waits  # no wait of the loop's own
     else:  # the same source, not live: paced by the wall clock at the speed asked
         assert len(waits) >= 30 and np.median(waits) > 3.0 / 30, waits
+
+
+def test_adapting_with_a_camera_learns_each_reach_the_camera_saw(tmp_path):
+    """Item 5 with a tracked worker: each finished reach seen through the camera is a lesson."""
+    from camera_session import session
+
+    loop = camera_loop(tmp_path, session(CFG))
+    loop.send("adapt", True)
+    loop.apply_commands()
+    assert loop.supervisor.adapting and loop.state.message == ""
+    taught = []
+    for model in loop.supervisor.intent.models():
+        adapter = getattr(model, "adapter", None)
+        if adapter is not None:
+            learn = adapter.learn
+            adapter.learn = lambda z, label, *a, learn=learn, **k: (
+                taught.append(label) or learn(z, label, *a, **k)
+            )
+    for _ in range(len(session(CFG))):
+        loop.tick()
+    assert taught == [3, 1] and loop.adapted_reaches() == 2  # slot_4, then slot_2
