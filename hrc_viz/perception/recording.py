@@ -262,6 +262,8 @@ class RealSenseSource(HandSource):
     is refused.  Needs the ``realsense`` extra: ``pip install -e '.[realsense]'``.
     """
 
+    live = True
+
     def __init__(
         self,
         camera: Camera,
@@ -273,7 +275,6 @@ class RealSenseSource(HandSource):
         first_frame_timeout: float = 5.0,
         track: bool = True,
     ) -> None:
-        self.live = True
         self.camera = camera
         try:
             import pyrealsense2 as rs
