@@ -73,7 +73,7 @@ class Recording:
                 "t": self.camera.t,
                 "timestamps": self.timestamps,
             },
-            level=1,  # camera frames: 46 MB/s of raw frames written, not 12, at the same size
+            level=1,  # camera frames: about 4x faster than the default level, at the same size
         )
 
 
