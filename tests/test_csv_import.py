@@ -52,6 +52,29 @@ def test_labels_counted_from_one(tmp_path):
         read_csv(write(tmp_path, "a,0,0,0,0,x\na,1,1,1,1,x\n"), 5.0, first_label=1)
 
 
+def test_integer_labels_written_as_decimals_are_those_integers_and_a_note_says_so(tmp_path):
+    """1.0..12.0 (a table with gaps writes an integer column so) were names sorted as text."""
+    body = "".join(f"t{k},0,0,0,0,{k}.0\nt{k},1,1,1,1,{k}.0\n" for k in (2, 12, 1, 10))
+    notes: list[str] = []
+    ds = read_csv(write(tmp_path, body), 5.0, first_label=1, notes=notes)
+    assert list(ds.class_names) == [str(k) for k in range(1, 13)]
+    assert ds.labels.tolist() == [1, 11, 0, 9]  # slot k is class k - 1, as for 1..12 written so
+    assert notes == [
+        "labels written as decimals (1.0, 2.0, 10.0, ...) read as the integers they are"
+    ]
+    same = read_csv(write(tmp_path, body.replace(".0", "")), 5.0, first_label=1)
+    assert same.labels.tolist() == ds.labels.tolist()
+    assert list(same.class_names) == list(ds.class_names)
+    mixed = read_csv(write(tmp_path, body.replace("2.0", "2")), 5.0, first_label=1)
+    assert mixed.labels.tolist() == ds.labels.tolist()  # 2 and 12.0 beside each other: one count
+    with pytest.raises(DatasetError, match="integer labels must be >= 1 .* got 0"):
+        read_csv(write(tmp_path, body + "z,0,0,0,0,0.0\nz,1,0,0,0,0.0\n"), 5.0, first_label=1)
+    named = read_csv(
+        write(tmp_path, "a,0,0,0,0,2.5\na,1,1,1,1,2.5\nb,0,0,0,0,1.0\nb,1,0,0,0,1.0\n"), 5.0
+    )
+    assert list(named.class_names) == ["1.0", "2.5"]  # 2.5 is no class index: the labels are names
+
+
 def test_missing_samples_stay_missing(tmp_path):
     body = "a,0,0,0,0,x\na,0.1,,,,x\na,0.2,2,2,2,x\na,0.3,3,3,3,x\n"
     ds = read_csv(write(tmp_path, body), 20.0)

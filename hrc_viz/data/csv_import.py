@@ -17,8 +17,10 @@
   field or ``nan`` in all three marks a missing sample.
 * ``label`` is a class name, or an integer class index counted from
   ``first_label`` (0 unless given: labels 1..N need ``first_label=1``, and
-  their classes are named as written, "1".."N").  With names, classes are
-  numbered in sorted order unless ``class_names`` gives the order.
+  their classes are named as written, "1".."N").  An integer written as a
+  decimal (``3.0``, as a table with gaps writes an integer column) is that
+  integer, and a note says so.  With names, classes are numbered in sorted
+  order unless ``class_names`` gives the order.
 * ``subject`` is the person who made the recording, the same on every row of a
   trajectory: a non-negative integer id, or a name that carries one (``P01``,
   ``S3``, ``sub-12``: the same text around one number in every name of the
@@ -158,7 +160,7 @@ def read_csv(
         raise DatasetError(f"{path}: no samples after the header")
 
     ids = _subject_ids(first_seen, notes) if with_subject else {}
-    names, index = _classes(list(labels.values()), class_names, path, first_label)
+    names, index = _classes(list(labels.values()), class_names, path, first_label, notes)
     trajectories, label_ids = [], []
     for traj_id, rows in samples.items():
         arr = np.array(rows) * ([TIME_UNITS[t_unit]] + [LENGTH_UNITS[unit]] * 3)
@@ -352,11 +354,31 @@ def _subject_ids(first_seen: dict[str, str], notes: list[str] | None) -> dict[st
     return ids
 
 
+def _label_number(label: str) -> int | None:
+    """The integer a label writes (``3``, ``-1``, also ``3.0``), or None for a name."""
+    digits = label[1:] if label.startswith("-") else label
+    if digits.isdigit():
+        return int(label)
+    whole = WHOLE.fullmatch(digits)
+    return None if whole is None else int(whole.group(1)) * (-1 if label.startswith("-") else 1)
+
+
 def _classes(
-    labels: list[str], class_names: list[str] | None, path: Path, first_label: int = 0
+    labels: list[str],
+    class_names: list[str] | None,
+    path: Path,
+    first_label: int = 0,
+    notes: list[str] | None = None,
 ) -> tuple[list[str], dict[str, int]]:
-    if all(lab.lstrip("-").isdigit() for lab in labels):
-        ids = sorted({int(lab) for lab in labels})
+    numbers = {lab: _label_number(lab) for lab in labels}
+    if all(n is not None for n in numbers.values()):
+        decimals = sorted({lab for lab in labels if "." in lab}, key=numbers.get)
+        if decimals and notes is not None:
+            notes.append(
+                f"labels written as decimals ({', '.join(decimals[:3])}"
+                f"{', ...' if len(decimals) > 3 else ''}) read as the integers they are"
+            )
+        ids = sorted(set(numbers.values()))
         if ids[0] < first_label:
             counted = "" if first_label == 0 else f" (counted from --first-label {first_label})"
             raise DatasetError(
@@ -368,9 +390,9 @@ def _classes(
                 f"{path}: label {ids[-1]} needs at least {ids[-1] - first_label + 1} class names, "
                 f"got {len(names)}"
             )
-        return list(names), {lab: int(lab) - first_label for lab in labels}
+        return list(names), {lab: numbers[lab] - first_label for lab in labels}
     if first_label != 0:
-        name = next(lab for lab in labels if not lab.lstrip("-").isdigit())
+        name = next(lab for lab in labels if numbers[lab] is None)
         raise DatasetError(
             f"{path}: --first-label counts integer labels, but label {name!r} is a name "
             "(names need no count: leave --first-label out)"
