@@ -354,13 +354,12 @@ def _subject_ids(first_seen: dict[str, str], notes: list[str] | None) -> dict[st
     return ids
 
 
+INTEGER = re.compile(r"-?[0-9]+(\.0*)?")  # 3, -1, and 3.0 as a table with gaps writes it
+
+
 def _label_number(label: str) -> int | None:
     """The integer a label writes (``3``, ``-1``, also ``3.0``), or None for a name."""
-    digits = label[1:] if label.startswith("-") else label
-    if digits.isdigit():
-        return int(label)
-    whole = WHOLE.fullmatch(digits)
-    return None if whole is None else int(whole.group(1)) * (-1 if label.startswith("-") else 1)
+    return int(label.split(".")[0]) if INTEGER.fullmatch(label) else None
 
 
 def _classes(
