@@ -251,3 +251,96 @@ def test_a_model_that_fails_is_named_after_the_others_are_tabled(tmp_path, monke
     ):
         compare(small_cfg, small_cfg.intent, *files, ["end-point", "heading"])
     assert list(json.loads((out / "compare.json").read_text())["models"]) == ["end-point"]
+
+
+def two_new_people():
+    """Person 3 reaches as the training people do; person 4 ends each reach at the next class's end
+    point (its labels shifted by one), so a rule of end points is right for one and wrong for the other."""
+    ours, theirs = reaches([3], seed=1), reaches([4], seed=2)
+    trajs = ours.trajectories() + theirs.trajectories()
+    labels = list(ours.labels) + [(k + 1) % 3 for k in theirs.labels]
+    subject = list(ours.subject) + list(theirs.subject)
+    return from_trajectories(trajs, labels, ["a", "b", "c"], 30.0, subject=subject)
+
+
+def fit_end_point(tmp_path):
+    reaches([0, 1, 2]).save(tmp_path / "train.npz")
+    proc = subprocess.run(
+        [sys.executable, "-m", "hrc_viz.intent", "train", "--data", str(tmp_path / "train.npz"),
+         "--arch", "end-point", "--out", str(tmp_path / "m.pt")],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return tmp_path / "m.pt"
+
+
+def test_evaluate_gives_each_test_persons_accuracy_and_the_worst_at_each_cut(tmp_path, small_cfg):
+    from hrc_viz.intent.report import evaluate_file
+
+    model = fit_end_point(tmp_path)
+    test = two_new_people()
+    test.save(tmp_path / "test.npz")
+    proc = subprocess.run(
+        [sys.executable, "-m", "hrc_viz.intent", "evaluate", "--model", str(model), "--data",
+         str(tmp_path / "test.npz"), "--json", str(tmp_path / "e.json")],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads((tmp_path / "e.json").read_text())
+    assert list(result["per_subject"]) == ["3", "4"] and result["n_per_subject"] == {"3": 9, "4": 9}
+    for person in (3, 4):  # each person's row is that person's own evaluation
+        alone = test.subset(np.flatnonzero(test.subject == person))
+        alone.save(tmp_path / f"p{person}.npz")
+        own = evaluate_file(
+            model, tmp_path / f"p{person}.npz", tmp_path / "o.json", None, small_cfg
+        )
+        assert "per_subject" not in own  # one person: the file's figures are theirs
+        assert result["per_subject"][str(person)] == own["accuracy_at"]
+        assert result["told_wrong_per_subject"][str(person)] == own["told"]["wrong"]
+        line = f"  person {person} (9): " + " ".join(f"{a:.2f}" for a in own["accuracy_at"])
+        assert line + f"; {own['told']['wrong']:.0%}" in proc.stdout
+    ours, theirs = result["per_subject"]["3"], result["per_subject"]["4"]
+    assert ours[-1] == 1.0 and theirs[-1] == 0.0  # the end point names the shifted class
+    assert result["accuracy_at"][-1] == 0.5  # the mean of the two, which hides person 4
+    worst = result["worst_subject_at"]
+    assert worst[-1] == {"subject": "4", "accuracy": 0.0}
+    assert [w["accuracy"] for w in worst] == [min(a, b) for a, b in zip(ours, theirs)]
+    assert "each of the 2 people (their reaches)" in proc.stdout
+    assert proc.stdout.rstrip().endswith("0.00 (4)")  # the worst person at 100 %
+
+
+def test_compare_tables_the_worst_test_person_and_refreshes_evaluations_without_them(tmp_path):
+    reaches([0, 1, 2]).save(tmp_path / "train.npz")
+    two_new_people().save(tmp_path / "test.npz")
+    out = tmp_path / "cmp"
+    args = ["--data", str(tmp_path / "train.npz"), "--test", str(tmp_path / "test.npz")]
+    args += ["--out", str(out), "--archs", "end-point", "class-mean"]
+    proc = cli(tmp_path, *args)
+    assert proc.returncode == 0, proc.stderr
+    assert "| the worst of the 2 test people | 10 % |" in proc.stdout
+    for arch, name in (("end-point", "baseline: nearest end point, 0.1 s ahead"),
+                       ("class-mean", "baseline: nearest class mean")):  # fmt: skip
+        own = json.loads((out / arch / "eval.json").read_text())
+        worst = proc.stdout.split("| the worst of")[1].splitlines()
+        row = next(r for r in worst if r.startswith(f"| {name} | "))
+        cells = [c.strip().replace("*", "") for c in row.split("|")[2:-1]]
+        assert cells[:10] == [
+            f"{w['accuracy']:.2f} ({w['subject']})" for w in own["worst_subject_at"]
+        ]
+        wrong = own["told_wrong_per_subject"]
+        most = max(wrong, key=wrong.get)
+        assert cells[10] == f"{wrong[most]:.0%} ({most})"
+
+    own = json.loads((out / "end-point" / "eval.json").read_text())
+    for key in ("per_subject", "n_per_subject", "told_wrong_per_subject", "worst_subject_at"):
+        del own[key]  # an evaluation made before evaluate gave each person's accuracy
+    (out / "end-point" / "eval.json").write_text(json.dumps(own))
+    again = cli(tmp_path, *args)
+    assert again.returncode == 0, again.stderr
+    assert "evaluated before evaluate gave each person's accuracy" in again.stderr
+    assert again.stdout.startswith((out / "compare.md").read_text()) and again.stdout == proc.stdout
+
+    reaches([3], seed=1).save(tmp_path / "test.npz")  # one test person: no such table
+    proc = cli(tmp_path, *args[:-3], "--out", str(tmp_path / "one"), "--archs", "end-point")
+    assert proc.returncode == 0, proc.stderr
+    assert "worst of" not in proc.stdout

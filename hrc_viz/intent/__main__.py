@@ -201,6 +201,31 @@ def cmd_evaluate(cfg, args) -> None:
         print("with another supervisor.prediction_confidence (a --config overlay):")
         for t in others.values():
             print("  " + told_line(t))
+    for line in person_lines(result):
+        print(line)
+
+
+def person_lines(result: dict) -> list[str]:
+    """``evaluate``'s lines on each person of the test file, and the worst at each cut (none for
+    a file of one person or of unnamed ones)."""
+    if "per_subject" not in result:
+        return []
+    acc, n = result["per_subject"], result["n_per_subject"]
+    wrong = result["told_wrong_per_subject"]
+    width = max(len(f"person {s} ({n[s]})") for s in acc)
+    lines = [
+        f"each of the {len(acc)} people (their reaches): accuracy at 10 %..100 %; the share of their "
+        "reaches in which the robot would be told a wrong slot"
+    ]
+    for s, a in acc.items():
+        label = f"person {s} ({n[s]})".ljust(width)
+        lines.append(f"  {label}: " + " ".join(f"{v:.2f}" for v in a) + f"; {wrong[s]:.0%}")
+    worst = result["worst_subject_at"]
+    lines.append(
+        "  the worst person at each cut (who): "
+        + " ".join(f"{w['accuracy']:.2f} ({w['subject']})" for w in worst)
+    )
+    return lines
 
 
 def told_line(t: dict) -> str:

@@ -77,8 +77,9 @@ def compare(
     )
     failures = [r for r in results.values() if isinstance(r, TaskFailure)]
     done = [a for a in archs if (out_dir / a / "eval.json").is_file()]
+    people = test_ds.subject is not None and len(set(test_ds.subject.tolist())) >= 2
     for arch in done:  # models of an earlier run: their robot-told share at today's filter
-        refresh_told(out_dir / arch, out_dir / arch / "model.pt", test_path, cfg)
+        refresh_told(out_dir / arch, out_dir / arch / "model.pt", test_path, cfg, people)
     shared = shared_people(train_ds, test_ds)
     summary = summarise(out_dir, done, train_path, test_path, test_ds.n_classes, shared, val_path)
     raise_failures(failures, len(tasks), "models", out_dir)
@@ -147,6 +148,9 @@ def summarise(
             "never_settles": result["settle"]["never"],
             "told": result.get("told"),  # absent from an evaluation made before evaluate had it
             "told_by_threshold": result.get("told_by_threshold"),  # networks only
+            "worst_subject_at": result.get("worst_subject_at"),  # a test file of 2+ people
+            "n_per_subject": result.get("n_per_subject"),
+            "told_wrong_per_subject": result.get("told_wrong_per_subject"),
             "best_epoch": info.get("best_epoch") if info.get("log") else None,
             "epochs_run": info.get("epochs_run") if info.get("log") else None,
             "inputs": None
@@ -293,6 +297,7 @@ def table(summary: dict) -> str:
         "wrong slot at some point (in brackets: the first slot it named was wrong); a baseline "
         "names its class with certainty, so the filter hears each of its changes.\n"
     )
+    text += worst_person_table(models)
     if summary["verdict"]:
         text += "\n" + "\n".join(f"* {line}" for line in summary["verdict"]) + "\n"
     if summary["validated_on_test"]:
@@ -307,6 +312,37 @@ def table(summary: dict) -> str:
             "(`python -m hrc_viz.data subset` cuts a file by person).\n"
         )
     return text
+
+
+def worst_person_table(models: dict[str, dict]) -> str:
+    """Markdown: each model's worst test person at each cut (who, in brackets) and the most reaches
+    of one person in which the robot would be told a wrong slot; empty unless the test file names
+    two or more people."""
+    if not models or any(m.get("worst_subject_at") is None for m in models.values()):
+        return ""
+    people = len(next(iter(models.values()))["n_per_subject"])
+    lines = [
+        f"\n| the worst of the {people} test people | "
+        + " | ".join(f"{int(round(f * 100))} %" for f in FRACTIONS)
+        + " | robot told a wrong slot (the most for one person) |",
+        "|" + "---|" * (len(FRACTIONS) + 2),
+    ]
+    best = [max(m["worst_subject_at"][i]["accuracy"] for m in models.values()) for i in
+            range(len(FRACTIONS))]  # fmt: skip
+    for arch, m in models.items():
+        cells = " | ".join(
+            ("**{:.2f}**" if w["accuracy"] == best[i] else "{:.2f}").format(w["accuracy"])
+            + f" ({w['subject']})"
+            for i, w in enumerate(m["worst_subject_at"])
+        )
+        wrong = m["told_wrong_per_subject"]
+        most = max(wrong, key=wrong.get)  # first wins a tie
+        lines.append(f"| {NAMES[arch]} | {cells} | {wrong[most]:.0%} ({most}) |")
+    return (
+        "\n".join(lines)
+        + "\n\nEach cell: the accuracy of the test person for whom the model did worst at that "
+        "cut, and who (their `subject`); the mean above can hide the person it fails.\n"
+    )
 
 
 def plot_curves(accuracy: dict[str, list[float]], path: Path, classes: int) -> None:

@@ -24,6 +24,10 @@
   (:data:`THRESHOLDS` by default), so that one run says which threshold
   keeps a new person's wrong slots from the robot and what it costs in how
   late the right one is named.  A baseline's is the same at every threshold.
+* ``per_subject`` (a file that names two or more people, ``subject``): each
+  person's ``accuracy_at``, count of trajectories and share told a wrong slot,
+  and ``worst_subject_at``, the person with the lowest accuracy at each cut:
+  a mean over new people can hide the one for whom the model fails.
 
 Leading missing samples give no prediction and count as wrong (a uniform
 ``p`` for ``told``, as the streaming predictor gives before its first sample).
@@ -158,6 +162,35 @@ def told(probabilities: list[np.ndarray], labels: np.ndarray, confidence: float,
         "first_wrong": round(first_wrong / n, 4),
         "never_right": round(1 - len(right_at) / n, 4),
         "right_at": {"q1": quart[0], "median": quart[1], "q3": quart[2]},
+    }
+
+
+def by_subject(
+    predictions: list[np.ndarray],
+    probabilities: list[np.ndarray],
+    labels: np.ndarray,
+    subject: np.ndarray | None,
+    confidence: float,
+    hold: int,
+) -> dict:
+    """Each person's accuracy (``per_subject``), count, share told a wrong slot at ``confidence``
+    for ``hold`` samples, and the worst person at each cut; empty unless two or more people."""
+    people = [] if subject is None else sorted(set(subject.tolist()))
+    if len(people) < 2:
+        return {}
+    acc, n, wrong = {}, {}, {}
+    for s in people:
+        idx = np.flatnonzero(subject == s)
+        key = str(s)
+        acc[key] = metrics([predictions[i] for i in idx], labels[idx])["accuracy_at"]
+        n[key] = len(idx)
+        wrong[key] = told([probabilities[i] for i in idx], labels[idx], confidence, hold)["wrong"]
+    worst = [min(acc, key=lambda k: acc[k][i]) for i in range(len(FRACTIONS))]  # first wins a tie
+    return {
+        "per_subject": acc,
+        "n_per_subject": n,
+        "told_wrong_per_subject": wrong,
+        "worst_subject_at": [{"subject": k, "accuracy": acc[k][i]} for i, k in enumerate(worst)],
     }
 
 

@@ -19,6 +19,7 @@ from hrc_viz.intent import checkpoint
 from hrc_viz.intent.baselines import BASELINES, Baseline
 from hrc_viz.intent.evaluate import (
     THRESHOLDS,
+    by_subject,
     classes_of,
     confidence_at,
     metrics,
@@ -75,6 +76,14 @@ def evaluate_file(
         "confidence_at": confidence_at(probabilities),
         "told": by[f"{sup.prediction_confidence:g}"],
     }
+    result |= by_subject(
+        predictions,
+        probabilities,
+        ds.labels,
+        ds.subject,
+        sup.prediction_confidence,
+        sup.prediction_hold_samples,
+    )
     if not baseline:
         result["told_by_threshold"] = by
     result |= {
@@ -464,26 +473,32 @@ def check_done(fold: Path, settings: dict) -> bool:
     return True
 
 
-def refresh_told(fold: Path, model_path: Path, test_path: Path, cfg: Config) -> bool:
+def refresh_told(
+    fold: Path, model_path: Path, test_path: Path, cfg: Config, people: bool = False
+) -> bool:
     """Re-evaluate a reused ``fold`` whose evaluation's filter is not the config's (or predates
     ``told``), so that a table never shows what another ``supervisor.prediction_confidence`` or
-    ``prediction_hold_samples`` would have told the robot.  The model is not trained again (the
+    ``prediction_hold_samples`` would have told the robot; with ``people`` (a test file of two or
+    more people), also one that predates ``per_subject``.  The model is not trained again (the
     filter shapes no training).  Whether it re-evaluated."""
     result = json.loads((fold / "eval.json").read_text())
     sup = cfg.supervisor
     t = result.get("told")
-    if t and (t["confidence"], t["hold_samples"]) == (
+    same = t and (t["confidence"], t["hold_samples"]) == (
         sup.prediction_confidence,
         sup.prediction_hold_samples,
-    ):
-        return False
-    was = "no told" if not t else f"p >= {t['confidence']:g} for {t['hold_samples']} samples"
-    print(
-        f"{fold}: evaluated with another filter ({was}; the config's is p >= "
-        f"{sup.prediction_confidence:g} for {sup.prediction_hold_samples} samples): "
-        "evaluating its model again",
-        file=sys.stderr,
     )
+    if same and (not people or "per_subject" in result):
+        return False
+    if same:
+        why = "evaluated before evaluate gave each person's accuracy"
+    else:
+        was = "no told" if not t else f"p >= {t['confidence']:g} for {t['hold_samples']} samples"
+        why = (
+            f"evaluated with another filter ({was}; the config's is p >= "
+            f"{sup.prediction_confidence:g} for {sup.prediction_hold_samples} samples)"
+        )
+    print(f"{fold}: {why}: evaluating its model again", file=sys.stderr)
     evaluate_file(model_path, test_path, fold / "eval.json", None, cfg)
     return True
 
