@@ -203,6 +203,15 @@ def test_the_plot_draws_networks_thick_and_baselines_thin_at_their_accuracy(tmp_
     assert abs(net.mean() - (375 - 0.8 * 330)) <= 2 and len(net) >= 3
     assert abs(base.mean() - (375 - 0.4 * 330)) <= 2 and 1 <= len(base) <= 2
 
+    # a network's worst test person: dashed at its accuracy, in the network's colour
+    plot_curves({"lstm": [0.8] * 10, "end-point": [0.4] * 10}, path, 4, {"lstm": [0.6] * 10})
+    img = cv2.imread(str(path)).astype(int)
+    row = 375 - round(0.6 * 330)
+    drawn = np.abs(img[row - 1 : row + 2, 60:500] - class_colour(0)[::-1]).sum(axis=2).min(axis=0)
+    drawn = drawn < 30  # along the dashed line, which columns have the network's colour
+    assert 0.4 < drawn.mean() < 0.9  # dashes and gaps (a solid line: 1)
+    assert np.count_nonzero(np.diff(drawn.astype(int)) == 1) >= 25  # many separate dashes
+
 
 def test_a_network_kept_at_epoch_0_and_validation_on_the_test_file_are_said(tmp_path):
     reaches([0]).save(tmp_path / "train.npz")

@@ -180,7 +180,12 @@ def summarise(
     (out_dir / "compare.md").write_text(table(summary))
     if models:
         accuracy = {a: m["accuracy_at"] for a, m in models.items()}
-        plot_curves(accuracy, out_dir / "compare.png", summary["classes"])
+        worst = {
+            a: [w["accuracy"] for w in m["worst_subject_at"]]
+            for a, m in models.items()
+            if a not in BASELINES and m["worst_subject_at"] is not None
+        }
+        plot_curves(accuracy, out_dir / "compare.png", summary["classes"], worst)
     return summary
 
 
@@ -345,8 +350,15 @@ def worst_person_table(models: dict[str, dict]) -> str:
     )
 
 
-def plot_curves(accuracy: dict[str, list[float]], path: Path, classes: int) -> None:
-    """Accuracy against the share of the motion seen: networks thick, baselines thin, chance grey."""
+def plot_curves(
+    accuracy: dict[str, list[float]],
+    path: Path,
+    classes: int,
+    worst: dict[str, list[float]] | None = None,
+) -> None:
+    """Accuracy against the share of the motion seen: networks thick, baselines thin, chance grey;
+    ``worst``, a network's worst test person at each cut, dashed in the network's colour."""
+    worst = worst or {}
     w, h, left, right, top, bottom = 760, 420, 55, 250, 45, 45
     img = np.full((h, w, 3), 255, np.uint8)
     x = lambda f: int(round(left + (f - 0.1) / 0.9 * (w - left - right)))  # noqa: E731
@@ -358,9 +370,17 @@ def plot_curves(accuracy: dict[str, list[float]], path: Path, classes: int) -> N
     for f in FRACTIONS:
         cv2.putText(img, f"{int(round(f * 100))}%", (x(f) - 12, h - bottom + 18), font, 0.4,
                     (80, 80, 80), 1, cv2.LINE_AA)  # fmt: skip
+
+    def dashed(p, q, colour, thick, dash=6):
+        length = float(np.hypot(q[0] - p[0], q[1] - p[1]))
+        for a in np.arange(0.0, length, 2 * dash):
+            b = min(a + dash, length)
+            ends = [(round(p[0] + (q[0] - p[0]) * t / length), round(p[1] + (q[1] - p[1]) * t / length))
+                    for t in (a, b)]  # fmt: skip
+            cv2.line(img, ends[0], ends[1], colour, thick, cv2.LINE_AA)
+
     chance = 1.0 / classes
-    for xa in range(left, w - right, 12):  # dashed
-        cv2.line(img, (xa, y(chance)), (min(xa + 6, w - right), y(chance)), CHANCE, 1)
+    dashed((left, y(chance)), (w - right, y(chance)), CHANCE, 1)
     cv2.putText(img, f"chance (1/{classes})", (w - right - 95, y(chance) - 6), font, 0.38, CHANCE,
                 1, cv2.LINE_AA)  # fmt: skip
     for i, (arch, acc) in enumerate(accuracy.items()):
@@ -371,13 +391,24 @@ def plot_curves(accuracy: dict[str, list[float]], path: Path, classes: int) -> N
             cv2.line(img, p, q, colour, thick, cv2.LINE_AA)
         for p in points:
             cv2.circle(img, p, thick + 1, colour, -1)
-        ly = top + 10 + 22 * i  # the legend, right of the plot
-        cv2.line(img, (w - right + 15, ly), (w - right + 45, ly), colour, thick, cv2.LINE_AA)
-        cv2.putText(img, NAMES[arch].removeprefix("baseline: "), (w - right + 52, ly + 4), font,
-                    0.4, (0, 0, 0), 1, cv2.LINE_AA)  # fmt: skip
+        if arch in worst:
+            points = [(x(f), y(a)) for f, a in zip(FRACTIONS, worst[arch])]
+            for p, q in zip(points, points[1:]):
+                dashed(p, q, colour, 2)
+    legend = [(a, a in BASELINES, False) for a in accuracy] + [(a, False, True) for a in worst]
+    for i, (arch, thin, dash) in enumerate(legend):  # right of the plot
+        colour = class_colour(list(accuracy).index(arch))[::-1]
+        ly, lx = top + 10 + 22 * i, w - right + 15
+        if dash:
+            dashed((lx, ly), (lx + 30, ly), colour, 2, dash=5)
+        else:
+            cv2.line(img, (lx, ly), (lx + 30, ly), colour, 1 if thin else 3, cv2.LINE_AA)
+        name = NAMES[arch].removeprefix("baseline: ") + (", worst person" if dash else "")
+        cv2.putText(img, name, (lx + 37, ly + 4), font, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
     cv2.putText(img, "accuracy on the test file vs share of the motion seen", (left, 22), font,
                 0.5, (0, 0, 0), 1, cv2.LINE_AA)  # fmt: skip
-    cv2.putText(img, "thick: networks; thin: baselines", (left, 38), font, 0.38, (90, 90, 90), 1,
-                cv2.LINE_AA)  # fmt: skip
+    key = "thick: networks; thin: baselines" + ("; dashed: a network's worst test person at each cut"
+                                                 if worst else "")  # fmt: skip
+    cv2.putText(img, key, (left, 38), font, 0.38, (90, 90, 90), 1, cv2.LINE_AA)
     ok, buf = cv2.imencode(".png", img)
     path.write_bytes(buf.tobytes())
