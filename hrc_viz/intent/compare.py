@@ -403,7 +403,8 @@ def plot_curves(
             dashed((lx, ly), (lx + 30, ly), colour, 2, dash=5)
         else:
             cv2.line(img, (lx, ly), (lx + 30, ly), colour, 1 if thin else 3, cv2.LINE_AA)
-        name = NAMES[arch].removeprefix("baseline: ") + (", worst person" if dash else "")
+        name = NAMES[arch].removeprefix("baseline: ").replace("nearest end point", "end point")
+        name = name.removesuffix(", 0.1 s ahead") + (", worst person" if dash else "")
         cv2.putText(img, name, (lx + 37, ly + 4), font, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
     cv2.putText(img, "accuracy on the test file vs share of the motion seen", (left, 22), font,
                 0.5, (0, 0, 0), 1, cv2.LINE_AA)  # fmt: skip
