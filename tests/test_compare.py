@@ -353,3 +353,27 @@ def test_compare_tables_the_worst_test_person_and_refreshes_evaluations_without_
     proc = cli(tmp_path, *args[:-3], "--out", str(tmp_path / "one"), "--archs", "end-point")
     assert proc.returncode == 0, proc.stderr
     assert "worst of" not in proc.stdout
+
+
+def test_the_loso_plot_draws_each_person_thin_their_mean_thick_and_the_worst_dashed(tmp_path):
+    from hrc_viz.intent.report import MEAN, plot_loso
+
+    path = tmp_path / "loso.png"
+    summary = {
+        "arch": "lstm",
+        "per_subject": {"0": [0.2] * 10, "1": [0.8] * 10},
+        "accuracy_at_mean": [0.5] * 10,
+        "accuracy_at_min": [0.2] * 10,
+    }
+    plot_loso(summary, 4, path)
+    img = cv2.imread(str(path)).astype(int)
+
+    def drawn(colour, a, lo=60, hi=500):  # which columns of the row of accuracy a have the colour
+        row = 375 - round(a * 330)
+        near = np.abs(img[row - 1 : row + 2, lo:hi] - np.array(colour)).sum(axis=2).min(axis=0)
+        return near < 30
+
+    assert drawn(MEAN, 0.5).mean() > 0.95  # the mean: solid
+    assert 0.4 < drawn(MEAN, 0.2).mean() < 0.9  # the worst: dashed, on person 0's thin line
+    assert drawn(class_colour(1)[::-1], 0.8).mean() > 0.95  # person 1, alone at 0.8
+    assert drawn(MEAN, 0.8).mean() < 0.05

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 import torch
@@ -228,6 +229,7 @@ def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatc
         mean, worst = np.mean(list(by[c].values())), max(by[c].values())
         assert f"{c}: {mean:.0%} / {worst:.0%}" in (out / "loso.md").read_text()
     assert "worst person): 0.7: " in (out / "loso.md").read_text()  # 0.5 is the column already
+    assert cv2.imread(str(out / "loso.png")).shape == (420, 760, 3)  # each person, the mean
     # Resumable: with the same settings every fold is found done and only re-summarised ...
     stamp = (out / "subject_0" / "model.pt").stat().st_mtime_ns
     again = leave_one_subject_out(cfg, icfg, data, out, "lstm-noprep", 1, 1)

@@ -275,7 +275,7 @@ def cmd_loso(cfg, args) -> None:
         augment=args.augment,
     )
     print((Path(args.out) / "loso.md").read_text(), end="")
-    print(f"wrote {args.out}/loso.{{json,md}} over {len(summary['per_subject'])} subjects")
+    print(f"wrote {args.out}/loso.{{json,md,png}} over {len(summary['per_subject'])} subjects")
 
 
 def cmd_adaptation(cfg, args) -> None:

@@ -17,18 +17,17 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import cv2
-import numpy as np
-
 from hrc_viz.config import Config, IntentConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.data.plot import class_colour
 from hrc_viz.intent.baselines import BASELINES
 from hrc_viz.intent.report import (
     NAMES,
+    Curve,
     check_done,
     evaluate_file,
     fold_settings,
+    plot_accuracy,
     raise_failures,
     refresh_told,
     refuse_unlike,
@@ -36,7 +35,6 @@ from hrc_viz.intent.report import (
 )
 
 DEFAULT_ARCHS = ["lstm", *BASELINES]
-CHANCE = (150, 150, 150)  # BGR, the plot's chance line
 
 
 def compare(
@@ -359,57 +357,17 @@ def plot_curves(
     """Accuracy against the share of the motion seen: networks thick, baselines thin, chance grey;
     ``worst``, a network's worst test person at each cut, dashed in the network's colour."""
     worst = worst or {}
-    w, h, left, right, top, bottom = 760, 420, 55, 250, 45, 45
-    img = np.full((h, w, 3), 255, np.uint8)
-    x = lambda f: int(round(left + (f - 0.1) / 0.9 * (w - left - right)))  # noqa: E731
-    y = lambda a: int(round(h - bottom - a * (h - top - bottom)))  # noqa: E731
-    font = cv2.FONT_HERSHEY_SIMPLEX
-    for a in np.linspace(0, 1, 6):
-        cv2.line(img, (left, y(a)), (w - right, y(a)), (225, 225, 225), 1)
-        cv2.putText(img, f"{a:.1f}", (left - 35, y(a) + 4), font, 0.4, (80, 80, 80), 1)
-    for f in FRACTIONS:
-        cv2.putText(img, f"{int(round(f * 100))}%", (x(f) - 12, h - bottom + 18), font, 0.4,
-                    (80, 80, 80), 1, cv2.LINE_AA)  # fmt: skip
+    colour = {a: class_colour(i)[::-1] for i, a in enumerate(accuracy)}  # RGB -> BGR
 
-    def dashed(p, q, colour, thick, dash=6):
-        length = float(np.hypot(q[0] - p[0], q[1] - p[1]))
-        for a in np.arange(0.0, length, 2 * dash):
-            b = min(a + dash, length)
-            ends = [(round(p[0] + (q[0] - p[0]) * t / length), round(p[1] + (q[1] - p[1]) * t / length))
-                    for t in (a, b)]  # fmt: skip
-            cv2.line(img, ends[0], ends[1], colour, thick, cv2.LINE_AA)
+    def name(arch):
+        short = NAMES[arch].removeprefix("baseline: ").replace("nearest end point", "end point")
+        return short.removesuffix(", 0.1 s ahead")
 
-    chance = 1.0 / classes
-    dashed((left, y(chance)), (w - right, y(chance)), CHANCE, 1)
-    cv2.putText(img, f"chance (1/{classes})", (w - right - 95, y(chance) - 6), font, 0.38, CHANCE,
-                1, cv2.LINE_AA)  # fmt: skip
-    for i, (arch, acc) in enumerate(accuracy.items()):
-        colour = class_colour(i)[::-1]  # RGB -> BGR
-        thick = 1 if arch in BASELINES else 3
-        points = [(x(f), y(a)) for f, a in zip(FRACTIONS, acc)]
-        for p, q in zip(points, points[1:]):
-            cv2.line(img, p, q, colour, thick, cv2.LINE_AA)
-        for p in points:
-            cv2.circle(img, p, thick + 1, colour, -1)
-        if arch in worst:
-            points = [(x(f), y(a)) for f, a in zip(FRACTIONS, worst[arch])]
-            for p, q in zip(points, points[1:]):
-                dashed(p, q, colour, 2)
-    legend = [(a, a in BASELINES, False) for a in accuracy] + [(a, False, True) for a in worst]
-    for i, (arch, thin, dash) in enumerate(legend):  # right of the plot
-        colour = class_colour(list(accuracy).index(arch))[::-1]
-        ly, lx = top + 10 + 22 * i, w - right + 15
-        if dash:
-            dashed((lx, ly), (lx + 30, ly), colour, 2, dash=5)
-        else:
-            cv2.line(img, (lx, ly), (lx + 30, ly), colour, 1 if thin else 3, cv2.LINE_AA)
-        name = NAMES[arch].removeprefix("baseline: ").replace("nearest end point", "end point")
-        name = name.removesuffix(", 0.1 s ahead") + (", worst person" if dash else "")
-        cv2.putText(img, name, (lx + 37, ly + 4), font, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
-    cv2.putText(img, "accuracy on the test file vs share of the motion seen", (left, 22), font,
-                0.5, (0, 0, 0), 1, cv2.LINE_AA)  # fmt: skip
-    key = "thick: networks; thin: baselines" + ("; dashed: a network's worst test person at each cut"
-                                                 if worst else "")  # fmt: skip
-    cv2.putText(img, key, (left, 38), font, 0.38, (90, 90, 90), 1, cv2.LINE_AA)
-    ok, buf = cv2.imencode(".png", img)
-    path.write_bytes(buf.tobytes())
+    curves = [
+        Curve(name(a), acc, colour[a], 1 if a in BASELINES else 3) for a, acc in accuracy.items()
+    ] + [Curve(name(a) + ", worst person", acc, colour[a], 2, True) for a, acc in worst.items()]
+    key = "thick: networks; thin: baselines"
+    key += "; dashed: a network's worst test person at each cut" if worst else ""
+    plot_accuracy(
+        curves, path, classes, "accuracy on the test file vs share of the motion seen", key
+    )

@@ -14,7 +14,7 @@ from tqdm import tqdm
 from hrc_viz.config import Config, IntentConfig
 from hrc_viz.data.augment import augment_dataset
 from hrc_viz.data.format import FRACTIONS, Dataset, load
-from hrc_viz.data.plot import GREEN, RED, class_colour, plot_xy
+from hrc_viz.data.plot import CLASS_COLOURS, GREEN, RED, class_colour, plot_xy
 from hrc_viz.intent import checkpoint
 from hrc_viz.intent.baselines import BASELINES, Baseline
 from hrc_viz.intent.evaluate import (
@@ -127,6 +127,73 @@ def refuse_unlike(
         raise ValueError(
             f"{path} is sampled at {ds.rate_hz:g} Hz, {rate_of} {rate_hz:g} Hz{rate_hint}"
         )
+
+
+CHANCE = (150, 150, 150)  # BGR, the accuracy plots' chance line
+
+
+@dataclasses.dataclass(frozen=True)
+class Curve:
+    """One line of :func:`plot_accuracy`: its legend ``label``, accuracy at each cut of
+    ``FRACTIONS``, BGR ``colour``, line ``thick``-ness, whether it is ``dashed``, and whether
+    the ``legend`` names it."""
+
+    label: str
+    accuracy: list[float]
+    colour: tuple[int, int, int]
+    thick: int = 1
+    dashed: bool = False
+    legend: bool = True
+
+
+def plot_accuracy(curves: list[Curve], path: Path, classes: int, title: str, key: str) -> None:
+    """Accuracy against the share of the motion seen, one line per curve, chance dashed grey,
+    the legend right of the plot (``compare.png``, ``loso.png``)."""
+    w, h, left, right, top, bottom = 760, 420, 55, 250, 45, 45
+    img = np.full((h, w, 3), 255, np.uint8)
+    x = lambda f: int(round(left + (f - 0.1) / 0.9 * (w - left - right)))  # noqa: E731
+    y = lambda a: int(round(h - bottom - a * (h - top - bottom)))  # noqa: E731
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for a in np.linspace(0, 1, 6):
+        cv2.line(img, (left, y(a)), (w - right, y(a)), (225, 225, 225), 1)
+        cv2.putText(img, f"{a:.1f}", (left - 35, y(a) + 4), font, 0.4, (80, 80, 80), 1)
+    for f in FRACTIONS:
+        cv2.putText(img, f"{int(round(f * 100))}%", (x(f) - 12, h - bottom + 18), font, 0.4,
+                    (80, 80, 80), 1, cv2.LINE_AA)  # fmt: skip
+
+    def dashed(p, q, colour, thick, dash=6):
+        length = float(np.hypot(q[0] - p[0], q[1] - p[1]))
+        for a in np.arange(0.0, length, 2 * dash):
+            b = min(a + dash, length)
+            ends = [(round(p[0] + (q[0] - p[0]) * t / length), round(p[1] + (q[1] - p[1]) * t / length))
+                    for t in (a, b)]  # fmt: skip
+            cv2.line(img, ends[0], ends[1], colour, thick, cv2.LINE_AA)
+
+    chance = 1.0 / classes
+    dashed((left, y(chance)), (w - right, y(chance)), CHANCE, 1)
+    cv2.putText(img, f"chance (1/{classes})", (w - right - 95, y(chance) - 6), font, 0.38, CHANCE,
+                1, cv2.LINE_AA)  # fmt: skip
+    for c in curves:
+        points = [(x(f), y(a)) for f, a in zip(FRACTIONS, c.accuracy)]
+        for p, q in zip(points, points[1:]):
+            if c.dashed:
+                dashed(p, q, c.colour, c.thick)
+            else:
+                cv2.line(img, p, q, c.colour, c.thick, cv2.LINE_AA)
+        if not c.dashed:
+            for p in points:
+                cv2.circle(img, p, c.thick + 1, c.colour, -1)
+    for i, c in enumerate([c for c in curves if c.legend]):  # right of the plot
+        ly, lx = top + 10 + 22 * i, w - right + 15
+        if c.dashed:
+            dashed((lx, ly), (lx + 30, ly), c.colour, c.thick, dash=5)
+        else:
+            cv2.line(img, (lx, ly), (lx + 30, ly), c.colour, c.thick, cv2.LINE_AA)
+        cv2.putText(img, c.label, (lx + 37, ly + 4), font, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, title, (left, 22), font, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, key, (left, 38), font, 0.38, (90, 90, 90), 1, cv2.LINE_AA)
+    ok, buf = cv2.imencode(".png", img)
+    Path(path).write_bytes(buf.tobytes())
 
 
 def plot_correctness(
@@ -590,7 +657,38 @@ def leave_one_subject_out(
     }
     (out_dir / "loso.json").write_text(json.dumps(summary, indent=1) + "\n")
     (out_dir / "loso.md").write_text(loso_table(summary, recordings))
+    plot_loso(summary, recordings.n_classes, out_dir / "loso.png")
     return summary
+
+
+MEAN = (40, 40, 40)  # BGR, the mean and the worst person in loso.png
+LEGEND_ROWS = 14  # lines the plots' legend has room for
+
+
+def plot_loso(summary: dict, classes: int, path: Path) -> None:
+    """``loso.png``: each held-out person's accuracy thin, their mean thick, the worst at each cut
+    dashed (the legend names each person where there is room)."""
+    people = summary["per_subject"]
+    named = len(people) + 2 <= LEGEND_ROWS
+
+    def colour(i):  # the palette's 7 colours, then darker for the next 7, and so on
+        shade = 0.55 ** ((i // len(CLASS_COLOURS)) % 2)
+        return tuple(int(v * shade) for v in class_colour(i)[::-1])
+
+    curves = [
+        Curve(f"subject {s}", acc, colour(i), 1, legend=named)
+        for i, (s, acc) in enumerate(people.items())
+    ] + [
+        Curve("mean", summary["accuracy_at_mean"], MEAN, 3),
+        Curve("worst at each cut", summary["accuracy_at_min"], MEAN, 2, dashed=True),
+    ]
+    plot_accuracy(
+        curves,
+        path,
+        classes,
+        f"{NAMES[summary['arch']]}: each person held out in turn",
+        f"thin: each of the {len(people)} people; thick: their mean; dashed: the worst at each cut",
+    )
 
 
 def loso_table(summary: dict, recordings: Dataset) -> str:
