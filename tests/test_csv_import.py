@@ -83,6 +83,22 @@ def test_missing_samples_stay_missing(tmp_path):
     np.testing.assert_allclose(traj[[0, 4, 6]], [[0, 0, 0], [2, 2, 2], [3, 3, 3]])
 
 
+def test_a_last_sample_a_hair_early_keeps_its_grid_point(tmp_path):
+    """Timestamps rounded to ms (120 Hz) or a clock's jitter end a reach just before its last grid point."""
+    t = np.round(np.arange(181) / 120.0, 3)  # 0 .. 1.5 s, written in ms
+    t[-1] = 1.499  # the last one 1 ms early: 0.12 of a period
+    body = "".join(f"a,{ti},{ti},0,0,x\n" for ti in t)
+    body += "b,0,0,0,0,x\nb,0.11,1,1,1,x\nb,0.16,2,2,2,x\n"  # 0.4 periods short at 10 Hz
+    a = read_csv(write(tmp_path, body), 120.0).trajectory(0)
+    assert len(a) == 181  # 1.5 s at 120 Hz, as recorded: the last sample's grid point is kept
+    assert a[-1, 0] == pytest.approx(1.499)  # it takes the last sample's position, not a guess
+    np.testing.assert_allclose(a[:-1, 0], np.arange(180) / 120.0, atol=1e-9)
+    ds = read_csv(write(tmp_path, body), 10.0)
+    assert len(ds.trajectory(0)) == 16 and ds.trajectory(0)[-1, 0] == pytest.approx(1.499)
+    b = ds.trajectory(1)  # ends at 0.16 s, 0.4 periods before 0.2 s: not extended
+    np.testing.assert_allclose(b[:, 0], [0, 10 / 11])
+
+
 @pytest.mark.parametrize(
     "body, message",
     [

@@ -32,8 +32,11 @@
   With it, ``train`` can hold out whole people for early stopping and
   ``normalisation: auto`` can compare frames on them.
 * Each trajectory is resampled linearly onto ``t0, t0 + 1/rate, ...`` up to its
-  last sample; a resampled point whose neighbours include a missing sample is
-  missing too (nothing is invented across a gap).
+  last sample, or to the grid point after it where the last sample comes at
+  most a quarter period before that point (a clock's jitter, timestamps
+  rounded to ms), which then takes the last sample's position.  A resampled
+  point whose neighbours include a missing sample is missing too (nothing is
+  invented across a gap).
 * Malformed input raises :class:`~hrc_viz.data.format.DatasetError` naming the
   file and line number.
 """
@@ -73,6 +76,7 @@ def _number(
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
 LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
 LONGEST_S = 60.0  # s: a reach lasts seconds; a longer trajectory means t is not in seconds
+END_SLACK = 0.25  # of a period: a last sample this much before the next grid point stands for it
 
 
 def read_csv(
@@ -404,13 +408,19 @@ def _classes(
 
 
 def resample(times: np.ndarray, positions: np.ndarray, rate_hz: float) -> np.ndarray:
-    """Linear resampling of ``positions`` (n, 3) at ``times`` onto a uniform grid; gaps stay missing."""
-    grid = (
-        times[0] + np.arange(int(math.floor((times[-1] - times[0]) * rate_hz + 1e-9)) + 1) / rate_hz
-    )
+    """Linear resampling of ``positions`` (n, 3) at ``times`` onto a uniform grid; gaps stay missing.
+
+    The grid runs from the first sample to the last, and one point further
+    where the last sample comes at most :data:`END_SLACK` of a period before
+    it: that point takes the last sample's position.  A clock's jitter or
+    timestamps rounded to ms put the last sample of a reach a hair before its
+    last grid point, which would otherwise be lost.
+    """
+    n = int(math.floor((times[-1] - times[0]) * rate_hz + END_SLACK)) + 1
+    grid = times[0] + np.arange(n) / rate_hz
     right = np.clip(np.searchsorted(times, grid, side="left"), 1, len(times) - 1)
     left = right - 1
-    w = ((grid - times[left]) / (times[right] - times[left]))[:, None]
+    w = np.minimum((grid - times[left]) / (times[right] - times[left]), 1.0)[:, None]
     out = (1 - w) * positions[left] + w * positions[right]
     exact_left = np.isclose(grid, times[left])[:, None]
     out = np.where(
