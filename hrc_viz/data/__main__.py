@@ -1,4 +1,4 @@
-"""CLI: ``python -m hrc_viz.data {generate,import-csv,merge,augment,subset,info,demo,drags}``.
+"""CLI: ``python -m hrc_viz.data {generate,import-csv,merge,augment,subset,info,trim,demo,drags}``.
 
 generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{train,val,test}.npz, reference.json
 import-csv  IN.csv --out OUT.npz  (or import) your recordings (trajectory,t,x,y,z,label[,subject]), resampled
@@ -8,6 +8,8 @@ subset      IN.npz --out OUT.npz --subjects S.. [--per-subject N --seed S]   som
             [--rest REST.npz]                 and every other recording of IN
 info        FILE [OTHER ...]      counts, lengths, class balance, each person's pace and place;
                                   how OTHER's people differ from FILE's
+trim        IN.npz --out OUT.npz [--share F] [--keep K]   each recording cut to the hand's motion
+                                  (the rest before and after it, as a lab's trials have)
 demo        --out FILE --seed S   a few recordings per slot (the app's replay demo)
 drags       --out FILE --seed S   scripted mouse drags of the app's hand to each slot (data/drags.py)
 """
@@ -211,6 +213,30 @@ def main(argv: list[str] | None = None) -> int:
     )
     inf.add_argument("file", metavar="FILE")
     inf.add_argument("others", nargs="*", metavar="OTHER")
+    trm = sub.add_parser(
+        "trim",
+        help="cut each recording to the hand's motion (the rest before and after it)",
+        description="A lab's trials often run from a start signal to a stop signal, so each "
+        "reach begins and ends with the hand still; in the cell a reach runs from onset to "
+        "cessation. The motion starts where the hand is first further than --share of the "
+        "start-to-end distance from where it rested and ends where it last was that far from "
+        "where it came to rest, with --keep samples either side (as onset keeps 3). Labels, "
+        "people, recording ids and copies are kept; a recording that reached nowhere is kept "
+        "whole and counted.",
+    )
+    trm.add_argument("input", metavar="IN.npz")
+    trm.add_argument("--out", required=True, metavar="OUT.npz")
+    trm.add_argument(
+        "--share",
+        type=float,
+        default=0.01,
+        metavar="F",
+        help="of the start-to-end distance that is moving (default 0.01; raise it for a sensor "
+        "noisier than a few mm)",
+    )
+    trm.add_argument(
+        "--keep", type=int, default=3, metavar="K", help="samples kept either side (default 3)"
+    )
     demo = sub.add_parser("demo", help="a few recordings per slot for replay")
     demo.add_argument("--out", required=True, metavar="FILE")
     demo.add_argument("--seed", type=int, default=0)
@@ -273,6 +299,10 @@ def main(argv: list[str] | None = None) -> int:
                     f"note: the positions span {span:g} m, more than a workcell: are x,y,z in mm? "
                     "(--unit mm; training and evaluation do not mind, the app's workcell does)"
                 )
+            from hrc_viz.data.trim import rest_note
+
+            if note := rest_note(ds, args.out):
+                print(note)
             if note := empty_note(ds):
                 print(note)
         elif args.command == "merge":
@@ -331,15 +361,29 @@ def main(argv: list[str] | None = None) -> int:
                 print(info(others, args.rest))
         elif args.command == "info":
             from hrc_viz.data.describe import comparison_lines, people_lines
+            from hrc_viz.data.trim import rest_note
 
             ref = load(args.file)
             print(info(ref, args.file))
             print("\n".join(people_lines(ref)))
+            if note := rest_note(ref, args.file):
+                print(note)
             for name in args.others:
                 other = load(name)
                 print(info(other, name))
                 print("\n".join(people_lines(other)))
+                if note := rest_note(other, name):
+                    print(note)
                 print("\n".join(comparison_lines(ref, args.file, other, name)))
+        elif args.command == "trim":
+            from hrc_viz.data.trim import summary, trim
+
+            if Path(args.out).resolve() == Path(args.input).resolve():
+                raise DatasetError("--out must be another file than IN (IN is kept as it is)")
+            result = trim(load(args.input), args.share, args.keep)
+            result.dataset.save(args.out)
+            print(summary(args.input, result))
+            print(info(result.dataset, args.out))
         elif args.command == "demo":
             from hrc_viz.data.generate import demo_set
 
