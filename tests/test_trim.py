@@ -122,12 +122,13 @@ def test_import_says_the_reaches_rest_and_trim_cuts_them(tmp_path):
     for j in range(8):
         traj, _, _ = with_rests(reach(1.2 + 0.1 * j), 0.6, 0.4, 0.001, rng)
         lines += [
-            f"{j},{i / RATE:.4f},{x:.4f},{y:.4f},{z:.4f},{j % 2},{j // 4}"
+            f"{j},{i / RATE:.4f},{x:.4f},{y:.4f},{z:.4f},slot_{1 + j % 4},{j // 4}"
             for i, (x, y, z) in enumerate(traj)
         ]
     (tmp_path / "lab.csv").write_text("\n".join(lines) + "\n")
     raw, trimmed = tmp_path / "raw.npz", tmp_path / "trimmed.npz"
-    proc = cli("import-csv", str(tmp_path / "lab.csv"), "--out", str(raw))
+    names = "slot_1,slot_2,slot_3,slot_4"  # the shipped models' classes, for evaluate below
+    proc = cli("import-csv", str(tmp_path / "lab.csv"), "--out", str(raw), "--class-names", names)
     assert proc.returncode == 0, proc.stderr
     assert "note: the hand rests still for a median" in proc.stdout
     assert f"data trim {raw} --out TRIMMED.npz" in proc.stdout
@@ -145,3 +146,24 @@ def test_import_says_the_reaches_rest_and_trim_cuts_them(tmp_path):
     assert f"data trim {raw} --out" in proc.stdout
     proc = cli("trim", str(raw), "--out", str(raw))
     assert proc.returncode != 0 and "--out must be another file than IN" in proc.stderr
+    for data, rests in ((raw, True), (trimmed, False)):  # evaluate's figures: say what they are of
+        proc = subprocess.run(
+            [sys.executable, "-m", "hrc_viz.intent", "evaluate", "--model", "models/lstm.pt"]
+            + ["--data", str(data), "--json", str(tmp_path / "e.json")],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert proc.returncode == 0, proc.stderr
+        assert ("accuracy at 40 % is then 40 % of a trajectory" in proc.stdout) == rests
+    proc = subprocess.run(
+        [sys.executable, "-m", "hrc_viz.intent", "compare", "--data", str(trimmed)]
+        + ["--test", str(raw), "--out", str(tmp_path / "cmp"), "--archs", "end-point"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert f"data trim {raw} --out" in proc.stdout  # compare's table is of the test file's rests

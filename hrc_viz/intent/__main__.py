@@ -203,6 +203,17 @@ def cmd_evaluate(cfg, args) -> None:
             print("  " + told_line(t))
     for line in person_lines(result):
         print(line)
+    rest_line(args.data)
+
+
+def rest_line(path: str | Path) -> None:
+    """Say so where the test reaches rest still at their ends: the accuracy at each share of a
+    trajectory is then not at that share of the motion (``data trim``)."""
+    from hrc_viz.data.format import load
+    from hrc_viz.data.trim import rest_note
+
+    if note := rest_note(load(path), str(path)):
+        print(note)
 
 
 def person_lines(result: dict) -> list[str]:
@@ -306,6 +317,7 @@ def cmd_compare(cfg, args) -> None:
     )
     print((Path(args.out) / "compare.md").read_text(), end="")
     print(f"wrote {args.out}/compare.{{json,md,png}} and each model in {args.out}/ARCH/")
+    rest_line(args.test)
 
 
 def _device_option(parser) -> None:
