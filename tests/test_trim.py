@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_data_cli import cli
 
 from hrc_viz.data.format import DatasetError, from_trajectories, load
 from hrc_viz.data.trim import motion_span, rest_note, summary, trim
@@ -105,9 +106,9 @@ def test_bad_settings_are_refused(share, keep, message):
         trim(ds, share, keep)
 
 
-def cli(*args: str) -> subprocess.CompletedProcess:
+def intent(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "hrc_viz.data", *args],
+        [sys.executable, "-m", "hrc_viz.intent", *args],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -147,23 +148,27 @@ def test_import_says_the_reaches_rest_and_trim_cuts_them(tmp_path):
     proc = cli("trim", str(raw), "--out", str(raw))
     assert proc.returncode != 0 and "--out must be another file than IN" in proc.stderr
     for data, rests in ((raw, True), (trimmed, False)):  # evaluate's figures: say what they are of
-        proc = subprocess.run(
-            [sys.executable, "-m", "hrc_viz.intent", "evaluate", "--model", "models/lstm.pt"]
-            + ["--data", str(data), "--json", str(tmp_path / "e.json")],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            timeout=120,
+        proc = intent(
+            "evaluate",
+            "--model",
+            "models/lstm.pt",
+            "--data",
+            str(data),
+            "--json",
+            str(tmp_path / "e.json"),
         )
         assert proc.returncode == 0, proc.stderr
         assert ("accuracy at 40 % is then 40 % of a trajectory" in proc.stdout) == rests
-    proc = subprocess.run(
-        [sys.executable, "-m", "hrc_viz.intent", "compare", "--data", str(trimmed)]
-        + ["--test", str(raw), "--out", str(tmp_path / "cmp"), "--archs", "end-point"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=120,
+    proc = intent(
+        "compare",
+        "--data",
+        str(trimmed),
+        "--test",
+        str(raw),
+        "--out",
+        str(tmp_path / "cmp"),
+        "--archs",
+        "end-point",
     )
     assert proc.returncode == 0, proc.stderr
     assert f"data trim {raw} --out" in proc.stdout  # compare's table is of the test file's rests
