@@ -180,7 +180,7 @@ def _run(args: argparse.Namespace) -> int:
     predictor = None  # loaded in every mode, so that a bad model file is refused at once
     if not (args.no_model or args.oracle):
         model_path = Path(args.model) if args.model else ROOT / cfg.intent.model_path
-        predictor = _load_model(model_path, n_slots)
+        predictor = _load_model(model_path, n_slots, cfg)
     host = parse_robot_url(args.robot) if args.robot else None
     if host is not None and args.export_viser:
         raise ValueError("--export-viser records the simulated Panda; leave out --robot")
@@ -294,11 +294,12 @@ def _headless_camera(cfg, args: argparse.Namespace, predictor, host: str | None)
     return 0
 
 
-def _load_model(path: Path, n_slots: int):
+def _load_model(path: Path, n_slots: int, cfg):
     from hrc_viz.intent.streaming import StreamingPredictor
+    from hrc_viz.workcell import Workcell
 
     try:
-        return StreamingPredictor.from_checkpoint(path, n_slots)
+        return StreamingPredictor.from_checkpoint(path, n_slots, Workcell.from_config(cfg.workcell))
     except ValueError as exc:
         raise ValueError(f"{exc} (use --no-model to run without intention recognition)") from exc
 

@@ -99,6 +99,39 @@ def test_headless_bad_model_is_a_clear_error(tmp_path):
     )
 
 
+def moved_model(tmp_path, shift, mode=None):
+    """models/lstm.pt as if its training reaches had been recorded ``shift`` m away."""
+    import torch
+
+    ckpt = torch.load(ROOT / "models" / "lstm.pt", weights_only=False, map_location="cpu")
+    norm = ckpt["normalizer"]
+    norm["mean"] = tuple(m + d for m, d in zip(norm["mean"], shift)) + tuple(norm["mean"][3:])
+    if mode is not None:
+        norm["mode"] = mode
+    path = tmp_path / f"moved_{'_'.join(map(str, shift))}.pt"
+    torch.save(ckpt, path)
+    return path
+
+
+def test_a_model_from_another_frame_is_refused(tmp_path):
+    """Trained on a lab's recordings in its own frame, a model names slots at random in the cell."""
+    proc = run("app.py", "--headless", "--model", str(moved_model(tmp_path, (1.2, 0.9, 0.4))))
+    assert proc.returncode == 2
+    assert "its training reaches lie around (+1.14, +0.89, +0.51) m, 1.58 m" in proc.stderr
+    assert "recorded in another frame" in proc.stderr and "--no-model" in proc.stderr
+    from hrc_viz.config import load_config
+    from hrc_viz.intent.streaming import StreamingPredictor
+    from hrc_viz.workcell import Workcell
+
+    cell = Workcell.from_config(load_config(None).workcell)
+    for shift in ((0.0, 0.0, 0.0), (0.2, -0.2, 0.0)):  # a person working 28 cm further off: kept
+        StreamingPredictor.from_checkpoint(moved_model(tmp_path, shift), 4, cell)
+    with pytest.raises(ValueError, match="0.51 m from the workcell.s middle"):
+        StreamingPredictor.from_checkpoint(moved_model(tmp_path, (0.0, 0.5, 0.0)), 4, cell)
+    # a model on displacements alone has no place in the frame to check
+    StreamingPredictor.from_checkpoint(moved_model(tmp_path, (1.2, 0.9, 0.4), "start"), 4, cell)
+
+
 def test_headless_bad_arguments_and_config(tmp_path):
     proc = run("app.py", "--headless", "--trajectory", "99")
     assert proc.returncode == 2 and "--trajectory 99 out of range 0..11" in proc.stderr

@@ -103,6 +103,15 @@ class Normalizer:
         ``start-velocity``), or, for ``both``, a representation kept as compared in the README."""
         return 6 if self.mode == "start-velocity-world" else None
 
+    @property
+    def world_mean(self) -> np.ndarray | None:
+        """The training reaches' mean world position (m), where the inputs hold one (``None`` for
+        ``start`` and ``start-velocity``, which see displacements only)."""
+        at = {"world": 0, "both": 0, "velocity": 0, "goals": 0, "start-velocity-world": 6}.get(
+            self.mode
+        )
+        return None if at is None else np.asarray(self.mean[at : at + 3], dtype=float)
+
     @classmethod
     def fit(cls, trajectories: list[np.ndarray], mode: str = "world", labels=None) -> Normalizer:
         """Statistics of ``trajectories``; ``labels`` (class per trajectory) are needed by ``goals`` only."""

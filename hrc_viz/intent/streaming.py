@@ -259,14 +259,18 @@ class StreamingPredictor:
         return True
 
     @classmethod
-    def from_checkpoint(cls, path, n_slots: int | None = None) -> StreamingPredictor:
-        """The model at ``path``; with ``n_slots``, a ``ValueError`` unless it predicts that many classes."""
+    def from_checkpoint(cls, path, n_slots: int | None = None, workcell=None) -> StreamingPredictor:
+        """The model at ``path``; with ``n_slots``, a ``ValueError`` unless it predicts that many
+        classes; with ``workcell``, also unless it learnt from reaches in the workcell's frame
+        (:func:`frame_problem`)."""
         model, ckpt = checkpoint.load(path)
         predictor = cls(model, ckpt["model_config"], ckpt["normalizer"])
         if n_slots is not None and predictor.n_classes != n_slots:
             raise ValueError(
                 f"{path} predicts {predictor.n_classes} classes but the workcell has {n_slots} slots"
             )
+        if workcell is not None and (problem := frame_problem(ckpt["normalizer"], workcell)):
+            raise ValueError(f"{path}: {problem}")
         return predictor
 
     def reset(self) -> None:
@@ -331,3 +335,34 @@ class StreamingPredictor:
         x = torch.from_numpy(self.inputs)[None]
         logits = self.model(x, torch.tensor([len(self.inputs)]))[0]
         return torch.softmax(logits, dim=0).numpy().astype(np.float64)
+
+
+FRAME_M = 0.5  # m: training reaches centred this far from the workcell were in another frame
+
+
+def frame_problem(normalizer, workcell) -> str:
+    """Why a model's inputs do not fit ``workcell``'s frame ("" where they may).
+
+    A network with world positions among its inputs (``world``, ``velocity``, ``both``,
+    ``goals``, ``start-velocity-world``) learnt where the hand is in the frame its reaches were
+    recorded in.  Trained on a lab's recordings in its own frame (a motion-capture origin a metre
+    away, y up), it sees every hand in the cell far outside all it learnt, and names slots at
+    random.  The training reaches' mean position, stored with the model, tells: in the cell it
+    lies between the start and the goal area (the shipped models' 0.05 m from their midpoint).
+    Models on displacements alone (``start``, ``start-velocity``) cannot be checked so.
+    """
+    mean = normalizer.world_mean
+    if mean is None:
+        return ""
+    centre = (np.asarray(workcell.start_area.center) + np.asarray(workcell.goal_area.center)) / 2
+    off = float(np.linalg.norm(mean - centre))
+    if off <= FRAME_M:
+        return ""
+    where = ", ".join(f"{v:+.2f}" for v in mean)
+    return (
+        f"its training reaches lie around ({where}) m, {off:.2f} m from the workcell's middle "
+        f"(between its start and goal areas; more than {FRAME_M:g} m): they were recorded in "
+        f"another frame, so its {normalizer.mode} inputs mean nothing in this cell. Train it on "
+        "reaches in the workcell's frame (python -m hrc_viz.perception track or capture, or your "
+        "recordings moved into it)"
+    )

@@ -78,7 +78,7 @@ class WebApp:
         cell = Workcell.from_config(cfg.workcell)
         self.scene = WorkcellScene(self.server, cell)
         predictors = {
-            name: (lambda p=path: StreamingPredictor.from_checkpoint(p, cell.n_slots))
+            name: (lambda p=path: StreamingPredictor.from_checkpoint(p, cell.n_slots, cell))
             for name, path in model_files.items()
         }
         predictors["none"] = None
