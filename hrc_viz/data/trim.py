@@ -83,7 +83,9 @@ class Trimmed:
 def trim(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Trimmed:
     """Each trajectory of ``ds`` cut to its motion; labels, people, ids and copies kept."""
     if not 0 < share < 1:
-        raise DatasetError(f"share must be between 0 and 1 of the peak speed, got {share}")
+        raise DatasetError(
+            f"share must be between 0 and 1 of the start-to-end distance, got {share}"
+        )
     if keep < 0:
         raise DatasetError(f"keep must be 0 or more samples, got {keep}")
     pieces, cut_start, cut_end, still = [], [], [], []
@@ -110,18 +112,14 @@ def trim(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Trimmed:
 
 
 def rest_shares(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> tuple[float, float, float]:
-    """Median s of rest before and after the motion, and the median share of a trajectory they make."""
-    before, after, frac = [], [], []
-    for j in range(len(ds)):
-        traj = ds.trajectory(j)
-        span = motion_span(traj, share, keep)
-        if span is None:
-            continue
-        before.append(span[0] / ds.rate_hz)
-        after.append((len(traj) - span[1]) / ds.rate_hz)
-        frac.append((len(traj) - (span[1] - span[0])) / len(traj))
-    if not frac:
+    """Median s of rest before and after the motion, and the median share of a trajectory they make
+    (over the trajectories that moved)."""
+    result = trim(ds, share, keep)
+    moved = ~result.still
+    if not moved.any():
         return 0.0, 0.0, 0.0
+    frac = (ds.lengths - result.dataset.lengths)[moved] / ds.lengths[moved]
+    before, after = result.cut_start_s[moved], result.cut_end_s[moved]
     return float(np.median(before)), float(np.median(after)), float(np.median(frac))
 
 
