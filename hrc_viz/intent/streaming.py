@@ -346,8 +346,8 @@ def frame_problem(normalizer, workcell) -> str:
     A network with world positions among its inputs (``world``, ``velocity``, ``both``,
     ``goals``, ``start-velocity-world``) learnt where the hand is in the frame its reaches were
     recorded in.  Trained on a lab's recordings in its own frame (a motion-capture origin a metre
-    away, y up), it sees every hand in the cell far outside all it learnt, and names slots at
-    random.  The training reaches' mean position, stored with the model, tells: in the cell it
+    away, y up), it sees every hand in the cell far outside all it learnt, so what it names there
+    rests on nothing it learnt.  The training reaches' mean position, stored with the model, tells: in the cell it
     lies between the start and the goal area (the shipped models' 0.05 m from their midpoint).
     Models on displacements alone (``start``, ``start-velocity``) cannot be checked so.
     """
