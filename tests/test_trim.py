@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from test_data_cli import cli
+from test_intent_cli import cli as intent
 
 from hrc_viz.data.format import DatasetError, from_trajectories, load
 from hrc_viz.data.trim import motion_span, rest_note, summary, trim
@@ -104,16 +103,6 @@ def test_bad_settings_are_refused(share, keep, message):
     ds = from_trajectories([reach()], [0], ["a"], RATE)
     with pytest.raises(DatasetError, match=message):
         trim(ds, share, keep)
-
-
-def intent(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "hrc_viz.intent", *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
 
 
 def test_import_says_the_reaches_rest_and_trim_cuts_them(tmp_path):
