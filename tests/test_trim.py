@@ -9,8 +9,10 @@ import pytest
 from test_data_cli import cli
 from test_intent_cli import cli as intent
 
+from hrc_viz.config import load_config
 from hrc_viz.data.format import DatasetError, from_trajectories, load
-from hrc_viz.data.trim import motion_span, rest_note, summary, trim
+from hrc_viz.data.synthetic import sensor_effects
+from hrc_viz.data.trim import motion_span, noise_m, rest_note, rest_shares, summary, trim
 
 ROOT = Path(__file__).resolve().parent.parent
 RATE = 30.0
@@ -41,9 +43,9 @@ def test_the_rests_are_cut_and_no_motion_is_lost():
     )
     moved = np.flatnonzero(away > 0.01) + first  # 1 cm from both rests: surely motion
     assert start <= moved[0] - 3 and end >= moved[-1] + 1 + 3  # kept, with 3 samples either side
-    assert start >= first - 3 and end <= last + 3  # no still sample kept beyond those 3
-    # what else is cut is the reach's slow start and end: the first and last tenth of its time
-    assert start <= first + 0.1 * len(motion) and end >= last - 0.1 * len(motion)
+    assert start <= first and end >= last  # and so is its slow start and end: all of the motion
+    # no still sample kept beyond those 3, give or take the one that finding the start can miss
+    assert first - 4 <= start and end <= last + 4
 
 
 def test_a_hesitation_mid_reach_is_kept():
@@ -59,13 +61,75 @@ def test_a_hesitation_mid_reach_is_kept():
     assert start < pause[0] and end > pause[-1] + 10  # the pause, and the half after it, stay
 
 
-def test_synthetic_recordings_lose_a_sample_at_most_at_the_median():
-    """The shipped demo recordings start 3 samples before onset and end 3 after cessation."""
+def camera(clean, rng):
+    """What the project's camera model reports for ``clean``: 3 mm of noise per axis, depth
+    outliers of 5-25 cm along the camera's rays in 1 % of the samples, a dropout in 3 of 10."""
+    return sensor_effects(clean, load_config().synthetic, rng)
+
+
+def test_a_cameras_noise_and_outliers_leave_little_rest_and_cut_no_motion():
+    """40 reaches with 0.2-0.8 s of rest before and 0.1-0.5 s after, seen by the camera model: the
+    rests are cut to within 3 samples of the 3 kept at the median, 6 in 9 reaches of 10, and at
+    most one sample of the motion goes, never one 2 cm from both rests."""
+    rng = np.random.default_rng(4)
+    left_before, left_after = [], []
+    for j in range(40):
+        motion = reach(1.0 + 0.05 * j, end=(0.14 - 0.01 * j, 0.22, 0.03))
+        clean, first, last = with_rests(
+            motion, rng.uniform(0.2, 0.8), rng.uniform(0.1, 0.5), 0.0, rng
+        )
+        seen = camera(clean, rng)
+        assert 0.002 < noise_m(seen) < 0.005  # the 3 mm read back from the data
+        got = motion_span(seen)
+        left_before.append(first - 3 - got[0])  # > 0: rest left in; < 0: a kept sample cut
+        left_after.append(got[1] - (last + 3))
+        away = np.minimum(
+            np.linalg.norm(clean - clean[0], axis=1), np.linalg.norm(clean - clean[-1], axis=1)
+        )
+        moved = np.flatnonzero(away > 0.02)
+        assert got[0] <= moved[0] - 3 and got[1] >= moved[-1] + 1 + 3
+    for left in (np.array(left_before), np.array(left_after)):
+        assert np.median(left) <= 3 and np.percentile(left, 90) <= 6 and left.min() >= -4, left
+
+
+def test_a_rest_is_noted_and_a_reach_cut_at_its_motion_is_not():
+    """0.4 s of rest before each reach and 0.2 s after under the camera model's noise is noted,
+    and so are 0.25 s and 0.1 s with 1 mm of noise (under the camera's, 3-8 %, only sometimes);
+    reaches cut at their motion are not, nor with the 3 samples of rest at each end that the
+    cell's reaches have.  The rests read true to 0.05 s, and short by up to 0.12 s under a
+    camera's noise, which hides a reach's first and last mm."""
+    rng = np.random.default_rng(0)
+    cases = [((0.4, 0.2), True), ((0.25, 0.1), True), ((0.0, 0.0), False), ((0.1, 0.1), False)]
+    for (before_s, after_s), noted in cases:
+        for noise in ("camera", 0.001):
+            seen = [
+                with_rests(
+                    reach(1.2 + 0.1 * j),
+                    before_s,
+                    after_s,
+                    0.0 if noise == "camera" else noise,
+                    rng,
+                )[0]
+                for j in range(8)
+            ]
+            if noise == "camera":
+                seen = [camera(traj, rng) for traj in seen]
+            ds = from_trajectories(seen, [j % 4 for j in range(8)], ["a", "b", "c", "d"], RATE)
+            if noise != "camera" or before_s != 0.25:
+                assert (rest_note(ds, "x.npz") != "") == noted, (before_s, after_s, noise)
+            before, after, _ = rest_shares(ds)
+            short = 0.12 if noise == "camera" else 0.05
+            assert -short < before - before_s < 0.05 and -short < after - after_s < 0.05
+
+
+def test_synthetic_recordings_keep_their_motion_and_get_no_note():
+    """The shipped demo recordings (3 samples at rest at each end, the camera model's noise) are
+    not rests with a reach between: at most a sample or two is cut, and no note."""
     ds = load(ROOT / "assets" / "demo_recordings.npz")
     result = trim(ds)
-    cut = ds.lengths - result.dataset.lengths
-    assert np.median(result.cut_start_s) == 0 and np.median(result.cut_end_s) == 0
-    assert np.median(cut) <= 1 and cut.max() <= 5 and (cut / ds.lengths).max() < 0.1
+    start, end = result.cut_start_s * ds.rate_hz, result.cut_end_s * ds.rate_hz
+    assert np.median(start) <= 1 and np.median(end) <= 1 and max(start.max(), end.max()) <= 3
+    assert 0.002 < np.median(result.noise_m) < 0.004
     assert rest_note(ds, "demo.npz") == ""
 
 
@@ -127,8 +191,7 @@ def test_import_says_the_reaches_rest_and_trim_cuts_them(tmp_path):
     assert "8 trajectories cut to their motion" in proc.stdout
     before, after = load(raw), load(trimmed)
     cut = (before.lengths - after.lengths) / RATE
-    assert ((cut > 1.0 - 6 / RATE) & (cut < 1.4)).all()  # the 1 s of rest less the 6 kept samples,
-    # and the reach's slow start and end (each a tenth of its time, at most 0.19 s)
+    assert (np.abs(cut - (1.0 - 6 / RATE)) <= 3 / RATE).all()  # the 1 s of rest less the 6 kept
     assert after.subject.tolist() == before.subject.tolist()
     proc = cli("info", str(trimmed), str(raw))
     assert proc.returncode == 0, proc.stderr

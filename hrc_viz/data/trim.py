@@ -17,18 +17,39 @@ positions is never zero: 1 mm of noise at 30 Hz reads as 0.07 m/s):
 
 * the rest position at each end is the median of the first (last)
   :data:`REST_SAMPLES` valid samples, and ``D`` the distance between them;
-* the motion starts where the hand is first further than ``share`` of ``D``
-  (1 %: 6 mm of a 0.6 m reach) from where it rested, and ends where it last
-  was that far from where it came to rest (a hesitation mid-reach is kept).
-  A sensor noisier than a few mm makes a still hand look as if it moved,
-  so less rest is cut, never any motion: raise ``share`` for it.  A smooth
-  reach is slow at both ends, so its first and last few mm go too: the
-  shipped demo recordings (from 3 samples before onset to 3 after
-  cessation) lose a median of 1 sample (0-5 of 37-73).  At 5 % they lost
-  0.2 s at each end, as a smooth reach covers its first 5 % of the way in
-  its first sixth of the time;
+* the hand's distance from each rest is smoothed by a running median of
+  :data:`MEDIAN_SAMPLES` samples, which leaves a steady departure where it
+  is and drops a lone outlier (a depth error of a few cm);
+* the hand is surely moving once it is :data:`CLEAR` (10 %) of ``D`` from a
+  rest.  Walking back from there, the reach leaves the band around the rest
+  after the last sample within it, and likewise comes into the band around
+  where it came to rest.  This keeps a hesitation mid-reach, and cuts a
+  start that went back to rest;
+* the band is ``share`` of ``D`` (1 %: 6 mm of a 0.6 m reach) or
+  :data:`NOISE_K` times the sensor's noise per axis, whichever is wider (at
+  most half of :data:`CLEAR`).  The noise is read from the recording itself
+  (:func:`noise_m`).  Once the reach is found, each rest is taken again as
+  the median of all its samples, and the reach found again: the median of
+  three noisy samples lies up to a noise's width off, and a still hand can
+  then lie outside the band throughout;
+* a smooth reach is slow at both ends, so its first and last few mm lie
+  within the band too.  They are motion, and the cell's reaches have them,
+  so the cut is where the reach began, told from how fast it left the
+  band (:func:`find_motion`), not where it left it;
 * ``keep`` samples are kept before and after, as the onset detector keeps 3
   samples before onset and after cessation.
+
+On 215 of the diverse population's reaches, made without noise, with 0.2-0.8 s
+of rest added before and 0.1-0.5 s after and then seen by the camera model (3
+mm of noise per axis, depth outliers, dropouts), the first version of this
+(the motion began where the hand first left a band of ``share``, anywhere)
+left a median 0.50 s of rest before each reach and 0.30 s after: nearly all of
+it. This leaves 0.10 s (5th-95th percentile 0.00-0.23 s), and at most 0.07 s
+of the motion and the 3 samples kept before it goes. The shipped demo
+recordings, which rest 3 samples at each end, lose a median of 0 samples (at
+most 1 at the start, 3 at the end). ``import-csv`` and ``info`` note a file
+whose reaches rest for :data:`REST_NOTE` of a trajectory or more beyond those 3
+samples at each end.
 
 A trajectory whose ends lie less than :data:`STILL_M` apart has no reach to
 find; it is kept whole and counted in the summary, never dropped.
@@ -37,21 +58,83 @@ find; it is kept whole and counted in the summary, never dropped.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from hrc_viz.data.format import Dataset, DatasetError, fill_missing, from_trajectories
 
-SHARE = 0.01  # of the start-to-end distance: further than this from a rest is moving
+SHARE = 0.01  # of the start-to-end distance: the narrowest band around a rest that is still rest
+CLEAR = 0.10  # of the start-to-end distance: this far from a rest the hand is surely moving
+NOISE_K = 2.5  # the band is at least this many times the sensor noise (per axis) wide
+MEDIAN_SAMPLES = 5  # the running median over the distance from a rest (a lone outlier is dropped)
 REST_SAMPLES = 3  # valid samples at each end whose median is where the hand rested
 STILL_M = 0.02  # m: ends closer than this: the hand did not reach anywhere
 KEEP = 3  # samples kept before the motion starts and after it ends, as onset keeps
 
 
-def motion_span(
-    trajectory: np.ndarray, share: float = SHARE, keep: int = KEEP
-) -> tuple[int, int] | None:
-    """``(start, end)`` (end exclusive) of the motion in ``trajectory``, or None if it reached nowhere."""
+def noise_m(trajectory: np.ndarray) -> float:
+    """The sensor's noise per axis in ``trajectory`` (m, a standard deviation), read from the data.
+
+    The third difference of white noise of std s has std s * sqrt(20), while a hand's own
+    motion adds only its jerk times the sample time cubed: 1 mm at most for a 0.5 m reach in
+    1 s at 30 Hz, under 0.1 mm at 100 Hz.  A median absolute deviation takes it over the whole
+    trajectory, so outliers and the few fast samples do not count.  0 for fewer than 8 valid
+    samples.
+    """
+    valid = trajectory[np.isfinite(trajectory[:, 0])]
+    if len(valid) < 8:
+        return 0.0
+    third = np.diff(valid, n=3, axis=0)
+    mad = np.median(np.abs(third - np.median(third, axis=0)), axis=0) / 0.6745
+    return float(np.sqrt(np.mean(mad**2)) / np.sqrt(20.0))
+
+
+def running_median(values: np.ndarray, width: int = MEDIAN_SAMPLES) -> np.ndarray:
+    """``values`` smoothed by a centred running median of ``width`` samples (the ends repeated)."""
+    half = width // 2
+    padded = np.pad(values, half, mode="edge")
+    return np.median(np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1), axis=1)
+
+
+def _crossings(
+    filled: np.ndarray, rest_start: np.ndarray, rest_end: np.ndarray, distance: float, band: float
+) -> tuple[int, int, int, int] | None:
+    """Where the motion between the two rests starts and ends (end exclusive, no samples kept),
+    and where the hand first left the clear distance of the start and last came within it of the
+    end (also exclusive)."""
+    from_start = running_median(np.linalg.norm(filled - rest_start, axis=1))
+    from_end = running_median(np.linalg.norm(filled - rest_end, axis=1))
+    left = np.flatnonzero(from_start > CLEAR * distance)
+    arriving = np.flatnonzero(from_end > CLEAR * distance)
+    if not len(left) or not len(arriving):
+        return None
+    resting = np.flatnonzero(from_start[: left[0]] <= band)  # still at the start, before it left
+    start = int(resting[-1]) + 1 if len(resting) else 0
+    arrived = np.flatnonzero(from_end[arriving[-1] + 1 :] <= band)  # at rest after it came in
+    end = int(arriving[-1]) + 1 + int(arrived[0]) if len(arrived) else len(filled)
+    return start, end, int(left[0]), int(arriving[-1]) + 1
+
+
+class Motion(NamedTuple):
+    """Where a trajectory's motion lies (samples)."""
+
+    start: int  # the first sample kept: ``keep`` before the motion starts
+    end: int  # one past the last sample kept
+    rest_before: float  # samples of rest before the motion began (extrapolated, see find_motion)
+    rest_after: float  # samples of rest after it ended
+
+
+def find_motion(trajectory: np.ndarray, share: float = SHARE, keep: int = KEEP) -> Motion | None:
+    """The motion in ``trajectory``, or None if it reached nowhere.
+
+    Near a rest a smooth reach's distance grows as the cube of the time since it began (a
+    minimum-jerk reach's as 10 D tau^3), so the time it took from the band to :data:`CLEAR`
+    says when it began: ``1 / ((CLEAR * D / band) ** (1 / 3) - 1)`` times that time before
+    it left the band.  Reaches that rest 0.4 s before and 0.2 s after read true to 0.05 s
+    with 1 mm of noise and short by up to 0.12 s with a camera's 3 mm (``tests/test_trim.py``);
+    one without rests reads as 0.00 s at the median.
+    """
     valid = np.flatnonzero(np.isfinite(trajectory[:, 0]))
     if len(valid) < 2:
         return None
@@ -60,14 +143,36 @@ def motion_span(
     distance = float(np.linalg.norm(rest_end - rest_start))
     if distance < STILL_M:
         return None
+    band = max(share, min(NOISE_K * noise_m(trajectory) / distance, CLEAR / 2)) * distance
     filled = fill_missing(trajectory)
-    away = np.flatnonzero(np.linalg.norm(filled - rest_start, axis=1) > share * distance)
-    short = np.flatnonzero(np.linalg.norm(filled - rest_end, axis=1) > share * distance)
-    if not len(away) or not len(short):
+    found = _crossings(filled, rest_start, rest_end, distance, band)
+    if found is None:
         return None
-    start = max(0, int(away[0]) - keep)  # the first sample away from the rest, less keep
-    end = min(len(trajectory), int(short[-1]) + 1 + keep)  # the last one short of it, and keep
-    return start, end
+    # where the hand rested, from all its samples there: three noisy ones put it up to a
+    # noise's width off, and then a still hand can lie outside the band throughout
+    before, after = valid[valid < found[0]], valid[valid >= found[1]]
+    if len(before) > REST_SAMPLES:
+        rest_start = np.median(trajectory[before], axis=0)
+    if len(after) > REST_SAMPLES:
+        rest_end = np.median(trajectory[after], axis=0)
+    start, end, left, arrived = _crossings(filled, rest_start, rest_end, distance, band) or found
+    ratio = (CLEAR * distance / band) ** (1 / 3) - 1
+    rest_before = max(0.0, start - (left - start) / ratio)
+    rest_after = max(0.0, len(trajectory) - end - (end - arrived) / ratio)
+    return Motion(
+        max(0, round(rest_before) - keep),
+        min(len(trajectory), len(trajectory) - round(rest_after) + keep),
+        rest_before,
+        rest_after,
+    )
+
+
+def motion_span(
+    trajectory: np.ndarray, share: float = SHARE, keep: int = KEEP
+) -> tuple[int, int] | None:
+    """``(start, end)`` (end exclusive) of the motion in ``trajectory``, or None if it reached nowhere."""
+    motion = find_motion(trajectory, share, keep)
+    return None if motion is None else (motion.start, motion.end)
 
 
 @dataclass(frozen=True)
@@ -78,6 +183,9 @@ class Trimmed:
     cut_start_s: np.ndarray  # (M,) s cut before the motion
     cut_end_s: np.ndarray  # (M,) s cut after it
     still: np.ndarray  # (M,) bool: never moved, kept whole
+    rest_before_s: np.ndarray  # (M,) s the hand rested before it began to move (extrapolated)
+    rest_after_s: np.ndarray  # (M,) s it rested after it stopped
+    noise_m: np.ndarray  # (M,) m: the sensor noise per axis read from each (:func:`noise_m`)
 
 
 def trim(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Trimmed:
@@ -88,17 +196,19 @@ def trim(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Trimmed:
         )
     if keep < 0:
         raise DatasetError(f"keep must be 0 or more samples, got {keep}")
-    pieces, cut_start, cut_end, still = [], [], [], []
+    pieces, cut_start, cut_end, still, rests, noise = [], [], [], [], [], []
     for j in range(len(ds)):
         traj = ds.trajectory(j)
-        span = motion_span(traj, share, keep)
-        if span is not None and int(np.isfinite(traj[span[0] : span[1], 0]).sum()) < 2:
-            span = None  # the motion lies in missing samples: nothing to cut by
-        start, end = span if span is not None else (0, len(traj))
+        motion = find_motion(traj, share, keep)
+        if motion is not None and int(np.isfinite(traj[motion.start : motion.end, 0]).sum()) < 2:
+            motion = None  # the motion lies in missing samples: nothing to cut by
+        start, end = (motion.start, motion.end) if motion is not None else (0, len(traj))
         pieces.append(traj[start:end])
         cut_start.append(start / ds.rate_hz)
         cut_end.append((len(traj) - end) / ds.rate_hz)
-        still.append(span is None)
+        still.append(motion is None)
+        rests.append((0.0, 0.0) if motion is None else (motion.rest_before, motion.rest_after))
+        noise.append(noise_m(traj))
     out = from_trajectories(
         pieces,
         ds.labels,
@@ -108,18 +218,30 @@ def trim(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Trimmed:
         recording_id=ds.recording_id,
         augmented=ds.augmented,
     )
-    return Trimmed(out, np.array(cut_start), np.array(cut_end), np.array(still, dtype=bool))
+    rests = np.array(rests).reshape(-1, 2) / ds.rate_hz
+    return Trimmed(
+        out,
+        np.array(cut_start),
+        np.array(cut_end),
+        np.array(still, dtype=bool),
+        rests[:, 0],
+        rests[:, 1],
+        np.array(noise),
+    )
 
 
 def rest_shares(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> tuple[float, float, float]:
-    """Median s of rest before and after the motion, and the median share of a trajectory they make
-    (over the trajectories that moved)."""
+    """Median s the hand rests before and after the motion (extrapolated: :func:`find_motion`),
+    and the median share of a trajectory that rests beyond the ``keep`` samples at each end that
+    the cell's reaches have too (over the trajectories that moved)."""
     result = trim(ds, share, keep)
     moved = ~result.still
     if not moved.any():
         return 0.0, 0.0, 0.0
-    frac = (ds.lengths - result.dataset.lengths)[moved] / ds.lengths[moved]
-    before, after = result.cut_start_s[moved], result.cut_end_s[moved]
+    before, after = result.rest_before_s[moved], result.rest_after_s[moved]
+    kept = keep / ds.rate_hz
+    beyond = np.maximum(before - kept, 0.0) + np.maximum(after - kept, 0.0)
+    frac = beyond * ds.rate_hz / ds.lengths[moved]
     return float(np.median(before)), float(np.median(after)), float(np.median(frac))
 
 
@@ -127,11 +249,18 @@ def summary(name: str, result: Trimmed) -> str:
     """What ``trim`` cut, in one line (and one more for trajectories kept whole)."""
     n = len(result.still)
     moved = ~result.still
+
+    def median(values: np.ndarray) -> float:
+        return float(np.median(values[moved])) if moved.any() else 0.0
+
     line = (
-        f"{name}: {n} trajectories cut to their motion; median rest cut "
-        f"{np.median(result.cut_start_s[moved]) if moved.any() else 0:.2f} s before it, "
-        f"{np.median(result.cut_end_s[moved]) if moved.any() else 0:.2f} s after it "
-        f"(at most {result.cut_start_s.max(initial=0):.2f} s and {result.cut_end_s.max(initial=0):.2f} s)"
+        f"{name}: {n} trajectories cut to their motion; a median "
+        f"{median(result.cut_start_s):.2f} s cut before it and {median(result.cut_end_s):.2f} s "
+        f"after it (at most {result.cut_start_s.max(initial=0):.2f} s and "
+        f"{result.cut_end_s.max(initial=0):.2f} s), where the hand rested a median "
+        f"{median(result.rest_before_s):.2f} s and {median(result.rest_after_s):.2f} s "
+        f"({KEEP} samples of it kept at each end, as onset keeps them); the sensor's noise, "
+        f"read from the data: a median {1e3 * np.median(result.noise_m):.1f} mm per axis"
     )
     if result.still.any():
         line += (
@@ -142,7 +271,11 @@ def summary(name: str, result: Trimmed) -> str:
     return line
 
 
-REST_NOTE = 0.10  # median share of a trajectory at rest from which import and info say so
+# median share of a trajectory that rests beyond the 3 samples at each end of the cell's reaches,
+# from which import and info say so: reaches without rests, the demo recordings and trimmed files
+# read 0-3 %, reaches with 0.25 s of rest before and 0.1 s after 6-8 %, with 0.4 s and 0.2 s
+# 10-19 % (1 mm of noise, or the camera model's 3 mm, outliers and dropouts)
+REST_NOTE = 0.05
 
 
 def rest_note(ds: Dataset, name: str) -> str:
@@ -152,7 +285,8 @@ def rest_note(ds: Dataset, name: str) -> str:
         return ""
     return (
         f"note: the hand rests still for a median {before:.2f} s before it moves and {after:.2f} s "
-        f"after it stops ({100 * frac:.0f} % of a trajectory): accuracy at 40 % is then 40 % of "
+        f"after it stops ({100 * frac:.0f} % of a trajectory beyond the {KEEP} samples at each "
+        "end that the cell's reaches have): accuracy at 40 % is then 40 % of "
         "a trajectory, not of the motion, and a network learns from still prefixes that the "
         "cell's reaches, cut at onset and cessation, never have. "
         f"`python -m hrc_viz.data trim {name} --out TRIMMED.npz` cuts each to its motion"
