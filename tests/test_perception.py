@@ -348,6 +348,28 @@ def test_track_segment_cli_writes_each_reach_of_a_session_and_refuses_a_label_be
     assert ds.labels.tolist() == [3, 1] and ds.subject.tolist() == [5, 5]
     assert main(["track", str(rec), "--segment", "--label", "1", "--out", str(out)]) == 2
     assert "--segment labels each reach with the slot it went to" in capsys.readouterr().err
+    assert "note: the hand rests" not in printed  # each reach cut at onset and cessation
+
+
+def test_track_says_when_the_one_reach_it_writes_rests_at_its_ends(tmp_path, monkeypatch, capsys):
+    """Without --segment the whole recording is one reach: the session's first reach to slot_4,
+    with the 16 samples of rest before it and 6 after, is noted; the reach alone is not."""
+    import hrc_viz.perception.hand as hand
+    from hrc_viz.config import load_config
+    from hrc_viz.perception.__main__ import main
+
+    positions = session(load_config())
+    for first, last, noted in ((0, 37, True), (14, 33, False)):
+        part = positions[first:last]
+        monkeypatch.setattr(
+            hand, "HandTracker", lambda camera, *args, part=part: TableTracker(part)
+        )
+        rec = table_recording(part, tmp_path / "reach.npz")
+        out = tmp_path / "one.npz"
+        assert main(["track", str(rec), "--label", "3", "--out", str(out)]) == 0
+        printed = capsys.readouterr().out
+        assert ("note: the hand rests still for a median 0.50 s" in printed) == noted, printed
+        assert (f"track {rec} again with --segment" in printed) == noted
 
 
 class _LiveSession:

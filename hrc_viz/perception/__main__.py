@@ -103,6 +103,13 @@ def _write_reaches(args, cfg, what: str, timestamps, positions, rate: float) -> 
     print(
         f"wrote {args.out}: {len(ds)} trajector{'y' if len(ds) == 1 else 'ies'}, {len(ds.positions)} samples"
     )
+    if segment is None:  # the whole recording, rests and all, as one reach
+        from hrc_viz.data.trim import rest_note
+
+        if note := rest_note(ds, str(args.out)):
+            print(
+                f"{note}; or track {what} again with --segment, which cuts each reach at onset and cessation"
+            )
     return 0
 
 
