@@ -137,7 +137,28 @@ def test_people_lines_one_row_per_person():
     rows = {line.split()[0]: line.split() for line in lines[2:4]}
     assert rows["7"][1:3] == ["12", f"{20 / 30:.2f}"]  # first to last sample
     assert rows["9"][1:3] == ["12", f"{50 / 30:.2f}"]
-    assert lines[-1].endswith("(2.5x)")
+    assert lines[-2].endswith("(2.5x)")
+    assert lines[-1] == "  sensor noise read from the positions: a median 0.0 mm per axis"
+
+
+def test_a_noisier_file_is_noted():
+    """Noise read from the positions: 3 mm against 1 mm is noted, 1.5 mm against 1 mm is not."""
+    rng = np.random.default_rng(3)
+
+    def noisy(ds, noise_m):
+        trajs = [t + rng.normal(0.0, noise_m, t.shape) for t in ds.trajectories()]
+        return from_trajectories(trajs, ds.labels, NAMES, 30.0)
+
+    ref = noisy(straight(NAMES, 31, per_class=8), 0.001)
+    assert "a median 1.0 mm per axis" in people_lines(ref)[-1]
+    for noise_m, noted in ((0.003, True), (0.0015, False)):
+        other = noisy(straight(NAMES, 31, per_class=8, seed=1), noise_m)
+        c = compare(ref, other)
+        assert c.noise_m[0] == pytest.approx(0.001, rel=0.15)
+        assert c.noise_m[1] == pytest.approx(noise_m, rel=0.15)
+        text = "\n".join(comparison_lines(ref, "a.npz", other, "b.npz"))
+        assert f"noise: {1e3 * c.noise_m[1]:.1f} mm per axis against" in text
+        assert ("as noisy as a.npz's" in text) == noted, text
 
 
 def info_cli(cwd: Path, *files: str) -> subprocess.CompletedProcess:

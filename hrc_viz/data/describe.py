@@ -11,6 +11,11 @@ reaches differ from the first file's in the two ways training can be told about:
   camera or the whole workplace moved). Where it is 5 cm or more in x or in y,
   ``train --workplace-shift M`` moves the training reaches' world positions by up to ``M``.
 
+Each file's sensor noise is read from its positions (``hrc_viz.data.trim.noise_m``, a median per
+axis over its recordings), and a file :data:`NOISE_NOTE` times as noisy as TRAIN, or more, is
+noted: a model learnt on TRAIN has not seen such noise (the shipped LSTM, trained at 3 mm, lost
+2-4 points at 40-50 % of the motion with 6 mm, 8-17 with 10 mm).
+
 Classes are matched by name. Only original recordings are described where a file also holds
 augmented copies (the copies' times and end points are perturbed on purpose).
 """
@@ -23,9 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from hrc_viz.data.format import Dataset, DatasetError, fill_missing
+from hrc_viz.data.trim import noise_m
 
 PACE_HINT = 1.5  # this many times slower or faster: the warp is worth a try
 PLACE_HINT = 0.05  # m in x or y between class end points: the shift is worth a try
+NOISE_NOTE = 2.0  # this many times TRAIN's sensor noise: say so
 
 
 @dataclass(frozen=True)
@@ -38,6 +45,7 @@ class Reaches:
     labels: np.ndarray  # (M,)
     subject: np.ndarray | None  # (M,)
     class_names: list[str]
+    noise_m: np.ndarray  # (M,) m, the sensor noise per axis read from each recording
 
 
 def reaches(ds: Dataset) -> Reaches:
@@ -52,6 +60,7 @@ def reaches(ds: Dataset) -> Reaches:
         labels=ds.labels[keep],
         subject=None if ds.subject is None else ds.subject[keep],
         class_names=[str(c) for c in ds.class_names],
+        noise_m=np.array([noise_m(ds.trajectory(int(j))) for j in keep]),
     )
 
 
@@ -80,6 +89,10 @@ def people_lines(ds: Dataset) -> list[str]:
             f"  paces across people: median reach {min(times):.2f}-{max(times):.2f} s "
             f"({max(times) / min(times):.1f}x)"
         )
+    lines.append(
+        f"  sensor noise read from the positions: a median {1e3 * np.median(r.noise_m):.1f} mm "
+        "per axis"
+    )
     return lines
 
 
@@ -89,6 +102,7 @@ class Comparison:
     pace: float  # OTHER's reach time / REF's (median over shared classes)
     end_shift: np.ndarray | None  # (3,) m, median over shared classes of OTHER's - REF's end point
     start_shift: np.ndarray  # (3,) m, OTHER's median start - REF's
+    noise_m: tuple[float, float]  # m, REF's and OTHER's median sensor noise per axis
 
 
 def compare(ref: Dataset, other: Dataset) -> Comparison:
@@ -111,6 +125,7 @@ def compare(ref: Dataset, other: Dataset) -> Comparison:
         pace=pace,
         end_shift=np.median(np.array(shifts), axis=0) if shifts else None,
         start_shift=np.median(b.start, axis=0) - np.median(a.start, axis=0),
+        noise_m=(float(np.median(a.noise_m)), float(np.median(b.noise_m))),
     )
 
 
@@ -138,6 +153,17 @@ def comparison_lines(ref: Dataset, ref_name: str, other: Dataset, other_name: st
         f"  start: its median start is {100 * np.linalg.norm(c.start_shift):.1f} cm from "
         f"{ref_name}'s ({_cm(c.start_shift)})"
     )
+    ref_noise, noise = c.noise_m
+    lines.append(
+        f"  noise: {1e3 * noise:.1f} mm per axis against {1e3 * ref_noise:.1f} mm in {ref_name}"
+    )
+    if noise >= NOISE_NOTE * max(ref_noise, 1e-4):  # 0.1 mm: below that, positions are exact
+        lines.append(
+            f"  note: its positions are {noise / max(ref_noise, 1e-4):.1f}x as noisy as "
+            f"{ref_name}'s, which a model learnt on {ref_name} has not seen (the shipped LSTM, "
+            "learnt at 3 mm, lost 2-4 points at 40-50 % with 6 mm, 8-17 with 10 mm: README, "
+            "A noisier sensor)"
+        )
     if abs(other.rate_hz - ref.rate_hz) > 1e-9:
         lines.append(
             f"  note: sampled at {other.rate_hz:g} Hz against {ref.rate_hz:g} Hz (the pace above "
