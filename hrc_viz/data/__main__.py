@@ -231,8 +231,8 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         default=0.01,
         metavar="F",
-        help="of the start-to-end distance that is moving (default 0.01; raise it for a sensor "
-        "noisier than a few mm)",
+        help="the narrowest band around a rest, as a share of the start-to-end distance (default "
+        "0.01); a noisy sensor widens it by itself, to 2.5 times the noise read from the data",
     )
     trm.add_argument(
         "--keep", type=int, default=3, metavar="K", help="samples kept either side (default 3)"

@@ -186,6 +186,7 @@ class Trimmed:
     rest_before_s: np.ndarray  # (M,) s the hand rested before it began to move (extrapolated)
     rest_after_s: np.ndarray  # (M,) s it rested after it stopped
     noise_m: np.ndarray  # (M,) m: the sensor noise per axis read from each (:func:`noise_m`)
+    keep: int  # samples kept before and after each motion
 
 
 def trim(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Trimmed:
@@ -227,6 +228,7 @@ def trim(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Trimmed:
         rests[:, 0],
         rests[:, 1],
         np.array(noise),
+        keep,
     )
 
 
@@ -259,7 +261,7 @@ def summary(name: str, result: Trimmed) -> str:
         f"after it (at most {result.cut_start_s.max(initial=0):.2f} s and "
         f"{result.cut_end_s.max(initial=0):.2f} s), where the hand rested a median "
         f"{median(result.rest_before_s):.2f} s and {median(result.rest_after_s):.2f} s "
-        f"({KEEP} samples of it kept at each end, as onset keeps them); the sensor's noise, "
+        f"({result.keep} samples of it kept at each end, as onset keeps them); the sensor's noise, "
         f"read from the data: a median {1e3 * np.median(result.noise_m):.1f} mm per axis"
     )
     if result.still.any():
@@ -273,8 +275,8 @@ def summary(name: str, result: Trimmed) -> str:
 
 # median share of a trajectory that rests beyond the 3 samples at each end of the cell's reaches,
 # from which import and info say so: reaches without rests, the demo recordings and trimmed files
-# read 0-3 %, reaches with 0.25 s of rest before and 0.1 s after 6-8 %, with 0.4 s and 0.2 s
-# 10-19 % (1 mm of noise, or the camera model's 3 mm, outliers and dropouts)
+# read 0-3 %; reaches with 0.25 s of rest before and 0.1 s after 6-9 % with 1 mm of noise and
+# 3-8 % under the camera model (3 mm, outliers, dropouts); with 0.4 s and 0.2 s 12-20 %
 REST_NOTE = 0.05
 
 
