@@ -157,9 +157,10 @@ def comparison_lines(ref: Dataset, ref_name: str, other: Dataset, other_name: st
     lines.append(
         f"  noise: {1e3 * noise:.1f} mm per axis against {1e3 * ref_noise:.1f} mm in {ref_name}"
     )
-    if noise >= NOISE_NOTE * max(ref_noise, 1e-4):  # 0.1 mm: below that, positions are exact
+    noisier = noise / max(ref_noise, 1e-4)  # 0.1 mm: below that, positions are exact
+    if noisier >= NOISE_NOTE:
         lines.append(
-            f"  note: its positions are {noise / max(ref_noise, 1e-4):.1f}x as noisy as "
+            f"  note: its positions are {noisier:.1f}x as noisy as "
             f"{ref_name}'s, which a model learnt on {ref_name} has not seen (the shipped LSTM, "
             "learnt at 3 mm, lost 2-4 points at 40-50 % with 6 mm, 8-17 with 10 mm: README, "
             "A noisier sensor)"
