@@ -107,3 +107,76 @@ def test_a_class_without_training_data_is_refused(data):
     ds = type(ds)(**{**ds.__dict__, "class_names": data.class_names})
     with pytest.raises(ValueError, match="class 'target_2' has no training trajectory"):
         baselines.fit("class-mean", ds)
+
+
+def minimum_jerk_reach(start, end, duration_s: float, rate: float) -> np.ndarray:
+    """A straight minimum-jerk reach, sampled from its first instant to its last."""
+    from hrc_viz.safety import minimum_jerk
+
+    t = np.arange(int(round(duration_s * rate)) + 1) / rate
+    return start + minimum_jerk(np.clip(t / duration_s, 0.0, 1.0))[:, None] * (end - start)
+
+
+def test_the_minimum_jerk_phase_is_read_back_from_the_share_covered_in_a_window():
+    from hrc_viz.safety import minimum_jerk
+
+    tau = np.linspace(0.01, 1.0, 500)
+    for q in (0.2, 0.6, 0.9, 0.97):
+        share = 1.0 - minimum_jerk(q * tau) / minimum_jerk(tau)
+        assert np.all(np.diff(share) < 0)  # falls, so one share names one phase
+        np.testing.assert_allclose(baselines.minimum_jerk_phase(share, q), tau, atol=1e-8)
+        assert baselines.minimum_jerk_phase(1.0 - q**3 + 0.01, q) < 1e-9  # faster than any start
+        assert baselines.minimum_jerk_phase(1.0 - minimum_jerk(q) - 0.01, q) > 1.0 - 1e-9
+
+
+@pytest.mark.parametrize(
+    "rate, duration, length",
+    [(30.0, 1.0, 0.6), (30.0, 2.5, 0.6), (100.0, 1.3, 0.3), (120.0, 3.0, 0.2)],
+)
+def test_minimum_jerk_ahead_is_where_a_minimum_jerk_reach_stops_at_any_pace_and_length(
+    rate, duration, length, monkeypatch
+):
+    start, way = np.array([0.2, 0.1, 0.0]), np.array([0.3, -0.5, 0.1])
+    end = start + way / np.linalg.norm(way) * length
+    x = minimum_jerk_reach(start, end, duration, rate)
+    k = baselines.horizon_samples(rate)
+    readable = (np.arange(len(x)) > k) & (np.linalg.norm(x - start, axis=1) >= baselines.STILL)
+    assert readable.mean() > 0.8
+    error = np.linalg.norm(baselines.minimum_jerk_ahead(x, rate, 5.0) - end, axis=1) / length
+    assert error[readable].max() < 1e-6
+    # the end-point rule's 0.1 s look-ahead is a quarter of the reach short at half-way
+    half = len(x) // 2
+    assert np.linalg.norm(x[half] + (x[half] - x[half - k]) - end) / length > 0.25
+    # deliberately wrong: the progress taken as a cube law, tau^3, reads it metres off
+    monkeypatch.setattr(baselines, "minimum_jerk", lambda s: np.asarray(s, dtype=float) ** 3)
+    wrong = np.linalg.norm(baselines.minimum_jerk_ahead(x, rate, 5.0) - end, axis=1) / length
+    assert wrong[readable].max() > 0.05
+
+
+def test_minimum_jerk_tells_a_far_target_from_a_near_one_on_the_same_line_from_a_third_of_the_reach():
+    rate = 60.0
+    start = np.zeros(3)
+    goals = {
+        0: np.array([0.3, 0.0, 0.0]),
+        1: np.array([0.6, 0.0, 0.0]),
+        2: np.array([0.3, 0.3, 0.0]),
+    }
+    trajs, labels = [], []
+    for k, goal in goals.items():
+        for duration in (0.9, 1.2, 1.6):
+            trajs.append(minimum_jerk_reach(start, goal, duration, rate))
+            labels.append(k)
+    from hrc_viz.data.format import from_trajectories
+
+    ds = from_trajectories(trajs, labels, ["near", "far", "aside"], rate)
+    shift = np.array([0.4, -0.2, 0.1])  # a person elsewhere, reaching as far
+    for kind, offset in (("minimum-jerk", np.zeros(3)), ("minimum-jerk-start", shift)):
+        model = baselines.fit(kind, ds)
+        for duration in (0.7, 2.2):  # faster and slower than any in training
+            far = minimum_jerk_reach(start, goals[1], duration, rate) + offset
+            p = model.predict_sequence(far)
+            assert (p[int(np.ceil(len(far) / 3)) :] == 1).all(), (kind, duration)
+    end_point = baselines.fit("end-point", ds).predict_sequence(
+        minimum_jerk_reach(start, goals[1], 1.2, rate)
+    )
+    assert end_point[int(np.ceil(0.4 * len(end_point)))] == 0  # the 0.1 s rule: still the near one

@@ -377,3 +377,11 @@ def test_the_loso_plot_draws_each_person_thin_their_mean_thick_and_the_worst_das
     assert 0.4 < drawn(MEAN, 0.2).mean() < 0.9  # the worst: dashed, on person 0's thin line
     assert drawn(class_colour(1)[::-1], 0.8).mean() > 0.95  # person 1, alone at 0.8
     assert drawn(MEAN, 0.8).mean() < 0.05
+
+
+def test_every_default_model_has_a_colour_of_its_own_in_the_plot():
+    from hrc_viz.intent.compare import DEFAULT_ARCHS, curve_colour
+
+    colours = [curve_colour(i) for i in range(len(DEFAULT_ARCHS))]
+    assert len(set(colours)) == len(DEFAULT_ARCHS) == 8  # lstm and the seven baselines
+    assert (128, 128, 128) not in colours  # chance is drawn grey

@@ -469,7 +469,7 @@ def main(argv: list[str] | None = None) -> int:
         "--archs",
         nargs="+",
         choices=MODELS,
-        help="networks and baselines (default: lstm and the five baselines)",
+        help="networks and baselines (default: lstm and the seven baselines)",
     )
     co.add_argument("--epochs", type=int, help="epoch budget (default: intent.train.max_epochs)")
     co.add_argument("--patience", type=int, help="early-stopping patience (default: config)")

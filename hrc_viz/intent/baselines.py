@@ -23,6 +23,17 @@ nothing of the trajectory's total length.
   so it can tell targets apart early in a straight reach, where the end-point
   rules still see the hand nearest to whatever is nearest the start.  Before
   the hand has moved at all it says the class most common in training.
+* ``minimum-jerk``: where the hand would stop if the reach were a minimum-jerk
+  movement (:func:`minimum_jerk_ahead`), and the class whose mean end point
+  (world coordinates) is nearest.  The end-point rules look 0.1 s ahead; this
+  one looks to the end of the reach, read from how far the hand has come, how
+  fast it moves and how long ago the reach began (its first valid sample), so
+  it needs neither the person's speed nor their reach length.  It assumes the
+  trajectory begins where the hand began to move, as the cell's onset
+  detection and ``data trim`` cut it: a rest before the motion makes it read
+  the reach as earlier than it is.
+* ``minimum-jerk-start``: the same on displacements from the reach's first
+  valid sample, with each class's mean displacement as its end point.
 
 ``fit(kind, ds)`` gives a :class:`Baseline`; ``save``/``load`` use a plain
 dict of tensors (``hrc_viz.baseline/1``), so ``evaluate`` reads it from the
@@ -39,15 +50,77 @@ import torch
 
 from hrc_viz.data.format import Dataset, empty_classes, no_training_trajectory
 from hrc_viz.intent.inputs import class_end_points, forward_fill
+from hrc_viz.safety import minimum_jerk
 
-BASELINES = ("nearest-neighbour", "class-mean", "end-point", "end-point-start", "heading")
+BASELINES = (
+    "nearest-neighbour",
+    "class-mean",
+    "end-point",
+    "end-point-start",
+    "heading",
+    "minimum-jerk",
+    "minimum-jerk-start",
+)
 FORMAT = "hrc_viz.baseline/1"
-HORIZON = 0.1  # s, the end-point baseline's look-ahead
+HORIZON = 0.1  # s, the end-point baseline's look-ahead (and the minimum-jerk rule's window)
+STILL = 0.01  # m: closer than this to its start, the minimum-jerk rule looks HORIZON ahead only
 
 
 def horizon_samples(rate_hz: float) -> int:
     """``HORIZON`` in samples at ``rate_hz`` (at least one)."""
     return max(1, int(round(HORIZON * rate_hz)))
+
+
+def minimum_jerk_phase(covered: np.ndarray, q: np.ndarray, iterations: int = 40) -> np.ndarray:
+    """The phase ``tau`` at which a minimum-jerk reach has covered ``covered`` of its distance
+    from the start within the last window, where the window began at ``q`` times the time since the start.
+
+    A reach ``D s(t / T)``, ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5``, is at distance
+    ``D s(tau)`` from its start at time ``t = tau T`` and was at ``D s(q tau)`` at time
+    ``q t``, so the share of today's distance covered since then is
+    ``R(tau) = 1 - s(q tau) / s(tau)``: neither ``D`` nor ``T`` is in it.  ``R``
+    falls from ``1 - q^3`` at the reach's start to ``1 - s(q)`` at its end
+    (tested), so it is inverted by bisection.  A share above ``1 - q^3`` (the hand
+    faster than any minimum-jerk start) gives 0, one below ``1 - s(q)`` (stopped,
+    or come back) gives 1."""
+    covered = np.asarray(covered, dtype=float)
+    q = np.broadcast_to(np.asarray(q, dtype=float), covered.shape)
+    lo, hi = np.zeros_like(covered), np.ones_like(covered)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        later = 1.0 - minimum_jerk(q * mid) / np.maximum(minimum_jerk(mid), 1e-300) > covered
+        lo, hi = np.where(later, mid, lo), np.where(later, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def minimum_jerk_ahead(x: np.ndarray, rate_hz: float, cap: float) -> np.ndarray:
+    """``(n, 3)``: after every sample of ``x`` (forward-filled, from the reach's first
+    sample), where a minimum-jerk reach would stop.
+
+    The phase (:func:`minimum_jerk_phase`) is read from how much of the hand's
+    distance from the start (along the way it has come) it covered in the last
+    ``HORIZON`` s, and how long ago the reach began.  The distance still to go is
+    ``distance (1 - s) / s`` (at most ``cap`` m), along the hand's motion in that
+    window, from where it is now.  For a minimum-jerk reach this is its end point
+    from the window's first sample on, at any speed and length (tested).  Within
+    ``HORIZON`` s of the start, or closer than ``STILL`` to it, the phase cannot be
+    read, and it looks ``HORIZON`` s ahead as the end-point rule does.
+    """
+    k = horizon_samples(rate_hz)
+    n = np.arange(len(x))
+    back = np.maximum(n - k, 0)
+    d = x - x[0]
+    far = np.linalg.norm(d, axis=1)
+    way = d / np.maximum(far, 1e-12)[:, None]
+    covered = 1.0 - np.sum(d[back] * way, axis=1) / np.maximum(far, 1e-12)
+    done = minimum_jerk(minimum_jerk_phase(covered, back / np.maximum(n, 1)))
+    to_go = np.minimum(far * (1.0 - done) / np.maximum(done, 1e-3), cap)
+    moved = x - x[back]
+    step = np.linalg.norm(moved, axis=1)
+    ahead = x + moved / np.maximum(step, 1e-12)[:, None] * to_go[:, None]
+    near = (back == 0) | (far < STILL)
+    ahead[near] = x[near] + moved[near] / np.maximum(n[near] - back[near], 1)[:, None] * k
+    return ahead
 
 
 def _relative(traj: np.ndarray) -> tuple[np.ndarray, int]:
@@ -88,6 +161,15 @@ class Baseline:
             cosine = x @ ends.T / np.maximum(far, 1e-300)
             common = int(np.bincount(self.curve_labels, minlength=len(ends)).argmax())
             out[lead:] = np.where(far[:, 0] > 0, np.argmax(cosine, axis=1), common)
+            return out
+        if self.kind.startswith("minimum-jerk"):
+            x, lead = forward_fill(traj) if self.kind == "minimum-jerk" else _relative(traj)
+            if len(x) == 0:
+                return out
+            cap = 2.0 * float(np.max(np.linalg.norm(self.end_points - x[0], axis=1)))
+            ahead = minimum_jerk_ahead(x, self.rate_hz, cap)
+            d = np.linalg.norm(ahead[:, None, :] - self.end_points[None], axis=2)
+            out[lead:] = np.argmin(d, axis=1)
             return out
         if self.kind.startswith("end-point"):
             x, lead = forward_fill(traj) if self.kind == "end-point" else _relative(traj)
@@ -138,7 +220,7 @@ def fit(kind: str, ds: Dataset) -> Baseline:
     missing, _ = empty_classes(ds)
     if missing:
         raise ValueError(no_training_trajectory(ds, missing[0]))
-    world = kind in ("end-point", "nearest-neighbour", "class-mean")
+    world = kind in ("end-point", "minimum-jerk", "nearest-neighbour", "class-mean")
     where = [forward_fill(t)[0] for t in ds.trajectories()] if world else rel
     ends = class_end_points(where, labels, ds.n_classes)
     if kind == "heading":

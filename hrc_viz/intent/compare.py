@@ -19,7 +19,7 @@ from pathlib import Path
 
 from hrc_viz.config import Config, IntentConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, load
-from hrc_viz.data.plot import class_colour
+from hrc_viz.data.plot import CLASS_COLOURS
 from hrc_viz.intent.baselines import BASELINES
 from hrc_viz.intent.report import (
     NAMES,
@@ -348,6 +348,14 @@ def worst_person_table(models: dict[str, dict]) -> str:
     )
 
 
+# the class colours, then black and brown: lstm and all seven baselines each get their own
+CURVE_COLOURS = (*CLASS_COLOURS, (0, 0, 0), (140, 81, 10))
+
+
+def curve_colour(i: int) -> tuple[int, int, int]:
+    return CURVE_COLOURS[i % len(CURVE_COLOURS)]
+
+
 def plot_curves(
     accuracy: dict[str, list[float]],
     path: Path,
@@ -357,10 +365,11 @@ def plot_curves(
     """Accuracy against the share of the motion seen: networks thick, baselines thin, chance grey;
     ``worst``, a network's worst test person at each cut, dashed in the network's colour."""
     worst = worst or {}
-    colour = {a: class_colour(i)[::-1] for i, a in enumerate(accuracy)}  # RGB -> BGR
+    colour = {a: curve_colour(i)[::-1] for i, a in enumerate(accuracy)}  # RGB -> BGR
 
     def name(arch):
         short = NAMES[arch].removeprefix("baseline: ").replace("nearest end point", "end point")
+        short = short.replace("nearest minimum-jerk", "min-jerk")  # to fit the key
         return short.removesuffix(", 0.1 s ahead")
 
     curves = [

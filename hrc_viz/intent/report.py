@@ -39,6 +39,8 @@ NAMES = {
     "end-point": "baseline: nearest end point, 0.1 s ahead",
     "end-point-start": "baseline: nearest end point from the start, 0.1 s ahead",
     "heading": "baseline: heading from the start",
+    "minimum-jerk": "baseline: nearest minimum-jerk end point",
+    "minimum-jerk-start": "baseline: nearest minimum-jerk end point from the start",
 }
 
 
