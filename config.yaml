@@ -117,6 +117,7 @@ intent:
     dropout: 0.0                 # 1, share of the LSTM's features dropped while training (between layers and before the output layer; 0: none, as in the paper)
     end_point_prior: true        # the LSTM's logits start from the end-point rule's and learn what to add (velocity or goals inputs; README, End-point prior)
     heading_prior: false         # and from the heading rule's: which way the hand set off (start-velocity inputs only; README, Heading)
+    minimum_jerk_prior: false    # the end-point rule looks to where a minimum-jerk reach would stop, not 0.1 s ahead (README, Minimum-jerk end point)
   train:                         # section 4.1.2
     lr: 1.0e-3                   # 1, Adam learning rate (paper)
     lr_transformer: 3.0e-4       # 1, Adam learning rate of transformer / transformer-noprep (at 1e-3 it stayed at chance; README)

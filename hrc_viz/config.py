@@ -286,6 +286,7 @@ class IntentModelConfig:
     )
     end_point_prior: bool = spec()
     heading_prior: bool = spec()
+    minimum_jerk_prior: bool = spec()
 
 
 @dataclass(frozen=True)

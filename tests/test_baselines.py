@@ -180,3 +180,18 @@ def test_minimum_jerk_tells_a_far_target_from_a_near_one_on_the_same_line_from_a
         minimum_jerk_reach(start, goals[1], 1.2, rate)
     )
     assert end_point[int(np.ceil(0.4 * len(end_point)))] == 0  # the 0.1 s rule: still the near one
+
+
+def test_minimum_jerk_rows_gives_one_row_what_it_gives_many():
+    rng = np.random.default_rng(4)
+    pos, step, start = rng.normal(0, 0.2, (3, 200, 3))
+    step *= 0.05
+    pos[:20] = start[:20] + 0.001  # some still, within 1 cm of their start
+    n = rng.integers(0, 40, 200)
+    many = baselines.minimum_jerk_rows(pos, step, start, n, 3, 3.0, 0.8)
+    one = [
+        baselines.minimum_jerk_rows(p, s, a, k, 3, 3.0, 0.8)
+        for p, s, a, k in zip(pos, step, start, n)
+    ]
+    np.testing.assert_allclose(np.array(one), many, rtol=1e-9, atol=1e-12)
+    assert not np.allclose(many, pos + 3.0 * step)  # not all rows fell back to the end-point rule

@@ -37,10 +37,13 @@ def reaches(seed: int = 0, per_class: int = 6, rate: float = 30.0):
     return from_trajectories(trajs, labels, ["a", "b", "c"], rate, subject=subjects)
 
 
-def untrained(arch: str, ds, lead: float):
+def untrained(arch: str, ds, lead: float, minimum_jerk: bool = False):
     norm = Normalizer.fit(ds.trajectories(), "velocity")
     torch.manual_seed(0)
-    cfg = ModelConfig(arch=arch, n_classes=3, input_dim=6, end_point_prior=True, **SMALL)
+    cfg = ModelConfig(
+        arch=arch, n_classes=3, input_dim=6, end_point_prior=True,
+        minimum_jerk_prior=minimum_jerk, **SMALL,
+    )  # fmt: skip
     model = build_model(cfg).eval()
     model.prior.set_geometry(class_end_points(ds), norm.mean, norm.std, lead)
     return model, norm
@@ -60,6 +63,23 @@ def test_an_untrained_lstm_with_the_prior_predicts_what_the_end_point_baseline_d
     assert not all(np.array_equal(g, w) for g, w in zip(predict_all(wrong, norm, ds), want))
 
 
+@pytest.mark.parametrize("arch", ["lstm", "lstm-noprep"])
+def test_an_untrained_lstm_with_the_minimum_jerk_prior_predicts_what_that_baseline_does(arch):
+    ds = reaches()
+    rule = baselines.fit("minimum-jerk", ds)
+    want = [rule.predict_sequence(t) for t in ds.trajectories()]
+    model, norm = untrained(arch, ds, lead=3.0, minimum_jerk=True)
+    got = predict_all(model, norm, ds)  # every prefix, as training and evaluation compute it
+    assert all(np.array_equal(g, w) for g, w in zip(got, want))
+    # and the comparison can fail: the prior that looks 0.1 s ahead disagrees with this rule
+    plain, _ = untrained(arch, ds, lead=3.0)
+    assert not all(np.array_equal(g, w) for g, w in zip(predict_all(plain, norm, ds), want))
+    with pytest.raises(ValueError, match="first row and index"):
+        model.prior(torch.zeros(4, 6))  # a row alone says nothing of where its reach began
+    with pytest.raises(ValueError, match="needs end_point_prior"):
+        ModelConfig(n_classes=3, input_dim=6, minimum_jerk_prior=True)
+
+
 def test_the_prior_is_unsure_far_from_the_end_points_and_sure_near_one():
     ds = reaches()
     model, norm = untrained("lstm-noprep", ds, lead=3.0)
@@ -75,19 +95,23 @@ def test_the_prior_is_unsure_far_from_the_end_points_and_sure_near_one():
     assert p_far.max() < 0.45  # three classes: not far from uniform
 
 
+@pytest.mark.parametrize("minimum_jerk", [False, True])
 def test_the_prior_model_streams_exactly_and_adapts_with_the_prior_as_a_fixed_offset(
-    tmp_path, streamed_against_batch
+    tmp_path, streamed_against_batch, minimum_jerk
 ):
     ds = reaches()
     icfg = default_config().intent
-    icfg = dataclasses.replace(
-        icfg, model=dataclasses.replace(icfg.model, end_point_prior=True, d_model=16)
+    model_cfg = dataclasses.replace(
+        icfg.model, end_point_prior=True, d_model=16, minimum_jerk_prior=minimum_jerk
     )
+    icfg = dataclasses.replace(icfg, model=model_cfg)
     info = train(ds, None, "lstm-noprep", icfg, str(tmp_path / "p.pt"), epochs=2, patience=5,
                  progress=False)  # fmt: skip
     assert info["log"][0]["epoch"] == 0 and info["epochs_run"] == 2
     model, ckpt = checkpoint.load(tmp_path / "p.pt")
     assert ckpt["model_config"].end_point_prior and model.prior is not None
+    assert ckpt["model_config"].minimum_jerk_prior == minimum_jerk == model.prior.minimum_jerk
+    assert info["end_point_prior"]["minimum_jerk"] == minimum_jerk
     t = icfg.train
     kept, _ = hold_out(
         ds, t.val_fraction, t.seed, t.val_by

@@ -112,6 +112,17 @@ def intent_rows() -> list[Row]:
             prior_t / lstm_t,
         )
     )
+    mj_t, _ = _streaming_at("lstm", prior | {"minimum_jerk_prior": True}, traj, vel)
+    rows.append(
+        Row(
+            "intent_stream_lstm with the minimum-jerk prior (velocity inputs, n=90)",
+            mj_t * 1e3,
+            "ms",
+            None,
+            prior_t * 1e3,
+            mj_t / prior_t,
+        )
+    )
     tf_t, _ = _streaming_at("transformer", {}, traj, norm)
     rows.append(Row("intent_stream_transformer (re-encode, n=90)", tf_t * 1e3, "ms", None))
     pf_t, _ = _streaming_at("pf", {}, traj, norm)

@@ -159,7 +159,11 @@ def cmd_train(cfg, args) -> None:
         print(f"wrote {args.out}: {args.arch} fit on {info['train_trajectories']} trajectories")
         return
     last = next(e for e in info["log"] if e["epoch"] == info["best_epoch"])
-    rule = " (before any epoch: the end-point prior alone)" if info["best_epoch"] == 0 else ""
+    prior = info.get("end_point_prior")
+    which = "minimum-jerk " if isinstance(prior, dict) and prior.get("minimum_jerk") else ""
+    rule = (
+        f" (before any epoch: the {which}end-point prior alone)" if info["best_epoch"] == 0 else ""
+    )
     print(
         f"wrote {args.out}: best epoch {info['best_epoch']}{rule} of {info['epochs_run']} "
         f"(budget {info['budget']['max_epochs']} epochs, patience {info['budget']['patience']}), "

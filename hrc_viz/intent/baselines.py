@@ -42,6 +42,7 @@ file alone, like a network's checkpoint.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -71,7 +72,7 @@ def horizon_samples(rate_hz: float) -> int:
     return max(1, int(round(HORIZON * rate_hz)))
 
 
-def minimum_jerk_phase(covered: np.ndarray, q: np.ndarray, iterations: int = 40) -> np.ndarray:
+def minimum_jerk_phase(covered: np.ndarray, q: np.ndarray, iterations: int = 32) -> np.ndarray:
     """The phase ``tau`` at which a minimum-jerk reach has covered ``covered`` of its distance
     from the start within the last window, where the window began at ``q`` times the time since the start.
 
@@ -85,6 +86,8 @@ def minimum_jerk_phase(covered: np.ndarray, q: np.ndarray, iterations: int = 40)
     or come back) gives 1."""
     covered = np.asarray(covered, dtype=float)
     q = np.broadcast_to(np.asarray(q, dtype=float), covered.shape)
+    if covered.ndim == 0:  # one row, as streaming asks: the same steps in floats, 30x faster
+        return np.float64(_phase(float(covered), float(q), iterations))
     lo, hi = np.zeros_like(covered), np.ones_like(covered)
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
@@ -93,34 +96,82 @@ def minimum_jerk_phase(covered: np.ndarray, q: np.ndarray, iterations: int = 40)
     return 0.5 * (lo + hi)
 
 
+def _phase(covered: float, q: float, iterations: int) -> float:
+    """:func:`minimum_jerk_phase` for one share, in floats."""
+
+    lo, hi = 0.0, 1.0
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        b = q * mid
+        here = mid * mid * mid * (10.0 - 15.0 * mid + 6.0 * mid * mid)
+        then = b * b * b * (10.0 - 15.0 * b + 6.0 * b * b)
+        if 1.0 - then / max(here, 1e-300) > covered:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def minimum_jerk_rows(
+    pos: np.ndarray,
+    step: np.ndarray,
+    start: np.ndarray,
+    n: np.ndarray,
+    window: int,
+    lead: float,
+    cap: np.ndarray | float,
+) -> np.ndarray:
+    """``(..., 3)``: where a minimum-jerk reach would stop, for rows of what a causal rule has seen.
+
+    ``pos`` is where the hand is, ``step`` its mean displacement per sample over the last
+    ``window`` samples (over fewer within ``window`` samples of the start), ``start`` where
+    the reach began and ``n`` how many samples ago (all ``(..., 3)`` but ``n``, ``(...)``).
+    The phase (:func:`minimum_jerk_phase`) is read from how much of the hand's distance
+    from the start (along the way it has come) it covered within the window, and how long
+    ago the reach began.  The distance still to go is ``distance (1 - s) / s`` (at most
+    ``cap`` m), along ``step``, from where the hand is now.  For a minimum-jerk reach this
+    is its end point from the window's first sample on, at any speed and length (tested).
+    Within ``window`` samples of the start, or closer than ``STILL`` to it, the phase
+    cannot be read, and it looks ``lead`` samples ahead at ``step``, as the end-point rule
+    does.  The minimum-jerk baseline and the end-point prior's ``minimum_jerk`` term both
+    call it.
+    """
+    pos, step, start = (np.asarray(a, dtype=float) for a in (pos, step, start))
+    if pos.ndim == 1:  # one row, as streaming asks at every sample: the same steps, 10x faster
+        return _one_row(pos, step, start, float(n), window, lead, float(cap))
+    n = np.asarray(n, dtype=float)
+    d = pos - start
+    far = np.linalg.norm(d, axis=-1)
+    way = d / np.maximum(far, 1e-12)[..., None]
+    covered = window * np.sum(step * way, axis=-1) / np.maximum(far, 1e-12)
+    done = minimum_jerk(minimum_jerk_phase(covered, (n - window) / np.maximum(n, 1.0)))
+    to_go = np.minimum(far * (1.0 - done) / np.maximum(done, 1e-3), cap)
+    size = np.linalg.norm(step, axis=-1)
+    ahead = pos + step / np.maximum(size, 1e-12)[..., None] * to_go[..., None]
+    near = (n <= window) | (far < STILL)  # the window reaches back to the start: no phase in it
+    return np.where(near[..., None], pos + lead * step, ahead)
+
+
+def _one_row(pos, step, start, n: float, window: int, lead: float, cap: float) -> np.ndarray:
+    """:func:`minimum_jerk_rows` for one row."""
+    d = pos - start
+    far = math.sqrt(float(d @ d))
+    if n <= window or far < STILL:
+        return pos + lead * step
+    done = float(minimum_jerk(_phase(window * float(step @ d) / far**2, (n - window) / n, 32)))
+    to_go = min(far * (1.0 - done) / max(done, 1e-3), cap)
+    return pos + step / max(math.sqrt(float(step @ step)), 1e-12) * to_go
+
+
 def minimum_jerk_ahead(x: np.ndarray, rate_hz: float, cap: float) -> np.ndarray:
     """``(n, 3)``: after every sample of ``x`` (forward-filled, from the reach's first
-    sample), where a minimum-jerk reach would stop.
-
-    The phase (:func:`minimum_jerk_phase`) is read from how much of the hand's
-    distance from the start (along the way it has come) it covered in the last
-    ``HORIZON`` s, and how long ago the reach began.  The distance still to go is
-    ``distance (1 - s) / s`` (at most ``cap`` m), along the hand's motion in that
-    window, from where it is now.  For a minimum-jerk reach this is its end point
-    from the window's first sample on, at any speed and length (tested).  Within
-    ``HORIZON`` s of the start, or closer than ``STILL`` to it, the phase cannot be
-    read, and it looks ``HORIZON`` s ahead as the end-point rule does.
-    """
+    sample), where a minimum-jerk reach would stop (:func:`minimum_jerk_rows`), with a
+    window and a look-ahead of ``HORIZON`` s."""
     k = horizon_samples(rate_hz)
     n = np.arange(len(x))
     back = np.maximum(n - k, 0)
-    d = x - x[0]
-    far = np.linalg.norm(d, axis=1)
-    way = d / np.maximum(far, 1e-12)[:, None]
-    covered = 1.0 - np.sum(d[back] * way, axis=1) / np.maximum(far, 1e-12)
-    done = minimum_jerk(minimum_jerk_phase(covered, back / np.maximum(n, 1)))
-    to_go = np.minimum(far * (1.0 - done) / np.maximum(done, 1e-3), cap)
-    moved = x - x[back]
-    step = np.linalg.norm(moved, axis=1)
-    ahead = x + moved / np.maximum(step, 1e-12)[:, None] * to_go[:, None]
-    near = (back == 0) | (far < STILL)
-    ahead[near] = x[near] + moved[near] / np.maximum(n[near] - back[near], 1)[:, None] * k
-    return ahead
+    step = (x - x[back]) / np.maximum(n - back, 1)[:, None]
+    return minimum_jerk_rows(x, step, x[0], n, k, k, cap)
 
 
 def _relative(traj: np.ndarray) -> tuple[np.ndarray, int]:

@@ -30,10 +30,13 @@ import math
 import typing
 from dataclasses import asdict, dataclass
 
+import numpy as np
 import torch
 from torch import nn
 
 from hrc_viz.config import PrepMode, TfAttention
+from hrc_viz.intent.baselines import minimum_jerk_rows
+from hrc_viz.intent.inputs import VELOCITY_WINDOW
 
 ARCHS = ("lstm", "transformer", "pf", "lstm-noprep", "transformer-noprep")
 
@@ -53,6 +56,8 @@ class ModelConfig:
     dropout: float = 0.0  # LSTM: between its layers and before the output layer, while training
     end_point_prior: bool = False  # LSTM: the end-point rule's logits added (EndPointPrior)
     heading_prior: bool = False  # and the heading rule's (displacement inputs only; EndPointPrior)
+    # the prior's end point: where a minimum-jerk reach would stop, not 0.1 s ahead (EndPointPrior)
+    minimum_jerk_prior: bool = False
     tf_layers: int = 4
     tf_heads: int = 4
     tf_head_dim: int = 256  # the paper: full 256 x 256 Wq, Wk, Wv per head
@@ -91,6 +96,10 @@ class ModelConfig:
         if self.heading_prior and not self.end_point_prior:
             raise ValueError(
                 "heading_prior is a term of the end-point prior: it needs end_point_prior"
+            )
+        if self.minimum_jerk_prior and not self.end_point_prior:
+            raise ValueError(
+                "minimum_jerk_prior says how the end-point prior looks ahead: it needs end_point_prior"
             )
 
     @property
@@ -205,6 +214,12 @@ class EndPointPrior(nn.Module):
     checkpoint); ``training.fit_prior`` fits ``g`` and ``r`` to the training
     prefixes before the network trains.
 
+    With ``minimum_jerk_prior``, ``c`` is moved instead to where a minimum-jerk
+    reach would stop (:func:`~hrc_viz.intent.baselines.minimum_jerk_rows`, the
+    ``minimum-jerk`` baseline's rule): that needs, for each row, the reach's first
+    input row and how many samples ago it was (``first``, ``index``), which every
+    caller passes (:meth:`LSTMNet.forward`, ``prefixes``, ``training``, streaming).
+
     With ``heading_prior`` (inputs whose first channels are displacements from
     the reach's start, so ``c`` is the displacement ``D`` and ``e_k`` the class's
     mean displacement) the heading rule's logits are added:
@@ -230,6 +245,7 @@ class EndPointPrior(nn.Module):
         self.log_gain = nn.Parameter(torch.zeros(()))
         self.log_radius = nn.Parameter(torch.tensor(math.log(0.05)))
         self.heading = cfg.heading_prior
+        self.minimum_jerk = cfg.minimum_jerk_prior
         if self.heading:
             self.log_heading_gain = nn.Parameter(torch.zeros(()))
             self.log_heading_radius = nn.Parameter(torch.tensor(math.log(0.05)))
@@ -247,10 +263,34 @@ class EndPointPrior(nn.Module):
                 buf.copy_(torch.as_tensor(value, dtype=torch.float32, device=dev))
             self.lead.fill_(float(lead))
 
-    def distances(self, x: torch.Tensor) -> torch.Tensor:
-        """``(..., m)``: metres from the hand moved ``lead`` samples ahead to each end point; ``x`` is ``(..., C)``."""
+    def distances(self, x: torch.Tensor, first=None, index=None) -> torch.Tensor:
+        """``(..., m)``: metres from the hand moved ahead to each end point; ``x`` is ``(..., C)``.
+
+        ``lead`` samples ahead at its velocity or, with ``minimum_jerk``, to where a
+        minimum-jerk reach would stop: then ``first`` (``(..., C)``, the reach's first
+        input row) and ``index`` (``(...)``, samples since it) are needed."""
         c = x[..., :3] * self.pos_std + self.pos_mean
-        ahead = c + self.lead * (x[..., 3:6] * self.vel_std)
+        step = x[..., 3:6] * self.vel_std
+        if not self.minimum_jerk:
+            ahead = c + self.lead * step
+        else:
+            if first is None or index is None:
+                raise ValueError(
+                    "the minimum-jerk prior needs each row's first row and index (first, index)"
+                )
+            with torch.no_grad():  # inputs only: nothing to learn through
+                start = first[..., :3] * self.pos_std + self.pos_mean
+                as_np = [t.detach().cpu().double().numpy() for t in (c, step, start)]
+                ends = self.end_points.detach().cpu().double().numpy()
+                cap = 2.0 * np.linalg.norm(as_np[2][..., None, :] - ends, axis=-1).max(axis=-1)
+                rows = minimum_jerk_rows(
+                    *as_np,
+                    torch.as_tensor(index).detach().cpu().double().numpy(),
+                    VELOCITY_WINDOW,
+                    float(self.lead),
+                    cap,
+                )
+            ahead = torch.as_tensor(rows, dtype=c.dtype, device=c.device)
         return torch.linalg.vector_norm(ahead[..., None, :] - self.end_points, dim=-1)
 
     def cosines(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -261,8 +301,8 @@ class EndPointPrior(nn.Module):
         ).clamp_min(1e-9)
         return disp @ ways.T, torch.linalg.vector_norm(disp, dim=-1, keepdim=True)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        d = self.distances(x)
+    def forward(self, x: torch.Tensor, first=None, index=None) -> torch.Tensor:
+        d = self.distances(x, first, index)
         near = d.min(dim=-1, keepdim=True).values
         out = -torch.exp(self.log_gain) * (d - near) / (near + torch.exp(self.log_radius))
         if self.heading:
@@ -304,16 +344,34 @@ class LSTMNet(nn.Module):
             nn.init.zeros_(self.head.weight)
             nn.init.zeros_(self.head.bias)
 
-    def forward(self, x: torch.Tensor, state=None) -> torch.Tensor:
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Logits after every sample of whole trajectories ``x`` ``(B, T, C)``, from their first sample."""
         h = self.front(x)  # (B, T, 256)
-        y, _ = self.lstm(h, state)
-        return self.output(y, h, x)  # (B, T, m)
+        y, _ = self.lstm(h)
+        return self.output(y, h, x, *sequence_context(x))  # (B, T, m)
 
-    def output(self, y: torch.Tensor, h: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+    def output(
+        self, y: torch.Tensor, h: torch.Tensor, x: torch.Tensor, first=None, index=None
+    ) -> torch.Tensor:
         """Logits from the last LSTM layer's outputs ``y``, the features ``h`` fed to the first and the
-        inputs ``x`` of the same samples (which the end-point prior reads)."""
+        inputs ``x`` of the same samples (which the end-point prior reads; the minimum-jerk prior
+        also the reach's first row ``first`` and each sample's ``index`` in it)."""
         logits = self.head(self.drop(y + h))
-        return logits if self.prior is None else logits + self.prior(x)
+        return logits if self.prior is None else logits + self.prior(x, first, index)
+
+
+def sequence_context(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(first, index)`` for every row of trajectories ``x`` ``(B, T, C)`` that begin at their first
+    sample: the first row, and ``0 .. T-1``."""
+    index = torch.arange(x.shape[1], device=x.device).expand(x.shape[0], -1)
+    return x[:, :1].expand_as(x), index
+
+
+def rows_context(xs: list[torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(first, index)`` for the rows of ``torch.cat(xs)``: each trajectory's first row and ``0 .. len-1``."""
+    first = torch.cat([t[:1].expand_as(t) for t in xs])
+    index = torch.cat([torch.arange(len(t), device=t.device) for t in xs])
+    return first, index
 
 
 # --------------------------------------------------------------------------- transformer

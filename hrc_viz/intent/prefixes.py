@@ -24,7 +24,7 @@ from collections import defaultdict
 
 import torch
 
-from hrc_viz.intent.models import LSTMNet, PFNet, TransformerNet
+from hrc_viz.intent.models import LSTMNet, PFNet, TransformerNet, sequence_context
 
 
 def pad(seqs: list[torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
@@ -53,7 +53,7 @@ def _lstm(model: LSTMNet, xs: list[torch.Tensor], pairs: list[tuple[int, int]]) 
     features = model.front(x)  # (B, T, 256); exact for positions that see no padding
     look = model.cfg.lookahead
     if look == 0:
-        logits = model.output(model.lstm(features)[0], features, x)
+        logits = model.output(model.lstm(features)[0], features, x, *sequence_context(x))
         return torch.stack([logits[b, n - 1] for b, n in pairs])
 
     # Shared LSTM states after each position, stepping one sample at a time.
@@ -87,7 +87,9 @@ def _lstm(model: LSTMNet, xs: list[torch.Tensor], pairs: list[tuple[int, int]]) 
             y, _ = model.lstm(feats, (h, c))
         else:
             y, _ = model.lstm(feats)
-        logits = model.output(y[:, -1], feats[:, -1], windows[:, -1])
+        first = torch.stack([xs[pairs[i][0]][0] for i in members])  # the reach's first row
+        index = torch.tensor([pairs[i][1] - 1 for i in members], device=first.device)
+        logits = model.output(y[:, -1], feats[:, -1], windows[:, -1], first, index)
         for j, i in enumerate(members):
             out[i] = logits[j]
     return torch.stack(out)

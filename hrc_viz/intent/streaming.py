@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from hrc_viz.intent import checkpoint
+from hrc_viz.intent.baselines import minimum_jerk_rows
 from hrc_viz.intent.inputs import VELOCITY_WINDOW, Normalizer
 from hrc_viz.intent.models import LSTMNet, ModelConfig, Preprocessing
 
@@ -195,6 +196,7 @@ class NumpyPrior:
             f64(prior.vel_std),
         )
         self.lead = float(prior.lead)
+        self.minimum_jerk = prior.minimum_jerk
         self.gain = float(prior.log_gain.detach().exp())
         self.radius = float(prior.log_radius.detach().exp())
         self.heading = None
@@ -206,9 +208,16 @@ class NumpyPrior:
                 float(prior.log_heading_radius.detach().exp()),
             )
 
-    def __call__(self, x: np.ndarray) -> np.ndarray:
+    def __call__(self, x: np.ndarray, first: np.ndarray, index: int) -> np.ndarray:
+        """The prior's logits for input row ``x``, ``index`` samples after the reach's first row ``first``."""
         x = np.asarray(x, np.float64)
-        ahead = x[:3] * self.pos_std + self.mean + self.lead * x[3:6] * self.vel_std
+        c, step = x[:3] * self.pos_std + self.mean, x[3:6] * self.vel_std
+        if self.minimum_jerk:
+            start = np.asarray(first, np.float64)[:3] * self.pos_std + self.mean
+            cap = 2.0 * np.linalg.norm(self.end_points - start, axis=1).max()
+            ahead = minimum_jerk_rows(c, step, start, index, VELOCITY_WINDOW, self.lead, cap)
+        else:
+            ahead = c + self.lead * step
         d = np.linalg.norm(ahead - self.end_points, axis=1)
         out = -self.gain * (d - d.min()) / (d.min() + self.radius)
         if self.heading is not None:
@@ -321,7 +330,7 @@ class StreamingPredictor:
             # the last min(n, lookahead) are recomputed from it at every update.
             y, _, self.state = self.rnn.run(feats, self.state, keep=newly)
         self.stable = stable_now
-        offset = 0.0 if self.prior is None else self.prior(self.inputs[-1])
+        offset = 0.0 if self.prior is None else self.prior(self.inputs[-1], self.inputs[0], n - 1)
         if self.adapter is None:
             return _softmax(self.rnn.logits(y[-1], feats[-1]).astype(np.float64) + offset)
         z = (y[-1] + feats[-1]).astype(np.float64)

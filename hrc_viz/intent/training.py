@@ -70,7 +70,7 @@ from hrc_viz.config import IntentConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, no_training_trajectory, prefix_length
 from hrc_viz.intent import baselines, checkpoint, inputs
 from hrc_viz.intent.inputs import Normalizer, forward_fill, gamma
-from hrc_viz.intent.models import EndPointPrior, ModelConfig, build_model
+from hrc_viz.intent.models import EndPointPrior, ModelConfig, build_model, rows_context
 from hrc_viz.intent.prefixes import pad, prefix_logits
 
 
@@ -315,7 +315,9 @@ def _prior_weights(
 def prior_loss(prior: EndPointPrior, xs: list[torch.Tensor], labels, alpha: float) -> float:
     """The loss of the prior alone, at its gain and radius, over every prefix of every trajectory."""
     target, weight = _prior_weights(xs, labels, alpha)
-    ce = torch.nn.functional.cross_entropy(prior(torch.cat(xs)), target, reduction="none")
+    ce = torch.nn.functional.cross_entropy(
+        prior(torch.cat(xs), *rows_context(xs)), target, reduction="none"
+    )
     return float((weight * ce).sum())
 
 
@@ -353,7 +355,7 @@ def fit_prior(prior: EndPointPrior, xs: list[torch.Tensor], labels, alpha: float
     """
     target, weight = _prior_weights(xs, labels, alpha)
     x = torch.cat(xs)
-    d = prior.distances(x)
+    d = prior.distances(x, *rows_context(xs))
     near = d.min(dim=1, keepdim=True).values
     heading = torch.zeros_like(d)  # the heading term's logits as fitted so far (none yet)
 
@@ -638,6 +640,8 @@ def train(
         )
         print(f"note: {heading_note}")
         sizes["heading_prior"] = False
+    if sizes.get("minimum_jerk_prior") and not sizes.get("end_point_prior"):
+        sizes["minimum_jerk_prior"] = False  # how the prior looks ahead: nothing without one
     cfg = ModelConfig(
         arch=arch,
         n_classes=train_ds.n_classes,
@@ -812,6 +816,7 @@ def _prior_info(model) -> dict:
         "gain": round(float(p.log_gain.detach().exp()), 4),
         "radius_m": round(float(p.log_radius.detach().exp()), 4),
         "lead_samples": float(p.lead),
+        "minimum_jerk": bool(p.minimum_jerk),  # looks to where a minimum-jerk reach stops
         "end_points_m": p.end_points.cpu().numpy().round(4).tolist(),
     }
 
