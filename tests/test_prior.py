@@ -204,15 +204,19 @@ def test_the_prior_is_refused_or_said_to_be_off_where_it_cannot_work(tmp_path, c
     icfg = dataclasses.replace(
         base,
         normalisation="world",
-        model=dataclasses.replace(base.model, end_point_prior=True, d_model=16),
+        model=dataclasses.replace(
+            base.model, end_point_prior=True, minimum_jerk_prior=True, d_model=16
+        ),
     )
     info = train(ds, None, "lstm-noprep", icfg, str(tmp_path / "w.pt"), epochs=1, progress=False)
     assert (
         "end_point_prior is off" in info["end_point_prior"] and "world" in info["end_point_prior"]
     )
-    assert "end_point_prior is off" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "end_point_prior is off" in out and "minimum_jerk_prior is off" in out
     model, ckpt = checkpoint.load(tmp_path / "w.pt")
     assert model.prior is None and not ckpt["model_config"].end_point_prior
+    assert not ckpt["model_config"].minimum_jerk_prior
 
 
 def shifted(ds, by):

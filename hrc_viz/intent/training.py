@@ -641,7 +641,12 @@ def train(
         print(f"note: {heading_note}")
         sizes["heading_prior"] = False
     if sizes.get("minimum_jerk_prior") and not sizes.get("end_point_prior"):
-        sizes["minimum_jerk_prior"] = False  # how the prior looks ahead: nothing without one
+        # How the prior looks ahead: without a prior there is nothing to look ahead, said aloud.
+        print(
+            "note: minimum_jerk_prior is off for this model: it says how the end-point prior "
+            "looks ahead, and the model has no end-point prior"
+        )
+        sizes["minimum_jerk_prior"] = False
     cfg = ModelConfig(
         arch=arch,
         n_classes=train_ds.n_classes,
