@@ -142,14 +142,14 @@ def test_minimum_jerk_ahead_is_where_a_minimum_jerk_reach_stops_at_any_pace_and_
     k = baselines.horizon_samples(rate)
     readable = (np.arange(len(x)) > k) & (np.linalg.norm(x - start, axis=1) >= baselines.STILL)
     assert readable.mean() > 0.8
-    error = np.linalg.norm(baselines.minimum_jerk_ahead(x, rate, 5.0) - end, axis=1) / length
+    error = np.linalg.norm(baselines.minimum_jerk_ahead(x, rate, end[None]) - end, axis=1) / length
     assert error[readable].max() < 1e-6
     # the end-point rule's 0.1 s look-ahead is a quarter of the reach short at half-way
     half = len(x) // 2
     assert np.linalg.norm(x[half] + (x[half] - x[half - k]) - end) / length > 0.25
     # deliberately wrong: the progress taken as a cube law, tau^3, reads it metres off
     monkeypatch.setattr(baselines, "minimum_jerk", lambda s: np.asarray(s, dtype=float) ** 3)
-    wrong = np.linalg.norm(baselines.minimum_jerk_ahead(x, rate, 5.0) - end, axis=1) / length
+    wrong = np.linalg.norm(baselines.minimum_jerk_ahead(x, rate, end[None]) - end, axis=1) / length
     assert wrong[readable].max() > 0.05
 
 
@@ -188,9 +188,10 @@ def test_minimum_jerk_rows_gives_one_row_what_it_gives_many():
     step *= 0.05
     pos[:20] = start[:20] + 0.001  # some still, within 1 cm of their start
     n = rng.integers(0, 40, 200)
-    many = baselines.minimum_jerk_rows(pos, step, start, n, 3, 3.0, 0.8)
+    ends = np.array([[0.4, 0.0, 0.0], [-0.3, 0.2, 0.0]])
+    many = baselines.minimum_jerk_rows(pos, step, start, n, 3, 3.0, ends)
     one = [
-        baselines.minimum_jerk_rows(p, s, a, k, 3, 3.0, 0.8)
+        baselines.minimum_jerk_rows(p, s, a, k, 3, 3.0, ends)
         for p, s, a, k in zip(pos, step, start, n)
     ]
     np.testing.assert_allclose(np.array(one), many, rtol=1e-9, atol=1e-12)

@@ -86,7 +86,7 @@ def minimum_jerk_phase(covered: np.ndarray, q: np.ndarray, iterations: int = 32)
     or come back) gives 1."""
     covered = np.asarray(covered, dtype=float)
     q = np.broadcast_to(np.asarray(q, dtype=float), covered.shape)
-    if covered.ndim == 0:  # one row, as streaming asks: the same steps in floats, 30x faster
+    if covered.ndim == 0:  # one row, as streaming asks: the same steps in floats, not arrays
         return np.float64(_phase(float(covered), float(q), iterations))
     lo, hi = np.zeros_like(covered), np.ones_like(covered)
     for _ in range(iterations):
@@ -119,7 +119,7 @@ def minimum_jerk_rows(
     n: np.ndarray,
     window: int,
     lead: float,
-    cap: np.ndarray | float,
+    ends: np.ndarray,
 ) -> np.ndarray:
     """``(..., 3)``: where a minimum-jerk reach would stop, for rows of what a causal rule has seen.
 
@@ -128,8 +128,9 @@ def minimum_jerk_rows(
     the reach began and ``n`` how many samples ago (all ``(..., 3)`` but ``n``, ``(...)``).
     The phase (:func:`minimum_jerk_phase`) is read from how much of the hand's distance
     from the start (along the way it has come) it covered within the window, and how long
-    ago the reach began.  The distance still to go is ``distance (1 - s) / s`` (at most
-    ``cap`` m), along ``step``, from where the hand is now.  For a minimum-jerk reach this
+    ago the reach began.  The distance still to go is ``distance (1 - s) / s``, along
+    ``step``, from where the hand is now, and at most twice the distance from the start to
+    the farthest of the class end points ``ends`` ``(m, 3)``.  For a minimum-jerk reach this
     is its end point from the window's first sample on, at any speed and length (tested).
     Within ``window`` samples of the start, or closer than ``STILL`` to it, the phase
     cannot be read, and it looks ``lead`` samples ahead at ``step``, as the end-point rule
@@ -137,7 +138,9 @@ def minimum_jerk_rows(
     call it.
     """
     pos, step, start = (np.asarray(a, dtype=float) for a in (pos, step, start))
-    if pos.ndim == 1:  # one row, as streaming asks at every sample: the same steps, 10x faster
+    ends = np.asarray(ends, dtype=float)
+    cap = 2.0 * np.linalg.norm(start[..., None, :] - ends, axis=-1).max(axis=-1)
+    if pos.ndim == 1:  # one row, as streaming asks at every sample: floats, not arrays
         return _one_row(pos, step, start, float(n), window, lead, float(cap))
     n = np.asarray(n, dtype=float)
     d = pos - start
@@ -163,7 +166,7 @@ def _one_row(pos, step, start, n: float, window: int, lead: float, cap: float) -
     return pos + step / max(math.sqrt(float(step @ step)), 1e-12) * to_go
 
 
-def minimum_jerk_ahead(x: np.ndarray, rate_hz: float, cap: float) -> np.ndarray:
+def minimum_jerk_ahead(x: np.ndarray, rate_hz: float, ends: np.ndarray) -> np.ndarray:
     """``(n, 3)``: after every sample of ``x`` (forward-filled, from the reach's first
     sample), where a minimum-jerk reach would stop (:func:`minimum_jerk_rows`), with a
     window and a look-ahead of ``HORIZON`` s."""
@@ -171,7 +174,7 @@ def minimum_jerk_ahead(x: np.ndarray, rate_hz: float, cap: float) -> np.ndarray:
     n = np.arange(len(x))
     back = np.maximum(n - k, 0)
     step = (x - x[back]) / np.maximum(n - back, 1)[:, None]
-    return minimum_jerk_rows(x, step, x[0], n, k, k, cap)
+    return minimum_jerk_rows(x, step, x[0], n, k, k, ends)
 
 
 def _relative(traj: np.ndarray) -> tuple[np.ndarray, int]:
@@ -217,8 +220,7 @@ class Baseline:
             x, lead = forward_fill(traj) if self.kind == "minimum-jerk" else _relative(traj)
             if len(x) == 0:
                 return out
-            cap = 2.0 * float(np.max(np.linalg.norm(self.end_points - x[0], axis=1)))
-            ahead = minimum_jerk_ahead(x, self.rate_hz, cap)
+            ahead = minimum_jerk_ahead(x, self.rate_hz, self.end_points)
             d = np.linalg.norm(ahead[:, None, :] - self.end_points[None], axis=2)
             out[lead:] = np.argmin(d, axis=1)
             return out

@@ -30,7 +30,6 @@ import math
 import typing
 from dataclasses import asdict, dataclass
 
-import numpy as np
 import torch
 from torch import nn
 
@@ -281,14 +280,12 @@ class EndPointPrior(nn.Module):
             with torch.no_grad():  # inputs only: nothing to learn through
                 start = first[..., :3] * self.pos_std + self.pos_mean
                 as_np = [t.detach().cpu().double().numpy() for t in (c, step, start)]
-                ends = self.end_points.detach().cpu().double().numpy()
-                cap = 2.0 * np.linalg.norm(as_np[2][..., None, :] - ends, axis=-1).max(axis=-1)
                 rows = minimum_jerk_rows(
                     *as_np,
                     torch.as_tensor(index).detach().cpu().double().numpy(),
                     VELOCITY_WINDOW,
                     float(self.lead),
-                    cap,
+                    self.end_points.detach().cpu().double().numpy(),
                 )
             ahead = torch.as_tensor(rows, dtype=c.dtype, device=c.device)
         return torch.linalg.vector_norm(ahead[..., None, :] - self.end_points, dim=-1)

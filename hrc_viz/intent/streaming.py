@@ -214,8 +214,9 @@ class NumpyPrior:
         c, step = x[:3] * self.pos_std + self.mean, x[3:6] * self.vel_std
         if self.minimum_jerk:
             start = np.asarray(first, np.float64)[:3] * self.pos_std + self.mean
-            cap = 2.0 * np.linalg.norm(self.end_points - start, axis=1).max()
-            ahead = minimum_jerk_rows(c, step, start, index, VELOCITY_WINDOW, self.lead, cap)
+            ahead = minimum_jerk_rows(
+                c, step, start, index, VELOCITY_WINDOW, self.lead, self.end_points
+            )
         else:
             ahead = c + self.lead * step
         d = np.linalg.norm(ahead - self.end_points, axis=1)
