@@ -131,11 +131,11 @@ def minimum_jerk_rows(
     ago the reach began.  The distance still to go is ``distance (1 - s) / s``, along
     ``step``, from where the hand is now, and at most twice the distance from the start to
     the farthest of the class end points ``ends`` ``(m, 3)``.  For a minimum-jerk reach this
-    is its end point from the window's first sample on, at any speed and length (tested).
-    Within ``window`` samples of the start, or closer than ``STILL`` to it, the phase
-    cannot be read, and it looks ``lead`` samples ahead at ``step``, as the end-point rule
-    does.  The minimum-jerk baseline and the end-point prior's ``minimum_jerk`` term both
-    call it.
+    is its end point once the window no longer reaches back to the start, at any speed and
+    length (tested).  Within ``window`` samples of the start, or closer than ``STILL`` to
+    it, the phase cannot be read, and it looks ``lead`` samples ahead at ``step``, as the
+    end-point rule does.  The minimum-jerk baseline and the end-point prior's
+    ``minimum_jerk`` term both call it.
     """
     pos, step, start = (np.asarray(a, dtype=float) for a in (pos, step, start))
     ends = np.asarray(ends, dtype=float)
