@@ -94,6 +94,7 @@ onset:                           # motion onset / cessation, section 3.2.1
   debounce_samples: 2            # samples in a row needed to change state (rejects one-frame jitter)
   pre_samples: 3                 # samples, kept before onset
   post_samples: 3                # samples, kept after cessation
+  rest_lookback: 3.0             # s before onset searched for where the hand last rested: the segment (what the intention model is given) begins pre_samples before it moved from there, as trained reaches begin (0: pre_samples before onset, the paper's; README, Onset and cessation)
 
 camera:
   rate_hz: 30.0                  # Hz, hand samples

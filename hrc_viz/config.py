@@ -216,6 +216,7 @@ class OnsetConfig:
     debounce_samples: int = spec("samples", ge=1, le=30)
     pre_samples: int = spec("samples", ge=0, le=100)
     post_samples: int = spec("samples", ge=0, le=100)
+    rest_lookback: float = spec("s", ge=0.0, le=60.0)
 
 
 @dataclass(frozen=True)

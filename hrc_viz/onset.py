@@ -4,6 +4,21 @@ Onset: the hand leaves the start area.  Cessation: the hand enters the goal
 area.  ``pre_samples`` samples before onset and ``post_samples`` after
 cessation belong to the motion's segment.
 
+**Where a segment begins** (``rest_lookback``).  The hand has moved 5-8 cm
+by the time it leaves the start area (the shipped recordings: 12 of a
+median 55 samples), but recordings that models are trained on begin where
+the hand rested: ``generate`` writes reaches from rest, and ``data trim``
+cuts a lab's trials to ``keep`` samples before the motion began.  A model
+given its reach from onset then sees displacements from the wrong start and
+its prefixes begin in mid-motion.  So with ``rest_lookback`` > 0 (the
+shipped ``config.yaml``: 3 s) the detector looks back that long
+before onset for where the hand last rested (:func:`rest_start`)
+and begins the segment ``pre_samples`` before the hand began to move from
+there; where it did not rest within them, ``pre_samples`` before onset, as
+with ``rest_lookback: 0`` (the paper's).  Onset itself, and so when the
+supervisor begins to predict, is unchanged: the model catches up on the
+earlier samples.
+
 Robustness, as documented behaviour:
 
 * **Debounce.**  A transition counts only after ``debounce_samples`` valid
@@ -30,7 +45,70 @@ from enum import Enum
 
 import numpy as np
 
+from hrc_viz.data.format import fill_missing
+from hrc_viz.data.trim import NOISE_K, noise_m, running_median
 from hrc_viz.workcell import Box, Workcell
+
+REST_SAMPLES = 3  # at least this many samples in a row within the band around their median: a rest
+REST_S = 0.1  # s, and at least this long (a reach's first 0.1 s moves it 3 mm: within the band)
+REST_BAND_M = 0.006  # m, the narrowest band around a rest (trim's 1 % of a 0.6 m reach)
+REST_BAND_MAX_M = 0.02  # m, the widest, however noisy the sensor
+REST_CLEAR = 4.0  # bands from the rest: the hand is surely moving (the cube law's second point)
+
+
+def rest_start(positions: np.ndarray, onset: int, pre: int, run: int = REST_SAMPLES) -> int | None:
+    """Where a segment whose onset is ``positions[onset]`` begins: ``pre`` samples before the hand
+    began to move from where it last rested before onset, or None where it did not rest.
+
+    ``positions`` ``(n, 3)`` are the samples seen so far, oldest first (NaN: missing).  Walking
+    back from onset, the rest is the first ``run`` samples in a row (:data:`REST_SAMPLES`, or
+    :data:`REST_S` at the stream's rate if more) that lie within ``NOISE_K`` times the sensor's
+    noise (read from the samples, ``data.trim.noise_m``) of their median, or within half of
+    :data:`REST_BAND_M` if that is wider: a reach's slow start, 3 samples of which can lie
+    within a band's width, is not a rest.  The band around the rest is that noise too, at least
+    :data:`REST_BAND_M` and at most :data:`REST_BAND_MAX_M`.
+    The rest is then the median of the run and the samples before it within the band, taken
+    again until it stays put (at a high rate, 3 samples of a reach's slow start lie within the
+    band too, and the first run found is there, beside the rest).
+    A smooth reach's first mm lie within the band too, and its distance from the rest grows as
+    the cube of the time since it began, so, as ``data trim`` does, the time it took from the
+    band to :data:`REST_CLEAR` bands (or to onset, if nearer) dates the motion's start: it began
+    ``1 / ((clear / band) ** (1 / 3) - 1)`` times that time before it left the band.  The result
+    is never later than ``onset - pre`` and never before 0.
+    """
+    valid = np.flatnonzero(np.isfinite(positions[: onset + 1, 0]))
+    if len(valid) < run + 1:
+        return None
+    filled = fill_missing(positions[: onset + 1])
+    noise = NOISE_K * noise_m(positions[: onset + 1])
+    band = min(max(REST_BAND_M, noise), REST_BAND_MAX_M)
+    still = min(max(REST_BAND_M / 2, noise), band)  # a rest's samples from their median
+    last = None
+    for i in range(onset - 1, run - 2, -1):
+        window = filled[i - run + 1 : i + 1]
+        if np.all(np.linalg.norm(window - np.median(window, axis=0), axis=1) <= still):
+            last = i
+            break
+    if last is None:
+        return None
+    first = last - run + 1
+    rest = np.median(filled[first : last + 1], axis=0)
+    for _ in range(4):  # the run may lie in the reach's slow start, beside the rest: re-centre
+        while first > 0 and np.linalg.norm(filled[first - 1] - rest) <= band:
+            first -= 1
+        rest, before = np.median(filled[first : last + 1], axis=0), rest
+        if np.linalg.norm(rest - before) < 1e-3 * band:
+            break
+    far = running_median(np.linalg.norm(filled - rest, axis=1))
+    resting = np.flatnonzero(far[first:] <= band) + first
+    left = int(resting[-1]) + 1 if len(resting) else first  # the first sample out of the band
+    if left >= onset:
+        return max(0, onset - pre)
+    beyond = np.flatnonzero(far[left : onset + 1] > REST_CLEAR * band)
+    clear = left + int(beyond[0]) if len(beyond) else onset
+    ratio = (max(far[clear], band * 1.001) / band) ** (1 / 3) - 1
+    began = left - (clear - left) / ratio
+    return int(min(max(0, round(began) - pre), max(0, onset - pre)))
 
 
 class Phase(Enum):
@@ -68,28 +146,54 @@ class OnsetDetector:
         debounce_samples: int = 2,
         pre_samples: int = 3,
         post_samples: int = 3,
+        rest_lookback: float = 0.0,
+        rate_hz: float = 30.0,
     ) -> None:
         if debounce_samples < 1:
             raise ValueError(f"debounce_samples must be >= 1, got {debounce_samples}")
         if pre_samples < 0 or post_samples < 0:
             raise ValueError(f"pre/post samples must be >= 0, got {pre_samples}, {post_samples}")
+        if rest_lookback < 0:
+            raise ValueError(f"rest_lookback must be >= 0 s, got {rest_lookback}")
         self.start_area = start_area
         self.goal_area = goal_area
         self.debounce = debounce_samples
         self.pre = pre_samples
         self.post = post_samples
+        self.lookback = float(rest_lookback)
+        self._rate = float(rate_hz)
         self.reset()
 
     @classmethod
-    def from_config(cls, workcell, cfg) -> OnsetDetector:
-        """Build from a :class:`~hrc_viz.workcell.Workcell` and an :class:`~hrc_viz.config.OnsetConfig`."""
+    def from_config(cls, workcell, cfg, rate_hz: float = 30.0) -> OnsetDetector:
+        """Build from a :class:`~hrc_viz.workcell.Workcell` and an :class:`~hrc_viz.config.OnsetConfig`,
+        for hand samples at ``rate_hz``."""
         return cls(
             workcell.start_area,
             workcell.goal_area,
             cfg.debounce_samples,
             cfg.pre_samples,
             cfg.post_samples,
+            cfg.rest_lookback,
+            rate_hz,
         )
+
+    @property
+    def rate_hz(self) -> float:
+        """The hand samples' rate (Hz): what ``rest_lookback`` and :data:`REST_S` are counted in."""
+        return self._rate
+
+    @rate_hz.setter
+    def rate_hz(self, rate: float) -> None:
+        if not rate > 0:
+            raise ValueError(f"rate_hz must be > 0, got {rate}")
+        self._rate = float(rate)
+        if self._history.maxlen != self._history_length():
+            self._history = deque(self._history, maxlen=self._history_length())
+
+    def _history_length(self) -> int:
+        """Enough samples to hand over those before a (debounced) onset, back to the last rest."""
+        return max(self.pre, round(self.lookback * self._rate)) + self.debounce + 1
 
     def reset(self) -> None:
         """Forget everything: the next sample has index 0 and the detector waits for the start area."""
@@ -100,8 +204,7 @@ class OnsetDetector:
         self._enter_goal = _Debounce(self.debounce)
         self._segment_start = -1
         self._segment_end = -1
-        # Enough history to hand the pre-onset samples over at a (debounced) onset.
-        self._history: deque[tuple[int, np.ndarray]] = deque(maxlen=self.pre + self.debounce + 1)
+        self._history: deque[tuple[int, np.ndarray]] = deque(maxlen=self._history_length())
 
     @property
     def active(self) -> bool:
@@ -127,7 +230,7 @@ class OnsetDetector:
         elif self.phase is Phase.ARMED:
             onset = self._leave_start.update(valid, not in_start, i)
             if onset is not None:
-                self._segment_start = max(0, onset - self.pre)
+                self._segment_start = self._start_of(onset)
                 samples = np.array([p for j, p in self._history if j >= self._segment_start])
                 events.append(
                     MotionEvent("onset", onset, start=self._segment_start, positions=samples)
@@ -156,6 +259,18 @@ class OnsetDetector:
         return []
 
     # ------------------------------------------------------------------ internals
+
+    def _start_of(self, onset: int) -> int:
+        """The first sample of the segment whose onset is sample ``onset`` (module docstring)."""
+        paper = max(0, onset - self.pre)
+        if self.lookback == 0:
+            return paper
+        back = round(self.lookback * self._rate)
+        seen = [(j, p) for j, p in self._history if j >= onset - back]
+        first = seen[0][0]
+        run = max(REST_SAMPLES, round(REST_S * self._rate))
+        found = rest_start(np.array([p for _, p in seen]), onset - first, self.pre, run)
+        return paper if found is None else first + found
 
     def _arm(self) -> None:
         self.phase = Phase.ARMED

@@ -142,3 +142,84 @@ def test_labelled_reaches_are_the_supervisors_segments_with_the_slot_each_went_t
         [np.tile(start, (6, 1)), go(start, slot[1], 12), go(slot[1], slot[3], 6)]
     )
     assert [k for _, _, k in labelled_reaches(drift, detector, cell)] == [3]
+
+
+# ------------------------------------------------------- where a segment begins: the last rest
+
+
+def mj_reach(rest: int, rate: float = 30.0, duration: float = 1.5, noise: float = 0.0, seed=0):
+    """``rest`` still samples at x = 0, then a minimum-jerk reach to the goal area (x = 1) and a rest there."""
+    t = np.arange(int(round(duration * rate)) + 1) / rate / duration
+    xs = np.r_[np.zeros(rest), 10 * t**3 - 15 * t**4 + 6 * t**5, np.ones(5)]
+    out = path(xs)
+    return out + np.random.default_rng(seed).normal(0.0, noise, out.shape)
+
+
+def rest_detector(lookback=3.0, pre=3, rate=30.0) -> OnsetDetector:
+    return OnsetDetector(START, GOAL, 2, pre, 3, rest_lookback=lookback, rate_hz=rate)
+
+
+@pytest.mark.parametrize("rate", [30.0, 60.0, 100.0])
+@pytest.mark.parametrize("rest_s", [0.15, 0.7, 2.0])
+def test_a_segment_begins_pre_samples_before_the_hand_left_its_rest(rate, rest_s):
+    """The hand has gone 10 cm (0.19 of the reach's time) when it leaves the start area; the
+    segment begins ``pre`` samples before the motion, within a sample, at any rest and rate."""
+    rest = round(rest_s * rate)
+    stream = mj_reach(rest, rate)
+    ((start, _),) = detect_segments(stream, rest_detector(rate=rate))
+    assert abs(start - (rest - 3)) <= 1
+    ((paper, _),) = detect_segments(stream, rest_detector(lookback=0, rate=rate))
+    assert paper - start >= 0.15 * rate  # the paper's segment begins in mid-motion
+
+
+@pytest.mark.parametrize("noise, late", [(0.001, 2), (0.003, 6)])
+def test_the_rest_is_found_under_a_cameras_noise_an_outlier_and_a_lost_sample(noise, late):
+    """With 1 mm of noise per axis the segment begins within 2 samples (0.07 s) of ``pre`` before
+    the motion; with a camera's 3 mm the band is wider and hides more of the slow start, up to 6
+    samples (0.2 s) late.  The paper's segment begins 9 samples late here."""
+    off = []
+    for seed in range(20):
+        stream = mj_reach(30, noise=noise, seed=seed)
+        stream[12] += [0.0, 0.0, 0.06]  # a depth outlier while the hand rests
+        stream[20] = np.nan
+        ((start, _),) = detect_segments(stream, rest_detector())
+        ((paper, _),) = detect_segments(stream, rest_detector(lookback=0))
+        assert paper - (30 - 3) >= 9
+        off.append(start - (30 - 3))
+    assert -1 <= min(off) and max(off) <= late, off
+    assert np.median(off) <= late / 2, off
+
+
+def test_without_a_rest_within_the_lookback_the_segment_begins_as_the_papers():
+    moving = path(np.r_[np.linspace(-0.09, 0.09, 40), np.linspace(0.1, 1.0, 20), np.ones(4)])
+    moving[:, 1] = 0.05 * np.sin(np.arange(len(moving)))  # never still: 5 cm swings
+    assert detect_segments(moving, rest_detector()) == detect_segments(moving, rest_detector(0))
+    # ... and a rest further back than the lookback is not looked for
+    stream = mj_reach(40)
+    ((start, _),) = detect_segments(stream, rest_detector(lookback=0.2))
+    ((paper, _),) = detect_segments(stream, rest_detector(lookback=0))
+    assert start == paper
+
+
+def test_the_onset_event_hands_the_model_the_samples_from_the_rest():
+    stream = mj_reach(20)
+    det = rest_detector()
+    events = [(i, e) for i, c in enumerate(stream) for e in det.update(c)]
+    i, onset = next((i, e) for i, e in events if e.kind == "onset")
+    assert onset.start <= 18 and onset.index > 20  # onset itself is where it was
+    np.testing.assert_array_equal(onset.positions, stream[onset.start : i + 1])
+    (segment,) = [e for _, e in events if e.kind == "segment"]
+    assert segment.start == onset.start
+
+
+def test_the_shipped_config_looks_back_for_the_rest():
+    from hrc_viz.config import load_config
+    from hrc_viz.workcell import Workcell
+
+    cfg = load_config()
+    det = OnsetDetector.from_config(Workcell.from_config(cfg.workcell), cfg.onset)
+    assert det.lookback == cfg.onset.rest_lookback > 0
+    with pytest.raises(ValueError, match="rest_lookback"):
+        OnsetDetector(START, GOAL, 2, 3, 3, rest_lookback=-1)
+    with pytest.raises(ValueError, match="rate_hz"):
+        det.rate_hz = 0.0

@@ -128,9 +128,9 @@ def hand_path(slot: int, seconds: float = 1.5) -> np.ndarray:
 
 
 def test_hysteresis_ignores_a_flicker_and_follows_a_held_prediction():
-    unsure = [
-        [0.25] * 4
-    ] * 10  # below the confidence threshold, also what the onset catch-up consumes
+    unsure = (
+        [[0.25] * 4] * 23
+    )  # below the confidence threshold: the onset catch-up's 17 rows (from the rest) and 6 more
     flicker = (
         unsure
         + [[0.1, 0.1, 0.1, 0.7]]

@@ -89,7 +89,7 @@ def _write_reaches(args, cfg, what: str, timestamps, positions, rate: float) -> 
         from hrc_viz.workcell import Workcell
 
         cell = Workcell.from_config(cfg.workcell)
-        segment = (OnsetDetector.from_config(cell, cfg.onset), cell)
+        segment = (OnsetDetector.from_config(cell, cfg.onset, rate), cell)
     ds = tracked_dataset(timestamps, positions, args.label, names, rate, args.subject, segment)
     ds.save(args.out)
     frame_rate = 1.0 / float(np.median(np.diff(timestamps)))

@@ -10,7 +10,8 @@ in order (each step is one part of this package):
 1. **Tracking** (:class:`~hrc_viz.supervisor.tracking.TrackingGuard`): the
    last seen hand, and the lost-tracking cap on k_tau.
 2. **Onset / cessation** (``hrc_viz.onset``).  At onset the intention model
-   is reset and catches up on the pre-onset samples.
+   is reset and catches up on the pre-onset samples: those since ``pre_samples``
+   before the hand moved from where it last rested (``onset.rest_lookback``).
 3. **Placing** (:class:`~hrc_viz.supervisor.placements.Placements`): when the
    hand leaves the casting model, the worker's part is in the slot nearest
    where it last was.
@@ -98,7 +99,7 @@ class Supervisor:
         self.dt = 1.0 / cfg.control.rate_hz
         self.log = EventLog(on_event)
         self.metrics = Metrics()
-        self.detector = OnsetDetector.from_config(self.cell, cfg.onset)
+        self.detector = OnsetDetector.from_config(self.cell, cfg.onset, cfg.camera.rate_hz)
         sup = cfg.supervisor
         self.tracking = TrackingGuard(sup.lost_tracking, self.log)
         self.intent = PredictionFilter(
@@ -127,6 +128,7 @@ class Supervisor:
         seen = hand is not None and bool(np.all(np.isfinite(hand)))
         c = np.asarray(hand, float) if seen else NAN3
         self.tracking.update(c if seen else None, self.t, period)
+        self.detector.rate_hz = 1.0 / period  # a replay may come at its recordings' own rate
         self._sample_t = self.t
         self.metrics.tracking_stops = self.tracking.stops
         self._motion(c, seen)
