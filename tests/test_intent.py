@@ -93,6 +93,24 @@ def test_streaming_equals_full_prefix_processing(arch, extra):
     assert np.abs(stream.update(traj[0]) - first).max() < 1e-5
 
 
+@pytest.mark.parametrize("arch, extra", VARIANTS)
+def test_catching_up_in_one_pass_is_updating_sample_by_sample(arch, extra):
+    """What the supervisor hands over at onset (``catch_up``): the last p and every later update
+    as with one update per sample, a missing sample among them; with 0 or 1 samples too."""
+    model, cfg = small_model(arch, **extra)
+    rng = np.random.default_rng(6)
+    traj = np.cumsum(rng.normal(0.0, 0.02, (40, 3)), axis=0)
+    traj[5] = np.nan
+    norm = Normalizer.fit([traj[6:]], "velocity" if extra.get("end_point_prior") else "world")
+    for k in (0, 1, 22):
+        one, each = StreamingPredictor(model, cfg, norm), StreamingPredictor(model, cfg, norm)
+        p = one.catch_up(traj[:k])
+        ref = [each.update(c) for c in traj[:k]] or [each.p]
+        assert np.abs(p - ref[-1]).max() < 1e-6, (arch, k)
+        for n, c in enumerate(traj[k:], start=k):
+            assert np.abs(one.update(c) - each.update(c)).max() < 1e-6, (arch, k, n)
+
+
 def test_streaming_nan_policy():
     model, cfg = small_model("lstm")
     rng = np.random.default_rng(5)

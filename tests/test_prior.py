@@ -123,6 +123,11 @@ def test_the_prior_model_streams_exactly_and_adapts_with_the_prior_as_a_fixed_of
     traj[[0, 9, 10]] = np.nan
     gap, stream, _ = streamed_against_batch(model, ckpt, traj)
     assert gap < 1e-5
+    stream.reset()  # the onset catch-up in one pass: the prior's rows as sample by sample
+    each = [stream.update(c) for c in traj]
+    stream.reset()
+    np.testing.assert_allclose(stream.catch_up(traj[:15]), each[14], atol=1e-6)
+    np.testing.assert_allclose([stream.update(c) for c in traj[15:]], each[15:], atol=1e-6)
 
     stream.reset()
     plain = np.array([stream.update(c) for c in ds.trajectories()[7]])

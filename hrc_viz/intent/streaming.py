@@ -300,6 +300,28 @@ class StreamingPredictor:
 
     def update(self, c: np.ndarray) -> np.ndarray:
         """Add one hand sample (metres, world frame; NaN if missing) and return the class probabilities."""
+        if self._append(c):
+            self.p = self._lstm_update() if self.lstm else self._reencode()
+        return self.p.copy()  # before the first valid sample: uniform
+
+    def catch_up(self, samples: np.ndarray) -> np.ndarray:
+        """:meth:`update` with each of ``samples`` ``(k, 3)`` in turn, returning the last ``p``, in one
+        pass of the network over them: the p of the last, and the state that later updates
+        start from, are those of ``k`` updates (to float rounding, tested) at a fraction of the
+        cost.  What the supervisor hands over at onset, from where the hand last rested, is 15-25
+        samples, each of which would cost an update of its own.  While adapting, it updates
+        sample by sample: the adapter learns from every prefix's features."""
+        samples = np.asarray(samples, dtype=np.float64).reshape(-1, 3)
+        if self.adapter is not None:
+            for c in samples:
+                self.update(c)
+            return self.p.copy()
+        if any([self._append(c) for c in samples]):
+            self.p = self._lstm_update() if self.lstm else self._reencode()
+        return self.p.copy()
+
+    def _append(self, c: np.ndarray) -> bool:
+        """One hand sample's inputs appended (a missing one repeats the last valid); False before any valid one."""
         c = np.asarray(c, dtype=np.float64)
         if c.shape != (3,):
             raise ValueError(f"hand sample must have shape (3,), got {c.shape}")
@@ -310,12 +332,11 @@ class StreamingPredictor:
         elif np.any(np.isfinite(c)):
             raise ValueError("a hand sample must be all finite or all NaN (missing)")
         if self.last_valid is None:
-            return self.p.copy()  # nothing seen yet: uniform
+            return False
         x = self.normalizer.apply(self.last_valid[None], first=self.first, before=self._recent)
         self._recent = np.r_[self._recent, self.last_valid[None]][-VELOCITY_WINDOW:]
         self.inputs = np.concatenate([self.inputs, x])
-        self.p = self._lstm_update() if self.lstm else self._reencode()
-        return self.p.copy()
+        return True
 
     def _lstm_update(self) -> np.ndarray:
         n = len(self.inputs)

@@ -2,7 +2,9 @@
 
 Every predictor (the streaming networks of ``hrc_viz.intent``, the oracle,
 a test's scripted rows) is an :class:`IntentModel`: ``reset()`` at motion
-onset, then ``update(c) -> p`` per hand sample.  ``None`` instead of a model
+onset, then ``update(c) -> p`` per hand sample; a model may also have
+``catch_up(samples) -> p``, the same as updating with each in turn, which
+the supervisor then uses for the samples before onset.  ``None`` instead of a model
 means no intention recognition (the fixed plan).
 
 :class:`PredictionFilter` turns ``p`` into the slot the robot reacts to
@@ -75,8 +77,12 @@ class PredictionFilter:
             self.model, self._next_model, self._swap_at_onset = self._next_model, None, False
         if self.model is not None:
             self.model.reset()
-            for sample in before_onset:
-                self.model.update(sample)
+            catch_up = getattr(self.model, "catch_up", None)  # one pass where a model has it
+            if catch_up is not None:
+                catch_up(before_onset)
+            else:
+                for sample in before_onset:
+                    self.model.update(sample)
 
     def update(self, c: np.ndarray) -> None:
         """One hand sample during the motion: new p(slot), and the hysteresis on its leading slot."""
