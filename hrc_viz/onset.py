@@ -49,7 +49,7 @@ from hrc_viz.data.format import fill_missing
 from hrc_viz.data.trim import NOISE_K, noise_m, running_median
 from hrc_viz.workcell import Box, Workcell
 
-REST_SAMPLES = 3  # at least this many samples in a row within the band around their median: a rest
+REST_SAMPLES = 3  # at least this many samples in a row close to their median: a rest (rest_start)
 REST_S = 0.1  # s, and at least this long (a reach's first 0.1 s moves it 3 mm: within the band)
 REST_BAND_M = 0.006  # m, the narrowest band around a rest (trim's 1 % of a 0.6 m reach)
 REST_BAND_MAX_M = 0.02  # m, the widest, however noisy the sensor
@@ -64,12 +64,11 @@ def rest_start(positions: np.ndarray, onset: int, pre: int, run: int = REST_SAMP
     back from onset, the rest is the first ``run`` samples in a row (:data:`REST_SAMPLES`, or
     :data:`REST_S` at the stream's rate if more) that lie within ``NOISE_K`` times the sensor's
     noise (read from the samples, ``data.trim.noise_m``) of their median, or within half of
-    :data:`REST_BAND_M` if that is wider: a reach's slow start, 3 samples of which can lie
-    within a band's width, is not a rest.  The band around the rest is that noise too, at least
-    :data:`REST_BAND_M` and at most :data:`REST_BAND_MAX_M`.
-    The rest is then the median of the run and the samples before it within the band, taken
-    again until it stays put (at a high rate, 3 samples of a reach's slow start lie within the
-    band too, and the first run found is there, beside the rest).
+    :data:`REST_BAND_M` if that is wider: 3 samples of a reach's slow start can lie within a
+    band's width.  The band around the rest is that noise too, at least :data:`REST_BAND_M` and
+    at most :data:`REST_BAND_MAX_M`.  The rest is then the median of the run and the samples
+    before it within the band, taken again until it stays put: at a high rate the first run
+    found still lies in the slow start, beside the rest.
     A smooth reach's first mm lie within the band too, and its distance from the rest grows as
     the cube of the time since it began, so, as ``data trim`` does, the time it took from the
     band to :data:`REST_CLEAR` bands (or to onset, if nearer) dates the motion's start: it began
