@@ -5,8 +5,8 @@ area.  ``pre_samples`` samples before onset and ``post_samples`` after
 cessation belong to the motion's segment.
 
 **Where a segment begins** (``rest_lookback``).  The hand has moved 5-8 cm
-by the time it leaves the start area (the shipped recordings: 12 of a
-median 55 samples), but recordings that models are trained on begin where
+by the time it leaves the start area (in split 1's test reaches, sample 12
+of a median 55), but recordings that models are trained on begin where
 the hand rested: ``generate`` writes reaches from rest, and ``data trim``
 cuts a lab's trials to ``keep`` samples before the motion began.  A model
 given its reach from onset then sees displacements from the wrong start and
