@@ -22,6 +22,15 @@ SMALL = {
 }
 
 
+START_NOTE = "reaches begin with the hand already moving"  # data.trim.start_note
+
+
+def notes_besides_start(stdout: str) -> list[str]:
+    """The notes a command printed, less the one that says a file's reaches begin in mid-motion:
+    the tests' toy reaches at a constant speed do, and get it."""
+    return [line for line in stdout.splitlines() if "note:" in line and START_NOTE not in line]
+
+
 @pytest.fixture(scope="session")
 def small_cfg():
     """The shipped config with a small recording set and small splits."""

@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 import pytest
 import yaml
+from conftest import START_NOTE
 
 from hrc_viz.data import from_trajectories
 from hrc_viz.data.plot import class_colour
@@ -315,7 +316,8 @@ def test_evaluate_gives_each_test_persons_accuracy_and_the_worst_at_each_cut(tmp
     assert worst[-1] == {"subject": "4", "accuracy": 0.0}
     assert [w["accuracy"] for w in worst] == [min(a, b) for a, b in zip(ours, theirs)]
     assert "each of the 2 people (their reaches)" in proc.stdout
-    assert proc.stdout.rstrip().endswith("0.00 (4)")  # the worst person at 100 %
+    *lines, note = proc.stdout.rstrip().splitlines()  # the toy reaches begin at their top speed
+    assert START_NOTE in note and lines[-1].endswith("0.00 (4)")  # the worst person at 100 %
 
 
 def test_compare_tables_the_worst_test_person_and_refreshes_evaluations_without_them(tmp_path):

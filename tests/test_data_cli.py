@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 import yaml
-from conftest import SMALL
+from conftest import SMALL, START_NOTE, notes_besides_start
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -54,7 +54,8 @@ def test_import_csv_and_errors(tmp_path):
     )
     proc = cli("import", str(csv), "--out", str(tmp_path / "people.npz"), "--rate", "10")  # alias
     assert proc.returncode == 0, proc.stderr
-    assert "subjects: 2 (4, 9)" in proc.stdout and "note:" not in proc.stdout
+    assert "subjects: 2 (4, 9)" in proc.stdout and not notes_besides_start(proc.stdout)
+    assert START_NOTE in proc.stdout  # at a constant speed from the first sample: in mid-motion
     assert "how each person moves" in proc.stdout  # each person's pace, right after import
     assert "\n         9       1    0.40" in proc.stdout  # r2: 0.4 s, first to last sample
     csv.write_text(csv.read_text().replace(",4\n", ",P04\n").replace(",9\n", ",P09\n"))
@@ -68,7 +69,7 @@ def test_import_csv_and_errors(tmp_path):
     proc = cli("import", str(csv), "--out", str(tmp_path / "mm.npz"))
     assert proc.returncode == 0 and "are x,y,z in mm? (--unit mm" in proc.stdout
     proc = cli("import", str(csv), "--out", str(tmp_path / "m.npz"), "--unit", "mm")
-    assert proc.returncode == 0 and "note:" not in proc.stdout
+    assert proc.returncode == 0 and not notes_besides_start(proc.stdout)
     csv.write_text("trial,time,x,y,z,label,frame\nr1,0,0,0,0,left,1\nr1,0.5,0.1,0,0,left,2\n")
     proc = cli("import", str(csv), "--out", str(tmp_path / "export.npz"), "--rate", "10",
                "--columns", "trajectory=trial,t=time")  # fmt: skip

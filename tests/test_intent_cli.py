@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from conftest import SMALL
+from conftest import SMALL, notes_besides_start
 
 from hrc_viz.data.format import load
 from hrc_viz.intent import baselines
@@ -488,7 +488,7 @@ def test_integer_labels_from_1_are_flagged_at_import_and_refused_by_train_with_t
         "1",
         module="hrc_viz.data",
     )
-    assert proc.returncode == 0 and "note:" not in proc.stdout, proc.stdout + proc.stderr
+    assert proc.returncode == 0 and not notes_besides_start(proc.stdout), proc.stdout + proc.stderr
     proc = cli("train", "--data", data, "--arch", "end-point", "--out", str(tmp_path / "m.pt"))
     assert proc.returncode == 0, proc.stderr
     gap = [rows[0]] + [

@@ -12,7 +12,17 @@ from test_intent_cli import cli as intent
 from hrc_viz.config import load_config
 from hrc_viz.data.format import DatasetError, from_trajectories, load
 from hrc_viz.data.synthetic import sensor_effects
-from hrc_viz.data.trim import motion_span, noise_m, rest_note, rest_shares, summary, trim
+from hrc_viz.data.trim import (
+    motion_span,
+    noise_m,
+    notes,
+    rest_note,
+    rest_shares,
+    start_note,
+    start_speeds,
+    summary,
+    trim,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 RATE = 30.0
@@ -224,3 +234,97 @@ def test_import_says_the_reaches_rest_and_trim_cuts_them(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     assert f"data trim {raw} --out" in proc.stdout  # compare's table is of the test file's rests
+
+
+def cuts_of(length_m, seconds, rate, noise, rng):
+    """One straight minimum-jerk reach at ``rate`` with 0.5 s of rest before and after, cut four
+    ways: with the 3 samples of rest the cell and ``trim`` keep, at the motion's first instant,
+    where its speed first passes 5 % of its peak (a lab's threshold), and 3 samples before it
+    is 6 cm from its start (the cell's onset without the rest look-back: 5-8 cm in)."""
+    tau = np.arange(int(round(seconds * rate)) + 1) / (seconds * rate)
+    path = np.array([-0.3, -0.25, 0.08]) + (10 * tau**3 - 15 * tau**4 + 6 * tau**5)[:, None] * (
+        np.array([length_m, 0.2 * length_m, -0.05]) / np.linalg.norm([1, 0.2, -0.05 / length_m])
+    )
+    rest = int(0.5 * rate)
+    whole = np.concatenate([np.repeat(path[:1], rest, 0), path, np.repeat(path[-1:], rest, 0)])
+    whole = whole + rng.normal(0, noise, whole.shape)
+    speed = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    fast = rest + int(np.flatnonzero(speed > 0.05 * speed.max())[0])
+    away = rest + int(np.flatnonzero(np.linalg.norm(path - path[0], axis=1) > 0.06)[0])
+    return {
+        "from the rest": whole[rest - 3 :],
+        "from the first instant": whole[rest:],
+        "at 5 % of the peak speed": whole[fast:],
+        "at onset, 6 cm in": whole[away - 3 :],
+    }
+
+
+def test_reaches_cut_in_mid_motion_are_noted_and_reaches_from_rest_are_not():
+    """Reaches of 0.15-0.5 m taking 0.6-2 s, at 30, 60 and 100 Hz, with 0, 1 and 3 mm of noise
+    per axis: cut in mid-motion, as the cell cut them before the rest look-back, they get the note
+    (at a median 50 % of their peak speed or more); cut from the rest, at the motion's first
+    instant or at a lab's 5 % speed threshold, they do not (under 25 %)."""
+    rng = np.random.default_rng(0)
+    for rate in (30.0, 60.0, 100.0):
+        for noise in (0.0, 0.001, 0.003):
+            cases = [cuts_of(0.15 + 0.05 * j, 0.6 + 0.2 * j, rate, noise, rng) for j in range(8)]
+            for how in cases[0]:
+                ds = from_trajectories([c[how] for c in cases], [j % 4 for j in range(8)],
+                                       ["a", "b", "c", "d"], rate)  # fmt: skip
+                share = float(np.nanmedian(start_speeds(ds)))
+                moving = how == "at onset, 6 cm in"
+                assert (share >= 0.5) if moving else (share < 0.25), (rate, noise, how, share)
+                assert (start_note(ds, "x.npz") != "") == moving, (rate, noise, how, share)
+
+
+def test_the_cells_own_cut_without_the_look_back_is_noted_and_with_it_is_not():
+    """The demo recordings, given 10 samples more of rest at each end, cut into reaches by the
+    cell's onset detector: from onset (``rest_lookback: 0``) they begin in mid-motion and are
+    noted; from the rest (the shipped config) they are not, and neither are the files."""
+    from hrc_viz.onset import OnsetDetector, labelled_reaches
+    from hrc_viz.workcell import Workcell
+
+    cfg = load_config(ROOT / "config.yaml")
+    cell = Workcell.from_config(cfg.workcell)
+    ds = load(ROOT / "assets" / "demo_recordings.npz")
+    assert cfg.onset.rest_lookback > 0 and start_note(ds, "demo.npz") == ""
+    for lookback, noted in ((0.0, True), (cfg.onset.rest_lookback, False)):
+        reaches, labels = [], []
+        for j in range(len(ds)):
+            traj = ds.trajectory(j)
+            ends = traj[np.isfinite(traj[:, 0])][[0, -1]]
+            padded = np.concatenate([np.repeat(ends[:1], 10, 0), traj, np.repeat(ends[1:], 10, 0)])
+            detector = OnsetDetector.from_config(cell, cfg.onset, rate_hz=ds.rate_hz)
+            detector.lookback = lookback
+            for start, end, slot in labelled_reaches(padded, detector, cell):
+                reaches.append(padded[start:end])
+                labels.append(slot)
+        assert len(reaches) == len(ds)
+        cut = from_trajectories(reaches, labels, ds.class_names, ds.rate_hz)
+        note = start_note(cut, "cut.npz")
+        assert (note != "") == noted, np.nanmedian(start_speeds(cut))
+        assert notes(cut, "cut.npz") == ([note] if noted else [])
+    assert "note: cut.npz's reaches begin with the hand already moving" in note or not noted
+
+
+def test_info_train_and_evaluate_say_a_file_begins_in_mid_motion(tmp_path):
+    """The note where a user meets the file: ``info``, ``train`` (before it fits) and ``evaluate``."""
+    rng = np.random.default_rng(1)
+    cases = [cuts_of(0.3 + 0.02 * j, 1.0 + 0.1 * j, RATE, 0.001, rng) for j in range(8)]
+    for how, noted in (("at onset, 6 cm in", True), ("from the rest", False)):
+        path = tmp_path / f"{noted}.npz"
+        from_trajectories([c[how] for c in cases], [j % 4 for j in range(8)],
+                          ["slot_1", "slot_2", "slot_3", "slot_4"], RATE).save(path)  # fmt: skip
+        said = f"note: {path}'s reaches begin with the hand already moving"
+        proc = cli("info", str(path))
+        assert proc.returncode == 0, proc.stderr
+        assert (said in proc.stdout) == noted, proc.stdout
+        model = tmp_path / f"{noted}.pt"
+        proc = intent("train", "--data", str(path), "--arch", "end-point", "--out", str(model))
+        assert proc.returncode == 0, proc.stderr
+        assert (said in proc.stdout) == noted, proc.stdout
+        assert not noted or proc.stdout.index(said) < proc.stdout.index("wrote")
+        proc = intent("evaluate", "--model", str(model), "--data", str(path),
+                      "--json", str(tmp_path / "e.json"))  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        assert (said in proc.stdout) == noted, proc.stdout

@@ -299,9 +299,9 @@ def main(argv: list[str] | None = None) -> int:
                     f"note: the positions span {span:g} m, more than a workcell: are x,y,z in mm? "
                     "(--unit mm; training and evaluation do not mind, the app's workcell does)"
                 )
-            from hrc_viz.data.trim import rest_note
+            from hrc_viz.data.trim import notes
 
-            if note := rest_note(ds, args.out):
+            for note in notes(ds, args.out):
                 print(note)
             if note := empty_note(ds):
                 print(note)
@@ -361,18 +361,18 @@ def main(argv: list[str] | None = None) -> int:
                 print(info(others, args.rest))
         elif args.command == "info":
             from hrc_viz.data.describe import comparison_lines, people_lines
-            from hrc_viz.data.trim import rest_note
+            from hrc_viz.data.trim import notes
 
             ref = load(args.file)
             print(info(ref, args.file))
             print("\n".join(people_lines(ref)))
-            if note := rest_note(ref, args.file):
+            for note in notes(ref, args.file):
                 print(note)
             for name in args.others:
                 other = load(name)
                 print(info(other, name))
                 print("\n".join(people_lines(other)))
-                if note := rest_note(other, name):
+                for note in notes(other, name):
                     print(note)
                 print("\n".join(comparison_lines(ref, args.file, other, name)))
         elif args.command == "trim":

@@ -2,10 +2,11 @@
 
 ``python -m hrc_viz.data trim IN.npz --out OUT.npz [--share 0.01] [--keep 3]``.
 
-In the cell a reach starts at onset, when the hand leaves the start area, and
-ends at cessation (``hrc_viz.onset``): the hand is moving at both ends.  A
-lab's export often holds each trial from a start signal to a stop signal, so
-its reaches begin and end with the hand held still.  Those rests change what
+In the cell a reach begins 3 samples before the hand began to move from where
+it last rested (``hrc_viz.onset``, ``rest_lookback``) and ends 3 samples after
+cessation, when the hand enters the goal area still moving.  A lab's export
+often holds each trial from a start signal to a stop signal, so its reaches
+begin and end with the hand held still for longer.  Those rests change what
 every figure means: "40 % of the motion" is then 40 % of a trajectory that may
 be a third rest, a network learns from still prefixes it never meets in the
 cell, and a person who waits longer looks slower (``info``'s pace).
@@ -49,7 +50,8 @@ of the motion and the 3 samples kept before it goes. The shipped demo
 recordings, which rest 3 samples at each end, lose a median of 0 samples (at
 most 1 at the start, 3 at the end). ``import-csv`` and ``info`` note a file
 whose reaches rest for :data:`REST_NOTE` of a trajectory or more beyond those 3
-samples at each end.
+samples at each end, and (with ``train`` and ``evaluate``) one whose reaches begin
+in mid-motion (:func:`start_note`), which ``trim`` cannot mend.
 
 A trajectory whose ends lie less than :data:`STILL_M` apart has no reach to
 find; it is kept whole and counted in the summary, never dropped.
@@ -290,6 +292,60 @@ def rest_note(ds: Dataset, name: str) -> str:
         f"after it stops ({100 * frac:.0f} % of a trajectory beyond the {KEEP} samples at each "
         "end that the cell's reaches have): accuracy at 40 % is then 40 % of "
         "a trajectory, not of the motion, and a network learns from still prefixes that the "
-        "cell's reaches, cut at onset and cessation, never have. "
+        "cell's reaches, cut 3 samples before the motion and after cessation, never have. "
         f"`python -m hrc_viz.data trim {name} --out TRIMMED.npz` cuts each to its motion"
     )
+
+
+# the median share of its peak speed at which a file's reaches begin, from which import, info,
+# train and evaluate say they begin in mid-motion.  On split 1's test reaches as `generate`
+# writes them, as `trim` and the cell (from the rest) cut them, and cut where the speed first
+# passes 5 % of its peak: a median 0.00-0.12 (90th percentile up to 0.21, with 3 mm of noise);
+# cut 3 samples before the hand leaves the start area (the cell's onset without the rest
+# look-back, and `perception track --segment` before it): 0.64-0.66 (10th percentile 0.48)
+START_NOTE = 0.3
+START_WINDOW_S = 0.1  # the speed is the distance moved over this long, at the start and at most
+
+
+def start_speeds(ds: Dataset) -> np.ndarray:
+    """Per trajectory, how fast the hand moves over its first :data:`START_WINDOW_S` (from its
+    first valid sample), as a share of its fastest over any such window; NaN for a trajectory
+    shorter than the window or that moves less than :data:`STILL_M`.  A reach cut from rest
+    begins near 0; one cut in mid-motion near its speed there."""
+    k = max(1, int(round(START_WINDOW_S * ds.rate_hz)))
+    out = np.full(len(ds), np.nan)
+    for j in range(len(ds)):
+        traj = ds.trajectory(j)
+        valid = np.flatnonzero(np.isfinite(traj[:, 0]))
+        if len(valid) == 0 or len(traj) - valid[0] <= k:
+            continue
+        x = fill_missing(traj[valid[0] :])
+        moved = np.linalg.norm(x[k:] - x[:-k], axis=1)
+        if np.linalg.norm(x - x[0], axis=1).max() >= STILL_M:
+            out[j] = moved[0] / moved.max()
+    return out
+
+
+def start_note(ds: Dataset, name: str) -> str:
+    """A note where ``ds``'s reaches begin with the hand already moving ("" if not)."""
+    shares = start_speeds(ds)
+    if np.all(np.isnan(shares)) or np.nanmedian(shares) < START_NOTE:
+        return ""
+    return (
+        f"note: {name}'s reaches begin with the hand already moving: over their first "
+        f"{START_WINDOW_S:g} s it moves at a median {100 * np.nanmedian(shares):.0f} % of its peak "
+        f"speed (a reach from rest begins near 0; this note from {100 * START_NOTE:.0f} %). The cell "
+        "hands a model each reach from where the hand last rested (onset.rest_lookback), so a "
+        "model trained on these is given there a start it never learnt from, and accuracy on "
+        "them is read on reaches that skip their start. Cut them again with some rest before the "
+        "motion (files that `perception track --segment` made before the look-back: track the "
+        "recordings again; a lab's trials cut at a speed threshold: export them whole and cut "
+        "them with `python -m hrc_viz.data trim`), or run the cell with "
+        "`onset: {rest_lookback: 0}`, which begins a reach 3 samples before the hand leaves the "
+        "start area"
+    )
+
+
+def notes(ds: Dataset, name: str) -> list[str]:
+    """What :func:`rest_note` and :func:`start_note` say of ``ds`` (the empty ones left out)."""
+    return [note for note in (rest_note(ds, name), start_note(ds, name)) if note]

@@ -106,6 +106,7 @@ def cmd_train(cfg, args) -> None:
     from hrc_viz.intent.training import train
 
     train_ds = load(args.data)
+    rest_line(args.data, train_ds)  # before the epochs, so that a user can stop and cut again
     val_ds = load(args.val) if args.val else None
     watch, held_out_by = None, None
     if args.watch:
@@ -210,13 +211,14 @@ def cmd_evaluate(cfg, args) -> None:
     rest_line(args.data)
 
 
-def rest_line(path: str | Path) -> None:
-    """Say so where the test reaches rest still at their ends: the accuracy at each share of a
-    trajectory is then not at that share of the motion (``data trim``)."""
+def rest_line(path: str | Path, ds=None) -> None:
+    """Say so where a file's reaches rest still at their ends (the accuracy at each share of a
+    trajectory is then not at that share of the motion: ``data trim``) or begin in mid-motion
+    (unlike the cell's reaches, which begin at the rest): ``data.trim.notes``."""
     from hrc_viz.data.format import load
-    from hrc_viz.data.trim import rest_note
+    from hrc_viz.data.trim import notes
 
-    if note := rest_note(load(path), str(path)):
+    for note in notes(load(path) if ds is None else ds, str(path)):
         print(note)
 
 
