@@ -308,13 +308,15 @@ def test_the_cells_own_cut_without_the_look_back_is_noted_and_with_it_is_not():
 
 
 def test_info_train_and_evaluate_say_a_file_begins_in_mid_motion(tmp_path):
-    """The note where a user meets the file: ``info``, ``train`` (before it fits) and ``evaluate``."""
+    """The note where a user meets the file: ``info``, ``train`` (before it fits), ``evaluate``,
+    and ``loso`` and ``compare`` of the file they train on (after their table)."""
     rng = np.random.default_rng(1)
     cases = [cuts_of(0.3 + 0.02 * j, 1.0 + 0.1 * j, RATE, 0.001, rng) for j in range(8)]
     for how, noted in (("at onset, 6 cm in", True), ("from the rest", False)):
         path = tmp_path / f"{noted}.npz"
         from_trajectories([c[how] for c in cases], [j % 4 for j in range(8)],
-                          ["slot_1", "slot_2", "slot_3", "slot_4"], RATE).save(path)  # fmt: skip
+                          ["slot_1", "slot_2", "slot_3", "slot_4"], RATE,
+                          subject=[j // 4 for j in range(8)]).save(path)  # fmt: skip
         said = f"note: {path}'s reaches begin with the hand already moving"
         proc = cli("info", str(path))
         assert proc.returncode == 0, proc.stderr
@@ -328,3 +330,11 @@ def test_info_train_and_evaluate_say_a_file_begins_in_mid_motion(tmp_path):
                       "--json", str(tmp_path / "e.json"))  # fmt: skip
         assert proc.returncode == 0, proc.stderr
         assert (said in proc.stdout) == noted, proc.stdout
+        for command in (
+            ["loso", "--data", str(path), "--augment", "0", "--arch"],
+            ["compare", "--data", str(path), "--test", str(path), "--archs"],
+        ):
+            out = tmp_path / f"{command[0]}_{noted}"
+            proc = intent(*command, "end-point", "--out", str(out))
+            assert proc.returncode == 0, proc.stderr
+            assert proc.stdout.count(said) == noted, proc.stdout  # once, if --test is --data

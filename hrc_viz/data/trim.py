@@ -48,10 +48,11 @@ left a median 0.50 s of rest before each reach and 0.30 s after: nearly all of
 it. This leaves 0.10 s (5th-95th percentile 0.00-0.23 s), and at most 0.07 s
 of the motion and the 3 samples kept before it goes. The shipped demo
 recordings, which rest 3 samples at each end, lose a median of 0 samples (at
-most 1 at the start, 3 at the end). ``import-csv`` and ``info`` note a file
-whose reaches rest for :data:`REST_NOTE` of a trajectory or more beyond those 3
-samples at each end, and (with ``train`` and ``evaluate``) one whose reaches begin
-in mid-motion (:func:`start_note`), which ``trim`` cannot mend.
+most 1 at the start, 3 at the end). ``import-csv``, ``info``, ``evaluate`` and,
+of the file they train on, ``train``, ``loso`` and ``compare`` note a file whose
+reaches rest for :data:`REST_NOTE` of a trajectory or more beyond those 3 samples
+at each end, and one whose reaches begin in mid-motion (:func:`start_note`), which
+``trim`` cannot mend.
 
 A trajectory whose ends lie less than :data:`STILL_M` apart has no reach to
 find; it is kept whole and counted in the summary, never dropped.

@@ -293,6 +293,10 @@ def cmd_loso(cfg, args) -> None:
     )
     print((Path(args.out) / "loso.md").read_text(), end="")
     print(f"wrote {args.out}/loso.{{json,md,png}} over {len(summary['per_subject'])} subjects")
+    if Path(
+        args.data
+    ).is_file():  # a user's own file (not a generate directory): its folds' reaches
+        rest_line(args.data)
 
 
 def cmd_adaptation(cfg, args) -> None:
@@ -323,7 +327,8 @@ def cmd_compare(cfg, args) -> None:
     )
     print((Path(args.out) / "compare.md").read_text(), end="")
     print(f"wrote {args.out}/compare.{{json,md,png}} and each model in {args.out}/ARCH/")
-    rest_line(args.test)
+    for name in dict.fromkeys([args.test, args.data]):  # what the table is of, what trained on
+        rest_line(name)
 
 
 def _device_option(parser) -> None:
