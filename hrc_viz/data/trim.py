@@ -299,9 +299,10 @@ def rest_note(ds: Dataset, name: str) -> str:
 
 
 # the median share of its peak speed at which a file's reaches begin, from which import, info,
-# train and evaluate say they begin in mid-motion.  On split 1's test reaches as `generate`
-# writes them, as `trim` and the cell (from the rest) cut them, and cut where the speed first
-# passes 5 % of its peak: a median 0.00-0.12 (90th percentile up to 0.21, with 3 mm of noise);
+# evaluate, train, loso and compare say they begin in mid-motion.  On split 1's test reaches
+# (the camera model's noise, and with 3 mm more) as `generate` writes them, as `trim` and the
+# cell (from the rest) cut them, and cut where the speed first passes 5 % of its peak: a median
+# 0.00-0.12 (90th percentile up to 0.21);
 # cut 3 samples before the hand leaves the start area (the cell's onset without the rest
 # look-back, and `perception track --segment` before it): 0.64-0.66 (10th percentile 0.48)
 START_NOTE = 0.3
