@@ -302,9 +302,9 @@ def rest_note(ds: Dataset, name: str) -> str:
 # evaluate, train, loso and compare say they begin in mid-motion.  On split 1's test reaches
 # (the camera model's noise, and with 3 mm more) as `generate` writes them, as `trim` and the
 # cell (from the rest) cut them, and cut where the speed first passes 5 % of its peak: a median
-# 0.00-0.12 (90th percentile up to 0.21);
-# cut 3 samples before the hand leaves the start area (the cell's onset without the rest
-# look-back, and `perception track --segment` before it): 0.64-0.66 (10th percentile 0.48)
+# 0.00-0.12 (90th percentile up to 0.21).  Cut 3 samples before the hand leaves the start area
+# (the cell's onset without the rest look-back, and `perception track --segment` before it):
+# 0.64-0.66 (10th percentile 0.48)
 START_NOTE = 0.3
 START_WINDOW_S = 0.1  # the speed is the distance moved over this long, at the start and at most
 
@@ -331,11 +331,12 @@ def start_speeds(ds: Dataset) -> np.ndarray:
 def start_note(ds: Dataset, name: str) -> str:
     """A note where ``ds``'s reaches begin with the hand already moving ("" if not)."""
     shares = start_speeds(ds)
-    if np.all(np.isnan(shares)) or np.nanmedian(shares) < START_NOTE:
+    median = np.nanmedian(shares) if not np.all(np.isnan(shares)) else 0.0
+    if median < START_NOTE:
         return ""
     return (
         f"note: {name}'s reaches begin with the hand already moving: over their first "
-        f"{START_WINDOW_S:g} s it moves at a median {100 * np.nanmedian(shares):.0f} % of its peak "
+        f"{START_WINDOW_S:g} s it moves at a median {100 * median:.0f} % of its peak "
         f"speed (a reach from rest begins near 0; this note from {100 * START_NOTE:.0f} %). The cell "
         "hands a model each reach from where the hand last rested (onset.rest_lookback), so a "
         "model trained on these is given there a start it never learnt from, and accuracy on "

@@ -106,7 +106,7 @@ def cmd_train(cfg, args) -> None:
     from hrc_viz.intent.training import train
 
     train_ds = load(args.data)
-    rest_line(args.data, train_ds)  # before the epochs, so that a user can stop and cut again
+    note_lines(args.data, train_ds)  # before the epochs, so that a user can stop and cut again
     val_ds = load(args.val) if args.val else None
     watch, held_out_by = None, None
     if args.watch:
@@ -208,10 +208,10 @@ def cmd_evaluate(cfg, args) -> None:
             print("  " + told_line(t))
     for line in person_lines(result):
         print(line)
-    rest_line(args.data)
+    note_lines(args.data)
 
 
-def rest_line(path: str | Path, ds=None) -> None:
+def note_lines(path: str | Path, ds=None) -> None:
     """Say so where a file's reaches rest still at their ends (the accuracy at each share of a
     trajectory is then not at that share of the motion: ``data trim``) or begin in mid-motion
     (unlike the cell's reaches, which begin at the rest): ``data.trim.notes``."""
@@ -293,10 +293,8 @@ def cmd_loso(cfg, args) -> None:
     )
     print((Path(args.out) / "loso.md").read_text(), end="")
     print(f"wrote {args.out}/loso.{{json,md,png}} over {len(summary['per_subject'])} subjects")
-    if Path(
-        args.data
-    ).is_file():  # a user's own file (not a generate directory): its folds' reaches
-        rest_line(args.data)
+    if Path(args.data).is_file():  # a user's own file, not a generate directory
+        note_lines(args.data)
 
 
 def cmd_adaptation(cfg, args) -> None:
@@ -328,7 +326,7 @@ def cmd_compare(cfg, args) -> None:
     print((Path(args.out) / "compare.md").read_text(), end="")
     print(f"wrote {args.out}/compare.{{json,md,png}} and each model in {args.out}/ARCH/")
     for name in dict.fromkeys([args.test, args.data]):  # what the table is of, what trained on
-        rest_line(name)
+        note_lines(name)
 
 
 def _device_option(parser) -> None:
