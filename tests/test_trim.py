@@ -304,7 +304,7 @@ def test_the_cells_own_cut_without_the_look_back_is_noted_and_with_it_is_not():
         note = start_note(cut, "cut.npz")
         assert (note != "") == noted, np.nanmedian(start_speeds(cut))
         assert notes(cut, "cut.npz") == ([note] if noted else [])
-    assert "note: cut.npz's reaches begin with the hand already moving" in note or not noted
+        assert "note: cut.npz's reaches begin with the hand already moving" in note or not noted
 
 
 def test_info_train_and_evaluate_say_a_file_begins_in_mid_motion(tmp_path):
