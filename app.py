@@ -299,9 +299,14 @@ def _load_model(path: Path, n_slots: int, cfg):
     from hrc_viz.workcell import Workcell
 
     try:
-        return StreamingPredictor.from_checkpoint(path, n_slots, Workcell.from_config(cfg.workcell))
+        predictor = StreamingPredictor.from_checkpoint(
+            path, n_slots, Workcell.from_config(cfg.workcell)
+        )
     except ValueError as exc:
         raise ValueError(f"{exc} (use --no-model to run without intention recognition)") from exc
+    if note := predictor.start_note(str(path), cfg.onset.rest_lookback):
+        print(note, flush=True)  # it runs, but on reaches that begin unlike those it learnt from
+    return predictor
 
 
 if __name__ == "__main__":

@@ -812,7 +812,11 @@ def main(argv: list[str] | None = None) -> int:
                 f"{len(cfg.workcell.slots)} slots"
             )
         for model in args.models:  # a missing or unfit model file is refused before any cell runs
-            intent_model(model, None, test.n_classes, Path(args.models_dir))
+            predictor = intent_model(model, None, test.n_classes, Path(args.models_dir))
+            if hasattr(predictor, "start_note"):
+                path = model_file(model, Path(args.models_dir))
+                if note := predictor.start_note(str(path), cfg.onset.rest_lookback):
+                    print(note)
         cells = cells_for(args.conflicts, args.workers, args.models, args.policies, args.seeds)
         results = benchmark(
             args.config,

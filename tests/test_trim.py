@@ -338,3 +338,96 @@ def test_info_train_and_evaluate_say_a_file_begins_in_mid_motion(tmp_path):
             proc = intent(*command, "end-point", "--out", str(out))
             assert proc.returncode == 0, proc.stderr
             assert proc.stdout.count(said) == noted, proc.stdout  # once, if --test is --data
+
+
+def marked_model(tmp_path, median, name="marked.pt"):
+    """models/lstm.pt as if its training reaches had begun at a median ``median`` of their peak
+    speed (its checkpoint, made before that was kept, does not say)."""
+    import torch
+
+    ckpt = torch.load(ROOT / "models" / "lstm.pt", weights_only=False, map_location="cpu")
+    assert "reach_start" not in ckpt["train"]
+    ckpt["train"]["reach_start"] = {"median_share_of_peak_speed": median}
+    path = tmp_path / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(ckpt, path)
+    return path
+
+
+def test_a_model_keeps_how_its_reaches_began_and_evaluate_says_it_learnt_mid_motion(tmp_path):
+    """``train`` keeps in the checkpoint how its training reaches began; ``evaluate`` of a model
+    that learnt from reaches cut in mid-motion says so, on any file (the cell gives it reaches
+    from the rest), and of one that learnt from the rest does not."""
+    import torch
+
+    rng = np.random.default_rng(2)
+    cases = [cuts_of(0.3 + 0.01 * j, 1.0 + 0.05 * j, RATE, 0.001, rng) for j in range(20)]
+    models = {}
+    for how, noted in (("at onset, 6 cm in", True), ("from the rest", False)):
+        path = tmp_path / f"{noted}.npz"
+        from_trajectories([c[how] for c in cases], [j % 4 for j in range(20)],
+                          ["slot_1", "slot_2", "slot_3", "slot_4"], RATE).save(path)  # fmt: skip
+        model = models[noted] = tmp_path / f"{noted}.pt"
+        proc = intent("train", "--data", str(path), "--arch", "lstm-noprep", "--normalisation",
+                      "start", "--out", str(model), "--epochs", "1")  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        kept = torch.load(model, weights_only=False)["train"]["reach_start"]
+        share = kept["median_share_of_peak_speed"]
+        assert (share >= 0.5) if noted else (share < 0.25), share
+        assert kept["window_s"] == 0.1
+    said = "learnt from reaches that begin with the hand already moving"
+    for trained, data in ((True, False), (False, True)):
+        proc = intent("evaluate", "--model", str(models[trained]), "--data",
+                      str(tmp_path / f"{data}.npz"), "--json", str(tmp_path / "e.json"))  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        assert (f"note: {models[trained]} {said}" in proc.stdout) == trained, proc.stdout
+        assert (f"{tmp_path / f'{data}.npz'}'s reaches begin" in proc.stdout) == data
+
+
+def test_the_app_and_the_benchmark_say_a_model_learnt_from_reaches_begun_mid_motion(tmp_path):
+    """Where a model drives the cell: the app (headless, and so at the start of every mode) and
+    ``supervisor benchmark`` say so of a model that learnt from reaches begun in mid-motion, not
+    of one that learnt from the rest, nor where the cell too begins reaches at onset
+    (``onset: {rest_lookback: 0}``), nor of the shipped models, whose checkpoints do not say."""
+    import subprocess
+    import sys
+
+    def command(*args):
+        proc = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True,
+                              timeout=300)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        return proc.stdout
+
+    at_onset = tmp_path / "onset.yaml"
+    at_onset.write_text("onset: {rest_lookback: 0}\n")
+    said = "learnt from reaches that begin with the hand already moving"
+    for median, config, noted in ((0.64, None, True), (0.08, None, False),
+                                  (0.64, at_onset, False), (None, None, False)):  # fmt: skip
+        model = marked_model(tmp_path / f"{median}_{noted}", median, "lstm.pt")
+        if median is None:
+            model = ROOT / "models" / "lstm.pt"
+        overlay = ["--config", str(config)] if config else []
+        out = command("app.py", *overlay, "--headless", "--model", str(model), "--trajectory", "0")
+        assert (f"note: {model} {said} (over their first 0.1 s at a median 64 %" in out) == noted
+        assert "slot" in out  # it ran the reach
+        if median is None or not noted and config is None:
+            continue  # the benchmark reads the same record: once noted, once not (at onset)
+        out = command("-m", "hrc_viz.supervisor", *overlay, "benchmark", "--test",
+                      str(ROOT / "assets" / "demo_recordings.npz"), "--models", "lstm",
+                      "--models-dir", str(model.parent), "--policies", "paper", "--workers",
+                      "avoiding", "--conflicts", "free", "--seeds", "1", "--duration", "3",
+                      "--out", str(tmp_path / "runs"))  # fmt: skip
+        assert (f"note: {model} {said}" in out) == noted, out
+        assert out.index("wrote") > out.find(said)  # before the cells run
+
+
+def test_model_start_note_speaks_from_the_threshold_and_not_where_the_cell_cuts_at_onset():
+    from hrc_viz.data.trim import START_NOTE, model_start_note, trained_start
+
+    assert model_start_note(START_NOTE, "m.pt", 3.0).startswith("note: m.pt learnt from reaches")
+    assert "median 30 %" in model_start_note(START_NOTE, "m.pt", 3.0)
+    assert model_start_note(START_NOTE - 0.01, "m.pt", 3.0) == ""
+    assert model_start_note(0.9, "m.pt", 0.0) == ""  # the cell too begins a reach at onset
+    assert model_start_note(None, "m.pt", 3.0) == ""  # a checkpoint that does not say
+    assert trained_start({"train": {"reach_start": {"median_share_of_peak_speed": 0.4}}}) == 0.4
+    assert trained_start({"train": {}}) is None and trained_start({}) is None

@@ -328,11 +328,26 @@ def start_speeds(ds: Dataset) -> np.ndarray:
     return out
 
 
+def start_median(ds: Dataset) -> float | None:
+    """The median of :func:`start_speeds` over ``ds`` (None where no reach counts)."""
+    shares = start_speeds(ds)
+    return None if np.all(np.isnan(shares)) else float(np.nanmedian(shares))
+
+
+# how to cut reaches that begin in mid-motion, for both notes below
+RECUT = (
+    "with some rest before the motion (files that `perception track --segment` "
+    "made before the look-back: track the recordings again; a lab's trials cut at a speed "
+    "threshold: export them whole and cut them with `python -m hrc_viz.data trim`), or run the "
+    "cell with `onset: {rest_lookback: 0}`, which begins a reach 3 samples before the hand "
+    "leaves the start area"
+)
+
+
 def start_note(ds: Dataset, name: str) -> str:
     """A note where ``ds``'s reaches begin with the hand already moving ("" if not)."""
-    shares = start_speeds(ds)
-    median = np.nanmedian(shares) if not np.all(np.isnan(shares)) else 0.0
-    if median < START_NOTE:
+    median = start_median(ds)
+    if median is None or median < START_NOTE:
         return ""
     return (
         f"note: {name}'s reaches begin with the hand already moving: over their first "
@@ -340,12 +355,41 @@ def start_note(ds: Dataset, name: str) -> str:
         f"speed (a reach from rest begins near 0; this note from {100 * START_NOTE:.0f} %). The cell "
         "hands a model each reach from where the hand last rested (onset.rest_lookback), so a "
         "model trained on these is given there a start it never learnt from, and accuracy on "
-        "them is read on reaches that skip their start. Cut them again with some rest before the "
-        "motion (files that `perception track --segment` made before the look-back: track the "
-        "recordings again; a lab's trials cut at a speed threshold: export them whole and cut "
-        "them with `python -m hrc_viz.data trim`), or run the cell with "
-        "`onset: {rest_lookback: 0}`, which begins a reach 3 samples before the hand leaves the "
-        "start area"
+        f"them is read on reaches that skip their start. Cut them again {RECUT}"
+    )
+
+
+def start_record(ds: Dataset) -> dict:
+    """What a checkpoint keeps of how its training reaches began (``train["reach_start"]``),
+    from which :func:`model_start_note` speaks where the model is used."""
+    median = start_median(ds)
+    return {
+        "median_share_of_peak_speed": None if median is None else round(median, 3),
+        "window_s": START_WINDOW_S,
+        "what": f"over each training reach's first {START_WINDOW_S:g} s, the hand's speed as a "
+        f"share of its fastest over any {START_WINDOW_S:g} s (data.trim.start_speeds); the median",
+    }
+
+
+def trained_start(ckpt: dict) -> float | None:
+    """The median of :func:`start_record` that checkpoint ``ckpt`` keeps (None for one made
+    before it was kept, or of reaches none of which counts)."""
+    record = (ckpt.get("train") or {}).get("reach_start") or {}
+    return record.get("median_share_of_peak_speed")
+
+
+def model_start_note(median: float | None, name: str, rest_lookback: float | None = None) -> str:
+    """A note where model ``name``, whose training reaches began at a median ``median`` of their
+    peak speed (:func:`trained_start`), learnt from reaches that began in mid-motion ("" if not,
+    or if ``median`` is None).  With ``rest_lookback`` (the cell's ``onset.rest_lookback``), ""
+    where the cell itself gives it such reaches (0: no look-back)."""
+    if median is None or median < START_NOTE or rest_lookback == 0:
+        return ""
+    return (
+        f"note: {name} learnt from reaches that begin with the hand already moving (over their "
+        f"first {START_WINDOW_S:g} s at a median {100 * median:.0f} % of its peak speed; from rest "
+        "near 0). The cell hands it each reach from where the hand last rested "
+        f"(onset.rest_lookback), a start it never learnt from. Train it again on its reaches cut {RECUT}"
     )
 
 

@@ -209,6 +209,10 @@ def cmd_evaluate(cfg, args) -> None:
     for line in person_lines(result):
         print(line)
     note_lines(args.data)
+    from hrc_viz.intent.streaming import file_start_note
+
+    if note := file_start_note(args.model, cfg.onset.rest_lookback):
+        print(note)  # what the model learnt from, beside what the file holds
 
 
 def note_lines(path: str | Path, ds=None) -> None:

@@ -42,7 +42,7 @@ def save(
     )
 
 
-def _read(path: str | Path) -> dict:
+def read(path: str | Path) -> dict:
     """The checkpoint dict of ``path`` (a network's or a baseline's), or a clear error."""
     path = Path(path)
     if not path.is_file():
@@ -63,7 +63,7 @@ def _read(path: str | Path) -> dict:
 
 def load_evaluable(path: str | Path):
     """A network (as :func:`load`) or a fitted baseline, with its checkpoint dict: what ``evaluate`` takes."""
-    ckpt = _read(path)
+    ckpt = read(path)
     if ckpt["format"] == baselines.FORMAT:
         return baselines.from_dict(ckpt), ckpt
     return load(path)
@@ -72,7 +72,7 @@ def load_evaluable(path: str | Path):
 def load(path: str | Path, arch: str | None = None) -> tuple[torch.nn.Module, dict]:
     """Rebuild the network of a checkpoint (eval mode) and return it with the checkpoint dict."""
     path = Path(path)
-    ckpt = _read(path)
+    ckpt = read(path)
     if ckpt["format"] == baselines.FORMAT:
         raise CheckpointError(
             f"{path}: a {ckpt.get('kind')} baseline, not a network: it is evaluated "

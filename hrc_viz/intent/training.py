@@ -68,6 +68,7 @@ from tqdm import tqdm
 
 from hrc_viz.config import IntentConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, no_training_trajectory, prefix_length
+from hrc_viz.data.trim import start_record
 from hrc_viz.intent import baselines, checkpoint, inputs
 from hrc_viz.intent.inputs import Normalizer, forward_fill, gamma
 from hrc_viz.intent.models import EndPointPrior, ModelConfig, build_model, rows_context
@@ -776,6 +777,7 @@ def train(
         },
         "stopped_early": len(log) < max_epochs,
         "train_trajectories": len(train_ds),
+        "reach_start": start_record(train_ds),  # where the app and evaluate say it began mid-motion
         "val_trajectories": len(val_ds),
         "val_held_out_from_train": held_out,
         "val_held_out_by": held_out_by if held_out else "given (--val)",

@@ -70,7 +70,7 @@ class WebApp:
         camera=None,
         camera_label: str = "",
     ) -> None:
-        from hrc_viz.intent.streaming import StreamingPredictor
+        from hrc_viz.intent.streaming import StreamingPredictor, file_start_note
 
         self.cfg = cfg
         self.server = viser.ViserServer(host=cfg.app.host, port=port, label="hrc_viz")
@@ -82,6 +82,11 @@ class WebApp:
             for name, path in model_files.items()
         }
         predictors["none"] = None
+        self.model_notes = {  # said in the panel while that model is chosen
+            name: note
+            for name, path in model_files.items()
+            if (note := file_start_note(path, cfg.onset.rest_lookback, name))
+        }
         self._ticks = 0
         self._shown_path = None
         self.model_choices = (*model_files, "none", "oracle")
@@ -281,7 +286,7 @@ class WebApp:
                 hint="the LSTM's output layer learns from each finished reach (the slot the hand "
                 "went to); off, or a reset: the trained model again",
             )
-        self.message = gui.add_markdown("")
+        self.message = gui.add_markdown(self.model_notes.get(loop.state.model, ""))
 
         @mode.on_update
         def _(_e) -> None:
@@ -427,7 +432,8 @@ class WebApp:
             for c in range(len(columns)):
                 columns[c][i] = row[c]
         self.plot.data = (np.arange(PLOT_SAMPLES, dtype=float), *columns)
-        self.message.content = f"**{message}**" if message else ""
+        note = self.model_notes.get(self.loop.state.model, "")  # while that model is chosen
+        self.message.content = "  \n".join(t for t in (message and f"**{message}**", note) if t)
 
     def _adapt_line(self) -> str:
         """How far the model has adapted to this worker (nothing while adaptation is off)."""

@@ -82,13 +82,13 @@ def wait_until(condition, timeout: float, what, poll: float = 0.1):
         time.sleep(poll)
 
 
-def make_app(**kwargs):
+def make_app(models=None, **kwargs):
     from hrc_viz.config import load_config
     from hrc_viz.data import load
     from hrc_viz.intent.shipped import shipped_models
     from hrc_viz.ui.web import WebApp
 
-    models = shipped_models()  # what app.py offers; each is loaded only when it is chosen
+    models = models or shipped_models()  # what app.py offers; each loaded only when chosen
     return WebApp(load_config(), free_port(), load(ROOT / DEMO), DEMO, models, [DEMO], **kwargs)
 
 

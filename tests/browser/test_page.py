@@ -140,6 +140,40 @@ def test_the_slot_policy_dropdown_picks_the_robots_policy(browser, web):
     )
 
 
+def test_a_model_that_learnt_from_reaches_begun_mid_motion_says_so_while_it_is_chosen(
+    browser, tmp_path
+):
+    """The Model panel's note for a model whose checkpoint says its training reaches began in
+    mid-motion (models/lstm.pt marked so: its own checkpoint does not say), gone with another."""
+    import torch
+
+    from hrc_viz.intent.shipped import shipped_models
+
+    ckpt = torch.load(ROOT / "models" / "lstm.pt", weights_only=False, map_location="cpu")
+    ckpt["train"]["reach_start"] = {"median_share_of_peak_speed": 0.64}
+    torch.save(ckpt, tmp_path / "onset_cut.pt")
+    web = make_app(models={**shipped_models(), "onset_cut": tmp_path / "onset_cut.pt"})
+    try:
+        web.loop.send("play", False)
+        web.loop.start()
+        page = open_page(browser, web)
+        said = "note: onset_cut learnt from reaches that begin with the hand already moving"
+        box = page.get_by_label("Intention model")
+        for name, noted in (("onset_cut", True), ("lstm", False), ("onset_cut", True)):
+            box.click()  # as a person opens the list and clicks an entry
+            page.get_by_role("option", name=name, exact=True).click()
+            wait_until(
+                lambda noted=noted: (page.get_by_text(said).count() == 1) == noted,
+                30,
+                f"the note to be {'shown' if noted else 'gone'} with {name}",
+            )
+        assert web.loop.state.model == "onset_cut"
+        screenshot(page, tmp_path / "note.png")
+    finally:
+        web.loop.stop()
+        web.server.stop()
+
+
 def test_the_status_text_follows_the_replayed_robot_from_slot_to_slot(browser, web):
     # Real time: the robot heads for a slot for about 3 s each time (2.5 s taught motion and
     # placing), long enough for polls of a slow page on a loaded machine to catch it; at 4x
