@@ -431,3 +431,25 @@ def test_model_start_note_speaks_from_the_threshold_and_not_where_the_cell_cuts_
     assert model_start_note(None, "m.pt", 3.0) == ""  # a checkpoint that does not say
     assert trained_start({"train": {"reach_start": {"median_share_of_peak_speed": 0.4}}}) == 0.4
     assert trained_start({"train": {}}) is None and trained_start({}) is None
+
+
+def test_the_record_reads_the_recordings_and_not_their_dmp_copies():
+    """A DMP copy begins from a standstill wherever its recording began, so copies of reaches cut
+    in mid-motion read about half of what the recordings do (0.32 against 0.61 here): the
+    checkpoint's record and the file's note leave them out."""
+    from hrc_viz.data.augment import augment_dataset
+    from hrc_viz.data.trim import start_median, start_record
+
+    cfg = load_config(ROOT / "config.yaml")
+    rng = np.random.default_rng(2)
+    cases = [cuts_of(0.3 + 0.01 * j, 1.0 + 0.05 * j, RATE, 0.001, rng) for j in range(20)]
+    ds = from_trajectories([c["at onset, 6 cm in"] for c in cases], [j % 4 for j in range(20)],
+                           ["a", "b", "c", "d"], RATE)  # fmt: skip
+    grown = augment_dataset(ds, 200, cfg.augment, cfg.dmp, np.random.default_rng(0), None)
+    assert grown.augmented.sum() == 180
+    copies = start_median(grown.subset(np.flatnonzero(grown.augmented)))
+    record = start_record(grown)
+    assert copies < 0.4 <= 0.5 <= record["median_share_of_peak_speed"], (copies, record)
+    assert record["trajectories"] == 20
+    assert record == start_record(ds)  # the recordings alone, as before they were augmented
+    assert "a median 61 % of its peak" in start_note(grown, "grown.npz")

@@ -334,6 +334,14 @@ def start_median(ds: Dataset) -> float | None:
     return None if np.all(np.isnan(shares)) else float(np.nanmedian(shares))
 
 
+def recordings(ds: Dataset) -> Dataset:
+    """``ds`` without its DMP copies, where it holds recordings too: a copy begins from a
+    standstill wherever its recording began (copies of reaches cut 6 cm in read about half of
+    what their recordings do), so copies would hide where the recordings were cut."""
+    copies = ds.augmented if ds.augmented is not None else np.zeros(len(ds), bool)
+    return ds if copies.all() or not copies.any() else ds.subset(np.flatnonzero(~copies))
+
+
 # how to cut reaches that begin in mid-motion, for both notes below
 RECUT = (
     "with some rest before the motion (files that `perception track --segment` "
@@ -345,8 +353,9 @@ RECUT = (
 
 
 def start_note(ds: Dataset, name: str) -> str:
-    """A note where ``ds``'s reaches begin with the hand already moving ("" if not)."""
-    median = start_median(ds)
+    """A note where ``ds``'s reaches begin with the hand already moving ("" if not), read on its
+    :func:`recordings`."""
+    median = start_median(recordings(ds))
     if median is None or median < START_NOTE:
         return ""
     return (
@@ -361,13 +370,17 @@ def start_note(ds: Dataset, name: str) -> str:
 
 def start_record(ds: Dataset) -> dict:
     """What a checkpoint keeps of how its training reaches began (``train["reach_start"]``),
-    from which :func:`model_start_note` speaks where the model is used."""
-    median = start_median(ds)
+    from which :func:`model_start_note` speaks where the model is used; on its
+    :func:`recordings`."""
+    real = recordings(ds)
+    median = start_median(real)
     return {
         "median_share_of_peak_speed": None if median is None else round(median, 3),
         "window_s": START_WINDOW_S,
-        "what": f"over each training reach's first {START_WINDOW_S:g} s, the hand's speed as a "
-        f"share of its fastest over any {START_WINDOW_S:g} s (data.trim.start_speeds); the median",
+        "trajectories": len(real),
+        "what": f"over each training recording's first {START_WINDOW_S:g} s (DMP copies left "
+        f"out), the hand's speed as a share of its fastest over any {START_WINDOW_S:g} s "
+        "(data.trim.start_speeds); the median",
     }
 
 
