@@ -295,7 +295,7 @@ def _headless_camera(cfg, args: argparse.Namespace, predictor, host: str | None)
 
 
 def _load_model(path: Path, n_slots: int, cfg):
-    from hrc_viz.intent.streaming import StreamingPredictor
+    from hrc_viz.intent.streaming import StreamingPredictor, file_start_note
     from hrc_viz.workcell import Workcell
 
     try:
@@ -304,7 +304,7 @@ def _load_model(path: Path, n_slots: int, cfg):
         )
     except ValueError as exc:
         raise ValueError(f"{exc} (use --no-model to run without intention recognition)") from exc
-    if note := predictor.start_note(str(path), cfg.onset.rest_lookback):
+    if note := file_start_note(path, cfg.onset.rest_lookback):
         print(note, flush=True)  # it runs, but on reaches that begin unlike those it learnt from
     return predictor
 

@@ -811,11 +811,13 @@ def main(argv: list[str] | None = None) -> int:
                 f"{args.test} has {test.n_classes} classes but the workcell has "
                 f"{len(cfg.workcell.slots)} slots"
             )
+        from hrc_viz.intent.streaming import file_start_note
+
         for model in args.models:  # a missing or unfit model file is refused before any cell runs
-            predictor = intent_model(model, None, test.n_classes, Path(args.models_dir))
-            if hasattr(predictor, "start_note"):
+            intent_model(model, None, test.n_classes, Path(args.models_dir))
+            if model in ALL:  # a network: did it learn from reaches like those the cell gives?
                 path = model_file(model, Path(args.models_dir))
-                if note := predictor.start_note(str(path), cfg.onset.rest_lookback):
+                if note := file_start_note(path, cfg.onset.rest_lookback):
                     print(note)
         cells = cells_for(args.conflicts, args.workers, args.models, args.policies, args.seeds)
         results = benchmark(

@@ -241,7 +241,6 @@ class StreamingPredictor:
             self.rnn = NumpyLSTM(model)
             self.look = cfg.lookahead
             self.prior = None if model.prior is None else NumpyPrior(model.prior)
-        self.trained_start: float | None = None  # from_checkpoint: how its training reaches began
         self.adapter = (
             None  # a HeadAdapter while adapting to the worker at hand (enable_adaptation)
         )
@@ -277,7 +276,6 @@ class StreamingPredictor:
         (:func:`frame_problem`)."""
         model, ckpt = checkpoint.load(path)
         predictor = cls(model, ckpt["model_config"], ckpt["normalizer"])
-        predictor.trained_start = trained_start(ckpt)
         if n_slots is not None and predictor.n_classes != n_slots:
             raise ValueError(
                 f"{path} predicts {predictor.n_classes} classes but the workcell has {n_slots} slots"
@@ -285,12 +283,6 @@ class StreamingPredictor:
         if workcell is not None and (problem := frame_problem(ckpt["normalizer"], workcell)):
             raise ValueError(f"{path}: {problem}")
         return predictor
-
-    def start_note(self, name: str, rest_lookback: float) -> str:
-        """A note where this model learnt from reaches that began in mid-motion and the cell, with
-        ``rest_lookback`` (``onset.rest_lookback``), hands it reaches from the rest ("" if not, or
-        if its checkpoint does not say): :func:`hrc_viz.data.trim.model_start_note`."""
-        return model_start_note(self.trained_start, name, rest_lookback)
 
     def reset(self) -> None:
         """Start a new motion."""
@@ -381,9 +373,11 @@ FRAME_M = 0.5  # m: training reaches centred this far from the workcell were in 
 
 
 def file_start_note(path, rest_lookback: float, name: str | None = None) -> str:
-    """:meth:`StreamingPredictor.start_note` of the model file at ``path`` (called ``name``, by
-    default its path), read without building the model ("" where the file cannot be read:
-    loading it says why)."""
+    """A note where the model file at ``path`` (called ``name``, by default its path) learnt from
+    reaches that began in mid-motion and the cell, with ``rest_lookback``
+    (``onset.rest_lookback``), hands it reaches from the rest
+    (:func:`hrc_viz.data.trim.model_start_note`; "" if not, if its checkpoint does not say, or
+    where the file cannot be read: loading it says why).  Read without building the model."""
     try:
         ckpt = checkpoint.read(path)
     except checkpoint.CheckpointError:
