@@ -391,10 +391,10 @@ def trained_start(ckpt: dict) -> float | None:
     return record.get("median_share_of_peak_speed")
 
 
-def model_start_note(median: float | None, name: str, rest_lookback: float | None = None) -> str:
+def model_start_note(median: float | None, name: str, rest_lookback: float) -> str:
     """A note where model ``name``, whose training reaches began at a median ``median`` of their
     peak speed (:func:`trained_start`), learnt from reaches that began in mid-motion ("" if not,
-    or if ``median`` is None).  With ``rest_lookback`` (the cell's ``onset.rest_lookback``), ""
+    or if ``median`` is None), in a cell whose ``onset.rest_lookback`` is ``rest_lookback``: ""
     where the cell itself gives it such reaches (0: no look-back)."""
     if median is None or median < START_NOTE or rest_lookback == 0:
         return ""

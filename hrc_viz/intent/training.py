@@ -777,7 +777,7 @@ def train(
         },
         "stopped_early": len(log) < max_epochs,
         "train_trajectories": len(train_ds),
-        "reach_start": start_record(train_ds),  # where the app and evaluate say it began mid-motion
+        "reach_start": start_record(train_ds),  # read by streaming.file_start_note where it is used
         "val_trajectories": len(val_ds),
         "val_held_out_from_train": held_out,
         "val_held_out_by": held_out_by if held_out else "given (--val)",
