@@ -1,5 +1,6 @@
 """Shared test fixtures: a small data protocol config (fast), built on the shipped config.yaml,
-and a spy on what training feeds its steps and its validation.
+a spy on what training feeds its steps and its validation, and a command line run in this
+process (``run_cli``).
 
 Two plugins of the suite's own are loaded here: ``ci_rules`` (a skip fails under CI)
 and ``watchdog`` (a test that hangs ends the run with every thread's stack, instead of
@@ -8,6 +9,16 @@ holding CI until its own limit).
 
 from __future__ import annotations
 
+import contextlib
+import importlib
+import io
+import random
+import subprocess
+import sys
+import traceback
+from pathlib import Path
+
+import numpy as np
 import pytest
 import yaml
 
@@ -20,6 +31,54 @@ SMALL = {
     "splits": {"n_splits": 3, "val_recordings": 8, "test_recordings": 8},
     "augment": {"train": 60, "val": 20, "test": 20},
 }
+
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def run_cli(module: str, *args: str) -> subprocess.CompletedProcess:
+    """What ``python -m MODULE ARGS``, run in the repository's root, prints and exits with, run in
+    this process: the command's own ``main(args)``, its standard output and error captured, its
+    status what ``main`` returns or exits with, and for any other exception its traceback on
+    standard error and status 1, as the interpreter gives.
+
+    A process of its own would spend 2-3 s importing torch again for each command, most of a
+    test's time where it checks what a command says and does.  The tests that run a command as a
+    user does, in a process of its own, use ``subprocess`` themselves.  What a command sets for
+    the whole process (torch's threads, the random generators of torch, numpy and Python) is put
+    back afterwards, so that no later test sees it.
+    """
+    import torch
+
+    main = importlib.import_module(f"{module}.__main__").main
+    out, err = io.StringIO(), io.StringIO()
+    threads = torch.get_num_threads()
+    rngs = torch.random.get_rng_state(), np.random.get_state(), random.getstate()
+    argv, sys.argv = sys.argv, [str(ROOT / module.replace(".", "/") / "__main__.py"), *args]
+    captured = contextlib.redirect_stdout(out), contextlib.redirect_stderr(err)
+    try:
+        with contextlib.chdir(ROOT), captured[0], captured[1]:
+            try:
+                status = main(list(args))
+            except SystemExit as exc:  # argparse's errors, a command's own exit
+                status = exc.code
+            except Exception:
+                traceback.print_exc()
+                status = 1
+    finally:
+        sys.argv = argv
+        torch.set_num_threads(threads)
+        torch.random.set_rng_state(rngs[0])
+        np.random.set_state(rngs[1])
+        random.setstate(rngs[2])
+    if status is None:
+        status = 0
+    elif not isinstance(status, int):  # SystemExit("text"): the text on stderr, status 1
+        print(status, file=err)
+        status = 1
+    return subprocess.CompletedProcess(
+        [sys.executable, "-m", module, *args], status, out.getvalue(), err.getvalue()
+    )
 
 
 START_NOTE = "reaches begin with the hand already moving"  # data.trim.start_note

@@ -4,15 +4,13 @@ test files, one table, a verdict that says where a network is below the best bas
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 import yaml
-from conftest import START_NOTE
+from conftest import START_NOTE, run_cli
 
 from hrc_viz.data import from_trajectories
 from hrc_viz.data.plot import class_colour
@@ -48,13 +46,7 @@ def cli(tmp_path, *args, supervisor=None):
     small = tmp_path / "small.yaml"  # a tiny network: the command, not the network, is tested
     config = {"intent": {"model": {"d_model": 16, "lstm_layers": 1}, "train": {"threads": 1}}}
     small.write_text(yaml.safe_dump(config | ({"supervisor": supervisor} if supervisor else {})))
-    return subprocess.run(
-        [sys.executable, "-m", "hrc_viz.intent", "--config", str(small), "compare", *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    return run_cli("hrc_viz.intent", "--config", str(small), "compare", *args)
 
 
 def test_compare_trains_each_model_once_tables_them_and_refuses_other_settings(tmp_path):
@@ -275,11 +267,8 @@ def two_new_people():
 
 def fit_end_point(tmp_path):
     reaches([0, 1, 2]).save(tmp_path / "train.npz")
-    proc = subprocess.run(
-        [sys.executable, "-m", "hrc_viz.intent", "train", "--data", str(tmp_path / "train.npz"),
-         "--arch", "end-point", "--out", str(tmp_path / "m.pt")],
-        cwd=ROOT, capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+    proc = run_cli("hrc_viz.intent", "train", "--data", str(tmp_path / "train.npz"),
+                   "--arch", "end-point", "--out", str(tmp_path / "m.pt"))  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     return tmp_path / "m.pt"
 
@@ -290,11 +279,8 @@ def test_evaluate_gives_each_test_persons_accuracy_and_the_worst_at_each_cut(tmp
     model = fit_end_point(tmp_path)
     test = two_new_people()
     test.save(tmp_path / "test.npz")
-    proc = subprocess.run(
-        [sys.executable, "-m", "hrc_viz.intent", "evaluate", "--model", str(model), "--data",
-         str(tmp_path / "test.npz"), "--json", str(tmp_path / "e.json")],
-        cwd=ROOT, capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+    proc = run_cli("hrc_viz.intent", "evaluate", "--model", str(model), "--data",
+                   str(tmp_path / "test.npz"), "--json", str(tmp_path / "e.json"))  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     result = json.loads((tmp_path / "e.json").read_text())
     assert list(result["per_subject"]) == ["3", "4"] and result["n_per_subject"] == {"3": 9, "4": 9}

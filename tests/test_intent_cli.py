@@ -1,4 +1,8 @@
-"""``python -m hrc_viz.intent`` as a user runs it, on small generated data (full-size models, one epoch)."""
+"""``python -m hrc_viz.intent`` on small generated data (full-size models, one epoch).
+
+``train`` then ``evaluate`` run as a user runs them, each in a process of its own; the other
+commands run in this process (``conftest.run_cli``), their output and exit status as a process's.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +17,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from conftest import SMALL, notes_besides_start
+from conftest import SMALL, notes_besides_start, run_cli
 
 from hrc_viz.data.format import load
 from hrc_viz.intent import baselines
@@ -24,6 +28,12 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def cli(*args: str, module: str = "hrc_viz.intent") -> subprocess.CompletedProcess:
+    """``python -m MODULE ARGS``, run in this process (``conftest.run_cli``)."""
+    return run_cli(module, *args)
+
+
+def in_a_process(*args: str, module: str = "hrc_viz.intent") -> subprocess.CompletedProcess:
+    """``python -m MODULE ARGS`` as a user runs it, in a process of its own."""
     return subprocess.run(
         [sys.executable, "-m", module, *args], cwd=ROOT, capture_output=True, text=True, timeout=600
     )
@@ -50,7 +60,7 @@ def data(tmp_path_factory):
 
 def test_train_then_evaluate(data, tmp_path):
     model = tmp_path / "m.pt"
-    proc = cli(
+    proc = in_a_process(
         "train",
         "--data",
         str(data / "split_1" / "train.npz"),
@@ -67,7 +77,7 @@ def test_train_then_evaluate(data, tmp_path):
     log = json.loads(model.with_suffix(".json").read_text())
     assert log["val_held_out_from_train"] and log["epochs_run"] == 2
     out = tmp_path / "eval.json"
-    proc = cli(
+    proc = in_a_process(
         "evaluate",
         "--model",
         str(model),
@@ -96,6 +106,22 @@ def test_train_then_evaluate(data, tmp_path):
     assert "  the robot would be told (p >= 0.7 for 2 samples)" in proc.stdout
     assert "  the robot would be told (p >= 0.9 for 2 samples)" in proc.stdout
     assert (tmp_path / "xy.png").stat().st_size > 5000
+
+
+def test_a_command_run_here_says_and_exits_what_it_does_in_a_process_of_its_own(
+    tmp_path, monkeypatch
+):
+    """What the other tests check of ``cli`` holds of the command a user runs: the same output and
+    status for a known error (2), an argument argparse refuses (2), and ``--help`` (0)."""
+    monkeypatch.setenv("COLUMNS", "100")  # argparse's width, in both: not this terminal's
+    missing = ("train", "--data", str(tmp_path / "none.npz"), "--arch", "lstm", "--out",
+               str(tmp_path / "m.pt"))  # fmt: skip
+    for args in (missing, ("train", "--arch", "no-such-model"), ("--help",)):
+        here, there = cli(*args), in_a_process(*args)
+        assert (here.returncode, here.stdout, here.stderr) == (
+            there.returncode, there.stdout, there.stderr
+        ), args  # fmt: skip
+    assert here.returncode == 0 and "usage: python -m hrc_viz.intent" in here.stdout
 
 
 def test_clear_errors(data, tmp_path):
