@@ -500,7 +500,7 @@ def benchmark(
                 keep(CellResult.from_dict(outcome))
         if failures:
             raise ValueError(f"{len(failures)} cells failed: {'; '.join(failures)}")
-    elif todo and jobs > 1:
+    elif min(jobs, len(todo)) > 1:  # one cell left runs here: a process would only start
         with ProcessPoolExecutor(
             max_workers=min(jobs, len(todo)),
             mp_context=get_context("spawn"),

@@ -10,7 +10,9 @@ holding CI until its own limit).
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib
+import importlib.util
 import io
 import random
 import subprocess
@@ -36,11 +38,21 @@ SMALL = {
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def run_cli(module: str, *args: str) -> subprocess.CompletedProcess:
-    """What ``python -m MODULE ARGS``, run in the repository's root, prints and exits with, run in
-    this process: the command's own ``main(args)``, its standard output and error captured, its
-    status what ``main`` returns or exits with, and for any other exception its traceback on
-    standard error and status 1, as the interpreter gives.
+@functools.cache
+def _script(name: str):
+    """The repository's script ``name`` (``app.py``) as a module, its ``__main__`` block not run."""
+    spec = importlib.util.spec_from_file_location(Path(name).stem, ROOT / name)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def run_cli(command: str, *args: str) -> subprocess.CompletedProcess:
+    """What ``python -m COMMAND ARGS`` (or ``python COMMAND ARGS`` for a script, ``app.py``), run
+    in the repository's root, prints and exits with, run in this process: the command's own
+    ``main(args)``, its standard output and error captured, its status what ``main`` returns or
+    exits with, and for any other exception its traceback on standard error and status 1, as the
+    interpreter gives.
 
     A process of its own would spend 2-3 s importing torch again for each command, most of a
     test's time where it checks what a command says and does.  The tests that run a command as a
@@ -50,11 +62,15 @@ def run_cli(module: str, *args: str) -> subprocess.CompletedProcess:
     """
     import torch
 
-    main = importlib.import_module(f"{module}.__main__").main
+    if command.endswith(".py"):
+        main, argv0, line = _script(command).main, command, [command]
+    else:
+        main = importlib.import_module(f"{command}.__main__").main
+        argv0, line = str(ROOT / command.replace(".", "/") / "__main__.py"), ["-m", command]
     out, err = io.StringIO(), io.StringIO()
     threads = torch.get_num_threads()
     rngs = torch.random.get_rng_state(), np.random.get_state(), random.getstate()
-    argv, sys.argv = sys.argv, [str(ROOT / module.replace(".", "/") / "__main__.py"), *args]
+    argv, sys.argv = sys.argv, [argv0, *args]
     captured = contextlib.redirect_stdout(out), contextlib.redirect_stderr(err)
     try:
         with contextlib.chdir(ROOT), captured[0], captured[1]:
@@ -77,7 +93,7 @@ def run_cli(module: str, *args: str) -> subprocess.CompletedProcess:
         print(status, file=err)
         status = 1
     return subprocess.CompletedProcess(
-        [sys.executable, "-m", module, *args], status, out.getvalue(), err.getvalue()
+        [sys.executable, *line, *args], status, out.getvalue(), err.getvalue()
     )
 
 

@@ -1,4 +1,5 @@
-"""app.py and the bench CLI, run as a user runs them."""
+"""app.py and the bench CLI, run as a user runs them; their refusals of bad input run in this
+process (``conftest.run_cli``, the same output and exit status), sparing a start of the app each."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import run_cli
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -91,7 +93,7 @@ def test_shipped_lstm_predicts_the_slot_and_the_robot_keeps_out_of_the_workers_w
 
 
 def test_headless_bad_model_is_a_clear_error(tmp_path):
-    proc = run("app.py", "--headless", "--model", str(tmp_path / "none.pt"))
+    proc = run_cli("app.py", "--headless", "--model", str(tmp_path / "none.pt"))
     assert (
         proc.returncode == 2
         and "model file not found" in proc.stderr
@@ -115,7 +117,7 @@ def moved_model(tmp_path, shift, mode=None):
 
 def test_a_model_from_another_frame_is_refused(tmp_path):
     """Trained on a lab's recordings in its own frame, a model names slots at random in the cell."""
-    proc = run("app.py", "--headless", "--model", str(moved_model(tmp_path, (1.2, 0.9, 0.4))))
+    proc = run_cli("app.py", "--headless", "--model", str(moved_model(tmp_path, (1.2, 0.9, 0.4))))
     assert proc.returncode == 2
     assert "its training reaches lie around (+1.14, +0.89, +0.51) m, 1.58 m" in proc.stderr
     assert "recorded in another frame" in proc.stderr and "--no-model" in proc.stderr
@@ -133,13 +135,13 @@ def test_a_model_from_another_frame_is_refused(tmp_path):
 
 
 def test_headless_bad_arguments_and_config(tmp_path):
-    proc = run("app.py", "--headless", "--trajectory", "99")
+    proc = run_cli("app.py", "--headless", "--trajectory", "99")
     assert proc.returncode == 2 and "--trajectory 99 out of range 0..11" in proc.stderr
-    proc = run("app.py", "--headless", "--replay", str(tmp_path / "none.npz"))
+    proc = run_cli("app.py", "--headless", "--replay", str(tmp_path / "none.npz"))
     assert proc.returncode == 2 and "dataset file not found" in proc.stderr
     bad = tmp_path / "bad.yaml"
     bad.write_text("safety:\n  d_s: 0.01\n")
-    proc = run("app.py", "--headless", "--config", str(bad))
+    proc = run_cli("app.py", "--headless", "--config", str(bad))
     assert (
         proc.returncode == 2
         and "safety.d_u = 0.05 must be smaller than safety.d_s = 0.01" in proc.stderr
@@ -171,7 +173,7 @@ def test_export_viser_writes_a_recording_and_a_self_contained_page(tmp_path):
         and html.count("<script") == CLIENT_PAGE.read_text().count("<script") + 1
     )
     assert "wrote" in proc.stdout and "open" in proc.stdout
-    proc = run("app.py", "--export-viser", str(tmp_path / "demo.mp4"), "--trajectory", "0")
+    proc = run_cli("app.py", "--export-viser", str(tmp_path / "demo.mp4"), "--trajectory", "0")
     assert proc.returncode == 2 and "must end in .viser" in proc.stderr
 
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import run_cli
 from test_data_cli import cli
 from test_intent_cli import cli as intent
 
@@ -389,12 +390,9 @@ def test_the_app_and_the_benchmark_say_a_model_learnt_from_reaches_begun_mid_mot
     ``supervisor benchmark`` say so of a model that learnt from reaches begun in mid-motion, not
     of one that learnt from the rest, nor where the cell too begins reaches at onset
     (``onset: {rest_lookback: 0}``), nor of the shipped models, whose checkpoints do not say."""
-    import subprocess
-    import sys
 
     def command(*args):
-        proc = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True,
-                              timeout=300)  # fmt: skip
+        proc = run_cli(*args)  # in this process: each command here would start torch anew
         assert proc.returncode == 0, proc.stderr
         return proc.stdout
 
@@ -412,7 +410,7 @@ def test_the_app_and_the_benchmark_say_a_model_learnt_from_reaches_begun_mid_mot
         assert "slot" in out  # it ran the reach
         if median is None or not noted and config is None:
             continue  # the benchmark reads the same record: once noted, once not (at onset)
-        out = command("-m", "hrc_viz.supervisor", *overlay, "benchmark", "--test",
+        out = command("hrc_viz.supervisor", *overlay, "benchmark", "--test",
                       str(ROOT / "assets" / "demo_recordings.npz"), "--models", "lstm",
                       "--models-dir", str(model.parent), "--policies", "paper", "--workers",
                       "avoiding", "--conflicts", "free", "--seeds", "1", "--duration", "3",
