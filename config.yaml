@@ -139,6 +139,7 @@ intent:
 app:
   host: 0.0.0.0                  # network interface to listen on (0.0.0.0: all)
   port: 8080                     # TCP port of the web app
+  lighting: environment          # the browser scene's light: environment (viser's image-based light) or plain (a sky light, no shadows: three times the frames where WebGL runs in software)
 
 synthetic:                       # the synthetic worker (hrc_viz/data/synthetic.py), sampled at camera.rate_hz
   n_recordings: 215              # count, as in the paper

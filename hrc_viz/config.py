@@ -318,6 +318,7 @@ class AppConfig:
 
     host: str = spec()
     port: int = spec("TCP port", ge=1, le=65535)
+    lighting: Literal["environment", "plain"] = spec()
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,24 @@ def slot_colour(slot: int) -> tuple[int, int, int]:
     return SLOT_COLOURS[slot % len(SLOT_COLOURS)]
 
 
+def light(server: viser.ViserServer, lighting: str) -> None:
+    """Light the scene: ``environment`` leaves viser's image-based light and shadows as they are;
+    ``plain`` puts a sky light and viser's default lights without shadows in their place.
+
+    A browser without a GPU renders WebGL on the CPU, where sampling the environment map for
+    every pixel of every frame costs most of the frame: ``plain`` draws about three times as
+    many frames there (README, under the web app), and every click and drag waits on frames.
+    """
+    if lighting == "plain":
+        server.scene.configure_environment_map(None)
+        server.scene.configure_default_lights(True, cast_shadow=False)
+        server.scene.add_light_hemisphere(
+            "/lights/sky", sky_color=(255, 255, 255), ground_color=(120, 120, 120), intensity=2.0
+        )
+    elif lighting != "environment":
+        raise ValueError(f"app.lighting must be environment or plain, got {lighting!r}")
+
+
 class WorkcellScene:
     """Owns the scene handles of the workcell; ``update`` only sets poses, colours and lines."""
 

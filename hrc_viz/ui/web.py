@@ -35,7 +35,15 @@ from hrc_viz.policy import POLICIES
 from hrc_viz.ui.drag import on_table_plane, vertical
 from hrc_viz.ui.loop import CAMERA, AppLoop
 from hrc_viz.ui.robot_view import RobotView
-from hrc_viz.ui.scene import RIGHT, SLOT_COLOURS, UNKNOWN, WRONG, WorkcellScene, slot_colour
+from hrc_viz.ui.scene import (
+    RIGHT,
+    SLOT_COLOURS,
+    UNKNOWN,
+    WRONG,
+    WorkcellScene,
+    light,
+    slot_colour,
+)
 from hrc_viz.workcell import Workcell
 
 PLOT_SAMPLES = 120  # samples of p(slot) kept in the plot
@@ -75,6 +83,7 @@ class WebApp:
         self.cfg = cfg
         self.server = viser.ViserServer(host=cfg.app.host, port=port, label="hrc_viz")
         self.server.gui.configure_theme(control_width="medium")
+        light(self.server, cfg.app.lighting)
         cell = Workcell.from_config(cfg.workcell)
         self.scene = WorkcellScene(self.server, cell)
         predictors = {

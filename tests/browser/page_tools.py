@@ -82,14 +82,25 @@ def wait_until(condition, timeout: float, what, poll: float = 0.1):
         time.sleep(poll)
 
 
-def make_app(models=None, **kwargs):
+def make_app(models=None, lighting: str | None = "plain", **kwargs):
+    """The app as app.py makes it, lit by ``app.lighting = lighting`` (None: the shipped config's).
+
+    ``plain`` unless a test says otherwise: in software WebGL it draws about three times the
+    frames of the shipped environment light, and every click, key and check of the page waits on
+    frames.  The test of what the page draws (the slots' colours) runs under both.
+    """
+    import dataclasses
+
     from hrc_viz.config import load_config
     from hrc_viz.data import load
     from hrc_viz.intent.shipped import shipped_models
     from hrc_viz.ui.web import WebApp
 
+    cfg = load_config()
+    if lighting is not None:
+        cfg = dataclasses.replace(cfg, app=dataclasses.replace(cfg.app, lighting=lighting))
     models = models or shipped_models()  # what app.py offers; each loaded only when chosen
-    return WebApp(load_config(), free_port(), load(ROOT / DEMO), DEMO, models, [DEMO], **kwargs)
+    return WebApp(cfg, free_port(), load(ROOT / DEMO), DEMO, models, [DEMO], **kwargs)
 
 
 def open_page(browser, web):

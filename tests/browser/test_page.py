@@ -50,9 +50,10 @@ def browser():
 
 
 @pytest.fixture
-def web():
-    """A fresh app whose loop the test starts, or ticks itself."""
-    app = make_app()
+def web(request):
+    """A fresh app whose loop the test starts, or ticks itself; lit plainly (page_tools.make_app)
+    unless the test asks for another ``app.lighting`` (None: the shipped config's)."""
+    app = make_app(lighting=getattr(request, "param", "plain"))
     yield app
     app.loop.stop()
     app.server.stop()
@@ -206,6 +207,10 @@ def test_the_status_text_follows_the_replayed_robot_from_slot_to_slot(browser, w
     wait_until(lambda: shown_time(page) not in (None, t_before), 20, "the page's time to change")
 
 
+# what the page draws, under the shipped config's light and under the plain one
+@pytest.mark.parametrize(
+    "web", [None, "plain"], ids=["shipped-light", "plain-light"], indirect=True
+)
 def test_slots_show_their_occupancy_colours(browser, web, tmp_path):
     from hrc_viz.policy import Occupant
     from hrc_viz.supervisor import RobotPhase
