@@ -35,9 +35,9 @@ def light(server: viser.ViserServer, lighting: str) -> None:
     """Light the scene: ``environment`` leaves viser's image-based light and shadows as they are;
     ``plain`` puts a sky light and viser's default lights without shadows in their place.
 
-    A browser without a GPU renders WebGL on the CPU, where sampling the environment map for
-    every pixel of every frame costs most of the frame: ``plain`` draws about three times as
-    many frames there (README, under the web app), and every click and drag waits on frames.
+    A browser without a GPU renders WebGL on the CPU, where the environment map and the shadows
+    cost most of each frame: ``plain`` draws about three times as many frames there (README,
+    under the web app), and every click and drag waits on frames.
     """
     if lighting == "plain":
         server.scene.configure_environment_map(None)
