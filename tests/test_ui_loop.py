@@ -491,3 +491,37 @@ def test_adapting_with_a_camera_learns_each_reach_the_camera_saw(tmp_path):
     for _ in range(len(session(CFG))):
         loop.tick()
     assert taught == [3, 1] and loop.adapted_reaches() == 2  # slot_4, then slot_2
+
+
+def test_plain_lighting_sends_the_browser_no_environment_map_no_shadows_and_a_sky_light():
+    """What ``app.lighting`` sends each browser: nothing for the shipped environment light; for
+    ``plain``, an empty environment map, the default lights without shadows, a hemisphere light."""
+    import socket
+
+    import viser
+    from viser import _messages
+
+    from hrc_viz.ui.scene import light
+
+    def sent(lighting):
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
+        try:
+            buffer = server._websock_server._broadcast_buffer.message_from_id  # what a tab is sent
+            before = set(buffer)
+            light(server, lighting)
+            return [m for i, m in buffer.items() if i not in before]
+        finally:
+            server.stop()
+
+    assert sent("environment") == []
+    plain = sent("plain")
+    kinds = {type(m) for m in plain}
+    assert {_messages.EnvironmentMapMessage, _messages.HemisphereLightMessage} <= kinds
+    assert all(m.hdri_data is None for m in plain if isinstance(m, _messages.EnvironmentMapMessage))
+    lights = [m for m in plain if isinstance(m, _messages.EnableLightsMessage)]
+    assert lights and all(m.enabled and not m.cast_shadow for m in lights)
+    with pytest.raises(ValueError, match="app.lighting must be environment or plain, got 'dim'"):
+        light(None, "dim")
