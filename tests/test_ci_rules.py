@@ -198,3 +198,30 @@ def test_a_browser_is_never_started_from_a_real_time_thread():
     thread.join()
     assert raised and "runs at real-time priority (policy 1, priority 1)" in str(raised[0])
     assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the test's own thread was left alone
+
+
+def test_a_slot_is_judged_by_its_share_of_pixels_so_a_trail_across_its_middle_leaves_it_occupied():
+    # the browser's slot-colour check (tests/browser/page_tools.py occupancy_seen): stop 48's CI
+    # saw a worker's slot as free when the hand's last trail crossed the middle of its patch
+    import numpy as np
+    from browser.page_tools import occupancy_seen
+
+    def slot(colour, band=None):  # BGR: a shaded disc of radius 7 on the goal box's green-grey
+        image = np.full((40, 40, 3), (170, 200, 165), np.uint8)
+        v, u = np.mgrid[:40, :40]
+        disc = (u - 20) ** 2 + (v - 20) ** 2 <= 49
+        image[disc] = colour
+        if band is not None:  # a trail 4 px wide through the middle
+            image[(np.abs((u - 20) - (v - 20)) <= 2) & (np.abs(u - 20) <= 12)] = band
+        return image
+
+    orange, blue, grey = (40, 120, 200), (200, 110, 50), (170, 175, 170)
+    green_trail, red_trail = (140, 191, 125), (45, 45, 210)
+    assert occupancy_seen(slot(orange, green_trail), (20, 20)) == "human"
+    assert occupancy_seen(slot(blue, green_trail), (20, 20)) == "robot"
+    assert occupancy_seen(slot(grey, red_trail), (20, 20)) == "free"  # a red trail is not orange
+    assert occupancy_seen(slot(grey), (20, 20)) == "free"
+    # the median of the middle 5 x 5 pixels, as before, reads the first one as free
+    patch = slot(orange, green_trail)[18:23, 18:23].reshape(-1, 3)
+    b, _, r = np.median(patch, axis=0)
+    assert abs(r - b) < 50

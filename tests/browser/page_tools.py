@@ -152,23 +152,30 @@ def screenshot(page, path: Path) -> np.ndarray:
     return cv2.imread(str(path))
 
 
-def patch_colour(image: np.ndarray, uv: np.ndarray, half: int = 2) -> np.ndarray:
-    """The median BGR colour of the (2 half + 1)^2 pixels around ``uv``."""
-    u, v = (int(round(c)) for c in uv)
-    patch = image[v - half : v + half + 1, u - half : u + half + 1].reshape(-1, 3)
-    return np.median(patch, axis=0)
+def pixel_occupancy(bgr: np.ndarray) -> np.ndarray:
+    """Which occupancy colour each BGR pixel of ``bgr`` (..., 3) shows: "robot" (blue),
+    "human" (orange) or "" (anything else: a free slot's grey, the table, a trail).
 
-
-def occupancy_seen(bgr: np.ndarray) -> str:
-    """Which occupancy colour a shaded slot pixel shows: robot (blue), human (orange), else free (grey).
-
-    The slots are seen through the goal area's translucent green box and may
-    lie under the last trail, so grey comes out tinted; only the two colours
-    that mean "occupied" are told apart from it.
+    The slots are seen through the goal area's translucent green box, so every
+    colour comes out tinted; only the two that mean "occupied" are told apart.
+    Orange has green at about half its red, which keeps a red trail's pixels out.
     """
-    b, _, r = (float(c) for c in bgr)
-    if b > r + 50:
-        return "robot"
-    if r > b + 50:
-        return "human"
-    return "free"
+    b, g, r = (np.asarray(bgr, float)[..., i] for i in range(3))
+    return np.where(b > r + 50, "robot", np.where((r > b + 50) & (g > 0.35 * r), "human", ""))
+
+
+def occupancy_seen(image: np.ndarray, uv: np.ndarray, half: int = 4, share: float = 0.25) -> str:
+    """The occupancy a slot drawn around pixel ``uv`` shows: robot, human or free.
+
+    The (2 half + 1)^2 pixels around ``uv`` lie on the slot's sphere at the
+    tests' viewport. The hand's last trail ends in a slot and may cross it in a
+    band that covers the middle, so the slot is judged by its share of pixels,
+    not by the middle one: an occupant's colour on at least ``share`` of them,
+    and on more than the other's, is what a person sees there; else free.
+    """
+    u, v = (int(round(c)) for c in uv)
+    seen = pixel_occupancy(image[v - half : v + half + 1, u - half : u + half + 1])
+    robot, human = np.mean(seen == "robot"), np.mean(seen == "human")
+    if max(robot, human) < share:
+        return "free"
+    return "robot" if robot > human else "human"

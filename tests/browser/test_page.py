@@ -21,7 +21,6 @@ from page_tools import (
     make_app,
     occupancy_seen,
     open_page,
-    patch_colour,
     project,
     screenshot,
     shown_time,
@@ -251,7 +250,7 @@ def test_slots_show_their_occupancy_colours(browser, web, tmp_path):
 
     def drawn_as_expected() -> bool:
         image = screenshot(page, tmp_path / "slots.png")
-        seen[:] = [occupancy_seen(patch_colour(image, uv)) for uv in pixels]
+        seen[:] = [occupancy_seen(image, uv) for uv in pixels]
         return seen == expected
 
     wait_until(drawn_as_expected, 30, lambda: f"slots drawn as {expected} (seen: {seen})", poll=0.5)
