@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -37,6 +38,8 @@ def test_generate_then_info(tmp_path):
         and "class balance" in proc.stdout
         and "augmented: 12, original: 8" in proc.stdout
     )
+    # each class as the models number it, then its name quoted (an import's names may be digits)
+    assert re.search(r"^    0 'slot_1': \d+ \(\d+\.\d %\)$", proc.stdout, re.M), proc.stdout
 
 
 def test_import_csv_and_errors(tmp_path):
@@ -46,7 +49,7 @@ def test_import_csv_and_errors(tmp_path):
     )
     proc = cli("import-csv", str(csv), "--out", str(tmp_path / "mine.npz"), "--rate", "10")
     assert proc.returncode == 0, proc.stderr
-    assert "2 trajectories" in proc.stdout and "0 left: 1" in proc.stdout
+    assert "2 trajectories" in proc.stdout and "0 'left': 1" in proc.stdout
     assert "subjects" not in proc.stdout
     csv.write_text(  # who made each recording, in a column of its own
         "trajectory,t,x,y,z,label,subject\nr1,0,0,0,0,left,4\nr1,0.5,0.1,0,0,left,4\n"

@@ -52,7 +52,8 @@ def info(ds: Dataset, name: str) -> str:
     ]
     for k, cname in enumerate(ds.class_names):
         count = int(np.sum(ds.labels == k))
-        lines.append(f"    {k} {cname}: {count} ({100.0 * count / max(len(ds), 1):.1f} %)")
+        # the index the models use, then the name in quotes: an import's "1".."4" read as "0 1: 3"
+        lines.append(f"    {k} {str(cname)!r}: {count} ({100.0 * count / max(len(ds), 1):.1f} %)")
     if ds.subject is not None:
         lines.append(
             f"  subjects: {len(np.unique(ds.subject))} ({', '.join(map(str, np.unique(ds.subject)))})"
