@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+from conftest import ROOT
+
+README = ROOT / "README.md"
 
 
 def github_anchor(heading: str) -> str:
@@ -34,13 +35,13 @@ def test_the_contents_lead_to_the_readmes_headings_and_list_every_section():
     for line in text.splitlines():
         if line.startswith("```"):
             in_code = not in_code
-        elif not in_code and (m := re.match(r"(#{2,3}) (.+)", line)):
-            headings.append((len(m.group(1)), m.group(2)))
-    anchors = {github_anchor(h) for _, h in headings}
+        elif not in_code and (m := re.match(r"#{2,3} (.+)", line)):
+            headings.append(m.group(1))
+    anchors = {github_anchor(h) for h in headings}
     contents = text.split("## Contents\n", 1)[1].split("\n## ", 1)[0]
     links = re.findall(r"\]\(#([^)]+)\)", contents)
     assert links, "the README has no contents list"
     assert [a for a in links if a not in anchors] == [], "contents links to no heading"
     listed = set(links)
-    missing = [h for _, h in headings if h != "Contents" and github_anchor(h) not in listed]
+    missing = [h for h in headings if h != "Contents" and github_anchor(h) not in listed]
     assert missing == [], "sections missing from the contents"
