@@ -25,6 +25,7 @@ from hrc_viz.intent.shipped import shipped_models
 from hrc_viz.perception.hand import PerceptionError
 from hrc_viz.robot.franky import RobotError, parse_robot_url
 from hrc_viz.supervisor import Supervisor, event_lines, finish, run, summary
+from hrc_viz.supervisor.intent import rate_problem
 from hrc_viz.supervisor.replay import reach_report, replay_session, seen_reach_report
 
 ROOT = Path(__file__).resolve().parent
@@ -181,6 +182,10 @@ def _run(args: argparse.Namespace) -> int:
     if not (args.no_model or args.oracle):
         model_path = Path(args.model) if args.model else ROOT / cfg.intent.model_path
         predictor = _load_model(model_path, n_slots, cfg)
+        # the hand the run starts with: the camera's (live or recorded) or the replayed recordings'
+        hand_hz = cfg.camera.rate_hz if (args.camera or args.frames) else replay.rate_hz
+        if problem := rate_problem(predictor.rate_hz, hand_hz, str(model_path)):
+            raise ValueError(f"{problem} (use --no-model to run without intention recognition)")
     host = parse_robot_url(args.robot) if args.robot else None
     if host is not None and args.export_viser:
         raise ValueError("--export-viser records the simulated Panda; leave out --robot")

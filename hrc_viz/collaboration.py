@@ -87,6 +87,7 @@ from hrc_viz.policy import POLICIES, make_policy
 from hrc_viz.robot.taught import TaughtMotions, taught_motions
 from hrc_viz.sources import HandSource, WorkerReplay
 from hrc_viz.supervisor import EventKind, IntentModel, OracleIntent, RobotPhase, Supervisor
+from hrc_viz.supervisor.intent import rate_problem
 from hrc_viz.supervisor.loop import STAND_STILL
 from hrc_viz.sweep import LOCAL, ray_address
 
@@ -814,9 +815,11 @@ def main(argv: list[str] | None = None) -> int:
         from hrc_viz.intent.streaming import file_start_note
 
         for model in args.models:  # a missing or unfit model file is refused before any cell runs
-            intent_model(model, None, test.n_classes, Path(args.models_dir))
+            predictor = intent_model(model, None, test.n_classes, Path(args.models_dir))
             if model in ALL:  # a network: did it learn from reaches like those the cell gives?
                 path = model_file(model, Path(args.models_dir))
+                if problem := rate_problem(predictor.rate_hz, test.rate_hz, str(path)):
+                    raise ValueError(f"{problem}; {args.test} is the hand here")
                 if note := file_start_note(path, cfg.onset.rest_lookback):
                     print(note)
         cells = cells_for(args.conflicts, args.workers, args.models, args.policies, args.seeds)

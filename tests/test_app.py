@@ -134,6 +134,33 @@ def test_a_model_from_another_frame_is_refused(tmp_path):
     StreamingPredictor.from_checkpoint(moved_model(tmp_path, (1.2, 0.9, 0.4), "start"), 4, cell)
 
 
+def test_a_model_of_another_rate_than_the_hand_is_refused(tmp_path):
+    """A model that learnt at 60 Hz ran on the 30 Hz demo without a word, its velocity inputs
+    and the LSTM's steps at half the speed they mean: now it is refused, and it runs where the
+    replayed recordings come at its rate."""
+    import dataclasses
+
+    import torch
+
+    from hrc_viz.data import load
+
+    ckpt = torch.load(ROOT / "models" / "lstm.pt", weights_only=False, map_location="cpu")
+    ckpt["rate_hz"] = 60.0
+    model = tmp_path / "lstm60.pt"
+    torch.save(ckpt, model)
+    proc = run_cli("app.py", "--headless", "--model", str(model))
+    assert proc.returncode == 2
+    assert f"{model} learnt from hand samples at 60 Hz, but the hand comes at 30 Hz" in proc.stderr
+    assert "--rate 30" in proc.stderr and "--no-model" in proc.stderr
+    fast = tmp_path / "demo60.npz"  # the demo's reaches, said to come at 60 Hz
+    dataclasses.replace(load(ROOT / "assets" / "demo_recordings.npz"), rate_hz=60.0).save(fast)
+    proc = run_cli(
+        "app.py", "--headless", "--model", str(model), "--replay", str(fast), "--trajectory", "1"
+    )
+    assert proc.returncode == 0 and "model_unfit" not in proc.stdout, proc.stderr
+    assert '"event": "prediction"' in proc.stdout  # the model was used
+
+
 def test_headless_bad_arguments_and_config(tmp_path):
     proc = run_cli("app.py", "--headless", "--trajectory", "99")
     assert proc.returncode == 2 and "--trajectory 99 out of range 0..11" in proc.stderr

@@ -151,6 +151,27 @@ def test_hysteresis_ignores_a_flicker_and_follows_a_held_prediction():
     assert [e.slot for e in sup_naive.events if e.kind == "prediction"] == [3, 0, 3, 1]
 
 
+def test_a_model_of_another_rate_is_not_used_and_the_log_says_so():
+    """A model that learnt at 60 Hz, given the 30 Hz hand, predicts nothing (as no model), once
+    logged; the same model at the hand's rate predicts.  Without the check the first run would
+    predict slot 2 as the second does."""
+    rows = [[0.25] * 4] * 20 + [[0.05, 0.85, 0.05, 0.05]]
+
+    def predictions(model_hz):
+        model = FixedIntent(rows)
+        model.rate_hz = model_hz
+        sup = supervisor(predictor=model)
+        run(sup, VirtualHand.scripted(np.concatenate([hand_path(1), hand_path(2)]), RATE), 9.0)
+        unfit = [(e.model_hz, e.hand_hz) for e in sup.events if e.kind == "model_unfit"]
+        return [e.slot for e in sup.events if e.kind == "prediction"], unfit, sup
+
+    seen, unfit, sup = predictions(60.0)
+    assert seen == [] and unfit == [(60.0, 30.0)]  # two motions, one line in the log
+    assert [e.slot for e in sup.events if e.kind == "human_place"] == [1, 2]  # the cell ran on
+    assert predictions(30.2)[:2] == ([1, 1], [])  # within 1 %: a rate rounded in a file
+    assert predictions(None)[:2] == ([1, 1], [])  # a model that does not say its rate is used
+
+
 def test_the_worker_placing_where_the_robot_aims_makes_it_switch():
     sup = supervisor(predictor=FixedIntent([[0.9, 0.05, 0.03, 0.02]]))
     run(
@@ -324,6 +345,25 @@ def test_property_stop_within_d_u_finite_states_unique_placements(
 def benchmark_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     command = [sys.executable, "-m", "hrc_viz.supervisor", "benchmark", *args]
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+
+
+def test_the_benchmark_refuses_a_model_of_another_rate_than_its_worker(tmp_path):
+    """Its cells would have run without the model (the supervisor does not use it) and been
+    tabled as the model's."""
+    import torch
+    from conftest import ROOT, run_cli
+
+    models = tmp_path / "models"
+    models.mkdir()
+    ckpt = torch.load(ROOT / "models" / "lstm.pt", weights_only=False, map_location="cpu")
+    ckpt["rate_hz"] = 60.0
+    torch.save(ckpt, models / "lstm.pt")
+    args = ["benchmark", "--test", str(ROOT / DEMO), "--models", "lstm", "--models-dir", str(models),
+            "--seeds", "1", "--duration", "5", "--out", str(tmp_path / "out")]  # fmt: skip
+    proc = run_cli("hrc_viz.supervisor", *args)
+    assert proc.returncode == 2 and not (tmp_path / "out").exists()
+    assert "learnt from hand samples at 60 Hz, but the hand comes at 30 Hz" in proc.stderr
+    assert "demo_recordings.npz is the hand here" in proc.stderr
 
 
 def test_collaboration_benchmark_cli_writes_tables_json_and_plot_and_resumes(tmp_path):

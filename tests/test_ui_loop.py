@@ -251,6 +251,11 @@ def test_the_robots_decisions_are_explained_in_words():
     hover = Event(2.0, EventKind.ROBOT_PHASE, phase="hovering", slot=2)
     assert explain(hover, None, None) == "waits above slot 3 until a slot is free and safe"
     assert explain(Event(3.0, EventKind.ONSET), 0, None) is None
+    unfit = Event(4.0, EventKind.MODEL_UNFIT, model_hz=60.0, hand_hz=30.0)
+    assert explain(unfit, None, None) == (
+        "keeps to its plan without the model: it learnt from samples at 60 Hz and the hand comes "
+        "at 30 Hz"
+    )
 
 
 def test_the_loop_publishes_the_latest_decision():

@@ -232,8 +232,17 @@ class NumpyPrior:
 class StreamingPredictor:
     """Per-motion predictor: ``reset()`` at onset, ``update(c)`` for each hand sample, returns ``p`` (m,)."""
 
-    def __init__(self, model: torch.nn.Module, cfg: ModelConfig, normalizer: Normalizer) -> None:
+    def __init__(
+        self,
+        model: torch.nn.Module,
+        cfg: ModelConfig,
+        normalizer: Normalizer,
+        rate_hz: float | None = None,
+    ) -> None:
         self.model, self.cfg, self.normalizer = model, cfg, normalizer
+        self.rate_hz = (
+            rate_hz  # of the samples it learnt from (None: not known); the supervisor checks it
+        )
         self.n_classes = cfg.n_classes
         self.lstm = isinstance(model, LSTMNet)
         if self.lstm:
@@ -275,7 +284,7 @@ class StreamingPredictor:
         classes; with ``workcell``, also unless it learnt from reaches in the workcell's frame
         (:func:`frame_problem`)."""
         model, ckpt = checkpoint.load(path)
-        predictor = cls(model, ckpt["model_config"], ckpt["normalizer"])
+        predictor = cls(model, ckpt["model_config"], ckpt["normalizer"], float(ckpt["rate_hz"]))
         if n_slots is not None and predictor.n_classes != n_slots:
             raise ValueError(
                 f"{path} predicts {predictor.n_classes} classes but the workcell has {n_slots} slots"

@@ -21,6 +21,7 @@ others stay ``None`` and are left out of the JSON line::
 | conflict | ``slot``, ``by`` whose part could not go there, ``holder`` already there |
 | new_casting_model | ``completed`` models so far |
 | motions_refitted | - |
+| model_unfit | ``model_hz``, ``hand_hz``: the model learnt at another rate and is not used |
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ class EventKind(StrEnum):
     CONFLICT = "conflict"
     NEW_CASTING_MODEL = "new_casting_model"
     MOTIONS_REFITTED = "motions_refitted"
+    MODEL_UNFIT = "model_unfit"
 
 
 # payload field -> its JSON key, in the order the JSON line writes them
@@ -68,6 +70,8 @@ _JSON_KEYS = {
     "missing_for": "missing_for",
     "after": "after",
     "completed": "completed",
+    "model_hz": "model_hz",
+    "hand_hz": "hand_hz",
 }
 
 
@@ -91,6 +95,8 @@ class Event:
     missing_for: float | None = None
     after: float | None = None
     completed: int | None = None
+    model_hz: float | None = None
+    hand_hz: float | None = None
 
     def to_dict(self) -> dict:
         """The JSON object: ``t``, ``event`` (the kind's name), then the fields this kind sets."""

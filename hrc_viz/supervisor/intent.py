@@ -11,6 +11,13 @@ means no intention recognition (the fixed plan).
 (``human_slot``): it changes only when a new slot leads with
 ``p >= confidence`` for ``hold_samples`` samples in a row, so a one-sample
 flicker changes nothing, and it stays set until the worker's part is placed.
+
+A model that says the rate of the samples it learnt from (``rate_hz``, as the
+streaming networks do) is used only where the hand comes at that rate
+(:func:`rate_problem`): at another one the filter predicts nothing for the
+motion, as without a model, and logs ``model_unfit`` once per model, so the
+robot keeps to its plan and its speed scaling rather than follow a slot read
+at the wrong speed.
 """
 
 from __future__ import annotations
@@ -21,6 +28,27 @@ import numpy as np
 
 from hrc_viz.sources import HandSource
 from hrc_viz.supervisor.events import EventKind, EventLog
+
+RATE_TOLERANCE = 0.01  # a model's rate and the hand's may differ by this share (rounding), no more
+
+
+def rate_problem(model_hz: float | None, hand_hz: float, name: str = "the model") -> str:
+    """Why a model that learnt from samples at ``model_hz`` cannot take a hand sampled at ``hand_hz``
+    ("" where it can, or where its rate is not known).
+
+    Its inputs are per sample: the velocity input is the displacement over its last samples, the
+    end-point prior looks a number of samples ahead, and the LSTM learnt how a reach unfolds step
+    by step.  At another rate each of them means another speed and another time, so what it
+    names rests on nothing it learnt (a 60 Hz model drove the 30 Hz cell without a word before
+    this check)."""
+    if model_hz is None or abs(model_hz - hand_hz) <= RATE_TOLERANCE * hand_hz:
+        return ""
+    return (
+        f"{name} learnt from hand samples at {model_hz:g} Hz, but the hand comes at {hand_hz:g} Hz "
+        "(camera.rate_hz, or the replayed recordings' rate): its inputs are per sample, so at "
+        "another rate they mean another speed. Import the recordings at the hand's rate "
+        f"(python -m hrc_viz.data import-csv ... --rate {hand_hz:g}) and train it again"
+    )
 
 
 @runtime_checkable
@@ -65,6 +93,9 @@ class PredictionFilter:
         self._candidate: tuple[int, int] | None = None  # (slot, samples in a row)
         self._next_model: IntentModel | None = None
         self._swap_at_onset = False
+        self.hand_hz: float | None = None  # the hand's rate (the supervisor sets it every sample)
+        self.refused: IntentModel | None = None  # the model in use, where its rate does not fit
+        self._told: set[int] = set()  # ids of models whose unfit rate the log has
 
     def replace_model(self, model: IntentModel | None) -> None:
         """Use ``model`` (``None``: no intention recognition) from the next motion onset on."""
@@ -75,6 +106,16 @@ class PredictionFilter:
         self._candidate = None
         if self._swap_at_onset:
             self.model, self._next_model, self._swap_at_onset = self._next_model, None, False
+        self.refused = None
+        model_hz = getattr(self.model, "rate_hz", None)
+        if self.hand_hz is not None and rate_problem(model_hz, self.hand_hz):
+            self.refused = self.model  # not used for this motion: no prediction, as without a model
+            if id(self.model) not in self._told:
+                self._told.add(id(self.model))
+                self.log.add(
+                    EventKind.MODEL_UNFIT, model_hz=model_hz, hand_hz=round(self.hand_hz, 6)
+                )
+            return
         if self.model is not None:
             self.model.reset()
             catch_up = getattr(self.model, "catch_up", None)  # one pass where a model has it
@@ -86,7 +127,7 @@ class PredictionFilter:
 
     def update(self, c: np.ndarray) -> None:
         """One hand sample during the motion: new p(slot), and the hysteresis on its leading slot."""
-        if self.model is None:
+        if self.model is None or self.refused is not None:
             return
         self.p = p = np.asarray(self.model.update(c), float)
         best = int(np.argmax(p))
@@ -107,7 +148,9 @@ class PredictionFilter:
     def learn(self, slot: int) -> bool:
         """The finished motion went to ``slot``: let an adapting model learn from it (True if it did)."""
         learn = getattr(self.model, "learn", None)
-        return bool(learn(slot)) if learn is not None else False
+        if learn is None or self.refused is not None:  # an unfit model saw nothing of this motion
+            return False
+        return bool(learn(slot))
 
     def clear(self) -> None:
         """The worker's motion is over (placed or aborted): nothing predicted."""

@@ -129,6 +129,7 @@ class Supervisor:
         c = np.asarray(hand, float) if seen else NAN3
         self.tracking.update(c if seen else None, self.t, period)
         self.detector.rate_hz = 1.0 / period  # a replay may come at its recordings' own rate
+        self.intent.hand_hz = 1.0 / period  # a model of another rate is not used (PredictionFilter)
         self._sample_t = self.t
         self.metrics.tracking_stops = self.tracking.stops
         self._motion(c, seen)
