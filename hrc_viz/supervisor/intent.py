@@ -46,8 +46,9 @@ def rate_problem(model_hz: float | None, hand_hz: float, name: str = "the model"
     return (
         f"{name} learnt from hand samples at {model_hz:g} Hz, but the hand comes at {hand_hz:g} Hz "
         "(camera.rate_hz, or the replayed recordings' rate): its inputs are per sample, so at "
-        "another rate they mean another speed. Import the recordings at the hand's rate "
-        f"(python -m hrc_viz.data import-csv ... --rate {hand_hz:g}) and train it again"
+        "another rate they mean another speed. Train a model on recordings imported at the hand's rate "
+        f"(python -m hrc_viz.data import-csv ... --rate {hand_hz:g}), or replay recordings "
+        f"imported at its rate (--rate {model_hz:g})"
     )
 
 
