@@ -98,7 +98,10 @@ def test_saved_and_read_back_and_refused_as_a_network(data, tmp_path):
         traj = data.trajectory(7)
         assert np.array_equal(model.predict_sequence(traj), again.predict_sequence(traj))
         assert ckpt["class_names"] == [f"target_{k}" for k in range(5)]
-        with pytest.raises(checkpoint.CheckpointError, match=f"a {kind} baseline, not a network"):
+        with pytest.raises(
+            checkpoint.CheckpointError,
+            match=f"{'an' if kind[0] in 'aeiou' else 'a'} {kind} baseline, not a network",
+        ):
             checkpoint.load(path)
 
 

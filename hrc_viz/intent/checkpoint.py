@@ -69,14 +69,23 @@ def load_evaluable(path: str | Path):
     return load(path)
 
 
+def _an(word: str) -> str:
+    """``word`` after its indefinite article: an end-point, a heading."""
+    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
+
+
 def load(path: str | Path, arch: str | None = None) -> tuple[torch.nn.Module, dict]:
     """Rebuild the network of a checkpoint (eval mode) and return it with the checkpoint dict."""
     path = Path(path)
     ckpt = read(path)
     if ckpt["format"] == baselines.FORMAT:
         raise CheckpointError(
-            f"{path}: a {ckpt.get('kind')} baseline, not a network: it is evaluated "
-            "(python -m hrc_viz.intent evaluate), not streamed in the app"
+            f"{path}: {_an(str(ckpt.get('kind')))} baseline, not a network: it is evaluated "
+            "(python -m hrc_viz.intent evaluate), not streamed in the app. A rule names one "
+            "class after every sample, always sure, so the supervisor's confidence threshold "
+            "could not hold a wrong one back; the LSTM of the default config carries the "
+            "end-point rule as a soft prior (intent.model.end_point_prior), and where early "
+            "stopping keeps the prior alone it is an end-point rule, with probabilities, in the app"
         )
     try:
         cfg = ModelConfig.from_dict(ckpt["model_config"])
