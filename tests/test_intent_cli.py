@@ -162,6 +162,16 @@ def test_clear_errors(data, tmp_path):
         )
         assert proc.returncode == 2 and "sees no CUDA GPU" in proc.stderr, proc.stderr
         assert not (tmp_path / "m.pt").exists()
+    # validation recordings at another rate: early stopping would judge reaches at another speed
+    val = load(data / "split_1" / "val.npz")
+    dataclasses.replace(val, rate_hz=2 * val.rate_hz).save(tmp_path / "val60.npz")
+    proc = cli("train", "--data", str(data / "split_1" / "train.npz"), "--val",
+               str(tmp_path / "val60.npz"), "--arch", "lstm", "--out", str(tmp_path / "m.pt"))  # fmt: skip
+    assert proc.returncode == 2 and not (tmp_path / "m.pt").exists()
+    assert (
+        "the validation recordings are sampled at 60 Hz and the training recordings at 30 Hz"
+        in proc.stderr
+    )
 
 
 def test_benchmark_splits_is_resumable(data, tmp_path):

@@ -613,6 +613,12 @@ def train(
             f"classes {[str(c) for c in train_ds.class_names]} (a CSV in which some class never "
             "occurs: import both with the same --class-names)"
         )
+    if abs(val_ds.rate_hz - train_ds.rate_hz) > 1e-9 * train_ds.rate_hz:
+        raise ValueError(  # early stopping would judge the epochs on reaches at another speed
+            f"the validation recordings are sampled at {val_ds.rate_hz:g} Hz and the training "
+            f"recordings at {train_ds.rate_hz:g} Hz: a network's inputs are per sample, so import "
+            "both at one --rate"
+        )
     max_epochs = epochs or tcfg.max_epochs
     patience = patience or tcfg.patience
     mode, frame = icfg.normalisation, None
