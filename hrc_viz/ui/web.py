@@ -442,7 +442,20 @@ class WebApp:
                 columns[c][i] = row[c]
         self.plot.data = (np.arange(PLOT_SAMPLES, dtype=float), *columns)
         note = self.model_notes.get(self.loop.state.model, "")  # while that model is chosen
-        self.message.content = "  \n".join(t for t in (message and f"**{message}**", note) if t)
+        unfit = self._unfit_line()
+        self.message.content = "  \n".join(
+            t for t in (message and f"**{message}**", unfit, note) if t
+        )
+
+    def _unfit_line(self) -> str:
+        """While the chosen model is not used for its rate (PredictionFilter), that, with both rates."""
+        intent = self.loop.supervisor.intent
+        if intent.refused is None or intent.hand_hz is None:
+            return ""
+        return (
+            f"**not used:** the model learnt from samples at {intent.refused.rate_hz:g} Hz and the "
+            f"hand comes at {intent.hand_hz:g} Hz, so the robot keeps to its plan"
+        )
 
     def _adapt_line(self) -> str:
         """How far the model has adapted to this worker (nothing while adaptation is off)."""

@@ -174,6 +174,37 @@ def test_a_model_that_learnt_from_reaches_begun_mid_motion_says_so_while_it_is_c
         web.server.stop()
 
 
+def test_a_model_of_another_rate_than_the_hand_says_it_is_not_used_while_chosen(browser, tmp_path):
+    """The Model panel says so, with both rates, once the supervisor leaves a 60 Hz model unused
+    on the 30 Hz replay (models/lstm.pt marked 60 Hz), and no more with a model of its rate."""
+    import torch
+
+    from hrc_viz.intent.shipped import shipped_models
+
+    ckpt = torch.load(ROOT / "models" / "lstm.pt", weights_only=False, map_location="cpu")
+    ckpt["rate_hz"] = 60.0
+    torch.save(ckpt, tmp_path / "lstm60.pt")
+    web = make_app(models={**shipped_models(), "lstm60": tmp_path / "lstm60.pt"})
+    try:
+        web.loop.send("speed", 4.0)  # the replay's onsets come four times as often
+        web.loop.start()
+        page = open_page(browser, web)
+        said = "the model learnt from samples at 60 Hz and the hand comes at 30 Hz"
+        box = page.get_by_label("Intention model")
+        for name, noted in (("lstm60", True), ("lstm", False)):
+            box.click()  # as a person opens the list and clicks an entry
+            page.get_by_role("option", name=name, exact=True).click()
+            wait_until(  # the supervisor takes a model at the next onset
+                lambda noted=noted: (page.get_by_text(said).count() == 1) == noted,
+                60,
+                f"the note to be {'shown' if noted else 'gone'} with {name}",
+            )
+        assert web.loop.supervisor.intent.refused is None
+    finally:
+        web.loop.stop()
+        web.server.stop()
+
+
 def test_the_status_text_follows_the_replayed_robot_from_slot_to_slot(browser, web):
     # Real time: the robot heads for a slot for about 3 s each time (2.5 s taught motion and
     # placing), long enough for polls of a slow page on a loaded machine to catch it; at 4x
