@@ -14,11 +14,14 @@ from hrc_viz.config import load_config
 from hrc_viz.data.format import DatasetError, from_trajectories, load
 from hrc_viz.data.synthetic import sensor_effects
 from hrc_viz.data.trim import (
+    comes_back,
+    farthest_end,
     motion_span,
     noise_m,
     notes,
     rest_note,
     rest_shares,
+    return_note,
     start_note,
     start_speeds,
     summary,
@@ -451,3 +454,79 @@ def test_the_record_reads_the_recordings_and_not_their_dmp_copies():
     assert record["trajectories"] == 20
     assert record == start_record(ds)  # the recordings alone, as before they were augmented
     assert "a median 61 % of its peak" in start_note(grown, "grown.npz")
+
+
+def out_and_back(back: float, rng, noise_m=0.001, seconds=1.2):
+    """0.4 s of rest, a reach, 0.3 s at the target, then ``back`` of the way back to the start
+    and 0.3 s of rest there: a trial recorded until the hand has returned (or part of the way)."""
+    out = reach(seconds)
+    home = reach(seconds, start=out[-1], end=out[-1] + back * (out[0] - out[-1]))
+    hold = np.repeat(out[-1:], int(0.3 * RATE), 0)
+    traj, first, _ = with_rests(np.concatenate([out, hold, home]), 0.4, 0.3, noise_m, rng)
+    return traj, first, first + len(out)  # where the reach began and arrived
+
+
+def test_a_return_after_the_target_is_measured_and_noted_and_a_plain_reach_is_not():
+    rng = np.random.default_rng(4)
+    for back in (1.0, 0.5, 0.25):
+        traj, _, _ = out_and_back(back, rng)
+        assert comes_back(traj) == pytest.approx(back, abs=0.02)
+    plain, _, _ = with_rests(reach(), 0.4, 0.3, 0.001, rng)
+    assert comes_back(plain) < 0.01 and comes_back(np.repeat(plain[:1], 20, 0)) is None
+    trajs = [out_and_back(0.5, rng)[0] for _ in range(4)] + [plain] * 12
+    labels = [0, 1, 2, 3] * 4
+    for returned, noted in ((4, True), (3, False)):  # the note from a quarter of the recordings
+        ds = from_trajectories(
+            trajs[4 - returned :], labels[4 - returned :], ["a", "b", "c", "d"], RATE
+        )
+        note = return_note(ds, "lab.npz")
+        assert bool(note) == noted, (returned, note)
+    said = notes(from_trajectories(trajs, labels, ["a", "b", "c", "d"], RATE), "lab.npz")
+    assert said[-1].startswith("note: in 4 of 16 recordings the hand comes back a median 50 %")
+    # the shipped demo recordings and generate's reaches end at their slot: no note
+    assert return_note(load(ROOT / "assets" / "demo_recordings.npz"), "demo.npz") == ""
+
+
+def test_trim_to_farthest_ends_each_recording_where_the_hand_arrived_and_trim_alone_cannot():
+    rng = np.random.default_rng(5)
+    for back, noise in ((1.0, 0.001), (0.5, 0.003)):
+        traj, began, arrived = out_and_back(back, rng, noise)
+        # where the return leaves the target: after the 0.3 s there, its first few mm in the band
+        assert 0 <= farthest_end(traj) - (arrived + 9) <= 5, (back, farthest_end(traj), arrived)
+        ds = from_trajectories([traj], [0], ["a"], RATE)
+        cut = trim(ds, to_farthest=True)
+        kept = cut.dataset.trajectory(0)
+        assert np.linalg.norm(kept[-1] - traj[arrived - 1]) < 0.03  # ends at the target
+        assert abs(cut.cut_start_s[0] * RATE - (began - 3)) <= 4  # and the rest before is cut
+        assert cut.cut_end_s[0] * RATE == len(traj) - (cut.cut_start_s[0] * RATE + len(kept))
+        plain = trim(ds)  # without it: the whole return is kept, or (back home) nothing is cut
+        back_kept = np.linalg.norm(plain.dataset.trajectory(0)[-1] - traj[arrived - 1])
+        assert back_kept > 0.2, back
+    plain, _, last = with_rests(reach(), 0.4, 0.3, 0.001, rng)  # no return: as trim alone cuts it
+    ds = from_trajectories([plain], [0], ["a"], RATE)
+    assert (
+        abs(
+            len(trim(ds, to_farthest=True).dataset.trajectory(0))
+            - len(trim(ds).dataset.trajectory(0))
+        )
+        <= 4
+    )
+
+
+def test_import_notes_a_return_and_trim_to_farthest_mends_it(tmp_path):
+    rng = np.random.default_rng(6)
+    lines = ["trajectory,t,x,y,z,label"]
+    for j in range(8):
+        traj, _, _ = out_and_back(1.0, rng)
+        lines += [f"{j},{i / RATE:.4f},{x:.4f},{y:.4f},{z:.4f},slot_{1 + j % 4}"
+                  for i, (x, y, z) in enumerate(traj)]  # fmt: skip
+    (tmp_path / "lab.csv").write_text("\n".join(lines) + "\n")
+    raw, cut = tmp_path / "raw.npz", tmp_path / "cut.npz"
+    proc = cli("import-csv", str(tmp_path / "lab.csv"), "--out", str(raw))
+    assert proc.returncode == 0, proc.stderr
+    assert "in 8 of 8 recordings the hand comes back a median 100 % of the way" in proc.stdout
+    assert f"data trim {raw} --out TRIMMED.npz --to-farthest" in proc.stdout
+    proc = cli("trim", str(raw), "--out", str(cut), "--to-farthest")
+    assert proc.returncode == 0, proc.stderr
+    assert "comes back" not in proc.stdout and "rests still" not in proc.stdout  # the info after
+    assert (load(cut).lengths < load(raw).lengths * 0.5).all()

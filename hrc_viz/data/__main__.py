@@ -9,7 +9,8 @@ subset      IN.npz --out OUT.npz --subjects S.. [--per-subject N --seed S]   som
 info        FILE [OTHER ...]      counts, lengths, class balance, each person's pace and place;
                                   how OTHER's people differ from FILE's
 trim        IN.npz --out OUT.npz [--share F] [--keep K]   each recording cut to the hand's motion
-                                  (the rest before and after it, as a lab's trials have)
+            [--to-farthest]       (the rest before and after it, as a lab's trials have;
+                                  and a return after its farthest point)
 demo        --out FILE --seed S   a few recordings per slot (the app's replay demo)
 drags       --out FILE --seed S   scripted mouse drags of the app's hand to each slot (data/drags.py)
 """
@@ -223,7 +224,8 @@ def main(argv: list[str] | None = None) -> int:
         "start-to-end distance from where it rested and ends where it last was that far from "
         "where it came to rest, with --keep samples either side (as onset keeps 3). Labels, "
         "people, recording ids and copies are kept; a recording that reached nowhere is kept "
-        "whole and counted.",
+        "whole and counted. With --to-farthest, each recording first ends where the hand left "
+        "its farthest distance from where it began (trials recorded until the hand came back).",
     )
     trm.add_argument("input", metavar="IN.npz")
     trm.add_argument("--out", required=True, metavar="OUT.npz")
@@ -237,6 +239,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     trm.add_argument(
         "--keep", type=int, default=3, metavar="K", help="samples kept either side (default 3)"
+    )
+    trm.add_argument(
+        "--to-farthest",
+        action="store_true",
+        help="first end each recording where the hand is farthest from where it began (a "
+        "recording that goes on to a return to the start, which the import notes)",
     )
     demo = sub.add_parser("demo", help="a few recordings per slot for replay")
     demo.add_argument("--out", required=True, metavar="FILE")
@@ -381,7 +389,7 @@ def main(argv: list[str] | None = None) -> int:
 
             if Path(args.out).resolve() == Path(args.input).resolve():
                 raise DatasetError("--out must be another file than IN (IN is kept as it is)")
-            result = trim(load(args.input), args.share, args.keep)
+            result = trim(load(args.input), args.share, args.keep, args.to_farthest)
             result.dataset.save(args.out)
             print(summary(args.input, result))
             print(info(result.dataset, args.out))

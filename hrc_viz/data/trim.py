@@ -51,8 +51,10 @@ recordings, which rest 3 samples at each end, lose a median of 0 samples (at
 most 1 at the start, 3 at the end). ``import-csv``, ``info``, ``evaluate`` and,
 of the file they train on, ``train``, ``loso`` and ``compare`` note a file whose
 reaches rest for :data:`REST_NOTE` of a trajectory or more beyond those 3 samples
-at each end, and one whose reaches begin in mid-motion (:func:`start_note`), which
-``trim`` cannot mend.
+at each end, one whose reaches begin in mid-motion (:func:`start_note`), which
+``trim`` cannot mend, and one whose recordings go on after the target, back towards the
+start (:func:`return_note`), which ``trim --to-farthest`` ends where the hand was farthest
+from where it began (:func:`farthest_end`), before it cuts the rests.
 
 A trajectory whose ends lie less than :data:`STILL_M` apart has no reach to
 find; it is kept whole and counted in the summary, never dropped.
@@ -178,6 +180,45 @@ def motion_span(
     return None if motion is None else (motion.start, motion.end)
 
 
+def _from_start(trajectory: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The hand's distance from where it rested at the start after every sample (a running
+    median over the missing samples filled), and the valid samples; None with fewer than 2."""
+    valid = np.flatnonzero(np.isfinite(trajectory[:, 0]))
+    if len(valid) < 2:
+        return None
+    rest_start = np.median(trajectory[valid[:REST_SAMPLES]], axis=0)
+    return running_median(np.linalg.norm(fill_missing(trajectory) - rest_start, axis=1)), valid
+
+
+def comes_back(trajectory: np.ndarray) -> float | None:
+    """How far the hand comes back towards where it began after its farthest point, as a share
+    of that farthest distance (0: it ends there or beyond; 1: back at the start), or None for a
+    trajectory that never went :data:`STILL_M` from its start.  Both distances are the running
+    median's, the end's at the last valid sample (a hand still moving at the end is not read
+    as a sample behind it)."""
+    found = _from_start(trajectory)
+    if found is None:
+        return None
+    distance, valid = found
+    far = float(distance.max())
+    if far < STILL_M:
+        return None
+    return max(0.0, (far - float(distance[valid[-1]])) / far)  # at its last valid sample
+
+
+def farthest_end(trajectory: np.ndarray, share: float = SHARE) -> int:
+    """One past the last sample within the band of the hand's farthest distance from where it
+    began (the band as :func:`find_motion` takes it, of that distance), before it leaves it for
+    good: where a recording that goes on to a return, or to a move away, is cut before it
+    (``trim(..., to_farthest=True)``), its rest at the target kept for :func:`find_motion` to
+    cut as it cuts any rest.  The whole trajectory for one that went nowhere, or stays there."""
+    found = _from_start(trajectory)
+    if found is None or (far := float(found[0].max())) < STILL_M:
+        return len(trajectory)
+    band = max(share, min(NOISE_K * noise_m(trajectory) / far, CLEAR / 2)) * far
+    return int(np.flatnonzero(found[0] >= far - band)[-1]) + 1
+
+
 @dataclass(frozen=True)
 class Trimmed:
     """A trimmed dataset and what was cut."""
@@ -192,8 +233,10 @@ class Trimmed:
     keep: int  # samples kept before and after each motion
 
 
-def trim(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Trimmed:
-    """Each trajectory of ``ds`` cut to its motion; labels, people, ids and copies kept."""
+def trim(ds: Dataset, share: float = SHARE, keep: int = KEEP, to_farthest: bool = False) -> Trimmed:
+    """Each trajectory of ``ds`` cut to its motion; labels, people, ids and copies kept.  With
+    ``to_farthest``, each is first cut after its farthest point from where it began
+    (:func:`farthest_end`), so that a return to the start does not count as the reach."""
     if not 0 < share < 1:
         raise DatasetError(
             f"share must be between 0 and 1 of the start-to-end distance, got {share}"
@@ -202,17 +245,18 @@ def trim(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Trimmed:
         raise DatasetError(f"keep must be 0 or more samples, got {keep}")
     pieces, cut_start, cut_end, still, rests, noise = [], [], [], [], [], []
     for j in range(len(ds)):
-        traj = ds.trajectory(j)
+        whole = ds.trajectory(j)
+        traj = whole[: farthest_end(whole, share)] if to_farthest else whole
         motion = find_motion(traj, share, keep)
         if motion is not None and int(np.isfinite(traj[motion.start : motion.end, 0]).sum()) < 2:
             motion = None  # the motion lies in missing samples: nothing to cut by
         start, end = (motion.start, motion.end) if motion is not None else (0, len(traj))
         pieces.append(traj[start:end])
         cut_start.append(start / ds.rate_hz)
-        cut_end.append((len(traj) - end) / ds.rate_hz)
+        cut_end.append((len(whole) - end) / ds.rate_hz)
         still.append(motion is None)
         rests.append((0.0, 0.0) if motion is None else (motion.rest_before, motion.rest_after))
-        noise.append(noise_m(traj))
+        noise.append(noise_m(whole))
     out = from_trajectories(
         pieces,
         ds.labels,
@@ -406,6 +450,36 @@ def model_start_note(median: float | None, name: str, rest_lookback: float) -> s
     )
 
 
+# a recording that ends this share of its farthest distance from the start back towards the start
+# came back; from this share of a file's recordings that do, import, info, evaluate, train, loso
+# and compare say so.  generate's recordings (the shipped, diverse and 12-target populations,
+# and split 1's copies) come back a median 0.1 % (the sensor's noise at the end), at most 2 %;
+# the demo recordings at most 0.7 %; a reach followed by half of its return, 50 %
+RETURN_SHARE = 0.2
+RETURN_NOTE = 0.25
+
+
+def return_note(ds: Dataset, name: str) -> str:
+    """A note where :data:`RETURN_NOTE` or more of ``ds``'s recordings come back towards their
+    start after their farthest point (:func:`comes_back`), read on its :func:`recordings`."""
+    real = recordings(ds)
+    back = [b for j in range(len(real)) if (b := comes_back(real.trajectory(j))) is not None]
+    returned = [b for b in back if b >= RETURN_SHARE]
+    if not back or len(returned) < RETURN_NOTE * len(back):
+        return ""
+    return (
+        f"note: in {len(returned)} of {len(back)} recordings the hand comes back a median "
+        f"{100 * float(np.median(returned)):.0f} % of the way to where it began after its farthest "
+        "point (a return to the start after the target, or a move away from it): a reach in the "
+        "cell ends at its slot (cessation), so accuracy at 100 % is then of a hand on its way back "
+        "and a network learns the way back as part of the reach. "
+        f"`python -m hrc_viz.data trim {name} --out TRIMMED.npz --to-farthest` ends each at its "
+        "farthest point"
+    )
+
+
 def notes(ds: Dataset, name: str) -> list[str]:
-    """What :func:`rest_note` and :func:`start_note` say of ``ds`` (the empty ones left out)."""
-    return [note for note in (rest_note(ds, name), start_note(ds, name)) if note]
+    """What :func:`rest_note`, :func:`start_note` and :func:`return_note` say of ``ds`` (the
+    empty ones left out)."""
+    found = (rest_note(ds, name), start_note(ds, name), return_note(ds, name))
+    return [note for note in found if note]
