@@ -294,6 +294,43 @@ def test_units_of_time_and_length_are_converted_and_milliseconds_read_as_seconds
         read_csv(p, 4.0, unit="inch")
 
 
+def test_frame_numbers_are_read_at_the_frame_rate_and_noted_where_no_rate_is_given(tmp_path):
+    """A motion-capture export's Frame column at 120 Hz reads as the same reach in seconds; without
+    --frame-rate a long trial is refused with the option named, and a short one, which passes
+    for a 1 Hz recording, gets a note that names it."""
+    rng = np.random.default_rng(0)
+    path = 0.1 * np.cumsum(rng.random((168, 3)), axis=0)  # 1.4 s of motion at 120 Hz
+    frames, secs = tmp_path / "frames.csv", tmp_path / "secs.csv"
+    frames.write_text(
+        HEADER + "".join(f"a,{100 + i},{x},{y},{z},s\n" for i, (x, y, z) in enumerate(path))
+    )
+    secs.write_text(
+        HEADER
+        + "".join(f"a,{(100 + i) / 120!r},{x},{y},{z},s\n" for i, (x, y, z) in enumerate(path))
+    )
+    by_frame, notes = read_csv(frames, 30.0, frame_hz=120.0, notes=[]), []
+    np.testing.assert_allclose(by_frame.positions, read_csv(secs, 30.0).positions, atol=1e-9)
+    assert len(by_frame.trajectory(0)) == 43  # 1.39 s at 30 Hz: the last frame stands for 1.40 s
+    with pytest.raises(DatasetError, match=r"lasts 167 s, .*\(--frame-rate HZ\)"):
+        read_csv(frames, 30.0)
+    short = tmp_path / "short.csv"  # 45 frames at 30 Hz: 44 "s", under a minute
+    short.write_text(HEADER + "".join(f"a,{i},{0.01 * i},0,0,s\n" for i in range(45)))
+    read_csv(short, 30.0, notes=notes)
+    assert notes == [
+        "note: t counts whole numbers in steps of 1 (0 to 44), read as s: at 1 Hz, each trajectory "
+        "resampled to 30 Hz along straight lines. Are they frame numbers? Give their rate: "
+        "--frame-rate HZ"
+    ]
+    notes = []
+    read_csv(short, 30.0, frame_hz=30.0, notes=notes)  # given: no note
+    read_csv(secs, 30.0, notes=notes)  # seconds: no note
+    assert notes == []
+    with pytest.raises(DatasetError, match="either frame numbers .* or a time in ms, not both"):
+        read_csv(frames, 30.0, t_unit="ms", frame_hz=120.0)
+    with pytest.raises(DatasetError, match="frame rate must be a positive number of Hz, got 0"):
+        read_csv(frames, 30.0, frame_hz=0.0)
+
+
 def test_an_exports_own_column_names_are_mapped_and_its_other_columns_ignored_and_named(tmp_path):
     rows = [(f"r{k}", t, 0.1 * t, k, 0.0, f"slot_{k}", 7 - k) for k in (1, 2) for t in range(4)]
     plain = tmp_path / "plain.csv"

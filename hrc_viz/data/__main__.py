@@ -155,6 +155,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     imp.add_argument("--t-unit", choices=TIME_UNITS, default="s", help="unit of t (default s)")
     imp.add_argument(
+        "--frame-rate",
+        type=float,
+        metavar="HZ",
+        help="t is a frame number of a recording made at HZ (a motion-capture export's Frame "
+        "column, e.g. --columns t=Frame --frame-rate 120), read as frame / HZ s",
+    )
+    imp.add_argument(
         "--unit", choices=LENGTH_UNITS, default="m", help="unit of x, y, z (default m)"
     )
     mer = sub.add_parser(
@@ -291,6 +298,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.first_label,
                 columns,
                 notes,
+                args.frame_rate,
             )
             ds.save(args.out)
             print(info(ds, args.out))

@@ -76,6 +76,7 @@ def _number(
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
 LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
 LONGEST_S = 60.0  # s: a reach lasts seconds; a longer trajectory means t is not in seconds
+FRAME_LIKE_SAMPLES = 10  # samples: whole-number t of trajectories this long are noted as frames
 END_SLACK = 0.25  # of a period: a last sample this much before the next grid point stands for it
 
 
@@ -88,8 +89,13 @@ def read_csv(
     first_label: int = 0,
     columns: dict[str, str] | None = None,
     notes: list[str] | None = None,
+    frame_hz: float | None = None,
 ) -> Dataset:
     """Read and resample a CSV of recordings into a :class:`Dataset` at ``rate_hz``.
+
+    With ``frame_hz``, ``t`` is a frame number of a recording made at ``frame_hz`` (a
+    motion-capture export's ``Frame`` column; sub-frames as decimals): ``t / frame_hz`` s.
+    ``t_unit`` is then left at ``s``.
 
     ``t_unit`` (s, ms, us) and ``unit`` (m, cm, mm) say what the file's ``t``
     and ``x, y, z`` are in; the dataset is in seconds and metres.  A trajectory
@@ -105,6 +111,13 @@ def read_csv(
         raise DatasetError(f"CSV file not found: {path}")
     if not (rate_hz > 0 and math.isfinite(rate_hz)):
         raise DatasetError(f"rate must be a positive number of Hz, got {rate_hz}")
+    if frame_hz is not None and not (frame_hz > 0 and math.isfinite(frame_hz)):
+        raise DatasetError(f"frame rate must be a positive number of Hz, got {frame_hz}")
+    if frame_hz is not None and t_unit != "s":
+        raise DatasetError(
+            f"t is either frame numbers (a frame rate) or a time in {t_unit}, not both"
+        )
+    t_scale = 1.0 / frame_hz if frame_hz is not None else TIME_UNITS.get(t_unit)
     if t_unit not in TIME_UNITS or unit not in LENGTH_UNITS:
         raise DatasetError(
             f"units must be t in {'/'.join(TIME_UNITS)} and x,y,z in {'/'.join(LENGTH_UNITS)}, "
@@ -162,12 +175,18 @@ def read_csv(
             previous.append((t, *xyz))
     if not samples:
         raise DatasetError(f"{path}: no samples after the header")
+    if frame_hz is None and notes is not None and (frames := _frame_like(samples)):
+        notes.append(
+            f"note: t counts whole numbers in steps of 1 ({frames}), read as {t_unit}: at "
+            f"{1 / TIME_UNITS[t_unit]:g} Hz, each trajectory resampled to {rate_hz:g} Hz along "
+            "straight lines. Are they frame numbers? Give their rate: --frame-rate HZ"
+        )
 
     ids = _subject_ids(first_seen, notes) if with_subject else {}
     names, index = _classes(list(labels.values()), class_names, path, first_label, notes)
     trajectories, label_ids = [], []
     for traj_id, rows in samples.items():
-        arr = np.array(rows) * ([TIME_UNITS[t_unit]] + [LENGTH_UNITS[unit]] * 3)
+        arr = np.array(rows) * ([t_scale] + [LENGTH_UNITS[unit]] * 3)
         if len(arr) < 2:
             raise DatasetError(
                 f"{path}: trajectory {traj_id!r} has only {len(arr)} sample; need at least 2"
@@ -175,7 +194,7 @@ def read_csv(
         if arr[-1, 0] - arr[0, 0] > LONGEST_S:
             raise DatasetError(
                 f"{path}: trajectory {traj_id!r} lasts {arr[-1, 0] - arr[0, 0]:g} s, more than a "
-                f"reach ({LONGEST_S:g} s): is t in ms? (--t-unit ms)"
+                f"reach ({LONGEST_S:g} s): is t in ms (--t-unit ms), or frame numbers (--frame-rate HZ)?"
             )
         resampled = resample(arr[:, 0], arr[:, 1:], rate_hz)
         valid = int(np.isfinite(resampled[:, 0]).sum())
@@ -192,6 +211,21 @@ def read_csv(
         return from_trajectories(trajectories, label_ids, names, rate_hz, subject=subject)
     except DatasetError as exc:
         raise DatasetError(f"{path}: {exc}") from None
+
+
+def _frame_like(samples: dict[str, list[tuple[float, float, float, float]]]) -> str:
+    """Where every ``t`` of the file is a whole number and they step by 1 at the median, as a
+    motion-capture export's frame numbers do, what they run over ("" otherwise, and for
+    trajectories of fewer than :data:`FRAME_LIKE_SAMPLES` samples at the median: a few
+    samples a second apart are a hand-written example, not frames)."""
+    t = [np.array([row[0] for row in rows]) for rows in samples.values()]
+    if np.median([len(x) for x in t]) < FRAME_LIKE_SAMPLES:
+        return ""
+    steps = np.concatenate([np.diff(x) for x in t])
+    whole = all(bool(np.all(x == np.round(x))) for x in t)
+    if not whole or float(np.median(steps)) != 1.0:
+        return ""
+    return f"{min(x[0] for x in t):g} to {max(x[-1] for x in t):g}"
 
 
 DELIMITERS = {",": "commas", "\t": "tabs", ";": "semicolons"}
