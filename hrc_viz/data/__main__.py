@@ -250,8 +250,8 @@ def main(argv: list[str] | None = None) -> int:
     trm.add_argument(
         "--to-farthest",
         action="store_true",
-        help="first end each recording where the hand is farthest from where it began (a "
-        "recording that goes on to a return to the start, which the import notes)",
+        help="first end each recording where the hand leaves its farthest point from where it "
+        "began (trials recorded until the hand came back, which the import notes)",
     )
     demo = sub.add_parser("demo", help="a few recordings per slot for replay")
     demo.add_argument("--out", required=True, metavar="FILE")
