@@ -27,6 +27,7 @@ from hrc_viz.robot.franky import RobotError, parse_robot_url
 from hrc_viz.supervisor import Supervisor, event_lines, finish, run, summary
 from hrc_viz.supervisor.intent import rate_problem
 from hrc_viz.supervisor.replay import reach_report, replay_session, seen_reach_report
+from hrc_viz.workcell import slot_names_note, slot_order_problem
 
 ROOT = Path(__file__).resolve().parent
 DEMO = ROOT / "assets" / "demo_recordings.npz"
@@ -176,6 +177,11 @@ def _run(args: argparse.Namespace) -> int:
         raise ValueError(
             f"{args.replay or DEMO} has {replay.n_classes} classes but the workcell has {n_slots} slots"
         )
+    slots = [slot.name for slot in cfg.workcell.slots]  # the replay's labels are its slots
+    if problem := slot_order_problem(replay.class_names, slots, str(args.replay or DEMO)):
+        raise ValueError(problem)
+    if note := slot_names_note(replay.class_names, slots, str(args.replay or DEMO)):
+        print(note, flush=True)
     if args.trajectory is not None and not 0 <= args.trajectory < len(replay):
         raise ValueError(f"--trajectory {args.trajectory} out of range 0..{len(replay) - 1}")
     predictor = None  # loaded in every mode, so that a bad model file is refused at once
@@ -300,7 +306,7 @@ def _headless_camera(cfg, args: argparse.Namespace, predictor, host: str | None)
 
 
 def _load_model(path: Path, n_slots: int, cfg):
-    from hrc_viz.intent.streaming import StreamingPredictor, file_start_note
+    from hrc_viz.intent.streaming import StreamingPredictor, file_slot_note, file_start_note
     from hrc_viz.workcell import Workcell
 
     try:
@@ -311,6 +317,8 @@ def _load_model(path: Path, n_slots: int, cfg):
         raise ValueError(f"{exc} (use --no-model to run without intention recognition)") from exc
     if note := file_start_note(path, cfg.onset.rest_lookback):
         print(note, flush=True)  # it runs, but on reaches that begin unlike those it learnt from
+    if note := file_slot_note(path, Workcell.from_config(cfg.workcell)):
+        print(note, flush=True)  # it runs, each class taken as the slot of its index
     return predictor
 
 

@@ -90,6 +90,7 @@ from hrc_viz.supervisor import EventKind, IntentModel, OracleIntent, RobotPhase,
 from hrc_viz.supervisor.intent import rate_problem
 from hrc_viz.supervisor.loop import STAND_STILL
 from hrc_viz.sweep import LOCAL, ray_address
+from hrc_viz.workcell import slot_names_note, slot_order_problem
 
 MODELS = ("none", *ALL, "oracle")
 WORKERS = ("avoiding", "own-order")
@@ -812,16 +813,28 @@ def main(argv: list[str] | None = None) -> int:
                 f"{args.test} has {test.n_classes} classes but the workcell has "
                 f"{len(cfg.workcell.slots)} slots"
             )
+        from hrc_viz.intent.checkpoint import read
         from hrc_viz.intent.streaming import file_start_note
 
+        slots = [slot.name for slot in cfg.workcell.slots]  # the worker's labels are its slots
+        if problem := slot_order_problem(test.class_names, slots, args.test):
+            raise ValueError(problem)
+        if note := slot_names_note(test.class_names, slots, args.test):
+            print(note)
         for model in args.models:  # a missing or unfit model file is refused before any cell runs
             predictor = intent_model(model, None, test.n_classes, Path(args.models_dir))
             if model in ALL:  # a network: did it learn from reaches like those the cell gives?
                 path = model_file(model, Path(args.models_dir))
                 if problem := rate_problem(predictor.rate_hz, test.rate_hz, str(path)):
                     raise ValueError(f"{problem}; {args.test} is the hand here")
-                if note := file_start_note(path, cfg.onset.rest_lookback):
-                    print(note)
+                if problem := slot_order_problem(read(path)["class_names"], slots, str(path), True):
+                    raise ValueError(problem)
+                for note in (
+                    file_start_note(path, cfg.onset.rest_lookback),
+                    slot_names_note(read(path)["class_names"], slots, str(path)),
+                ):
+                    if note:
+                        print(note)
         cells = cells_for(args.conflicts, args.workers, args.models, args.policies, args.seeds)
         results = benchmark(
             args.config,

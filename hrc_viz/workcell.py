@@ -93,3 +93,34 @@ class Workcell:
     def _check_slot(self, i: int) -> None:
         if not 0 <= i < self.n_slots:
             raise ValueError(f"slot index {i} out of range 0..{self.n_slots - 1}")
+
+
+def slot_order_problem(names, slots, what: str, model: bool = False) -> str:
+    """Why ``what``'s classes ``names`` cannot be taken as the workcell's ``slots`` ("" where they
+    can): they are the slots' own names in another order.  A class is taken as the slot of its
+    index, so its class 0 would stand for the first slot while it is named after another, and
+    every prediction, placement and adaptation would name the wrong slot.  ``model``: ``what``
+    is a model file (the remedy is then to train it again), not a dataset file."""
+    names, slots = [str(n) for n in names], [str(s) for s in slots]
+    if names == slots or sorted(names) != sorted(slots):
+        return ""
+    return (
+        f"{what} has the workcell's slots as its classes in another order ({', '.join(names)}; "
+        f"the workcell's: {', '.join(slots)}), and a class is taken as the slot of its index, "
+        f"so it would name the wrong slots. {'Train it again on recordings imported' if model else 'Import it again'} "
+        f"with --class-names {','.join(slots)}"
+    )
+
+
+def slot_names_note(names, slots, what: str) -> str:
+    """A note where ``what``'s classes are not named after the workcell's ``slots`` (as many of
+    them, in any order: :func:`slot_order_problem` refuses another order): each is then taken as
+    the slot of its index, which the note spells out ("" where they are the slots' names)."""
+    names, slots = [str(n) for n in names], [str(s) for s in slots]
+    if sorted(names) == sorted(slots) or len(names) != len(slots):
+        return ""
+    pairs = ", ".join(f"{n} -> {s}" for n, s in zip(names, slots))
+    return (
+        f"note: {what}'s classes are not named after the workcell's slots, so each is taken as "
+        f"the slot of its index: {pairs}"
+    )

@@ -161,6 +161,42 @@ def test_a_model_of_another_rate_than_the_hand_is_refused(tmp_path):
     assert '"event": "prediction"' in proc.stdout  # the model was used
 
 
+def test_classes_that_are_the_slots_in_another_order_are_refused_and_other_names_noted(tmp_path):
+    """A class is taken as the slot of its index, so a model or a replay whose classes are the
+    slots' names in another order named the wrong slots without a word; other names run, with
+    a note that pairs them."""
+    import dataclasses
+
+    import numpy as np
+    import torch
+
+    from hrc_viz.data import load
+
+    ckpt = torch.load(ROOT / "models" / "lstm.pt", weights_only=False, map_location="cpu")
+    ckpt["class_names"] = ["slot_2", "slot_1", "slot_3", "slot_4"]
+    torch.save(ckpt, tmp_path / "swapped.pt")
+    ckpt["class_names"] = ["1", "2", "3", "4"]
+    torch.save(ckpt, tmp_path / "numbered.pt")
+    proc = run_cli("app.py", "--headless", "--model", str(tmp_path / "swapped.pt"))
+    assert proc.returncode == 2 and "as its classes in another order (slot_2, slot_1" in proc.stderr
+    assert "--class-names slot_1,slot_2,slot_3,slot_4" in proc.stderr
+    proc = run_cli(
+        "app.py", "--headless", "--model", str(tmp_path / "numbered.pt"), "--trajectory", "0"
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "classes are not named after the workcell's slots" in proc.stdout
+    assert "1 -> slot_1, 2 -> slot_2" in proc.stdout
+    demo = load(ROOT / "assets" / "demo_recordings.npz")
+    names = np.array(["slot_4", "slot_3", "slot_2", "slot_1"])
+    dataclasses.replace(demo, class_names=names).save(tmp_path / "reversed.npz")
+    proc = run_cli("app.py", "--headless", "--no-model", "--replay", str(tmp_path / "reversed.npz"))
+    assert proc.returncode == 2 and "Import it again with --class-names" in proc.stderr
+    proc = run_cli(
+        "app.py", "--headless", "--model", str(ROOT / "models" / "lstm.pt"), "--trajectory", "0"
+    )
+    assert proc.returncode == 0 and "not named after" not in proc.stdout  # the shipped: as named
+
+
 def test_headless_bad_arguments_and_config(tmp_path):
     proc = run_cli("app.py", "--headless", "--trajectory", "99")
     assert proc.returncode == 2 and "--trajectory 99 out of range 0..11" in proc.stderr

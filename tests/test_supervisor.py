@@ -349,7 +349,7 @@ def benchmark_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProce
 
 def test_the_benchmark_refuses_a_model_of_another_rate_than_its_worker(tmp_path):
     """Its cells would have run without the model (the supervisor does not use it) and been
-    tabled as the model's."""
+    tabled as the model's; and one whose classes are the slots in another order."""
     import torch
     from conftest import ROOT, run_cli
 
@@ -364,6 +364,20 @@ def test_the_benchmark_refuses_a_model_of_another_rate_than_its_worker(tmp_path)
     assert proc.returncode == 2 and not (tmp_path / "out").exists()
     assert "learnt from hand samples at 60 Hz, but the hand comes at 30 Hz" in proc.stderr
     assert "demo_recordings.npz is the hand here" in proc.stderr
+    ckpt["rate_hz"], ckpt["class_names"] = 30.0, ["slot_4", "slot_3", "slot_2", "slot_1"]
+    torch.save(ckpt, models / "lstm.pt")  # the slots in another order: refused the same way
+    proc = run_cli("hrc_viz.supervisor", *args)
+    assert proc.returncode == 2 and "as its classes in another order" in proc.stderr
+    reversed_ = dataclasses.replace(
+        load(DEMO), class_names=np.array(["slot_4", "slot_3", "slot_2", "slot_1"])
+    )
+    reversed_.save(tmp_path / "reversed.npz")  # the worker's labels are slots, so the file too
+    args[2], args[4] = str(tmp_path / "reversed.npz"), "none"
+    proc = run_cli("hrc_viz.supervisor", *args)
+    assert (
+        proc.returncode == 2
+        and "reversed.npz has the workcell's slots as its classes" in proc.stderr
+    )
 
 
 def test_collaboration_benchmark_cli_writes_tables_json_and_plot_and_resumes(tmp_path):

@@ -64,3 +64,24 @@ def test_nearest_slot(cell):
     assert cell.nearest_slot(cell.slot_positions[2] + 0.01) == 2
     with pytest.raises(ValueError, match="finite"):
         cell.nearest_slot(np.array([np.nan, 0, 0]))
+
+
+def test_classes_named_after_the_slots_in_another_order_are_refused_and_other_names_noted(cell):
+    """A class is taken as the slot of its index: the slots' names in another order would name
+    the wrong slots (refused), other names are taken by index (noted, pairs spelt out)."""
+    from hrc_viz.workcell import slot_names_note, slot_order_problem
+
+    slots = cell.slot_names
+    assert slot_order_problem(slots, slots, "m.pt") == "" == slot_names_note(slots, slots, "m.pt")
+    swapped = [slots[1], slots[0], *slots[2:]]
+    problem = slot_order_problem(swapped, slots, "m.pt", model=True)
+    assert problem.startswith("m.pt has the workcell's slots as its classes in another order")
+    assert f"Train it again on recordings imported with --class-names {','.join(slots)}" in problem
+    assert "Import it again" in slot_order_problem(swapped, slots, "r.npz")
+    assert slot_names_note(swapped, slots, "m.pt") == ""  # refused, not noted
+    numbers = ["1", "2", "3", "4"]
+    assert slot_order_problem(numbers, slots, "m.pt") == ""
+    assert slot_names_note(numbers, slots, "m.pt") == (
+        "note: m.pt's classes are not named after the workcell's slots, so each is taken as the "
+        "slot of its index: 1 -> slot_1, 2 -> slot_2, 3 -> slot_3, 4 -> slot_4"
+    )

@@ -25,6 +25,7 @@ from hrc_viz.intent import checkpoint
 from hrc_viz.intent.baselines import minimum_jerk_rows
 from hrc_viz.intent.inputs import VELOCITY_WINDOW, Normalizer
 from hrc_viz.intent.models import LSTMNet, ModelConfig, Preprocessing
+from hrc_viz.workcell import slot_names_note, slot_order_problem
 
 
 def _np(t: torch.Tensor) -> np.ndarray:
@@ -291,6 +292,10 @@ class StreamingPredictor:
             )
         if workcell is not None and (problem := frame_problem(ckpt["normalizer"], workcell)):
             raise ValueError(f"{path}: {problem}")
+        if workcell is not None and (
+            problem := slot_order_problem(ckpt["class_names"], workcell.slot_names, str(path), True)
+        ):
+            raise ValueError(problem)
         return predictor
 
     def reset(self) -> None:
@@ -379,6 +384,17 @@ class StreamingPredictor:
 
 
 FRAME_M = 0.5  # m: training reaches centred this far from the workcell were in another frame
+
+
+def file_slot_note(path, workcell, name: str | None = None) -> str:
+    """A note where the model file at ``path`` (called ``name``) has classes not named after
+    ``workcell``'s slots (:func:`~hrc_viz.workcell.slot_names_note`; "" if not, or where the
+    file cannot be read: loading it says why).  Read without building the model."""
+    try:
+        ckpt = checkpoint.read(path)
+    except checkpoint.CheckpointError:
+        return ""
+    return slot_names_note(ckpt.get("class_names", []), workcell.slot_names, name or str(path))
 
 
 def file_start_note(path, rest_lookback: float, name: str | None = None) -> str:

@@ -78,7 +78,7 @@ class WebApp:
         camera=None,
         camera_label: str = "",
     ) -> None:
-        from hrc_viz.intent.streaming import StreamingPredictor, file_start_note
+        from hrc_viz.intent.streaming import StreamingPredictor, file_slot_note, file_start_note
 
         self.cfg = cfg
         self.server = viser.ViserServer(host=cfg.app.host, port=port, label="hrc_viz")
@@ -91,10 +91,16 @@ class WebApp:
             for name, path in model_files.items()
         }
         predictors["none"] = None
+
+        def said(name: str, path) -> str:  # what a model file's notes say of it
+            found = (
+                file_start_note(path, cfg.onset.rest_lookback, name),
+                file_slot_note(path, cell, name),
+            )
+            return "  \n".join(n for n in found if n)
+
         self.model_notes = {  # said in the panel while that model is chosen
-            name: note
-            for name, path in model_files.items()
-            if (note := file_start_note(path, cfg.onset.rest_lookback, name))
+            name: note for name, path in model_files.items() if (note := said(name, path))
         }
         self._ticks = 0
         self._shown_path = None

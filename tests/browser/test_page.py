@@ -176,7 +176,8 @@ def test_a_model_that_learnt_from_reaches_begun_mid_motion_says_so_while_it_is_c
 
 def test_a_model_of_another_rate_than_the_hand_says_it_is_not_used_while_chosen(browser, tmp_path):
     """The Model panel says so, with both rates, once the supervisor leaves a 60 Hz model unused
-    on the 30 Hz replay (models/lstm.pt marked 60 Hz), and no more with a model of its rate."""
+    on the 30 Hz replay (models/lstm.pt marked 60 Hz), and no more with a model of its rate; and
+    for a model whose classes are not the slots' names, which slot each is taken as."""
     import torch
 
     from hrc_viz.intent.shipped import shipped_models
@@ -184,13 +185,24 @@ def test_a_model_of_another_rate_than_the_hand_says_it_is_not_used_while_chosen(
     ckpt = torch.load(ROOT / "models" / "lstm.pt", weights_only=False, map_location="cpu")
     ckpt["rate_hz"] = 60.0
     torch.save(ckpt, tmp_path / "lstm60.pt")
-    web = make_app(models={**shipped_models(), "lstm60": tmp_path / "lstm60.pt"})
+    ckpt["rate_hz"], ckpt["class_names"] = 30.0, ["1", "2", "3", "4"]
+    torch.save(ckpt, tmp_path / "numbered.pt")
+    models = {
+        **shipped_models(),
+        "lstm60": tmp_path / "lstm60.pt",
+        "numbered": tmp_path / "numbered.pt",
+    }
+    web = make_app(models=models)
     try:
         web.loop.send("speed", 4.0)  # the replay's onsets come four times as often
         web.loop.start()
         page = open_page(browser, web)
         said = "the model learnt from samples at 60 Hz and the hand comes at 30 Hz"
         box = page.get_by_label("Intention model")
+        box.click()  # and classes named otherwise than the slots: the panel pairs them
+        page.get_by_role("option", name="numbered", exact=True).click()
+        pairs = "1 -> slot_1, 2 -> slot_2, 3 -> slot_3, 4 -> slot_4"
+        wait_until(lambda: page.get_by_text(pairs).count() == 1, 30, "the classes' slots to show")
         for name, noted in (("lstm60", True), ("lstm", False)):
             box.click()  # as a person opens the list and clicks an entry
             page.get_by_role("option", name=name, exact=True).click()
