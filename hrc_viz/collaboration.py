@@ -827,11 +827,12 @@ def main(argv: list[str] | None = None) -> int:
                 path = model_file(model, Path(args.models_dir))
                 if problem := rate_problem(predictor.rate_hz, test.rate_hz, str(path)):
                     raise ValueError(f"{problem}; {args.test} is the hand here")
-                if problem := slot_order_problem(read(path)["class_names"], slots, str(path), True):
+                names = read(path)["class_names"]
+                if problem := slot_order_problem(names, slots, str(path), True):
                     raise ValueError(problem)
                 for note in (
                     file_start_note(path, cfg.onset.rest_lookback),
-                    slot_names_note(read(path)["class_names"], slots, str(path)),
+                    slot_names_note(names, slots, str(path)),
                 ):
                     if note:
                         print(note)

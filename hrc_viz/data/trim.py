@@ -130,6 +130,13 @@ class Motion(NamedTuple):
     rest_after: float  # samples of rest after it ended
 
 
+def _band(trajectory: np.ndarray, distance: float, share: float) -> float:
+    """The band around a rest (m) for a motion of ``distance``: ``share`` of it or
+    :data:`NOISE_K` times ``trajectory``'s sensor noise, whichever is wider (at most half of
+    :data:`CLEAR`)."""
+    return max(share, min(NOISE_K * noise_m(trajectory) / distance, CLEAR / 2)) * distance
+
+
 def find_motion(trajectory: np.ndarray, share: float = SHARE, keep: int = KEEP) -> Motion | None:
     """The motion in ``trajectory``, or None if it reached nowhere.
 
@@ -148,7 +155,7 @@ def find_motion(trajectory: np.ndarray, share: float = SHARE, keep: int = KEEP) 
     distance = float(np.linalg.norm(rest_end - rest_start))
     if distance < STILL_M:
         return None
-    band = max(share, min(NOISE_K * noise_m(trajectory) / distance, CLEAR / 2)) * distance
+    band = _band(trajectory, distance, share)
     filled = fill_missing(trajectory)
     found = _crossings(filled, rest_start, rest_end, distance, band)
     if found is None:
@@ -215,8 +222,7 @@ def farthest_end(trajectory: np.ndarray, share: float = SHARE) -> int:
     found = _from_start(trajectory)
     if found is None or (far := float(found[0].max())) < STILL_M:
         return len(trajectory)
-    band = max(share, min(NOISE_K * noise_m(trajectory) / far, CLEAR / 2)) * far
-    return int(np.flatnonzero(found[0] >= far - band)[-1]) + 1
+    return int(np.flatnonzero(found[0] >= far - _band(trajectory, far, share))[-1]) + 1
 
 
 @dataclass(frozen=True)

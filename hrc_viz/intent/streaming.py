@@ -241,9 +241,8 @@ class StreamingPredictor:
         rate_hz: float | None = None,
     ) -> None:
         self.model, self.cfg, self.normalizer = model, cfg, normalizer
-        self.rate_hz = (
-            rate_hz  # of the samples it learnt from (None: not known); the supervisor checks it
-        )
+        # the rate of the samples it learnt from (None: not known); the supervisor checks it
+        self.rate_hz = rate_hz
         self.n_classes = cfg.n_classes
         self.lstm = isinstance(model, LSTMNet)
         if self.lstm:

@@ -15,9 +15,9 @@ flicker changes nothing, and it stays set until the worker's part is placed.
 A model that says the rate of the samples it learnt from (``rate_hz``, as the
 streaming networks do) is used only where the hand comes at that rate
 (:func:`rate_problem`): at another one the filter predicts nothing for the
-motion, as without a model, and logs ``model_unfit`` once per model, so the
-robot keeps to its plan and its speed scaling rather than follow a slot read
-at the wrong speed.
+motion, as without a model, and logs ``model_unfit`` at the first such motion
+in a row, so the robot keeps to its plan and its speed scaling rather than
+follow a slot read at the wrong speed.
 """
 
 from __future__ import annotations
@@ -96,7 +96,7 @@ class PredictionFilter:
         self._swap_at_onset = False
         self.hand_hz: float | None = None  # the hand's rate (the supervisor sets it every sample)
         self.refused: IntentModel | None = None  # the model in use, where its rate does not fit
-        self._told: set[int] = set()  # ids of models whose unfit rate the log has
+        self._told: IntentModel | None = None  # the unfit model the log last named
 
     def replace_model(self, model: IntentModel | None) -> None:
         """Use ``model`` (``None``: no intention recognition) from the next motion onset on."""
@@ -111,12 +111,13 @@ class PredictionFilter:
         model_hz = getattr(self.model, "rate_hz", None)
         if self.hand_hz is not None and rate_problem(model_hz, self.hand_hz):
             self.refused = self.model  # not used for this motion: no prediction, as without a model
-            if id(self.model) not in self._told:
-                self._told.add(id(self.model))
+            if self._told is not self.model:  # once for motions in a row
+                self._told = self.model
                 self.log.add(
                     EventKind.MODEL_UNFIT, model_hz=model_hz, hand_hz=round(self.hand_hz, 6)
                 )
             return
+        self._told = None  # fit now: said again should it become unfit
         if self.model is not None:
             self.model.reset()
             catch_up = getattr(self.model, "catch_up", None)  # one pass where a model has it
