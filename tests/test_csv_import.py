@@ -124,7 +124,8 @@ def test_malformed_rows_name_the_line(tmp_path, body, message):
 def test_bad_header_and_unknown_class(tmp_path):
     p = tmp_path / "h.csv"
     for header, problem in [
-        ("id,t,x,y,z,label", "missing trajectory; unknown 'id'"),
+        ("id,t,x,y,z,label", "unknown 'id'"),  # trajectory is optional: a file of one recording
+        ("trajectory,t,x,y,z", "missing label"),
         (
             "trajectory,t,x,y,z,label,subjet",
             "unknown 'subjet'",
@@ -382,3 +383,136 @@ def test_bad_column_maps_are_refused_with_the_reason(tmp_path, text, message):
     export.write_text("trajectory,Time,x,y,z,label\na,0,0,0,0,p\na,1,1,1,1,p\n")
     with pytest.raises(DatasetError, match=message):
         read_csv(export, 2.0, columns=column_map(text))
+
+
+def _trial(t, start, end):
+    """One reach's rows, t,x,y,z: straight from start to end."""
+    return [(ti, *(np.asarray(start) + (np.asarray(end) - start) * ti / t[-1])) for ti in t]
+
+
+def test_a_folder_of_one_file_per_trial_reads_as_the_one_file_of_all_with_labels_and_people_from_names(
+    tmp_path,
+):
+    """A lab's export: P<person>/T<target>_rep<k>.csv with t,x,y,z only; the same recordings in one
+    file with trajectory, label and subject columns give the same dataset."""
+    trials = [(3, 2, 1), (3, 1, 1), (12, 2, 1), (12, 2, 2), (3, 3, 2)]  # person, target, rep
+    one = ["trajectory,t,x,y,z,label,subject\n"]
+    for person, target, rep in trials:
+        t = np.linspace(0, 0.4 + 0.1 * target, 21 + 5 * target)  # to a grid point at 10 Hz
+        rows = _trial(t, [0, 0, 0], [0.1 * target, 0.05 * rep, 0.01 * person])
+        folder = tmp_path / "export" / f"P{person:02d}"
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / f"T{target}_rep{rep}.csv").write_text(
+            "t,x,y,z\n" + "".join(",".join(f"{v:.4f}" for v in r) + "\n" for r in rows)
+        )
+        one += [f"P{person:02d}/T{target}_rep{rep},{r[0]:.4f},{r[1]:.4f},{r[2]:.4f},{r[3]:.4f},"
+                f"{target},{person}\n" for r in rows]  # fmt: skip
+    (tmp_path / "all.csv").write_text("".join(one))
+    (tmp_path / "export" / "readme.txt").write_text("not a recording")  # not read: not .csv/.tsv
+    notes: list[str] = []
+    ds = read_csv(tmp_path / "export", 10.0, first_label=1, notes=notes,
+                  name_pattern=r"P(?P<subject>[0-9]+)/T(?P<label>[0-9]+)_")  # fmt: skip
+    # the folder's files in sorted order: P03/T1, P03/T2, P03/T3, P12/T2 rep1, P12/T2 rep2
+    order = sorted(trials, key=lambda p: (f"P{p[0]:02d}", f"T{p[1]}_rep{p[2]}"))
+    assert ds.subject.tolist() == [p for p, _, _ in order]
+    assert ds.labels.tolist() == [t - 1 for _, t, _ in order] and list(ds.class_names) == [
+        "1",
+        "2",
+        "3",
+    ]
+    assert notes == []  # integer person ids as the pattern reads them, no note needed
+    joined = read_csv(tmp_path / "all.csv", 10.0, first_label=1)  # trajectory ids sort the same
+    by_id = {k: joined.trajectory(k) for k in range(len(joined))}
+    for k, (person, target, rep) in enumerate(order):
+        j = trials.index((person, target, rep))
+        np.testing.assert_array_equal(ds.trajectory(k), by_id[j])
+        np.testing.assert_allclose(
+            ds.trajectory(k)[-1], [0.1 * target, 0.05 * rep, 0.01 * person], atol=1e-3
+        )
+    # listed files instead of the folder: read in the order given
+    files = [
+        tmp_path / "export" / "P12" / "T2_rep2.csv",
+        tmp_path / "export" / "P03" / "T3_rep2.csv",
+    ]
+    ds = read_csv(files, 10.0, first_label=1, name_pattern=r"P(?P<subject>\d+)/T(?P<label>\d+)")
+    assert ds.subject.tolist() == [12, 3] and ds.labels.tolist() == [1, 2]
+
+
+def test_trajectory_ids_are_per_file_and_a_file_without_the_column_is_one_recording(tmp_path):
+    """Two sessions' files both numbering their trials from 1 keep four recordings, not two."""
+    for session, (a, b) in enumerate([("x", "y"), ("y", "x")]):
+        (tmp_path / f"s{session}.csv").write_text(
+            f"trajectory,t,x,y,z,label\n1,0,0,0,0,{a}\n1,1,1,0,0,{a}\n2,0,0,0,0,{b}\n2,1,0,1,0,{b}\n"
+        )
+    ds = read_csv([tmp_path / "s0.csv", tmp_path / "s1.csv"], 2.0)
+    assert len(ds) == 4 and ds.labels.tolist() == [0, 1, 1, 0]
+    assert ds.lengths.tolist() == [3, 3, 3, 3]
+    single = tmp_path / "one.csv"
+    single.write_text("t,x,y,z,label\n0,0,0,0,x\n0.5,1,0,0,x\n")
+    notes: list[str] = []
+    ds = read_csv(single, 2.0, notes=notes)
+    assert len(ds) == 1 and ds.lengths.tolist() == [2]
+    assert notes == [
+        "one.csv has no trajectory column: read as one recording (a file of several needs a "
+        "column saying which recording each row is)"
+    ]
+    single.write_text("t,x,y,z,label\n0,0,0,0,x\n0.5,1,0,0,x\n0,0,0,0,x\n0.5,0,1,0,x\n")
+    with pytest.raises(
+        DatasetError,
+        match=r"one.csv line 4: t = 0.0 does not increase within the file \(no trajectory "
+        r"column\) \(previous 0.5\): a file of several recordings needs a trajectory column",
+    ):
+        read_csv(single, 2.0)
+
+
+def test_several_files_note_their_separators_once_with_a_count(tmp_path):
+    body = ["t", "x", "y", "z", "label"], ["0", "0", "0", "0", "x"], ["1", "1", "0", "0", "x"]
+    for name, sep in (("a", ","), ("b", "\t"), ("c", "\t")):
+        (tmp_path / f"{name}.tsv").write_text("".join(sep.join(r) + "\n" for r in body))
+    notes: list[str] = []
+    ds = read_csv(tmp_path, 2.0, notes=notes)
+    assert len(ds) == 3 and notes == ["2 of the 3 files: fields separated by tabs"]
+
+
+@pytest.mark.parametrize(
+    "files, pattern, message",
+    [
+        (["P1_T1.csv", "P2-T1.csv"], r"P(?P<subject>\d+)_T(?P<label>\d+)",
+         r"P2-T1.csv: --name-pattern .* does not match its path"),
+        (["P1_T1.csv"], r"P(?P<person>\d+)", r"must name what it reads with \(\?P<label>...\) and/or "
+         r"\(\?P<subject>...\); it has \(\?P<person>...\)"),
+        (["P1_T1.csv"], r"P(\d+)", r"must name what it reads with"),
+        (["P1_T1.csv"], r"P(?P<label>\d+", r"is not a regular expression"),
+        (["P1_T1.csv"], r"(?P<subject>[a-z]*)_T", r"P1_T1.csv: --name-pattern .* reads an empty subject"),
+        (["L_T1.csv"], r"T(?P<label>\d+)", r"L_T1.csv line 1: label is both a column of the file and a "
+         r"group of --name-pattern: drop one"),
+        (["P1_T1.csv", "S_T2.csv"], r"T(?P<label>\d+)", r"S_T2.csv says who made its recordings "
+         r"\(subject\) and .*P1_T1.csv does not: give every file a subject column, or none"),
+    ],
+)  # fmt: skip
+def test_bad_file_names_and_patterns_are_refused_with_the_reason(tmp_path, files, pattern, message):
+    headers = {"L_T1.csv": "t,x,y,z,label", "S_T2.csv": "t,x,y,z,subject"}
+    rows = {"L_T1.csv": ",x", "S_T2.csv": ",4"}
+    for name in files:
+        tail = rows.get(name, "")
+        (tmp_path / name).write_text(
+            f"{headers.get(name, 't,x,y,z')}\n0,0,0,0{tail}\n1,1,0,0{tail}\n"
+        )
+    with pytest.raises(DatasetError, match=message):
+        read_csv([tmp_path / name for name in files], 2.0, name_pattern=pattern)
+
+
+def test_missing_files_empty_folders_and_a_file_given_twice_are_refused(tmp_path):
+    p = tmp_path / "a.csv"
+    p.write_text("t,x,y,z,label\n0,0,0,0,x\n1,1,0,0,x\n")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(DatasetError, match="empty is a folder with no .csv or .tsv file in it"):
+        read_csv([p, tmp_path / "empty"], 2.0)
+    with pytest.raises(DatasetError, match="CSV file not found: .*b.csv"):
+        read_csv([p, tmp_path / "b.csv"], 2.0)
+    with pytest.raises(
+        DatasetError, match="a.csv is given twice: its recordings would be counted twice"
+    ):
+        read_csv([p, tmp_path], 2.0)  # once by name and once in its folder
+    with pytest.raises(DatasetError, match=r"\.\./a.csv is given twice \(as .*/a.csv\)"):
+        read_csv([p, tmp_path / "empty" / ".." / "a.csv"], 2.0)

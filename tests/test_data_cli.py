@@ -87,6 +87,38 @@ def test_import_csv_and_errors(tmp_path):
     assert proc.returncode == 2 and "dataset file not found" in proc.stderr
 
 
+def test_import_csv_of_a_folder_of_one_file_per_trial_reads_people_and_labels_from_names(tmp_path):
+    """A lab's export: sub-<k>/trial_<target>_<rep>.csv, each with its own columns (Frame, time,
+    X, Y, Z in mm); --columns names them, --name-pattern reads person and target from the path."""
+    from hrc_viz.data.format import load
+
+    export = tmp_path / "export"
+    for person in (1, 2):
+        (export / f"sub-{person}").mkdir(parents=True)
+        for target in (1, 2):
+            rows = "".join(
+                f"{k},{k / 20:.3f},{100 * target * k / 10:.1f},{50 * person * k / 10:.1f},0\n"
+                for k in range(11)
+            )
+            (export / f"sub-{person}" / f"trial_{target}_1.csv").write_text(
+                "Frame,time,X,Y,Z\n" + rows
+            )
+    out = tmp_path / "lab.npz"
+    proc = cli("import-csv", str(export), "--out", str(out), "--rate", "20", "--unit", "mm",
+               "--columns", "t=time,x=X,y=Y,z=Z", "--first-label", "1",
+               "--name-pattern", r"sub-(?P<subject>\d+)/trial_(?P<label>\d+)_")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "4 trajectories" in proc.stdout and "subjects: 2 (1, 2)" in proc.stdout
+    assert "  ignored columns: Frame\n" in proc.stdout and not notes_besides_start(proc.stdout)
+    ds = load(out)
+    assert ds.subject.tolist() == [1, 1, 2, 2] and ds.labels.tolist() == [0, 1, 0, 1]
+    assert abs(ds.trajectory(3)[-1, 0] - 0.2) < 1e-6 and abs(ds.trajectory(3)[-1, 1] - 0.1) < 1e-6
+    proc = cli("import-csv", str(export), "--out", str(out), "--columns", "t=time,x=X,y=Y,z=Z",
+               "--name-pattern", r"person(?P<subject>\d+)/trial_(?P<label>\d+)_")  # fmt: skip
+    assert proc.returncode == 2 and "does not match its path" in proc.stderr
+    assert "sub-1/trial_1_1.csv" in proc.stderr  # the first file it does not match, named
+
+
 def test_merge_joins_one_reach_files_and_refuses_a_file_given_twice(tmp_path):
     import numpy as np
 

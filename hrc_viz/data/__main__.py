@@ -134,9 +134,17 @@ def main(argv: list[str] | None = None) -> int:
         "trajectory,t,x,y,z,label (t in s, x,y,z in m; empty x,y,z marks a missing sample) and, "
         "optionally, subject (who made the recording, an integer person id or a name with one "
         "number, P01 read as 1: with it, train holds out whole people for early stopping). A file "
-        "with other column names or more columns: --columns. Each trajectory is resampled to --rate.",
+        "with other column names or more columns: --columns. Several files, or folders of them (a "
+        "lab's export of one file per trial), are read as one dataset; a file with no trajectory "
+        "column is one recording, and --name-pattern reads its label and subject from its name. "
+        "Each trajectory is resampled to --rate.",
     )
-    imp.add_argument("csv", metavar="IN.csv")
+    imp.add_argument(
+        "csv",
+        nargs="+",
+        metavar="IN.csv",
+        help="a CSV file, or several, or a folder (its .csv and .tsv files, subfolders included)",
+    )
     imp.add_argument("--out", required=True, metavar="OUT.npz")
     imp.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")
     imp.add_argument("--class-names", help="comma-separated class names, in class-index order")
@@ -145,6 +153,13 @@ def main(argv: list[str] | None = None) -> int:
         metavar="FORMAT=YOURS,...",
         help="your file's names for the columns, e.g. trajectory=trial,t=time,x=pos_x,label=target,"
         "subject=participant (those not given keep their names); other columns are then ignored",
+    )
+    imp.add_argument(
+        "--name-pattern",
+        metavar="REGEX",
+        help="read each file's label and/or subject from its path, with the named groups "
+        "(?P<label>...) and (?P<subject>...): e.g. 'P(?P<subject>[0-9]+)_T(?P<label>[0-9]+)' "
+        "reads P03_T2_rep1.csv as person 3, label 2 (searched in the path as given or found)",
     )
     imp.add_argument(
         "--first-label",
@@ -299,10 +314,13 @@ def main(argv: list[str] | None = None) -> int:
                 columns,
                 notes,
                 args.frame_rate,
+                args.name_pattern,
             )
             ds.save(args.out)
             print(info(ds, args.out))
-            if columns is not None and (ignored := ignored_columns(args.csv, columns)):
+            if columns is not None and (
+                ignored := ignored_columns(args.csv, columns, args.name_pattern)
+            ):
                 print(f"  ignored columns: {', '.join(ignored)}")
             for note in notes:
                 print(f"  {note}")

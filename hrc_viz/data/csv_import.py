@@ -12,7 +12,13 @@
   are ignored, and :func:`ignored_columns` says which.
 * One row per sample; rows of a trajectory share its ``trajectory`` id (any
   text) and may come in any order of trajectories, but within one trajectory
-  ``t`` must increase.  ``t`` in seconds and ``x, y, z`` in metres, world frame
+  ``t`` must increase.  A file without a ``trajectory`` column is one
+  recording.
+* Several files (a lab's export of one file per trial, or a folder of them)
+  are read as one dataset, in the order given; a trajectory id names a
+  recording of its own file only.  A trial's ``label`` and ``subject`` can
+  come from its file's path instead of columns (``name_pattern``, a regular
+  expression with the named groups ``label`` and ``subject``).  ``t`` in seconds and ``x, y, z`` in metres, world frame
   (or the units given: ``t_unit``, ``unit``); an empty
   field or ``nan`` in all three marks a missing sample.
 * ``label`` is a class name, or an integer class index counted from
@@ -54,6 +60,8 @@ from hrc_viz.data.format import Dataset, DatasetError, from_trajectories
 
 HEADER = ["trajectory", "t", "x", "y", "z", "label"]
 OPTIONAL_COLUMNS = ["subject"]
+# Without a trajectory column a file is one recording; label and subject can come from its name.
+NEEDED = ["t", "x", "y", "z", "label"]
 
 
 def _number(
@@ -81,7 +89,7 @@ END_SLACK = 0.25  # of a period: a last sample this much before the next grid po
 
 
 def read_csv(
-    path: str | Path,
+    path: str | Path | list[str | Path],
     rate_hz: float,
     class_names: list[str] | None = None,
     t_unit: str = "s",
@@ -90,8 +98,18 @@ def read_csv(
     columns: dict[str, str] | None = None,
     notes: list[str] | None = None,
     frame_hz: float | None = None,
+    name_pattern: str | None = None,
 ) -> Dataset:
-    """Read and resample a CSV of recordings into a :class:`Dataset` at ``rate_hz``.
+    """Read and resample a CSV of recordings, or several, into a :class:`Dataset` at ``rate_hz``.
+
+    ``path`` is one file, or a list of files and folders (a folder stands for its ``.csv``
+    and ``.tsv`` files, in sorted order, subfolders included): a lab's export of one file
+    per trial.  Their recordings are joined in the order given; a trajectory id names a
+    recording of its own file only, and a file without a ``trajectory`` column is one
+    recording.  ``name_pattern`` is a regular expression searched in each file's path (as
+    given, or under its folder) whose named groups ``label`` and ``subject`` stand for
+    those columns: ``P(?P<subject>[0-9]+)_T(?P<label>[0-9]+)`` reads ``P03_T2_rep1.csv``
+    as person 3 reaching for class 2.
 
     With ``frame_hz``, ``t`` is a frame number of a recording made at ``frame_hz`` (a
     motion-capture export's ``Frame`` column; sub-frames as decimals): ``t / frame_hz`` s.
@@ -106,9 +124,8 @@ def read_csv(
     Where person ids were read from names (``P01`` -> 1), a line saying so is
     appended to ``notes``.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise DatasetError(f"CSV file not found: {path}")
+    paths = csv_files(path)
+    source = str(paths[0]) if len(paths) == 1 else f"the {len(paths)} files"
     if not (rate_hz > 0 and math.isfinite(rate_hz)):
         raise DatasetError(f"rate must be a positive number of Hz, got {rate_hz}")
     if frame_hz is not None and not (frame_hz > 0 and math.isfinite(frame_hz)):
@@ -123,58 +140,33 @@ def read_csv(
             f"units must be t in {'/'.join(TIME_UNITS)} and x,y,z in {'/'.join(LENGTH_UNITS)}, "
             f"got {t_unit!r} and {unit!r}"
         )
-    samples: dict[str, list[tuple[float, float, float, float]]] = {}
-    labels: dict[str, str] = {}
-    subjects: dict[str, str] = {}
-    first_seen: dict[str, str] = {}  # subject text -> where it first appears
-    with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark
-        delimiter = _delimiter(fh, path, notes)
-        reader = csv.reader(fh, delimiter=delimiter)
-        columns = _columns(next(reader, None), path, columns)
-        comma = delimiter == ";"
-        with_subject = "subject" in columns
-        for row in reader:
-            where = f"{path} line {reader.line_num}"
-            if not row or all(not c.strip() for c in row):
-                continue
-            if len(row) != len(columns):
-                raise DatasetError(
-                    f"{where}: expected {len(columns)} fields ({','.join(columns)}), got {len(row)}"
-                )
-            field = {name: c.strip() for name, c in zip(columns, row) if name is not None}
-            traj, label = field["trajectory"], field["label"]
-            if not traj:
-                raise DatasetError(f"{where}: empty trajectory id")
-            if not label:
-                raise DatasetError(f"{where}: empty label")
-            t = _number(field["t"], "t", where, allow_missing=False, decimal_comma=comma)
-            xyz = [
-                _number(field[name], name, where, allow_missing=True, decimal_comma=comma)
-                for name in "xyz"
-            ]
-            if any(math.isnan(v) for v in xyz) and not all(math.isnan(v) for v in xyz):
-                raise DatasetError(f"{where}: a missing sample needs x, y and z all empty or nan")
-            previous = samples.setdefault(traj, [])
-            if previous and t <= previous[-1][0]:
-                raise DatasetError(
-                    f"{where}: t = {t} does not increase within trajectory {traj!r} (previous {previous[-1][0]})"
-                )
-            if labels.setdefault(traj, label) != label:
-                raise DatasetError(
-                    f"{where}: trajectory {traj!r} changes label from {labels[traj]!r} to {label!r}"
-                )
-            if with_subject:
-                subject = field["subject"]
-                if not subject:
-                    raise DatasetError(f"{where}: empty subject (who made the recording)")
-                first_seen.setdefault(subject, where)
-                if subjects.setdefault(traj, subject) != subject:
-                    raise DatasetError(
-                        f"{where}: trajectory {traj!r} changes subject from {subjects[traj]!r} to {subject!r}"
-                    )
-            previous.append((t, *xyz))
+    pattern = _name_pattern(name_pattern)
+    read = _Read()
+    delimiters: dict[str, list[Path]] = {}
+    with_subject: dict[bool, Path] = {}
+    whole_files: list[Path] = []
+    for file in paths:
+        named = _from_name(pattern, file) if pattern is not None else {}
+        delimiter, has_subject, whole = _read_file(file, columns, named, read)
+        delimiters.setdefault(delimiter, []).append(file)
+        with_subject.setdefault(has_subject, file)
+        if whole:
+            whole_files.append(file)
+    if len(with_subject) > 1:
+        raise DatasetError(
+            f"{with_subject[True]} says who made its recordings (subject) and {with_subject[False]} "
+            "does not: give every file a subject column, or none"
+        )
+    if notes is not None:
+        notes.extend(_delimiter_notes(delimiters, len(paths)))
+        if len(paths) == 1 and whole_files:
+            notes.append(
+                f"{paths[0].name} has no trajectory column: read as one recording (a file of "
+                "several needs a column saying which recording each row is)"
+            )
+    samples = read.samples
     if not samples:
-        raise DatasetError(f"{path}: no samples after the header")
+        raise DatasetError(f"{source}: no samples after the header")
     if frame_hz is None and notes is not None and (frames := _frame_like(samples)):
         notes.append(
             f"note: t counts whole numbers in steps of 1 ({frames}), read as {t_unit}: at "
@@ -182,35 +174,190 @@ def read_csv(
             "straight lines. Are they frame numbers? Give their rate: --frame-rate HZ"
         )
 
-    ids = _subject_ids(first_seen, notes) if with_subject else {}
-    names, index = _classes(list(labels.values()), class_names, path, first_label, notes)
+    has_subject = True in with_subject
+    ids = _subject_ids(read.first_seen, notes) if has_subject else {}
+    names, index = _classes(list(read.labels.values()), class_names, source, first_label, notes)
     trajectories, label_ids = [], []
-    for traj_id, rows in samples.items():
+    for key, rows in samples.items():
+        what = _recording(key)
         arr = np.array(rows) * ([t_scale] + [LENGTH_UNITS[unit]] * 3)
         if len(arr) < 2:
-            raise DatasetError(
-                f"{path}: trajectory {traj_id!r} has only {len(arr)} sample; need at least 2"
-            )
+            raise DatasetError(f"{what} has only {len(arr)} sample; need at least 2")
         if arr[-1, 0] - arr[0, 0] > LONGEST_S:
             raise DatasetError(
-                f"{path}: trajectory {traj_id!r} lasts {arr[-1, 0] - arr[0, 0]:g} s, more than a "
+                f"{what} lasts {arr[-1, 0] - arr[0, 0]:g} s, more than a "
                 f"reach ({LONGEST_S:g} s): is t in ms (--t-unit ms), or frame numbers (--frame-rate HZ)?"
             )
         resampled = resample(arr[:, 0], arr[:, 1:], rate_hz)
         valid = int(np.isfinite(resampled[:, 0]).sum())
         if valid < 2:
             raise DatasetError(
-                f"{path}: trajectory {traj_id!r} has {valid} valid sample{'' if valid == 1 else 's'} "
+                f"{what} has {valid} valid sample{'' if valid == 1 else 's'} "
                 f"at {rate_hz:g} Hz ({int(np.isfinite(arr[:, 1]).sum())} in the file); a reach needs "
                 "at least 2: leave it out of the file"
             )
         trajectories.append(resampled)
-        label_ids.append(index[labels[traj_id]])
-    subject = [ids[subjects[traj_id]] for traj_id in samples] if with_subject else None
+        label_ids.append(index[read.labels[key]])
+    subject = [ids[read.subjects[key]] for key in samples] if has_subject else None
     try:
         return from_trajectories(trajectories, label_ids, names, rate_hz, subject=subject)
     except DatasetError as exc:
-        raise DatasetError(f"{path}: {exc}") from None
+        raise DatasetError(f"{source}: {exc}") from None
+
+
+CSV_SUFFIXES = (".csv", ".tsv")
+
+
+def csv_files(path: str | Path | list[str | Path]) -> list[Path]:
+    """The files ``read_csv`` reads for ``path``: a file, or a list of files and folders
+    (each folder's ``.csv`` and ``.tsv`` files, subfolders included, in sorted order).
+    Missing files, empty folders and a file given twice are refused."""
+    given = [Path(p) for p in path] if isinstance(path, (list, tuple)) else [Path(path)]
+    if not given:
+        raise DatasetError("no CSV file given")
+    files: list[Path] = []
+    for p in given:
+        if p.is_dir():
+            found = sorted(
+                f for f in p.rglob("*") if f.suffix.lower() in CSV_SUFFIXES and f.is_file()
+            )
+            if not found:
+                raise DatasetError(f"{p} is a folder with no .csv or .tsv file in it")
+            files.extend(found)
+        elif p.is_file():
+            files.append(p)
+        else:
+            raise DatasetError(f"CSV file not found: {p}")
+    seen: dict[Path, Path] = {}
+    for f in files:
+        if (twice := seen.setdefault(f.resolve(), f)) is not f:
+            same = "" if str(twice) == str(f) else f" (as {twice})"
+            raise DatasetError(f"{f} is given twice{same}: its recordings would be counted twice")
+    return files
+
+
+NAME_FIELDS = ("label", "subject")
+
+
+def _name_pattern(text: str | None) -> re.Pattern | None:
+    """``--name-pattern`` compiled and checked: named groups are among :data:`NAME_FIELDS`."""
+    if text is None:
+        return None
+    try:
+        pattern = re.compile(text)
+    except re.error as exc:
+        raise DatasetError(f"--name-pattern {text!r} is not a regular expression: {exc}") from None
+    groups = list(pattern.groupindex)
+    wrong = [g for g in groups if g not in NAME_FIELDS]
+    if wrong or not groups:
+        got = f"; it has (?P<{wrong[0]}>...)" if wrong else ""
+        raise DatasetError(
+            f"--name-pattern {text!r} must name what it reads with (?P<label>...) and/or "
+            f"(?P<subject>...){got}, e.g. P(?P<subject>[0-9]+)_T(?P<label>[0-9]+)"
+        )
+    return pattern
+
+
+def _from_name(pattern: re.Pattern, path: Path) -> dict[str, str]:
+    """The fields ``pattern`` reads from ``path`` as given (``label``, ``subject``)."""
+    text = path.as_posix()
+    match = pattern.search(text)
+    if match is None:
+        raise DatasetError(
+            f"{path}: --name-pattern {pattern.pattern!r} does not match its path {text!r}"
+        )
+    fields = {name: (match[name] or "").strip() for name in pattern.groupindex}
+    empty = [name for name, value in fields.items() if not value]
+    if empty:
+        raise DatasetError(
+            f"{path}: --name-pattern {pattern.pattern!r} reads an empty {empty[0]} from {text!r}"
+        )
+    return fields
+
+
+class _Read:
+    """What the files read so far hold, by recording: ``(file, trajectory id or None)``."""
+
+    def __init__(self) -> None:
+        self.samples: dict[tuple[Path, str | None], list[tuple[float, float, float, float]]] = {}
+        self.labels: dict[tuple[Path, str | None], str] = {}
+        self.subjects: dict[tuple[Path, str | None], str] = {}
+        self.first_seen: dict[str, str] = {}  # subject text -> where it first appears
+
+
+def _recording(key: tuple[Path, str | None]) -> str:
+    path, traj = key
+    return f"{path}" if traj is None else f"{path}: trajectory {traj!r}"
+
+
+def _read_file(
+    path: Path,
+    columns: dict[str, str] | None,
+    named: dict[str, str],
+    read: _Read,
+) -> tuple[str, bool, bool]:
+    """Read one file's rows into ``read``: its delimiter, whether it says who made its
+    recordings, and whether it has no trajectory column (the file is one recording)."""
+    with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark
+        delimiter = _delimiter(fh)
+        reader = csv.reader(fh, delimiter=delimiter)
+        header = _columns(next(reader, None), path, columns, set(named))
+        comma = delimiter == ";"
+        whole = "trajectory" not in header
+        with_subject = "subject" in header or "subject" in named
+        for row in reader:
+            where = f"{path} line {reader.line_num}"
+            if not row or all(not c.strip() for c in row):
+                continue
+            if len(row) != len(header):
+                raise DatasetError(
+                    f"{where}: expected {len(header)} fields ({','.join(h or '-' for h in header)}), "
+                    f"got {len(row)}"
+                )
+            field = {name: c.strip() for name, c in zip(header, row) if name is not None}
+            field.update(named)
+            traj = None if whole else field["trajectory"]
+            label = field["label"]
+            if traj is not None and not traj:
+                raise DatasetError(f"{where}: empty trajectory id")
+            if not label:
+                raise DatasetError(f"{where}: empty label")
+            key = (path, traj)
+            what = f"trajectory {traj!r}" if traj is not None else "the file (no trajectory column)"
+            t = _number(field["t"], "t", where, allow_missing=False, decimal_comma=comma)
+            xyz = [
+                _number(field[name], name, where, allow_missing=True, decimal_comma=comma)
+                for name in "xyz"
+            ]
+            if any(math.isnan(v) for v in xyz) and not all(math.isnan(v) for v in xyz):
+                raise DatasetError(f"{where}: a missing sample needs x, y and z all empty or nan")
+            previous = read.samples.setdefault(key, [])
+            if previous and t <= previous[-1][0]:
+                several_hint = (
+                    ": a file of several recordings needs a trajectory column"
+                    if traj is None
+                    else ""
+                )
+                raise DatasetError(
+                    f"{where}: t = {t} does not increase within {what} (previous "
+                    f"{previous[-1][0]}){several_hint}"
+                )
+            if read.labels.setdefault(key, label) != label:
+                raise DatasetError(
+                    f"{where}: {what} changes label from {read.labels[key]!r} to {label!r}"
+                )
+            if with_subject:
+                subject = field["subject"]
+                if not subject:
+                    raise DatasetError(f"{where}: empty subject (who made the recording)")
+                origin = f"{path} (its name)" if "subject" in named else where
+                read.first_seen.setdefault(subject, origin)
+                if read.subjects.setdefault(key, subject) != subject:
+                    raise DatasetError(
+                        f"{where}: {what} changes subject from {read.subjects[key]!r} to {subject!r}"
+                    )
+            previous.append((t, *xyz))
+    return delimiter, with_subject, whole
 
 
 def _frame_like(samples: dict[str, list[tuple[float, float, float, float]]]) -> str:
@@ -231,31 +378,47 @@ def _frame_like(samples: dict[str, list[tuple[float, float, float, float]]]) -> 
 DELIMITERS = {",": "commas", "\t": "tabs", ";": "semicolons"}
 
 
-def _delimiter(fh, path: Path, notes: list[str] | None) -> str:
+def _delimiter(fh) -> str:
     """What separates the fields: a comma, or where the header has none a tab, else a semicolon.
 
-    Reads the header line and rewinds ``fh``.  Anything but commas is noted.
+    Reads the header line and rewinds ``fh``.
     """
     start = fh.tell()
     header = fh.readline()
     fh.seek(start)
-    found = next((d for d in DELIMITERS if d in header), ",")
-    if found != "," and notes is not None:
+    return next((d for d in DELIMITERS if d in header), ",")
+
+
+def _delimiter_notes(files: dict[str, list[Path]], count: int) -> list[str]:
+    """A note for each separator but commas: the file's name, or how many of the files."""
+    notes = []
+    for found, these in files.items():
+        if found == ",":
+            continue
         decimal = ", and a decimal comma in a number read as a point" if found == ";" else ""
-        notes.append(f"{path.name}: fields separated by {DELIMITERS[found]}{decimal}")
-    return found
+        where = f"{these[0].name}: " if count == 1 else f"{len(these)} of the {count} files: "
+        notes.append(f"{where}fields separated by {DELIMITERS[found]}{decimal}")
+    return notes
 
 
 def _columns(
-    header: list[str] | None, path: Path, mapping: dict[str, str] | None = None
+    header: list[str] | None,
+    path: Path,
+    mapping: dict[str, str] | None = None,
+    named: set[str] = frozenset(),
 ) -> list[str | None]:
     """This format's name of each of the header's columns (``None``: ignored), checked.
 
-    Without ``mapping``: all of HEADER, optionally ``subject``, nothing else.
-    With it (this format's name -> the file's), the file's names it gives
-    stand for this format's, and columns it does not name are ignored.
+    Without ``mapping``: t, x, y, z, label, optionally ``trajectory`` (without it the
+    file is one recording) and ``subject``, nothing else.  With it (this format's name ->
+    the file's), the file's names it gives stand for this format's, and columns it does
+    not name are ignored.  ``named`` are the fields the file's name gives
+    (``--name-pattern``): not needed as columns, and refused as columns too.
     """
-    expected = f"{','.join(HEADER)} (and optionally {','.join(OPTIONAL_COLUMNS)}), in any order"
+    expected = (
+        f"{','.join(NEEDED)} (and trajectory where a file holds more than one recording, and "
+        f"optionally {','.join(OPTIONAL_COLUMNS)}), in any order"
+    )
     if header is None:
         raise DatasetError(f"{path} line 1: no header; the columns must be {expected}")
     columns = [h.strip().lower() for h in header]
@@ -265,9 +428,21 @@ def _columns(
             f"by commas, tabs or semicolons ({expected})"
         )
     if mapping is not None:
-        return _mapped(columns, path, mapping)
+        found = _mapped(columns, path, mapping, named)
+    else:
+        found = _unmapped(columns, path, named, expected)
+    twice = next((name for name in named if name in found), None)
+    if twice is not None:
+        raise DatasetError(
+            f"{path} line 1: {twice} is both a column of the file and a group of --name-pattern: "
+            "drop one"
+        )
+    return found
+
+
+def _unmapped(columns: list[str], path: Path, named: set[str], expected: str) -> list[str | None]:
     problems = []
-    missing = [c for c in HEADER if c not in columns]
+    missing = [c for c in NEEDED if c not in columns and c not in named]
     unknown = [c for c in columns if c not in HEADER + OPTIONAL_COLUMNS]
     repeated = sorted({c for c in columns if columns.count(c) > 1})
     if missing:
@@ -289,7 +464,9 @@ def _columns(
     return columns
 
 
-def _mapped(columns: list[str], path: Path, mapping: dict[str, str]) -> list[str | None]:
+def _mapped(
+    columns: list[str], path: Path, mapping: dict[str, str], from_name: set[str] = frozenset()
+) -> list[str | None]:
     ours = HEADER + OPTIONAL_COLUMNS
     wrong = [name for name in mapping if name not in ours]
     if wrong:
@@ -304,7 +481,7 @@ def _mapped(columns: list[str], path: Path, mapping: dict[str, str]) -> list[str
             raise DatasetError(f"{path} line 1: column {their!r} ({name}) is repeated")
         if their in columns:
             named.append(name)
-        elif name in HEADER or name in mapping:
+        elif (name in NEEDED and name not in from_name) or name in mapping:
             given = f" (--columns {name}={mapping[name]})" if name in mapping else ""
             raise DatasetError(
                 f"{path} line 1: no column {their!r} for {name}{given}; the header has "
@@ -317,12 +494,20 @@ def _mapped(columns: list[str], path: Path, mapping: dict[str, str]) -> list[str
     return [by_theirs.get(c) for c in columns]
 
 
-def ignored_columns(path: str | Path, mapping: dict[str, str]) -> list[str]:
-    """The header's columns that ``read_csv(..., columns=mapping)`` ignores, as the file names them."""
-    with Path(path).open(newline="", encoding="utf-8-sig") as fh:
-        header = next(csv.reader(fh, delimiter=_delimiter(fh, Path(path), None)), None)
-    columns = _columns(header, Path(path), mapping)
-    return [h.strip() for h, name in zip(header or [], columns) if name is None]
+def ignored_columns(
+    path: str | Path | list[str | Path], mapping: dict[str, str], name_pattern: str | None = None
+) -> list[str]:
+    """The headers' columns that ``read_csv(..., columns=mapping)`` ignores, as the files name
+    them (each once, in the order first met)."""
+    pattern = _name_pattern(name_pattern)
+    ignored: list[str] = []
+    for file in csv_files(path):
+        with file.open(newline="", encoding="utf-8-sig") as fh:
+            header = next(csv.reader(fh, delimiter=_delimiter(fh)), None)
+        named = set(_from_name(pattern, file)) if pattern is not None else set()
+        columns = _columns(header, file, mapping, named)
+        ignored += [h.strip() for h, name in zip(header or [], columns) if name is None]
+    return list(dict.fromkeys(ignored))
 
 
 NAMED_ID = re.compile(r"([^0-9]*)([0-9]+)([^0-9]*)")  # text around one number: P01, sub-3, 12b
@@ -403,7 +588,7 @@ def _label_number(label: str) -> int | None:
 def _classes(
     labels: list[str],
     class_names: list[str] | None,
-    path: Path,
+    path: Path | str,
     first_label: int = 0,
     notes: list[str] | None = None,
 ) -> tuple[list[str], dict[str, int]]:
