@@ -36,6 +36,9 @@ class HandSource(ABC):
     target: int | None = None
     busy: bool = True
     live: bool = False  # True: read waits for the world (a camera's next frame), t is not used
+    # Samples a live camera dropped just before the one ``read`` last gave (frames that came
+    # while the tracker was busy): the loops tick them first, as samples not seen.
+    missed: int = 0
 
     @abstractmethod
     def read(self, t: float) -> np.ndarray | None:
@@ -44,6 +47,11 @@ class HandSource(ABC):
     def finished(self, t: float) -> bool:
         """Whether the source has nothing more to give after ``t`` (a live source never finishes)."""
         return False
+
+    def resume(self) -> None:
+        """The loop reads again after not reading (paused, stepped, another source): a live
+        source forgets the time in between, which is not frames dropped (``missed``)."""
+        return None  # a replay or a virtual hand keeps no time of its own
 
 
 @dataclass(frozen=True)

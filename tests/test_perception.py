@@ -507,7 +507,7 @@ def test_realsense_source_without_the_package_or_a_camera_is_a_clear_error():
 def test_a_realsense_that_stops_giving_frames_is_an_error_naming_it_after_its_timeout():
     """The live source's read, with a scripted pipeline in place of pyrealsense2's."""
     from hrc_viz.perception.hand import PerceptionError
-    from hrc_viz.perception.recording import RealSenseSource
+    from hrc_viz.perception.recording import FramePace, RealSenseSource
 
     class Frames:  # a frame set without its colour frame: read gives a missing sample
         def get_color_frame(self):
@@ -535,6 +535,7 @@ def test_a_realsense_that_stops_giving_frames_is_an_error_naming_it_after_its_ti
         live = object.__new__(RealSenseSource)  # no camera here: only read's own logic
         live.pipeline, live.align, live.tracker = Pipeline(frames), Align(), _NoHandTracker()
         live.frame_timeout, live._timeout = 1.0, 5.0
+        live.rate_hz, live.pace, live.clock = 30.0, FramePace(30.0, 30), lambda: 0.0
         return live
 
     never = source(0)
@@ -637,3 +638,61 @@ def test_record_cli_writes_a_recording_that_track_cuts_into_its_reaches(
     assert "--seconds 61.0: give 0 < seconds <= 60 (the frames are kept in memory" in (
         capsys.readouterr().err
     )
+
+
+def test_frame_pace_counts_the_samples_a_busy_tracker_missed_on_the_frames_arrival():
+    """A camera at 30 Hz keeps only its latest frame: a tracker that takes 50 ms a frame reads
+    20 a second, and the 10 others are samples missed, so that reads and misses add up to the
+    camera's 30 samples a second.  A clock's jitter misses nothing; a stall misses at most
+    ``most`` (a longer wait is the camera's frame timeout)."""
+    from hrc_viz.perception.recording import FramePace
+
+    rng = np.random.default_rng(0)
+    pace = FramePace(30.0, 30)
+    jittered = np.arange(90) / 30 + rng.uniform(-0.008, 0.008, 90)
+    assert [pace.arrived(t) for t in jittered] == [0] * 90
+    pace = FramePace(30.0, 30)
+    slow = np.arange(61) * 0.05  # 3 s of a tracker at 20 Hz
+    missed = [pace.arrived(t) for t in slow]
+    assert len(slow) + sum(missed) == 91  # 3 s at 30 Hz, the first sample included
+    assert set(missed) == {0, 1} and sum(missed) == 30
+    pace = FramePace(30.0, 30)
+    stalls = [pace.arrived(t) for t in (0.0, 0.0333, 0.0667, 0.5667, 0.6, 4.0, 4.033)]
+    assert stalls == [0, 0, 0, 14, 0, 30, 0]  # 0.5 s: 14 samples between; 3.4 s: the most
+    pace = FramePace(30.0, 30)
+    burst = [pace.arrived(t) for t in (0.0, 0.1, 0.101, 0.1333, 0.2)]  # two frames at once
+    assert burst == [0, 2, 0, 0, 0]  # 5 frames and 2 missed: the 7 samples of 0.2 s
+
+
+def test_a_realsense_read_says_the_samples_missed_while_its_tracker_was_busy():
+    from hrc_viz.perception.recording import FramePace, RealSenseSource
+
+    class Frames:
+        def get_color_frame(self):
+            return None
+
+        def get_depth_frame(self):
+            return None
+
+    class Pipeline:
+        def wait_for_frames(self, timeout_ms):
+            return Frames()
+
+    class Align:
+        def process(self, frames):
+            return frames
+
+    arrivals = iter([0.0, 0.034, 0.1, 0.133, 0.3])
+    live = object.__new__(RealSenseSource)
+    live.pipeline, live.align, live.tracker = Pipeline(), Align(), _NoHandTracker()
+    live.frame_timeout, live._timeout, live.rate_hz = 1.0, 5.0, 30.0
+    live.pace, live.clock = FramePace(30.0, 30), lambda: next(arrivals)
+    seen = []
+    for _ in range(3):
+        live.read(0.0)
+        seen.append(live.missed)
+    live.resume()  # the loop paused: the time until the next read is no frames dropped
+    for _ in range(2):
+        live.read(0.0)
+        seen.append(live.missed)
+    assert seen == [0, 0, 1, 0, 4]

@@ -18,7 +18,7 @@ from hrc_viz.data import load
 from hrc_viz.policy import Occupant
 from hrc_viz.robot import Pose, SimulatedPanda, taught_motions
 from hrc_viz.sources import VirtualHand, WorkerReplay
-from hrc_viz.supervisor import OracleIntent, RobotPhase, Supervisor, event_lines, run
+from hrc_viz.supervisor import OracleIntent, RobotPhase, Supervisor, event_lines, run, summary
 
 CFG = default_config()
 RATE = 30.0
@@ -170,6 +170,66 @@ def test_a_model_of_another_rate_is_not_used_and_the_log_says_so():
     assert [e.slot for e in sup.events if e.kind == "human_place"] == [1, 2]  # the cell ran on
     assert predictions(30.2)[:2] == ([1, 1], [])  # within 1 %: a rate rounded in a file
     assert predictions(None)[:2] == ([1, 1], [])  # a model that does not say its rate is used
+
+
+class DroppingCamera(VirtualHand):
+    """A live camera whose tracker misses frames: read gives the next frame it kept and
+    ``missed`` the samples it dropped before it (``drops(k)``: how many before the k-th read)."""
+
+    live = True
+
+    def __init__(self, path, drops):
+        super().__init__(path[0], RATE)
+        self.path, self.drops, self.reads, self.index = path, drops, 0, -1
+
+    def read(self, t):
+        self.missed = self.drops(self.reads)
+        self.index = min(self.index + 1 + self.missed, len(self.path) - 1)
+        self.reads += 1
+        return self.path[self.index].copy()
+
+    def finished(self, t):
+        return self.index >= len(self.path) - 1
+
+
+def test_frames_a_live_camera_drops_keep_the_clock_and_are_logged_where_they_are_many():
+    """A tracker that keeps one frame in two for 3 s: the supervisor's clock keeps the camera's
+    (a reach of 2.5 s of samples takes 2.5 s, not 1.5), the reach is still placed, and the log
+    says when the drops began and ended; one frame in 20 is counted but not logged."""
+    path = np.concatenate([hand_path(1), np.repeat(START[None], 60, 0)])
+
+    def drive(drops):
+        sup = supervisor(predictor=FixedIntent([[0.25] * 4]))
+        camera = DroppingCamera(path, drops)
+        run(sup, camera, 60.0)
+        return sup, camera
+
+    halves = lambda k: 1 if 30 <= k < 75 else 0  # noqa: E731 - reads 30..74: every other frame
+    sup, camera = drive(halves)
+    assert camera.reads == len(path) - 45  # the 45 frames dropped were never read
+    assert sup.t == pytest.approx(len(path) / RATE)  # the camera's clock, not the reads'
+    assert sup.metrics.frames_dropped == 45
+    logged = [
+        (e.kind.value, e.t, e.share) for e in sup.events if e.kind.value.startswith("frames_")
+    ]
+    assert [kind for kind, _, _ in logged] == ["frames_dropped", "frames_kept"]
+    assert 0.1 <= logged[0][2] <= 0.5 and logged[1][2] < 0.05
+    # drops from 1 s to 4 s: said once the 2 s window is full, and ended within 2 s of their end
+    assert logged[0][1] <= 2.0 and 4.0 < logged[1][1] <= 6.0
+    assert [e.slot for e in sup.events if e.kind == "human_place"] == [1]
+    assert summary(sup).endswith("; 45 camera frames dropped (samples not seen)")
+    from hrc_viz.ui.web import hand_status
+
+    view = sup.view()
+    assert hand_status(view) == "seen"  # the drops ended 2 s before
+    assert hand_status(dataclasses.replace(view, frames_dropped=0.25)) == (
+        "seen (camera: 25% of frames dropped)"
+    )
+    rare = lambda k: 1 if k % 20 == 19 else 0  # noqa: E731
+    sup, camera = drive(rare)
+    assert sup.metrics.frames_dropped == sum(rare(k) for k in range(camera.reads)) >= 5
+    assert sup.t == pytest.approx(len(path) / RATE, abs=1.01 / RATE)  # the last may overrun
+    assert not [e for e in sup.events if e.kind.value.startswith("frames_")]
 
 
 def test_the_worker_placing_where_the_robot_aims_makes_it_switch():

@@ -477,6 +477,50 @@ def test_a_live_camera_sets_the_loops_pace_and_the_speed_adds_no_wait(live):
         assert len(waits) >= 30 and np.median(waits) > 3.0 / 30, waits
 
 
+class PacedCamera(FailingCamera):
+    """A live camera whose frames arrive at the times of ``clock`` (s), counted by FramePace."""
+
+    def __init__(self) -> None:
+        from hrc_viz.perception.recording import FramePace
+
+        super().__init__(frames=10**6)
+        self.now, self.missed = 0.0, 0
+        self.pace = FramePace(self.rate_hz, 30)
+
+    def read(self, t):
+        self.missed = self.pace.arrived(self.now)
+        return super().read(t)
+
+    def resume(self):
+        from hrc_viz.perception.recording import FramePace
+
+        self.pace = FramePace(self.rate_hz, 30)
+
+
+def test_frames_a_live_camera_dropped_advance_the_loop_but_a_pause_drops_none():
+    """The samples a busy tracker missed are ticked, unseen, so the supervisor keeps the camera's
+    clock; the seconds the loop was paused, or stepped, are not frames dropped."""
+    camera = PacedCamera()
+    loop = make_loop(camera=camera, camera_label="camera.yaml")
+    drain_and_tick(loop)  # the first frame, at 0 s
+    camera.now = 0.1  # two samples went by while the tracker was busy
+    drain_and_tick(loop)
+    sup = loop.supervisor
+    assert sup.t == pytest.approx(4 / 30) and sup.metrics.frames_dropped == 2
+    assert loop.source_time == pytest.approx(4 / 30)
+    loop.send("play", False)
+    loop.apply_commands()
+    camera.now = 5.0  # paused for 5 s, then one step
+    loop.send("step")
+    loop.apply_commands()
+    camera.now = 7.0
+    loop.send("play", True)
+    drain_and_tick(loop)  # playing again, 2 s later
+    camera.now += 1 / 30
+    drain_and_tick(loop)
+    assert sup.metrics.frames_dropped == 2 and sup.t == pytest.approx(7 / 30)
+
+
 def test_adapting_with_a_camera_learns_each_reach_the_camera_saw(tmp_path):
     """Item 5 with a tracked worker: each finished reach seen through the camera is a lesson."""
     from camera_session import session

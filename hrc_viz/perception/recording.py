@@ -21,6 +21,7 @@ interface.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -249,11 +250,43 @@ class RecordingSource(HandSource):
             close()
 
 
+class FramePace:
+    """How many of a live camera's samples went by unread before each frame the loop got.
+
+    The camera streams at ``rate_hz`` and keeps only its latest frame; a tracker slower
+    than that (MediaPipe on a busy CPU) gets every second or third frame, and the others
+    are dropped.  Counting a frame as one sample would slow the supervisor's clock (the
+    robot, the lost-tracking fail-safe and the onset detector) to the tracker's pace and
+    show the model a hand that moves faster than it does.  So the samples due since the
+    first frame, at ``rate_hz``, are counted on the frames' arrival times, and those not
+    given are ``missed``: at most ``most`` at a time (a longer wait is the camera's
+    frame timeout, an error of its own).
+    """
+
+    def __init__(self, rate_hz: float, most: int) -> None:
+        self.rate_hz, self.most = float(rate_hz), int(most)
+        self._first: float | None = None
+        self._given = 0  # samples accounted for since the first frame: read, or missed
+
+    def arrived(self, now: float) -> int:
+        """A frame arrived at ``now`` s (any clock that does not go back): the samples missed
+        just before it."""
+        if self._first is None:
+            self._first, self._given = now, 1
+            return 0
+        due = int(math.floor((now - self._first) * self.rate_hz + 0.5)) + 1  # with this one
+        gap = max(0, due - self._given - 1)
+        missed = min(gap, self.most)
+        self._given = due if gap > self.most else self._given + missed + 1  # a stall: start anew
+        return missed
+
+
 class RealSenseSource(HandSource):
     """A live Intel RealSense colour + aligned depth stream.
 
     ``read`` waits for the next frame (so a loop that reads it runs at the
-    camera's pace: ``live``) and ignores ``t``.  A camera that gives no frame for
+    camera's pace: ``live``) and ignores ``t``; ``missed`` then says how many of the
+    camera's samples went by while the tracker was busy (:class:`FramePace`).  A camera that gives no frame for
     ``frame_timeout`` s (unplugged, or its stream stopped) is a
     :class:`PerceptionError` naming it, never a silent wait: the first frame
     may take ``first_frame_timeout`` s, while the camera starts.  ``frame``
@@ -297,6 +330,8 @@ class RealSenseSource(HandSource):
         self.align = rs.align(rs.stream.color)
         self.tracker = HandTracker(camera, depth_window) if track else None
         self.frame_timeout, self._timeout = frame_timeout, first_frame_timeout
+        self.pace = FramePace(self.rate_hz, math.ceil(frame_timeout * self.rate_hz))
+        self.clock = time.monotonic
 
     def frame(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The next colour frame (H, W, 3) uint8 BGR and its aligned depth (H, W) uint16 (0: none),
@@ -309,11 +344,15 @@ class RealSenseSource(HandSource):
                 "plugged in?"
             ) from None
         self._timeout = self.frame_timeout
+        self.missed = self.pace.arrived(self.clock())
         frames = self.align.process(frames)
         color, depth = frames.get_color_frame(), frames.get_depth_frame()
         if not color or not depth:
             return None
         return np.array(color.get_data(), np.uint8), np.array(depth.get_data(), np.uint16)
+
+    def resume(self) -> None:
+        self.pace = FramePace(self.rate_hz, self.pace.most)
 
     def read(self, t: float) -> np.ndarray | None:
         if self.tracker is None:

@@ -22,6 +22,7 @@ others stay ``None`` and are left out of the JSON line::
 | new_casting_model | ``completed`` models so far |
 | motions_refitted | - |
 | model_unfit | ``model_hz``, ``hand_hz``: the model learnt at another rate and is not used |
+| frames_dropped, frames_kept | ``share`` of a camera's frames at ``hand_hz`` dropped in 2 s (10 %; under 5 %) |
 """
 
 from __future__ import annotations
@@ -52,6 +53,8 @@ class EventKind(StrEnum):
     NEW_CASTING_MODEL = "new_casting_model"
     MOTIONS_REFITTED = "motions_refitted"
     MODEL_UNFIT = "model_unfit"
+    FRAMES_DROPPED = "frames_dropped"
+    FRAMES_KEPT = "frames_kept"
 
 
 # payload field -> its JSON key, in the order the JSON line writes them
@@ -72,6 +75,7 @@ _JSON_KEYS = {
     "completed": "completed",
     "model_hz": "model_hz",
     "hand_hz": "hand_hz",
+    "share": "share",
 }
 
 
@@ -97,6 +101,7 @@ class Event:
     completed: int | None = None
     model_hz: float | None = None
     hand_hz: float | None = None
+    share: float | None = None
 
     def to_dict(self) -> dict:
         """The JSON object: ``t``, ``event`` (the kind's name), then the fields this kind sets."""

@@ -50,7 +50,7 @@ from hrc_viz.supervisor.intent import IntentModel, PredictionFilter
 from hrc_viz.supervisor.metrics import Metrics
 from hrc_viz.supervisor.placements import Placements
 from hrc_viz.supervisor.robot_cycle import RobotCycle, RobotPhase
-from hrc_viz.supervisor.tracking import TrackingGuard
+from hrc_viz.supervisor.tracking import FrameDrops, TrackingGuard
 from hrc_viz.workcell import Workcell
 
 NAN3 = np.full(3, np.nan)
@@ -78,6 +78,7 @@ class SupervisorView:
     k_tau: float
     distance: float
     hand_missing_for: float  # s the hand has gone unseen at the last sample: 0 if it saw the hand
+    frames_dropped: float = 0.0  # share of a live camera's frames dropped in the last 2 s
 
 
 class Supervisor:
@@ -102,6 +103,7 @@ class Supervisor:
         self.detector = OnsetDetector.from_config(self.cell, cfg.onset, cfg.camera.rate_hz)
         sup = cfg.supervisor
         self.tracking = TrackingGuard(sup.lost_tracking, self.log)
+        self.drops = FrameDrops(self.log)
         self.intent = PredictionFilter(
             predictor, sup.prediction_confidence, sup.prediction_hold_samples, self.log
         )
@@ -121,10 +123,18 @@ class Supervisor:
 
     # ------------------------------------------------------------------ the loop
 
-    def tick(self, hand: np.ndarray | None, period: float) -> None:
-        """Process one hand sample (``None`` or NaN: not seen), then run the robot for ``period`` s."""
+    def tick(self, hand: np.ndarray | None, period: float, dropped: bool = False) -> None:
+        """Process one hand sample (``None`` or NaN: not seen), then run the robot for ``period`` s.
+
+        ``dropped``: the sample is a frame a live camera gave while the tracker was busy
+        (``hand`` is then ``None``); it is a sample not seen, and counted (``drops``).
+        """
         if not period > 0.0:
             raise ValueError(f"period must be > 0 s, got {period}")
+        if dropped and hand is not None:
+            raise ValueError("a dropped frame has no hand: give None")
+        self.drops.update(dropped, period)
+        self.metrics.frames_dropped = self.drops.total
         seen = hand is not None and bool(np.all(np.isfinite(hand)))
         c = np.asarray(hand, float) if seen else NAN3
         self.tracking.update(c if seen else None, self.t, period)
@@ -255,6 +265,7 @@ class Supervisor:
             k_tau=self.k_tau,
             distance=self.distance,
             hand_missing_for=self.tracking.missing_for(self._sample_t),
+            frames_dropped=self.drops.share,
         )
 
     # ------------------------------------------------------------------ what others change
@@ -305,13 +316,23 @@ class Supervisor:
 
 
 def run(supervisor: Supervisor, source: HandSource, duration: float) -> Supervisor:
-    """Feed ``source`` to ``supervisor`` sample by sample for ``duration`` s (or until the source finishes)."""
+    """Feed ``source`` to ``supervisor`` sample by sample for ``duration`` s (or until the source finishes).
+
+    The frames a live camera dropped before a sample (``source.missed``) go first, as
+    samples not seen, so that the supervisor's clock keeps the camera's.
+    """
     period = 1.0 / source.rate_hz
-    for i in range(int(round(duration * source.rate_hz))):
+    samples, i = int(round(duration * source.rate_hz)), 0
+    while i < samples:
         t = i * period
         if source.finished(t):
             break
-        supervisor.tick(source.read(t), period)
+        hand = source.read(t)
+        missed = getattr(source, "missed", 0)
+        for _ in range(missed):
+            supervisor.tick(None, period, dropped=True)
+        supervisor.tick(hand, period)
+        i += 1 + missed
     return supervisor
 
 
@@ -334,4 +355,9 @@ def summary(supervisor: Supervisor) -> str:
         f"minimum hand-TCP distance {m.min_distance:.3f} m, {m.time_below_d_u:.2f} s within d_u; "
         f"slowed {m.slowed_time:.1f} s, stopped {m.stopped_time:.1f} s, "
         f"waiting {m.waiting_time:.1f} s"
+        + (
+            f"; {m.frames_dropped} camera frames dropped (samples not seen)"
+            if m.frames_dropped
+            else ""
+        )
     )

@@ -25,6 +25,7 @@ class Metrics:
     conflicts: int = 0  # a part that could not go where its agent took it
     casting_models: int = 0
     tracking_stops: int = 0
+    frames_dropped: int = 0  # samples a live camera dropped while the tracker was busy
 
     def measure_distance(
         self,

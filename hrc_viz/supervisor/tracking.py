@@ -11,6 +11,7 @@ the hand is first seen it counts as missing since t = 0.
 from __future__ import annotations
 
 import math
+from collections import deque
 from enum import Enum
 
 import numpy as np
@@ -73,3 +74,47 @@ class TrackingGuard:
         self.state = state
         cap = {Tracking.STOP: 0.0, Tracking.SLOW: lost.safe_speed}.get(state, 1.0)
         self.cap = min(self.cap, cap)
+
+
+DROP_WINDOW_S = 2.0  # s of samples over which a live camera's dropped frames are counted
+DROP_SHARE = 0.1  # of them dropped: logged (frames_dropped); back under half of it: frames_kept
+
+
+class FrameDrops:
+    """Counts the samples a live camera dropped while the tracker was busy, over the last
+    :data:`DROP_WINDOW_S`.
+
+    A dropped frame is a sample not seen (the lost-tracking fail-safe counts it, and the
+    clocks go on as the world's did); this says how often it happens.  Once
+    :data:`DROP_SHARE` or more of a full window's samples were dropped, ``frames_dropped``
+    is logged with the ``share``; once under half of that, ``frames_kept``.
+    """
+
+    def __init__(self, log: EventLog) -> None:
+        self.log = log
+        self.total = 0
+        self.dropping = False
+        self._window: deque[bool] = deque()
+
+    @property
+    def share(self) -> float:
+        """The share of the last window's samples that were dropped (0 before any)."""
+        return sum(self._window) / len(self._window) if self._window else 0.0
+
+    def update(self, dropped: bool, period: float) -> None:
+        n = max(1, int(round(DROP_WINDOW_S / period)))
+        self._window.append(bool(dropped))
+        while len(self._window) > n:
+            self._window.popleft()
+        self.total += bool(dropped)
+        if len(self._window) < n:
+            return
+        share = self.share
+        if not self.dropping and share >= DROP_SHARE:
+            self.dropping = True
+            self.log.add(
+                EventKind.FRAMES_DROPPED, share=round(share, 4), hand_hz=round(1 / period, 4)
+            )
+        elif self.dropping and share < DROP_SHARE / 2:
+            self.dropping = False
+            self.log.add(EventKind.FRAMES_KEPT, share=round(share, 4), hand_hz=round(1 / period, 4))

@@ -185,6 +185,7 @@ class AppLoop:
         )
         self.supervisor.set_adaptation(st.adapt)
         self.source_time = 0.0
+        self._reading = False  # whether the last tick read the source while playing
         self._plan_version: int | None = None
         self._was_active = False
         self._events_seen = 0
@@ -238,6 +239,7 @@ class AppLoop:
             self._reset()
         elif command == "play":
             st.playing = bool(args[0])
+            self._reading = False  # the frames the camera gave while paused were not dropped
         elif command == "speed":
             st.speed = float(args[0])
         elif command == "step":
@@ -271,6 +273,7 @@ class AppLoop:
     def _use_source(self, source: HandSource) -> None:
         """Feed the running supervisor from ``source`` (the oracle, if chosen, then knows its targets)."""
         self.source, self.source_time = source, 0.0
+        self._reading = False
         if self.state.model == "oracle":
             self.supervisor.set_predictor(self._predictor("oracle", source))
 
@@ -345,10 +348,17 @@ class AppLoop:
                         self.virtual_hand.set(hand)
                     self._use_source(self.virtual_hand)
                 source, sup = self.source, self.supervisor
+            resume = getattr(source, "resume", None)
+            if not self._reading and resume is not None:  # after a pause, a step or another
+                resume()  # source: the time in between is no frames dropped
             hand = source.read(self.source_time)
             target = source.target
-            self.source_time += period
+            missed = getattr(source, "missed", 0)  # a live camera's frames dropped before it
+            for _ in range(missed):
+                sup.tick(None, period, dropped=True)
+            self.source_time += period * (1 + missed)
         sup.tick(hand, period)
+        self._reading = self.state.playing and hand_override is None
         view = sup.view()
         with self.lock:
             if view.motion_active:

@@ -32,6 +32,7 @@ from viser import uplot
 from hrc_viz.config import Config
 from hrc_viz.data import Dataset
 from hrc_viz.policy import POLICIES
+from hrc_viz.supervisor.tracking import DROP_SHARE
 from hrc_viz.ui.drag import on_table_plane, vertical
 from hrc_viz.ui.loop import CAMERA, AppLoop
 from hrc_viz.ui.robot_view import RobotView
@@ -60,6 +61,16 @@ LEGEND = """\
 def _hex(rgb) -> str:
     r, g, b = rgb
     return f"#{r:02x}{g:02x}{b:02x}"
+
+
+def hand_status(view) -> str:
+    """The status line's word on the hand: seen, or missing for how long; and, while a live
+    camera drops :data:`DROP_SHARE` or more of its frames (a tracker slower than the camera),
+    how many."""
+    text = "seen" if view.hand_missing_for < 1e-9 else f"missing {view.hand_missing_for:.2f} s"
+    if view.frames_dropped >= DROP_SHARE:
+        text += f" (camera: {view.frames_dropped:.0%} of frames dropped)"
+    return text
 
 
 class WebApp:
@@ -430,9 +441,7 @@ class WebApp:
         )
         worker = "-" if view.human_slot is None else f"slot {view.human_slot + 1}"
         goal = "-" if view.goal is None else f"slot {view.goal + 1}"
-        tracking = (
-            "seen" if view.hand_missing_for < 1e-9 else f"missing {view.hand_missing_for:.2f} s"
-        )
+        tracking = hand_status(view)
         self.status.content = (
             f"t = {view.t:.1f} s &nbsp; onset: **{view.onset_phase}** &nbsp; hand: {tracking}  \n"
             f"prediction: **{predicted}** &nbsp; robot reacts to: {worker}  \n"
