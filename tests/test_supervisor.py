@@ -225,6 +225,16 @@ def test_frames_a_live_camera_drops_keep_the_clock_and_are_logged_where_they_are
     assert hand_status(dataclasses.replace(view, frames_dropped=0.25)) == (
         "seen (camera: 25% of frames dropped)"
     )
+    # a dropped sample moves the clock, not the robot (a Franka's commands wait on its clock)
+    moving = supervisor()
+    run(moving, VirtualHand(START, RATE), 1.0)  # the robot picked and is on its way
+    tcp, t = moving.cycle.tcp[0].copy(), moving.t
+    moving.tick(None, PERIOD, dropped=True)
+    assert np.array_equal(moving.cycle.tcp[0], tcp) and moving.t == pytest.approx(t + PERIOD)
+    moving.tick(START, PERIOD)
+    assert not np.array_equal(moving.cycle.tcp[0], tcp)
+    with pytest.raises(ValueError, match="a dropped frame has no hand"):
+        moving.tick(START, PERIOD, dropped=True)
     rare = lambda k: 1 if k % 20 == 19 else 0  # noqa: E731
     sup, camera = drive(rare)
     assert sup.metrics.frames_dropped == sum(rare(k) for k in range(camera.reads)) >= 5

@@ -127,7 +127,11 @@ class Supervisor:
         """Process one hand sample (``None`` or NaN: not seen), then run the robot for ``period`` s.
 
         ``dropped``: the sample is a frame a live camera gave while the tracker was busy
-        (``hand`` is then ``None``); it is a sample not seen, and counted (``drops``).
+        (``hand`` is then ``None``); it is a sample not seen, and counted (``drops``).  The
+        clock, the lost-tracking fail-safe, onset and the model go on by it, but the robot
+        does not run: it moves on the samples the loop got, as before, so a slow tracker
+        slows it rather than making up the lost time at once (a Franka's commands are paced
+        by its own clock, so running it here would make the loop fall further behind).
         """
         if not period > 0.0:
             raise ValueError(f"period must be > 0 s, got {period}")
@@ -143,6 +147,10 @@ class Supervisor:
         self._sample_t = self.t
         self.metrics.tracking_stops = self.tracking.stops
         self._motion(c, seen)
+        if dropped:
+            self.t += period
+            self.log.now = self.metrics.time = self.t
+            return
         self.cycle.decide(self.intent.human_slot, self.intent.p)
         self.k_tau = self._speed()
         self._run_robot(period)
