@@ -516,3 +516,76 @@ def test_missing_files_empty_folders_and_a_file_given_twice_are_refused(tmp_path
         read_csv([p, tmp_path], 2.0)  # once by name and once in its folder
     with pytest.raises(DatasetError, match=r"\.\./a.csv is given twice \(as .*/a.csv\)"):
         read_csv([p, tmp_path / "empty" / ".." / "a.csv"], 2.0)
+
+
+VICON = (  # a motion-capture export: its own lines, the header on line 4, then a row of units
+    "Trajectories\n100\n,,RFIN,,\nFrame,Sub Frame,X,Y,Z\n,,mm,mm,mm\n"
+    + "".join(f"{k},0,{10 * k},{20 * k},{300 + k}\n" for k in range(1, 21))
+)
+
+
+def test_an_exports_own_lines_before_the_header_and_its_units_row_are_skipped_and_checked(tmp_path):
+    """Line 4 is the header; line 5 gives the units (mm), which must be those the file is read in:
+    read as metres it is refused, naming --unit mm.  Lines are counted as the file has them."""
+    p = tmp_path / "T3_trial01.csv"
+    p.write_text(VICON)
+    cols = column_map("t=Frame,x=X,y=Y,z=Z")
+    read = dict(columns=cols, frame_hz=100.0, header_line=4, name_pattern=r"T(?P<label>\d)_")
+    ds = read_csv(p, 50.0, unit="mm", first_label=1, **read)
+    assert list(ds.class_names) == ["1", "2", "3"] and ds.labels.tolist() == [2]
+    np.testing.assert_allclose(ds.trajectory(0)[0], [0.01, 0.02, 0.301], atol=1e-6)
+    np.testing.assert_allclose(ds.trajectory(0)[-1], [0.19, 0.38, 0.319], atol=1e-6)
+    assert len(ds.trajectory(0)) == 10  # frames 1..20 at 100 Hz: 0.19 s at 50 Hz
+    assert ignored_columns(p, cols, read["name_pattern"], header_line=4) == ["Sub Frame"]
+    with pytest.raises(
+        DatasetError, match=r"T3_trial01.csv line 5: this row gives x in 'mm', but it would be "
+        r"read in m: give --unit mm",
+    ):  # fmt: skip
+        read_csv(p, 50.0, first_label=1, **read)
+    with pytest.raises(DatasetError, match="line 3: no column 'frame' for t"):
+        read_csv(p, 50.0, unit="mm", first_label=1, **{**read, "header_line": 3})
+    p.write_text(VICON.replace("11,0,110", "11,0,oops"))
+    with pytest.raises(
+        DatasetError, match=r"line 16: x 'oops' is not a number"
+    ):  # as the file counts
+        read_csv(p, 50.0, unit="mm", first_label=1, **read)
+    with pytest.raises(DatasetError, match=r"has 25 lines, no line 41 \(--header-line\)"):
+        read_csv(p, 50.0, unit="mm", first_label=1, **{**read, "header_line": 41})
+    p.write_text("t,x,y,z,label\ns,mm,mm,mm,\n0,0,0,0,a\n1,1000,0,0,a\n")  # a units row for t too
+    np.testing.assert_allclose(read_csv(p, 1.0, unit="mm").trajectory(0)[-1], [1, 0, 0])
+    with pytest.raises(
+        DatasetError,
+        match=r"line 2: this row gives t in 's', but it would be read in ms: give --t-unit s",
+    ):
+        read_csv(p, 1.0, unit="mm", t_unit="ms")
+    p.write_text("t,x,y,z,label\nnone,a,b,c,a\n0,0,0,0,a\n")  # words, not units: not skipped
+    with pytest.raises(DatasetError, match=r"line 2: t 'none' is not a number"):
+        read_csv(p, 1.0)
+
+
+def test_a_repeated_column_name_is_given_by_its_position(tmp_path):
+    """An export with a rotation's X,Y,Z and then the position's X,Y,Z: x=X is refused, naming
+    the positions; x=#6 takes the position."""
+    p = tmp_path / "rigid.csv"
+    rows = [("Frame", "Time", "X", "Y", "Z", "X", "Y", "Z", "Trial", "Target")]
+    rows += [
+        (str(k), f"{k / 10}", "0.1", "0.2", "0.3", f"{k}", f"{2 * k}", "0", "a", "t1")
+        for k in range(4)
+    ]
+    p.write_text("".join(",".join(r) + "\n" for r in rows))
+    with pytest.raises(
+        DatasetError, match=r"line 1: column 'x' \(x\) is repeated, as #3, #6: give the one you "
+        r"mean by its position, e.g. --columns x=#3",
+    ):  # fmt: skip
+        read_csv(p, 10.0, columns=column_map("t=Time,x=X,y=Y,z=Z,trajectory=Trial,label=Target"))
+    cols = column_map("t=Time,x=#6,y=#7,z=#8,trajectory=Trial,label=Target")
+    ds = read_csv(p, 10.0, columns=cols)
+    np.testing.assert_allclose(ds.trajectory(0)[:, 0], [0, 1, 2, 3])
+    np.testing.assert_allclose(ds.trajectory(0)[:, 1], [0, 2, 4, 6])
+    assert ignored_columns(p, cols) == ["Frame", "X", "Y", "Z"]
+    with pytest.raises(
+        DatasetError, match=r"no column #11 for x \(--columns x=#11\); the header has 10 columns"
+    ):
+        read_csv(p, 10.0, columns={**cols, "x": "#11"})
+    with pytest.raises(DatasetError, match="one column of the file is given for two"):
+        read_csv(p, 10.0, columns={**cols, "y": "#6"})

@@ -119,6 +119,28 @@ def test_import_csv_of_a_folder_of_one_file_per_trial_reads_people_and_labels_fr
     assert "sub-1/trial_1_1.csv" in proc.stderr  # the first file it does not match, named
 
 
+def test_import_csv_of_a_motion_capture_export_with_lines_before_its_header_and_a_units_row(
+    tmp_path,
+):
+    from test_csv_import import VICON
+
+    from hrc_viz.data.format import load
+
+    for target in (1, 2):
+        (tmp_path / f"T{target}_trial01.csv").write_text(VICON)
+    files = [str(tmp_path / f"T{target}_trial01.csv") for target in (1, 2)]
+    args = ["--out", str(tmp_path / "vicon.npz"), "--rate", "50", "--header-line", "4",
+            "--columns", "t=Frame,x=X,y=Y,z=Z", "--frame-rate", "100", "--first-label", "1",
+            "--name-pattern", r"T(?P<label>\d)_"]  # fmt: skip
+    proc = cli("import-csv", *files, *args, "--unit", "mm")
+    assert proc.returncode == 0, proc.stderr
+    assert "2 trajectories" in proc.stdout and "  ignored columns: Sub Frame\n" in proc.stdout
+    assert load(tmp_path / "vicon.npz").labels.tolist() == [0, 1]
+    proc = cli("import-csv", *files, *args)  # the units row says mm
+    assert proc.returncode == 2 and "line 5: this row gives x in 'mm'" in proc.stderr
+    assert "give --unit mm" in proc.stderr
+
+
 def test_merge_joins_one_reach_files_and_refuses_a_file_given_twice(tmp_path):
     import numpy as np
 

@@ -152,7 +152,16 @@ def main(argv: list[str] | None = None) -> int:
         "--columns",
         metavar="FORMAT=YOURS,...",
         help="your file's names for the columns, e.g. trajectory=trial,t=time,x=pos_x,label=target,"
-        "subject=participant (those not given keep their names); other columns are then ignored",
+        "subject=participant (those not given keep their names), or their positions, x=#3 for the "
+        "header's third column (for names a file repeats); other columns are then ignored",
+    )
+    imp.add_argument(
+        "--header-line",
+        type=int,
+        default=1,
+        metavar="N",
+        help="the header is line N (default 1): the export's own lines before it are skipped. A "
+        "row of units right after it (,,mm,mm,mm) is checked against --unit and --t-unit, and skipped",
     )
     imp.add_argument(
         "--name-pattern",
@@ -315,11 +324,12 @@ def main(argv: list[str] | None = None) -> int:
                 notes,
                 args.frame_rate,
                 args.name_pattern,
+                args.header_line,
             )
             ds.save(args.out)
             print(info(ds, args.out))
             if columns is not None and (
-                ignored := ignored_columns(args.csv, columns, args.name_pattern)
+                ignored := ignored_columns(args.csv, columns, args.name_pattern, args.header_line)
             ):
                 print(f"  ignored columns: {', '.join(ignored)}")
             for note in notes:

@@ -99,6 +99,7 @@ def read_csv(
     notes: list[str] | None = None,
     frame_hz: float | None = None,
     name_pattern: str | None = None,
+    header_line: int = 1,
 ) -> Dataset:
     """Read and resample a CSV of recordings, or several, into a :class:`Dataset` at ``rate_hz``.
 
@@ -110,6 +111,12 @@ def read_csv(
     given, or under its folder) whose named groups ``label`` and ``subject`` stand for
     those columns: ``P(?P<subject>[0-9]+)_T(?P<label>[0-9]+)`` reads ``P03_T2_rep1.csv``
     as person 3 reaching for class 2.
+
+    ``header_line`` is the header's line (1-based): a motion-capture export's own lines
+    before it are skipped.  A row right after it that gives the columns' units instead of
+    numbers (``,,mm,mm,mm``) is skipped where they are the units the file is read in, and
+    refused, naming the option, where they are not.  ``columns`` may give a column by its
+    position in the header (``{"x": "#3"}``), for names an export repeats.
 
     With ``frame_hz``, ``t`` is a frame number of a recording made at ``frame_hz`` (a
     motion-capture export's ``Frame`` column; sub-frames as decimals): ``t / frame_hz`` s.
@@ -140,6 +147,8 @@ def read_csv(
             f"units must be t in {'/'.join(TIME_UNITS)} and x,y,z in {'/'.join(LENGTH_UNITS)}, "
             f"got {t_unit!r} and {unit!r}"
         )
+    if header_line < 1:
+        raise DatasetError(f"the header's line counts from 1, got {header_line}")
     pattern = _name_pattern(name_pattern)
     read = _Read()
     delimiters: dict[str, list[Path]] = {}
@@ -147,7 +156,9 @@ def read_csv(
     whole_files: list[Path] = []
     for file in paths:
         named = _from_name(pattern, file) if pattern is not None else {}
-        delimiter, has_subject, whole = _read_file(file, columns, named, read)
+        delimiter, has_subject, whole = _read_file(
+            file, columns, named, read, (t_unit, unit, frame_hz), header_line
+        )
         delimiters.setdefault(delimiter, []).append(file)
         with_subject.setdefault(has_subject, file)
         if whole:
@@ -295,18 +306,32 @@ def _read_file(
     columns: dict[str, str] | None,
     named: dict[str, str],
     read: _Read,
+    units: tuple[str, str, float | None] = ("s", "m", None),
+    header_line: int = 1,
 ) -> tuple[str, bool, bool]:
     """Read one file's rows into ``read``: its delimiter, whether it says who made its
-    recordings, and whether it has no trajectory column (the file is one recording)."""
+    recordings, and whether it has no trajectory column (the file is one recording).
+
+    ``units`` are the units the file is read in (``t_unit``, ``unit``, ``frame_hz``), against
+    which a row of units right after the header is checked (:func:`_units_row`);
+    ``header_line`` is the header's line (the lines before it, an export's own, are skipped).
+    """
     with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark
+        before = [fh.readline() for _ in range(header_line - 1)]
+        if before and not before[-1]:
+            raise DatasetError(
+                f"{path} has {sum(1 for b in before if b)} lines, no line {header_line} (--header-line)"
+            )
         delimiter = _delimiter(fh)
         reader = csv.reader(fh, delimiter=delimiter)
-        header = _columns(next(reader, None), path, columns, set(named))
+        skipped = header_line - 1
+        header = _columns(next(reader, None), f"{path} line {header_line}", columns, set(named))
         comma = delimiter == ";"
         whole = "trajectory" not in header
         with_subject = "subject" in header or "subject" in named
+        data = False  # whether a row of samples came yet (a units row comes before any)
         for row in reader:
-            where = f"{path} line {reader.line_num}"
+            where = f"{path} line {reader.line_num + skipped}"
             if not row or all(not c.strip() for c in row):
                 continue
             if len(row) != len(header):
@@ -315,6 +340,9 @@ def _read_file(
                     f"got {len(row)}"
                 )
             field = {name: c.strip() for name, c in zip(header, row) if name is not None}
+            if not data and _units_row(field, where, units, comma):
+                continue
+            data = True
             field.update(named)
             traj = None if whole else field["trajectory"]
             label = field["label"]
@@ -360,6 +388,59 @@ def _read_file(
     return delimiter, with_subject, whole
 
 
+UNIT_WORDS = {**{u: ("t", u) for u in TIME_UNITS}, **{u: ("xyz", u) for u in LENGTH_UNITS}}
+UNIT_WORDS.update(
+    {"sec": ("t", "s"), "seconds": ("t", "s"), "frame": ("t", "frame"), "frames": ("t", "frame")}
+)
+
+
+def _units_row(
+    field: dict[str, str], where: str, units: tuple[str, str, float | None], comma: bool
+) -> bool:
+    """Whether ``field`` (a row right after the header) says the units of the columns, as a
+    motion-capture export's second header row does (``,,mm,mm,mm``): no ``t, x, y, z`` field
+    of it a number, and every one given a unit.  The units it gives must be those the file is
+    read in (``t_unit``, ``unit``, frames with a frame rate), or the import is refused: a file
+    in mm read as metres is a workcell 1000 times too large."""
+    given = {
+        name: field[name].strip("()[] ").lower() for name in ("t", "x", "y", "z") if field.get(name)
+    }
+    if not given or any(_is_number(v, comma) for v in given.values()):
+        return False
+    if any(
+        word not in UNIT_WORDS or UNIT_WORDS[word][0] != ("t" if name == "t" else "xyz")
+        for name, word in given.items()
+    ):
+        return False
+    t_unit, unit, frame_hz = units
+    for name, word in given.items():
+        wanted = ("frame" if frame_hz is not None else t_unit) if name == "t" else unit
+        said = UNIT_WORDS[word][1]
+        if said != wanted:
+            option = {
+                "frame": "--frame-rate HZ",
+                "s": "--t-unit s",
+                "ms": "--t-unit ms",
+                "us": "--t-unit us",
+            }.get(said, f"--unit {said}")
+            reading = "frame numbers" if wanted == "frame" else wanted
+            raise DatasetError(
+                f"{where}: this row gives {name} in {field[name]!r}, but it would be read in "
+                f"{reading}: give {option}"
+            )
+    return True
+
+
+def _is_number(text: str, comma: bool) -> bool:
+    if comma and text.count(",") == 1 and "." not in text:
+        text = text.replace(",", ".")
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def _frame_like(samples: dict[str, list[tuple[float, float, float, float]]]) -> str:
     """Where every ``t`` of the file is a whole number and they step by 1 at the median, as a
     motion-capture export's frame numbers do, what they run over ("" otherwise, and for
@@ -403,7 +484,7 @@ def _delimiter_notes(files: dict[str, list[Path]], count: int) -> list[str]:
 
 def _columns(
     header: list[str] | None,
-    path: Path,
+    where: str,
     mapping: dict[str, str] | None = None,
     named: set[str] = frozenset(),
 ) -> list[str | None]:
@@ -420,27 +501,26 @@ def _columns(
         f"optionally {','.join(OPTIONAL_COLUMNS)}), in any order"
     )
     if header is None:
-        raise DatasetError(f"{path} line 1: no header; the columns must be {expected}")
+        raise DatasetError(f"{where}: no header; the columns must be {expected}")
     columns = [h.strip().lower() for h in header]
     if len(columns) == 1:
         raise DatasetError(
-            f"{path} line 1: the header is one field, {header[0]!r}: the columns must be separated "
+            f"{where}: the header is one field, {header[0]!r}: the columns must be separated "
             f"by commas, tabs or semicolons ({expected})"
         )
     if mapping is not None:
-        found = _mapped(columns, path, mapping, named)
+        found = _mapped(columns, where, mapping, named)
     else:
-        found = _unmapped(columns, path, named, expected)
+        found = _unmapped(columns, where, named, expected)
     twice = next((name for name in named if name in found), None)
     if twice is not None:
         raise DatasetError(
-            f"{path} line 1: {twice} is both a column of the file and a group of --name-pattern: "
-            "drop one"
+            f"{where}: {twice} is both a column of the file and a group of --name-pattern: drop one"
         )
     return found
 
 
-def _unmapped(columns: list[str], path: Path, named: set[str], expected: str) -> list[str | None]:
+def _unmapped(columns: list[str], where: str, named: set[str], expected: str) -> list[str | None]:
     problems = []
     missing = [c for c in NEEDED if c not in columns and c not in named]
     unknown = [c for c in columns if c not in HEADER + OPTIONAL_COLUMNS]
@@ -459,13 +539,13 @@ def _unmapped(columns: list[str], path: Path, named: set[str], expected: str) ->
             else ""
         )
         raise DatasetError(
-            f"{path} line 1: header must name the columns {expected}; {'; '.join(problems)}{hint}"
+            f"{where}: header must name the columns {expected}; {'; '.join(problems)}{hint}"
         )
     return columns
 
 
 def _mapped(
-    columns: list[str], path: Path, mapping: dict[str, str], from_name: set[str] = frozenset()
+    columns: list[str], where: str, mapping: dict[str, str], from_name: set[str] = frozenset()
 ) -> list[str | None]:
     ours = HEADER + OPTIONAL_COLUMNS
     wrong = [name for name in mapping if name not in ours]
@@ -474,28 +554,49 @@ def _mapped(
             f"--columns: {wrong[0]!r} is not a column of the format ({','.join(ours)}); give "
             "FORMAT=YOURS, e.g. t=time"
         )
-    theirs = {name: mapping.get(name, name).strip().lower() for name in ours}
-    named = []
-    for name, their in theirs.items():
+    index: dict[str, int] = {}  # this format's name -> the header's column it is
+    for name in ours:
+        their = mapping.get(name, name).strip()
+        if POSITION.fullmatch(their):
+            k = int(their[1:])
+            if not 1 <= k <= len(columns):
+                raise DatasetError(
+                    f"{where}: no column {their} for {name} (--columns {name}={their}); the "
+                    f"header has {len(columns)} columns, #1 to #{len(columns)}"
+                )
+            index[name] = k - 1
+            continue
+        their = their.lower()
         if columns.count(their) > 1:
-            raise DatasetError(f"{path} line 1: column {their!r} ({name}) is repeated")
+            at = [f"#{i + 1}" for i, c in enumerate(columns) if c == their]
+            raise DatasetError(
+                f"{where}: column {their!r} ({name}) is repeated, as {', '.join(at)}: give the "
+                f"one you mean by its position, e.g. --columns {name}={at[0]}"
+            )
         if their in columns:
-            named.append(name)
+            index[name] = columns.index(their)
         elif (name in NEEDED and name not in from_name) or name in mapping:
             given = f" (--columns {name}={mapping[name]})" if name in mapping else ""
             raise DatasetError(
-                f"{path} line 1: no column {their!r} for {name}{given}; the header has "
+                f"{where}: no column {their!r} for {name}{given}; the header has "
                 f"{','.join(columns)}"
             )
-    taken = [theirs[name] for name in named]
-    if len(set(taken)) < len(taken):
+    if len(set(index.values())) < len(index):
         raise DatasetError("--columns: one column of the file is given for two of the format's")
-    by_theirs = {theirs[name]: name for name in named}
-    return [by_theirs.get(c) for c in columns]
+    out: list[str | None] = [None] * len(columns)
+    for name, i in index.items():
+        out[i] = name
+    return out
+
+
+POSITION = re.compile(r"#[0-9]+")  # --columns x=#3: the header's third column
 
 
 def ignored_columns(
-    path: str | Path | list[str | Path], mapping: dict[str, str], name_pattern: str | None = None
+    path: str | Path | list[str | Path],
+    mapping: dict[str, str],
+    name_pattern: str | None = None,
+    header_line: int = 1,
 ) -> list[str]:
     """The headers' columns that ``read_csv(..., columns=mapping)`` ignores, as the files name
     them (each once, in the order first met)."""
@@ -503,9 +604,11 @@ def ignored_columns(
     ignored: list[str] = []
     for file in csv_files(path):
         with file.open(newline="", encoding="utf-8-sig") as fh:
+            for _ in range(header_line - 1):
+                fh.readline()
             header = next(csv.reader(fh, delimiter=_delimiter(fh)), None)
         named = set(_from_name(pattern, file)) if pattern is not None else set()
-        columns = _columns(header, file, mapping, named)
+        columns = _columns(header, f"{file} line {header_line}", mapping, named)
         ignored += [h.strip() for h, name in zip(header or [], columns) if name is None]
     return list(dict.fromkeys(ignored))
 
