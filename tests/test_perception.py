@@ -696,3 +696,29 @@ def test_a_realsense_read_says_the_samples_missed_while_its_tracker_was_busy():
         live.read(0.0)
         seen.append(live.missed)
     assert seen == [0, 0, 1, 0, 4]
+
+
+def test_a_replayed_recording_gives_the_frame_nearest_each_sample_and_a_dropped_one_as_missing(
+    tmp_path,
+):
+    """Frames timed as they arrived, up to 8 ms off their period, and frame slot 10 dropped: each
+    sample is its own frame (none given twice, none skipped) and slot 10 is missing.  Reading the
+    latest frame at or before each sample gave a late frame's predecessor twice."""
+    from camera_session import TableTracker
+
+    from hrc_viz.perception.recording import Recording, RecordingSource
+
+    rng = np.random.default_rng(1)
+    slots = np.array([k for k in range(30) if k != 10])
+    jitter = rng.uniform(-0.008, 0.008, len(slots))
+    jitter[0] = 0.0
+    n = len(slots)
+    frames = np.broadcast_to(np.arange(n, dtype=np.uint8)[:, None, None, None], (n, 4, 4, 3))
+    cam = Camera.identity_pose(intrinsic_matrix(600, 600, 2, 2))
+    rec = Recording(frames.copy(), np.zeros((n, 4, 4), np.uint16), 0.001, cam, slots / 30 + jitter)
+    positions = np.stack([slots, np.zeros(n), np.zeros(n)], axis=1).astype(float)  # x: its slot
+    source = RecordingSource(rec, TableTracker(positions), rate_hz=30.0)
+    got = [source.read(k / 30) for k in range(30)]
+    assert got[10] is None
+    assert [int(g[0]) for k, g in enumerate(got) if k != 10] == slots.tolist()
+    assert (jitter > 0).sum() >= 10  # late frames enough for the old rule to repeat some

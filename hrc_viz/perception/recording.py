@@ -208,12 +208,17 @@ def capture(source: HandSource, seconds: float) -> tuple[np.ndarray, np.ndarray]
 
 
 class RecordingSource(HandSource):
-    """Replays a recording at its timestamps: ``read(t)`` tracks the latest frame at or before ``t``.
+    """Replays a recording at its timestamps: ``read(t)`` tracks the frame nearest ``t``, where
+    one lies within half a period of it, and gives a missing sample where none does.
 
     It is sampled at ``rate_hz`` (default: the recording's own median frame
     rate); give the supervisor's ``camera.rate_hz`` so that the model and the
     onset detector get the rate they were made for, whatever rate the camera
-    ran at.
+    ran at.  Frames are timed as they arrived, a few ms off their period: the
+    latest frame at or before ``t``, read before, was the one before wherever a
+    frame came a hair late, so that frame was given twice and the next one
+    skipped.  A frame the recording dropped is a missing sample, as the live
+    camera's are (:class:`FramePace`), not the frame before given again.
     """
 
     def __init__(
@@ -228,8 +233,11 @@ class RecordingSource(HandSource):
         self._cache: tuple[int, np.ndarray | None] | None = None
 
     def read(self, t: float) -> np.ndarray | None:
-        i = int(np.searchsorted(self.recording.timestamps - self._t0, t + 1e-9, side="right")) - 1
-        i = max(0, min(i, len(self.recording) - 1))
+        times = self.recording.timestamps - self._t0
+        right = int(np.clip(np.searchsorted(times, t), 1, len(times) - 1)) if len(times) > 1 else 0
+        i = right - 1 if right > 0 and t - times[right - 1] <= times[right] - t else right
+        if abs(times[i] - t) > 0.5 / self.rate_hz + 1e-9:
+            return None  # no frame within half a period: one the recording dropped
         if self._cache is None or self._cache[0] != i:
             self._cache = (
                 i,
