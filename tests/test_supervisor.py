@@ -172,6 +172,25 @@ def test_a_model_of_another_rate_is_not_used_and_the_log_says_so():
     assert predictions(None)[:2] == ([1, 1], [])  # a model that does not say its rate is used
 
 
+def test_the_web_apps_line_on_an_unfit_model_says_when_a_model_picked_since_takes_over():
+    """The Model panel's "not used" line stays while the unfit model still has the motion, and
+    says that the model picked since takes over at the next reach; then it is gone."""
+    from hrc_viz.ui.web import unfit_line
+
+    model = FixedIntent([[0.25] * 4] * 20 + [[0.05, 0.85, 0.05, 0.05]])
+    model.rate_hz = 60.0
+    sup = supervisor(predictor=model)
+    first, second = hand_path(1), hand_path(2)
+    run(sup, VirtualHand.scripted(first[:30], RATE), 1.0)  # into the first reach
+    assert sup.intent.refused is model
+    said = "**not used:** the model learnt from samples at 60 Hz and the hand comes at 30 Hz"
+    assert unfit_line(sup.intent) == said + ", so the robot keeps to its plan"
+    sup.set_predictor(FixedIntent([[0.25] * 4]))  # picked in the menu mid-reach
+    assert unfit_line(sup.intent).endswith("(the model picked since takes over at the next reach)")
+    run(sup, VirtualHand.scripted(np.concatenate([first[30:], second]), RATE), 6.0)
+    assert sup.intent.refused is None and unfit_line(sup.intent) == ""
+
+
 class DroppingCamera(VirtualHand):
     """A live camera whose tracker misses frames: read gives the next frame it kept and
     ``missed`` the samples it dropped before it (``drops(k)``: how many before the k-th read)."""

@@ -102,6 +102,11 @@ class PredictionFilter:
         """Use ``model`` (``None``: no intention recognition) from the next motion onset on."""
         self._next_model, self._swap_at_onset = model, True
 
+    @property
+    def replacing(self) -> bool:
+        """Whether another model waits for the next onset (:meth:`replace_model`)."""
+        return self._swap_at_onset
+
     def start_motion(self, before_onset: np.ndarray) -> None:
         """At onset: take a queued model, reset it and let it catch up on the samples (k, 3) before onset."""
         self._candidate = None

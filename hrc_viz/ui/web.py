@@ -63,6 +63,20 @@ def _hex(rgb) -> str:
     return f"#{r:02x}{g:02x}{b:02x}"
 
 
+def unfit_line(intent) -> str:
+    """While the model in use is not used for its rate (``PredictionFilter``), that, with both
+    rates; and where another model was picked since, that it takes over at the next reach."""
+    if intent.refused is None or intent.hand_hz is None:
+        return ""
+    line = (
+        f"**not used:** the model learnt from samples at {intent.refused.rate_hz:g} Hz and the "
+        f"hand comes at {intent.hand_hz:g} Hz, so the robot keeps to its plan"
+    )
+    if intent.replacing:
+        line += " (the model picked since takes over at the next reach)"
+    return line
+
+
 def hand_status(view) -> str:
     """The status line's word on the hand: seen, or missing for how long; and, while a live
     camera drops :data:`DROP_SHARE` or more of its frames (a tracker slower than the camera),
@@ -463,14 +477,7 @@ class WebApp:
         )
 
     def _unfit_line(self) -> str:
-        """While the chosen model is not used for its rate (PredictionFilter), that, with both rates."""
-        intent = self.loop.supervisor.intent
-        if intent.refused is None or intent.hand_hz is None:
-            return ""
-        return (
-            f"**not used:** the model learnt from samples at {intent.refused.rate_hz:g} Hz and the "
-            f"hand comes at {intent.hand_hz:g} Hz, so the robot keeps to its plan"
-        )
+        return unfit_line(self.loop.supervisor.intent)
 
     def _adapt_line(self) -> str:
         """How far the model has adapted to this worker (nothing while adaptation is off)."""
