@@ -814,7 +814,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"{len(cfg.workcell.slots)} slots"
             )
         from hrc_viz.intent.checkpoint import read
-        from hrc_viz.intent.streaming import file_start_note
+        from hrc_viz.intent.streaming import file_start_note, frame_problem
+        from hrc_viz.workcell import Workcell
 
         slots = [slot.name for slot in cfg.workcell.slots]  # the worker's labels are its slots
         if problem := slot_order_problem(test.class_names, slots, args.test):
@@ -827,6 +828,10 @@ def main(argv: list[str] | None = None) -> int:
                 path = model_file(model, Path(args.models_dir))
                 if problem := rate_problem(predictor.rate_hz, test.rate_hz, str(path)):
                     raise ValueError(f"{problem}; {args.test} is the hand here")
+                if problem := frame_problem(
+                    predictor.normalizer, Workcell.from_config(cfg.workcell)
+                ):
+                    raise ValueError(f"{path}: {problem}")
                 names = read(path)["class_names"]
                 if problem := slot_order_problem(names, slots, str(path), True):
                     raise ValueError(problem)

@@ -457,6 +457,13 @@ def test_the_benchmark_refuses_a_model_of_another_rate_than_its_worker(tmp_path)
     torch.save(ckpt, models / "lstm.pt")  # the slots in another order: refused the same way
     proc = run_cli("hrc_viz.supervisor", *args)
     assert proc.returncode == 2 and "as its classes in another order" in proc.stderr
+    from test_app import moved_model
+
+    moved = moved_model(tmp_path, (1.2, 0.9, 0.4))  # trained in a lab's own frame
+    moved.rename(models / "lstm.pt")
+    proc = run_cli("hrc_viz.supervisor", *args)
+    assert proc.returncode == 2 and not (tmp_path / "out").exists()
+    assert "lstm.pt: its training reaches lie around (+1.14, +0.89, +0.51) m" in proc.stderr
     reversed_ = dataclasses.replace(
         load(DEMO), class_names=np.array(["slot_4", "slot_3", "slot_2", "slot_1"])
     )
