@@ -409,6 +409,7 @@ def test_a_folder_of_one_file_per_trial_reads_as_the_one_file_of_all_with_labels
                 f"{target},{person}\n" for r in rows]  # fmt: skip
     (tmp_path / "all.csv").write_text("".join(one))
     (tmp_path / "export" / "readme.txt").write_text("not a recording")  # not read: not .csv/.tsv
+    (tmp_path / "export" / "P03" / "._T1_rep1.csv").write_bytes(b"\x00\x05")  # a Mac's, hidden
     notes: list[str] = []
     ds = read_csv(tmp_path / "export", 10.0, first_label=1, notes=notes,
                   name_pattern=r"P(?P<subject>[0-9]+)/T(?P<label>[0-9]+)_")  # fmt: skip
@@ -558,6 +559,12 @@ def test_an_exports_own_lines_before_the_header_and_its_units_row_are_skipped_an
         match=r"line 2: this row gives t in 's', but it would be read in ms: give --t-unit s",
     ):
         read_csv(p, 1.0, unit="mm", t_unit="ms")
+    with pytest.raises(
+        DatasetError,
+        match=r"line 2: this row gives t in 's', but it would be "
+        r"read in frame numbers: give --t-unit s and leave out --frame-rate",
+    ):
+        read_csv(p, 1.0, unit="mm", frame_hz=100.0)
     p.write_text("t,x,y,z,label\nnone,a,b,c,a\n0,0,0,0,a\n")  # words, not units: not skipped
     with pytest.raises(DatasetError, match=r"line 2: t 'none' is not a number"):
         read_csv(p, 1.0)

@@ -221,7 +221,8 @@ CSV_SUFFIXES = (".csv", ".tsv")
 
 def csv_files(path: str | Path | list[str | Path]) -> list[Path]:
     """The files ``read_csv`` reads for ``path``: a file, or a list of files and folders
-    (each folder's ``.csv`` and ``.tsv`` files, subfolders included, in sorted order).
+    (each folder's ``.csv`` and ``.tsv`` files, subfolders included, in sorted order; hidden
+    files and folders, named from a dot, left out).
     Missing files, empty folders and a file given twice are refused."""
     given = [Path(p) for p in path] if isinstance(path, (list, tuple)) else [Path(path)]
     if not given:
@@ -229,8 +230,12 @@ def csv_files(path: str | Path | list[str | Path]) -> list[Path]:
     files: list[Path] = []
     for p in given:
         if p.is_dir():
-            found = sorted(
-                f for f in p.rglob("*") if f.suffix.lower() in CSV_SUFFIXES and f.is_file()
+            found = sorted(  # not hidden ones: a Mac's ._trial.csv, an editor's .~lock
+                f
+                for f in p.rglob("*")
+                if f.suffix.lower() in CSV_SUFFIXES
+                and f.is_file()
+                and not any(part.startswith(".") for part in f.relative_to(p).parts)
             )
             if not found:
                 raise DatasetError(f"{p} is a folder with no .csv or .tsv file in it")
@@ -423,6 +428,8 @@ def _units_row(
                 "ms": "--t-unit ms",
                 "us": "--t-unit us",
             }.get(said, f"--unit {said}")
+            if wanted == "frame":  # a time, read as frame numbers
+                option += " and leave out --frame-rate"
             reading = "frame numbers" if wanted == "frame" else wanted
             raise DatasetError(
                 f"{where}: this row gives {name} in {field[name]!r}, but it would be read in "
