@@ -161,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
         default=1,
         metavar="N",
         help="the header is line N (default 1): the export's own lines before it are skipped. A "
-        "row of units right after it (,,mm,mm,mm) is checked against --unit and --t-unit, and skipped",
+        "row of units right after it (,,mm,mm,mm) is checked against --unit, --t-unit and "
+        "--frame-rate, and skipped",
     )
     imp.add_argument(
         "--name-pattern",
