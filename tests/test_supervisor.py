@@ -241,7 +241,7 @@ def test_frames_a_live_camera_drops_keep_the_clock_and_are_logged_where_they_are
 
     view = sup.view()
     assert hand_status(view) == "seen"  # the drops ended 2 s before
-    assert hand_status(dataclasses.replace(view, frames_dropped=0.25)) == (
+    assert hand_status(dataclasses.replace(view, dropped_share=0.25)) == (
         "seen (camera: 25% of frames dropped)"
     )
     # a dropped sample moves the clock, not the robot (a Franka's commands wait on its clock)

@@ -264,8 +264,8 @@ class FramePace:
     The camera streams at ``rate_hz`` and keeps only its latest frame; a tracker slower
     than that (MediaPipe on a busy CPU) gets every second or third frame, and the others
     are dropped.  Counting a frame as one sample would slow the supervisor's clock (the
-    robot, the lost-tracking fail-safe and the onset detector) to the tracker's pace and
-    show the model a hand that moves faster than it does.  So the samples due since the
+    lost-tracking fail-safe and the onset detector) to the tracker's pace and show the
+    model a hand that moves faster than it does.  So the samples due since the
     first frame, at ``rate_hz``, are counted on the frames' arrival times, and those not
     given are ``missed``: at most ``most`` at a time (a longer wait is the camera's
     frame timeout, an error of its own).

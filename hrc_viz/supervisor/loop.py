@@ -78,7 +78,7 @@ class SupervisorView:
     k_tau: float
     distance: float
     hand_missing_for: float  # s the hand has gone unseen at the last sample: 0 if it saw the hand
-    frames_dropped: float = 0.0  # share of a live camera's frames dropped in the last 2 s
+    dropped_share: float = 0.0  # share of a live camera's frames dropped in the last 2 s
 
 
 class Supervisor:
@@ -273,7 +273,7 @@ class Supervisor:
             k_tau=self.k_tau,
             distance=self.distance,
             hand_missing_for=self.tracking.missing_for(self._sample_t),
-            frames_dropped=self.drops.share,
+            dropped_share=self.drops.share,
         )
 
     # ------------------------------------------------------------------ what others change

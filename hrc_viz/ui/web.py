@@ -82,8 +82,8 @@ def hand_status(view) -> str:
     camera drops :data:`DROP_SHARE` or more of its frames (a tracker slower than the camera),
     how many."""
     text = "seen" if view.hand_missing_for < 1e-9 else f"missing {view.hand_missing_for:.2f} s"
-    if view.frames_dropped >= DROP_SHARE:
-        text += f" (camera: {view.frames_dropped:.0%} of frames dropped)"
+    if view.dropped_share >= DROP_SHARE:
+        text += f" (camera: {view.dropped_share:.0%} of frames dropped)"
     return text
 
 
