@@ -439,11 +439,10 @@ def _units_row(
 
 
 def _is_number(text: str, comma: bool) -> bool:
-    if comma and text.count(",") == 1 and "." not in text:
-        text = text.replace(",", ".")
+    """Whether ``text`` reads as a number, as :func:`_number` reads them."""
     try:
-        float(text)
-    except ValueError:
+        _number(text, "", "", allow_missing=False, decimal_comma=comma)
+    except DatasetError:
         return False
     return True
 
