@@ -109,6 +109,8 @@ def test_import_csv_of_a_folder_of_one_file_per_trial_reads_people_and_labels_fr
                "--name-pattern", r"sub-(?P<subject>\d+)/trial_(?P<label>\d+)_")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "4 trajectories" in proc.stdout and "subjects: 2 (1, 2)" in proc.stdout
+    first, last = export / "sub-1" / "trial_1_1.csv", export / "sub-2" / "trial_2_1.csv"
+    assert f"  from 4 files: {first} ... {last}\n" in proc.stdout
     assert "  ignored columns: Frame\n" in proc.stdout and not notes_besides_start(proc.stdout)
     ds = load(out)
     assert ds.subject.tolist() == [1, 1, 2, 2] and ds.labels.tolist() == [0, 1, 0, 1]

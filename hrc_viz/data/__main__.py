@@ -309,7 +309,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
             )
         elif args.command in ("import-csv", "import"):
-            from hrc_viz.data.csv_import import column_map, ignored_columns, read_csv
+            from hrc_viz.data.csv_import import column_map, csv_files, ignored_columns, read_csv
 
             names = args.class_names.split(",") if args.class_names else None
             columns = column_map(args.columns) if args.columns is not None else None
@@ -329,6 +329,8 @@ def main(argv: list[str] | None = None) -> int:
             )
             ds.save(args.out)
             print(info(ds, args.out))
+            if len(files := csv_files(args.csv)) > 1:  # which were read, to check a folder's
+                print(f"  from {len(files)} files: {files[0]} ... {files[-1]}")
             if columns is not None and (
                 ignored := ignored_columns(args.csv, columns, args.name_pattern, args.header_line)
             ):
