@@ -570,6 +570,106 @@ def test_an_exports_own_lines_before_the_header_and_its_units_row_are_skipped_an
         read_csv(p, 1.0)
 
 
+MOTIVE = (  # OptiTrack Motive's first line of key, value pairs, then its header on line 5
+    "Format Version,1.23,Take Name,Take 1,Capture Frame Rate,{capture},Export Frame Rate,120.0,"
+    "Length Units,Millimeters,Coordinate Space,Global\n\n,,Rigid Body,Rigid Body,Rigid Body\n"
+    "Name,,hand,hand,hand\nFrame,Time (Seconds),X,Y,Z\n"
+    + "".join(f"{k},{k / 120:.6f},{10 * k},{20 * k},0\n" for k in range(25))
+)
+
+
+def test_the_frame_rate_an_exports_own_lines_give_reads_its_frame_numbers(tmp_path):
+    """Vicon's rate on line 2 reads its frames as --frame-rate 100 does; another --frame-rate is
+    refused, naming the line; Motive's Export Frame Rate reads its Frame column, and a take whose
+    capture rate differs gives no rate (its frames might count either)."""
+    p = tmp_path / "T3_trial01.csv"
+    p.write_text(VICON)
+    read = dict(columns=column_map("t=Frame,x=X,y=Y,z=Z"), header_line=4, unit="mm", first_label=1)
+    read["name_pattern"] = r"T(?P<label>\d)_"
+    notes: list[str] = []
+    ds = read_csv(p, 50.0, notes=notes, **read)
+    given = read_csv(p, 50.0, frame_hz=100.0, **read)
+    np.testing.assert_array_equal(ds.positions, given.positions)
+    assert len(ds.trajectory(0)) == 10  # frames 1..20 at 100 Hz: 0.19 s at 50 Hz
+    assert "t read as frame numbers at 100 Hz, the rate line 2 of T3_trial01.csv gives" in notes
+    assert not any("Are they frame numbers?" in n for n in notes)
+    with pytest.raises(
+        DatasetError, match=r"T3_trial01.csv line 2: the export gives its frame rate as 100 Hz, "
+        r"but --frame-rate says 120: leave out --frame-rate",
+    ):  # fmt: skip
+        read_csv(p, 50.0, frame_hz=120.0, **read)
+    m = tmp_path / "motive.csv"
+    m.write_text(MOTIVE.format(capture="120.000000"))
+    frames = dict(columns=column_map("t=Frame,x=X,y=Y,z=Z"), header_line=5, unit="mm")
+    frames["name_pattern"] = "(?P<label>motive)"
+    by_frame = read_csv(m, 30.0, **frames)
+    by_time = read_csv(m, 30.0, **{**frames, "columns": column_map("t=Time (Seconds),x=X,y=Y,z=Z")})
+    np.testing.assert_allclose(by_frame.positions, by_time.positions, atol=1e-9)
+    assert len(by_frame.trajectory(0)) == 7  # 24 frames at 120 Hz: 0.2 s at 30 Hz
+    m.write_text(MOTIVE.format(capture="240.000000"))
+    notes = []
+    ds = read_csv(m, 30.0, notes=notes, **frames)  # frames read as seconds, and said so
+    assert len(ds.trajectory(0)) == 24 * 30 + 1
+    assert any("Are they frame numbers? Give their rate: --frame-rate HZ" in n for n in notes)
+
+
+def test_several_files_read_their_frames_at_each_ones_rate_and_a_qualisys_frequency(tmp_path):
+    """One trial exported at 100 Hz, one at 200 Hz (Vicon), one Qualisys TSV at 50 Hz: each
+    file's frames at its own rate, so all three reaches last 0.19 s."""
+    (tmp_path / "T1_a.csv").write_text(VICON)
+    fast = VICON.replace("\n100\n", "\n200\n", 1).split("\n")[:5]
+    fast += [f"{k},0,{5 * k},{10 * k},{300 + k / 2}" for k in range(2, 41)]
+    (tmp_path / "T2_b.csv").write_text("\n".join(fast) + "\n")
+    tsv = ["NO_OF_FRAMES\t10", "FREQUENCY\t50", "MARKER_NAMES\tRFIN", "Frame\tX\tY\tZ"]
+    tsv += [f"{k}\t{20 * k - 10}\t{40 * k - 20}\t{300 + 2 * k - 1}" for k in range(1, 11)]
+    (tmp_path / "T3_c.tsv").write_text("\n".join(tsv) + "\n")
+    notes: list[str] = []
+    ds = read_csv(
+        [tmp_path / "T1_a.csv", tmp_path / "T2_b.csv"], 50.0, unit="mm", first_label=1,
+        columns=column_map("t=Frame,x=X,y=Y,z=Z"), header_line=4, notes=notes,
+        name_pattern=r"T(?P<label>\d)_",
+    )  # fmt: skip
+    assert ds.lengths.tolist() == [10, 10]
+    np.testing.assert_allclose(ds.trajectory(1), ds.trajectory(0), atol=1e-9)
+    assert "t read as frame numbers at the rate each file's own lines give: 100 Hz (1 file), " \
+        "200 Hz (1 file)" in notes  # fmt: skip
+    qualisys = read_csv(
+        tmp_path / "T3_c.tsv", 50.0, unit="mm", first_label=1, header_line=4,
+        columns=column_map("t=Frame,x=X,y=Y,z=Z"), name_pattern=r"T(?P<label>\d)_",
+    )  # fmt: skip
+    np.testing.assert_allclose(qualisys.trajectory(0), ds.trajectory(0), atol=1e-9)
+
+
+def test_a_length_unit_an_exports_own_lines_give_is_checked_and_a_header_further_down_hinted(
+    tmp_path,
+):
+    m = tmp_path / "motive.csv"
+    m.write_text(MOTIVE.format(capture="120.0"))
+    read = dict(columns=column_map("t=Time (Seconds),x=X,y=Y,z=Z"), name_pattern="(?P<label>m)o")
+    with pytest.raises(
+        DatasetError, match=r"motive.csv line 1: the export gives its lengths in 'Millimeters', "
+        r"but they would be read in m: give --unit mm",
+    ):  # fmt: skip
+        read_csv(m, 30.0, header_line=5, **read)
+    ds = read_csv(m, 30.0, header_line=5, unit="mm", **read)
+    np.testing.assert_allclose(ds.trajectory(0)[-1], [0.24, 0.48, 0.0], atol=1e-9)
+    with pytest.raises(
+        DatasetError, match=r"motive.csv line 1: .* Line 5 names time \(seconds\),x,y,z: is it "
+        r"the header\? Give --header-line 5",
+    ):  # fmt: skip
+        read_csv(m, 30.0, unit="mm", **read)
+    p = tmp_path / "vicon.csv"
+    p.write_text(VICON)
+    with pytest.raises(
+        DatasetError, match=r"line 3: no column 'frame' for t.* Give --header-line 4"
+    ):
+        read_csv(p, 50.0, unit="mm", header_line=3, columns=column_map("t=Frame,x=X,y=Y,z=Z"),
+                 name_pattern=r"(?P<label>v)icon")  # fmt: skip
+    with pytest.raises(DatasetError, match=r"line 1: .*subject\)") as refused:
+        read_csv(p, 50.0)  # no line names t,x,y,z,label: no hint
+    assert "--header-line" not in str(refused.value)
+
+
 def test_a_repeated_column_name_is_given_by_its_position(tmp_path):
     """An export with a rotation's X,Y,Z and then the position's X,Y,Z: x=X is refused, naming
     the positions; x=#6 takes the position."""

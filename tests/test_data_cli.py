@@ -141,6 +141,19 @@ def test_import_csv_of_a_motion_capture_export_with_lines_before_its_header_and_
     proc = cli("import-csv", *files, *args)  # the units row says mm
     assert proc.returncode == 2 and "line 5: this row gives x in 'mm'" in proc.stderr
     assert "give --unit mm" in proc.stderr
+    at = args.index("--frame-rate")
+    own_rate = args[:at] + args[at + 2 :]  # the files' line 2 gives it
+    proc = cli("import-csv", *files, *own_rate, "--unit", "mm")
+    assert proc.returncode == 0, proc.stderr
+    assert (
+        "  t read as frame numbers at the rate each file's own lines give: 100 Hz (2 files)\n"
+        in (proc.stdout)
+    )
+    assert load(tmp_path / "vicon.npz").lengths.tolist() == [10, 10]
+    at = own_rate.index("--header-line")
+    proc = cli("import-csv", *files, *own_rate[:at], *own_rate[at + 2 :], "--unit", "mm")
+    assert proc.returncode == 2 and "Line 4 names frame,x,y,z: is it the header? Give " \
+        "--header-line 4" in proc.stderr  # fmt: skip
 
 
 def test_merge_joins_one_reach_files_and_refuses_a_file_given_twice(tmp_path):

@@ -160,9 +160,10 @@ def main(argv: list[str] | None = None) -> int:
         type=int,
         default=1,
         metavar="N",
-        help="the header is line N (default 1): the export's own lines before it are skipped. A "
-        "row of units right after it (,,mm,mm,mm) is checked against --unit, --t-unit and "
-        "--frame-rate, and skipped",
+        help="the header is line N (default 1): the export's own lines before it are skipped, "
+        "and the frame rate and length unit they give (Vicon, OptiTrack Motive, Qualisys) are "
+        "checked against --frame-rate and --unit. A row of units right after it (,,mm,mm,mm) "
+        "is checked against --unit, --t-unit and --frame-rate, and skipped",
     )
     imp.add_argument(
         "--name-pattern",
@@ -184,7 +185,8 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         metavar="HZ",
         help="t is a frame number of a recording made at HZ (a motion-capture export's Frame "
-        "column, e.g. --columns t=Frame --frame-rate 120), read as frame / HZ s",
+        "column, e.g. --columns t=Frame --frame-rate 120), read as frame / HZ s. Not needed "
+        "where the export's own lines before its header give the rate (--header-line)",
     )
     imp.add_argument(
         "--unit", choices=LENGTH_UNITS, default="m", help="unit of x, y, z (default m)"

@@ -53,6 +53,7 @@ import csv
 import math
 import re
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -120,7 +121,12 @@ def read_csv(
 
     With ``frame_hz``, ``t`` is a frame number of a recording made at ``frame_hz`` (a
     motion-capture export's ``Frame`` column; sub-frames as decimals): ``t / frame_hz`` s.
-    ``t_unit`` is then left at ``s``.
+    ``t_unit`` is then left at ``s``.  Without it, a file whose own lines before the header
+    give its frame rate (:func:`_stated`: Vicon, OptiTrack Motive, Qualisys) and whose ``t``
+    counts frames (whole numbers in steps of 1) is read at that rate, and a line in ``notes``
+    says so.  A rate or length unit those lines give that differs from ``frame_hz`` or
+    ``unit`` is refused, naming the line.  Where the header line is not one this reads, the
+    error names a line further down that has the columns needed, for ``header_line``.
 
     ``t_unit`` (s, ms, us) and ``unit`` (m, cm, mm) say what the file's ``t``
     and ``x, y, z`` are in; the dataset is in seconds and metres.  A trajectory
@@ -154,9 +160,10 @@ def read_csv(
     delimiters: dict[str, list[Path]] = {}
     with_subject: dict[bool, Path] = {}
     whole_files: list[Path] = []
+    stated: dict[Path, Stated] = {}
     for file in paths:
         named = _from_name(pattern, file) if pattern is not None else {}
-        delimiter, has_subject, whole = _read_file(
+        delimiter, has_subject, whole, stated[file] = _read_file(
             file, columns, named, read, (t_unit, unit, frame_hz), header_line
         )
         delimiters.setdefault(delimiter, []).append(file)
@@ -178,7 +185,16 @@ def read_csv(
     samples = read.samples
     if not samples:
         raise DatasetError(f"{source}: no samples after the header")
-    if frame_hz is None and notes is not None and (frames := _frame_like(samples)):
+    t_scales = {file: t_scale for file in paths}
+    if frame_hz is None and t_unit == "s":  # frame numbers at the rate the file's lines give
+        at_rate = _frames_at_stated_rate(samples, stated)
+        t_scales.update({file: 1.0 / stated[file].rate_hz for file in at_rate})
+        if notes is not None and at_rate:
+            notes.append(_stated_rate_note(at_rate, stated))
+        samples_in_s = {k: v for k, v in samples.items() if k[0] not in at_rate}
+    else:
+        samples_in_s = samples
+    if frame_hz is None and notes is not None and (frames := _frame_like(samples_in_s)):
         notes.append(
             f"note: t counts whole numbers in steps of 1 ({frames}), read as {t_unit}: at "
             f"{1 / TIME_UNITS[t_unit]:g} Hz, each trajectory resampled to {rate_hz:g} Hz along "
@@ -191,7 +207,7 @@ def read_csv(
     trajectories, label_ids = [], []
     for key, rows in samples.items():
         what = _recording(key)
-        arr = np.array(rows) * ([t_scale] + [LENGTH_UNITS[unit]] * 3)
+        arr = np.array(rows) * ([t_scales[key[0]]] + [LENGTH_UNITS[unit]] * 3)
         if len(arr) < 2:
             raise DatasetError(f"{what} has only {len(arr)} sample; need at least 2")
         if arr[-1, 0] - arr[0, 0] > LONGEST_S:
@@ -214,6 +230,34 @@ def read_csv(
         return from_trajectories(trajectories, label_ids, names, rate_hz, subject=subject)
     except DatasetError as exc:
         raise DatasetError(f"{source}: {exc}") from None
+
+
+def _frames_at_stated_rate(
+    samples: dict[tuple[Path, str | None], list], stated: dict[Path, Stated]
+) -> list[Path]:
+    """The files whose own lines give a frame rate and whose ``t`` counts frames (whole
+    numbers in steps of 1: :func:`_frame_like`): their ``t`` is read at that rate."""
+    return [
+        file
+        for file, said in stated.items()
+        if said.rate_hz is not None
+        and _frame_like({k: v for k, v in samples.items() if k[0] == file})
+    ]
+
+
+def _stated_rate_note(files: list[Path], stated: dict[Path, Stated]) -> str:
+    """Which rate the frame numbers of ``files`` were read at, and where the files say it."""
+    if len(files) == 1:
+        said = stated[files[0]]
+        return (
+            f"t read as frame numbers at {said.rate_hz:g} Hz, the rate line {said.rate_line} "
+            f"of {files[0].name} gives"
+        )
+    counts: dict[float, int] = {}
+    for file in files:
+        counts[stated[file].rate_hz] = counts.get(stated[file].rate_hz, 0) + 1
+    rates = ", ".join(f"{r:g} Hz ({n} file{'' if n == 1 else 's'})" for r, n in counts.items())
+    return f"t read as frame numbers at the rate each file's own lines give: {rates}"
 
 
 CSV_SUFFIXES = (".csv", ".tsv")
@@ -313,13 +357,15 @@ def _read_file(
     read: _Read,
     units: tuple[str, str, float | None] = ("s", "m", None),
     header_line: int = 1,
-) -> tuple[str, bool, bool]:
+) -> tuple[str, bool, bool, Stated]:
     """Read one file's rows into ``read``: its delimiter, whether it says who made its
-    recordings, and whether it has no trajectory column (the file is one recording).
+    recordings, whether it has no trajectory column (the file is one recording), and what
+    its own lines before the header say (:func:`_stated`).
 
     ``units`` are the units the file is read in (``t_unit``, ``unit``, ``frame_hz``), against
     which a row of units right after the header is checked (:func:`_units_row`);
-    ``header_line`` is the header's line (the lines before it, an export's own, are skipped).
+    ``header_line`` is the header's line (the lines before it, an export's own, are skipped;
+    the length unit and frame rate they give are checked against ``units``).
     """
     with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark
         before = [fh.readline() for _ in range(header_line - 1)]
@@ -327,10 +373,15 @@ def _read_file(
             raise DatasetError(
                 f"{path} has {sum(1 for b in before if b)} lines, no line {header_line} (--header-line)"
             )
+        stated = _stated(before)
+        _check_stated(stated, f"{path}", units)
         delimiter = _delimiter(fh)
         reader = csv.reader(fh, delimiter=delimiter)
         skipped = header_line - 1
-        header = _columns(next(reader, None), f"{path} line {header_line}", columns, set(named))
+        try:
+            header = _columns(next(reader, None), f"{path} line {header_line}", columns, set(named))
+        except DatasetError as exc:
+            raise DatasetError(f"{exc}{_header_hint(path, header_line, columns, named)}") from None
         comma = delimiter == ";"
         whole = "trajectory" not in header
         with_subject = "subject" in header or "subject" in named
@@ -390,7 +441,133 @@ def _read_file(
                         f"{where}: {what} changes subject from {read.subjects[key]!r} to {subject!r}"
                     )
             previous.append((t, *xyz))
-    return delimiter, with_subject, whole
+    return delimiter, with_subject, whole, stated
+
+
+class Stated(NamedTuple):
+    """What an export's own lines before its header say: its frame rate and length unit,
+    each with the line (1-based) that says it (``None`` where they say nothing)."""
+
+    rate_hz: float | None = None
+    rate_line: int = 0
+    unit: str | None = None  # m, cm or mm
+    unit_word: str = ""  # as the file writes it: 'Millimeters'
+    unit_line: int = 0
+
+
+# Keys an export writes its rate under, in the order they are taken (OptiTrack Motive's first
+# line: ...,Capture Frame Rate,120.000000,Export Frame Rate,120.000000,...; Qualisys TSV: FREQUENCY)
+RATE_KEYS = ("export frame rate", "frame rate", "frequency", "sample rate", "sampling rate")
+CAPTURE_RATE_KEY = (
+    "capture frame rate"  # Motive's; frame numbers count these where export's differs
+)
+UNIT_KEYS = ("length units", "length unit", "units")  # Motive's first line: ...,Length Units,Meters
+LENGTH_WORDS = {
+    **{w: "m" for w in ("m", "meter", "meters", "metre", "metres")},
+    **{w: "cm" for w in ("cm", "centimeter", "centimeters", "centimetre", "centimetres")},
+    **{w: "mm" for w in ("mm", "millimeter", "millimeters", "millimetre", "millimetres")},
+}
+# A Vicon Nexus export: a section's name on a line of its own, then its rate on the next
+VICON_SECTIONS = ("trajectories", "model outputs", "devices", "joints", "segments")
+
+
+def _fields(line: str) -> list[str]:
+    """A line's fields, split at the first of comma, tab or semicolon it has, stripped."""
+    delimiter = next((d for d in DELIMITERS if d in line), ",")
+    return [f.strip() for f in next(csv.reader([line], delimiter=delimiter), [])]
+
+
+def _stated(before: list[str]) -> Stated:
+    """The frame rate and length unit an export's own lines (``before``, the lines before its
+    header) give, where they give them in a way known here: OptiTrack Motive's first line of
+    key, value pairs (``Export Frame Rate``, ``Length Units``), Qualisys' ``FREQUENCY``, and
+    Vicon Nexus' rate on the line after its section's name (``Trajectories`` then ``100``).
+
+    A Motive export whose capture and export rates differ gives no rate: its frame numbers
+    might count either."""
+    rates: dict[str, tuple[float, int]] = {}  # key -> (rate, line)
+    unit = Stated()
+    previous: list[str] = []
+    for number, line in enumerate(before, start=1):
+        fields = _fields(line)
+        filled = [f for f in fields if f]
+        if (
+            len(filled) == 1
+            and [f.lower() for f in previous] in [[s] for s in VICON_SECTIONS]
+            and _positive(filled[0])
+        ):
+            rates.setdefault("vicon", (float(filled[0]), number))
+        for key, value in zip(fields, fields[1:]):
+            key = key.lower().rstrip(":")
+            if (key in RATE_KEYS or key == CAPTURE_RATE_KEY) and _positive(value):
+                rates.setdefault(key, (float(value), number))
+            elif key in UNIT_KEYS and value.lower() in LENGTH_WORDS and unit.unit is None:
+                unit = Stated(unit=LENGTH_WORDS[value.lower()], unit_word=value, unit_line=number)
+        previous = filled
+    capture, export = rates.get(CAPTURE_RATE_KEY), rates.get("export frame rate")
+    if capture and export and not math.isclose(capture[0], export[0], rel_tol=1e-6):
+        rates = {}
+    found = next(
+        (rates[k] for k in (*RATE_KEYS, CAPTURE_RATE_KEY, "vicon") if k in rates), (None, 0)
+    )
+    return unit._replace(rate_hz=found[0], rate_line=found[1])
+
+
+def _positive(text: str) -> bool:
+    try:
+        value = float(text)
+    except ValueError:
+        return False
+    return value > 0 and math.isfinite(value)
+
+
+def _check_stated(stated: Stated, where: str, units: tuple[str, str, float | None]) -> None:
+    """Refuse a file whose own lines give another length unit than it would be read in, or
+    another frame rate than ``--frame-rate``: either would scale every reach wrongly."""
+    _, unit, frame_hz = units
+    if stated.unit is not None and stated.unit != unit:
+        raise DatasetError(
+            f"{where} line {stated.unit_line}: the export gives its lengths in "
+            f"{stated.unit_word!r}, but they would be read in {unit}: give --unit {stated.unit}"
+        )
+    if (
+        stated.rate_hz is not None
+        and frame_hz is not None
+        and not math.isclose(stated.rate_hz, frame_hz, rel_tol=1e-6)
+    ):
+        raise DatasetError(
+            f"{where} line {stated.rate_line}: the export gives its frame rate as "
+            f"{stated.rate_hz:g} Hz, but --frame-rate says {frame_hz:g}: leave out --frame-rate "
+            "to read the file's, or give the file's"
+        )
+
+
+HINT_LINES = 50  # lines searched for the header where the one given is not it
+
+
+def _header_hint(
+    path: Path, header_line: int, columns: dict[str, str] | None, named: dict[str, str]
+) -> str:
+    """Where line ``header_line`` is not a header the import can read: the first line among
+    the file's first :data:`HINT_LINES` that names every column needed, as a hint to give it
+    with ``--header-line`` ("" where none does)."""
+    wanted = [
+        (columns or {}).get(name, name).strip().lower() for name in NEEDED if name not in named
+    ]
+    wanted = [w for w in wanted if not POSITION.fullmatch(w)]
+    if not wanted:
+        return ""
+    with path.open(newline="", encoding="utf-8-sig") as fh:
+        for number, line in enumerate(fh, start=1):
+            if number > HINT_LINES:
+                break
+            fields = [f.lower() for f in _fields(line)]
+            if number != header_line and all(w in fields for w in wanted):
+                return (
+                    f". Line {number} names {','.join(wanted)}: is it the header? "
+                    f"Give --header-line {number}"
+                )
+    return ""
 
 
 UNIT_WORDS = {**{u: ("t", u) for u in TIME_UNITS}, **{u: ("xyz", u) for u in LENGTH_UNITS}}
@@ -453,7 +630,7 @@ def _frame_like(samples: dict[str, list[tuple[float, float, float, float]]]) -> 
     trajectories of fewer than :data:`FRAME_LIKE_SAMPLES` samples at the median: a few
     samples a second apart are a hand-written example, not frames)."""
     t = [np.array([row[0] for row in rows]) for rows in samples.values()]
-    if np.median([len(x) for x in t]) < FRAME_LIKE_SAMPLES:
+    if not t or np.median([len(x) for x in t]) < FRAME_LIKE_SAMPLES:
         return ""
     steps = np.concatenate([np.diff(x) for x in t])
     whole = all(bool(np.all(x == np.round(x))) for x in t)
