@@ -39,6 +39,9 @@ class HandSource(ABC):
     # Samples a live camera dropped just before the one ``read`` last gave (frames that came
     # while the tracker was busy): the loops tick them first, as samples not seen.
     missed: int = 0
+    # Of those, the ones the camera itself did not make (it ran below its rate: a long
+    # exposure), where its frame numbers say so; the others were made and not read.
+    unmade: int = 0
 
     @abstractmethod
     def read(self, t: float) -> np.ndarray | None:

@@ -664,6 +664,28 @@ def test_frame_pace_counts_the_samples_a_busy_tracker_missed_on_the_frames_arriv
     assert burst == [0, 2, 0, 0, 0]  # 5 frames and 2 missed: the 7 samples of 0.2 s
 
 
+def test_frame_pace_tells_the_samples_a_camera_did_not_make_from_frames_it_made_and_dropped():
+    """With the camera's frame numbers: a tracker at 20 Hz skips numbers (dropped, unmade 0);
+    a camera at 15 Hz by itself numbers every frame it makes (every missed sample unmade);
+    both at once split.  A number that goes back (the camera restarted) says nothing."""
+    from hrc_viz.perception.recording import FramePace
+
+    pace = FramePace(30.0, 30)
+    busy = [(pace.arrived(k * 0.05, int(k * 1.5 + 0.5)), pace.unmade) for k in range(61)]
+    assert sum(m for m, _ in busy) == 30 and sum(u for _, u in busy) == 0
+    pace = FramePace(30.0, 30)
+    dim = [(pace.arrived(k / 15, 100 + k), pace.unmade) for k in range(46)]
+    assert sum(m for m, _ in dim) == 45 and all(m == u for m, u in dim)
+    pace = FramePace(30.0, 30)  # the camera at 15 Hz, read by a tracker at 7.5 Hz
+    both = [(pace.arrived(k * 2 / 15, 2 * k), pace.unmade) for k in range(23)]
+    assert sum(m for m, _ in both) == 66 and sum(u for _, u in both) == 44
+    pace = FramePace(30.0, 30)
+    again = [(pace.arrived(t, n), pace.unmade) for t, n in ((0, 500), (0.1, 501), (0.2, 3))]
+    assert again == [(0, 0), (2, 2), (2, 0)]
+    pace = FramePace(30.0, 30)  # no numbers: every missed sample counts as dropped
+    assert [(pace.arrived(t), pace.unmade) for t in (0, 0.1)] == [(0, 0), (2, 0)]
+
+
 def test_a_realsense_read_says_the_samples_missed_while_its_tracker_was_busy():
     from hrc_viz.perception.recording import FramePace, RealSenseSource
 
@@ -696,6 +718,22 @@ def test_a_realsense_read_says_the_samples_missed_while_its_tracker_was_busy():
         live.read(0.0)
         seen.append(live.missed)
     assert seen == [0, 0, 1, 0, 4]
+
+    class Numbered(Frames):  # the camera's own numbers: it made 1, 2, 4, 7 (none between)
+        def __init__(self, number):
+            self.number = number
+
+        def get_frame_number(self):
+            return self.number
+
+    numbers = iter([1, 2, 4, 7])
+    live.pipeline.wait_for_frames = lambda timeout_ms: Numbered(next(numbers))
+    arrivals, live.pace = iter([0.0, 0.0667, 0.1333, 0.3]), FramePace(30.0, 30)
+    seen = []
+    for _ in range(4):
+        live.read(0.0)
+        seen.append((live.missed, live.unmade))
+    assert seen == [(0, 0), (1, 1), (1, 0), (4, 2)]
 
 
 def test_a_replayed_recording_gives_the_frame_nearest_each_sample_and_a_dropped_one_as_missing(

@@ -211,6 +211,43 @@ class DroppingCamera(VirtualHand):
         return self.index >= len(self.path) - 1
 
 
+class SlowCamera(DroppingCamera):
+    """A camera that makes only every other frame for a while (a long exposure), read by a
+    tracker that keeps up: its missed samples are ``unmade`` too."""
+
+    def read(self, t):
+        hand = super().read(t)
+        self.unmade = self.missed
+        return hand
+
+
+def test_samples_a_camera_did_not_make_are_told_apart_from_frames_a_busy_tracker_dropped():
+    """The same gaps as a tracker keeping one frame in two, but the camera made none of them:
+    the clock is the same, and the summary, the log and the status say the camera ran below
+    its rate instead of frames dropped, which call for another mend."""
+    path = np.concatenate([hand_path(1), np.repeat(START[None], 60, 0)])
+    halves = lambda k: 1 if 30 <= k < 75 else 0  # noqa: E731
+    sup = supervisor(predictor=FixedIntent([[0.25] * 4]))
+    run(sup, SlowCamera(path, halves), 60.0)
+    dropped = supervisor(predictor=FixedIntent([[0.25] * 4]))
+    run(dropped, DroppingCamera(path, halves), 60.0)
+    assert sup.t == pytest.approx(dropped.t) and sup.metrics.frames_dropped == 45
+    assert sup.metrics.frames_unmade == 45 and dropped.metrics.frames_unmade == 0
+    assert summary(sup).endswith(
+        "; 45 camera samples not seen (0 dropped while the tracker was busy, 45 not made: the "
+        "camera ran below its rate)"
+    )
+    said = [e for e in sup.events if e.kind == "frames_dropped"]
+    assert len(said) == 1 and said[0].unmade_share == said[0].share >= 0.1
+    assert [e.unmade_share for e in dropped.events if e.kind == "frames_dropped"] == [0.0]
+    from hrc_viz.ui.web import hand_status
+
+    view = dataclasses.replace(sup.view(), dropped_share=0.4, unmade_share=0.4)
+    assert hand_status(view) == "seen (camera: 40% of samples not made: it runs below its rate)"
+    view = dataclasses.replace(view, unmade_share=0.1)
+    assert hand_status(view) == "seen (camera: 40% of samples missed: 30% dropped, 10% not made)"
+
+
 def test_frames_a_live_camera_drops_keep_the_clock_and_are_logged_where_they_are_many():
     """A tracker that keeps one frame in two for 3 s: the supervisor's clock keeps the camera's
     (a reach of 2.5 s of samples takes 2.5 s, not 1.5), the reach is still placed, and the log
@@ -254,6 +291,8 @@ def test_frames_a_live_camera_drops_keep_the_clock_and_are_logged_where_they_are
     assert not np.array_equal(moving.cycle.tcp[0], tcp)
     with pytest.raises(ValueError, match="a dropped frame has no hand"):
         moving.tick(START, PERIOD, dropped=True)
+    with pytest.raises(ValueError, match="a sample the camera did not make is a dropped one"):
+        moving.tick(None, PERIOD, unmade=True)
     rare = lambda k: 1 if k % 20 == 19 else 0  # noqa: E731
     sup, camera = drive(rare)
     assert sup.metrics.frames_dropped == sum(rare(k) for k in range(camera.reads)) >= 5

@@ -484,11 +484,12 @@ class PacedCamera(FailingCamera):
         from hrc_viz.perception.recording import FramePace
 
         super().__init__(frames=10**6)
-        self.now, self.missed = 0.0, 0
+        self.now, self.missed, self.number = 0.0, 0, None
         self.pace = FramePace(self.rate_hz, 30)
 
     def read(self, t):
-        self.missed = self.pace.arrived(self.now)
+        self.missed = self.pace.arrived(self.now, self.number)
+        self.unmade = self.pace.unmade
         return super().read(t)
 
     def resume(self):
@@ -519,6 +520,23 @@ def test_frames_a_live_camera_dropped_advance_the_loop_but_a_pause_drops_none():
     camera.now += 1 / 30
     drain_and_tick(loop)
     assert sup.metrics.frames_dropped == 2 and sup.t == pytest.approx(7 / 30)
+    assert sup.metrics.frames_unmade == 0  # no frame numbers: every missed sample is dropped
+
+
+def test_samples_a_live_camera_did_not_make_are_counted_as_its_own_by_the_loop():
+    """Frame numbers 1 then 2, 0.1 s apart: the camera made no frame between, so the two
+    samples that went by are the camera's, not a busy tracker's."""
+    camera = PacedCamera()
+    loop = make_loop(camera=camera, camera_label="camera.yaml")
+    camera.number = 1
+    drain_and_tick(loop)
+    camera.now, camera.number = 0.1, 2
+    drain_and_tick(loop)
+    sup = loop.supervisor
+    assert sup.metrics.frames_dropped == 2 and sup.metrics.frames_unmade == 2
+    camera.now, camera.number = 0.2, 5  # two made and not read
+    drain_and_tick(loop)
+    assert sup.metrics.frames_dropped == 4 and sup.metrics.frames_unmade == 2
 
 
 def test_adapting_with_a_camera_learns_each_reach_the_camera_saw(tmp_path):

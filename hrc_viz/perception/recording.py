@@ -269,23 +269,37 @@ class FramePace:
     first frame, at ``rate_hz``, are counted on the frames' arrival times, and those not
     given are ``missed``: at most ``most`` at a time (a longer wait is the camera's
     frame timeout, an error of its own).
+
+    A camera can also run below its rate by itself (a RealSense lengthens its frames for a
+    long exposure in dim light, where auto-exposure has priority): those samples are just
+    as missing, but no tracker could have read them.  Where the frames carry the camera's
+    own frame numbers, the missed samples beyond the frames it made and nobody read (its
+    numbers skipped) are ``unmade``: the camera's, not the tracker's.
     """
 
     def __init__(self, rate_hz: float, most: int) -> None:
         self.rate_hz, self.most = float(rate_hz), int(most)
         self._first: float | None = None
         self._given = 0  # samples accounted for since the first frame: read, or missed
+        self._number: int | None = None  # the camera's number of the last frame
+        self.unmade = 0  # of the samples missed before the last frame, those never made
 
-    def arrived(self, now: float) -> int:
+    def arrived(self, now: float, number: int | None = None) -> int:
         """A frame arrived at ``now`` s (any clock that does not go back): the samples missed
-        just before it."""
+        just before it.  ``number`` is the camera's own number of the frame, where it has one:
+        then ``unmade`` says how many of the missed ones the camera did not make."""
+        skipped = None if number is None or self._number is None else number - self._number - 1
+        self._number = number
         if self._first is None:
-            self._first, self._given = now, 1
+            self._first, self._given, self.unmade = now, 1, 0
             return 0
         due = int(math.floor((now - self._first) * self.rate_hz + 0.5)) + 1  # with this one
         gap = max(0, due - self._given - 1)
         missed = min(gap, self.most)
         self._given = due if gap > self.most else self._given + missed + 1  # a stall: start anew
+        # frames made and not read are dropped; a number that went back (the camera started
+        # again) says nothing, and without numbers every missed sample counts as dropped
+        self.unmade = missed - min(missed, skipped) if skipped is not None and skipped >= 0 else 0
         return missed
 
 
@@ -352,7 +366,8 @@ class RealSenseSource(HandSource):
                 "plugged in?"
             ) from None
         self._timeout = self.frame_timeout
-        self.missed = self.pace.arrived(self.clock())
+        self.missed = self.pace.arrived(self.clock(), _frame_number(frames))
+        self.unmade = self.pace.unmade
         frames = self.align.process(frames)
         color, depth = frames.get_color_frame(), frames.get_depth_frame()
         if not color or not depth:
@@ -377,6 +392,12 @@ class RealSenseSource(HandSource):
         self.pipeline.stop()
         if self.tracker is not None:
             self.tracker.close()
+
+
+def _frame_number(frames) -> int | None:
+    """The camera's own number of a frame set (``None`` where it gives none)."""
+    number = getattr(frames, "get_frame_number", None)
+    return None if number is None else int(number())
 
 
 def record(source: RealSenseSource, seconds: float) -> Recording:

@@ -23,6 +23,7 @@ others stay ``None`` and are left out of the JSON line::
 | motions_refitted | - |
 | model_unfit | ``model_hz``, ``hand_hz``: the model learnt at another rate and is not used |
 | frames_dropped, frames_kept | ``share`` of a camera's frames at ``hand_hz`` dropped in 2 s (10 %; under 5 %) |
+| | ``unmade_share`` (frames_dropped): those of them the camera did not make (below its rate) |
 """
 
 from __future__ import annotations
@@ -76,6 +77,7 @@ _JSON_KEYS = {
     "model_hz": "model_hz",
     "hand_hz": "hand_hz",
     "share": "share",
+    "unmade_share": "unmade_share",
 }
 
 
@@ -102,6 +104,7 @@ class Event:
     model_hz: float | None = None
     hand_hz: float | None = None
     share: float | None = None
+    unmade_share: float | None = None
 
     def to_dict(self) -> dict:
         """The JSON object: ``t``, ``event`` (the kind's name), then the fields this kind sets."""

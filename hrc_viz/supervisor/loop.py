@@ -79,6 +79,7 @@ class SupervisorView:
     distance: float
     hand_missing_for: float  # s the hand has gone unseen at the last sample: 0 if it saw the hand
     dropped_share: float = 0.0  # share of a live camera's frames dropped in the last 2 s
+    unmade_share: float = 0.0  # of the last 2 s, the share the camera did not make (below its rate)
 
 
 class Supervisor:
@@ -123,7 +124,9 @@ class Supervisor:
 
     # ------------------------------------------------------------------ the loop
 
-    def tick(self, hand: np.ndarray | None, period: float, dropped: bool = False) -> None:
+    def tick(
+        self, hand: np.ndarray | None, period: float, dropped: bool = False, unmade: bool = False
+    ) -> None:
         """Process one hand sample (``None`` or NaN: not seen), then run the robot for ``period`` s.
 
         ``dropped``: the sample is a frame a live camera gave while the tracker was busy
@@ -132,13 +135,16 @@ class Supervisor:
         does not run: it moves on the samples the loop got, as before, so a slow tracker
         slows it rather than making up the lost time at once (a Franka's commands are paced
         by its own clock, so running it here would make the loop fall further behind).
+        ``unmade``: a dropped sample the camera itself did not make (it ran below its rate),
+        counted apart so that the status can say whose the drops are.
         """
         if not period > 0.0:
             raise ValueError(f"period must be > 0 s, got {period}")
         if dropped and hand is not None:
             raise ValueError("a dropped frame has no hand: give None")
-        self.drops.update(dropped, period)
+        self.drops.update(dropped, period, unmade)
         self.metrics.frames_dropped = self.drops.total
+        self.metrics.frames_unmade = self.drops.unmade
         seen = hand is not None and bool(np.all(np.isfinite(hand)))
         c = np.asarray(hand, float) if seen else NAN3
         self.tracking.update(c if seen else None, self.t, period)
@@ -274,6 +280,7 @@ class Supervisor:
             distance=self.distance,
             hand_missing_for=self.tracking.missing_for(self._sample_t),
             dropped_share=self.drops.share,
+            unmade_share=self.drops.unmade_share,
         )
 
     # ------------------------------------------------------------------ what others change
@@ -327,7 +334,8 @@ def run(supervisor: Supervisor, source: HandSource, duration: float) -> Supervis
     """Feed ``source`` to ``supervisor`` sample by sample for ``duration`` s (or until the source finishes).
 
     The frames a live camera dropped before a sample (``source.missed``) go first, as
-    samples not seen, so that the supervisor's clock keeps the camera's.
+    samples not seen, so that the supervisor's clock keeps the camera's (those it did not
+    make, ``source.unmade``, counted as such).
     """
     period = 1.0 / source.rate_hz
     samples, i = int(round(duration * source.rate_hz)), 0
@@ -336,9 +344,9 @@ def run(supervisor: Supervisor, source: HandSource, duration: float) -> Supervis
         if source.finished(t):
             break
         hand = source.read(t)
-        missed = getattr(source, "missed", 0)
-        for _ in range(missed):
-            supervisor.tick(None, period, dropped=True)
+        missed, unmade = getattr(source, "missed", 0), getattr(source, "unmade", 0)
+        for k in range(missed):
+            supervisor.tick(None, period, dropped=True, unmade=k < unmade)
         supervisor.tick(hand, period)
         i += 1 + missed
     return supervisor
@@ -355,6 +363,19 @@ def finish(
     return supervisor
 
 
+def _drops(m) -> str:
+    """The summary's word on a live camera's missed samples ("" where none were)."""
+    if not m.frames_dropped:
+        return ""
+    if not m.frames_unmade:
+        return f"; {m.frames_dropped} camera frames dropped (samples not seen)"
+    read = m.frames_dropped - m.frames_unmade
+    return (
+        f"; {m.frames_dropped} camera samples not seen ({read} dropped while the tracker was "
+        f"busy, {m.frames_unmade} not made: the camera ran below its rate)"
+    )
+
+
 def summary(supervisor: Supervisor) -> str:
     m = supervisor.metrics
     return (
@@ -362,10 +383,5 @@ def summary(supervisor: Supervisor) -> str:
         f"conflicts {m.conflicts}, casting models {m.casting_models}, switches {m.switches}; "
         f"minimum hand-TCP distance {m.min_distance:.3f} m, {m.time_below_d_u:.2f} s within d_u; "
         f"slowed {m.slowed_time:.1f} s, stopped {m.stopped_time:.1f} s, "
-        f"waiting {m.waiting_time:.1f} s"
-        + (
-            f"; {m.frames_dropped} camera frames dropped (samples not seen)"
-            if m.frames_dropped
-            else ""
-        )
+        f"waiting {m.waiting_time:.1f} s" + _drops(m)
     )

@@ -25,7 +25,8 @@ class Metrics:
     conflicts: int = 0  # a part that could not go where its agent took it
     casting_models: int = 0
     tracking_stops: int = 0
-    frames_dropped: int = 0  # samples a live camera dropped while the tracker was busy
+    frames_dropped: int = 0  # samples a live camera missed: dropped while the tracker was busy,
+    frames_unmade: int = 0  # or, of those, never made (the camera ran below its rate)
 
     def measure_distance(
         self,

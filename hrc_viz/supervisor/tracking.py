@@ -82,38 +82,52 @@ DROP_SHARE = 0.1  # of them dropped: logged (frames_dropped); back under half of
 
 class FrameDrops:
     """Counts the samples a live camera dropped while the tracker was busy, over the last
-    :data:`DROP_WINDOW_S`.
+    :data:`DROP_WINDOW_S`, and of them those the camera did not make (``unmade``: it ran
+    below its rate, as a long exposure makes it).
 
     A dropped frame is a sample not seen (the lost-tracking fail-safe counts it, and the
     clocks go on as the world's did); this says how often it happens.  Once
     :data:`DROP_SHARE` or more of a full window's samples were dropped, ``frames_dropped``
-    is logged with the ``share``; once under half of that, ``frames_kept``.
+    is logged with the ``share`` (and ``unmade_share``, of the window's samples); once
+    under half of that, ``frames_kept``.
     """
 
     def __init__(self, log: EventLog) -> None:
         self.log = log
         self.total = 0
+        self.unmade = 0
         self.dropping = False
-        self._window: deque[bool] = deque()
+        self._window: deque[int] = deque()  # 0 read, 1 dropped, 2 not made by the camera
 
     @property
     def share(self) -> float:
         """The share of the last window's samples that were dropped (0 before any)."""
-        return sum(self._window) / len(self._window) if self._window else 0.0
+        return sum(k > 0 for k in self._window) / len(self._window) if self._window else 0.0
 
-    def update(self, dropped: bool, period: float) -> None:
+    @property
+    def unmade_share(self) -> float:
+        """The share of the last window's samples the camera did not make (0 before any)."""
+        return sum(k == 2 for k in self._window) / len(self._window) if self._window else 0.0
+
+    def update(self, dropped: bool, period: float, unmade: bool = False) -> None:
+        if unmade and not dropped:
+            raise ValueError("a sample the camera did not make is a dropped one: give dropped")
         n = max(1, int(round(DROP_WINDOW_S / period)))
-        self._window.append(bool(dropped))
+        self._window.append(2 if unmade else int(bool(dropped)))
         while len(self._window) > n:
             self._window.popleft()
         self.total += bool(dropped)
+        self.unmade += bool(unmade)
         if len(self._window) < n:
             return
         share = self.share
         if not self.dropping and share >= DROP_SHARE:
             self.dropping = True
             self.log.add(
-                EventKind.FRAMES_DROPPED, share=round(share, 4), hand_hz=round(1 / period, 4)
+                EventKind.FRAMES_DROPPED,
+                share=round(share, 4),
+                unmade_share=round(self.unmade_share, 4),
+                hand_hz=round(1 / period, 4),
             )
         elif self.dropping and share < DROP_SHARE / 2:
             self.dropping = False

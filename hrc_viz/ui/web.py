@@ -79,12 +79,21 @@ def unfit_line(intent) -> str:
 
 def hand_status(view) -> str:
     """The status line's word on the hand: seen, or missing for how long; and, while a live
-    camera drops :data:`DROP_SHARE` or more of its frames (a tracker slower than the camera),
-    how many."""
+    camera drops :data:`DROP_SHARE` or more of its frames, how many: dropped while the
+    tracker was busy (a tracker slower than the camera), or not made (the camera runs below
+    its rate: a long exposure), which call for different mends."""
     text = "seen" if view.hand_missing_for < 1e-9 else f"missing {view.hand_missing_for:.2f} s"
-    if view.dropped_share >= DROP_SHARE:
-        text += f" (camera: {view.dropped_share:.0%} of frames dropped)"
-    return text
+    share, unmade = view.dropped_share, view.unmade_share
+    if share < DROP_SHARE:
+        return text
+    if unmade <= 0.0:
+        return text + f" (camera: {share:.0%} of frames dropped)"
+    if unmade >= share:
+        return text + f" (camera: {share:.0%} of samples not made: it runs below its rate)"
+    return text + (
+        f" (camera: {share:.0%} of samples missed: {share - unmade:.0%} dropped, "
+        f"{unmade:.0%} not made)"
+    )
 
 
 class WebApp:
