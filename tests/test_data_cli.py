@@ -344,3 +344,29 @@ def test_subset_rest_is_every_other_recording_of_the_file(tmp_path):
     assert proc.returncode == 2 and "--rest must be another file than IN and --out" in proc.stderr
     proc = cli("subset", str(src), "--out", str(few), "--subjects", "0", "1", "--rest", str(rest))
     assert proc.returncode == 2 and "nothing is left for --rest" in proc.stderr
+
+
+def test_import_c3d_of_a_folder_of_trials_names_its_people_and_refuses_a_missing_marker(tmp_path):
+    from hrc_viz.data.format import load
+
+    fixtures = Path(__file__).parent / "data" / "c3d"
+    for person, target in [(3, 1), (3, 2), (4, 2)]:
+        (tmp_path / f"sub-0{person}").mkdir(exist_ok=True)
+        (tmp_path / f"sub-0{person}" / f"T{target}_01.c3d").write_bytes(
+            (fixtures / "reach_float.c3d").read_bytes()
+        )
+    out = tmp_path / "lab.npz"
+    args = ["--out", str(out), "--name-pattern", r"sub-(?P<subject>[0-9]+)/T(?P<label>[0-9]+)_"]
+    proc = cli("import-c3d", str(tmp_path), *args, "--marker", "RFIN", "--first-label", "1")
+    assert proc.returncode == 0, proc.stderr
+    assert "3 trajectories" in proc.stdout and "subjects: 2 (3, 4)" in proc.stdout
+    assert f"  from 3 files: {tmp_path}/sub-03/T1_01.c3d ... {tmp_path}/sub-04/T2_01.c3d\n" in (
+        proc.stdout
+    )
+    assert "  3 of the 3 files begin or end with frames where the marker is not seen" in proc.stdout
+    assert notes_besides_start(proc.stdout) == []
+    ds = load(out)
+    assert ds.subject.tolist() == [3, 3, 4] and ds.labels.tolist() == [0, 1, 1]
+    proc = cli("import-c3d", str(tmp_path), *args)
+    assert proc.returncode == 2 and "has 3 markers: say which stands for the hand" in proc.stderr
+    assert "P03:RFIN, P03:RWRA, P03:LFIN" in proc.stderr

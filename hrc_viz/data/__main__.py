@@ -1,7 +1,8 @@
-"""CLI: ``python -m hrc_viz.data {generate,import-csv,merge,augment,subset,info,trim,demo,drags}``.
+"""CLI: ``python -m hrc_viz.data {generate,import-csv,import-c3d,merge,augment,subset,info,trim,demo,drags}``.
 
 generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{train,val,test}.npz, reference.json
 import-csv  IN.csv --out OUT.npz  (or import) your recordings (trajectory,t,x,y,z,label[,subject]), resampled
+import-c3d  IN.c3d --out OUT.npz --marker M --name-pattern RE   motion-capture C3D files, one reach each
 merge       A.npz B.npz ... --out OUT.npz   dataset files (e.g. perception track's, one reach each) as one
 augment     IN.npz --out OUT.npz --to N [--seed S] [--plot PNG]   any dataset grown to N by DMP copies
 subset      IN.npz --out OUT.npz --subjects S.. [--per-subject N --seed S]   some people, N recordings each
@@ -27,6 +28,34 @@ from hrc_viz.cli import run_command
 from hrc_viz.config import ConfigError, load_config
 from hrc_viz.data.csv_import import LENGTH_UNITS, TIME_UNITS
 from hrc_viz.data.format import FRACTIONS, Dataset, DatasetError, empty_classes, load, merge
+
+
+def _report_import(ds: Dataset, out: str, files: list[Path], lines: list[str]) -> None:
+    """Save an imported dataset and say what it holds: counts, the files read (to check a
+    folder's), ``lines`` (what the import noticed), each person, and notes on its size, its
+    reaches' rests and empty classes."""
+    ds.save(out)
+    print(info(ds, out))
+    if len(files) > 1:
+        print(f"  from {len(files)} files: {files[0]} ... {files[-1]}")
+    for line in lines:
+        print(f"  {line}")
+    if ds.subject is not None:
+        from hrc_viz.data.describe import people_lines
+
+        print("\n".join(people_lines(ds)))
+    span = float(np.nanmax(np.nanmax(ds.positions, 0) - np.nanmin(ds.positions, 0)))
+    if span > 5.0:  # m: a workcell is about one
+        print(
+            f"note: the positions span {span:g} m, more than a workcell: are x,y,z in mm? "
+            "(--unit mm; training and evaluation do not mind, the app's workcell does)"
+        )
+    from hrc_viz.data.trim import notes
+
+    for note in notes(ds, out):
+        print(note)
+    if note := empty_note(ds):
+        print(note)
 
 
 def empty_note(ds: Dataset, why: str = "") -> str:
@@ -191,6 +220,49 @@ def main(argv: list[str] | None = None) -> int:
     imp.add_argument(
         "--unit", choices=LENGTH_UNITS, default="m", help="unit of x, y, z (default m)"
     )
+    c3d = sub.add_parser(
+        "import-c3d",
+        help="convert motion-capture C3D files, one reach each, to the dataset format",
+        description="Each C3D file is one reach: the marker --marker names (or the mean of "
+        "several) is the hand, in the unit and at the rate the file gives, its frames where the "
+        "marker was not seen missing. The reach's target and person come from the file's path "
+        "(--name-pattern). Several files, or folders of them (subfolders included, in sorted "
+        "order), are read as one dataset, each reach resampled to --rate.",
+    )
+    c3d.add_argument(
+        "c3d", nargs="+", metavar="IN.c3d", help="a C3D file, or several, or a folder of them"
+    )
+    c3d.add_argument("--out", required=True, metavar="OUT.npz")
+    c3d.add_argument(
+        "--marker",
+        metavar="NAME[,NAME...]",
+        help="the marker that stands for the hand, as labelled in the files (a Vicon label's "
+        "subject prefix may be left out: RFIN for P03:RFIN), or several, comma-separated, for "
+        "their mean; needed where a file has more than one marker",
+    )
+    c3d.add_argument(
+        "--name-pattern",
+        required=True,
+        metavar="REGEX",
+        help="read each file's label (needed) and subject from its path, with the named groups "
+        "(?P<label>...) and (?P<subject>...): e.g. 'P(?P<subject>[0-9]+)_T(?P<label>[0-9]+)' "
+        "reads P03_T2_rep1.c3d as person 3, label 2",
+    )
+    c3d.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")
+    c3d.add_argument("--class-names", help="comma-separated class names, in class-index order")
+    c3d.add_argument(
+        "--first-label",
+        type=int,
+        default=0,
+        metavar="N",
+        help="integer labels count from N (default 0; 1 for labels 1..N, named as written)",
+    )
+    c3d.add_argument(
+        "--unit",
+        choices=LENGTH_UNITS,
+        help="unit of the points where a file does not give one (POINT:UNITS); refused where "
+        "it gives another",
+    )
     mer = sub.add_parser(
         "merge",
         help="join dataset files into one (e.g. perception track's, one reach each)",
@@ -329,32 +401,30 @@ def main(argv: list[str] | None = None) -> int:
                 args.name_pattern,
                 args.header_line,
             )
-            ds.save(args.out)
-            print(info(ds, args.out))
-            if len(files := csv_files(args.csv)) > 1:  # which were read, to check a folder's
-                print(f"  from {len(files)} files: {files[0]} ... {files[-1]}")
-            if columns is not None and (
-                ignored := ignored_columns(args.csv, columns, args.name_pattern, args.header_line)
-            ):
-                print(f"  ignored columns: {', '.join(ignored)}")
-            for note in notes:
-                print(f"  {note}")
-            if ds.subject is not None:
-                from hrc_viz.data.describe import people_lines
+            ignored = (
+                ignored_columns(args.csv, columns, args.name_pattern, args.header_line)
+                if columns is not None
+                else []
+            )
+            lines = [f"ignored columns: {', '.join(ignored)}"] if ignored else []
+            _report_import(ds, args.out, csv_files(args.csv), lines + notes)
+        elif args.command == "import-c3d":
+            from hrc_viz.data.c3d import C3D_SUFFIXES, read_c3d
+            from hrc_viz.data.csv_import import csv_files
 
-                print("\n".join(people_lines(ds)))
-            span = float(np.nanmax(np.nanmax(ds.positions, 0) - np.nanmin(ds.positions, 0)))
-            if span > 5.0:  # m: a workcell is about one
-                print(
-                    f"note: the positions span {span:g} m, more than a workcell: are x,y,z in mm? "
-                    "(--unit mm; training and evaluation do not mind, the app's workcell does)"
-                )
-            from hrc_viz.data.trim import notes
-
-            for note in notes(ds, args.out):
-                print(note)
-            if note := empty_note(ds):
-                print(note)
+            names = args.class_names.split(",") if args.class_names else None
+            notes = []
+            ds = read_c3d(
+                args.c3d,
+                args.rate or cfg.camera.rate_hz,
+                args.marker,
+                args.name_pattern,
+                names,
+                args.first_label,
+                args.unit,
+                notes,
+            )
+            _report_import(ds, args.out, csv_files(args.c3d, C3D_SUFFIXES), notes)
         elif args.command == "merge":
             resolved = [Path(name).resolve() for name in args.inputs]
             twice = next((n for n, r in zip(args.inputs, resolved) if resolved.count(r) > 1), None)

@@ -263,31 +263,35 @@ def _stated_rate_note(files: list[Path], stated: dict[Path, Stated]) -> str:
 CSV_SUFFIXES = (".csv", ".tsv")
 
 
-def csv_files(path: str | Path | list[str | Path]) -> list[Path]:
+def csv_files(
+    path: str | Path | list[str | Path], suffixes: tuple[str, ...] = CSV_SUFFIXES
+) -> list[Path]:
     """The files ``read_csv`` reads for ``path``: a file, or a list of files and folders
-    (each folder's ``.csv`` and ``.tsv`` files, subfolders included, in sorted order; hidden
-    files and folders, named from a dot, left out).
+    (each folder's ``.csv`` and ``.tsv`` files, or those of ``suffixes``, subfolders included,
+    in sorted order; hidden files and folders, named from a dot, left out).
     Missing files, empty folders and a file given twice are refused."""
     given = [Path(p) for p in path] if isinstance(path, (list, tuple)) else [Path(path)]
+    kind = "C3D" if suffixes == (".c3d",) else "CSV"
     if not given:
-        raise DatasetError("no CSV file given")
+        raise DatasetError(f"no {kind} file given")
     files: list[Path] = []
     for p in given:
         if p.is_dir():
             found = sorted(  # not hidden ones: a Mac's ._trial.csv, an editor's .~lock
                 f
                 for f in p.rglob("*")
-                if f.suffix.lower() in CSV_SUFFIXES
+                if f.suffix.lower() in suffixes
                 and f.is_file()
                 and not any(part.startswith(".") for part in f.relative_to(p).parts)
             )
             if not found:
-                raise DatasetError(f"{p} is a folder with no .csv or .tsv file in it")
+                kinds = " or ".join(suffixes)
+                raise DatasetError(f"{p} is a folder with no {kinds} file in it")
             files.extend(found)
         elif p.is_file():
             files.append(p)
         else:
-            raise DatasetError(f"CSV file not found: {p}")
+            raise DatasetError(f"{kind} file not found: {p}")
     seen: dict[Path, Path] = {}
     for f in files:
         if (twice := seen.setdefault(f.resolve(), f)) is not f:

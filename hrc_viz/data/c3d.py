@@ -1,0 +1,327 @@
+"""Import recordings from C3D files: the binary format motion-capture systems (Vicon, Qualisys,
+OptiTrack, Motion Analysis, ...) write, and most public sets of human motion are shared in.
+
+A C3D file holds one trial: the 3-D positions of its markers ("points") frame by frame, at the
+rate it names (``POINT:RATE``), in the unit it names (``POINT:UNITS``), with each marker's label
+(``POINT:LABELS``).  One file is read as one recording of one reach: the marker (or the mean of
+several) that stands for the hand, its frames where a marker was not seen (a negative residual)
+missing, resampled to the dataset's rate as :func:`~hrc_viz.data.csv_import.read_csv` resamples.
+A C3D file says nothing of the reach's target or its person: they come from each file's path
+(``name_pattern``, as for one CSV file per trial).
+
+Read here with numpy alone, after the C3D format's own description (c3d.org): a 512-byte header
+block, the parameter blocks, then the frames, each the points' ``x, y, z, residual`` words and
+the analog channels' samples.  The words are 32-bit floats where the point scale is negative,
+else 16-bit integers times the scale; the parameter section's fourth byte names the processor
+that wrote them: 84 Intel (little-endian IEEE floats), 85 DEC (little-endian words, VAX floats),
+86 MIPS (big-endian).  Malformed input raises :class:`~hrc_viz.data.format.DatasetError` naming
+the file and what is wrong.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hrc_viz.data.csv_import import (
+    LENGTH_UNITS,
+    LENGTH_WORDS,
+    LONGEST_S,
+    _classes,
+    _from_name,
+    _name_pattern,
+    _subject_ids,
+    csv_files,
+    resample,
+)
+from hrc_viz.data.format import Dataset, DatasetError, from_trajectories
+
+BLOCK = 512  # bytes: C3D counts its sections in blocks
+KEY = 0x50  # the header's second byte in every C3D file
+PROCESSORS = {84: "Intel", 85: "DEC", 86: "MIPS"}
+C3D_SUFFIXES = (".c3d",)
+
+
+@dataclass(frozen=True)
+class Points:
+    """One C3D file's 3-D points: ``xyz`` (frames, points, 3) in the file's ``unit``, NaN where a
+    marker was not seen; ``labels`` the markers' names; ``first_frame`` the first frame's
+    number in the take."""
+
+    labels: list[str]
+    rate_hz: float
+    unit: str
+    xyz: np.ndarray
+    first_frame: int
+    processor: str
+
+
+def _dec_floats(raw: np.ndarray) -> np.ndarray:
+    """DEC (VAX F) floats, as 4 bytes each in ``raw`` (uint8), to float64: the two 16-bit
+    halves swapped give an IEEE float four times the value."""
+    b = raw.reshape(-1, 4)
+    ieee = np.ascontiguousarray(b[:, [2, 3, 0, 1]]).view("<f4").ravel()
+    return ieee.astype(np.float64) / 4.0
+
+
+class _Reader:
+    """The bytes of one C3D file, and how its processor writes numbers."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        try:
+            self.data = path.read_bytes()
+        except OSError as exc:
+            raise DatasetError(f"{path}: cannot be read ({exc.strerror})") from None
+        if len(self.data) < 2 * BLOCK or self.data[1] != KEY:
+            raise DatasetError(
+                f"{path} is not a C3D file (its header has no C3D key, 0x50, in its second byte)"
+            )
+        self.parameters_at = (self.data[0] - 1) * BLOCK
+        if not 0 <= self.parameters_at <= len(self.data) - 4:
+            raise DatasetError(f"{path}: its header puts the parameters past the file's end")
+        code = self.data[self.parameters_at + 3]
+        if code not in PROCESSORS:
+            raise DatasetError(
+                f"{path}: processor type {code} is not one C3D knows (84 Intel, 85 DEC, 86 MIPS)"
+            )
+        self.processor = PROCESSORS[code]
+        self.order = ">" if self.processor == "MIPS" else "<"
+
+    def unpack(self, fmt: str, at: int) -> tuple:
+        try:
+            return struct.unpack_from(self.order + fmt, self.data, at)
+        except struct.error:
+            raise DatasetError(f"{self.path}: the file ends inside its parameters") from None
+
+    def floats(self, raw: bytes) -> np.ndarray:
+        if self.processor == "DEC":
+            return _dec_floats(np.frombuffer(raw, np.uint8))
+        return np.frombuffer(raw, self.order + "f4").astype(np.float64)
+
+    def parameters(self) -> dict[str, tuple[int, list[int], bytes]]:
+        """``GROUP:NAME`` -> (element size, dimensions, bytes): size -1 is text, 1 a byte,
+        2 a 16-bit integer, 4 a float."""
+        start = self.parameters_at
+        end = min(len(self.data), start + BLOCK * max(1, self.data[start + 2]))
+        groups: dict[int, str] = {}
+        found: dict[tuple[int, str], tuple[int, list[int], bytes]] = {}
+        at = start + 4
+        while at + 2 <= end:
+            chars, group = self.unpack("bb", at)
+            if chars == 0 or group == 0:
+                break
+            name = self.data[at + 2 : at + 2 + abs(chars)].decode("latin-1").strip().upper()
+            at += 2 + abs(chars)
+            (offset,) = self.unpack("h", at)
+            body = self.data[at + 2 : (at + offset) if offset > 0 else end]
+            if group < 0:
+                groups[-group] = name
+            elif len(body) >= 2:
+                size, n_dims = struct.unpack_from("bB", body)
+                dims = list(body[2 : 2 + n_dims])
+                count = abs(size) * math.prod(dims)
+                found[(group, name)] = (size, dims, body[2 + n_dims : 2 + n_dims + count])
+            if offset <= 0:
+                break
+            at += offset
+        return {f"{groups.get(g, g)}:{n}": v for (g, n), v in found.items()}
+
+    def number(self, value: tuple[int, list[int], bytes]) -> float:
+        size, _, raw = value
+        if size == 4 and len(raw) >= 4:
+            return float(self.floats(raw[:4])[0])
+        if size == 2 and len(raw) >= 2:
+            return float(struct.unpack(self.order + "H", raw[:2])[0])  # counts: unsigned
+        if size == 1 and len(raw) >= 1:
+            return float(raw[0])
+        raise DatasetError(f"{self.path}: a parameter that should be a number is not")
+
+    @staticmethod
+    def texts(value: tuple[int, list[int], bytes]) -> list[str]:
+        size, dims, raw = value
+        if size != -1:
+            return []
+        if len(dims) < 2:
+            return [raw.decode("latin-1").strip()]
+        width = dims[0]
+        return [raw[i : i + width].decode("latin-1").strip() for i in range(0, len(raw), width)]
+
+
+def read_points(path: str | Path) -> Points:
+    """The 3-D points of the C3D file ``path`` (its analog channels are left out)."""
+    path = Path(path)
+    r = _Reader(path)
+    n_points, analog_words, first, last, _, scale_raw, data_block, analog_per_frame = r.unpack(
+        "HHHHH4sHH", 2
+    )
+    (rate_raw,) = r.unpack("4s", 20)
+    params = r.parameters()
+
+    def param(name: str, default: float) -> float:
+        return r.number(params[name]) if name in params else default
+
+    scale = param("POINT:SCALE", float(r.floats(scale_raw)[0]))
+    rate = param("POINT:RATE", float(r.floats(rate_raw)[0]))
+    n_points = int(param("POINT:USED", n_points))
+    data_block = int(param("POINT:DATA_START", data_block))
+    frames = last - first + 1 if last >= first else 0
+    if "POINT:FRAMES" in params:  # the header's 16 bits end at 65535 frames
+        frames = max(frames, int(param("POINT:FRAMES", frames)))
+    if "ANALOG:USED" in params:
+        analog_words = int(param("ANALOG:USED", 0)) * analog_per_frame
+    if not (rate > 0 and math.isfinite(rate)):
+        raise DatasetError(f"{path}: its point rate is {rate:g} Hz, not a rate")
+    if n_points == 0 or frames == 0:
+        raise DatasetError(f"{path}: no 3-D points ({n_points} markers, {frames} frames)")
+    labels = [t for name in ("POINT:LABELS", "POINT:LABELS2", "POINT:LABELS3") if name in params
+              for t in r.texts(params[name])]  # fmt: skip
+    labels = (labels + [f"#{k + 1}" for k in range(len(labels), n_points)])[:n_points]
+    units = r.texts(params["POINT:UNITS"]) if "POINT:UNITS" in params else []
+    unit = units[0] if units else ""
+
+    is_float = scale < 0
+    word = 4 if is_float else 2
+    per_frame = 4 * n_points + analog_words
+    start = (data_block - 1) * BLOCK
+    needed = start + frames * per_frame * word
+    if start < 0 or needed > len(r.data):
+        whole = max(0, (len(r.data) - start) // (per_frame * word))
+        raise DatasetError(
+            f"{path}: the file ends after {whole} of its {frames} frames: is it cut short?"
+        )
+    raw = r.data[start:needed]
+    if is_float:
+        values = r.floats(raw)
+    else:
+        values = np.frombuffer(raw, r.order + "i2").astype(np.float64)
+    words = values.reshape(frames, per_frame)[:, : 4 * n_points].reshape(frames, n_points, 4)
+    xyz = words[..., :3] * (1.0 if is_float else abs(scale))
+    seen = (words[..., 3] >= 0) & np.all(np.isfinite(xyz), axis=-1)  # residual -1: not seen
+    xyz[~seen] = np.nan
+    return Points(labels, rate, unit, xyz, int(first), r.processor)
+
+
+def marker_columns(labels: list[str], marker: str | None, where: str) -> list[int]:
+    """Which of ``labels`` the ``marker`` option names: a label, or a comma-separated list of
+    them (their mean stands for the hand), matched whatever the case, and with or without the
+    subject's prefix a Vicon label carries (``Subject:RFIN`` is ``RFIN``)."""
+    listed = ", ".join(labels[:30]) + (
+        f" (and {len(labels) - 30} more)" if len(labels) > 30 else ""
+    )
+    if marker is None:
+        if len(labels) == 1:
+            return [0]
+        raise DatasetError(
+            f"{where} has {len(labels)} markers: say which stands for the hand with --marker "
+            f"NAME (or NAME,NAME for their mean): {listed}"
+        )
+    out = []
+    for name in (n.strip() for n in marker.split(",")):
+        key = name.lower()
+        exact = [i for i, label in enumerate(labels) if label.lower() == key]
+        bare = [i for i, label in enumerate(labels) if label.lower().rsplit(":", 1)[-1] == key]
+        found = exact or bare
+        if not found:
+            raise DatasetError(f"{where} has no marker {name!r} (--marker); its markers: {listed}")
+        if len(found) > 1:
+            raise DatasetError(
+                f"{where} has {len(found)} markers named {name!r}: "
+                f"{', '.join(labels[i] for i in found)}; give one in full"
+            )
+        out.append(found[0])
+    return out
+
+
+def read_c3d(
+    path: str | Path | list[str | Path],
+    rate_hz: float,
+    marker: str | None,
+    name_pattern: str | None,
+    class_names: list[str] | None = None,
+    first_label: int = 0,
+    unit: str | None = None,
+    notes: list[str] | None = None,
+) -> Dataset:
+    """C3D files (or folders of them, subfolders included, in sorted order), one reach each,
+    as a :class:`Dataset` at ``rate_hz``.
+
+    ``marker`` names the marker that stands for the hand (or several, comma-separated: their
+    mean, missing where one is); ``name_pattern`` reads each file's ``label`` (needed) and
+    ``subject`` from its path, as for CSV files.  Lengths are read in the unit each file
+    names; ``unit`` is needed only where a file names none, and is refused where a file names
+    another.  Frames before the marker is first seen and after it is last seen are left out,
+    and a line in ``notes`` says in how many files.
+    """
+    if not (rate_hz > 0 and math.isfinite(rate_hz)):
+        raise DatasetError(f"rate must be a positive number of Hz, got {rate_hz}")
+    if unit is not None and unit not in LENGTH_UNITS:
+        raise DatasetError(f"--unit must be one of {'/'.join(LENGTH_UNITS)}, got {unit!r}")
+    paths = csv_files(path, C3D_SUFFIXES)
+    pattern = _name_pattern(name_pattern)
+    if pattern is None or "label" not in pattern.groupindex:
+        raise DatasetError(
+            "a C3D file does not say which target its reach went to: give --name-pattern with "
+            "(?P<label>...) (and (?P<subject>...) for who made it), e.g. "
+            "'P(?P<subject>[0-9]+)_T(?P<label>[0-9]+)' for P03_T2_rep1.c3d"
+        )
+    trajectories, labels, subjects = [], [], []
+    first_seen: dict[str, str] = {}
+    trimmed = 0
+    for file in paths:
+        named = _from_name(pattern, file)
+        points = read_points(file)
+        columns = marker_columns(points.labels, marker, str(file))
+        file_unit = LENGTH_WORDS.get(points.unit.lower())
+        if points.unit and file_unit is None:
+            raise DatasetError(f"{file}: its points are in {points.unit!r}, a unit not known here")
+        if file_unit is not None and unit is not None and file_unit != unit:
+            raise DatasetError(
+                f"{file}: its points are in {points.unit!r} (POINT:UNITS), but --unit says {unit}"
+            )
+        if file_unit is None and unit is None:
+            raise DatasetError(f"{file} does not say its points' unit (POINT:UNITS): give --unit")
+        hand = points.xyz[:, columns, :].mean(axis=1) * LENGTH_UNITS[file_unit or unit]
+        seen = np.flatnonzero(np.all(np.isfinite(hand), axis=1))
+        what = f"{file}: marker {', '.join(points.labels[c] for c in columns)}"
+        if len(seen) < 2:
+            raise DatasetError(
+                f"{what} is seen in {len(seen)} of {len(hand)} frames; a reach needs 2"
+            )
+        trimmed += seen[0] > 0 or seen[-1] < len(hand) - 1
+        hand = hand[seen[0] : seen[-1] + 1]
+        t = np.arange(len(hand)) / points.rate_hz
+        if t[-1] > LONGEST_S:
+            raise DatasetError(
+                f"{what} lasts {t[-1]:g} s, more than a reach ({LONGEST_S:g} s): each file is "
+                "read as one reach; cut a session into its reaches first"
+            )
+        resampled = resample(t, hand, rate_hz)
+        if int(np.isfinite(resampled[:, 0]).sum()) < 2:
+            raise DatasetError(f"{what} has fewer than 2 valid samples at {rate_hz:g} Hz")
+        trajectories.append(resampled)
+        labels.append(named["label"])
+        if "subject" in named:
+            first_seen.setdefault(named["subject"], f"{file} (its name)")
+            subjects.append(named["subject"])
+    source = str(paths[0]) if len(paths) == 1 else f"the {len(paths)} files"
+    names, index = _classes(labels, class_names, source, first_label, notes)
+    subject = None
+    if subjects:
+        ids = _subject_ids(first_seen, notes)
+        subject = [ids[s] for s in subjects]
+    if notes is not None and trimmed:
+        notes.append(
+            f"{trimmed} of the {len(paths)} files begin or end with frames where the marker is "
+            "not seen: those frames are left out"
+        )
+    try:
+        return from_trajectories(
+            trajectories, [index[label] for label in labels], names, rate_hz, subject=subject
+        )
+    except DatasetError as exc:
+        raise DatasetError(f"{source}: {exc}") from None

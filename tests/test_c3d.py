@@ -1,0 +1,133 @@
+"""C3D import (``hrc_viz/data/c3d.py``): files py-c3d wrote (``tests/data/c3d``), and the tests'
+own writer (``tests/c3d_writer.py``, checked against py-c3d's reader) for DEC and MIPS files,
+units, and damaged files."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from c3d_writer import write_c3d
+
+from hrc_viz.data.c3d import marker_columns, read_c3d, read_points
+from hrc_viz.data.format import DatasetError
+
+FIXTURES = Path(__file__).parent / "data" / "c3d"
+UNSEEN = (0, 1, 2, 20)  # frames where make_fixtures.py marks P03:RFIN not seen
+
+
+def expected_points(k: int) -> np.ndarray:
+    """make_fixtures.py's three markers at frame ``k``, mm."""
+    return np.array(
+        [[100.0 + 10 * k, 200.0, 300.0], [100.0 + 10 * k, 150.0, 300.0 - 2 * k], [-100, 200, 250]]
+    )
+
+
+@pytest.mark.parametrize("name", ["reach_float.c3d", "reach_int.c3d"])
+def test_files_py_c3d_wrote_read_as_written(name):
+    """Floats, and 16-bit integers times a scale of 0.1: 40 frames at 100 Hz, in mm, with the
+    hand's marker unseen (residual -1) in 4 of them."""
+    points = read_points(FIXTURES / name)
+    assert points.labels == ["P03:RFIN", "P03:RWRA", "P03:LFIN"]
+    assert points.rate_hz == 100.0 and points.unit == "mm" and points.processor == "Intel"
+    assert points.xyz.shape == (40, 3, 3) and points.first_frame == 1
+    want = np.stack([expected_points(k) for k in range(40)])
+    want[list(UNSEEN), 0] = np.nan
+    np.testing.assert_allclose(points.xyz, want, atol=1e-4)
+
+
+@pytest.mark.parametrize("processor", ["Intel", "DEC", "MIPS"])
+@pytest.mark.parametrize("scale", [-1.0, 0.25])
+def test_each_processor_and_word_format_reads_as_written(tmp_path, processor, scale):
+    rng = np.random.default_rng(1)
+    xyz = rng.uniform(-800, 800, (30, 5, 3)).round(2)
+    seen = rng.uniform(size=(30, 5)) > 0.2
+    labels = ["S1:RFIN", "S1:LFIN", "WRIST", "a_long_marker_name", "X"]
+    path = write_c3d(tmp_path / "t.c3d", xyz, labels, 150.0, "mm", processor, scale, seen)
+    points = read_points(path)
+    assert points.processor == processor and points.rate_hz == 150.0 and points.labels == labels
+    assert np.array_equal(np.isfinite(points.xyz[..., 0]), seen)
+    want = np.round(xyz / scale) * scale if scale > 0 else xyz
+    np.testing.assert_allclose(points.xyz[seen], want[seen], atol=2e-4 * 800)
+
+
+def test_a_folder_of_c3d_files_is_one_dataset_with_labels_and_people_from_the_paths(tmp_path):
+    """The hand's marker in metres, its first unseen frames left out (and said), a gap in the
+    middle missing, resampled to 30 Hz; label and person from each file's path."""
+    for folder, name, fixture in [
+        ("sub-03", "T1_a.c3d", "reach_float.c3d"),
+        ("sub-03", "T2_a.c3d", "reach_int.c3d"),
+        ("sub-04", "T2_b.c3d", "reach_float.c3d"),
+    ]:
+        (tmp_path / folder).mkdir(exist_ok=True)
+        (tmp_path / folder / name).write_bytes((FIXTURES / fixture).read_bytes())
+    notes: list[str] = []
+    pattern = r"sub-(?P<subject>[0-9]+)/T(?P<label>[0-9]+)_"
+    ds = read_c3d(tmp_path, 30.0, "RFIN", pattern, first_label=1, notes=notes)
+    assert list(ds.class_names) == ["1", "2"] and ds.labels.tolist() == [0, 1, 1]
+    assert ds.subject.tolist() == [3, 3, 4] and ds.rate_hz == 30.0
+    traj = ds.trajectory(0)
+    t = np.arange(len(traj)) / 30.0  # from frame 3, 0.13 m, at 1 m/s along x
+    valid = np.isfinite(traj[:, 0])
+    assert len(traj) == 12 and (~valid).sum() == 1  # frame 20 (0.17 s in) touches one sample
+    # the last grid point, 0.367 s, is within a quarter period of the last frame (0.36 s): kept
+    np.testing.assert_allclose(traj[valid, 0], 0.13 + np.minimum(t[valid], 0.36), atol=1e-6)
+    np.testing.assert_allclose(traj[valid, 1:], [[0.2, 0.3]] * int(valid.sum()), atol=1e-6)
+    assert "3 of the 3 files begin or end with frames where the marker is not seen" in notes[-1]
+    mean = read_c3d(tmp_path / "sub-04", 30.0, "RFIN,p03:rwra", pattern)  # mean of two, any case
+    np.testing.assert_allclose(mean.trajectory(0)[0], [0.13, 0.175, 0.297], atol=1e-6)
+
+
+def test_units_markers_and_damaged_files_are_refused_with_what_is_wrong(tmp_path):
+    xyz = np.cumsum(np.full((20, 2, 3), 0.01), axis=0)
+    labels = ["A:RFIN", "B:RFIN"]
+    metres = write_c3d(tmp_path / "T0_m.c3d", xyz, labels, unit="m")
+    pattern = r"T(?P<label>\d)_"
+    ds = read_c3d(metres, 100.0, "A:RFIN", pattern)
+    np.testing.assert_allclose(ds.trajectory(0)[-1], xyz[-1, 0])  # metres as they are
+    with pytest.raises(DatasetError, match=r"has 2 markers named 'RFIN': A:RFIN, B:RFIN"):
+        read_c3d(metres, 100.0, "RFIN", pattern)
+    with pytest.raises(DatasetError, match=r"no marker 'LFIN' \(--marker\); its markers: A:RFIN"):
+        read_c3d(metres, 100.0, "LFIN", pattern)
+    with pytest.raises(DatasetError, match=r"has 2 markers: say which .* --marker"):
+        read_c3d(metres, 100.0, None, pattern)
+    with pytest.raises(DatasetError, match=r"in 'm' \(POINT:UNITS\), but --unit says mm"):
+        read_c3d(metres, 100.0, "A:RFIN", pattern, unit="mm")
+    bare = write_c3d(tmp_path / "T0_n.c3d", xyz, labels, unit=None)
+    with pytest.raises(DatasetError, match=r"does not say its points' unit \(POINT:UNITS\)"):
+        read_c3d(bare, 100.0, "A:RFIN", pattern)
+    np.testing.assert_allclose(
+        read_c3d(bare, 100.0, "A:RFIN", pattern, unit="cm").trajectory(0)[-1], xyz[-1, 0] / 100
+    )
+    inch = write_c3d(tmp_path / "T0_i.c3d", xyz, labels, unit="in")
+    with pytest.raises(DatasetError, match=r"its points are in 'in', a unit not known here"):
+        read_c3d(inch, 100.0, "A:RFIN", pattern)
+    cut = write_c3d(tmp_path / "T0_c.c3d", xyz, labels, cut=600)  # 640 bytes of frames, padded: 424 left
+    with pytest.raises(DatasetError, match=r"the file ends after 13 of its 20 frames"):
+        read_points(cut)
+    not_c3d = tmp_path / "T0_x.c3d"
+    not_c3d.write_bytes(b"Frame,X,Y,Z\n" * 100)
+    with pytest.raises(DatasetError, match=r"T0_x.c3d is not a C3D file"):
+        read_points(not_c3d)
+    odd = bytearray(metres.read_bytes())
+    odd[512 + 3] = 99
+    (tmp_path / "T0_p.c3d").write_bytes(bytes(odd))
+    with pytest.raises(DatasetError, match=r"processor type 99 is not one C3D knows"):
+        read_points(tmp_path / "T0_p.c3d")
+    with pytest.raises(DatasetError, match=r"give --name-pattern with \(\?P<label>"):
+        read_c3d(metres, 100.0, "A:RFIN", r"T(?P<subject>\d)_")
+    unseen = write_c3d(tmp_path / "T0_u.c3d", xyz, labels, seen=np.zeros((20, 2), bool))
+    with pytest.raises(DatasetError, match=r"marker A:RFIN is seen in 0 of 20 frames"):
+        read_c3d(unseen, 100.0, "A:RFIN", pattern)
+    long = write_c3d(tmp_path / "T0_l.c3d", np.zeros((700, 1, 3)), ["RFIN"], rate=10.0)
+    with pytest.raises(DatasetError, match=r"lasts 69.9 s, more than a reach .* one reach"):
+        read_c3d(long, 30.0, None, pattern)  # one marker: no --marker needed
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(DatasetError, match=r"is a folder with no \.c3d file in it"):
+        read_c3d(tmp_path / "empty", 30.0, None, pattern)
+
+
+def test_a_vicon_label_is_found_by_its_marker_name_and_in_full():
+    labels = ["P03:RFIN", "P03:LFIN", "RFIN_old"]
+    assert marker_columns(labels, "rfin", "f") == [0]
+    assert marker_columns(labels, "P03:LFIN,RFIN_old", "f") == [1, 2]
+    assert marker_columns(["only"], None, "f") == [0]
