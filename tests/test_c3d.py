@@ -101,7 +101,8 @@ def test_units_markers_and_damaged_files_are_refused_with_what_is_wrong(tmp_path
     inch = write_c3d(tmp_path / "T0_i.c3d", xyz, labels, unit="in")
     with pytest.raises(DatasetError, match=r"its points are in 'in', a unit not known here"):
         read_c3d(inch, 100.0, "A:RFIN", pattern)
-    cut = write_c3d(tmp_path / "T0_c.c3d", xyz, labels, cut=600)  # 640 bytes of frames, padded: 424 left
+    # 640 bytes of frames, padded to 1024: 424 are left, 13 frames of 32 bytes
+    cut = write_c3d(tmp_path / "T0_c.c3d", xyz, labels, cut=600)
     with pytest.raises(DatasetError, match=r"the file ends after 13 of its 20 frames"):
         read_points(cut)
     not_c3d = tmp_path / "T0_x.c3d"
