@@ -507,7 +507,7 @@ def test_missing_files_empty_folders_and_a_file_given_twice_are_refused(tmp_path
     p = tmp_path / "a.csv"
     p.write_text("t,x,y,z,label\n0,0,0,0,x\n1,1,0,0,x\n")
     (tmp_path / "empty").mkdir()
-    with pytest.raises(DatasetError, match="empty is a folder with no .csv or .tsv file in it"):
+    with pytest.raises(DatasetError, match="empty is a folder with no .csv, .tsv or .trc file"):
         read_csv([p, tmp_path / "empty"], 2.0)
     with pytest.raises(DatasetError, match="CSV file not found: .*b.csv"):
         read_csv([p, tmp_path / "b.csv"], 2.0)
@@ -638,6 +638,39 @@ def test_several_files_read_their_frames_at_each_ones_rate_and_a_qualisys_freque
         columns=column_map("t=Frame,x=X,y=Y,z=Z"), name_pattern=r"T(?P<label>\d)_",
     )  # fmt: skip
     np.testing.assert_allclose(qualisys.trajectory(0), ds.trajectory(0), atol=1e-9)
+
+
+TRC = (  # OpenSim's TRC: keys over their values on lines 2 and 3, markers on 4, X1.. on 5
+    "PathFileType\t4\t(X/Y/Z)\tT2_reach.trc\n"
+    "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\n"
+    "60.00\t60.00\t19\t2\tmm\t60.00\n"
+    "Frame#\tTime\tLFIN\t\t\tRFIN\t\t\n"
+    "\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n\n"
+    + "".join(f"{k}\t{(k - 1) / 60:.5f}\t0\t0\t0\t{20 * k}\t{10 * k}\t500\n" for k in range(1, 20))
+)
+
+
+def test_a_trc_file_gives_its_rate_and_unit_on_a_line_of_keys_over_their_values(tmp_path):
+    """Its Time column and its Frame# column at DataRate read the same reach; its Units (mm) is
+    checked against --unit."""
+    p = tmp_path / "T2_reach.trc"
+    p.write_text(TRC)
+    read = dict(header_line=5, name_pattern=r"T(?P<label>\d)_", unit="mm")
+    by_time = read_csv(p, 30.0, columns=column_map("t=#2,x=X2,y=Y2,z=Z2"), **read)
+    notes: list[str] = []
+    by_frame = read_csv(p, 30.0, columns=column_map("t=#1,x=X2,y=Y2,z=Z2"), notes=notes, **read)
+    np.testing.assert_allclose(
+        by_frame.positions, by_time.positions, atol=1e-5
+    )  # Time has 5 decimals
+    np.testing.assert_allclose(
+        by_time.trajectory(0)[[0, -1]], [[0.02, 0.01, 0.5], [0.38, 0.19, 0.5]], atol=1e-5
+    )
+    assert "t read as frame numbers at 60 Hz, the rate line 3 of T2_reach.trc gives" in notes
+    with pytest.raises(
+        DatasetError, match=r"T2_reach.trc line 3: the export gives its lengths in 'mm', but they "
+        r"would be read in m: give --unit mm",
+    ):  # fmt: skip
+        read_csv(p, 30.0, columns=column_map("t=#2,x=X2,y=Y2,z=Z2"), **{**read, "unit": "m"})
 
 
 def test_a_length_unit_an_exports_own_lines_give_is_checked_and_a_header_further_down_hinted(

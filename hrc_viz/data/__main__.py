@@ -172,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
         "csv",
         nargs="+",
         metavar="IN.csv",
-        help="a CSV file, or several, or a folder (its .csv and .tsv files, subfolders included)",
+        help="a CSV file, or several, or a folder (its .csv, .tsv and .trc files, subfolders included)",
     )
     imp.add_argument("--out", required=True, metavar="OUT.npz")
     imp.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")

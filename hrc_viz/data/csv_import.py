@@ -104,8 +104,8 @@ def read_csv(
 ) -> Dataset:
     """Read and resample a CSV of recordings, or several, into a :class:`Dataset` at ``rate_hz``.
 
-    ``path`` is one file, or a list of files and folders (a folder stands for its ``.csv``
-    and ``.tsv`` files, in sorted order, subfolders included): a lab's export of one file
+    ``path`` is one file, or a list of files and folders (a folder stands for its ``.csv``,
+    ``.tsv`` and ``.trc`` files, in sorted order, subfolders included): a lab's export of one file
     per trial.  Their recordings are joined in the order given; a trajectory id names a
     recording of its own file only, and a file without a ``trajectory`` column is one
     recording.  ``name_pattern`` is a regular expression searched in each file's path (as
@@ -260,14 +260,14 @@ def _stated_rate_note(files: list[Path], stated: dict[Path, Stated]) -> str:
     return f"t read as frame numbers at the rate each file's own lines give: {rates}"
 
 
-CSV_SUFFIXES = (".csv", ".tsv")
+CSV_SUFFIXES = (".csv", ".tsv", ".trc")  # .trc: OpenSim's tab-separated markers
 
 
 def csv_files(
     path: str | Path | list[str | Path], suffixes: tuple[str, ...] = CSV_SUFFIXES
 ) -> list[Path]:
     """The files ``read_csv`` reads for ``path``: a file, or a list of files and folders
-    (each folder's ``.csv`` and ``.tsv`` files, or those of ``suffixes``, subfolders included,
+    (each folder's ``.csv``, ``.tsv`` and ``.trc`` files, or those of ``suffixes``, subfolders included,
     in sorted order; hidden files and folders, named from a dot, left out).
     Missing files, empty folders and a file given twice are refused."""
     given = [Path(p) for p in path] if isinstance(path, (list, tuple)) else [Path(path)]
@@ -285,7 +285,9 @@ def csv_files(
                 and not any(part.startswith(".") for part in f.relative_to(p).parts)
             )
             if not found:
-                kinds = " or ".join(suffixes)
+                kinds = " or ".join(
+                    [", ".join(suffixes[:-1]), suffixes[-1]] if suffixes[1:] else suffixes
+                )
                 raise DatasetError(f"{p} is a folder with no {kinds} file in it")
             files.extend(found)
         elif p.is_file():
@@ -461,7 +463,9 @@ class Stated(NamedTuple):
 
 # Keys an export writes its rate under, in the order they are taken (OptiTrack Motive's first
 # line: ...,Capture Frame Rate,120.000000,Export Frame Rate,120.000000,...; Qualisys TSV: FREQUENCY)
-RATE_KEYS = ("export frame rate", "frame rate", "frequency", "sample rate", "sampling rate")
+RATE_KEYS = (  # TRC (OpenSim, Motion Analysis): DataRate on its second line, its value below
+    "export frame rate", "frame rate", "frequency", "sample rate", "sampling rate", "datarate"
+)  # fmt: skip
 CAPTURE_RATE_KEY = (
     "capture frame rate"  # Motive's; frame numbers count these where export's differs
 )
@@ -484,14 +488,25 @@ def _fields(line: str) -> list[str]:
 def _stated(before: list[str]) -> Stated:
     """The frame rate and length unit an export's own lines (``before``, the lines before its
     header) give, where they give them in a way known here: OptiTrack Motive's first line of
-    key, value pairs (``Export Frame Rate``, ``Length Units``), Qualisys' ``FREQUENCY``, and
-    Vicon Nexus' rate on the line after its section's name (``Trajectories`` then ``100``).
+    key, value pairs (``Export Frame Rate``, ``Length Units``), Qualisys' ``FREQUENCY``,
+    Vicon Nexus' rate on the line after its section's name (``Trajectories`` then ``100``),
+    and a TRC file's line of keys over a line of their values (``DataRate``, ``Units``).
 
     A Motive export whose capture and export rates differ gives no rate: its frame numbers
     might count either."""
     rates: dict[str, tuple[float, int]] = {}  # key -> (rate, line)
     unit = Stated()
     previous: list[str] = []
+    above: list[str] = []  # the line before's fields, as keys over this line's values
+
+    def take(key: str, value: str, number: int) -> None:
+        nonlocal unit
+        key = key.lower().rstrip(":")
+        if (key in RATE_KEYS or key == CAPTURE_RATE_KEY) and _positive(value):
+            rates.setdefault(key, (float(value), number))
+        elif key in UNIT_KEYS and value.lower() in LENGTH_WORDS and unit.unit is None:
+            unit = Stated(unit=LENGTH_WORDS[value.lower()], unit_word=value, unit_line=number)
+
     for number, line in enumerate(before, start=1):
         fields = _fields(line)
         filled = [f for f in fields if f]
@@ -501,13 +516,9 @@ def _stated(before: list[str]) -> Stated:
             and _positive(filled[0])
         ):
             rates.setdefault("vicon", (float(filled[0]), number))
-        for key, value in zip(fields, fields[1:]):
-            key = key.lower().rstrip(":")
-            if (key in RATE_KEYS or key == CAPTURE_RATE_KEY) and _positive(value):
-                rates.setdefault(key, (float(value), number))
-            elif key in UNIT_KEYS and value.lower() in LENGTH_WORDS and unit.unit is None:
-                unit = Stated(unit=LENGTH_WORDS[value.lower()], unit_word=value, unit_line=number)
-        previous = filled
+        for key, value in [*zip(fields, fields[1:]), *zip(above, fields)]:
+            take(key, value, number)
+        previous, above = filled, fields
     capture, export = rates.get(CAPTURE_RATE_KEY), rates.get("export frame rate")
     if capture and export and not math.isclose(capture[0], export[0], rel_tol=1e-6):
         rates = {}
