@@ -666,6 +666,9 @@ def test_a_trc_file_gives_its_rate_and_unit_on_a_line_of_keys_over_their_values(
         by_time.trajectory(0)[[0, -1]], [[0.02, 0.01, 0.5], [0.38, 0.19, 0.5]], atol=1e-5
     )
     assert "t read as frame numbers at 60 Hz, the rate line 3 of T2_reach.trc gives" in notes
+    assert ignored_columns(p, column_map("t=#2,x=X2,y=Y2,z=Z2"), r"T(?P<label>\d)_", 5) == [
+        "#1", "X1", "Y1", "Z1"
+    ]  # fmt: skip
     with pytest.raises(
         DatasetError, match=r"T2_reach.trc line 3: the export gives its lengths in 'mm', but they "
         r"would be read in m: give --unit mm",

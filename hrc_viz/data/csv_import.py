@@ -797,7 +797,7 @@ def ignored_columns(
     header_line: int = 1,
 ) -> list[str]:
     """The headers' columns that ``read_csv(..., columns=mapping)`` ignores, as the files name
-    them (each once, in the order first met)."""
+    them (each once, in the order first met); a column without a name by its position, ``#1``."""
     pattern = _name_pattern(name_pattern)
     ignored: list[str] = []
     for file in csv_files(path):
@@ -807,7 +807,11 @@ def ignored_columns(
             header = next(csv.reader(fh, delimiter=_delimiter(fh)), None)
         named = set(_from_name(pattern, file)) if pattern is not None else set()
         columns = _columns(header, f"{file} line {header_line}", mapping, named)
-        ignored += [h.strip() for h, name in zip(header or [], columns) if name is None]
+        ignored += [
+            h.strip() or f"#{i + 1}"
+            for i, (h, name) in enumerate(zip(header or [], columns))
+            if name is None
+        ]
     return list(dict.fromkeys(ignored))
 
 
