@@ -504,6 +504,57 @@ def test_realsense_source_without_the_package_or_a_camera_is_a_clear_error():
         RealSenseSource(Camera.identity_pose(intrinsic_matrix(600, 600, 320, 240)))
 
 
+def test_a_realsense_keeps_its_rate_by_taking_auto_exposure_priority_off(monkeypatch):
+    """Opened through a scripted pyrealsense2: each sensor that has the option gets
+    auto_exposure_priority 0 (the depth sensor has none here), unless constant_rate is off."""
+    import types
+
+    from hrc_viz.perception.recording import RealSenseSource
+
+    class Sensor:
+        def __init__(self, has):
+            self.has, self.set = has, []
+
+        def supports(self, option):
+            return self.has and option == "auto_exposure_priority"
+
+        def set_option(self, option, value):
+            self.set.append((option, value))
+
+        def get_depth_scale(self):
+            return 0.001
+
+    sensors = []
+
+    class Device:
+        def first_depth_sensor(self):
+            return sensors[0]
+
+        def query_sensors(self):
+            return sensors
+
+    class Pipeline:
+        def start(self, config):
+            return types.SimpleNamespace(get_device=Device)
+
+    rs = types.SimpleNamespace(
+        context=lambda: types.SimpleNamespace(query_devices=lambda: ["D435"]),
+        pipeline=Pipeline,
+        config=lambda: types.SimpleNamespace(enable_stream=lambda *a: None),
+        stream=types.SimpleNamespace(color="color", depth="depth"),
+        format=types.SimpleNamespace(bgr8="bgr8", z16="z16"),
+        option=types.SimpleNamespace(auto_exposure_priority="auto_exposure_priority"),
+        align=lambda stream: None,
+    )
+    monkeypatch.setitem(sys.modules, "pyrealsense2", rs)
+    sensors[:] = [Sensor(False), Sensor(True)]  # depth, colour
+    RealSenseSource(Camera(np.eye(3), np.eye(3), np.zeros(3)), track=False)
+    assert sensors[0].set == [] and sensors[1].set == [("auto_exposure_priority", 0.0)]
+    sensors[:] = [Sensor(False), Sensor(True)]
+    RealSenseSource(Camera(np.eye(3), np.eye(3), np.zeros(3)), track=False, constant_rate=False)
+    assert sensors[1].set == []
+
+
 def test_a_realsense_that_stops_giving_frames_is_an_error_naming_it_after_its_timeout():
     """The live source's read, with a scripted pipeline in place of pyrealsense2's."""
     from hrc_viz.perception.hand import PerceptionError

@@ -315,6 +315,12 @@ class RealSenseSource(HandSource):
     gives the raw aligned frames instead (``python -m hrc_viz.perception
     record``); opened with ``track=False`` it needs no MediaPipe, and ``read``
     is refused.  Needs the ``realsense`` extra: ``pip install -e '.[realsense]'``.
+
+    With ``constant_rate`` (the default) the camera's sensors keep their auto-exposure but
+    lose its priority over the frame rate (``auto_exposure_priority`` 0), as RealSense's
+    makers advise for a constant rate: in dim light a frame is then darker instead of longer,
+    so the camera keeps the rate the models learnt at, and a hand too dark to track is a
+    sample not seen (the lost-tracking fail-safe's) rather than a camera at half its rate.
     """
 
     live = True
@@ -329,6 +335,7 @@ class RealSenseSource(HandSource):
         frame_timeout: float = 1.0,
         first_frame_timeout: float = 5.0,
         track: bool = True,
+        constant_rate: bool = True,
     ) -> None:
         self.camera = camera
         try:
@@ -349,6 +356,10 @@ class RealSenseSource(HandSource):
         config.enable_stream(rs.stream.depth, width, height, rs.format.z16, fps)
         profile = self.pipeline.start(config)
         self.depth_scale = profile.get_device().first_depth_sensor().get_depth_scale()
+        if constant_rate:  # auto-exposure may not lengthen a frame past its period
+            for sensor in profile.get_device().query_sensors():
+                if sensor.supports(rs.option.auto_exposure_priority):
+                    sensor.set_option(rs.option.auto_exposure_priority, 0.0)
         self.align = rs.align(rs.stream.color)
         self.tracker = HandTracker(camera, depth_window) if track else None
         self.frame_timeout, self._timeout = frame_timeout, first_frame_timeout
