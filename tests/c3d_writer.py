@@ -32,10 +32,12 @@ def write_c3d(
     scale: float = -1.0,
     seen: np.ndarray | None = None,
     cut: int = 0,
+    header_last: int | None = None,
 ) -> Path:
     """``xyz`` (frames, points, 3) in ``unit``; ``seen`` (frames, points) False for a marker
     not seen (residual -1); ``scale`` < 0 writes floats, > 0 16-bit integers times it;
-    ``cut`` bytes left off the end."""
+    ``cut`` bytes left off the end; ``header_last`` the header's last frame, where a file
+    edited since does not hold the raw data's range (its frames stay in POINT:FRAMES)."""
     path = Path(path)
     frames, n_points, _ = xyz.shape
     order = ">" if processor == "MIPS" else "<"
@@ -72,7 +74,8 @@ def write_c3d(
     params = bytes([1, 0x50, blocks, PROCESSOR[processor]]) + b"".join(entries) + b"\x00\x00"
     params = params.ljust(512 * blocks, b"\x00")
 
-    header = bytes([2, 0x50]) + word("HHHHH", n_points, 0, 1, frames, 0) + number(scale)
+    last = frames if header_last is None else header_last
+    header = bytes([2, 0x50]) + word("HHHHH", n_points, 0, 1, last, 0) + number(scale)
     header += word("HH", data_start, 0) + number(rate)
     header = header.ljust(512, b"\x00")
 

@@ -105,6 +105,9 @@ def test_units_markers_and_damaged_files_are_refused_with_what_is_wrong(tmp_path
     cut = write_c3d(tmp_path / "T0_c.c3d", xyz, labels, cut=600)
     with pytest.raises(DatasetError, match=r"the file ends after 13 of its 20 frames"):
         read_points(cut)
+    edited = write_c3d(tmp_path / "T0_e.c3d", xyz, labels, unit="m", header_last=40)
+    points = read_points(edited)  # the header keeps the raw data's 40 frames; 20 are stored
+    np.testing.assert_allclose(points.xyz, xyz)
     not_c3d = tmp_path / "T0_x.c3d"
     not_c3d.write_bytes(b"Frame,X,Y,Z\n" * 100)
     with pytest.raises(DatasetError, match=r"T0_x.c3d is not a C3D file"):

@@ -169,9 +169,11 @@ def read_points(path: str | Path) -> Points:
     rate = param("POINT:RATE", float(r.floats(rate_raw)[0]))
     n_points = int(param("POINT:USED", n_points))
     data_block = int(param("POINT:DATA_START", data_block))
-    frames = last - first + 1 if last >= first else 0
-    if "POINT:FRAMES" in params:  # the header's 16 bits end at 65535 frames
-        frames = max(frames, int(param("POINT:FRAMES", frames)))
+    # the frames stored: POINT:FRAMES (LONG_FRAMES past 65535); the header's range is that of
+    # the raw data and may not have changed with the file (c3d.org, reading the frame count)
+    frames = int(param("POINT:FRAMES", last - first + 1 if last >= first else 0))
+    if frames == 65535 and "POINT:LONG_FRAMES" in params:
+        frames = int(param("POINT:LONG_FRAMES", frames))
     if "ANALOG:USED" in params:
         analog_words = int(param("ANALOG:USED", 0)) * analog_per_frame
     if not (rate > 0 and math.isfinite(rate)):
