@@ -285,9 +285,7 @@ def csv_files(
                 and not any(part.startswith(".") for part in f.relative_to(p).parts)
             )
             if not found:
-                kinds = " or ".join(
-                    [", ".join(suffixes[:-1]), suffixes[-1]] if suffixes[1:] else suffixes
-                )
+                kinds = ", ".join(suffixes[:-1]) + " or " * bool(suffixes[1:]) + suffixes[-1]
                 raise DatasetError(f"{p} is a folder with no {kinds} file in it")
             files.extend(found)
         elif p.is_file():
@@ -466,9 +464,8 @@ class Stated(NamedTuple):
 RATE_KEYS = (  # TRC (OpenSim, Motion Analysis): DataRate on its second line, its value below
     "export frame rate", "frame rate", "frequency", "sample rate", "sampling rate", "datarate"
 )  # fmt: skip
-CAPTURE_RATE_KEY = (
-    "capture frame rate"  # Motive's; frame numbers count these where export's differs
-)
+# Motive's capture rate: where it differs from the export rate, frame numbers might count either
+CAPTURE_RATE_KEY = "capture frame rate"
 UNIT_KEYS = ("length units", "length unit", "units")  # Motive's first line: ...,Length Units,Meters
 LENGTH_WORDS = {
     **{w: "m" for w in ("m", "meter", "meters", "metre", "metres")},
@@ -480,9 +477,8 @@ VICON_SECTIONS = ("trajectories", "model outputs", "devices", "joints", "segment
 
 
 def _fields(line: str) -> list[str]:
-    """A line's fields, split at the first of comma, tab or semicolon it has, stripped."""
-    delimiter = next((d for d in DELIMITERS if d in line), ",")
-    return [f.strip() for f in next(csv.reader([line], delimiter=delimiter), [])]
+    """A line's fields, split as :func:`_line_delimiter` says, stripped."""
+    return [f.strip() for f in next(csv.reader([line], delimiter=_line_delimiter(line)), [])]
 
 
 def _stated(before: list[str]) -> Stated:
@@ -665,7 +661,12 @@ def _delimiter(fh) -> str:
     start = fh.tell()
     header = fh.readline()
     fh.seek(start)
-    return next((d for d in DELIMITERS if d in header), ",")
+    return _line_delimiter(header)
+
+
+def _line_delimiter(line: str) -> str:
+    """A comma, or where ``line`` has none a tab, else a semicolon (else a comma)."""
+    return next((d for d in DELIMITERS if d in line), ",")
 
 
 def _delimiter_notes(files: dict[str, list[Path]], count: int) -> list[str]:
