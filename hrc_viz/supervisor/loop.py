@@ -163,6 +163,12 @@ class Supervisor:
         self.t += period
         self.log.now = self.metrics.time = self.t
 
+    def tick_missed(self, period: float, missed: int, unmade: int = 0) -> None:
+        """The ``missed`` samples a live camera did not give before its latest frame, ticked
+        unseen (``dropped``); the first ``unmade`` of them the camera did not make."""
+        for k in range(missed):
+            self.tick(None, period, dropped=True, unmade=k < unmade)
+
     def _motion(self, c: np.ndarray, seen: bool) -> None:
         """Onset / cessation / abort, the worker's placing, and the intention while the hand moves."""
         for event in self.detector.update(c):
@@ -344,9 +350,8 @@ def run(supervisor: Supervisor, source: HandSource, duration: float) -> Supervis
         if source.finished(t):
             break
         hand = source.read(t)
-        missed, unmade = getattr(source, "missed", 0), getattr(source, "unmade", 0)
-        for k in range(missed):
-            supervisor.tick(None, period, dropped=True, unmade=k < unmade)
+        missed = getattr(source, "missed", 0)
+        supervisor.tick_missed(period, missed, getattr(source, "unmade", 0))
         supervisor.tick(hand, period)
         i += 1 + missed
     return supervisor

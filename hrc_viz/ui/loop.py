@@ -354,9 +354,7 @@ class AppLoop:
             hand = source.read(self.source_time)
             target = source.target
             missed = getattr(source, "missed", 0)  # a live camera's frames dropped before it
-            unmade = getattr(source, "unmade", 0)  # of them, those the camera did not make
-            for k in range(missed):
-                sup.tick(None, period, dropped=True, unmade=k < unmade)
+            sup.tick_missed(period, missed, getattr(source, "unmade", 0))
             self.source_time += period * (1 + missed)
         sup.tick(hand, period)
         self._reading = self.state.playing and hand_override is None
