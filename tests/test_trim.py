@@ -19,9 +19,11 @@ from hrc_viz.data.trim import (
     motion_span,
     noise_m,
     notes,
+    outings,
     rest_note,
     rest_shares,
     return_note,
+    several_note,
     start_note,
     start_speeds,
     summary,
@@ -485,6 +487,29 @@ def test_a_return_after_the_target_is_measured_and_noted_and_a_plain_reach_is_no
     assert said[-1].startswith("note: in 4 of 16 recordings the hand comes back a median 50 %")
     # the shipped demo recordings and generate's reaches end at their slot: no note
     assert return_note(load(ROOT / "assets" / "demo_recordings.npz"), "demo.npz") == ""
+
+
+def test_a_recording_of_several_reaches_is_noted_and_one_reach_however_it_hesitates_is_not():
+    """Three reaches there and back in one recording count 3 and are noted, naming the
+    recording; a reach, with its return or not, and one that falls back a quarter of the way
+    mid-reach, count 1 (as every recording of generate's populations and the demo's do)."""
+    rng = np.random.default_rng(6)
+    trip, _, _ = out_and_back(1.0, rng)
+    three = np.concatenate([trip, trip, trip])
+    plain, _, _ = with_rests(reach(), 0.4, 0.3, 0.001, rng)
+    out = reach(0.8, end=(0.0, 0.0, 0.06))  # 60 % of the way, back to 30 %, then on
+    start, end = np.array(reach()[0]), np.array(reach()[-1])
+    back = reach(0.4, start=out[-1], end=start + 0.3 * (end - start))
+    on = reach(1.0, start=back[-1], end=end)
+    hesitant, _, _ = with_rests(np.concatenate([out, back, on]), 0.4, 0.3, 0.001, rng)
+    assert [outings(t) for t in (three, trip, plain, hesitant)] == [3, 1, 1, 1]
+    assert outings(np.repeat(plain[:1], 20, 0)) == 0
+    ds = from_trajectories([plain, three, trip], [0, 1, 2], ["a", "b", "c"], RATE)
+    assert several_note(ds, "lab.npz").startswith(
+        "note: 1 of 3 recordings of lab.npz hold several reaches (the hand goes out and comes "
+        "back to where it began up to 3 times; recordings 1, counted from 0)"
+    )
+    assert several_note(load(ROOT / "assets" / "demo_recordings.npz"), "demo.npz") == ""
 
 
 def test_trim_to_farthest_ends_each_recording_where_the_hand_arrived_and_trim_alone_cannot():

@@ -484,8 +484,51 @@ def return_note(ds: Dataset, name: str) -> str:
     )
 
 
+OUT_SHARE = 0.5  # of its farthest distance: the hand is out on a reach from here
+
+
+def outings(trajectory: np.ndarray) -> int:
+    """How many times the hand went out from where it began (to :data:`OUT_SHARE` of its
+    farthest distance) after being back near it (within :data:`RETURN_SHARE`): 1 for a reach,
+    with or without its return, however it hesitates on the way; 2 or more for a recording of
+    several reaches, each back to the start (0 for one that went nowhere)."""
+    found = _from_start(trajectory)
+    if found is None or (far := float(found[0].max())) < STILL_M:
+        return 0
+    count, out = 0, False
+    for d in found[0][found[1][0] :]:
+        if not out and d >= OUT_SHARE * far:
+            count, out = count + 1, True
+        elif out and d <= RETURN_SHARE * far:
+            out = False
+    return count
+
+
+def several_note(ds: Dataset, name: str) -> str:
+    """A note naming the recordings of ``ds`` that hold several reaches (:func:`outings`): each
+    recording is read as one reach, so every figure of such a file mixes reaches."""
+    real = recordings(ds)
+    counts = [outings(real.trajectory(j)) for j in range(len(real))]
+    several = [j for j, k in enumerate(counts) if k >= 2]
+    if not several:
+        return ""
+    which = ", ".join(str(j) for j in several[:5]) + (", ..." if len(several) > 5 else "")
+    most = max(counts)
+    return (
+        f"note: {len(several)} of {len(counts)} recordings of {name} hold several reaches (the "
+        f"hand goes out and comes back to where it began up to {most} times; recordings {which}, "
+        "counted from 0): each recording is read as one reach, so cut them into one reach "
+        "each first (a file or a trajectory id per reach)"
+    )
+
+
 def notes(ds: Dataset, name: str) -> list[str]:
-    """What :func:`rest_note`, :func:`start_note` and :func:`return_note` say of ``ds`` (the
-    empty ones left out)."""
-    found = (rest_note(ds, name), start_note(ds, name), return_note(ds, name))
+    """What :func:`rest_note`, :func:`start_note`, :func:`return_note` and
+    :func:`several_note` say of ``ds`` (the empty ones left out)."""
+    found = (
+        rest_note(ds, name),
+        start_note(ds, name),
+        return_note(ds, name),
+        several_note(ds, name),
+    )
     return [note for note in found if note]
