@@ -555,3 +555,144 @@ def test_import_notes_a_return_and_trim_to_farthest_mends_it(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "comes back" not in proc.stdout and "rests still" not in proc.stdout  # the info after
     assert (load(cut).lengths < load(raw).lengths * 0.5).all()
+
+
+def session(reaches, rng, noise_m=0.001):
+    """Reaches recorded as one session: 0.5 s of rest, then each out to its target, 0.3 s
+    there, back to where it began, on to where the next begins and 0.5 s of rest there; and
+    where in it each reach begins and ends."""
+    parts, spans = [np.repeat(reaches[0][:1], int(0.5 * RATE), 0)], []
+    for k, r in enumerate(reaches):
+        at = sum(len(p) for p in parts)
+        spans.append((at, at + len(r)))
+        hold = np.repeat(r[-1:], int(0.3 * RATE), 0)
+        home = r[0] if k + 1 == len(reaches) else reaches[k + 1][0]
+        step = reach(0.4, start=r[0], end=home)
+        parts += [r, hold, r[::-1], step, np.repeat(step[-1:], int(0.5 * RATE), 0)]
+    traj = np.concatenate(parts)
+    return traj + rng.normal(0, noise_m, traj.shape), spans
+
+
+def where_in(traj, piece):
+    """Where ``piece`` (float32, as a dataset holds it) begins in ``traj``."""
+    return [i for i in range(len(traj) - 2) if np.allclose(traj[i : i + 3], piece[:3], atol=1e-6)]
+
+
+def test_split_cuts_a_session_into_its_reaches_and_labels_them_by_where_they_end():
+    """The demo's 12 reaches, by person (3 sessions of 4 slots), recorded as one session each:
+    every reach is cut back out where it lies in the session, as trim cuts it alone, and
+    --label-by the demo file names each one's slot, though the session was labelled 0."""
+    from hrc_viz.data.trim import label_by_end, split
+
+    demo = load(ROOT / "assets" / "demo_recordings.npz")
+    rng = np.random.default_rng(7)
+    order = [np.flatnonzero(demo.labels == c) for c in range(demo.n_classes)]
+    runs = [[order[c][k] for c in (2, 0, 3, 1)] for k in range(3)]
+    made = [session([demo.trajectory(j) for j in run], rng) for run in runs]
+    trajs = [traj for traj, _ in made]
+    ds = from_trajectories(trajs, [0, 0, 0], demo.class_names, demo.rate_hz, subject=[5, 6, 7])
+    assert [outings(t) for t in trajs] == [4, 4, 4]
+    cut = split(ds)
+    assert cut.source.tolist() == [0] * 4 + [1] * 4 + [2] * 4 and cut.short.tolist() == [0] * 3
+    out = cut.trimmed.dataset
+    assert out.subject.tolist() == [5] * 4 + [6] * 4 + [7] * 4
+    assert out.recording_id.tolist() == list(range(12)) and out.labels.tolist() == [0] * 12
+    for k in range(12):
+        traj, spans = made[k // 4]
+        piece = out.trajectory(k)
+        at = where_in(traj, piece)
+        assert len(at) == 1, k  # a piece is a run of its session's own samples ...
+        start, end = spans[k % 4]
+        # ... and it is the reach as trim --to-farthest cuts it from its trial alone: its 0.5 s
+        # of rest before, the reach, and all after it up to the next rest
+        trial = traj[start - int(0.5 * RATE) : spans[k % 4 + 1][0] if k % 4 < 3 else len(traj)]
+        alone = trim(from_trajectories([trial], [0], ["a"], RATE), to_farthest=True).dataset
+        first = start - int(0.5 * RATE) + where_in(trial, alone.trajectory(0))[0]
+        # (to 3 samples: where trim leaves a rest whole, the piece's rest began 3 samples late)
+        assert abs(at[0] - first) <= 3 and abs(len(piece) - alone.lengths[0]) <= 3, k
+        # all of the reach (the demo's reaches begin and end with 3 samples of rest), and none
+        # of the one before or after
+        lo, hi = start - int(0.5 * RATE), start + len(trial) - int(0.5 * RATE)
+        assert lo <= at[0] <= start + 3 and end - 3 <= at[0] + len(piece) <= hi, k
+        # nor the way back after the hold, but for its first, slow samples trim keeps (3)
+        assert at[0] + len(piece) <= end + int(0.3 * RATE) + 3, k
+    labelled = label_by_end(out, demo)
+    assert labelled.dataset.labels.tolist() == demo.labels[np.concatenate(runs)].tolist()
+    assert labelled.distance.max() < labelled.spacing / 2  # so not noted as guesses
+    # a recording of one reach is one piece, cut as trim --to-farthest cuts it
+    one = split(demo)
+    assert one.source.tolist() == list(range(12))
+    same = trim(demo, to_farthest=True).dataset
+    assert np.array_equal(one.trimmed.dataset.positions, same.positions, equal_nan=True)
+
+
+def test_split_holds_under_the_camera_model_with_short_rests_and_a_false_start(tmp_path):
+    """Two sessions of five reaches each to five targets 8-50 cm apart (0.15-0.8 s of rest
+    between them, one false start to a quarter of the way and back), seen by the camera model:
+    each is cut into its five reaches, the false start is counted and stays in the reach before,
+    and ``trim --split --label-by`` labels every reach from single trials of the targets."""
+    from hrc_viz.data.trim import label_by_end, label_summary
+
+    rng = np.random.default_rng(8)
+    home = np.array([-0.3, -0.25, 0.08])
+    targets = home + np.array(
+        [[0.45, 0.45, -0.05], [0.5, 0.0, 0.0], [0.05, 0.5, 0.0], [0.3, 0.3, 0.1], [0.45, 0.3, 0.0]]
+    )
+    orders = [[0, 1, 2, 3, 4], [3, 0, 4, 2, 1]]
+    sessions = []
+    for s, order in enumerate(orders):
+        parts = [np.repeat(home[None], int(0.6 * RATE), 0)]
+        for k, c in enumerate(order):
+            out = reach(1.0 + 0.1 * k, start=home, end=targets[c])
+            rest = np.repeat(home[None], int([0.15, 0.8, 0.3, 0.5, 0.4][k] * RATE), 0)
+            parts += [out, np.repeat(out[-1:], 6, 0), out[::-1], rest]
+            if s == 1 and k == 2:  # a false start: a quarter of the way out, and back
+                false = reach(0.5, start=home, end=home + 0.25 * (targets[c] - home))
+                parts += [false, false[::-1], rest]
+        sessions.append(camera(np.concatenate(parts), rng))
+    trials = [
+        camera(with_rests(reach(1.2, start=home, end=t), 0.4, 0.3, 0.0, rng)[0], rng)
+        for t in targets
+    ]
+    names = [f"T{c + 1}" for c in range(5)]
+    from_trajectories(trials, range(5), names, RATE).save(tmp_path / "targets.npz")
+    from_trajectories(sessions, [0, 0], ["?"], RATE, subject=[1, 2]).save(tmp_path / "s.npz")
+    proc = cli("trim", str(tmp_path / "s.npz"), "--out", str(tmp_path / "r.npz"), "--split")
+    assert proc.returncode == 0, proc.stderr
+    assert f"{tmp_path / 's.npz'}: 2 recordings cut into 10 reaches (5, 5)" in proc.stdout
+    assert "note: in recordings [1] (counted from 0) the hand left its start once" in proc.stdout
+    cut = load(tmp_path / "r.npz")
+    assert cut.labels.tolist() == [0] * 10 and cut.subject.tolist() == [1] * 5 + [2] * 5
+    for k, c in enumerate(orders[0] + orders[1]):  # each piece ends at its target ...
+        piece = cut.trajectory(k)
+        piece = piece[np.isfinite(piece[:, 0])]
+        assert np.linalg.norm(np.median(piece[-3:], 0) - targets[c]) < 0.03, k
+        assert np.linalg.norm(np.median(piece[:3], 0) - home) < 0.03, k  # ... from home
+    proc = cli(
+        "trim", str(tmp_path / "s.npz"), "--out", str(tmp_path / "l.npz"), "--split",
+        "--label-by", str(tmp_path / "targets.npz"),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "each reach labelled with the class of" in proc.stdout and "guesses" not in proc.stdout
+    labelled = load(tmp_path / "l.npz")
+    assert labelled.labels.tolist() == orders[0] + orders[1]
+    assert labelled.class_names.tolist() == names
+    # a reach that stopped short of its target is noted as a guess; a reference in another
+    # unit (mm), where every label would be one, is refused and nothing written
+    short = labelled.trajectory(3)[: labelled.lengths[3] // 2]
+    ds = from_trajectories([*labelled.trajectories()[:3], short], [0] * 4, ["?"], RATE)
+    guessed = label_by_end(ds, load(tmp_path / "targets.npz"))
+    assert "note: 1 reach (trajectories [3]) ends over half that spacing" in label_summary(
+        "targets.npz", guessed
+    )
+    from_trajectories([t * 1000 for t in trials], range(5), names, RATE).save(tmp_path / "mm.npz")
+    proc = cli(
+        "trim", str(tmp_path / "s.npz"), "--out", str(tmp_path / "g.npz"), "--split",
+        "--label-by", str(tmp_path / "mm.npz"),
+    )  # fmt: skip
+    assert proc.returncode != 0 and "is the reference in the same frame and unit" in proc.stderr
+    assert not (tmp_path / "g.npz").exists()
+    proc = cli("trim", str(tmp_path / "s.npz"), "--out", str(tmp_path / "x.npz"),
+               "--label-by", str(tmp_path / "targets.npz"))  # fmt: skip
+    assert proc.returncode != 0 and "give --split too" in proc.stderr
+

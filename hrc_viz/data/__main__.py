@@ -12,6 +12,8 @@ info        FILE [OTHER ...]      counts, lengths, class balance, each person's 
 trim        IN.npz --out OUT.npz [--share F] [--keep K]   each recording cut to the hand's motion
             [--to-farthest]       (the rest before and after it, as a lab's trials have;
                                   and a return after its farthest point)
+            [--split [--label-by REF.npz]]    a session cut into its reaches first (labelled
+                                  by where REF's reaches of each class end)
 demo        --out FILE --seed S   a few recordings per slot (the app's replay demo)
 drags       --out FILE --seed S   scripted mouse drags of the app's hand to each slot (data/drags.py)
 """
@@ -352,6 +354,19 @@ def main(argv: list[str] | None = None) -> int:
         help="first end each recording where the hand leaves its farthest point from where it "
         "began (trials recorded until the hand came back, which the import notes)",
     )
+    trm.add_argument(
+        "--split",
+        action="store_true",
+        help="cut each recording into its reaches first: a session recorded whole, the hand out "
+        "to a target and back to its start each time (which the import notes); each reach is "
+        "then cut as with --to-farthest and keeps its recording's label and person",
+    )
+    trm.add_argument(
+        "--label-by",
+        metavar="REF.npz",
+        help="with --split: label each reach with the class of REF.npz (reaches in the same "
+        "frame whose targets are known) whose reaches end nearest where it ends",
+    )
     demo = sub.add_parser("demo", help="a few recordings per slot for replay")
     demo.add_argument("--out", required=True, metavar="FILE")
     demo.add_argument("--seed", type=int, default=0)
@@ -500,10 +515,34 @@ def main(argv: list[str] | None = None) -> int:
 
             if Path(args.out).resolve() == Path(args.input).resolve():
                 raise DatasetError("--out must be another file than IN (IN is kept as it is)")
-            result = trim(load(args.input), args.share, args.keep, args.to_farthest)
-            result.dataset.save(args.out)
+            if args.label_by is not None and not args.split:
+                raise DatasetError("--label-by labels the reaches --split cuts: give --split too")
+            if args.split:
+                from hrc_viz.data.trim import (
+                    label_by_end,
+                    label_summary,
+                    notes,
+                    split,
+                    split_summary,
+                )
+
+                ref = None if args.label_by is None else load(args.label_by)
+                cut = split(load(args.input), args.share, args.keep)
+                result, out = cut.trimmed, cut.trimmed.dataset
+                print(split_summary(args.input, cut))
+                if ref is not None:
+                    labelled = label_by_end(out, ref)
+                    out = labelled.dataset
+                    print(label_summary(args.label_by, labelled))
+            else:
+                result = trim(load(args.input), args.share, args.keep, args.to_farthest)
+                out = result.dataset
+            out.save(args.out)
             print(summary(args.input, result))
-            print(info(result.dataset, args.out))
+            print(info(out, args.out))
+            if args.split:
+                for note in notes(out, args.out):
+                    print(note)
         elif args.command == "demo":
             from hrc_viz.data.generate import demo_set
 

@@ -487,21 +487,237 @@ def return_note(ds: Dataset, name: str) -> str:
 OUT_SHARE = 0.5  # of its farthest distance: the hand is out on a reach from here
 
 
-def outings(trajectory: np.ndarray) -> int:
-    """How many times the hand went out from where it began (to :data:`OUT_SHARE` of its
-    farthest distance) after being back near it (within :data:`RETURN_SHARE`): 1 for a reach,
-    with or without its return, however it hesitates on the way; 2 or more for a recording of
-    several reaches, each back to the start (0 for one that went nowhere)."""
+def _excursions(trajectory: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int, bool]]]:
+    """The hand's distance from where it began (:func:`_from_start`), and each run of samples
+    farther than :data:`RETURN_SHARE` of its farthest distance from there, as ``(first, one past
+    the last, whether it went :data:`OUT_SHARE` of that distance)``; no runs for a trajectory
+    that went nowhere (:data:`STILL_M`)."""
     found = _from_start(trajectory)
     if found is None or (far := float(found[0].max())) < STILL_M:
-        return 0
-    count, out = 0, False
-    for d in found[0][found[1][0] :]:
-        if not out and d >= OUT_SHARE * far:
-            count, out = count + 1, True
-        elif out and d <= RETURN_SHARE * far:
-            out = False
-    return count
+        return np.zeros(len(trajectory)), []
+    distance, first = found[0], int(found[1][0])
+    away = np.concatenate([[False], distance[first:] > RETURN_SHARE * far, [False]])
+    edges = np.flatnonzero(np.diff(away.astype(np.int8)))
+    runs = [
+        (
+            first + int(a),
+            first + int(b),
+            bool(distance[first + a : first + b].max() >= OUT_SHARE * far),
+        )
+        for a, b in zip(edges[::2], edges[1::2])
+    ]
+    return distance, runs
+
+
+def outing_spans(trajectory: np.ndarray) -> list[tuple[int, int]]:
+    """Each time the hand went out from where it began, as ``(out, back)``: the first sample at
+    :data:`OUT_SHARE` of its farthest distance, and the first after it back within
+    :data:`RETURN_SHARE` of it (the trajectory's length where it never came back).  The hand
+    counts as out again only once it was back, so a hesitation on the way or a reach's own
+    return counts once; none for a trajectory that went nowhere (:data:`STILL_M`)."""
+    distance, runs = _excursions(trajectory)
+    far = distance.max(initial=0.0)
+    return [
+        (a + int(np.argmax(distance[a:b] >= OUT_SHARE * far)), b) for a, b, counts in runs if counts
+    ]
+
+
+def outings(trajectory: np.ndarray) -> int:
+    """How many times the hand went out from where it began (:func:`outing_spans`): 1 for a
+    reach, with or without its return, however it hesitates on the way; 2 or more for a
+    recording of several reaches, each back to the start (0 for one that went nowhere)."""
+    return len(outing_spans(trajectory))
+
+
+STILL_S = 0.2  # s: a window this long whose samples lie within the band of their median is a rest
+STILL_BAND_M = 0.005  # m: the narrowest such band (a noisy sensor widens it, as trim's)
+REST_LEAD_S = 0.4  # s of a rest kept before its last window, for find_motion to read it from
+
+
+def _last_rest(trajectory: np.ndarray, lo: int, hi: int, rate_hz: float) -> int | None:
+    """Where to begin a piece that holds the last rest of :data:`STILL_S` or more in
+    ``trajectory[lo:hi]`` (the hand's positions, a running median of :data:`MEDIAN_SAMPLES` per
+    axis so that a lone outlier does not break it, all within :data:`STILL_BAND_M`, or
+    :data:`NOISE_K` times the sensor's noise, of their median), or None where the hand never
+    rested there.  The last still window may reach up to its own width into the next reach,
+    whose first mm are slow, so the piece begins :data:`REST_LEAD_S` and that width before it,
+    or where the rest began if that is later: the slow end of the way back may lie within the
+    band too, and is better left to the piece before."""
+    width = max(3, round(STILL_S * rate_hz))
+    if hi - lo < width:
+        return None
+    band = max(STILL_BAND_M, NOISE_K * np.sqrt(3.0) * noise_m(trajectory))
+    filled = fill_missing(trajectory)[lo:hi]
+    smooth = np.stack([running_median(filled[:, a]) for a in range(3)], axis=1)
+    windows = np.lib.stride_tricks.sliding_window_view(smooth, width, axis=0)  # (n, 3, width)
+    centre = np.median(windows, axis=2, keepdims=True)
+    still = np.linalg.norm(windows - centre, axis=1).max(axis=1) <= band
+    if not still.any():
+        return None
+    last = int(np.flatnonzero(still)[-1])  # begins at most a few samples into the next reach
+    moving = np.flatnonzero(~still[:last])  # the rest began after the hand last moved before it
+    began = int(moving[-1]) + 1 if len(moving) else 0
+    return lo + max(began, last - width - round(REST_LEAD_S * rate_hz))
+
+
+@dataclass(frozen=True)
+class Split:
+    """A dataset of sessions cut into one trajectory per reach (:func:`split`)."""
+
+    trimmed: Trimmed  # the reaches, each cut to its farthest point and to its motion
+    source: np.ndarray  # (K,) the recording each reach was cut from
+    short: np.ndarray  # (M,) times each recording's hand left its start without going out
+
+
+def split(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Split:
+    """Each recording of ``ds`` cut into its reaches (``trim --split``): a session recorded
+    whole, the hand out to a target and back to its start each time.
+
+    A reach is each time the hand went out (:func:`outing_spans`, the rule the import's
+    several-reaches note counts by).  Between two of them the recording is cut in the hand's
+    last rest before the next reach (:func:`_last_rest`), or where the hand came nearest to
+    where the recording began if it never rested there.  So each piece holds one reach, its
+    return and the way to the next start, and begins at a rest.  Each piece is then cut as
+    ``trim --to-farthest`` cuts a recording: at its farthest point, then to its motion (on the
+    demo's reaches recorded as sessions, to within 3 samples of what it cuts of each reach's
+    trial alone: ``tests/test_trim.py``).  A reach that goes less than :data:`OUT_SHARE` as
+    far as the recording's farthest does not count as one, so it stays in the piece before it,
+    whose own farthest point is kept: such runs are counted in :attr:`Split.short`.  Labels and
+    people are the recording's; each reach becomes a recording of its own (ids ``0 .. K-1``).
+    A recording that went nowhere is kept whole, as ``trim`` keeps it."""
+    copies = ds.augmented if ds.augmented is not None else np.zeros(len(ds), bool)
+    if copies.any():
+        raise DatasetError(
+            f"the dataset holds {int(copies.sum())} DMP copies: split its recordings, then augment"
+        )
+    pieces, source, short = [], [], []
+    for j in range(len(ds)):
+        traj = ds.trajectory(j)
+        distance, runs = _excursions(traj)
+        out = [(a, b) for a, b, counts in runs if counts]
+        cuts = [0]
+        for (_, back), (nxt, _) in zip(out, out[1:]):
+            rest = _last_rest(traj, back, nxt, ds.rate_hz)
+            cuts.append(back + int(np.argmin(distance[back:nxt])) if rest is None else rest)
+        cuts.append(len(traj))
+        pieces += [traj[a:b] for a, b in zip(cuts, cuts[1:])]
+        source += [j] * (len(cuts) - 1)
+        short.append(sum(1 for *_, counts in runs if not counts))
+    idx = np.array(source, dtype=np.int64)
+    cut = from_trajectories(
+        pieces,
+        ds.labels[idx],
+        ds.class_names,
+        ds.rate_hz,
+        subject=None if ds.subject is None else ds.subject[idx],
+        recording_id=np.arange(len(pieces)),
+    )
+    return Split(trim(cut, share, keep, to_farthest=True), idx, np.array(short, dtype=np.int64))
+
+
+def end_points(ds: Dataset) -> np.ndarray:
+    """``(m, 3)``: where each class's recordings of ``ds`` end (the median of their last valid
+    samples; NaN for a class without one)."""
+    real = recordings(ds)
+    ends = np.array([t[np.isfinite(t[:, 0])][-1] for t in real.trajectories()])
+    return np.array(
+        [
+            np.median(ends[real.labels == c], axis=0) if (real.labels == c).any() else [np.nan] * 3
+            for c in range(ds.n_classes)
+        ]
+    )
+
+
+class Labelled(NamedTuple):
+    """Reaches labelled by where they end (:func:`label_by_end`)."""
+
+    dataset: Dataset
+    distance: np.ndarray  # (K,) m from each reach's end to its class's end point
+    spacing: float  # m between the two nearest class end points
+
+
+def label_by_end(ds: Dataset, ref: Dataset) -> Labelled:
+    """``ds`` with each trajectory labelled by the class of ``ref`` whose end point
+    (:func:`end_points`) lies nearest its last valid sample, with ``ref``'s class names: a
+    session's reaches to several targets, labelled from reaches recorded in the same frame
+    whose targets are known.  Refused where most reaches end over half the classes' spacing from
+    every end point (another frame or unit); a few such reaches are noted
+    (:func:`label_summary`)."""
+    targets = end_points(ref)
+    known = np.flatnonzero(np.isfinite(targets[:, 0]))
+    if len(known) < 2:
+        raise DatasetError(
+            f"the reference names where {len(known)} class ends: at least 2 are needed to tell "
+            "reaches apart by where they end"
+        )
+    ends = np.array([t[np.isfinite(t[:, 0])][-1] for t in ds.trajectories()])
+    gaps = np.linalg.norm(ends[:, None] - targets[None, known], axis=2)
+    nearest = np.argmin(gaps, axis=1)
+    between = np.linalg.norm(targets[known][:, None] - targets[known][None], axis=2)
+    spacing = float(between[np.triu_indices(len(known), 1)].min())
+    if spacing < STILL_M:
+        raise DatasetError(
+            f"two classes of the reference end within {100 * spacing:.1f} cm of each other: its "
+            "reaches must end at their targets (trim it with --to-farthest where they come back)"
+        )
+    distance = gaps[np.arange(len(ds)), nearest]
+    if np.median(distance) > spacing / 2:
+        raise DatasetError(
+            f"the reaches end a median {100 * np.median(distance):.1f} cm from the reference's "
+            f"nearest class end point, over half the {100 * spacing:.1f} cm between its two "
+            "nearest: is the reference in the same frame and unit as the reaches?"
+        )
+    out = from_trajectories(
+        [ds.positions[ds.offsets[j] : ds.offsets[j + 1]] for j in range(len(ds))],
+        known[nearest],
+        ref.class_names,
+        ds.rate_hz,
+        subject=ds.subject,
+        recording_id=ds.recording_id,
+        augmented=ds.augmented,
+    )
+    return Labelled(out, distance, spacing)
+
+
+def split_summary(name: str, result: Split) -> str:
+    """What ``trim --split`` cut, in a few lines."""
+    m = len(result.short)
+    counts = np.bincount(result.source, minlength=m)
+    shown = ", ".join(str(int(c)) for c in counts[:10]) + (", ..." if m > 10 else "")
+    lines = [
+        f"{name}: {m} recording{'s' if m > 1 else ''} cut into {len(result.source)} reaches ({shown})"
+    ]
+    if result.short.any():
+        which = np.flatnonzero(result.short)
+        times = int(result.short.sum())
+        lines.append(
+            f"  note: in recordings {which[:10].tolist()} (counted from 0) the hand left its start "
+            f"{'once' if times == 1 else f'{times} times'} in all without going {OUT_SHARE:.0%} "
+            "as far as its farthest reach and came back: not cut as a reach, each stays in the "
+            "reach before it, which ends at its own farthest point (a false start; or a reach "
+            "to a target under half as far, which is then lost: cut such recordings by hand)"
+        )
+    return "\n".join(lines)
+
+
+def label_summary(ref_name: str, result: Labelled) -> str:
+    """How well the reaches' ends met ``ref_name``'s class end points, with a note where a label
+    is a guess (an end over half the classes' spacing from every end point)."""
+    cm = 100 * result.distance
+    line = (
+        f"each reach labelled with the class of {ref_name} whose reaches end nearest its end: "
+        f"a median {np.median(cm):.1f} cm from that end point (at most {cm.max():.1f} cm); "
+        f"the classes' end points lie at least {100 * result.spacing:.1f} cm apart"
+    )
+    far = np.flatnonzero(result.distance > result.spacing / 2)
+    if len(far):
+        line += (
+            f"\n  note: {len(far)} reach{'es' if len(far) > 1 else ''} (trajectories "
+            f"{far[:10].tolist()}) {'end' if len(far) > 1 else 'ends'} over half that "
+            f"spacing from every end point of {ref_name}: their labels are guesses (is "
+            f"{ref_name} in the same frame and unit? did these reaches stop short?)"
+        )
+    return line
 
 
 def several_note(ds: Dataset, name: str) -> str:
@@ -517,18 +733,24 @@ def several_note(ds: Dataset, name: str) -> str:
     return (
         f"note: {len(several)} of {len(counts)} recordings of {name} hold several reaches (the "
         f"hand goes out and comes back to where it began up to {most} times; recordings {which}, "
-        "counted from 0): each recording is read as one reach, so cut them into one reach "
-        "each first (a file or a trajectory id per reach)"
+        "counted from 0): each recording is read as one reach, so cut them first: "
+        f"`python -m hrc_viz.data trim {name} --out REACHES.npz --split` (add `--label-by "
+        "REF.npz` where they went to several targets)"
     )
 
 
 def notes(ds: Dataset, name: str) -> list[str]:
     """What :func:`rest_note`, :func:`start_note`, :func:`return_note` and
-    :func:`several_note` say of ``ds`` (the empty ones left out)."""
+    :func:`several_note` say of ``ds`` (the empty ones left out).  Where some recordings hold
+    several reaches, the first three are read on the others alone: a session's rests and
+    returns are its reaches' own, and ``trim`` or ``--to-farthest`` would not mend them."""
+    several = several_note(ds, name)
+    single = ds
+    if several:
+        real = recordings(ds)
+        one = [j for j in range(len(real)) if outings(real.trajectory(j)) < 2]
+        single = real.subset(one) if one else None
     found = (
-        rest_note(ds, name),
-        start_note(ds, name),
-        return_note(ds, name),
-        several_note(ds, name),
+        [] if single is None else [f(single, name) for f in (rest_note, start_note, return_note)]
     )
-    return [note for note in found if note]
+    return [note for note in [*found, several] if note]
