@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import run_cli
+from conftest import notes_besides_start, run_cli
 from test_data_cli import cli
 from test_intent_cli import cli as intent
 
@@ -696,3 +696,45 @@ def test_split_holds_under_the_camera_model_with_short_rests_and_a_false_start(t
                "--label-by", str(tmp_path / "targets.npz"))  # fmt: skip
     assert proc.returncode != 0 and "give --split too" in proc.stderr
 
+
+def test_a_c3d_session_over_a_minute_is_read_with_longest_noted_and_split_by_the_cli(tmp_path):
+    """A 70 s C3D session of 14 reaches to 4 targets (in mm, at 30 Hz): refused as one reach
+    by default, read with --longest, noted as several reaches with the command that cuts it,
+    then cut into its 14 reaches, each labelled with its target by --label-by."""
+    from c3d_writer import write_c3d
+
+    rng = np.random.default_rng(9)
+    home = np.array([0.6, 1.1, 0.9])  # a lab's frame: the origin a metre away
+    targets = home + np.array(
+        [[0.4, 0.2, 0.0], [0.4, -0.2, 0.0], [0.3, 0.0, 0.2], [0.5, 0.0, -0.1]]
+    )
+    order = [0, 1, 2, 3, 2, 0, 3, 1, 1, 2, 0, 3, 3, 0]
+    reaches = [reach(1.2, start=home + rng.normal(0, 0.01, 3), end=targets[c]) for c in order]
+    traj, _ = session(reaches, rng)
+    traj = np.concatenate([traj, np.repeat(traj[-1:], int(70 * RATE) - len(traj), 0)])
+    write_c3d(tmp_path / "P02_session.c3d", 1000 * traj[:, None], ["P02:RFIN"], rate=RATE)
+    args = ["--out", str(tmp_path / "s.npz"), "--rate", "30"]
+    args += ["--name-pattern", r"P(?P<subject>[0-9]+)_(?P<label>session)", "--marker", "RFIN"]
+    proc = cli("import-c3d", str(tmp_path / "P02_session.c3d"), *args)
+    assert proc.returncode == 2 and "A session recorded whole is read with --longest" in proc.stderr
+    proc = cli("import-c3d", str(tmp_path / "P02_session.c3d"), *args, "--longest", "120")
+    assert proc.returncode == 0, proc.stderr
+    assert "hold several reaches (the hand goes out and comes back to where it began up to 14 " in (
+        proc.stdout
+    )
+    assert f"`python -m hrc_viz.data trim {tmp_path / 's.npz'} --out REACHES.npz --split`" in (
+        proc.stdout
+    )
+    # and only that: its rests and returns are its reaches', which trim alone would not mend
+    assert len(notes_besides_start(proc.stdout)) == 1, proc.stdout
+    ref = [reach(1.2, start=home, end=t) for t in targets]
+    from_trajectories(ref, range(4), ["T1", "T2", "T3", "T4"], RATE).save(tmp_path / "t.npz")
+    proc = cli(
+        "trim", str(tmp_path / "s.npz"), "--out", str(tmp_path / "r.npz"), "--split",
+        "--label-by", str(tmp_path / "t.npz"),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "1 recording cut into 14 reaches (14)" in proc.stdout
+    assert notes_besides_start(proc.stdout) == []
+    cut = load(tmp_path / "r.npz")
+    assert cut.labels.tolist() == order and cut.subject.tolist() == [2] * 14

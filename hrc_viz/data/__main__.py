@@ -28,7 +28,7 @@ import numpy as np
 
 from hrc_viz.cli import run_command
 from hrc_viz.config import ConfigError, load_config
-from hrc_viz.data.csv_import import LENGTH_UNITS, TIME_UNITS
+from hrc_viz.data.csv_import import LENGTH_UNITS, LONGEST_S, TIME_UNITS
 from hrc_viz.data.format import FRACTIONS, Dataset, DatasetError, empty_classes, load, merge
 
 
@@ -145,6 +145,19 @@ def subset_indices(
     return np.sort(np.array(keep, dtype=np.int64))
 
 
+def _longest_argument(p) -> None:
+    """import-csv's and import-c3d's --longest."""
+    p.add_argument(
+        "--longest",
+        type=float,
+        default=LONGEST_S,
+        metavar="S",
+        help=f"the longest a recording may last, in s (default {LONGEST_S:g}: a longer one is taken for a "
+        "wrong unit of t). A session recorded whole, the hand out and back to its start for each "
+        "reach, is read with a longer one, then cut into its reaches with trim --split",
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m hrc_viz.data",
@@ -222,6 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     imp.add_argument(
         "--unit", choices=LENGTH_UNITS, default="m", help="unit of x, y, z (default m)"
     )
+    _longest_argument(imp)
     c3d = sub.add_parser(
         "import-c3d",
         help="convert motion-capture C3D files, one reach each, to the dataset format",
@@ -265,6 +279,7 @@ def main(argv: list[str] | None = None) -> int:
         help="unit of the points where a file does not give one (POINT:UNITS); refused where "
         "it gives another",
     )
+    _longest_argument(c3d)
     mer = sub.add_parser(
         "merge",
         help="join dataset files into one (e.g. perception track's, one reach each)",
@@ -415,6 +430,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.frame_rate,
                 args.name_pattern,
                 args.header_line,
+                args.longest,
             )
             ignored = (
                 ignored_columns(args.csv, columns, args.name_pattern, args.header_line)
@@ -438,6 +454,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.first_label,
                 args.unit,
                 notes,
+                args.longest,
             )
             _report_import(ds, args.out, csv_files(args.c3d, C3D_SUFFIXES), notes)
         elif args.command == "merge":

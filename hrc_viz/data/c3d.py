@@ -248,6 +248,7 @@ def read_c3d(
     first_label: int = 0,
     unit: str | None = None,
     notes: list[str] | None = None,
+    longest_s: float = LONGEST_S,
 ) -> Dataset:
     """C3D files (or folders of them, subfolders included, in sorted order), one reach each,
     as a :class:`Dataset` at ``rate_hz``.
@@ -257,10 +258,13 @@ def read_c3d(
     ``subject`` from its path, as for CSV files.  Lengths are read in the unit each file
     names; ``unit`` is needed only where a file names none, and is refused where a file names
     another.  Frames before the marker is first seen and after it is last seen are left out,
-    and a line in ``notes`` says in how many files.
+    and a line in ``notes`` says in how many files.  A file lasting over ``longest_s`` is
+    refused (a session recorded whole is read with a longer one, then cut by ``trim --split``).
     """
     if not (rate_hz > 0 and math.isfinite(rate_hz)):
         raise DatasetError(f"rate must be a positive number of Hz, got {rate_hz}")
+    if not (longest_s > 0 and math.isfinite(longest_s)):
+        raise DatasetError(f"--longest must be a positive number of s, got {longest_s}")
     if unit is not None and unit not in LENGTH_UNITS:
         raise DatasetError(f"--unit must be one of {'/'.join(LENGTH_UNITS)}, got {unit!r}")
     paths = csv_files(path, C3D_SUFFIXES)
@@ -297,10 +301,11 @@ def read_c3d(
         trimmed += seen[0] > 0 or seen[-1] < len(hand) - 1
         hand = hand[seen[0] : seen[-1] + 1]
         t = np.arange(len(hand)) / points.rate_hz
-        if t[-1] > LONGEST_S:
+        if t[-1] > longest_s:
             raise DatasetError(
-                f"{what} lasts {t[-1]:g} s, more than a reach ({LONGEST_S:g} s): each file is "
-                "read as one reach; cut a session into its reaches first"
+                f"{what} lasts {t[-1]:g} s, more than a reach ({longest_s:g} s): each file is "
+                "read as one reach. A session recorded whole is read with --longest S, then cut "
+                "into its reaches with trim --split"
             )
         resampled = resample(t, hand, rate_hz)
         if int(np.isfinite(resampled[:, 0]).sum()) < 2:

@@ -101,6 +101,7 @@ def read_csv(
     frame_hz: float | None = None,
     name_pattern: str | None = None,
     header_line: int = 1,
+    longest_s: float = LONGEST_S,
 ) -> Dataset:
     """Read and resample a CSV of recordings, or several, into a :class:`Dataset` at ``rate_hz``.
 
@@ -130,8 +131,9 @@ def read_csv(
 
     ``t_unit`` (s, ms, us) and ``unit`` (m, cm, mm) say what the file's ``t``
     and ``x, y, z`` are in; the dataset is in seconds and metres.  A trajectory
-    lasting over :data:`LONGEST_S` after conversion is refused (t in ms read as
-    s would otherwise be resampled into thousands of samples).  Integer labels
+    lasting over ``longest_s`` (:data:`LONGEST_S`) after conversion is refused (t in ms read
+    as s would otherwise be resampled into thousands of samples; a session recorded whole,
+    to be cut with ``trim --split``, is read with a longer one).  Integer labels
     are class indices counted from ``first_label``.  ``columns`` maps this
     format's column names to the file's; the file's other columns are then ignored.
     Where person ids were read from names (``P01`` -> 1), a line saying so is
@@ -141,6 +143,8 @@ def read_csv(
     source = str(paths[0]) if len(paths) == 1 else f"the {len(paths)} files"
     if not (rate_hz > 0 and math.isfinite(rate_hz)):
         raise DatasetError(f"rate must be a positive number of Hz, got {rate_hz}")
+    if not (longest_s > 0 and math.isfinite(longest_s)):
+        raise DatasetError(f"--longest must be a positive number of s, got {longest_s}")
     if frame_hz is not None and not (frame_hz > 0 and math.isfinite(frame_hz)):
         raise DatasetError(f"frame rate must be a positive number of Hz, got {frame_hz}")
     if frame_hz is not None and t_unit != "s":
@@ -210,10 +214,11 @@ def read_csv(
         arr = np.array(rows) * ([t_scales[key[0]]] + [LENGTH_UNITS[unit]] * 3)
         if len(arr) < 2:
             raise DatasetError(f"{what} has only {len(arr)} sample; need at least 2")
-        if arr[-1, 0] - arr[0, 0] > LONGEST_S:
+        if arr[-1, 0] - arr[0, 0] > longest_s:
             raise DatasetError(
-                f"{what} lasts {arr[-1, 0] - arr[0, 0]:g} s, more than a "
-                f"reach ({LONGEST_S:g} s): is t in ms (--t-unit ms), or frame numbers (--frame-rate HZ)?"
+                f"{what} lasts {arr[-1, 0] - arr[0, 0]:g} s, more than a reach ({longest_s:g} s): "
+                "is t in ms (--t-unit ms), or frame numbers (--frame-rate HZ)? A session "
+                "recorded whole is read with --longest S, then cut with trim --split"
             )
         resampled = resample(arr[:, 0], arr[:, 1:], rate_hz)
         valid = int(np.isfinite(resampled[:, 0]).sum())
