@@ -291,6 +291,11 @@ def test_units_of_time_and_length_are_converted_and_milliseconds_read_as_seconds
     assert len(ds.trajectory(0)) == 5  # 1 s at 4 Hz
     with pytest.raises(DatasetError, match=r"trajectory 'a' lasts 1000 s, .*\(--t-unit ms\)"):
         read_csv(p, 4.0)
+    p.write_text(HEADER + "a,0,0,0,0,x\na,1,1,1,1,y\n")
+    with pytest.raises(DatasetError, match=r"line 3: trajectory 'a' changes label from 'x' to 'y'"
+                       r": .* \(--columns trajectory=NAME\)"):  # fmt: skip
+        read_csv(p, 4.0)
+    p.write_text(HEADER + "a,0,0,0,0,x\na,500,100,200,300,x\na,1000,200,400,600,x\n")
     # a session recorded whole is read with a longer limit (``--longest``), to be cut later
     assert len(read_csv(p, 0.1, longest_s=1200).trajectory(0)) == 101
     with pytest.raises(DatasetError, match=r"more than a reach \(900 s\).* --longest S"):

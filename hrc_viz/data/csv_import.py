@@ -437,7 +437,9 @@ def _read_file(
                 )
             if read.labels.setdefault(key, label) != label:
                 raise DatasetError(
-                    f"{where}: {what} changes label from {read.labels[key]!r} to {label!r}"
+                    f"{where}: {what} changes label from {read.labels[key]!r} to {label!r}: a "
+                    "recording is one reach, to one target; a session of several trials needs a "
+                    "column that says which trial each row is (--columns trajectory=NAME)"
                 )
             if with_subject:
                 subject = field["subject"]
