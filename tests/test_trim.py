@@ -674,6 +674,9 @@ def test_split_holds_under_the_camera_model_with_short_rests_and_a_false_start(t
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "each reach labelled with the class of" in proc.stdout and "guesses" not in proc.stdout
+    assert "farthest reach or to a target of the reference: not cut as a reach (a false start)" in (
+        proc.stdout
+    )
     labelled = load(tmp_path / "l.npz")
     assert labelled.labels.tolist() == orders[0] + orders[1]
     assert labelled.class_names.tolist() == names
@@ -738,3 +741,33 @@ def test_a_c3d_session_over_a_minute_is_read_with_longest_noted_and_split_by_the
     assert notes_besides_start(proc.stdout) == []
     cut = load(tmp_path / "r.npz")
     assert cut.labels.tolist() == order and cut.subject.tolist() == [2] * 14
+
+
+def test_split_with_known_targets_keeps_a_reach_to_a_near_target_and_not_a_false_start():
+    """A reach to a target 35 % as far as the farthest one does not count by the half-way rule
+    alone; with the targets known (``--label-by``) it does, where the hand's farthest point lies
+    at a target, and a false start, as far out but between targets, still does not."""
+    from hrc_viz.data.trim import label_by_end, split
+
+    rng = np.random.default_rng(10)
+    home = np.array([0.0, 0.0, 0.0])
+    targets = np.array([[0.6, 0.2, 0.0], [0.6, -0.2, 0.0], [0.2, 0.1, 0.0]])  # 0.63, 0.63, 0.22 m
+    order = [0, 2, 1, 2, 0]
+    reaches = [reach(1.0, start=home, end=targets[c]) for c in order]
+    first, _ = session(reaches[:2], rng)
+    then, _ = session(reaches[2:], rng)
+    false = reach(0.5, start=home, end=(0.1, -0.18, 0.0))  # out 0.21 m, between the targets
+    still = np.repeat(home[None], int(0.5 * RATE), 0)
+    traj = np.concatenate(
+        [first, false, false[::-1] + rng.normal(0, 0.001, false.shape), still, then]
+    )
+    ds = from_trajectories([traj], [0], ["?"], RATE)
+    ends = [reach(1.0, start=home, end=t) for t in targets]
+    ref = from_trajectories(ends, [0, 1, 2], ["a", "b", "c"], RATE)
+    alone = split(ds)
+    assert len(alone.source) == 3 and alone.short.tolist() == [3]  # two near reaches, the false
+    known = split(ds, ref=ref)
+    assert len(known.source) == 5 and known.short.tolist() == [1]  # the false start alone
+    labelled = label_by_end(known.trimmed.dataset, ref)
+    assert labelled.dataset.labels.tolist() == order
+    assert labelled.distance.max() < 0.01

@@ -544,7 +544,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
 
                 ref = None if args.label_by is None else load(args.label_by)
-                cut = split(load(args.input), args.share, args.keep)
+                cut = split(load(args.input), args.share, args.keep, ref)
                 result, out = cut.trimmed, cut.trimmed.dataset
                 print(split_summary(args.input, cut))
                 if ref is not None:

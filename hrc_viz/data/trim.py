@@ -534,11 +534,13 @@ STILL_BAND_M = 0.005  # m: the narrowest such band (a noisy sensor widens it, as
 REST_LEAD_S = 0.4  # s of a rest kept before its last window, for find_motion to read it from
 
 
-def _last_rest(trajectory: np.ndarray, lo: int, hi: int, rate_hz: float) -> int | None:
+def _last_rest(
+    trajectory: np.ndarray, lo: int, hi: int, rate_hz: float, noise: float
+) -> int | None:
     """Where to begin a piece that holds the last rest of :data:`STILL_S` or more in
     ``trajectory[lo:hi]`` (the hand's positions, a running median of :data:`MEDIAN_SAMPLES` per
     axis so that a lone outlier does not break it, all within :data:`STILL_BAND_M`, or
-    :data:`NOISE_K` times the sensor's noise, of their median), or None where the hand never
+    :data:`NOISE_K` times the sensor's ``noise``, of their median), or None where the hand never
     rested there.  The last still window may reach up to its own width into the next reach,
     whose first mm are slow, so the piece begins :data:`REST_LEAD_S` and that width before it,
     or where the rest began if that is later: the slow end of the way back may lie within the
@@ -546,7 +548,7 @@ def _last_rest(trajectory: np.ndarray, lo: int, hi: int, rate_hz: float) -> int 
     width = max(3, round(STILL_S * rate_hz))
     if hi - lo < width:
         return None
-    band = max(STILL_BAND_M, NOISE_K * np.sqrt(3.0) * noise_m(trajectory))
+    band = max(STILL_BAND_M, NOISE_K * np.sqrt(3.0) * noise)
     filled = fill_missing(trajectory)[lo:hi]
     smooth = np.stack([running_median(filled[:, a]) for a in range(3)], axis=1)
     windows = np.lib.stride_tricks.sliding_window_view(smooth, width, axis=0)  # (n, 3, width)
@@ -567,9 +569,26 @@ class Split:
     trimmed: Trimmed  # the reaches, each cut to its farthest point and to its motion
     source: np.ndarray  # (K,) the recording each reach was cut from
     short: np.ndarray  # (M,) times each recording's hand left its start without going out
+    targets: bool = False  # whether the targets were known (a near one's reach then counts)
 
 
-def split(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Split:
+def _at_target(
+    trajectory: np.ndarray,
+    a: int,
+    b: int,
+    distance: np.ndarray,
+    targets: np.ndarray,
+    spacing: float,
+) -> bool:
+    """Whether the hand, at its farthest from the start in ``trajectory[a:b]`` (the median of
+    the :data:`MEDIAN_SAMPLES` samples there), lies within half ``spacing`` of a target."""
+    peak = a + int(np.argmax(distance[a:b]))
+    half = MEDIAN_SAMPLES // 2
+    where = np.median(fill_missing(trajectory)[max(a, peak - half) : peak + half + 1], axis=0)
+    return bool(np.linalg.norm(targets - where, axis=1).min() <= spacing / 2)
+
+
+def split(ds: Dataset, share: float = SHARE, keep: int = KEEP, ref: Dataset | None = None) -> Split:
     """Each recording of ``ds`` cut into its reaches (``trim --split``): a session recorded
     whole, the hand out to a target and back to its start each time.
 
@@ -582,7 +601,10 @@ def split(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Split:
     demo's reaches recorded as sessions, to within 3 samples of what it cuts of each reach's
     trial alone: ``tests/test_trim.py``).  A reach that goes less than :data:`OUT_SHARE` as
     far as the recording's farthest does not count as one, so it stays in the piece before it,
-    whose own farthest point is kept: such runs are counted in :attr:`Split.short`.  Labels and
+    whose own farthest point is kept: such runs are counted in :attr:`Split.short`.  Where the
+    targets are known (``ref``, as for :func:`label_by_end`), such a run counts as a reach
+    where the hand's farthest point in it lies within half the targets' spacing of one: a
+    reach to a near target, not a false start.  Labels and
     people are the recording's; each reach becomes a recording of its own (ids ``0 .. K-1``).
     A recording that went nowhere is kept whole, as ``trim`` keeps it."""
     copies = ds.augmented if ds.augmented is not None else np.zeros(len(ds), bool)
@@ -590,14 +612,20 @@ def split(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Split:
         raise DatasetError(
             f"the dataset holds {int(copies.sum())} DMP copies: split its recordings, then augment"
         )
+    targets = None if ref is None else _targets(ref)[1:]
     pieces, source, short = [], [], []
     for j in range(len(ds)):
         traj = ds.trajectory(j)
         distance, runs = _excursions(traj)
+        if targets is not None:
+            runs = [
+                (a, b, counts or _at_target(traj, a, b, distance, *targets))
+                for a, b, counts in runs
+            ]
         out = [(a, b) for a, b, counts in runs if counts]
-        cuts = [0]
+        cuts, noise = [0], noise_m(traj)
         for (_, back), (nxt, _) in zip(out, out[1:]):
-            rest = _last_rest(traj, back, nxt, ds.rate_hz)
+            rest = _last_rest(traj, back, nxt, ds.rate_hz, noise)
             cuts.append(back + int(np.argmin(distance[back:nxt])) if rest is None else rest)
         cuts.append(len(traj))
         pieces += [traj[a:b] for a, b in zip(cuts, cuts[1:])]
@@ -612,7 +640,8 @@ def split(ds: Dataset, share: float = SHARE, keep: int = KEEP) -> Split:
         subject=None if ds.subject is None else ds.subject[idx],
         recording_id=np.arange(len(pieces)),
     )
-    return Split(trim(cut, share, keep, to_farthest=True), idx, np.array(short, dtype=np.int64))
+    trimmed = trim(cut, share, keep, to_farthest=True)
+    return Split(trimmed, idx, np.array(short, dtype=np.int64), targets is not None)
 
 
 def end_points(ds: Dataset) -> np.ndarray:
@@ -636,6 +665,27 @@ class Labelled(NamedTuple):
     spacing: float  # m between the two nearest class end points
 
 
+def _targets(ref: Dataset) -> tuple[np.ndarray, np.ndarray, float]:
+    """The classes of ``ref`` that have an end point (:func:`end_points`), those points
+    ``(k, 3)``, and the distance between the two nearest; refused with fewer than 2, or two
+    within :data:`STILL_M` (a reference whose reaches come back to their start)."""
+    ends = end_points(ref)
+    known = np.flatnonzero(np.isfinite(ends[:, 0]))
+    if len(known) < 2:
+        raise DatasetError(
+            f"the reference names where {len(known)} class ends: at least 2 are needed to tell "
+            "reaches apart by where they end"
+        )
+    between = np.linalg.norm(ends[known][:, None] - ends[known][None], axis=2)
+    spacing = float(between[np.triu_indices(len(known), 1)].min())
+    if spacing < STILL_M:
+        raise DatasetError(
+            f"two classes of the reference end within {100 * spacing:.1f} cm of each other: its "
+            "reaches must end at their targets (trim it with --to-farthest where they come back)"
+        )
+    return known, ends[known], spacing
+
+
 def label_by_end(ds: Dataset, ref: Dataset) -> Labelled:
     """``ds`` with each trajectory labelled by the class of ``ref`` whose end point
     (:func:`end_points`) lies nearest its last valid sample, with ``ref``'s class names: a
@@ -643,23 +693,10 @@ def label_by_end(ds: Dataset, ref: Dataset) -> Labelled:
     whose targets are known.  Refused where most reaches end over half the classes' spacing from
     every end point (another frame or unit); a few such reaches are noted
     (:func:`label_summary`)."""
-    targets = end_points(ref)
-    known = np.flatnonzero(np.isfinite(targets[:, 0]))
-    if len(known) < 2:
-        raise DatasetError(
-            f"the reference names where {len(known)} class ends: at least 2 are needed to tell "
-            "reaches apart by where they end"
-        )
+    known, targets, spacing = _targets(ref)
     ends = np.array([t[np.isfinite(t[:, 0])][-1] for t in ds.trajectories()])
-    gaps = np.linalg.norm(ends[:, None] - targets[None, known], axis=2)
+    gaps = np.linalg.norm(ends[:, None] - targets[None], axis=2)
     nearest = np.argmin(gaps, axis=1)
-    between = np.linalg.norm(targets[known][:, None] - targets[known][None], axis=2)
-    spacing = float(between[np.triu_indices(len(known), 1)].min())
-    if spacing < STILL_M:
-        raise DatasetError(
-            f"two classes of the reference end within {100 * spacing:.1f} cm of each other: its "
-            "reaches must end at their targets (trim it with --to-farthest where they come back)"
-        )
     distance = gaps[np.arange(len(ds)), nearest]
     if np.median(distance) > spacing / 2:
         raise DatasetError(
@@ -690,12 +727,20 @@ def split_summary(name: str, result: Split) -> str:
     if result.short.any():
         which = np.flatnonzero(result.short)
         times = int(result.short.sum())
+        besides, why = (
+            (" or to a target of the reference", "a false start")
+            if result.targets
+            else (
+                "",
+                "a false start, or a reach to a target under half as far: --label-by REF.npz, "
+                "which knows where the targets are, cuts such reaches",
+            )
+        )
         lines.append(
             f"  note: in recordings {which[:10].tolist()} (counted from 0) the hand left its start "
-            f"{'once' if times == 1 else f'{times} times'} in all without going {OUT_SHARE:.0%} "
-            "as far as its farthest reach and came back: not cut as a reach, each stays in the "
-            "reach before it, which ends at its own farthest point (a false start; or a reach "
-            "to a target under half as far, which is then lost: cut such recordings by hand)"
+            f"{'once' if times == 1 else f'{times} times'} in all and came back without going "
+            f"{OUT_SHARE:.0%} as far as its farthest reach{besides}: not cut as a reach ({why}). "
+            "Each stays in the reach before it, which ends at its own farthest point"
         )
     return "\n".join(lines)
 
