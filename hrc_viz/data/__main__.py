@@ -1,4 +1,4 @@
-"""CLI: ``python -m hrc_viz.data {generate,import-csv,import-c3d,merge,augment,subset,info,trim,demo,drags}``.
+"""CLI: ``python -m hrc_viz.data {generate,import-csv,import-c3d,merge,augment,subset,info,trim,to-cell,demo,drags}``.
 
 generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{train,val,test}.npz, reference.json
 import-csv  IN.csv --out OUT.npz  (or import) your recordings (trajectory,t,x,y,z,label[,subject]), resampled
@@ -14,6 +14,7 @@ trim        IN.npz --out OUT.npz [--share F] [--keep K]   each recording cut to 
                                   and a return after its farthest point)
             [--split [--label-by REF.npz]]    a session cut into its reaches first (labelled
                                   by where REF's reaches of each class end)
+to-cell     IN.npz --out OUT.npz  a lab's recordings at the cell's layout moved into the workcell's frame
 demo        --out FILE --seed S   a few recordings per slot (the app's replay demo)
 drags       --out FILE --seed S   scripted mouse drags of the app's hand to each slot (data/drags.py)
 """
@@ -382,6 +383,33 @@ def main(argv: list[str] | None = None) -> int:
         help="with --split: label each reach with the class of REF.npz (reaches in the same "
         "frame whose targets are known) whose reaches end nearest where it ends",
     )
+    cel = sub.add_parser(
+        "to-cell",
+        help="move a lab's recordings, made at the cell's layout, into the workcell's frame",
+        description="A motion-capture lab records in its own frame (its origin a metre away, "
+        "y up), so a model trained there is refused in the cell. Where the recordings were made "
+        "at the cell's layout, class c going to slot c, the rigid motion that takes each class's "
+        "end point to its slot (raised by --fingertip-height) and the recordings' start to the "
+        "start area's centre moves every sample. Refused where those points do not fit (over "
+        "half the nearest slots' spacing) or where the reaches would dip below their straight "
+        "line instead of rising over the table (the classes in the reverse order).",
+    )
+    cel.add_argument("input", metavar="IN.npz")
+    cel.add_argument("--out", required=True, metavar="OUT.npz")
+    cel.add_argument(
+        "--order",
+        metavar="C,C,...",
+        help="the file's class at each slot, in the slots' order (default 0,1,2,...): e.g. "
+        "3,2,1,0 where its classes count the slots the other way; OUT's classes are then the "
+        "slots'",
+    )
+    cel.add_argument(
+        "--fingertip-height",
+        type=float,
+        metavar="M",
+        help="how far above its slot the hand ends a reach, m (default: the config's "
+        "synthetic.fingertip_height, which the synthetic reaches end at)",
+    )
     demo = sub.add_parser("demo", help="a few recordings per slot for replay")
     demo.add_argument("--out", required=True, metavar="FILE")
     demo.add_argument("--seed", type=int, default=0)
@@ -560,6 +588,29 @@ def main(argv: list[str] | None = None) -> int:
             if args.split:
                 for note in notes(out, args.out):
                     print(note)
+        elif args.command == "to-cell":
+            from hrc_viz.data.cell_frame import fit_to_cell, moved, reordered, summary
+            from hrc_viz.workcell import Workcell
+
+            if Path(args.out).resolve() == Path(args.input).resolve():
+                raise DatasetError("--out must be another file than IN (IN is kept as it is)")
+            height = args.fingertip_height
+            if height is None:
+                height = cfg.synthetic.fingertip_height
+            ds = load(args.input)
+            if args.order is not None:
+                try:
+                    order = [int(c) for c in args.order.split(",")]
+                except ValueError:
+                    raise DatasetError(
+                        f"--order takes class indices, comma-separated (3,2,1,0); got {args.order!r}"
+                    ) from None
+                ds = reordered(ds, order)
+            fit = fit_to_cell(ds, Workcell.from_config(cfg.workcell), height)
+            out = moved(ds, fit)
+            out.save(args.out)
+            print(summary(args.input, fit))
+            print(info(out, args.out))
         elif args.command == "demo":
             from hrc_viz.data.generate import demo_set
 

@@ -432,6 +432,6 @@ def frame_problem(normalizer, workcell) -> str:
         f"its training reaches lie around ({where}) m, {off:.2f} m from the workcell's middle "
         f"(between its start and goal areas; more than {FRAME_M:g} m): they were recorded in "
         f"another frame, so its {normalizer.mode} inputs mean nothing in this cell. Train it on "
-        "reaches in the workcell's frame (python -m hrc_viz.perception track or capture, or your "
-        "recordings moved into it)"
+        "reaches in the workcell's frame (python -m hrc_viz.perception track or capture), or on "
+        "a lab's recordings at the cell's layout moved into it (python -m hrc_viz.data to-cell)"
     )
