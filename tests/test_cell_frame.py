@@ -11,7 +11,7 @@ import pytest
 from test_data_cli import cli
 
 from hrc_viz.config import load_config
-from hrc_viz.data.cell_frame import fit_to_cell, kabsch, moved, reordered
+from hrc_viz.data.cell_frame import fit_to_cell, frame_note, kabsch, moved, reordered
 from hrc_viz.data.format import DatasetError, from_trajectories, load
 from hrc_viz.intent.streaming import frame_problem
 from hrc_viz.workcell import Workcell
@@ -50,6 +50,9 @@ def test_the_demo_in_a_labs_frame_comes_back_where_it_was_and_a_model_of_it_then
     # what the app checks of a model on world positions: refused in the lab's frame, not after
     assert "recorded in another frame" in frame_problem(mean_position(lab), CELL)
     assert frame_problem(mean_position(back), CELL) == ""
+    # and what the import notes of such a file, naming the command
+    assert "to-cell lab.npz --out CELL.npz" in frame_note(lab, CELL, "lab.npz")
+    assert frame_note(back, CELL, "cell.npz") == frame_note(DEMO, CELL, "demo.npz") == ""
 
 
 def test_the_classes_in_the_reverse_order_fit_the_points_but_dip_and_are_refused():

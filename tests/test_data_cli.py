@@ -364,7 +364,8 @@ def test_import_c3d_of_a_folder_of_trials_names_its_people_and_refuses_a_missing
         proc.stdout
     )
     assert "  3 of the 3 files begin or end with frames where the marker is not seen" in proc.stdout
-    assert notes_besides_start(proc.stdout) == []
+    noted = notes_besides_start(proc.stdout)  # the fixture's markers lie 0.5 m off the cell
+    assert len(noted) == 1 and noted[0].startswith("note: the reaches lie around"), noted
     ds = load(out)
     assert ds.subject.tolist() == [3, 3, 4] and ds.labels.tolist() == [0, 1, 1]
     proc = cli("import-c3d", str(tmp_path), *args)

@@ -499,7 +499,8 @@ def test_integer_labels_from_1_are_flagged_at_import_and_refused_by_train_with_t
     for k in (1, 2, 3):
         for r in range(3):
             rows += [
-                f"r{k}{r},{i / 30:.4f},{0.1 * k * i:.3f},{0.01 * r:.3f},0,{k}" for i in range(8)
+                f"r{k}{r},{i / 30:.4f},{0.1 * k * i - 0.75:.3f},{0.01 * r:.3f},0,{k}"
+                for i in range(8)  # about the workcell's middle, so in its frame
             ]
     (tmp_path / "one_based.csv").write_text("\n".join(rows) + "\n")
     data = str(tmp_path / "one_based.npz")

@@ -728,8 +728,10 @@ def test_a_c3d_session_over_a_minute_is_read_with_longest_noted_and_split_by_the
     assert f"`python -m hrc_viz.data trim {tmp_path / 's.npz'} --out REACHES.npz --split`" in (
         proc.stdout
     )
-    # and only that: its rests and returns are its reaches', which trim alone would not mend
-    assert len(notes_besides_start(proc.stdout)) == 1, proc.stdout
+    # and no other but its frame's: its rests and returns are its reaches', which trim alone
+    # would not mend
+    noted = notes_besides_start(proc.stdout)
+    assert len(noted) == 2 and "recorded in another frame" in noted[0], proc.stdout
     ref = [reach(1.2, start=home, end=t) for t in targets]
     from_trajectories(ref, range(4), ["T1", "T2", "T3", "T4"], RATE).save(tmp_path / "t.npz")
     proc = cli(

@@ -33,10 +33,11 @@ from hrc_viz.data.csv_import import LENGTH_UNITS, LONGEST_S, TIME_UNITS
 from hrc_viz.data.format import FRACTIONS, Dataset, DatasetError, empty_classes, load, merge
 
 
-def _report_import(ds: Dataset, out: str, files: list[Path], lines: list[str]) -> None:
+def _report_import(ds: Dataset, out: str, files: list[Path], lines: list[str], cell) -> None:
     """Save an imported dataset and say what it holds: counts, the files read (to check a
     folder's), ``lines`` (what the import noticed), each person, and notes on its size, its
-    reaches' rests and empty classes."""
+    frame (against the :class:`~hrc_viz.workcell.Workcell` ``cell``), its reaches' rests and
+    empty classes."""
     ds.save(out)
     print(info(ds, out))
     if len(files) > 1:
@@ -53,12 +54,23 @@ def _report_import(ds: Dataset, out: str, files: list[Path], lines: list[str]) -
             f"note: the positions span {span:g} m, more than a workcell: are x,y,z in mm? "
             "(--unit mm; training and evaluation do not mind, the app's workcell does)"
         )
+    else:
+        from hrc_viz.data.cell_frame import frame_note
+
+        if note := frame_note(ds, cell, out):
+            print(note)
     from hrc_viz.data.trim import notes
 
     for note in notes(ds, out):
         print(note)
     if note := empty_note(ds):
         print(note)
+
+
+def _cell(cfg):
+    from hrc_viz.workcell import Workcell
+
+    return Workcell.from_config(cfg.workcell)
 
 
 def empty_note(ds: Dataset, why: str = "") -> str:
@@ -466,7 +478,7 @@ def main(argv: list[str] | None = None) -> int:
                 else []
             )
             lines = [f"ignored columns: {', '.join(ignored)}"] if ignored else []
-            _report_import(ds, args.out, csv_files(args.csv), lines + notes)
+            _report_import(ds, args.out, csv_files(args.csv), lines + notes, _cell(cfg))
         elif args.command == "import-c3d":
             from hrc_viz.data.c3d import C3D_SUFFIXES, read_c3d
             from hrc_viz.data.csv_import import csv_files
@@ -484,7 +496,7 @@ def main(argv: list[str] | None = None) -> int:
                 notes,
                 args.longest,
             )
-            _report_import(ds, args.out, csv_files(args.c3d, C3D_SUFFIXES), notes)
+            _report_import(ds, args.out, csv_files(args.c3d, C3D_SUFFIXES), notes, _cell(cfg))
         elif args.command == "merge":
             resolved = [Path(name).resolve() for name in args.inputs]
             twice = next((n for n, r in zip(args.inputs, resolved) if resolved.count(r) > 1), None)

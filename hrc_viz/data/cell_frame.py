@@ -37,6 +37,7 @@ from hrc_viz.data.format import Dataset, DatasetError, from_trajectories
 from hrc_viz.data.trim import end_points, recordings
 from hrc_viz.workcell import Workcell
 
+FRAME_M = 0.5  # m: reaches centred this far from the workcell's middle were in another frame
 DIP_M = 0.01  # m: reaches that dip this far below the chord at mid-reach are upside down
 FLAT_M = 0.01  # m: reaches that rise less than this at mid-reach say nothing of which way is up
 
@@ -224,3 +225,26 @@ def summary(name: str, fit: Fit) -> str:
             "class order alone: check that class 0 is the first slot, and the reaches in the app"
         )
     return "\n".join(lines)
+
+
+def cell_middle(cell: Workcell) -> np.ndarray:
+    """Between the start and the goal area's centres, where the cell's reaches lie around."""
+    return (np.asarray(cell.start_area.center) + np.asarray(cell.goal_area.center)) / 2
+
+
+def frame_note(ds: Dataset, cell: Workcell, name: str) -> str:
+    """A note where ``ds``'s samples lie around a point over :data:`FRAME_M` from ``cell``'s
+    middle: recorded in another frame, which training does not mind and the app does
+    (:func:`hrc_viz.intent.streaming.frame_problem`); "" otherwise."""
+    mean = np.nanmean(ds.positions, axis=0)
+    off = float(np.linalg.norm(mean - cell_middle(cell)))
+    if off <= FRAME_M:
+        return ""
+    where = ", ".join(f"{v:+.2f}" for v in mean)
+    return (
+        f"note: the reaches lie around ({where}) m, {off:.2f} m from the workcell's middle: "
+        "recorded in another frame (a motion-capture lab's). Training and evaluation do not "
+        "mind, but the app refuses a model of them on world positions. Recorded at the cell's "
+        f"layout, they are moved into its frame by `python -m hrc_viz.data to-cell {name} --out "
+        "CELL.npz`"
+    )

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from hrc_viz.data.cell_frame import FRAME_M, cell_middle
 from hrc_viz.data.trim import model_start_note, trained_start
 from hrc_viz.intent import checkpoint
 from hrc_viz.intent.baselines import minimum_jerk_rows
@@ -382,9 +383,6 @@ class StreamingPredictor:
         return torch.softmax(logits, dim=0).numpy().astype(np.float64)
 
 
-FRAME_M = 0.5  # m: training reaches centred this far from the workcell were in another frame
-
-
 def file_slot_note(path, workcell, name: str | None = None) -> str:
     """A note where the model file at ``path`` (called ``name``) has classes not named after
     ``workcell``'s slots (:func:`~hrc_viz.workcell.slot_names_note`; "" if not, or where the
@@ -423,8 +421,7 @@ def frame_problem(normalizer, workcell) -> str:
     mean = normalizer.world_mean
     if mean is None:
         return ""
-    centre = (np.asarray(workcell.start_area.center) + np.asarray(workcell.goal_area.center)) / 2
-    off = float(np.linalg.norm(mean - centre))
+    off = float(np.linalg.norm(mean - cell_middle(workcell)))
     if off <= FRAME_M:
         return ""
     where = ", ".join(f"{v:+.2f}" for v in mean)
