@@ -21,13 +21,14 @@ import numpy as np
 from hrc_viz.cli import run_command
 from hrc_viz.config import load_config
 from hrc_viz.data import load
+from hrc_viz.data.cell_frame import hand_frame_problem
 from hrc_viz.intent.shipped import shipped_models
 from hrc_viz.perception.hand import PerceptionError
 from hrc_viz.robot.franky import RobotError, parse_robot_url
 from hrc_viz.supervisor import Supervisor, event_lines, finish, run, summary
 from hrc_viz.supervisor.intent import rate_problem
 from hrc_viz.supervisor.replay import reach_report, replay_session, seen_reach_report
-from hrc_viz.workcell import slot_names_note, slot_order_problem
+from hrc_viz.workcell import Workcell, slot_names_note, slot_order_problem
 
 ROOT = Path(__file__).resolve().parent
 DEMO = ROOT / "assets" / "demo_recordings.npz"
@@ -182,6 +183,9 @@ def _run(args: argparse.Namespace) -> int:
         raise ValueError(problem)
     if note := slot_names_note(replay.class_names, slots, str(args.replay or DEMO)):
         print(note, flush=True)
+    cell = Workcell.from_config(cfg.workcell)
+    if problem := hand_frame_problem(replay, cell, str(args.replay or DEMO)):
+        raise ValueError(problem)
     if args.trajectory is not None and not 0 <= args.trajectory < len(replay):
         raise ValueError(f"--trajectory {args.trajectory} out of range 0..{len(replay) - 1}")
     predictor = None  # loaded in every mode, so that a bad model file is refused at once
@@ -307,7 +311,6 @@ def _headless_camera(cfg, args: argparse.Namespace, predictor, host: str | None)
 
 def _load_model(path: Path, n_slots: int, cfg):
     from hrc_viz.intent.streaming import StreamingPredictor, file_slot_note, file_start_note
-    from hrc_viz.workcell import Workcell
 
     try:
         predictor = StreamingPredictor.from_checkpoint(

@@ -822,6 +822,10 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(problem)
         if note := slot_names_note(test.class_names, slots, args.test):
             print(note)
+        from hrc_viz.data.cell_frame import hand_frame_problem
+
+        if problem := hand_frame_problem(test, Workcell.from_config(cfg.workcell), args.test):
+            raise ValueError(problem)
         for model in args.models:  # a missing or unfit model file is refused before any cell runs
             predictor = intent_model(model, None, test.n_classes, Path(args.models_dir))
             if model in ALL:  # a network: did it learn from reaches like those the cell gives?

@@ -143,3 +143,32 @@ def test_a_model_of_a_labs_recordings_runs_in_the_cell_once_they_are_moved_into_
     with pytest.raises(ValueError, match=r"recorded in another frame"):
         StreamingPredictor.from_checkpoint(tmp_path / "lab.pt", 4, CELL)
     StreamingPredictor.from_checkpoint(tmp_path / "cell.pt", 4, CELL)
+
+
+def test_recordings_in_a_labs_frame_are_refused_as_the_hand_and_taken_once_moved(tmp_path):
+    """As the app's replay or the benchmark's worker, a hand that never comes into the cell would
+    run the session on nothing (no onset, no slow-down, no prediction): refused, naming to-cell;
+    the same recordings moved in by it run."""
+    from conftest import run_cli
+
+    in_lab(DEMO).save(tmp_path / "lab.npz")
+    assert (
+        cli("to-cell", str(tmp_path / "lab.npz"), "--out", str(tmp_path / "cell.npz")).returncode
+        == 0
+    )
+    said = "recorded in another frame, so as the worker's hand it would never come into the cell"
+    proc = run_cli("app.py", "--headless", "--no-model", "--replay", str(tmp_path / "lab.npz"))
+    assert proc.returncode == 2 and said in proc.stderr and "to-cell" in proc.stderr
+    proc = run_cli("app.py", "--headless", "--no-model", "--replay", str(tmp_path / "cell.npz"),
+                   "--trajectory", "0")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    bench = ["benchmark", "--models", "none", "--seeds", "1", "--duration", "5", "--workers",
+             "own-order", "--out"]  # fmt: skip
+    proc = run_cli(
+        "hrc_viz.supervisor", *bench, str(tmp_path / "b"), "--test", str(tmp_path / "lab.npz")
+    )
+    assert proc.returncode == 2 and said in proc.stderr and not (tmp_path / "b").exists()
+    proc = run_cli(
+        "hrc_viz.supervisor", *bench, str(tmp_path / "b"), "--test", str(tmp_path / "cell.npz")
+    )
+    assert proc.returncode == 0, proc.stderr

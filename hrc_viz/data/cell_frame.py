@@ -232,19 +232,42 @@ def cell_middle(cell: Workcell) -> np.ndarray:
     return (np.asarray(cell.start_area.center) + np.asarray(cell.goal_area.center)) / 2
 
 
+def _off(ds: Dataset, cell: Workcell) -> tuple[str, float] | None:
+    """Where ``ds``'s samples lie around and how far that is from ``cell``'s middle, where it
+    is over :data:`FRAME_M` (None otherwise)."""
+    mean = np.nanmean(ds.positions, axis=0)
+    off = float(np.linalg.norm(mean - cell_middle(cell)))
+    return None if off <= FRAME_M else (", ".join(f"{v:+.2f}" for v in mean), off)
+
+
+def _moved_in(name: str) -> str:
+    return (
+        "Recorded at the cell's layout, they are moved into its frame by `python -m "
+        f"hrc_viz.data to-cell {name} --out CELL.npz`"
+    )
+
+
 def frame_note(ds: Dataset, cell: Workcell, name: str) -> str:
     """A note where ``ds``'s samples lie around a point over :data:`FRAME_M` from ``cell``'s
     middle: recorded in another frame, which training does not mind and the app does
     (:func:`hrc_viz.intent.streaming.frame_problem`); "" otherwise."""
-    mean = np.nanmean(ds.positions, axis=0)
-    off = float(np.linalg.norm(mean - cell_middle(cell)))
-    if off <= FRAME_M:
+    if (found := _off(ds, cell)) is None:
         return ""
-    where = ", ".join(f"{v:+.2f}" for v in mean)
     return (
-        f"note: the reaches lie around ({where}) m, {off:.2f} m from the workcell's middle: "
-        "recorded in another frame (a motion-capture lab's). Training and evaluation do not "
-        "mind, but the app refuses a model of them on world positions. Recorded at the cell's "
-        f"layout, they are moved into its frame by `python -m hrc_viz.data to-cell {name} --out "
-        "CELL.npz`"
+        f"note: the reaches lie around ({found[0]}) m, {found[1]:.2f} m from the workcell's "
+        "middle: recorded in another frame (a motion-capture lab's). Training and evaluation do "
+        f"not mind, but the app refuses a model of them on world positions. {_moved_in(name)}"
+    )
+
+
+def hand_frame_problem(ds: Dataset, cell: Workcell, name: str) -> str:
+    """Why ``ds`` cannot be the worker's hand in ``cell`` (the app's replay, the benchmark's
+    worker): its samples lie in another frame, so the hand would never come into the cell, and
+    onset, the speed scaling and every prediction would see nothing; "" where they may."""
+    if (found := _off(ds, cell)) is None:
+        return ""
+    return (
+        f"{name}'s reaches lie around ({found[0]}) m, {found[1]:.2f} m from the workcell's "
+        f"middle (more than {FRAME_M:g} m): recorded in another frame, so as the worker's hand "
+        f"it would never come into the cell. {_moved_in(name)}"
     )
