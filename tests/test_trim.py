@@ -596,7 +596,7 @@ def test_split_cuts_a_session_into_its_reaches_and_labels_them_by_where_they_end
     assert cut.source.tolist() == [0] * 4 + [1] * 4 + [2] * 4 and cut.short.tolist() == [0] * 3
     out = cut.trimmed.dataset
     assert out.subject.tolist() == [5] * 4 + [6] * 4 + [7] * 4
-    assert out.recording_id.tolist() == list(range(12)) and out.labels.tolist() == [0] * 12
+    assert out.recording_id is None and out.labels.tolist() == [0] * 12  # each its own recording
     for k in range(12):
         traj, spans = made[k // 4]
         piece = out.trajectory(k)

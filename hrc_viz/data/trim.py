@@ -605,7 +605,9 @@ def split(ds: Dataset, share: float = SHARE, keep: int = KEEP, ref: Dataset | No
     targets are known (``ref``, as for :func:`label_by_end`), such a run counts as a reach
     where the hand's farthest point in it lies within half the targets' spacing of one: a
     reach to a near target, not a false start.  Labels and
-    people are the recording's; each reach becomes a recording of its own (ids ``0 .. K-1``).
+    people are the recording's; each reach becomes a recording of its own, without a
+    ``recording_id`` (as an import's: ids of the session would name one recording for many, and
+    ids 0..K-1 would meet another file's in ``merge``).
     A recording that went nowhere is kept whole, as ``trim`` keeps it."""
     copies = ds.augmented if ds.augmented is not None else np.zeros(len(ds), bool)
     if copies.any():
@@ -638,7 +640,6 @@ def split(ds: Dataset, share: float = SHARE, keep: int = KEEP, ref: Dataset | No
         ds.class_names,
         ds.rate_hz,
         subject=None if ds.subject is None else ds.subject[idx],
-        recording_id=np.arange(len(pieces)),
     )
     trimmed = trim(cut, share, keep, to_farthest=True)
     return Split(trimmed, idx, np.array(short, dtype=np.int64), targets is not None)
