@@ -125,6 +125,21 @@ def test_subset():
     assert sub.subject.tolist() == [1, 0]
 
 
+def test_with_trajectories_keeps_people_ids_and_copies():
+    ds = small()
+    ds = dataclasses.replace(
+        ds, recording_id=np.array([7, 8, 7]), augmented=np.array([0, 0, 1], bool)
+    )
+    moved = ds.with_trajectories([t + 1.0 for t in ds.trajectories()])
+    np.testing.assert_array_equal(moved.positions, ds.positions + 1.0)
+    assert moved.subject.tolist() == [0, 0, 1] and moved.recording_id.tolist() == [7, 8, 7]
+    assert moved.augmented.tolist() == [False, False, True] and moved.labels.tolist() == [0, 1, 1]
+    named = ds.with_trajectories(ds.trajectories()[::-1], [1, 1, 0], ["x", "y"])
+    assert named.class_names.tolist() == ["x", "y"] and named.lengths.tolist() == [5, 3, 4]
+    with pytest.raises(ValueError, match="2 trajectories for a dataset of 3"):
+        ds.with_trajectories(ds.trajectories()[:2])
+
+
 def test_merge_joins_files_in_order_and_keeps_whose_and_which_recording():
     ds = small()  # names its people, no recording ids
     other = from_trajectories(

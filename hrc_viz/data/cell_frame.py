@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hrc_viz.data.format import Dataset, DatasetError, from_trajectories
+from hrc_viz.data.format import Dataset, DatasetError
 from hrc_viz.data.trim import end_points, recordings
 from hrc_viz.workcell import Workcell
 
@@ -101,15 +101,7 @@ def reordered(ds: Dataset, order: list[int]) -> Dataset:
             f"once, in the slots' order; got {','.join(map(str, order))}"
         )
     new = np.argsort(order)  # the file's class c becomes class new[c]
-    return from_trajectories(
-        [ds.positions[ds.offsets[j] : ds.offsets[j + 1]] for j in range(len(ds))],
-        new[ds.labels],
-        ds.class_names[order],
-        ds.rate_hz,
-        subject=ds.subject,
-        recording_id=ds.recording_id,
-        augmented=ds.augmented,
-    )
+    return ds.with_trajectories(ds.trajectories(), new[ds.labels], ds.class_names[order])
 
 
 def fit_to_cell(ds: Dataset, cell: Workcell, fingertip_height: float) -> Fit:
@@ -119,12 +111,15 @@ def fit_to_cell(ds: Dataset, cell: Workcell, fingertip_height: float) -> Fit:
     fit = _fit(ds, cell, fingertip_height)
     if fit.rise_m <= -DIP_M:
         reverse = list(range(ds.n_classes))[::-1]
-        other = _fit(reordered(ds, reverse), cell, fingertip_height)
+        try:
+            other = _fit(reordered(ds, reverse), cell, fingertip_height)
+        except DatasetError:  # the reverse order does not fit the points: nothing to offer
+            other = None
         instead = (
             f" In the reverse order (--order {','.join(map(str, reverse))}) the points fit to "
             f"{100 * other.residual_m.max():.1f} cm and the reaches rise {100 * other.rise_m:.1f} "
             "cm."
-            if other.residual_m.max() <= other.limit_m and other.rise_m > DIP_M
+            if other is not None and other.rise_m > DIP_M
             else ""
         )
         raise DatasetError(
@@ -195,15 +190,7 @@ def residuals(fit: Fit) -> str:
 
 def moved(ds: Dataset, fit: Fit) -> Dataset:
     """``ds`` with every sample moved by ``fit``; labels, people, ids and copies kept."""
-    return from_trajectories(
-        [fit.apply(t) for t in ds.trajectories()],
-        ds.labels,
-        ds.class_names,
-        ds.rate_hz,
-        subject=ds.subject,
-        recording_id=ds.recording_id,
-        augmented=ds.augmented,
-    )
+    return ds.with_trajectories([fit.apply(t) for t in ds.trajectories()])
 
 
 def summary(name: str, fit: Fit) -> str:

@@ -93,6 +93,27 @@ class Dataset:
             augmented=None if self.augmented is None else self.augmented[idx],
         )
 
+    def with_trajectories(
+        self,
+        trajectories: list[np.ndarray],
+        labels: np.ndarray | None = None,
+        class_names: np.ndarray | list[str] | None = None,
+    ) -> Dataset:
+        """The same recordings (people, ids, copies kept) with new ``trajectories``, one per
+        trajectory of this dataset in its order, and new ``labels`` and ``class_names`` where
+        given."""
+        if len(trajectories) != len(self):
+            raise ValueError(f"{len(trajectories)} trajectories for a dataset of {len(self)}")
+        return from_trajectories(
+            trajectories,
+            self.labels if labels is None else labels,
+            self.class_names if class_names is None else class_names,
+            self.rate_hz,
+            subject=self.subject,
+            recording_id=self.recording_id,
+            augmented=self.augmented,
+        )
+
     # ------------------------------------------------------------------ io
 
     def save(self, path: str | Path) -> None:

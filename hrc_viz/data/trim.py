@@ -263,15 +263,7 @@ def trim(ds: Dataset, share: float = SHARE, keep: int = KEEP, to_farthest: bool 
         still.append(motion is None)
         rests.append((0.0, 0.0) if motion is None else (motion.rest_before, motion.rest_after))
         noise.append(noise_m(whole))
-    out = from_trajectories(
-        pieces,
-        ds.labels,
-        ds.class_names,
-        ds.rate_hz,
-        subject=ds.subject,
-        recording_id=ds.recording_id,
-        augmented=ds.augmented,
-    )
+    out = ds.with_trajectories(pieces)
     rests = np.array(rests).reshape(-1, 2) / ds.rate_hz
     return Trimmed(
         out,
@@ -705,15 +697,7 @@ def label_by_end(ds: Dataset, ref: Dataset) -> Labelled:
             f"nearest class end point, over half the {100 * spacing:.1f} cm between its two "
             "nearest: is the reference in the same frame and unit as the reaches?"
         )
-    out = from_trajectories(
-        [ds.positions[ds.offsets[j] : ds.offsets[j + 1]] for j in range(len(ds))],
-        known[nearest],
-        ref.class_names,
-        ds.rate_hz,
-        subject=ds.subject,
-        recording_id=ds.recording_id,
-        augmented=ds.augmented,
-    )
+    out = ds.with_trajectories(ds.trajectories(), known[nearest], ref.class_names)
     return Labelled(out, distance, spacing)
 
 
