@@ -157,6 +157,9 @@ def test_recordings_in_a_labs_frame_are_refused_as_the_hand_and_taken_once_moved
         == 0
     )
     said = "recorded in another frame, so as the worker's hand it would never come into the cell"
+    info = cli("info", str(tmp_path / "cell.npz"), str(tmp_path / "lab.npz")).stdout
+    assert info.count("recorded in another frame (a motion-capture lab's)") == 1  # lab.npz's
+    assert f"to-cell {tmp_path / 'lab.npz'} --out CELL.npz" in info
     proc = run_cli("app.py", "--headless", "--no-model", "--replay", str(tmp_path / "lab.npz"))
     assert proc.returncode == 2 and said in proc.stderr and "to-cell" in proc.stderr
     proc = run_cli("app.py", "--headless", "--no-model", "--replay", str(tmp_path / "cell.npz"),

@@ -552,20 +552,24 @@ def main(argv: list[str] | None = None) -> int:
                 others.save(args.rest)
                 print(info(others, args.rest))
         elif args.command == "info":
+            from hrc_viz.data.cell_frame import frame_note
             from hrc_viz.data.describe import comparison_lines, people_lines
             from hrc_viz.data.trim import notes
 
+            cell = _cell(cfg)
             ref = load(args.file)
             print(info(ref, args.file))
             print("\n".join(people_lines(ref)))
-            for note in notes(ref, args.file):
-                print(note)
+            for note in [frame_note(ref, cell, args.file), *notes(ref, args.file)]:
+                if note:
+                    print(note)
             for name in args.others:
                 other = load(name)
                 print(info(other, name))
                 print("\n".join(people_lines(other)))
-                for note in notes(other, name):
-                    print(note)
+                for note in [frame_note(other, cell, name), *notes(other, name)]:
+                    if note:
+                        print(note)
                 print("\n".join(comparison_lines(ref, args.file, other, name)))
         elif args.command == "trim":
             from hrc_viz.data.trim import summary, trim
@@ -602,7 +606,6 @@ def main(argv: list[str] | None = None) -> int:
                     print(note)
         elif args.command == "to-cell":
             from hrc_viz.data.cell_frame import fit_to_cell, moved, reordered, summary
-            from hrc_viz.workcell import Workcell
 
             if Path(args.out).resolve() == Path(args.input).resolve():
                 raise DatasetError("--out must be another file than IN (IN is kept as it is)")
@@ -618,7 +621,7 @@ def main(argv: list[str] | None = None) -> int:
                         f"--order takes class indices, comma-separated (3,2,1,0); got {args.order!r}"
                     ) from None
                 ds = reordered(ds, order)
-            fit = fit_to_cell(ds, Workcell.from_config(cfg.workcell), height)
+            fit = fit_to_cell(ds, _cell(cfg), height)
             out = moved(ds, fit)
             out.save(args.out)
             print(summary(args.input, fit))
