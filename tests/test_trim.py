@@ -773,3 +773,30 @@ def test_split_with_known_targets_keeps_a_reach_to_a_near_target_and_not_a_false
     labelled = label_by_end(known.trimmed.dataset, ref)
     assert labelled.dataset.labels.tolist() == order
     assert labelled.distance.max() < 0.01
+
+
+def test_split_of_a_session_whose_rest_drifts_towards_the_targets_joins_no_reaches():
+    """Over 20 reaches the hand's rest moves 20 cm towards the targets, so after the first
+    dozen it never comes back to where the session began: every reach is still cut, or noted
+    where it went under half as far as the farthest (with the targets known, all are cut and
+    labelled); none is joined to the one before without a word."""
+    from hrc_viz.data.trim import label_by_end, split
+
+    rng = np.random.default_rng(11)
+    home = np.array([-0.3, -0.25, 0.08])
+    targets = home + np.array(
+        [[0.45, 0.45, -0.05], [0.5, 0.0, 0.0], [0.05, 0.5, 0.0], [0.3, 0.3, 0.1]]
+    )
+    order = [k % 4 for k in range(20)]
+    drift = [home + np.array([0.14, 0.14, 0.0]) * k / 19 for k in range(20)]
+    traj, _ = session([reach(1.0, start=d, end=targets[c]) for d, c in zip(drift, order)], rng)
+    ds = from_trajectories([traj], [0], ["?"], RATE)
+    assert outings(traj) < 20  # from where the session began, some reaches are not told apart
+    alone = split(ds)
+    assert len(alone.source) + int(alone.short.sum()) == 20, (len(alone.source), alone.short)
+    ref = from_trajectories(
+        [reach(1.0, start=home, end=t) for t in targets], range(4), list("abcd"), RATE
+    )
+    known = split(ds, ref=ref)
+    assert len(known.source) == 20 and known.short.tolist() == [0]
+    assert label_by_end(known.trimmed.dataset, ref).dataset.labels.tolist() == order

@@ -580,6 +580,45 @@ def _at_target(
     return bool(np.linalg.norm(targets - where, axis=1).min() <= spacing / 2)
 
 
+def _pieces(
+    trajectory: np.ndarray,
+    rate_hz: float,
+    noise: float,
+    targets: tuple[np.ndarray, float] | None,
+    least: float = 0.0,
+) -> list[tuple[int, int, int]]:
+    """``trajectory`` cut into one piece per reach (:func:`split`), as ``(first, one past the
+    last, how many times the hand went out in it without it counting as a reach)``.  Each piece
+    is cut again from where it begins, until each holds one reach: where the hand's rest drifts
+    over a session (towards the targets, by more than :data:`RETURN_SHARE` of the farthest
+    reach), it never comes back to where the session began, and reaches after that would stay
+    in one piece; from the rest each piece begins at, they are told apart again.  There a reach
+    must still go ``least`` (m: :data:`OUT_SHARE` of the session's farthest) or end at a target:
+    in a piece of a near reach and a false start, the false start goes over half as far as
+    the near reach."""
+    distance, runs = _excursions(trajectory)
+    runs = [(a, b, counts and distance[a:b].max() >= least) for a, b, counts in runs]
+    if targets is not None:
+        runs = [
+            (a, b, counts or _at_target(trajectory, a, b, distance, *targets))
+            for a, b, counts in runs
+        ]
+    out = [(a, b) for a, b, counts in runs if counts]
+    if len(out) < 2:
+        return [(0, len(trajectory), sum(1 for *_, counts in runs if not counts))]
+    cuts = [0]
+    for (_, back), (nxt, _) in zip(out, out[1:]):
+        rest = _last_rest(trajectory, back, nxt, rate_hz, noise)
+        cuts.append(back + int(np.argmin(distance[back:nxt])) if rest is None else rest)
+    cuts.append(len(trajectory))
+    least = max(least, OUT_SHARE * float(distance.max()))
+    found = []
+    for a, b in zip(cuts, cuts[1:]):  # each piece is shorter than the whole: this ends
+        inner = _pieces(trajectory[a:b], rate_hz, noise, targets, least)
+        found += [(a + c, a + d, k) for c, d, k in inner]
+    return found
+
+
 def split(ds: Dataset, share: float = SHARE, keep: int = KEEP, ref: Dataset | None = None) -> Split:
     """Each recording of ``ds`` cut into its reaches (``trim --split``): a session recorded
     whole, the hand out to a target and back to its start each time.
@@ -596,11 +635,12 @@ def split(ds: Dataset, share: float = SHARE, keep: int = KEEP, ref: Dataset | No
     whose own farthest point is kept: such runs are counted in :attr:`Split.short`.  Where the
     targets are known (``ref``, as for :func:`label_by_end`), such a run counts as a reach
     where the hand's farthest point in it lies within half the targets' spacing of one: a
-    reach to a near target, not a false start.  Labels and
-    people are the recording's; each reach becomes a recording of its own, without a
-    ``recording_id`` (as an import's: ids of the session would name one recording for many, and
-    ids 0..K-1 would meet another file's in ``merge``).
-    A recording that went nowhere is kept whole, as ``trim`` keeps it."""
+    reach to a near target, not a false start.  Each piece is cut again by the same rule
+    from the rest it begins at (:func:`_pieces`), so that a rest that drifts over a long
+    session does not join reaches.  Labels and people are the recording's; each reach
+    becomes a recording of its own, without a ``recording_id`` (as an import's: ids of the
+    session would name one recording for many, and ids 0..K-1 would meet another file's in
+    ``merge``).  A recording that went nowhere is kept whole, as ``trim`` keeps it."""
     copies = ds.augmented if ds.augmented is not None else np.zeros(len(ds), bool)
     if copies.any():
         raise DatasetError(
@@ -610,21 +650,10 @@ def split(ds: Dataset, share: float = SHARE, keep: int = KEEP, ref: Dataset | No
     pieces, source, short = [], [], []
     for j in range(len(ds)):
         traj = ds.trajectory(j)
-        distance, runs = _excursions(traj)
-        if targets is not None:
-            runs = [
-                (a, b, counts or _at_target(traj, a, b, distance, *targets))
-                for a, b, counts in runs
-            ]
-        out = [(a, b) for a, b, counts in runs if counts]
-        cuts, noise = [0], noise_m(traj)
-        for (_, back), (nxt, _) in zip(out, out[1:]):
-            rest = _last_rest(traj, back, nxt, ds.rate_hz, noise)
-            cuts.append(back + int(np.argmin(distance[back:nxt])) if rest is None else rest)
-        cuts.append(len(traj))
-        pieces += [traj[a:b] for a, b in zip(cuts, cuts[1:])]
-        source += [j] * (len(cuts) - 1)
-        short.append(sum(1 for *_, counts in runs if not counts))
+        found = _pieces(traj, ds.rate_hz, noise_m(traj), targets)
+        pieces += [traj[a:b] for a, b, _ in found]
+        source += [j] * len(found)
+        short.append(sum(k for *_, k in found))
     idx = np.array(source, dtype=np.int64)
     cut = from_trajectories(
         pieces,
