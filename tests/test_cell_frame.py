@@ -109,6 +109,8 @@ def test_to_cell_on_the_command_line(tmp_path):
     assert np.nanmax(np.linalg.norm(moved_back.positions - DEMO.positions, axis=1)) < 0.005
     proc = cli("to-cell", str(tmp_path / "lab.npz"), "--out", str(out), "--order", "a")
     assert proc.returncode == 2 and "--order takes class indices" in proc.stderr
+    proc = cli("to-cell", str(tmp_path / "lab.npz"), "--out", str(out), "--fingertip-height", "-1")
+    assert proc.returncode == 2 and "--fingertip-height must be 0 to 1 m" in proc.stderr
 
 
 def test_kabsch_finds_a_rigid_motion_and_never_a_mirror():

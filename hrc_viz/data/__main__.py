@@ -605,13 +605,18 @@ def main(argv: list[str] | None = None) -> int:
                 for note in notes(out, args.out):
                     print(note)
         elif args.command == "to-cell":
-            from hrc_viz.data.cell_frame import fit_to_cell, moved, reordered, summary
+            from hrc_viz.data.cell_frame import fit_to_cell, moved, reordered
+            from hrc_viz.data.cell_frame import summary as fit_summary
 
             if Path(args.out).resolve() == Path(args.input).resolve():
                 raise DatasetError("--out must be another file than IN (IN is kept as it is)")
             height = args.fingertip_height
             if height is None:
                 height = cfg.synthetic.fingertip_height
+            if not 0.0 <= height <= 1.0:
+                raise DatasetError(
+                    f"--fingertip-height must be 0 to 1 m above the slot, got {height}"
+                )
             ds = load(args.input)
             if args.order is not None:
                 try:
@@ -624,7 +629,7 @@ def main(argv: list[str] | None = None) -> int:
             fit = fit_to_cell(ds, _cell(cfg), height)
             out = moved(ds, fit)
             out.save(args.out)
-            print(summary(args.input, fit))
+            print(fit_summary(args.input, fit))
             print(info(out, args.out))
         elif args.command == "demo":
             from hrc_viz.data.generate import demo_set

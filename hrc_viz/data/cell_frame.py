@@ -219,12 +219,15 @@ def cell_middle(cell: Workcell) -> np.ndarray:
     return (np.asarray(cell.start_area.center) + np.asarray(cell.goal_area.center)) / 2
 
 
-def _off(ds: Dataset, cell: Workcell) -> tuple[str, float] | None:
-    """Where ``ds``'s samples lie around and how far that is from ``cell``'s middle, where it
-    is over :data:`FRAME_M` (None otherwise)."""
-    mean = np.nanmean(ds.positions, axis=0)
-    off = float(np.linalg.norm(mean - cell_middle(cell)))
+def frame_offset(mean: np.ndarray, cell: Workcell) -> tuple[str, float] | None:
+    """Where reaches lie around (``mean``, as text) and how far that is from ``cell``'s middle,
+    where it is over :data:`FRAME_M`: they were recorded in another frame (None otherwise)."""
+    off = float(np.linalg.norm(np.asarray(mean) - cell_middle(cell)))
     return None if off <= FRAME_M else (", ".join(f"{v:+.2f}" for v in mean), off)
+
+
+def _off(ds: Dataset, cell: Workcell) -> tuple[str, float] | None:
+    return frame_offset(np.nanmean(ds.positions, axis=0), cell)
 
 
 def _moved_in(name: str) -> str:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from hrc_viz.data.cell_frame import FRAME_M, cell_middle
+from hrc_viz.data.cell_frame import FRAME_M, frame_offset
 from hrc_viz.data.trim import model_start_note, trained_start
 from hrc_viz.intent import checkpoint
 from hrc_viz.intent.baselines import minimum_jerk_rows
@@ -419,12 +419,9 @@ def frame_problem(normalizer, workcell) -> str:
     Models on displacements alone (``start``, ``start-velocity``) cannot be checked so.
     """
     mean = normalizer.world_mean
-    if mean is None:
+    if mean is None or (found := frame_offset(mean, workcell)) is None:
         return ""
-    off = float(np.linalg.norm(mean - cell_middle(workcell)))
-    if off <= FRAME_M:
-        return ""
-    where = ", ".join(f"{v:+.2f}" for v in mean)
+    where, off = found
     return (
         f"its training reaches lie around ({where}) m, {off:.2f} m from the workcell's middle "
         f"(between its start and goal areas; more than {FRAME_M:g} m): they were recorded in "
