@@ -783,7 +783,11 @@ def several_note(ds: Dataset, name: str) -> str:
     """A note naming the recordings of ``ds`` that hold several reaches (:func:`outings`): each
     recording is read as one reach, so every figure of such a file mixes reaches."""
     real = recordings(ds)
-    counts = [outings(real.trajectory(j)) for j in range(len(real))]
+    return _several_text([outings(t) for t in real.trajectories()], name)
+
+
+def _several_text(counts: list[int], name: str) -> str:
+    """:func:`several_note`'s text for the recordings' counts of reaches ("" where none has 2)."""
     several = [j for j, k in enumerate(counts) if k >= 2]
     if not several:
         return ""
@@ -803,11 +807,12 @@ def notes(ds: Dataset, name: str) -> list[str]:
     :func:`several_note` say of ``ds`` (the empty ones left out).  Where some recordings hold
     several reaches, the first three are read on the others alone: a session's rests and
     returns are its reaches' own, and ``trim`` or ``--to-farthest`` would not mend them."""
-    several = several_note(ds, name)
+    real = recordings(ds)
+    counts = [outings(t) for t in real.trajectories()]  # read once, for both
+    several = _several_text(counts, name)
     single = ds
     if several:
-        real = recordings(ds)
-        one = [j for j in range(len(real)) if outings(real.trajectory(j)) < 2]
+        one = [j for j, k in enumerate(counts) if k < 2]
         single = real.subset(one) if one else None
     found = (
         [] if single is None else [f(single, name) for f in (rest_note, start_note, return_note)]
