@@ -464,7 +464,7 @@ def test_trajectory_ids_are_per_file_and_a_file_without_the_column_is_one_record
     assert len(ds) == 1 and ds.lengths.tolist() == [2]
     assert notes == [
         "one.csv has no trajectory column: read as one recording (a file of several needs a "
-        "column saying which recording each row is)"
+        "column saying which recording each row is, or --trials-by)"
     ]
     single.write_text("t,x,y,z,label\n0,0,0,0,x\n0.5,1,0,0,x\n0,0,0,0,x\n0.5,0,1,0,x\n")
     with pytest.raises(
@@ -473,6 +473,108 @@ def test_trajectory_ids_are_per_file_and_a_file_without_the_column_is_one_record
         r"column\) \(previous 0.5\): a file of several recordings needs a trajectory column",
     ):
         read_csv(single, 2.0)
+
+
+def _rows(t0: float, points, label: str, rate: float = 10.0) -> list[str]:
+    """CSV rows t,x,y,z,label of ``points`` from ``t0`` at ``rate``."""
+    return [f"{t0 + i / rate:.3f},{x},{y},{z},{label}" for i, (x, y, z) in enumerate(points)]
+
+
+def test_a_session_whose_label_marks_its_trials_and_its_rest_is_read_trial_by_trial(tmp_path):
+    """t,x,y,z,label rows of one session, 2 s of rest (label 0) between three reaches: with
+    --trials-by label --rest-label 0 each reach is a recording of its own that begins with the
+    last 0.5 s of the rest before it, and a note counts the rows kept and left out; two reaches
+    to one target with rest between stay two."""
+    rest = [(0.0, 0.0, 0.0)] * 20
+    out = [(0.1 * i, 0.02 * i, 0.0) for i in range(6)]
+    back = out[::-1]
+    rows, t = ["t,x,y,z,target"], 0.0
+    for target in (2, 3, 3):
+        rows += _rows(t, rest, "0")
+        t += 2.0
+        rows += _rows(t, [(x * target, y, z) for x, y, z in out], str(target))
+        t += 0.6
+        rows += _rows(t, [(x * target, y, z) for x, y, z in back], "0")  # the way back, rest too
+        t += 0.6
+    path = tmp_path / "session.csv"
+    path.write_text("\n".join(rows) + "\n")
+    notes: list[str] = []
+    ds = read_csv(path, 10.0, columns={"label": "target"}, first_label=2, notes=notes,
+                  trials_by="label", rest_labels=["0"])  # fmt: skip
+    assert ds.labels.tolist() == [0, 1, 1] and list(ds.class_names) == ["2", "3"]
+    # 0.5 s of rest (t - 0.5 <= rest < t: 5 samples at 10 Hz), then the reach; none of the way
+    # back before the rest, nor the other label's rows
+    assert ds.lengths.tolist() == [5 + 6] * 3
+    for k, target in enumerate((2, 3, 3)):
+        np.testing.assert_allclose(ds.trajectory(k)[:5], 0.0, atol=1e-6)
+        np.testing.assert_allclose(ds.trajectory(k)[5:, 0], [0.1 * i * target for i in range(6)])
+    assert notes == [
+        "session.csv: read as 3 trials, a new one where the label changes (--trials-by); of the "
+        "78 rows labelled '0' between them (--rest-label), 15 were kept as the rest that begins "
+        "each trial (up to 0.5 s before it) and 63 left out"
+    ]
+    # without the rest label, the rest is a class of its own, each run of it a trial
+    ds = read_csv(path, 10.0, columns={"label": "target"}, trials_by="label")
+    assert ds.labels.tolist() == [0, 2, 0, 3, 0, 3, 0]  # the way back and the rest: one run
+    # and the file read as one recording names the option
+    with pytest.raises(DatasetError, match=r"line 22: the file \(no trajectory column\) changes "
+                       r"label from '0' to '2'.*or --trials-by label where a new trial starts"):  # fmt: skip
+        read_csv(path, 10.0, columns={"label": "target"})
+
+
+def test_trials_by_time_starts_a_trial_where_t_starts_again_within_a_file_or_a_trajectory(
+    tmp_path,
+):
+    """Trials exported one after another, each with its t from 0: one recording each, also
+    inside a trajectory column's recordings (named by their first line); by label alone, t
+    that starts again within one label's run is refused, naming label,time."""
+    single = tmp_path / "one.csv"
+    single.write_text(
+        "t,x,y,z,label\n0,0,0,0,x\n0.5,1,0,0,x\n0,0,0,0,x\n0.5,0,1,0,x\n0,0,0,0,y\n0.5,0,0,1,y\n"
+    )
+    notes: list[str] = []
+    ds = read_csv(single, 2.0, trials_by="time", notes=notes)
+    assert ds.labels.tolist() == [0, 0, 1] and ds.lengths.tolist() == [2, 2, 2]
+    np.testing.assert_allclose([ds.trajectory(k)[-1] for k in range(3)], np.eye(3))
+    assert notes == ["one.csv: read as 3 trials, a new one where t starts again (--trials-by)"]
+    ds = read_csv(single, 2.0, trials_by="label,time")
+    assert ds.labels.tolist() == [0, 0, 1]
+    with pytest.raises(DatasetError, match=r"one.csv line 4: t = 0.0 does not increase within "
+                       r"trajectory 'trial from line 2'.*--trials-by label,time"):  # fmt: skip
+        read_csv(single, 2.0, trials_by="label")
+    mixed = tmp_path / "mixed.csv"  # a label that changes inside a trial told by its time
+    mixed.write_text("t,x,y,z,label\n0,0,0,0,x\n0.5,1,0,0,x\n1,0,0,0,y\n")
+    with pytest.raises(DatasetError, match=r"line 4: trajectory 'trial from line 2' changes "
+                       r"label from 'x' to 'y'.*--trials-by label,time where"):  # fmt: skip
+        read_csv(mixed, 2.0, trials_by="time")
+    two = tmp_path / "two.csv"
+    two.write_text(
+        "trajectory,t,x,y,z,label\na,0,0,0,0,x\na,1,1,0,0,x\na,0,0,0,0,x\na,1,0,1,0,x\n"
+        "b,0,0,0,0,x\nb,1,0,0,1,x\n"
+    )
+    ds = read_csv(two, 2.0, trials_by="time")
+    assert len(ds) == 3 and ds.lengths.tolist() == [3, 3, 3]
+    np.testing.assert_allclose([ds.trajectory(k)[-1] for k in range(3)], np.eye(3))
+    with pytest.raises(DatasetError, match=r"trajectory 'a, trial from line 4' has only 1 sample"):
+        two.write_text("trajectory,t,x,y,z,label\na,0,0,0,0,x\na,1,1,0,0,x\na,0,0,0,0,x\n")
+        read_csv(two, 2.0, trials_by="time")
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        ({"trials_by": "rows"}, r"--trials-by takes label, time or label,time .*got 'rows'"),
+        ({"trials_by": "label,"}, r"--trials-by takes label, time or label,time"),
+        ({"rest_labels": ["0"]}, r"--rest-label marks the rows between trials, so it needs "
+                                 r"--trials-by label"),
+        ({"trials_by": "time", "rest_labels": ["0"]}, r"--rest-label .* needs --trials-by label"),
+        ({"trials_by": "label", "rest_labels": ["x"]},
+         r"no samples after the header \(only rows of --rest-label x\)"),
+    ],
+)  # fmt: skip
+def test_bad_trial_options_are_refused_naming_them(tmp_path, options, message):
+    with pytest.raises(DatasetError, match=message):
+        read_csv(write(tmp_path, "a,0,0,0,0,x\na,1,1,1,1,x\n"), 2.0, **options)
 
 
 def test_several_files_note_their_separators_once_with_a_count(tmp_path):

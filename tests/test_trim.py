@@ -745,6 +745,92 @@ def test_a_c3d_session_over_a_minute_is_read_with_longest_noted_and_split_by_the
     assert cut.labels.tolist() == order and cut.subject.tolist() == [2] * 14
 
 
+def _session_csv(path, made, labels, subjects):
+    """Sessions ``made`` (:func:`session`'s) as one CSV of t,x,y,z,label,subject rows, t from
+    0 in each: ``labels[s](i)`` is the label of session ``s``'s sample ``i``."""
+    lines = ["t,x,y,z,label,subject"]
+    for s, (traj, _) in enumerate(made):
+        lines += [f"{i / RATE:.5f},{x:.6f},{y:.6f},{z:.6f},{labels[s](i)},P{subjects[s]}"
+                  for i, (x, y, z) in enumerate(traj)]  # fmt: skip
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_a_session_csv_labelled_by_trial_and_rest_is_imported_trial_by_trial_and_trimmed(tmp_path):
+    """The demo's 12 reaches as three sessions in one CSV, each reach's rows labelled with its
+    slot and all else (the hold, the way back, the move to the next start, the rest) ``rest``,
+    t from 0 in each session: ``import --trials-by label,time --rest-label rest`` makes each
+    reach a recording that begins with the last 0.5 s of its rest, the import's note names
+    ``trim``, and ``trim`` cuts each as it cuts the demo's own reach.  Labelled instead by
+    trial up to the next reach, two reaches in a row to one slot are one trial; the note names
+    ``trim --split``, which cuts them apart."""
+    demo = load(ROOT / "assets" / "demo_recordings.npz")
+    rng = np.random.default_rng(11)
+    order = [np.flatnonzero(demo.labels == c) for c in range(demo.n_classes)]
+    runs = [[order[c][k] for c in (2, 0, 3, 1)] for k in range(3)]
+    made = [session([demo.trajectory(j) for j in run], rng) for run in runs]
+
+    def by_reach(s):
+        spans = made[s][1]
+        return lambda i: next(
+            (
+                demo.class_names[demo.labels[runs[s][k]]]
+                for k, (a, b) in enumerate(spans)
+                if a <= i < b
+            ),
+            "rest",
+        )
+
+    _session_csv(tmp_path / "s.csv", made, [by_reach(s) for s in range(3)], (4, 5, 6))
+    raw, cut = tmp_path / "raw.npz", tmp_path / "cut.npz"
+    args = ["--rate", "30", "--class-names", ",".join(demo.class_names)]
+    proc = cli("import", str(tmp_path / "s.csv"), "--out", str(raw), *args,
+               "--trials-by", "label,time", "--rest-label", "rest")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "s.csv: read as 12 trials, a new one where the label changes or t starts again" in (
+        proc.stdout
+    )
+    ds = load(raw)
+    assert ds.labels.tolist() == demo.labels[np.concatenate(runs)].tolist()
+    assert ds.subject.tolist() == [4] * 4 + [5] * 4 + [6] * 4
+    for k in range(12):
+        traj, spans = made[k // 4]
+        start, end = spans[k % 4]
+        lead = len(ds.trajectory(k)) - (end - start)
+        assert lead in (15, 16), k  # 0.5 s at 30 Hz, to t's rounding in the file
+        np.testing.assert_allclose(ds.trajectory(k), traj[start - lead : end], atol=2e-6)
+    noted = notes_besides_start(proc.stdout)
+    assert len(noted) == 1 and f"data trim {raw} --out TRIMMED.npz`" in noted[0], proc.stdout
+    proc = cli("trim", str(raw), "--out", str(cut))
+    assert proc.returncode == 0 and notes_besides_start(proc.stdout) == [], proc.stdout
+    left = []  # of the 0.5 s of rest each reach began with, what trim left (samples)
+    for k in range(12):
+        traj, spans = made[k // 4]
+        start, end = spans[k % 4]
+        piece = load(cut).trajectory(k)
+        (at,) = where_in(traj, piece)
+        # all of the reach (the demo's begin and end with 3 samples of rest), none of the way back
+        assert start - 16 <= at <= start + 3 and abs(at + len(piece) - end) <= 3, k
+        left.append(start - at)
+    # (this session's rest is less noisy than the demo's reaches: some keep all of it)
+    assert np.median(left) < 12, left
+    # labelled by trial up to the next reach (no rest label): slots 2, 2, 0 and 3 in a row
+    first = [order[2][0], order[2][1], order[0][0], order[3][0]]
+    made = [session([demo.trajectory(j) for j in first], rng)]
+    spans = made[0][1]
+    names = [demo.class_names[demo.labels[j]] for j in first]
+    trial = lambda i: names[max(0, sum(a <= i for a, _ in spans) - 1)]  # noqa: E731
+    _session_csv(tmp_path / "t.csv", made, [trial], (7,))
+    proc = cli("import", str(tmp_path / "t.csv"), "--out", str(raw), *args, "--trials-by", "label")
+    assert proc.returncode == 0, proc.stderr
+    assert len(load(raw)) == 3
+    assert "1 of 3 recordings of" in proc.stdout and f"trim {raw} --out REACHES.npz --split" in (
+        proc.stdout
+    )
+    proc = cli("trim", str(raw), "--out", str(cut), "--split")
+    assert proc.returncode == 0, proc.stderr
+    assert load(cut).labels.tolist() == demo.labels[first].tolist()
+
+
 def test_split_with_known_targets_keeps_a_reach_to_a_near_target_and_not_a_false_start():
     """A reach to a target 35 % as far as the farthest one does not count by the half-way rule
     alone; with the targets known (``--label-by``) it does, where the hand's farthest point lies

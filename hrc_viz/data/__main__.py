@@ -29,7 +29,7 @@ import numpy as np
 
 from hrc_viz.cli import run_command
 from hrc_viz.config import ConfigError, load_config
-from hrc_viz.data.csv_import import LENGTH_UNITS, LONGEST_S, TIME_UNITS
+from hrc_viz.data.csv_import import LENGTH_UNITS, LONGEST_S, REST_KEPT_S, TIME_UNITS
 from hrc_viz.data.format import FRACTIONS, Dataset, DatasetError, empty_classes, load, merge
 
 
@@ -193,8 +193,8 @@ def main(argv: list[str] | None = None) -> int:
         "number, P01 read as 1: with it, train holds out whole people for early stopping). A file "
         "with other column names or more columns: --columns. Several files, or folders of them (a "
         "lab's export of one file per trial), are read as one dataset; a file with no trajectory "
-        "column is one recording, and --name-pattern reads its label and subject from its name. "
-        "Each trajectory is resampled to --rate.",
+        "column is one recording (or several, --trials-by), and --name-pattern reads its label "
+        "and subject from its name. Each trajectory is resampled to --rate.",
     )
     imp.add_argument(
         "csv",
@@ -247,6 +247,20 @@ def main(argv: list[str] | None = None) -> int:
     )
     imp.add_argument(
         "--unit", choices=LENGTH_UNITS, default="m", help="unit of x, y, z (default m)"
+    )
+    imp.add_argument(
+        "--trials-by",
+        metavar="label|time|label,time",
+        help="a file (or trajectory) of several trials without a column saying which: a new "
+        "trial starts wherever the label changes (label), or where t starts again (time)",
+    )
+    imp.add_argument(
+        "--rest-label",
+        action="append",
+        metavar="LABEL",
+        help="the label of the rows between trials (a session's rest, e.g. 0; repeat for several): "
+        f"they end the trial before them, the next trial keeps their last {REST_KEPT_S:g} s as its "
+        "start, the others are left out, and a note counts both. Needs --trials-by label",
     )
     _longest_argument(imp)
     c3d = sub.add_parser(
@@ -471,6 +485,8 @@ def main(argv: list[str] | None = None) -> int:
                 args.name_pattern,
                 args.header_line,
                 args.longest,
+                args.trials_by,
+                args.rest_label,
             )
             ignored = (
                 ignored_columns(args.csv, columns, args.name_pattern, args.header_line)

@@ -102,6 +102,8 @@ def read_csv(
     name_pattern: str | None = None,
     header_line: int = 1,
     longest_s: float = LONGEST_S,
+    trials_by: str | None = None,
+    rest_labels: list[str] | None = None,
 ) -> Dataset:
     """Read and resample a CSV of recordings, or several, into a :class:`Dataset` at ``rate_hz``.
 
@@ -113,6 +115,16 @@ def read_csv(
     given, or under its folder) whose named groups ``label`` and ``subject`` stand for
     those columns: ``P(?P<subject>[0-9]+)_T(?P<label>[0-9]+)`` reads ``P03_T2_rep1.csv``
     as person 3 reaching for class 2.
+
+    ``trials_by`` (``label``, ``time`` or ``label,time``) reads a file, or a trajectory, that
+    holds several trials without a column saying which: a new trial starts wherever the label
+    changes, or wherever ``t`` starts again (does not increase).  ``rest_labels`` label the
+    rows between trials (a session's rest, labelled ``rest`` or ``0``): they end the trial
+    before them, the next trial keeps those of the last :data:`REST_KEPT_S` before its first
+    row (the rest the cell's onset and ``trim`` read a reach's start from), and the others are
+    left out; a line in ``notes`` counts both.  Two trials in a row to the same target, with
+    no rest row between, are one by the label; ``trim --split`` cuts them, and the import's
+    several-reaches note says so.
 
     ``header_line`` is the header's line (1-based): a motion-capture export's own lines
     before it are skipped.  A row right after it that gives the columns' units instead of
@@ -160,6 +172,13 @@ def read_csv(
     if header_line < 1:
         raise DatasetError(f"the header's line counts from 1, got {header_line}")
     pattern = _name_pattern(name_pattern)
+    by = _trials_by(trials_by)
+    rest = set(rest_labels or ())
+    if rest and "label" not in by:
+        raise DatasetError(
+            "--rest-label marks the rows between trials, so it needs --trials-by label "
+            "(a new trial where the label changes)"
+        )
     read = _Read()
     delimiters: dict[str, list[Path]] = {}
     with_subject: dict[bool, Path] = {}
@@ -168,7 +187,7 @@ def read_csv(
     for file in paths:
         named = _from_name(pattern, file) if pattern is not None else {}
         delimiter, has_subject, whole, stated[file] = _read_file(
-            file, columns, named, read, (t_unit, unit, frame_hz), header_line
+            file, columns, named, read, (t_unit, unit, frame_hz), header_line, by, rest
         )
         delimiters.setdefault(delimiter, []).append(file)
         with_subject.setdefault(has_subject, file)
@@ -184,11 +203,14 @@ def read_csv(
         if len(paths) == 1 and whole_files:
             notes.append(
                 f"{paths[0].name} has no trajectory column: read as one recording (a file of "
-                "several needs a column saying which recording each row is)"
+                "several needs a column saying which recording each row is, or --trials-by)"
             )
+        if by:
+            notes.append(_trials_note(read, paths, by))
     samples = read.samples
     if not samples:
-        raise DatasetError(f"{source}: no samples after the header")
+        between = f" (only rows of --rest-label {', '.join(sorted(rest))})" if rest else ""
+        raise DatasetError(f"{source}: no samples after the header{between}")
     t_scales = {file: t_scale for file in paths}
     if frame_hz is None and t_unit == "s":  # frame numbers at the rate the file's lines give
         at_rate = _frames_at_stated_rate(samples, stated)
@@ -352,6 +374,12 @@ class _Read:
         self.labels: dict[tuple[Path, str | None], str] = {}
         self.subjects: dict[tuple[Path, str | None], str] = {}
         self.first_seen: dict[str, str] = {}  # subject text -> where it first appears
+        # --trials-by: a file's (or trajectory's) trial so far, by (file, trajectory id or None)
+        self.trial: dict[tuple[Path, str | None], tuple[tuple[Path, str | None], str, float]] = {}
+        # --rest-label: the rows since its trial so far (a rest), by (file, trajectory id or None)
+        self.between: dict[tuple[Path, str | None], list[tuple[float, float, float, float]]] = {}
+        self.rest_rows: dict[str, int] = {}  # rows of each --rest-label
+        self.rest_kept = 0  # of them, kept as the start of the trial after them
 
 
 def _recording(key: tuple[Path, str | None]) -> str:
@@ -366,6 +394,8 @@ def _read_file(
     read: _Read,
     units: tuple[str, str, float | None] = ("s", "m", None),
     header_line: int = 1,
+    by: frozenset[str] = frozenset(),
+    rest: frozenset[str] | set[str] = frozenset(),
 ) -> tuple[str, bool, bool, Stated]:
     """Read one file's rows into ``read``: its delimiter, whether it says who made its
     recordings, whether it has no trajectory column (the file is one recording), and what
@@ -374,7 +404,9 @@ def _read_file(
     ``units`` are the units the file is read in (``t_unit``, ``unit``, ``frame_hz``), against
     which a row of units right after the header is checked (:func:`_units_row`);
     ``header_line`` is the header's line (the lines before it, an export's own, are skipped;
-    the length unit and frame rate they give are checked against ``units``).
+    the length unit and frame rate they give are checked against ``units``).  ``by`` and
+    ``rest`` are :func:`read_csv`'s ``trials_by`` (as :func:`_trials_by` reads it) and
+    ``rest_labels``.
     """
     with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark
         before = [fh.readline() for _ in range(header_line - 1)]
@@ -415,8 +447,6 @@ def _read_file(
                 raise DatasetError(f"{where}: empty trajectory id")
             if not label:
                 raise DatasetError(f"{where}: empty label")
-            key = (path, traj)
-            what = f"trajectory {traj!r}" if traj is not None else "the file (no trajectory column)"
             t = _number(field["t"], "t", where, allow_missing=False, decimal_comma=comma)
             xyz = [
                 _number(field[name], name, where, allow_missing=True, decimal_comma=comma)
@@ -424,22 +454,38 @@ def _read_file(
             ]
             if any(math.isnan(v) for v in xyz) and not all(math.isnan(v) for v in xyz):
                 raise DatasetError(f"{where}: a missing sample needs x, y and z all empty or nan")
+            if label in rest:
+                read.rest_rows[label] = read.rest_rows.get(label, 0) + 1
+                read.between.setdefault((path, traj), []).append((t, *xyz))
+                continue
+            key = _trial_key(read, (path, traj), label, t, by, reader.line_num + skipped)
+            what = (
+                f"trajectory {key[1]!r}"
+                if key[1] is not None
+                else "the file (no trajectory column)"
+            )
             previous = read.samples.setdefault(key, [])
             if previous and t <= previous[-1][0]:
-                several_hint = (
-                    ": a file of several recordings needs a trajectory column"
-                    if traj is None
-                    else ""
-                )
+                if by:  # label alone: t went back inside a run of one label
+                    several_hint = ": where each trial's t starts again, --trials-by label,time"
+                elif traj is None:
+                    several_hint = (
+                        ": a file of several recordings needs a trajectory column, or --trials-by "
+                        "time where each one's t starts again"
+                    )
+                else:
+                    several_hint = ""
                 raise DatasetError(
                     f"{where}: t = {t} does not increase within {what} (previous "
                     f"{previous[-1][0]}){several_hint}"
                 )
             if read.labels.setdefault(key, label) != label:
+                by_label = "label,time" if by else "label"
                 raise DatasetError(
                     f"{where}: {what} changes label from {read.labels[key]!r} to {label!r}: a "
                     "recording is one reach, to one target; a session of several trials needs a "
-                    "column that says which trial each row is (--columns trajectory=NAME)"
+                    "column that says which trial each row is (--columns trajectory=NAME), or "
+                    f"--trials-by {by_label} where a new trial starts wherever the label changes"
                 )
             if with_subject:
                 subject = field["subject"]
@@ -452,7 +498,85 @@ def _read_file(
                         f"{where}: {what} changes subject from {read.subjects[key]!r} to {subject!r}"
                     )
             previous.append((t, *xyz))
-    return delimiter, with_subject, whole, stated
+    return delimiter, with_subject, whole and not by, stated
+
+
+TRIALS_BY = ("label", "time")
+REST_KEPT_S = 0.5  # s of the rest rows before a trial that it keeps (--rest-label)
+
+
+def _trials_by(text: str | None) -> frozenset[str]:
+    """``--trials-by``'s words (``label``, ``time``, or both, comma-separated) as a set."""
+    if text is None:
+        return frozenset()
+    words = [w.strip() for w in text.split(",")]
+    bad = [w for w in words if w not in TRIALS_BY]
+    if bad or not words:
+        raise DatasetError(
+            f"--trials-by takes label, time or label,time (a new trial where the label changes, "
+            f"or where t starts again), got {text!r}"
+        )
+    return frozenset(words)
+
+
+def _trial_key(
+    read: _Read,
+    base: tuple[Path, str | None],
+    label: str,
+    t: float,
+    by: frozenset[str],
+    line: int,
+) -> tuple[Path, str | None]:
+    """The recording a row of ``base`` (a file, or a trajectory of it) belongs to: ``base``
+    itself without ``--trials-by``, else its trial so far, or a new one from ``line`` where
+    the label changes (``label``), ``t`` does not increase (``time``), or a rest row came
+    between (``label``).  A new trial is named after its first line, and begins with the rest
+    rows of the last :data:`REST_KEPT_S` before it (those since ``t`` last started again).
+    """
+    if not by:
+        return base
+    now = read.trial.get(base)
+    between = read.between.pop(base, [])
+    ended = bool(between)
+    if now is not None:
+        key, last_label, last_t = now
+        if not (
+            ("label" in by and (label != last_label or ended)) or ("time" in by and t <= last_t)
+        ):
+            read.trial[base] = (key, last_label, t)
+            return key
+    path, traj = base
+    name = f"trial from line {line}" if traj is None else f"{traj}, trial from line {line}"
+    key = (path, name)
+    read.trial[base] = (key, label, t)
+    lead = 0
+    while lead < len(between) and t - REST_KEPT_S <= between[-1 - lead][0] < (
+        t if not lead else between[-lead][0]
+    ):
+        lead += 1
+    if lead:
+        read.samples[key] = between[len(between) - lead :]
+        read.rest_kept += lead
+    return key
+
+
+def _trials_note(read: _Read, paths: list[Path], by: frozenset[str]) -> str:
+    """What ``--trials-by`` read: how many trials from how many files, and the rows
+    ``--rest-label`` marks: how many each trial kept as its start, and how many were left out."""
+    why = " or ".join(
+        {"label": "the label changes", "time": "t starts again"}[w] for w in TRIALS_BY if w in by
+    )
+    files = f"{paths[0].name}" if len(paths) == 1 else f"the {len(paths)} files"
+    note = f"{files}: read as {len(read.samples)} trials, a new one where {why} (--trials-by)"
+    if read.rest_rows:
+        rows = sum(read.rest_rows.values())
+        labels = ", ".join(repr(label) for label in sorted(read.rest_rows))
+        note += (
+            f"; of the {rows} rows labelled {labels} between them (--rest-label), "
+            f"{read.rest_kept} were kept as the rest that begins each trial (up to "
+            f"{REST_KEPT_S:g} s before it) and {rows - read.rest_kept} left out"
+        )
+    return note
 
 
 class Stated(NamedTuple):
