@@ -33,11 +33,15 @@ def write_c3d(
     seen: np.ndarray | None = None,
     cut: int = 0,
     header_last: int | None = None,
+    first: int = 1,
+    events: list[tuple[str, str, float]] = (),
 ) -> Path:
     """``xyz`` (frames, points, 3) in ``unit``; ``seen`` (frames, points) False for a marker
     not seen (residual -1); ``scale`` < 0 writes floats, > 0 16-bit integers times it;
     ``cut`` bytes left off the end; ``header_last`` the header's last frame, where a file
-    edited since does not hold the raw data's range (its frames stay in POINT:FRAMES)."""
+    edited since does not hold the raw data's range (its frames stay in POINT:FRAMES);
+    ``first`` the first frame's number in the take (a cropped trial's);  ``events``
+    ``(context, label, time in s)`` for an EVENT group, times stored as minutes and seconds."""
     path = Path(path)
     frames, n_points, _ = xyz.shape
     order = ">" if processor == "MIPS" else "<"
@@ -68,6 +72,21 @@ def write_c3d(
     ]
     if unit is not None:
         entries.append(parameter(1, "UNITS", -1, [4], unit.ljust(4).encode()))
+    if events:
+        n = len(events)
+
+        def texts(values: list[str]) -> tuple[list[int], bytes]:
+            w = max(1, max(len(v) for v in values))
+            return [w, n], "".join(v.ljust(w) for v in values).encode()
+
+        times = [x for _, _, t in events for x in (t // 60, t - 60 * (t // 60))]
+        entries += [
+            struct.pack("bb", 5, -2) + b"EVENT" + word("h", 3) + b"\x00",  # group 2
+            parameter(2, "USED", 2, [], word("H", n)),
+            parameter(2, "TIMES", 4, [2, n], _float_bytes(times, processor)),
+            parameter(2, "LABELS", -1, *texts([label for _, label, _ in events])),
+            parameter(2, "CONTEXTS", -1, *texts([context for context, _, _ in events])),
+        ]
     blocks = 1 + (4 + sum(len(e) for e in entries) + 2) // 512
     data_start = 2 + blocks  # the header's block, the parameters', then the frames
     entries[6] = parameter(1, "DATA_START", 2, [], word("H", data_start))
@@ -75,7 +94,8 @@ def write_c3d(
     params = params.ljust(512 * blocks, b"\x00")
 
     last = frames if header_last is None else header_last
-    header = bytes([2, 0x50]) + word("HHHHH", n_points, 0, 1, last, 0) + number(scale)
+    last += first - 1
+    header = bytes([2, 0x50]) + word("HHHHH", n_points, 0, first, last, 0) + number(scale)
     header += word("HH", data_start, 0) + number(rate)
     header = header.ljust(512, b"\x00")
 

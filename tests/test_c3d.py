@@ -135,3 +135,140 @@ def test_a_vicon_label_is_found_by_its_marker_name_and_in_full():
     assert marker_columns(labels, "rfin", "f") == [0]
     assert marker_columns(labels, "P03:LFIN,RFIN_old", "f") == [1, 2]
     assert marker_columns(["only"], None, "f") == [0]
+
+
+@pytest.mark.parametrize("processor", ["Intel", "DEC", "MIPS"])
+def test_events_are_read_with_their_context_and_time_in_the_takes_frames(tmp_path, processor):
+    """The EVENT group as the tests' writer writes it (checked against py-c3d 0.6.0's reader
+    outside the project: the same minutes and seconds, labels, contexts and first frame): a
+    time past a minute is minutes and seconds, and a cropped trial's events count from the
+    take's frame 1, so an event at 0.5 s at 100 Hz of a file that begins at frame 51 is its
+    first frame."""
+    events = [("General", "Reach", 1.5), ("General", "Reach", 0.5), ("Left", "Foot Strike", 75.25)]
+    path = write_c3d(tmp_path / "e.c3d", np.zeros((200, 1, 3)), ["RFIN"], processor=processor,
+                     first=51, events=events)  # fmt: skip
+    points = read_points(path)
+    assert points.first_frame == 51
+    assert [(e.name, e.time) for e in points.events] == [
+        ("General:Reach", 0.5), ("General:Reach", 1.5), ("Left:Foot Strike", 75.25)
+    ]  # fmt: skip
+    assert [points.frame_of(e) for e in points.events] == [0, 100, 7475]
+    assert read_points(write_c3d(tmp_path / "n.c3d", np.zeros((5, 1, 3)), ["R"])).events == ()
+
+
+def _session_c3d(tmp_path, rng, order, stops: bool, first: int = 1):
+    """A session of reaches to four targets at 30 Hz in mm (:func:`test_trim.session`'s: rest,
+    the reach, a hold, back, on to the next start), with a ``General:Start`` event at each
+    reach's first frame and, with ``stops``, a ``General:Stop`` at its last; and each reach's
+    frames."""
+    from test_trim import RATE, reach, session
+
+    home = np.array([0.6, 1.1, 0.9])
+    targets = home + np.array(
+        [[0.4, 0.2, 0.0], [0.4, -0.2, 0.0], [0.3, 0.0, 0.2], [0.5, 0.0, -0.1]]
+    )
+    reaches = [reach(1.2, start=home + rng.normal(0, 0.01, 3), end=targets[c]) for c in order]
+    traj, spans = session(reaches, rng)
+    events = [("General", "Start", (first - 1 + a) / RATE) for a, _ in spans]
+    if stops:
+        events += [("General", "Stop", (first - 1 + b - 1) / RATE) for _, b in spans]
+    path = tmp_path / "P02_session.c3d"
+    write_c3d(path, 1000 * traj[:, None], ["P02:RFIN"], rate=RATE, first=first, events=events)
+    return path, traj, spans, [reach(1.2, start=home, end=t) for t in targets]
+
+
+def test_a_session_is_cut_at_its_events_into_its_trials(tmp_path):
+    """--cut-at Start reads each reach from its Start event to the next, --cut-at Start,Stop
+    from its Start to its Stop (the reach to the sample, in a trial cropped to begin at frame
+    101), each a recording of the file's label and person; the unseen frames at a trial's ends
+    are left out as a file's are, and what was cut is said."""
+    rng = np.random.default_rng(12)
+    order = [0, 1, 2, 3, 2, 0]
+    pattern = r"P(?P<subject>[0-9]+)_(?P<label>session)"
+    path, traj, spans, _ = _session_c3d(tmp_path, rng, order, stops=True, first=101)
+    notes: list[str] = []
+    ds = read_c3d(path, 30.0, "RFIN", pattern, notes=notes, cut_at="start,STOP")  # any case
+    assert len(ds) == 6 and ds.subject.tolist() == [2] * 6 and ds.labels.tolist() == [0] * 6
+    for k, (a, b) in enumerate(spans):
+        np.testing.assert_allclose(ds.trajectory(k), traj[a:b], atol=1e-5)
+    assert notes[-1] == f"{path}: cut at its events (start,STOP) into 6 trials, each a recording"
+    ds = read_c3d(path, 30.0, "RFIN", pattern, cut_at="General:Start")
+    for k, (a, _) in enumerate(spans):
+        end = spans[k + 1][0] if k + 1 < len(spans) else len(traj)
+        np.testing.assert_allclose(ds.trajectory(k), traj[a:end], atol=1e-5)
+    # without --cut-at: one recording, and a note names the events and the option
+    notes = []
+    read_c3d(path, 30.0, "RFIN", pattern, notes=notes)
+    assert notes[-1].startswith(f"{path} marks events (General:Start (6), General:Stop (6)), "
+                                "read as no cut: --cut-at NAME")  # fmt: skip
+    # a trial's unseen first frames are left out, as a file's
+    seen = np.ones((len(traj), 1), bool)
+    seen[spans[2][0] : spans[2][0] + 4] = False
+    starts = [("General", "Start", a / 30.0) for a, _ in spans]
+    write_c3d(path, 1000 * traj[:, None], ["P02:RFIN"], rate=30.0, seen=seen, events=starts)
+    notes = []
+    ds = read_c3d(path, 30.0, "RFIN", pattern, notes=notes, cut_at="Start")
+    np.testing.assert_allclose(ds.trajectory(2)[0], traj[spans[2][0] + 4], atol=1e-5)
+    assert "1 of the 6 trials begin or end with frames where the marker is not seen" in notes[0]
+
+
+def test_bad_cuts_at_events_are_refused_naming_the_events(tmp_path):
+    """An event the file does not mark is refused with those it does; a Start with no Stop
+    before the next Start, and a bad --cut-at, name what is wrong; events outside the file's
+    frames are left out and counted; a session too long for one reach names --cut-at."""
+    pattern = r"P(?P<subject>[0-9]+)_(?P<label>session)"
+    path, traj, spans, _ = _session_c3d(tmp_path, np.random.default_rng(13), [0, 1, 2], True)
+    with pytest.raises(DatasetError, match=r"has no event 'Reach' \(--cut-at\); its events: "
+                       r"General:Start \(3\), General:Stop \(3\)"):  # fmt: skip
+        read_c3d(path, 30.0, "RFIN", pattern, cut_at="Reach")
+    with pytest.raises(DatasetError, match=r"--cut-at takes START or START,STOP .*got 'a,b,c'"):
+        read_c3d(path, 30.0, "RFIN", pattern, cut_at="a,b,c")
+    starts = [("General", "Start", a / 30.0) for a, _ in spans]
+    stops = [("General", "Stop", (b - 1) / 30.0) for _, b in spans]
+    del stops[1]
+    write_c3d(path, 1000 * traj[:, None], ["RFIN"], rate=30.0, events=starts + stops)
+    with pytest.raises(DatasetError, match=rf"the 'Start' event at {spans[1][0] / 30:.2f} s \("
+                       rf"frame {spans[1][0] + 1}\) has no 'Stop' after it before the next"):  # fmt: skip
+        read_c3d(path, 30.0, "RFIN", pattern, cut_at="Start,Stop")
+    late = starts + [("General", "Start", 99.0)]  # after the file's last frame
+    write_c3d(path, 1000 * traj[:, None], ["RFIN"], rate=30.0, events=late)
+    notes: list[str] = []
+    assert len(read_c3d(path, 30.0, "RFIN", pattern, notes=notes, cut_at="Start")) == 3
+    assert notes[-1].endswith("into 3 trials, each a recording; 1 of their events lay outside "
+                              "the files' frames")  # fmt: skip
+    long = np.concatenate([traj, np.repeat(traj[-1:], 70 * 30, 0)])
+    write_c3d(path, 1000 * long[:, None], ["RFIN"], rate=30.0, events=starts)
+    with pytest.raises(DatasetError, match=r"is read with --longest S, then cut into its reaches "
+                       r"with trim --split, or cut at the events it marks \(General:Start \(3\)\) "
+                       r"with --cut-at NAME"):  # fmt: skip
+        read_c3d(path, 30.0, "RFIN", pattern)
+    with pytest.raises(DatasetError, match=r"trial 3 \(frames .*\), marker RFIN lasts .* each "
+                       r"trial is read as one reach"):  # fmt: skip
+        read_c3d(path, 30.0, "RFIN", pattern, cut_at="Start")  # its last trial runs to the end
+
+
+def test_the_cli_cuts_a_session_at_its_events_and_trim_labels_its_reaches(tmp_path):
+    """``import-c3d --cut-at Start,Stop`` of a 14-reach session says what it cut, and ``trim
+    --split --label-by`` then names each reach's target from a file of one reach to each."""
+    from conftest import notes_besides_start
+    from test_data_cli import cli
+    from test_trim import RATE
+
+    from hrc_viz.data.format import from_trajectories, load
+
+    order = [0, 1, 2, 3, 2, 0, 3, 1, 1, 2, 0, 3, 3, 0]
+    path, _, _, ends = _session_c3d(tmp_path, np.random.default_rng(14), order, stops=True)
+    args = ["--out", str(tmp_path / "s.npz"), "--rate", "30", "--marker", "RFIN"]
+    args += ["--name-pattern", r"P(?P<subject>[0-9]+)_(?P<label>session)"]
+    proc = cli("import-c3d", str(path), *args, "--cut-at", "Start,Stop")
+    assert proc.returncode == 0, proc.stderr
+    assert "cut at its events (Start,Stop) into 14 trials, each a recording" in proc.stdout
+    noted = notes_besides_start(proc.stdout)
+    assert len(noted) == 1 and "recorded in another frame" in noted[0], proc.stdout
+    from_trajectories(ends, range(4), ["T1", "T2", "T3", "T4"], RATE).save(tmp_path / "t.npz")
+    proc = cli("trim", str(tmp_path / "s.npz"), "--out", str(tmp_path / "r.npz"), "--split",
+               "--label-by", str(tmp_path / "t.npz"))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "14 recordings cut into 14 reaches" in proc.stdout
+    cut = load(tmp_path / "r.npz")
+    assert cut.labels.tolist() == order and cut.subject.tolist() == [2] * 14

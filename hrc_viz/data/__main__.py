@@ -2,7 +2,7 @@
 
 generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{train,val,test}.npz, reference.json
 import-csv  IN.csv --out OUT.npz  (or import) your recordings (trajectory,t,x,y,z,label[,subject]), resampled
-import-c3d  IN.c3d --out OUT.npz --marker M --name-pattern RE   motion-capture C3D files, one reach each
+import-c3d  IN.c3d --out OUT.npz --marker M --name-pattern RE [--cut-at E]   motion-capture C3D files, one reach each
 merge       A.npz B.npz ... --out OUT.npz   dataset files (e.g. perception track's, one reach each) as one
 augment     IN.npz --out OUT.npz --to N [--seed S] [--plot PNG]   any dataset grown to N by DMP copies
 subset      IN.npz --out OUT.npz --subjects S.. [--per-subject N --seed S]   some people, N recordings each
@@ -266,7 +266,8 @@ def main(argv: list[str] | None = None) -> int:
     c3d = sub.add_parser(
         "import-c3d",
         help="convert motion-capture C3D files, one reach each, to the dataset format",
-        description="Each C3D file is one reach: the marker --marker names (or the mean of "
+        description="Each C3D file is one reach (or, with --cut-at, each trial its events "
+        "mark): the marker --marker names (or the mean of "
         "several) is the hand, in the unit and at the rate the file gives, its frames where the "
         "marker was not seen missing. The reach's target and person come from the file's path "
         "(--name-pattern). Several files, or folders of them (subfolders included, in sorted "
@@ -305,6 +306,14 @@ def main(argv: list[str] | None = None) -> int:
         choices=LENGTH_UNITS,
         help="unit of the points where a file does not give one (POINT:UNITS); refused where "
         "it gives another",
+    )
+    c3d.add_argument(
+        "--cut-at",
+        metavar="START[,STOP]",
+        help="read each file as the trials its events mark (the EVENT group, as Vicon Nexus, "
+        "Qualisys and Mokka write it), each a recording with the file's label and subject: "
+        "START alone from each START event to the next, START,STOP from each START to its STOP. "
+        "Events are named Context:Label (General:Reach) or by the label alone",
     )
     _longest_argument(c3d)
     mer = sub.add_parser(
@@ -511,6 +520,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.unit,
                 notes,
                 args.longest,
+                args.cut_at,
             )
             _report_import(ds, args.out, csv_files(args.c3d, C3D_SUFFIXES), notes, _cell(cfg))
         elif args.command == "merge":

@@ -7,7 +7,8 @@ rate it names (``POINT:RATE``), in the unit it names (``POINT:UNITS``), with eac
 several) that stands for the hand, its frames where a marker was not seen (a negative residual)
 missing, resampled to the dataset's rate as :func:`~hrc_viz.data.csv_import.read_csv` resamples.
 A C3D file says nothing of the reach's target or its person: they come from each file's path
-(``name_pattern``, as for one CSV file per trial).
+(``name_pattern``, as for one CSV file per trial).  A session's file whose events (its
+``EVENT`` group) mark each trial is read as those trials with ``cut_at`` (:func:`event_spans`).
 
 Read here with numpy alone, after the C3D format's own description (c3d.org): a 512-byte header
 block, the parameter blocks, then the frames, each the points' ``x, y, z, residual`` words and
@@ -47,10 +48,26 @@ C3D_SUFFIXES = (".c3d",)
 
 
 @dataclass(frozen=True)
+class Event:
+    """One event a C3D file marks (its ``EVENT`` group): ``label`` as the file writes it
+    (``Foot Strike``, ``Event``, a lab's own ``Reach``), its ``context`` (``General``, ``Left``,
+    ``Right``; may be empty) and ``time`` in s from the take's first frame."""
+
+    label: str
+    context: str
+    time: float
+
+    @property
+    def name(self) -> str:
+        """``Context:Label`` as ``--cut-at`` matches it (the label alone where no context)."""
+        return f"{self.context}:{self.label}" if self.context else self.label
+
+
+@dataclass(frozen=True)
 class Points:
     """One C3D file's 3-D points: ``xyz`` (frames, points, 3) in the file's ``unit``, NaN where a
     marker was not seen; ``labels`` the markers' names; ``first_frame`` the first frame's
-    number in the take."""
+    number in the take; ``events`` the events it marks, in time order."""
 
     labels: list[str]
     rate_hz: float
@@ -58,6 +75,13 @@ class Points:
     xyz: np.ndarray
     first_frame: int
     processor: str
+    events: tuple[Event, ...] = ()
+
+    def frame_of(self, event: Event) -> int:
+        """The index in ``xyz`` of the frame at ``event``: an event's time counts from the take's
+        frame 1 (time 0), and the file's frames begin at ``first_frame`` (a trial cropped in the
+        capture software keeps its events' times)."""
+        return int(round(event.time * self.rate_hz)) + 1 - self.first_frame
 
 
 def _dec_floats(raw: np.ndarray) -> np.ndarray:
@@ -205,7 +229,87 @@ def read_points(path: str | Path) -> Points:
     xyz = words[..., :3] * (1.0 if is_float else abs(scale))
     seen = (words[..., 3] >= 0) & np.all(np.isfinite(xyz), axis=-1)  # residual -1: not seen
     xyz[~seen] = np.nan
-    return Points(labels, rate, unit, xyz, int(first), r.processor)
+    return Points(labels, rate, unit, xyz, int(first), r.processor, _events(r, params))
+
+
+def _events(r: _Reader, params: dict) -> tuple[Event, ...]:
+    """The events of the ``EVENT`` group, in time order: ``USED`` of them, each its time from
+    ``TIMES`` (minutes and seconds, a pair per event, as C3D stores it), its ``LABELS`` and
+    ``CONTEXTS``."""
+    if "EVENT:TIMES" not in params:
+        return ()
+    size, dims, raw = params["EVENT:TIMES"]
+    if size != 4 or len(dims) != 2 or dims[0] != 2:
+        raise DatasetError(
+            f"{r.path}: EVENT:TIMES is not a pair of numbers (minutes, seconds) per event"
+        )
+    pairs = r.floats(raw).reshape(-1, 2)
+    used = int(r.number(params["EVENT:USED"])) if "EVENT:USED" in params else len(pairs)
+    if used > len(pairs):
+        raise DatasetError(f"{r.path}: EVENT:USED says {used} events, EVENT:TIMES has {len(pairs)}")
+    labels = r.texts(params["EVENT:LABELS"]) if "EVENT:LABELS" in params else []
+    contexts = r.texts(params["EVENT:CONTEXTS"]) if "EVENT:CONTEXTS" in params else []
+    labels += [""] * (used - len(labels))
+    contexts += [""] * (used - len(contexts))
+    events = [
+        Event(labels[k], contexts[k], float(60.0 * pairs[k, 0] + pairs[k, 1])) for k in range(used)
+    ]
+    return tuple(sorted(events, key=lambda e: e.time))
+
+
+def event_counts(events) -> str:
+    """``General:Event (14), Left:Foot Strike (3)``: each event name with how many there are."""
+    counts: dict[str, int] = {}
+    for e in events:
+        counts[e.name] = counts.get(e.name, 0) + 1
+    return ", ".join(f"{name} ({n})" for name, n in counts.items())
+
+
+def matches(event: Event, name: str) -> bool:
+    """Whether ``--cut-at``'s ``name`` names ``event``: ``Context:Label``, or the label alone
+    (either whatever the case)."""
+    key = name.strip().lower()
+    return key in (event.name.lower(), event.label.lower())
+
+
+def event_spans(points: Points, cut_at: str, where: str) -> tuple[list[tuple[int, int]], int]:
+    """The frames ``[a, b)`` of each trial ``cut_at`` marks in ``points``, and how many of its
+    events lay outside the file's frames (left out).  ``START`` alone: each trial runs from a
+    START event to the next (the last to the file's end); ``START,STOP``: from each START to
+    the first STOP after it (a START with no STOP before the next START is refused)."""
+    names = [n.strip() for n in cut_at.split(",")]
+    if len(names) not in (1, 2) or not all(names):
+        raise DatasetError(f"--cut-at takes START or START,STOP (event names), got {cut_at!r}")
+    frames = len(points.xyz)
+    outside = 0
+
+    def at(name: str) -> list[int]:
+        nonlocal outside
+        found = [points.frame_of(e) for e in points.events if matches(e, name)]
+        inside = [f for f in found if 0 <= f < frames]
+        outside += len(found) - len(inside)
+        if not found:
+            listed = event_counts(points.events) or "none"
+            raise DatasetError(f"{where} has no event {name!r} (--cut-at); its events: {listed}")
+        return inside
+
+    starts = at(names[0])
+    if len(names) == 1:
+        ends = starts[1:] + [frames]
+        return [(a, b) for a, b in zip(starts, ends) if b > a], outside
+    stops = at(names[1])
+    spans = []
+    for k, a in enumerate(starts):
+        nxt = starts[k + 1] if k + 1 < len(starts) else frames
+        after = [b for b in stops if a < b <= nxt]
+        if not after:
+            raise DatasetError(
+                f"{where}: the {names[0]!r} event at {a / points.rate_hz:.2f} s (frame "
+                f"{a + points.first_frame}) has no {names[1]!r} after it before the next "
+                f"{names[0]!r}: is a {names[1]!r} missing, or are they the other way round?"
+            )
+        spans.append((a, after[0] + 1))  # the STOP frame is the trial's last
+    return spans, outside
 
 
 def marker_columns(labels: list[str], marker: str | None, where: str) -> list[int]:
@@ -249,6 +353,7 @@ def read_c3d(
     unit: str | None = None,
     notes: list[str] | None = None,
     longest_s: float = LONGEST_S,
+    cut_at: str | None = None,
 ) -> Dataset:
     """C3D files (or folders of them, subfolders included, in sorted order), one reach each,
     as a :class:`Dataset` at ``rate_hz``.
@@ -260,6 +365,12 @@ def read_c3d(
     another.  Frames before the marker is first seen and after it is last seen are left out,
     and a line in ``notes`` says in how many files.  A file lasting over ``longest_s`` is
     refused (a session recorded whole is read with a longer one, then cut by ``trim --split``).
+
+    ``cut_at`` (``START`` or ``START,STOP``, event names as :func:`matches` reads them) reads
+    each file as the trials its events mark (:func:`event_spans`), each a recording with the
+    file's label and subject; frames outside every trial are left out, and the unseen frames
+    at each trial's ends as at a file's.  Where files mark events and ``cut_at`` is not given,
+    a line in ``notes`` names them.
     """
     if not (rate_hz > 0 and math.isfinite(rate_hz)):
         raise DatasetError(f"rate must be a positive number of Hz, got {rate_hz}")
@@ -278,6 +389,8 @@ def read_c3d(
     trajectories, labels, subjects = [], [], []
     first_seen: dict[str, str] = {}
     trimmed = 0
+    marked: list[Event] = []  # the events of the files, where cut_at is not given
+    cut_files, outside = 0, 0
     for file in paths:
         named = _from_name(pattern, file)
         points = read_points(file)
@@ -291,30 +404,52 @@ def read_c3d(
             )
         if file_unit is None and unit is None:
             raise DatasetError(f"{file} does not say its points' unit (POINT:UNITS): give --unit")
-        hand = points.xyz[:, columns, :].mean(axis=1) * LENGTH_UNITS[file_unit or unit]
-        seen = np.flatnonzero(np.all(np.isfinite(hand), axis=1))
-        what = f"{file}: marker {', '.join(points.labels[c] for c in columns)}"
-        if len(seen) < 2:
-            raise DatasetError(
-                f"{what} is seen in {len(seen)} of {len(hand)} frames; a reach needs 2"
+        whole = points.xyz[:, columns, :].mean(axis=1) * LENGTH_UNITS[file_unit or unit]
+        marker_name = f"marker {', '.join(points.labels[c] for c in columns)}"
+        if cut_at is None:
+            spans = [(0, len(whole))]
+            marked += points.events
+        else:
+            spans, off = event_spans(points, cut_at, str(file))
+            cut_files += 1
+            outside += off
+        for k, (a, b) in enumerate(spans):
+            hand = whole[a:b]
+            what = (
+                f"{file}: {marker_name}"
+                if cut_at is None
+                else f"{file}: trial {k + 1} (frames {a + points.first_frame}-"
+                f"{b - 1 + points.first_frame}), {marker_name}"
             )
-        trimmed += seen[0] > 0 or seen[-1] < len(hand) - 1
-        hand = hand[seen[0] : seen[-1] + 1]
-        t = np.arange(len(hand)) / points.rate_hz
-        if t[-1] > longest_s:
-            raise DatasetError(
-                f"{what} lasts {t[-1]:g} s, more than a reach ({longest_s:g} s): each file is "
-                "read as one reach. A session recorded whole is read with --longest S, then cut "
-                "into its reaches with trim --split"
-            )
-        resampled = resample(t, hand, rate_hz)
-        if int(np.isfinite(resampled[:, 0]).sum()) < 2:
-            raise DatasetError(f"{what} has fewer than 2 valid samples at {rate_hz:g} Hz")
-        trajectories.append(resampled)
-        labels.append(named["label"])
-        if "subject" in named:
-            first_seen.setdefault(named["subject"], f"{file} (its name)")
-            subjects.append(named["subject"])
+            seen = np.flatnonzero(np.all(np.isfinite(hand), axis=1))
+            if len(seen) < 2:
+                raise DatasetError(
+                    f"{what} is seen in {len(seen)} of {len(hand)} frames; a reach needs 2"
+                )
+            trimmed += seen[0] > 0 or seen[-1] < len(hand) - 1
+            hand = hand[seen[0] : seen[-1] + 1]
+            t = np.arange(len(hand)) / points.rate_hz
+            if t[-1] > longest_s:
+                cut = (
+                    f", or cut at the events it marks ({event_counts(points.events)}) with "
+                    "--cut-at NAME"
+                    if cut_at is None and points.events
+                    else ""
+                )
+                raise DatasetError(
+                    f"{what} lasts {t[-1]:g} s, more than a reach ({longest_s:g} s): each "
+                    f"{'file' if cut_at is None else 'trial'} is read as one reach. A session "
+                    f"recorded whole is read with --longest S, then cut into its reaches with "
+                    f"trim --split{cut}"
+                )
+            resampled = resample(t, hand, rate_hz)
+            if int(np.isfinite(resampled[:, 0]).sum()) < 2:
+                raise DatasetError(f"{what} has fewer than 2 valid samples at {rate_hz:g} Hz")
+            trajectories.append(resampled)
+            labels.append(named["label"])
+            if "subject" in named:
+                first_seen.setdefault(named["subject"], f"{file} (its name)")
+                subjects.append(named["subject"])
     source = str(paths[0]) if len(paths) == 1 else f"the {len(paths)} files"
     names, index = _classes(labels, class_names, source, first_label, notes)
     subject = None
@@ -322,9 +457,22 @@ def read_c3d(
         ids = _subject_ids(first_seen, notes)
         subject = [ids[s] for s in subjects]
     if notes is not None and trimmed:
+        of = f"the {len(paths)} files" if cut_at is None else f"the {len(trajectories)} trials"
         notes.append(
-            f"{trimmed} of the {len(paths)} files begin or end with frames where the marker is "
+            f"{trimmed} of {of} begin or end with frames where the marker is "
             "not seen: those frames are left out"
+        )
+    if notes is not None and cut_at is not None:
+        off = f"; {outside} of their events lay outside the files' frames" if outside else ""
+        notes.append(
+            f"{source}: cut at its events ({cut_at}) into {len(trajectories)} trials, each a "
+            f"recording{off}"
+        )
+    if notes is not None and marked:
+        notes.append(
+            f"{source} mark{'s' if len(paths) == 1 else ''} events ({event_counts(marked)}), "
+            "read as no cut: --cut-at NAME reads each trial from one NAME event to the next, "
+            "--cut-at START,STOP from each START to its STOP"
         )
     try:
         return from_trajectories(
