@@ -577,6 +577,42 @@ def test_bad_trial_options_are_refused_naming_them(tmp_path, options, message):
         read_csv(write(tmp_path, "a,0,0,0,0,x\na,1,1,1,1,x\n"), 2.0, **options)
 
 
+def test_trial_ids_that_each_person_counts_from_1_name_each_persons_own_trials(tmp_path):
+    """A file of two people whose trials are both numbered 1, 2: four recordings, each of its
+    person, with t starting again per trial or running on through the session, and a note;
+    a trial whose person changes mid-trial (the next row, t going on) is still refused, and
+    ids that start again without a subject column name it."""
+    path = tmp_path / "people.csv"
+
+    def rows(clock: bool) -> str:
+        out, t0 = ["subject,trajectory,t,x,y,z,label"], 0.0
+        for person in ("P1", "P2"):
+            for trial, label in (("1", "a"), ("2", "b")):
+                out += [f"{person},{trial},{t0 + 0.5 * i},{i},{trial},{person[1]},{label}"
+                        for i in range(3)]  # fmt: skip
+                t0 = t0 + 2.0 if clock else 0.0
+        return "\n".join(out) + "\n"
+
+    for clock in (False, True):
+        path.write_text(rows(clock))
+        notes: list[str] = []
+        ds = read_csv(path, 2.0, notes=notes)
+        assert ds.subject.tolist() == [1, 1, 2, 2] and ds.labels.tolist() == [0, 1, 0, 1]
+        assert ds.lengths.tolist() == [3] * 4
+        np.testing.assert_allclose([ds.trajectory(k)[-1] for k in range(4)],
+                                   [[2, 1, 1], [2, 2, 1], [2, 1, 2], [2, 2, 2]])  # fmt: skip
+        assert any("people.csv: 2 trajectory ids (1, 2) name trials of 2 people: each " in n
+                   for n in notes), notes  # fmt: skip
+    path.write_text("subject,trajectory,t,x,y,z,label\nP1,1,0,0,0,0,a\nP2,1,0.5,1,0,0,a\n")
+    with pytest.raises(DatasetError, match=r"line 3: trajectory '1' changes subject from 'P1'"):
+        read_csv(path, 2.0)
+    path.write_text("trajectory,t,x,y,z,label\n1,0,0,0,0,a\n1,1,1,0,0,a\n1,0,0,1,0,a\n")
+    with pytest.raises(DatasetError, match=r"line 4: t = 0.0 does not increase within trajectory "
+                       r"'1' \(previous 1.0\): trial ids that start again for another person need "
+                       r"a subject column"):  # fmt: skip
+        read_csv(path, 2.0)
+
+
 def test_several_files_note_their_separators_once_with_a_count(tmp_path):
     body = ["t", "x", "y", "z", "label"], ["0", "0", "0", "0", "x"], ["1", "1", "0", "0", "x"]
     for name, sep in (("a", ","), ("b", "\t"), ("c", "\t")):

@@ -207,6 +207,15 @@ def read_csv(
             )
         if by:
             notes.append(_trials_note(read, paths, by))
+        for file, ids in read.reused.items():
+            shown = sorted(set(ids), key=ids.index)
+            listed = ", ".join(shown[:6]) + (", ..." if len(shown) > 6 else "")
+            people = len({s for (b, s) in read.person if b[0] == file and b[1] in shown})
+            notes.append(
+                f"{file.name}: {len(shown)} trajectory id{'s' if len(shown) > 1 else ''} "
+                f"({listed}) name trials of {people} people: each person's trial is read as a "
+                "recording of its own"
+            )
     samples = read.samples
     if not samples:
         between = f" (only rows of --rest-label {', '.join(sorted(rest))})" if rest else ""
@@ -380,6 +389,12 @@ class _Read:
         self.between: dict[tuple[Path, str | None], list[tuple[float, float, float, float]]] = {}
         self.rest_rows: dict[str, int] = {}  # rows of each --rest-label
         self.rest_kept = 0  # of them, kept as the start of the trial after them
+        # who made each trajectory id's first trial, each person's recording of an id, the ids
+        # another person's trials reuse, and the row before (its id, person and t)
+        self.owner: dict[tuple[Path, str | None], str] = {}
+        self.person: dict[tuple[tuple[Path, str | None], str], tuple[Path, str | None]] = {}
+        self.reused: dict[Path, list[str]] = {}
+        self.last: tuple[tuple[Path, str | None], str | None, float] | None = None
 
 
 def _recording(key: tuple[Path, str | None]) -> str:
@@ -454,11 +469,15 @@ def _read_file(
             ]
             if any(math.isnan(v) for v in xyz) and not all(math.isnan(v) for v in xyz):
                 raise DatasetError(f"{where}: a missing sample needs x, y and z all empty or nan")
+            subject = field["subject"] if with_subject else None
+            if with_subject and not subject:
+                raise DatasetError(f"{where}: empty subject (who made the recording)")
+            base = _person_trajectory(read, (path, traj), subject, t)
             if label in rest:
                 read.rest_rows[label] = read.rest_rows.get(label, 0) + 1
-                read.between.setdefault((path, traj), []).append((t, *xyz))
+                read.between.setdefault(base, []).append((t, *xyz))
                 continue
-            key = _trial_key(read, (path, traj), label, t, by, reader.line_num + skipped)
+            key = _trial_key(read, base, label, t, by, reader.line_num + skipped)
             what = (
                 f"trajectory {key[1]!r}"
                 if key[1] is not None
@@ -474,7 +493,13 @@ def _read_file(
                         "time where each one's t starts again"
                     )
                 else:
-                    several_hint = ""
+                    several_hint = (
+                        ": trial ids that start again for another person need a subject column "
+                        "(each person's trial is then a recording of its own), ids that start "
+                        "again for another session a column that tells the sessions apart"
+                        if not with_subject
+                        else ""
+                    )
                 raise DatasetError(
                     f"{where}: t = {t} does not increase within {what} (previous "
                     f"{previous[-1][0]}){several_hint}"
@@ -488,9 +513,6 @@ def _read_file(
                     f"--trials-by {by_label} where a new trial starts wherever the label changes"
                 )
             if with_subject:
-                subject = field["subject"]
-                if not subject:
-                    raise DatasetError(f"{where}: empty subject (who made the recording)")
                 origin = f"{path} (its name)" if "subject" in named else where
                 read.first_seen.setdefault(subject, origin)
                 if read.subjects.setdefault(key, subject) != subject:
@@ -499,6 +521,32 @@ def _read_file(
                     )
             previous.append((t, *xyz))
     return delimiter, with_subject, whole and not by, stated
+
+
+def _person_trajectory(
+    read: _Read, base: tuple[Path, str | None], subject: str | None, t: float
+) -> tuple[Path, str | None]:
+    """The recording a row of trajectory ``base`` by ``subject`` belongs to: ``base``, or, where
+    that id is another person's trial, this person's trial of that id, ``(file, 'ID, subject
+    S')``: a file of several people often numbers each person's trials from 1.  Only a row
+    right after a row of the same id by another person whose ``t`` goes on from it is that
+    trial's, whose person then changes mid-trial (refused by the caller)."""
+    last, read.last = read.last, (base, subject, t)
+    path, traj = base
+    if subject is None or traj is None:
+        return base
+    if (base, subject) in read.person:
+        return read.person[(base, subject)]
+    if base not in read.owner:
+        read.owner[base] = subject
+        read.person[(base, subject)] = base
+        return base
+    if last is not None and last[0] == base and last[1] != subject and t > last[2]:
+        return base
+    alias = (path, f"{traj}, subject {subject}")
+    read.person[(base, subject)] = alias
+    read.reused.setdefault(path, []).append(traj)
+    return alias
 
 
 TRIALS_BY = ("label", "time")
