@@ -81,6 +81,12 @@ def test_missing_samples_stay_missing(tmp_path):
     traj = ds.trajectory(0)
     assert np.isnan(traj[1:4, 0]).all()  # 0.05 .. 0.15 touch the gap
     np.testing.assert_allclose(traj[[0, 4, 6]], [[0, 0, 0], [2, 2, 2], [3, 3, 3]])
+    # as MATLAB, R and others write a missed sample: the same trajectory
+    for token in ("NaN", "NA", "N/A", "null", "None", "-"):
+        other = read_csv(write(tmp_path, body.replace(",,,,", f",{token},{token},{token},")), 20.0)
+        np.testing.assert_array_equal(other.positions, ds.positions)
+    with pytest.raises(DatasetError, match=r"x 'missing' is not a number"):
+        read_csv(write(tmp_path, body.replace(",,,,", ",missing,1,1,")), 20.0)
 
 
 def test_a_last_sample_a_hair_early_keeps_its_grid_point(tmp_path):

@@ -188,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
         help="convert a CSV of recordings to the dataset format (also: import)",
         description="One row per sample, the columns named in the header in any order "
         "(separated by commas, or tabs, or semicolons with decimal commas): "
-        "trajectory,t,x,y,z,label (t in s, x,y,z in m; empty x,y,z marks a missing sample) and, "
+        "trajectory,t,x,y,z,label (t in s, x,y,z in m; empty, NaN or NA x,y,z marks a missing sample) and, "
         "optionally, subject (who made the recording, an integer person id or a name with one "
         "number, P01 read as 1: with it, train holds out whole people for early stopping). A file "
         "with other column names or more columns: --columns. Several files, or folders of them (a "

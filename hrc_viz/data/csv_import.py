@@ -69,7 +69,7 @@ def _number(
     text: str, what: str, where: str, allow_missing: bool, decimal_comma: bool = False
 ) -> float:
     text = text.strip()
-    if allow_missing and text.lower() in ("", "nan"):
+    if allow_missing and text.lower() in MISSING:
         return math.nan
     if decimal_comma and text.count(",") == 1 and "." not in text:
         text = text.replace(",", ".")
@@ -82,6 +82,8 @@ def _number(
     return value
 
 
+# how exports write a sample the sensor missed: empty (pandas), NaN (MATLAB, numpy), NA (R)
+MISSING = ("", "nan", "na", "n/a", "null", "none", "-")
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
 LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
 LONGEST_S = 60.0  # s: a reach lasts seconds; a longer trajectory means t is not in seconds
@@ -468,7 +470,9 @@ def _read_file(
                 for name in "xyz"
             ]
             if any(math.isnan(v) for v in xyz) and not all(math.isnan(v) for v in xyz):
-                raise DatasetError(f"{where}: a missing sample needs x, y and z all empty or nan")
+                raise DatasetError(
+                    f"{where}: a missing sample needs x, y and z all missing (empty, NaN, NA)"
+                )
             subject = field["subject"] if with_subject else None
             if with_subject and not subject:
                 raise DatasetError(f"{where}: empty subject (who made the recording)")
