@@ -110,7 +110,11 @@ def test_a_last_sample_a_hair_early_keeps_its_grid_point(tmp_path):
     [
         ("a,0,0,0,0,x\na,zero,1,1,1,x\n", r"line 3: t 'zero' is not a number"),
         ("a,0,0,0,0,x\na,1,1,1\n", r"line 3: expected 6 fields"),
-        ("a,0,0,0,0,x\na,0,1,1,1,x\n", r"line 3: t = 0.0 does not increase"),
+        (
+            "a,0,0,0,0,x\na,0,1,1,1,x\n",
+            r"line 3: trajectory 'a' has two different samples at t = 0",
+        ),
+        ("a,0.5,0,0,0,x\na,0,1,1,1,x\n", r"line 3: t = 0.0 does not increase"),
         ("a,0,0,0,0,x\na,1,1,1,1,y\n", r"line 3: trajectory 'a' changes label"),
         ("a,0,0,,0,x\na,1,1,1,1,x\n", r"line 2: a missing sample needs x, y and z"),
         ("a,0,0,0,0,x\n", r"trajectory 'a' has only 1 sample"),
@@ -617,6 +621,36 @@ def test_trial_ids_that_each_person_counts_from_1_name_each_persons_own_trials(t
                        r"'1' \(previous 1.0\): trial ids that start again for another person need "
                        r"a subject column"):  # fmt: skip
         read_csv(path, 2.0)
+
+
+def test_unnamed_columns_are_ignored_and_a_repeated_frame_left_out_both_said(tmp_path):
+    """pandas' index (a first column without a name) and a spreadsheet's empty trailing
+    columns are ignored, and noted; a row repeating the sample before it (an export's frame
+    written twice) is left out, and noted; two different samples at one t are refused."""
+    body = "a,0,0,0,0,x\na,0.5,1,1,1,x\nb,0,0,0,0,y\nb,0.5,0,1,0,y\n"
+    plain = read_csv(write(tmp_path, body), 2.0)
+    rows = body.splitlines()
+    index = tmp_path / "index.csv"
+    index.write_text(
+        ",trajectory,t,x,y,z,label\n" + "".join(f"{i},{r}\n" for i, r in enumerate(rows))
+    )
+    trailing = tmp_path / "sheet.csv"
+    trailing.write_text("trajectory,t,x,y,z,label,,\n" + "".join(f"{r},,\n" for r in rows))
+    for path, said in ((index, "1 column without a name in the header (#1)"),
+                       (trailing, "2 columns without a name in the header (#7, #8)")):  # fmt: skip
+        notes: list[str] = []
+        ds = read_csv(path, 2.0, notes=notes)
+        np.testing.assert_array_equal(ds.positions, plain.positions)
+        assert any(f"{path.name}: ignored {said}" in n for n in notes), notes
+    twice = body.replace("a,0.5,1,1,1,x\n", "a,0.5,1,1,1,x\na,0.5,1,1,1,x\n")
+    notes = []
+    ds = read_csv(write(tmp_path, twice), 2.0, notes=notes)
+    np.testing.assert_array_equal(ds.positions, plain.positions)
+    assert any("left out 1 row repeating the sample before" in n for n in notes), notes
+    other = body.replace("a,0.5,1,1,1,x\n", "a,0.5,1,1,1,x\na,0.5,1,1,2,x\n")
+    with pytest.raises(DatasetError, match=r"line 4: trajectory 'a' has two different samples at "
+                       r"t = 0.5 .*is t rounded too coarsely"):  # fmt: skip
+        read_csv(write(tmp_path, other), 2.0)
 
 
 def test_several_files_note_their_separators_once_with_a_count(tmp_path):

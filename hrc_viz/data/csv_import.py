@@ -209,6 +209,18 @@ def read_csv(
             )
         if by:
             notes.append(_trials_note(read, paths, by))
+        for file, unnamed in read.unnamed.items():
+            where = ", ".join(f"#{i}" for i in unnamed)
+            notes.append(
+                f"{file.name}: ignored {len(unnamed)} column{'s' if len(unnamed) > 1 else ''} "
+                f"without a name in the header ({where}), as pandas writes its index and a "
+                "spreadsheet its empty columns"
+            )
+        if read.repeated:
+            notes.append(
+                f"left out {read.repeated} row{'s' if read.repeated > 1 else ''} repeating the "
+                "sample before (the same t, x, y, z), as an export writes a frame twice"
+            )
         for file, ids in read.reused.items():
             shown = sorted(set(ids), key=ids.index)
             listed = ", ".join(shown[:6]) + (", ..." if len(shown) > 6 else "")
@@ -397,6 +409,8 @@ class _Read:
         self.person: dict[tuple[tuple[Path, str | None], str], tuple[Path, str | None]] = {}
         self.reused: dict[Path, list[str]] = {}
         self.last: tuple[tuple[Path, str | None], str | None, float] | None = None
+        self.unnamed: dict[Path, list[int]] = {}  # columns without a name, by position (1-based)
+        self.repeated = 0  # rows that repeat the sample before them, t and x, y, z (left out)
 
 
 def _recording(key: tuple[Path, str | None]) -> str:
@@ -436,10 +450,15 @@ def _read_file(
         delimiter = _delimiter(fh)
         reader = csv.reader(fh, delimiter=delimiter)
         skipped = header_line - 1
+        raw = next(reader, None)
         try:
-            header = _columns(next(reader, None), f"{path} line {header_line}", columns, set(named))
+            header = _columns(raw, f"{path} line {header_line}", columns, set(named))
         except DatasetError as exc:
             raise DatasetError(f"{exc}{_header_hint(path, header_line, columns, named)}") from None
+        if columns is None:  # (with --columns, the import lists every column it ignores)
+            unnamed = [i + 1 for i, h in enumerate(raw) if not h.strip()]
+            if unnamed:
+                read.unnamed[path] = unnamed
         comma = delimiter == ";"
         whole = "trajectory" not in header
         with_subject = "subject" in header or "subject" in named
@@ -488,6 +507,15 @@ def _read_file(
                 else "the file (no trajectory column)"
             )
             previous = read.samples.setdefault(key, [])
+            if previous and t == previous[-1][0] and read.labels.get(key) == label:
+                if np.array_equal(previous[-1][1:], xyz, equal_nan=True):
+                    read.repeated += 1  # an export's repeated frame: the same sample again
+                    continue
+                raise DatasetError(
+                    f"{where}: {what} has two different samples at t = {t} ({previous[-1][1:]} "
+                    f"and {tuple(xyz)}): is t rounded too coarsely (--t-unit, or more decimals "
+                    "in the export)?"
+                )
             if previous and t <= previous[-1][0]:
                 if by:  # label alone: t went back inside a run of one label
                     several_hint = ": where each trial's t starts again, --trials-by label,time"
@@ -905,8 +933,8 @@ def _columns(
 def _unmapped(columns: list[str], where: str, named: set[str], expected: str) -> list[str | None]:
     problems = []
     missing = [c for c in NEEDED if c not in columns and c not in named]
-    unknown = [c for c in columns if c not in HEADER + OPTIONAL_COLUMNS]
-    repeated = sorted({c for c in columns if columns.count(c) > 1})
+    unknown = [c for c in columns if c and c not in HEADER + OPTIONAL_COLUMNS]
+    repeated = sorted({c for c in columns if c and columns.count(c) > 1})
     if missing:
         problems.append(f"missing {','.join(missing)}")
     if unknown:
@@ -923,7 +951,7 @@ def _unmapped(columns: list[str], where: str, named: set[str], expected: str) ->
         raise DatasetError(
             f"{where}: header must name the columns {expected}; {'; '.join(problems)}{hint}"
         )
-    return columns
+    return [c or None for c in columns]  # a column without a name: ignored, and noted
 
 
 def _mapped(
