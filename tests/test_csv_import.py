@@ -653,6 +653,36 @@ def test_unnamed_columns_are_ignored_and_a_repeated_frame_left_out_both_said(tmp
         read_csv(write(tmp_path, other), 2.0)
 
 
+def test_clock_times_are_read_as_seconds_and_said(tmp_path):
+    """t written as ISO 8601 date-times (a logger's, to ms, one with a zone) or times of day
+    reads as the same recording as t in s, and is noted; with --t-unit ms it is refused, and
+    text that is no time is still not a number."""
+    body = "a,0,0,0,0,x\na,0.25,1,1,1,x\na,0.5,2,2,2,x\nb,0,0,0,0,y\nb,0.5,0,1,0,y\n"
+    plain = read_csv(write(tmp_path, body), 4.0)
+    for a, b, c in (("2024-05-03T23:59:59.750", "2024-05-04 00:00:00.000",
+                     "2024-05-04T00:00:00.25"),  # over midnight, to ms
+                    ("2024-05-03T14:02:11.250+02:00", "2024-05-03T12:02:11.500Z",
+                     "2024-05-03T12:02:11.750+00:00"),  # zones
+                    ("14:02:11.250", "14:02:11.500", "14:02:11.750")):  # fmt: skip
+        clock = body.replace("a,0,", f"a,{a},").replace("a,0.25,", f"a,{b},")
+        clock = clock.replace("a,0.5,", f"a,{c},")
+        notes: list[str] = []
+        ds = read_csv(write(tmp_path, clock), 4.0, notes=notes)
+        np.testing.assert_allclose(ds.positions, plain.positions, atol=1e-6)
+        assert any(f"t read as clock times (ISO 8601, the first {a!r}), in s" in n for n in notes)
+    # and t in s since 1970 (a logger's clock), where numpy's default tolerance, relative to t,
+    # was 4.7 hours wide: every grid point took the sample after it
+    epoch = body.replace("a,0,", "a,1714780800,").replace("a,0.25,", "a,1714780800.25,")
+    epoch = epoch.replace("a,0.5,", "a,1714780800.5,").replace("b,0,", "b,1714780801,")
+    epoch = epoch.replace("b,0.5,", "b,1714780801.5,")
+    np.testing.assert_allclose(read_csv(write(tmp_path, epoch), 4.0).positions, plain.positions)
+    with pytest.raises(DatasetError, match=r"t '14:02:11.250' is a clock time, read in s: leave "
+                       r"out --t-unit ms"):  # fmt: skip
+        read_csv(write(tmp_path, clock), 4.0, t_unit="ms")
+    with pytest.raises(DatasetError, match=r"line 2: t '14h02' is not a number"):
+        read_csv(write(tmp_path, body.replace("a,0,", "a,14h02,")), 4.0)
+
+
 def test_several_files_note_their_separators_once_with_a_count(tmp_path):
     body = ["t", "x", "y", "z", "label"], ["0", "0", "0", "0", "x"], ["1", "1", "0", "0", "x"]
     for name, sep in (("a", ","), ("b", "\t"), ("c", "\t")):

@@ -50,6 +50,7 @@
 from __future__ import annotations
 
 import csv
+import datetime
 import math
 import re
 from pathlib import Path
@@ -84,11 +85,49 @@ def _number(
 
 # how exports write a sample the sensor missed: empty (pandas), NaN (MATLAB, numpy), NA (R)
 MISSING = ("", "nan", "na", "n/a", "null", "none", "-")
+
+
+def _clock(text: str) -> float | None:
+    """``text`` as a clock time in s, or None: an ISO 8601 date and time
+    (``2024-05-03T14:02:11.250``, ``2024-05-03 14:02:11.25+02:00``, ``...Z``), in s since
+    1970 (UTC where it names a zone), or a time of day (``14:02:11.250``), in s since midnight."""
+    try:
+        when = datetime.datetime.fromisoformat(text.replace("Z", "+00:00"))
+    except ValueError:
+        try:
+            day = datetime.time.fromisoformat(text)
+        except ValueError:
+            return None
+        return day.hour * 3600.0 + day.minute * 60.0 + day.second + day.microsecond * 1e-6
+    if when.tzinfo is not None:
+        return when.timestamp()
+    return (when - datetime.datetime(1970, 1, 1)).total_seconds()
+
+
+def _time(text: str, where: str, comma: bool, units: tuple[str, str, float | None], read) -> float:
+    """A row's ``t``: a number (in ``t_unit``, or a frame), or a clock time (:func:`_clock`),
+    read in s and counted in ``read.clock``; a clock time with ``--t-unit`` other than s or a
+    frame rate is refused."""
+    try:
+        return _number(text, "t", where, allow_missing=False, decimal_comma=comma)
+    except DatasetError:
+        clock = _clock(text.strip())
+        if clock is None:
+            raise
+    t_unit, _, frame_hz = units
+    if t_unit != "s" or frame_hz is not None:
+        option = "--frame-rate" if frame_hz is not None else f"--t-unit {t_unit}"
+        raise DatasetError(f"{where}: t {text!r} is a clock time, read in s: leave out {option}")
+    read.clock = read.clock or text.strip()
+    return clock
+
+
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
 LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
 LONGEST_S = 60.0  # s: a reach lasts seconds; a longer trajectory means t is not in seconds
 FRAME_LIKE_SAMPLES = 10  # samples: whole-number t of trajectories this long are noted as frames
 END_SLACK = 0.25  # of a period: a last sample this much before the next grid point stands for it
+EXACT = 1e-3  # of a period: a sample this near a grid point is on it (its neighbour not needed)
 
 
 def read_csv(
@@ -215,6 +254,11 @@ def read_csv(
                 f"{file.name}: ignored {len(unnamed)} column{'s' if len(unnamed) > 1 else ''} "
                 f"without a name in the header ({where}), as pandas writes its index and a "
                 "spreadsheet its empty columns"
+            )
+        if read.clock:
+            notes.append(
+                f"t read as clock times (ISO 8601, the first {read.clock!r}), in s: each "
+                "trajectory from its first sample"
             )
         if read.repeated:
             notes.append(
@@ -411,6 +455,7 @@ class _Read:
         self.last: tuple[tuple[Path, str | None], str | None, float] | None = None
         self.unnamed: dict[Path, list[int]] = {}  # columns without a name, by position (1-based)
         self.repeated = 0  # rows that repeat the sample before them, t and x, y, z (left out)
+        self.clock = ""  # the first t read as a clock time (ISO 8601), "" where none was
 
 
 def _recording(key: tuple[Path, str | None]) -> str:
@@ -483,7 +528,7 @@ def _read_file(
                 raise DatasetError(f"{where}: empty trajectory id")
             if not label:
                 raise DatasetError(f"{where}: empty label")
-            t = _number(field["t"], "t", where, allow_missing=False, decimal_comma=comma)
+            t = _time(field["t"], where, comma, units, read)
             xyz = [
                 _number(field[name], name, where, allow_missing=True, decimal_comma=comma)
                 for name in "xyz"
@@ -1152,17 +1197,21 @@ def resample(times: np.ndarray, positions: np.ndarray, rate_hz: float) -> np.nda
     timestamps rounded to ms put the last sample of a reach a hair before its
     last grid point, which would otherwise be lost.
     """
-    n = int(math.floor((times[-1] - times[0]) * rate_hz + END_SLACK)) + 1
-    grid = times[0] + np.arange(n) / rate_hz
+    # from the first sample: a logger's clock (s since 1970, ~1.7e9) leaves no digits for a
+    # period, and a tolerance relative to t (numpy's default) would be hours wide there
+    times = np.asarray(times, np.float64) - times[0]
+    n = int(math.floor(times[-1] * rate_hz + END_SLACK)) + 1
+    grid = np.arange(n) / rate_hz
     right = np.clip(np.searchsorted(times, grid, side="left"), 1, len(times) - 1)
     left = right - 1
     w = np.minimum((grid - times[left]) / (times[right] - times[left]), 1.0)[:, None]
     out = (1 - w) * positions[left] + w * positions[right]
-    exact_left = np.isclose(grid, times[left])[:, None]
+    on_grid = EXACT / rate_hz  # s: a sample this near a grid point is on it
+    exact_left = np.isclose(grid, times[left], rtol=0.0, atol=on_grid)[:, None]
     out = np.where(
         exact_left, positions[left], out
     )  # a sample exactly on the grid needs no neighbour
-    exact_right = np.isclose(grid, times[right])[:, None]
+    exact_right = np.isclose(grid, times[right], rtol=0.0, atol=on_grid)[:, None]
     return np.where(exact_right, positions[right], out)
 
 
