@@ -616,6 +616,12 @@ def test_trial_ids_that_each_person_counts_from_1_name_each_persons_own_trials(t
     path.write_text("subject,trajectory,t,x,y,z,label\nP1,1,0,0,0,0,a\nP2,1,0.5,1,0,0,a\n")
     with pytest.raises(DatasetError, match=r"line 3: trajectory '1' changes subject from 'P1'"):
         read_csv(path, 2.0)
+    path.write_text(
+        "subject,trajectory,t,x,y,z,label\nP1,1,0,0,0,0,a\nP1,1,1,1,0,0,a\nP1,1,0,0,0,0,a\n"
+    )
+    with pytest.raises(DatasetError, match=r"line 4: .*for another session of one person need a "
+                       r"column that tells the sessions apart"):  # fmt: skip
+        read_csv(path, 2.0)
     path.write_text("trajectory,t,x,y,z,label\n1,0,0,0,0,a\n1,1,1,0,0,a\n1,0,0,1,0,a\n")
     with pytest.raises(DatasetError, match=r"line 4: t = 0.0 does not increase within trajectory "
                        r"'1' \(previous 1.0\): trial ids that start again for another person need "

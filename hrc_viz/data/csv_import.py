@@ -575,7 +575,9 @@ def _read_file(
                         "(each person's trial is then a recording of its own), ids that start "
                         "again for another session a column that tells the sessions apart"
                         if not with_subject
-                        else ""
+                        else ": trial ids that start again for another session of one person need "
+                        "a column that tells the sessions apart (an id of both, e.g. 2_14 for "
+                        "session 2, trial 14)"
                     )
                 raise DatasetError(
                     f"{where}: t = {t} does not increase within {what} (previous "
