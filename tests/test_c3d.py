@@ -154,6 +154,14 @@ def test_events_are_read_with_their_context_and_time_in_the_takes_frames(tmp_pat
     ]  # fmt: skip
     assert [points.frame_of(e) for e in points.events] == [0, 100, 7475]
     assert read_points(write_c3d(tmp_path / "n.c3d", np.zeros((5, 1, 3)), ["R"])).events == ()
+    # an EVENT group that says more events than it times: the points still read, --cut-at refused
+    odd = bytearray(path.read_bytes())
+    at = odd.index(b"USED", odd.index(b"EVENT")) + 4 + 2 + 2  # its value, after offset and type
+    odd[at : at + 2] = (9).to_bytes(2, "big" if processor == "MIPS" else "little")
+    (tmp_path / "odd.c3d").write_bytes(bytes(odd))
+    assert read_points(tmp_path / "odd.c3d").events == ()
+    with pytest.raises(DatasetError, match=r"EVENT:USED says 9 events, EVENT:TIMES has 3"):
+        read_c3d(tmp_path / "odd.c3d", 100.0, None, r"(?P<label>odd)", cut_at="Reach")
 
 
 def _session_c3d(tmp_path, rng, order, stops: bool, first: int = 1):

@@ -76,6 +76,7 @@ class Points:
     first_frame: int
     processor: str
     events: tuple[Event, ...] = ()
+    event_problem: str = ""  # what is wrong with its EVENT group ("" where nothing is)
 
     def frame_of(self, event: Event) -> int:
         """The index in ``xyz`` of the frame at ``event``: an event's time counts from the take's
@@ -229,7 +230,11 @@ def read_points(path: str | Path) -> Points:
     xyz = words[..., :3] * (1.0 if is_float else abs(scale))
     seen = (words[..., 3] >= 0) & np.all(np.isfinite(xyz), axis=-1)  # residual -1: not seen
     xyz[~seen] = np.nan
-    return Points(labels, rate, unit, xyz, int(first), r.processor, _events(r, params))
+    try:
+        events, problem = _events(r, params), ""
+    except DatasetError as exc:  # refused only where the events are asked for (--cut-at)
+        events, problem = (), str(exc)
+    return Points(labels, rate, unit, xyz, int(first), r.processor, events, problem)
 
 
 def _events(r: _Reader, params: dict) -> tuple[Event, ...]:
@@ -280,6 +285,8 @@ def event_spans(points: Points, cut_at: str, where: str) -> tuple[list[tuple[int
     names = [n.strip() for n in cut_at.split(",")]
     if len(names) not in (1, 2) or not all(names):
         raise DatasetError(f"--cut-at takes START or START,STOP (event names), got {cut_at!r}")
+    if points.event_problem:
+        raise DatasetError(points.event_problem)
     frames = len(points.xyz)
     outside = 0
 
