@@ -129,6 +129,21 @@ def test_early_stopping_holds_out_whole_people():
     assert set(train.subject) & set(val.subject)
 
 
+def test_a_share_too_small_to_hold_out_says_what_would_do():
+    """8 reaches, 2 per class, by 2 people: 20 % of each class rounds to none; the message names
+    --val and the share that would hold one out (which then does), and one reach per class
+    names what is missing."""
+    small = five_people(8)
+    with pytest.raises(ValueError, match=r"20% of each class's 2-2 rounds to none\. Give a "
+                       r"validation file \(--val VAL\.npz.*val_fraction of at least 0\.26"):  # fmt: skip
+        hold_out(small, 0.2, seed=0, by="subject")
+    train, val = hold_out(small, 0.26, seed=0, by="subject")  # (0.25 * 2 = 0.5 rounds to 0)
+    assert len(val) == 4 and len(train) == 4  # one of each class on each side
+    one = five_people(4)
+    with pytest.raises(ValueError, match=r"each class needs 2 trajectories or more"):
+        hold_out(one, 0.2, seed=0, by="random")
+
+
 def test_train_says_what_early_stopping_holds_out():
     """People held out by name; a random share with the reason (a user's CSV without subjects)."""
     ds = five_people()

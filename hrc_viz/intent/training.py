@@ -97,7 +97,21 @@ def hold_out(
     val = np.sort(np.array(val, dtype=int))
     train = np.setdiff1d(np.arange(len(ds)), val)
     if len(val) == 0 or len(train) == 0:
-        raise ValueError(f"cannot hold out {fraction:.0%} of {len(ds)} trajectories for validation")
+        counts = np.bincount(ds.labels, minlength=ds.n_classes)
+        if len(val) == 0 and counts.max() >= 2:
+            # round(f * n) >= 1 for the largest class: f * n above 0.5 (0.5 rounds to 0)
+            needed = math.floor(50.0 / counts.max()) / 100 + 0.01
+            advice = (
+                f": {fraction:.0%} of each class's {counts.min()}-{counts.max()} rounds to none. "
+                "Give a validation file (--val VAL.npz, e.g. a few reaches of another person), or "
+                f"hold out a larger share: intent.train.val_fraction of at least {needed:.2f} in "
+                "a --config YAML"
+            )
+        else:
+            advice = ": each class needs 2 trajectories or more (or give --val VAL.npz)"
+        raise ValueError(
+            f"cannot hold out {fraction:.0%} of {len(ds)} trajectories for validation{advice}"
+        )
     return ds.subset(train), ds.subset(val)
 
 
@@ -540,7 +554,8 @@ def choose_frame(
     losses = rule_losses(train_ds, val_ds, alpha, device)
     if people:
         chosen = min(FRAMES, key=losses.get)
-        why = f"the end-point rule's loss on the {len(new)} held-out people"
+        who = "held-out person" if len(new) == 1 else "held-out people"
+        why = f"the end-point rule's loss on the {len(new)} {who}"
     elif seen:
         chosen = "start-velocity-world"
         why = (
