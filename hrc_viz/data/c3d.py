@@ -397,7 +397,7 @@ def read_c3d(
     first_seen: dict[str, str] = {}
     trimmed = 0
     marked: list[Event] = []  # the events of the files, where cut_at is not given
-    cut_files, outside = 0, 0
+    outside = 0
     for file in paths:
         named = _from_name(pattern, file)
         points = read_points(file)
@@ -418,7 +418,6 @@ def read_c3d(
             marked += points.events
         else:
             spans, off = event_spans(points, cut_at, str(file))
-            cut_files += 1
             outside += off
         for k, (a, b) in enumerate(spans):
             hand = whole[a:b]
