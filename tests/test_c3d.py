@@ -244,6 +244,9 @@ def test_bad_cuts_at_events_are_refused_naming_the_events(tmp_path):
     assert len(read_c3d(path, 30.0, "RFIN", pattern, notes=notes, cut_at="Start")) == 3
     assert notes[-1].endswith("into 3 trials, each a recording; 1 of their events lay outside "
                               "the files' frames")  # fmt: skip
+    write_c3d(path, 1000 * traj[:, None], ["RFIN"], rate=30.0, events=late[-1:])
+    with pytest.raises(DatasetError, match=r"every 'Start' event lies outside its frames \(1-"):
+        read_c3d(path, 30.0, "RFIN", pattern, cut_at="Start")  # not a file of no trials
     long = np.concatenate([traj, np.repeat(traj[-1:], 70 * 30, 0)])
     write_c3d(path, 1000 * long[:, None], ["RFIN"], rate=30.0, events=starts)
     with pytest.raises(DatasetError, match=r"is read with --longest S, then cut into its reaches "

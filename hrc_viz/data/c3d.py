@@ -301,6 +301,12 @@ def event_spans(points: Points, cut_at: str, where: str) -> tuple[list[tuple[int
         return inside
 
     starts = at(names[0])
+    if not starts:
+        raise DatasetError(
+            f"{where}: every {names[0]!r} event lies outside its frames "
+            f"({points.first_frame}-{points.first_frame + frames - 1}): was the file cropped "
+            "after the events were placed?"
+        )
     if len(names) == 1:
         ends = starts[1:] + [frames]
         return [(a, b) for a, b in zip(starts, ends) if b > a], outside
