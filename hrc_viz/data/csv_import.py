@@ -104,7 +104,9 @@ def _clock(text: str) -> float | None:
     return (when - datetime.datetime(1970, 1, 1)).total_seconds()
 
 
-def _time(text: str, where: str, comma: bool, units: tuple[str, str, float | None], read) -> float:
+def _time(
+    text: str, where: str, comma: bool, units: tuple[str, str, float | None], read: _Read
+) -> float:
     """A row's ``t``: a number (in ``t_unit``, or a frame), or a clock time (:func:`_clock`),
     read in s and counted in ``read.clock``; a clock time with ``--t-unit`` other than s or a
     frame rate is refused."""
