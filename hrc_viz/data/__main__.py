@@ -171,6 +171,38 @@ def _longest_argument(p) -> None:
     )
 
 
+def _trial_list_arguments(p) -> None:
+    """import-csv's and import-c3d's --trial-list and --trial-list-columns."""
+    p.add_argument(
+        "--trial-list",
+        metavar="FILE",
+        help="a CSV of the trials, kept apart from the motion files (an experiment program's "
+        "trial log): each trial's label, and subject where the motion files do not say who, by "
+        "file (the motion file's name, with or without its suffix), by trajectory id, or both "
+        "(and by subject where the motion files give one); its other columns are ignored",
+    )
+    p.add_argument(
+        "--trial-list-columns",
+        metavar="FORMAT=YOURS,...",
+        help="the trial list's names for its columns file, trajectory, subject and label, e.g. "
+        "trajectory=trial,label=target,subject=participant (those not given keep their names)",
+    )
+
+
+def _trial_list(args):
+    """The trial list the arguments name, read, or None."""
+    if args.trial_list is None:
+        if args.trial_list_columns is not None:
+            raise DatasetError("--trial-list-columns names the columns of a --trial-list: give one")
+        return None
+    from hrc_viz.data.csv_import import column_map
+    from hrc_viz.data.trial_list import TrialList
+
+    text = args.trial_list_columns
+    columns = column_map(text, "--trial-list-columns") if text is not None else None
+    return TrialList(args.trial_list, columns, getattr(args, "fill_down", False))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m hrc_viz.data",
@@ -194,7 +226,8 @@ def main(argv: list[str] | None = None) -> int:
         "with other column names or more columns: --columns. Several files, or folders of them (a "
         "lab's export of one file per trial), are read as one dataset; a file with no trajectory "
         "column is one recording (or several, --trials-by), and --name-pattern reads its label "
-        "and subject from its name. Each trajectory is resampled to --rate.",
+        "and subject from its name; --trial-list reads them from a list of the trials. Each "
+        "trajectory is resampled to --rate.",
     )
     imp.add_argument(
         "csv",
@@ -278,6 +311,7 @@ def main(argv: list[str] | None = None) -> int:
         "spreadsheet's merged cells give it on a trial's first row only); a note counts the rows "
         "filled. t, x, y, z are never filled",
     )
+    _trial_list_arguments(imp)
     _longest_argument(imp)
     c3d = sub.add_parser(
         "import-c3d",
@@ -286,8 +320,9 @@ def main(argv: list[str] | None = None) -> int:
         "mark): the marker --marker names (or the mean of "
         "several) is the hand, in the unit and at the rate the file gives, its frames where the "
         "marker was not seen missing. The reach's target and person come from the file's path "
-        "(--name-pattern). Several files, or folders of them (subfolders included, in sorted "
-        "order), are read as one dataset, each reach resampled to --rate.",
+        "(--name-pattern), or from a list of the trials (--trial-list). Several files, or "
+        "folders of them (subfolders included, in sorted order), are read as one dataset, each "
+        "reach resampled to --rate.",
     )
     c3d.add_argument(
         "c3d", nargs="+", metavar="IN.c3d", help="a C3D file, or several, or a folder of them"
@@ -302,9 +337,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     c3d.add_argument(
         "--name-pattern",
-        required=True,
         metavar="REGEX",
-        help="read each file's label (needed) and subject from its path, with the named groups "
+        help="read each file's label (needed, unless --trial-list gives it) and subject from its "
+        "path, with the named groups "
         "(?P<label>...) and (?P<subject>...): e.g. 'P(?P<subject>[0-9]+)_T(?P<label>[0-9]+)' "
         "reads P03_T2_rep1.c3d as person 3, label 2",
     )
@@ -332,6 +367,7 @@ def main(argv: list[str] | None = None) -> int:
         "START alone from each START event to the next, START,STOP from each START to its STOP. "
         "Events are named Context:Label (General:Reach) or by the label alone",
     )
+    _trial_list_arguments(c3d)
     _longest_argument(c3d)
     mer = sub.add_parser(
         "merge",
@@ -521,10 +557,16 @@ def main(argv: list[str] | None = None) -> int:
                 args.rest_label,
                 where_map(args.where),
                 args.fill_down,
+                _trial_list(args),
             )
             ignored = (
                 ignored_columns(
-                    args.csv, columns, args.name_pattern, args.header_line, where_map(args.where)
+                    args.csv,
+                    columns,
+                    args.name_pattern,
+                    args.header_line,
+                    where_map(args.where),
+                    args.trial_list is not None,
                 )
                 if columns is not None
                 else []
@@ -548,6 +590,7 @@ def main(argv: list[str] | None = None) -> int:
                 notes,
                 args.longest,
                 args.cut_at,
+                _trial_list(args),
             )
             _report_import(ds, args.out, csv_files(args.c3d, C3D_SUFFIXES), notes, _cell(cfg))
         elif args.command == "merge":

@@ -26,6 +26,7 @@ import math
 import struct
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -43,6 +44,9 @@ from hrc_viz.data.csv_import import (
     zeros_note,
 )
 from hrc_viz.data.format import Dataset, DatasetError, from_trajectories
+
+if TYPE_CHECKING:
+    from hrc_viz.data.trial_list import TrialList
 
 BLOCK = 512  # bytes: C3D counts its sections in blocks
 KEY = 0x50  # the header's second byte in every C3D file
@@ -416,6 +420,7 @@ def read_c3d(
     notes: list[str] | None = None,
     longest_s: float = LONGEST_S,
     cut_at: str | None = None,
+    trial_list: TrialList | None = None,
 ) -> Dataset:
     """C3D files (or folders of them, subfolders included, in sorted order), one reach each,
     as a :class:`Dataset` at ``rate_hz``.
@@ -434,6 +439,10 @@ def read_c3d(
     file's label and subject; frames outside every trial are left out, and the unseen frames
     at each trial's ends as at a file's.  Where files mark events and ``cut_at`` is not given,
     a line in ``notes`` names them.
+
+    ``trial_list`` (:class:`~hrc_viz.data.trial_list.TrialList`, ``--trial-list``) gives each
+    file's label instead of its name, and its subject where the name does not; by file, and
+    with ``cut_at`` by trial too (``trajectory``: the trial's number in its file, from 1).
     """
     if not (rate_hz > 0 and math.isfinite(rate_hz)):
         raise DatasetError(f"rate must be a positive number of Hz, got {rate_hz}")
@@ -443,11 +452,29 @@ def read_c3d(
         raise DatasetError(f"--unit must be one of {'/'.join(LENGTH_UNITS)}, got {unit!r}")
     paths = csv_files(path, C3D_SUFFIXES)
     pattern = _name_pattern(name_pattern)
-    if pattern is None or "label" not in pattern.groupindex:
+    if trial_list is not None:
+        if pattern is not None and "label" in pattern.groupindex:
+            raise DatasetError(
+                "--name-pattern reads the label from the files' names and --trial-list gives "
+                "it: drop one"
+            )
+        if "trajectory" in trial_list.has and cut_at is None:
+            raise DatasetError(
+                f"the trial list {trial_list.path} names trials by trajectory id, and a C3D "
+                "file is one trial unless cut at its events (--cut-at), its trials then "
+                "numbered from 1"
+            )
+        if "file" not in trial_list.has:
+            raise DatasetError(
+                f"the trial list {trial_list.path} has no file column: a C3D file's trials "
+                "are named by the file"
+            )
+    elif pattern is None or "label" not in pattern.groupindex:
         raise DatasetError(
             "a C3D file does not say which target its reach went to: give --name-pattern with "
             "(?P<label>...) (and (?P<subject>...) for who made it), e.g. "
-            "'P(?P<subject>[0-9]+)_T(?P<label>[0-9]+)' for P03_T2_rep1.c3d"
+            "'P(?P<subject>[0-9]+)_T(?P<label>[0-9]+)' for P03_T2_rep1.c3d, or a list of the "
+            "trials that gives each file's label (--trial-list)"
         )
     trajectories, labels, subjects = [], [], []
     first_seen: dict[str, str] = {}
@@ -456,8 +483,9 @@ def read_c3d(
     in_header = 0  # of those files, how many mark them in the header (no EVENT group)
     zeros = [0, 0]  # samples at (0, 0, 0) read as missing, and the markers of files they were in
     outside = 0
+    listed_files = trial_list.files(paths) if trial_list is not None else {}
     for file in paths:
-        named = _from_name(pattern, file)
+        named = _from_name(pattern, file) if pattern is not None else {}
         points = read_points(file)
         columns = marker_columns(points.labels, marker, str(file))
         file_unit = LENGTH_WORDS.get(points.unit.lower())
@@ -518,7 +546,19 @@ def read_c3d(
             if int(np.isfinite(resampled[:, 0]).sum()) < 2:
                 raise DatasetError(f"{what} has fewer than 2 valid samples at {rate_hz:g} Hz")
             trajectories.append(resampled)
-            labels.append(named["label"])
+            if trial_list is not None:  # the label (and who, where the name does not say)
+                trial = trial_list.trial(
+                    listed_files[file],
+                    named.get("subject"),
+                    str(k + 1) if cut_at is not None else None,
+                    what,
+                )
+                labels.append(trial.label)
+                if trial_list.gives_subject("subject" in named):
+                    first_seen.setdefault(trial.subject, f"{trial_list.path} line {trial.line}")
+                    subjects.append(trial.subject)
+            else:
+                labels.append(named["label"])
             if "subject" in named:
                 first_seen.setdefault(named["subject"], f"{file} (its name)")
                 subjects.append(named["subject"])
@@ -530,6 +570,8 @@ def read_c3d(
         subject = [ids[s] for s in subjects]
     if notes is not None and zeros[0]:
         notes.append(zeros_note(*zeros, of="marker"))
+    if notes is not None and trial_list is not None:
+        notes.extend(trial_list.notes(pattern is not None and "subject" in pattern.groupindex))
     if notes is not None and trimmed:
         of = f"the {len(paths)} files" if cut_at is None else f"the {len(trajectories)} trials"
         notes.append(

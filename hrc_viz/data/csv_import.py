@@ -55,11 +55,14 @@ import math
 import re
 from collections import Counter
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from hrc_viz.data.format import Dataset, DatasetError, from_trajectories
+
+if TYPE_CHECKING:
+    from hrc_viz.data.trial_list import TrialList
 
 HEADER = ["trajectory", "t", "x", "y", "z", "label"]
 OPTIONAL_COLUMNS = ["subject"]
@@ -185,6 +188,7 @@ def read_csv(
     rest_labels: list[str] | None = None,
     keep: dict[str, str] | None = None,
     fill_down: bool = False,
+    trial_list: TrialList | None = None,
 ) -> Dataset:
     """Read and resample a CSV of recordings, or several, into a :class:`Dataset` at ``rate_hz``.
 
@@ -218,6 +222,13 @@ def read_csv(
     value of the row above it in its file (a spreadsheet's merged cells give it on a trial's
     first row only); a line in ``notes`` counts the rows filled, and an empty one with no row
     above that has it is refused.  The samples (``t``, ``x, y, z``) are never filled.
+
+    ``trial_list`` (:class:`~hrc_viz.data.trial_list.TrialList`, ``--trial-list``) gives each
+    recording's label, and its subject where the files do not say who, from a list of the
+    trials kept apart from the motion files (an experiment program's trial log), by file, by
+    trajectory id, or both (and by subject where the files give one); the files then have no
+    label column.  A line in ``notes`` says what the list gave and counts its trials that no
+    recording took.
 
     ``header_line`` is the header's line (1-based): a motion-capture export's own lines
     before it are skipped.  A row right after it that gives the columns' units instead of
@@ -272,6 +283,17 @@ def read_csv(
             "--rest-label marks the rows between trials, so it needs --trials-by label "
             "(a new trial where the label changes)"
         )
+    if trial_list is not None and pattern is not None and "label" in pattern.groupindex:
+        raise DatasetError(
+            "--name-pattern reads the label from the files' names and --trial-list gives it: "
+            "drop one"
+        )
+    if trial_list is not None and by:
+        raise DatasetError(
+            "--trials-by finds trials without ids, which --trial-list cannot name: give the "
+            "files a trajectory column, or one file per trial"
+        )
+    listed_files = trial_list.files(paths) if trial_list is not None else {}
     read = _Read()
     delimiters: dict[str, list[Path]] = {}
     with_subject: dict[bool, Path] = {}
@@ -290,6 +312,7 @@ def read_csv(
             rest,
             keep,
             fill_down,
+            (trial_list, listed_files.get(file, "")) if trial_list is not None else None,
         )
         delimiters.setdefault(delimiter, []).append(file)
         with_subject.setdefault(has_subject, file)
@@ -344,6 +367,8 @@ def read_csv(
                 f"{file.name}: read up to line {line}, where its {section!r} section begins "
                 "(the rows after it are another section's)"
             )
+        if trial_list is not None:
+            notes.extend(trial_list.notes(read.motion_subject))
         if read.filled:
             listed = ", ".join(f"{n} {name}" for name, n in read.filled.items())
             notes.append(
@@ -589,6 +614,7 @@ class _Read:
         self.headers = 0  # lines repeating the header (left out)
         self.sections: dict[Path, tuple[int, str]] = {}  # where a next section ends the rows
         self.filled: dict[str, int] = {}  # --fill-down: rows filled, by column
+        self.motion_subject = False  # whether a file says who (a column, or its name)
 
 
 def text_encoding(path: Path) -> str:
@@ -655,6 +681,7 @@ def _read_file(
     rest: frozenset[str] | set[str] = frozenset(),
     keep: dict[str, str] | None = None,
     fill_down: bool = False,
+    trials: tuple[TrialList, str] | None = None,
 ) -> tuple[str, bool, bool, Stated]:
     """Read one file's rows into ``read``: its delimiter, whether it says who made its
     recordings, whether it has no trajectory column (the file is one recording), and what
@@ -665,8 +692,11 @@ def _read_file(
     ``header_line`` is the header's line (the lines before it, an export's own, are skipped;
     the length unit and frame rate they give are checked against ``units``).  ``by`` and
     ``rest`` are :func:`read_csv`'s ``trials_by`` (as :func:`_trials_by` reads it) and
-    ``rest_labels``, ``keep`` and ``fill_down`` its own.
+    ``rest_labels``, ``keep`` and ``fill_down`` its own; ``trials`` its ``trial_list``, with
+    this file's name as the list writes it (:meth:`~hrc_viz.data.trial_list.TrialList.files`).
     """
+    listed, listed_file = trials if trials is not None else (None, "")
+    given = {"label"} if listed is not None else set()
     encoding = text_encoding(path)
     if encoding not in ("utf-8-sig", "utf-16"):
         read.encodings[path] = encoding
@@ -689,10 +719,16 @@ def _read_file(
         chosen = _where_columns(raw, f"{path} line {header_line}", keep or {})
         try:
             header = _columns(
-                raw, f"{path} line {header_line}", columns, set(named), {i for i, _ in chosen}
+                raw,
+                f"{path} line {header_line}",
+                columns,
+                set(named),
+                {i for i, _ in chosen},
+                given,
             )
         except DatasetError as exc:
-            raise DatasetError(f"{exc}{_header_hint(path, header_line, columns, named)}") from None
+            hint = _header_hint(path, header_line, columns, set(named) | given)
+            raise DatasetError(f"{exc}{hint}") from None
         said = {
             name: suffix[1]
             for name, column in zip(header, raw)
@@ -709,7 +745,11 @@ def _read_file(
                 read.unnamed[path] = unnamed
         comma = delimiter == ";"
         whole = "trajectory" not in header
-        with_subject = "subject" in header or "subject" in named
+        motion_subject = "subject" in header or "subject" in named
+        read.motion_subject |= motion_subject
+        with_subject = motion_subject or (
+            listed is not None and listed.gives_subject(motion_subject)
+        )
         data = False  # whether a row of samples came yet (a units row comes before any)
         filled = [name for name in FILLED if fill_down and name in header]  # --fill-down's
         above: dict[str, str] = {}  # their last values in this file, for --fill-down
@@ -759,9 +799,20 @@ def _read_file(
             data = True
             field.update(named)
             traj = None if whole else field["trajectory"]
-            label = field["label"]
             if traj is not None and not traj:
                 raise DatasetError(f"{where}: empty trajectory id{hint}")
+            origin = f"{path} (its name)" if "subject" in named else where
+            if listed is not None:  # --trial-list: the label (and who) from the list's row
+                if motion_subject and not field["subject"]:
+                    raise DatasetError(f"{where}: empty subject (who made the recording){hint}")
+                trial = listed.trial(
+                    listed_file, field["subject"] if motion_subject else None, traj, where
+                )
+                field["label"] = trial.label
+                if listed.gives_subject(motion_subject):
+                    field["subject"] = trial.subject
+                    origin = f"{listed.path} line {trial.line}"
+            label = field["label"]
             if not label:
                 raise DatasetError(f"{where}: empty label{hint}")
             t = _time(field["t"], where, comma, units, read)
@@ -829,7 +880,6 @@ def _read_file(
                     f"--trials-by {by_label} where a new trial starts wherever the label changes"
                 )
             if with_subject:
-                origin = f"{path} (its name)" if "subject" in named else where
                 read.first_seen.setdefault(subject, origin)
                 if read.subjects.setdefault(key, subject) != subject:
                     raise DatasetError(
@@ -1062,7 +1112,7 @@ HINT_LINES = 50  # lines searched for the header where the one given is not it
 
 
 def _header_hint(
-    path: Path, header_line: int, columns: dict[str, str] | None, named: dict[str, str]
+    path: Path, header_line: int, columns: dict[str, str] | None, named: set[str] | dict[str, str]
 ) -> str:
     """Where line ``header_line`` is not a header the import can read: the first line among
     the file's first :data:`HINT_LINES` that names every column needed, as a hint to give it
@@ -1240,6 +1290,7 @@ def _columns(
     mapping: dict[str, str] | None = None,
     named: set[str] = frozenset(),
     chosen: set[int] = frozenset(),
+    listed: set[str] = frozenset(),
 ) -> list[str | None]:
     """This format's name of each of the header's columns (``None``: ignored), checked.
 
@@ -1249,7 +1300,8 @@ def _columns(
     not name are ignored.  ``named`` are the fields the file's name gives
     (``--name-pattern``): not needed as columns, and refused as columns too.  ``chosen``
     are the positions of the columns ``--where`` reads: ignored, not refused, where they are
-    not this format's.
+    not this format's.  ``listed`` are those a trial list gives (``--trial-list``: the label),
+    not needed and refused as ``named`` are.
     """
     expected = (
         f"{','.join(NEEDED)} (and trajectory where a file holds more than one recording, and "
@@ -1265,11 +1317,16 @@ def _columns(
             f"({expected})"
         )
     if mapping is not None:
-        found = _mapped(columns, where, mapping, named)
+        found = _mapped(columns, where, mapping, set(named) | set(listed))
     else:
         ours = [c if i not in chosen or c in HEADER + OPTIONAL_COLUMNS else "" for i, c in
                 enumerate(columns)]  # fmt: skip
-        found = _unmapped(ours, where, named, expected)
+        found = _unmapped(ours, where, set(named) | set(listed), expected)
+    if twice := next((name for name in listed if name in found), None):
+        raise DatasetError(
+            f"{where}: {twice} is both a column of the file and a column of the trial list "
+            "(--trial-list): drop one"
+        )
     twice = next((name for name in named if name in found), None)
     if twice is not None:
         raise DatasetError(
@@ -1426,10 +1483,12 @@ def ignored_columns(
     name_pattern: str | None = None,
     header_line: int = 1,
     keep: dict[str, str] | None = None,
+    listed: bool = False,
 ) -> list[str]:
     """The headers' columns that ``read_csv(..., columns=mapping)`` ignores, as the files name
     them (each once, in the order first met); a column without a name by its position, ``#1``.
-    Those ``keep`` reads (``--where``) are not among them."""
+    Those ``keep`` reads (``--where``) are not among them; with ``listed``, a trial list gives
+    the label (``--trial-list``)."""
     pattern = _name_pattern(name_pattern)
     ignored: list[str] = []
     for file in csv_files(path):
@@ -1437,7 +1496,9 @@ def ignored_columns(
             line, _, sep = _to_header(fh, header_line)
             header = next(_reader(fh, sep or _delimiter(fh)), None)
         named = set(_from_name(pattern, file)) if pattern is not None else set()
-        columns = _columns(header, f"{file} line {line}", mapping, named)
+        columns = _columns(
+            header, f"{file} line {line}", mapping, named, listed={"label"} if listed else set()
+        )
         chosen = {i for i, _ in _where_columns(header, f"{file} line {line}", keep or {})}
         ignored += [
             h.strip() or f"#{i + 1}"
@@ -1638,14 +1699,15 @@ def resample(times: np.ndarray, positions: np.ndarray, rate_hz: float) -> np.nda
     return np.where(exact_right, positions[right], out)
 
 
-def column_map(text: str) -> dict[str, str]:
-    """``--columns``' ``FORMAT=YOURS,...`` as a map, checked (each pair once, both names given)."""
+def column_map(text: str, option: str = "--columns") -> dict[str, str]:
+    """``--columns``' ``FORMAT=YOURS,...`` as a map, checked (each pair once, both names given);
+    ``option`` is the option's name, for the errors."""
     mapping: dict[str, str] = {}
     for pair in text.split(","):
         ours, sep, theirs = (part.strip() for part in pair.partition("="))
         if not (sep and ours and theirs):
-            raise DatasetError(f"--columns: {pair.strip()!r} is not FORMAT=YOURS (e.g. t=time)")
+            raise DatasetError(f"{option}: {pair.strip()!r} is not FORMAT=YOURS (e.g. t=time)")
         if ours.lower() in mapping:
-            raise DatasetError(f"--columns: {ours!r} is given twice")
+            raise DatasetError(f"{option}: {ours!r} is given twice")
         mapping[ours.lower()] = theirs
     return mapping
