@@ -89,7 +89,7 @@ def test_a_session_file_takes_labels_from_its_trial_log_by_person_and_trial(tmp_
     ds = read_csv(motion, 50.0, columns=columns, notes=notes, trial_list=listed)
     _same(ds, _reference(tmp_path, recordings))
     assert (
-        "trials.csv: took each recording's label from its trial list; 1 of its 16 trials "
+        "trials.csv: gave each recording its label; 1 of its 16 trials "
         "matches no recording (line 17)" in notes
     )
     assert "trials.csv: ignored its columns rt, condition" in notes
@@ -99,6 +99,54 @@ def test_a_session_file_takes_labels_from_its_trial_log_by_person_and_trial(tmp_
     with pytest.raises(DatasetError, match=r"trials.csv line 18 \(--trial-list\): lists the "
                        r"trial of line \d+ again \(subject 'P01', trajectory '1.0'\)"):  # fmt: skip
         TrialList(log, {"subject": "participant", "trajectory": "trials.thisN", "label": "target"})
+
+
+def test_one_psychopy_data_file_per_person_counting_trials_from_0(tmp_path):
+    """PsychoPy writes a data file per person: the practice loop's rows first (their
+    trials.thisN empty), then trials.thisN from 0, while the motion file counts takes from 1.
+    A folder of such files is one list: with --trial-list-offset 1 the session reads exactly
+    as the file with the labels in it, and the practice rows are left out and counted; without
+    it, the refusal names the offset."""
+    recordings = _recordings(seed=6, people=2, per_person=4)
+    motion = tmp_path / "session.csv"
+    body = ["subject,trajectory,t,x,y,z"]
+    for person, trial, _, rows in recordings:
+        body += [f"P{person:02d},{trial},{line}" for line in _lines(rows)]
+    motion.write_text("\n".join(body) + "\n")
+    logs = tmp_path / "psychopy"
+    logs.mkdir()
+    for person in (1, 2):
+        rows = ["practice.thisN,trials.thisN,target,participant,key_resp.rt"]
+        rows += [f"{k},,left,P{person:02d},0.5" for k in range(2)]  # the practice loop
+        rows += [
+            f",{trial - 1},{target},P{person:02d},0.4"
+            for p, trial, target, _ in recordings
+            if p == person
+        ]
+        (logs / f"P{person:02d}_reach_2026-12-01.csv").write_text("\n".join(rows) + "\n")
+    columns = {"trajectory": "trials.thisN", "label": "target", "subject": "participant"}
+    notes: list[str] = []
+    ds = read_csv(motion, 50.0, notes=notes, trial_list=TrialList(logs, columns, offset=1))
+    _same(ds, _reference(tmp_path, recordings))
+    assert notes[:3] == [
+        "the 2 trial lists: gave each recording its label, their ids +1 (--trial-list-offset)",
+        "the 2 trial lists: left out 4 rows naming no trial (no trajectory; another loop's rows, "
+        "or notes: P01_reach_2026-12-01.csv lines 2, 3; P02_reach_2026-12-01.csv lines 2, 3)",
+        "the 2 trial lists: ignored their columns practice.thisN, key_resp.rt",
+    ]
+    with pytest.raises(DatasetError, match=r"trajectory '4' of subject 'P01' is not in the trial "
+                       r"list the 2 trial lists .*the list counts its trials from 0, as PsychoPy's "
+                       r"trials.thisN does: .* --trial-list-offset 1 adds 1"):  # fmt: skip
+        read_csv(motion, 50.0, trial_list=TrialList(logs, columns))
+    (logs / "P03.csv").write_text("trials.thisN,target\n0,left\n")
+    with pytest.raises(DatasetError, match=r"P03.csv line 1 \(--trial-list\): no column "
+                       r"'participant' for subject \(--trial-list-columns subject=participant\)"):  # fmt: skip
+        TrialList(logs, columns)
+    (tmp_path / "a.csv").write_text("trajectory,label,subject\n1,left,1\n")
+    (tmp_path / "b.csv").write_text("trajectory,label\n2,left\n")
+    with pytest.raises(DatasetError, match=r"a.csv and .*b.csv have different columns "
+                       r"\(label,subject,trajectory and label,trajectory\)"):  # fmt: skip
+        TrialList([tmp_path / "a.csv", tmp_path / "b.csv"])
 
 
 def test_a_folder_of_one_file_per_trial_takes_label_and_person_from_a_list_of_file_names(tmp_path):
@@ -121,7 +169,7 @@ def test_a_folder_of_one_file_per_trial_takes_label_and_person_from_a_list_of_fi
     files = sorted((tmp_path / "export").rglob("*.csv"))  # P01's, then P02's, as recorded
     ds = read_csv(files, 50.0, notes=notes, trial_list=TrialList(log))
     _same(ds, _reference(tmp_path, recordings))
-    assert "log.csv: took each recording's label and subject from its trial list" in notes
+    assert "log.csv: gave each recording its label and subject" in notes
     # without the folders, P01's trial1 and P02's trial1 are one name: refused, not guessed
     log.write_text("file,label\n" + "\n".join(f"trial{t}.c3d,{g}" for _, t, g, _ in recordings))
     with pytest.raises(DatasetError, match=r"log.csv line 6 \(--trial-list\): lists the trial "
@@ -167,7 +215,7 @@ def test_a_trial_list_that_does_not_fit_the_files_is_refused_saying_why(tmp_path
     motion.write_text("trajectory,t,x,y,z\n1,0,0,0,0\n1,0.1,0.1,0,0\n")
     refused(
         "trajectory,subject,label\n1,1,a\n1,2,b\n",
-        r"m.csv line 2: the trial list .* lists this trial for 2 people \(lines 2, 3\), and the "
+        r"m.csv line 2: the trial list lists this trial for 2 people \(.*log.csv lines 2, 3\), and the "
         "motion file does not say whose it is: give it a subject column",
     )
     # a file with no trajectory column, and a list of ids
@@ -212,7 +260,7 @@ def test_c3d_files_and_a_sessions_trials_take_their_labels_from_a_trial_list(tmp
     assert ds.subject.tolist() == [2] * 4
     for k, (a, b) in enumerate(spans):
         np.testing.assert_allclose(ds.trajectory(k), traj[a:b], atol=1e-5)
-    assert "log.csv: took each recording's label from its trial list" in notes
+    assert "log.csv: gave each recording its label" in notes
     with pytest.raises(DatasetError, match=r"names trials by trajectory id, and a C3D file is one "
                        r"trial unless cut at its events \(--cut-at\)"):  # fmt: skip
         read_c3d(path, 30.0, "RFIN", None, trial_list=TrialList(log))
@@ -248,7 +296,7 @@ def test_the_cli_reads_a_trial_list_as_the_readme_shows(tmp_path, capsys):
             str(log), "--trial-list-columns", "subject=participant,trajectory=trial,label=target"]  # fmt: skip
     assert main(argv) == 0
     printed = capsys.readouterr().out
-    assert "trials.csv: took each recording's label from its trial list" in printed
+    assert "trials.csv: gave each recording its label" in printed
     ds = load(out)
     assert [ds.class_names[k] for k in ds.labels] == [g for _, _, g, _ in recordings]
     assert main(argv[:-2] + ["--trial-list-columns", "goal=target"]) != 0

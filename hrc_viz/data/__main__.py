@@ -175,11 +175,21 @@ def _trial_list_arguments(p) -> None:
     """import-csv's and import-c3d's --trial-list and --trial-list-columns."""
     p.add_argument(
         "--trial-list",
+        nargs="+",
         metavar="FILE",
         help="a CSV of the trials, kept apart from the motion files (an experiment program's "
-        "trial log): each trial's label, and subject where the motion files do not say who, by "
-        "file (the motion file's name, with or without its suffix), by trajectory id, or both "
-        "(and by subject where the motion files give one); its other columns are ignored",
+        "trial log), or several (one per person), or a folder of them: each trial's label, and "
+        "subject where the motion files do not say who, by file (the motion file's name, with "
+        "or without its suffix), by trajectory id, or both (and by subject where the motion "
+        "files give one); its other columns are ignored, and its rows that name no trial",
+    )
+    p.add_argument(
+        "--trial-list-offset",
+        type=int,
+        default=0,
+        metavar="N",
+        help="add N to the trial list's integer trial ids: 1 where it counts from 0 (PsychoPy's "
+        "trials.thisN) and the motion files from 1",
     )
     p.add_argument(
         "--trial-list-columns",
@@ -192,15 +202,19 @@ def _trial_list_arguments(p) -> None:
 def _trial_list(args):
     """The trial list the arguments name, read, or None."""
     if args.trial_list is None:
-        if args.trial_list_columns is not None:
-            raise DatasetError("--trial-list-columns names the columns of a --trial-list: give one")
+        if args.trial_list_columns is not None or args.trial_list_offset:
+            raise DatasetError(
+                "--trial-list-columns and --trial-list-offset are a --trial-list's: give one"
+            )
         return None
     from hrc_viz.data.csv_import import column_map
     from hrc_viz.data.trial_list import TrialList
 
     text = args.trial_list_columns
     columns = column_map(text, "--trial-list-columns") if text is not None else None
-    return TrialList(args.trial_list, columns, getattr(args, "fill_down", False))
+    return TrialList(
+        args.trial_list, columns, getattr(args, "fill_down", False), args.trial_list_offset
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -460,13 +460,13 @@ def read_c3d(
             )
         if "trajectory" in trial_list.has and cut_at is None:
             raise DatasetError(
-                f"the trial list {trial_list.path} names trials by trajectory id, and a C3D "
+                f"the trial list {trial_list.name} names trials by trajectory id, and a C3D "
                 "file is one trial unless cut at its events (--cut-at), its trials then "
                 "numbered from 1"
             )
         if "file" not in trial_list.has:
             raise DatasetError(
-                f"the trial list {trial_list.path} has no file column: a C3D file's trials "
+                f"the trial list {trial_list.name} has no file column: a C3D file's trials "
                 "are named by the file"
             )
     elif pattern is None or "label" not in pattern.groupindex:
@@ -555,7 +555,7 @@ def read_c3d(
                 )
                 labels.append(trial.label)
                 if trial_list.gives_subject("subject" in named):
-                    first_seen.setdefault(trial.subject, f"{trial_list.path} line {trial.line}")
+                    first_seen.setdefault(trial.subject, trial.at)
                     subjects.append(trial.subject)
             else:
                 labels.append(named["label"])

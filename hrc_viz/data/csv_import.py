@@ -811,7 +811,7 @@ def _read_file(
                 field["label"] = trial.label
                 if listed.gives_subject(motion_subject):
                     field["subject"] = trial.subject
-                    origin = f"{listed.path} line {trial.line}"
+                    origin = trial.at
             label = field["label"]
             if not label:
                 raise DatasetError(f"{where}: empty label{hint}")

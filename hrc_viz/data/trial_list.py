@@ -20,8 +20,12 @@ import joins the two: each recording of the motion files takes its ``label`` (an
   are one trial); file names whatever the case, ``\\`` read as ``/`` (a list written on
   Windows), and from the end of the path: a list's ``P01/trial1`` is
   ``data/P01/trial1.csv``.
+* Several lists (an experiment program's data file per person), or a folder of them, are one
+  list.  An offset is added to its integer ids where they count from 0 (PsychoPy's
+  ``trials.thisN``) and the motion files' from 1.  A row that names no trial (its file and
+  trajectory empty: a practice loop's row in PsychoPy's file) is left out, and counted.
 * A recording the list does not name is refused, naming it; a trial listed twice, an empty
-  label or id, or a file name that two motion files match is refused, naming its line.  The
+  label, or a file name that two motion files match is refused, naming its line.  The
   list's trials that no recording matches (a take that failed and was not exported) are
   counted in a note, with their lines.
 """
@@ -32,7 +36,7 @@ import math
 from pathlib import Path
 from typing import NamedTuple
 
-from hrc_viz.data.csv_import import _delimiter, _reader, _to_header, text_encoding
+from hrc_viz.data.csv_import import _delimiter, _reader, _to_header, csv_files, text_encoding
 from hrc_viz.data.format import DatasetError
 
 # this format's columns of a trial list: what names a trial, and what it gives
@@ -41,25 +45,44 @@ KEYS = ("file", "trajectory")
 
 
 class Trial(NamedTuple):
-    """One row of a trial list: its line (1-based), and its fields as written (None: no column)."""
+    """One row of a trial list: its file and line (1-based), and its fields as written (None:
+    no column)."""
 
+    source: Path
     line: int
     label: str
     file: str | None
     trajectory: str | None
     subject: str | None
 
+    @property
+    def at(self) -> str:
+        return f"{self.source} line {self.line}"
 
-def trial_id(text: str) -> str:
-    """An id as it is compared: the same number (``03``, ``3.0`` -> ``3``), else the text
-    whatever the case."""
+
+def _places(trials: list[Trial], most: int = 8, short: bool = False) -> str:
+    """Where ``trials`` are, by file: ``log.csv lines 2, 5; log2.csv line 3``; ``short``: by
+    file name, and the lines alone where there is one file."""
+    by: dict[Path, list[int]] = {}
+    for trial in trials[:most]:
+        by.setdefault(trial.source, []).append(trial.line)
+    said = []
+    for source, lines in by.items():
+        where = "" if short and len(by) == 1 else f"{source.name if short else source} "
+        said.append(f"{where}line{'s' if len(lines) > 1 else ''} {', '.join(map(str, lines))}")
+    return "; ".join(said) + (", ..." if len(trials) > most else "")
+
+
+def trial_id(text: str, offset: int = 0) -> str:
+    """An id as it is compared: the same number (``03``, ``3.0`` -> ``3``), plus ``offset``
+    where it is an integer, else the text whatever the case."""
     text = text.strip()
     try:
         value = float(text)
     except ValueError:
         return text.casefold()
     if math.isfinite(value) and value == int(value):
-        return str(int(value))
+        return str(int(value) + offset)
     return repr(value) if math.isfinite(value) else text.casefold()
 
 
@@ -89,17 +112,36 @@ def _matches(listed: list[str], path: Path) -> int:
 
 
 class TrialList:
-    """A trial list read from ``path`` (the module's docstring says what it holds).
+    """A trial list read from ``path``, or from several files (one per person, as an experiment
+    program writes them), as one list; the module's docstring says what it holds.
 
     ``columns`` maps this format's names (:data:`COLUMNS`) to the list's; ``fill_down`` gives
-    an empty field the value of the row above (a spreadsheet's merged cells)."""
+    an empty label or subject the value of the row above (a spreadsheet's merged cells).
+    ``offset`` is added to the list's trial ids that are integers: PsychoPy's ``trials.thisN``
+    counts from 0 where a motion-capture system numbers its takes from 1 (``offset=1``).  A
+    row that names no trial (its file and trajectory empty: a practice loop's row, a note)
+    is left out, and counted in :meth:`notes`."""
 
     def __init__(
-        self, path: str | Path, columns: dict[str, str] | None = None, fill_down: bool = False
+        self,
+        path: str | Path | list[str | Path],
+        columns: dict[str, str] | None = None,
+        fill_down: bool = False,
+        offset: int = 0,
     ) -> None:
-        self.path = Path(path)
-        if not self.path.is_file():
-            raise DatasetError(f"trial list not found: {self.path} (--trial-list)")
+        given = [Path(p) for p in path] if isinstance(path, (list, tuple)) else [Path(path)]
+        self.paths = []  # a folder stands for its CSV files
+        for p in given:
+            if p.is_dir():
+                self.paths += csv_files(p)
+            elif not p.is_file():
+                raise DatasetError(f"trial list not found: {p} (--trial-list)")
+            else:
+                self.paths.append(p)
+        self.name = (
+            str(self.paths[0]) if len(self.paths) == 1 else f"the {len(self.paths)} trial lists"
+        )
+        self.offset = offset
         wrong = [name for name in columns or {} if name not in COLUMNS]
         if wrong:
             raise DatasetError(
@@ -107,52 +149,23 @@ class TrialList:
                 f"({','.join(COLUMNS)}); give FORMAT=YOURS, e.g. label=target"
             )
         self.trials: list[Trial] = []
-        self.used: set[int] = set()  # the lines of the trials a recording took
-        with self.path.open(newline="", encoding=text_encoding(self.path)) as fh:
-            line, _, sep = _to_header(fh, 1)
-            reader = _reader(fh, sep or _delimiter(fh))
-            header = next(reader, None)
-            where = f"{self.path} line {line} (--trial-list)"
-            at = self._header(header, where, columns or {})
-            self.has = frozenset(at)
-            self.ignored = [
-                h.strip() or f"#{i + 1}" for i, h in enumerate(header) if i not in at.values()
-            ]
-            above: dict[str, str] = {}
-            for row in reader:
-                number = reader.line_num + line - 1
-                where = f"{self.path} line {number} (--trial-list)"
-                if not row or all(not c.strip() for c in row):
-                    continue
-                if len(row) != len(header):
-                    raise DatasetError(
-                        f"{where}: expected {len(header)} fields, as its header has, got {len(row)}"
-                    )
-                field = {name: row[i].strip() for name, i in at.items()}
-                for name, value in field.items():
-                    if value:
-                        above[name] = value
-                    elif fill_down and name in above:
-                        field[name] = above[name]
-                    else:
-                        hint = (
-                            ": no row above it has one (--fill-down)"
-                            if fill_down
-                            else " (where a spreadsheet gives it on a trial's first row only, "
-                            "--fill-down takes it from the row above)"
-                        )
-                        raise DatasetError(f"{where}: empty {name}{hint}")
-                self.trials.append(
-                    Trial(
-                        number,
-                        field["label"],
-                        field.get("file"),
-                        field.get("trajectory"),
-                        field.get("subject"),
-                    )
-                )
+        self.used: set[tuple[Path, int]] = set()  # the trials a recording took
+        self.unnamed: list[Trial] = []  # rows that name no trial, left out
+        self.ignored: list[str] = []
+        has: dict[frozenset[str], Path] = {}
+        for source in self.paths:
+            found = self._read(source, columns or {}, fill_down)
+            has.setdefault(found, source)
+        if len(has) > 1:
+            (a, first), (b, second) = list(has.items())[:2]
+            raise DatasetError(
+                f"the trial lists {first} and {second} have different columns ({','.join(sorted(a))} "
+                f"and {','.join(sorted(b))}): give them the same ones"
+            )
+        self.has = next(iter(has))
         if not self.trials:
-            raise DatasetError(f"{self.path}: no trials after its header (--trial-list)")
+            its = "its header" if len(self.paths) == 1 else "their headers"
+            raise DatasetError(f"{self.name}: no trials after {its} (--trial-list)")
         self._index: dict[tuple[bool, str, str, str], list[Trial]] = {}
         for trial in self.trials:
             for by_subject in (True, False) if "subject" in self.has else (False,):
@@ -160,15 +173,70 @@ class TrialList:
                     by_subject,
                     "/".join(_parts(trial.file)) if trial.file is not None else "",
                     trial_id(trial.subject) if by_subject else "",
-                    trial_id(trial.trajectory) if trial.trajectory is not None else "",
+                    trial_id(trial.trajectory, offset) if trial.trajectory is not None else "",
                 )
                 same = self._index.setdefault(key, [])
                 if same and (by_subject or "subject" not in self.has):
                     raise DatasetError(
-                        f"{self.path} line {trial.line} (--trial-list): lists the trial of line "
-                        f"{same[0].line} again ({self._named(trial)})"
+                        f"{trial.at} (--trial-list): lists the trial of "
+                        f"{same[0].at if same[0].source != trial.source else f'line {same[0].line}'} again "
+                        f"({self._named(trial)})"
                     )
                 same.append(trial)
+
+    def _read(self, source: Path, columns: dict[str, str], fill_down: bool) -> frozenset[str]:
+        """Read one list file's trials; the columns it has, of :data:`COLUMNS`."""
+        with source.open(newline="", encoding=text_encoding(source)) as fh:
+            line, _, sep = _to_header(fh, 1)
+            reader = _reader(fh, sep or _delimiter(fh))
+            header = next(reader, None)
+            at = self._header(header, f"{source} line {line} (--trial-list)", columns)
+            self.ignored += [
+                h.strip() or f"#{i + 1}"
+                for i, h in enumerate(header)
+                if i not in at.values() and (h.strip() or f"#{i + 1}") not in self.ignored
+            ]
+            above: dict[str, str] = {}
+            for row in reader:
+                number = reader.line_num + line - 1
+                where = f"{source} line {number} (--trial-list)"
+                if not row or all(not c.strip() for c in row):
+                    continue
+                if len(row) != len(header):
+                    raise DatasetError(
+                        f"{where}: expected {len(header)} fields, as its header has, got {len(row)}"
+                    )
+                field = {name: row[i].strip() for name, i in at.items()}
+                if not any(field.get(k) for k in KEYS):  # a practice loop's row, a note
+                    self.unnamed.append(Trial(source, number, "", None, None, None))
+                    continue
+                for name, value in field.items():
+                    if value:
+                        above[name] = value
+                    elif fill_down and name in above and name not in KEYS:
+                        field[name] = above[name]
+                    else:
+                        hint = (
+                            ": no row above it has one (--fill-down)"
+                            if fill_down and name not in KEYS
+                            else ": each row of the list is one trial, named by all of "
+                            f"{', '.join(k for k in KEYS if k in at)}"
+                            if name in KEYS
+                            else " (where a spreadsheet gives it on a trial's first row only, "
+                            "--fill-down takes it from the row above)"
+                        )
+                        raise DatasetError(f"{where}: empty {name}{hint}")
+                self.trials.append(
+                    Trial(
+                        source,
+                        number,
+                        field["label"],
+                        field.get("file"),
+                        field.get("trajectory"),
+                        field.get("subject"),
+                    )
+                )
+        return frozenset(at)
 
     @staticmethod
     def _header(header: list[str] | None, where: str, columns: dict[str, str]) -> dict[str, int]:
@@ -233,22 +301,22 @@ class TrialList:
             if best == 0:
                 shown = ", ".join(repr(t.file) for t in list(listed.values())[:4])
                 raise DatasetError(
-                    f"{path} is not in the trial list {self.path} (its file column names "
+                    f"{path} is not in the trial list {self.name} (its file column names "
                     f"{len(listed)} files, e.g. {shown}, compared by name with or without its "
                     "suffix, whatever the case)"
                 )
             tied = [name for name, s in scores.items() if s == best]
             if len(tied) > 1:
-                lines = ", ".join(str(listed[n].line) for n in tied[:4])
                 raise DatasetError(
-                    f"{path} matches {len(tied)} file names of the trial list {self.path} (lines "
-                    f"{lines}): give its folders there too, e.g. P01/trial1"
+                    f"{path} matches {len(tied)} file names of the trial list ("
+                    f"{_places([listed[n] for n in tied])}): give its folders there too, e.g. "
+                    "P01/trial1"
                 )
             name = tied[0]
             if (other := by_name.setdefault(name, path)) is not path:
                 raise DatasetError(
                     f"{other} and {path} both match the trial list's file {listed[name].file!r} "
-                    f"({self.path} line {listed[name].line}): give their folders there, e.g. "
+                    f"({listed[name].at}): give their folders there, e.g. "
                     "P01/trial1"
                 )
             out[path] = name
@@ -263,7 +331,7 @@ class TrialList:
         column)."""
         if "trajectory" in self.has and trajectory is None:
             raise DatasetError(
-                f"{where}: the trial list {self.path} names trials by their trajectory id, and "
+                f"{where}: the trial list {self.name} names trials by their trajectory id, and "
                 "this file has none (no trajectory column): give the list a file column"
             )
         by_subject = subject is not None and "subject" in self.has
@@ -275,40 +343,52 @@ class TrialList:
         )
         found = self._index.get(key, [])
         if len(found) > 1:
-            lines = ", ".join(str(t.line) for t in found[:4])
             raise DatasetError(
-                f"{where}: the trial list {self.path} lists this trial for {len(found)} people "
-                f"(lines {lines}), and the motion file does not say whose it is: give it a "
+                f"{where}: the trial list lists this trial for {len(found)} people "
+                f"({_places(found)}), and the motion file does not say whose it is: give it a "
                 "subject column, or --name-pattern with (?P<subject>...)"
             )
         if not found:
             said = [f"trajectory {trajectory!r}"] if "trajectory" in self.has else []
             said += [f"subject {subject!r}"] if by_subject else []
-            ids = dict.fromkeys(t.trajectory for t in self.trials if t.trajectory is not None)
-            shown = ", ".join(repr(t) for t in list(ids)[:6])
+            listed = dict.fromkeys(t.trajectory for t in self.trials if t.trajectory is not None)
+            shown = ", ".join(repr(t) for t in list(listed)[:6])
             ids = f" (its ids include {shown}, compared as text or as the same number)" * bool(
                 shown
             )
+            if self.offset == 0 and "0" in {trial_id(t) for t in listed}:
+                ids += (
+                    "; the list counts its trials from 0, as PsychoPy's trials.thisN does: "
+                    "where the files count from 1, --trial-list-offset 1 adds 1 to its ids"
+                )
             raise DatasetError(
                 f"{where}: {' of '.join(said) or 'this file'} is not in the trial list "
-                f"{self.path}{ids}"
+                f"{self.name}{ids}"
             )
-        self.used.add(found[0].line)
+        self.used.add((found[0].source, found[0].line))
         return found[0]
 
     def notes(self, motion_subject: bool) -> list[str]:
         """What the list gave, what of it no recording took, and the columns it ignored."""
         gave = "label and subject" if self.gives_subject(motion_subject) else "label"
-        note = f"{self.path.name}: took each recording's {gave} from its trial list"
-        unused = [t.line for t in self.trials if t.line not in self.used]
+        name = self.paths[0].name if len(self.paths) == 1 else self.name
+        its = "its" if len(self.paths) == 1 else "their"
+        note = f"{name}: gave each recording its {gave}"
+        if self.offset:
+            note += f", their ids {self.offset:+d} (--trial-list-offset)"
+        unused = [t for t in self.trials if (t.source, t.line) not in self.used]
         if unused:
-            lines = ", ".join(map(str, unused[:8])) + (", ..." if len(unused) > 8 else "")
             note += (
-                f"; {len(unused)} of its {len(self.trials)} trials "
-                f"match{'es' if len(unused) == 1 else ''} no recording "
-                f"(line{'s' if len(unused) > 1 else ''} {lines})"
+                f"; {len(unused)} of {its} {len(self.trials)} trials "
+                f"match{'es' if len(unused) == 1 else ''} no recording ({_places(unused, short=True)})"
             )
         out = [note]
+        if self.unnamed:
+            out.append(
+                f"{name}: left out {len(self.unnamed)} row{'s' if len(self.unnamed) > 1 else ''} "
+                f"naming no trial (no {' or '.join(k for k in KEYS if k in self.has)}; another "
+                f"loop's rows, or notes: {_places(self.unnamed, short=True)})"
+            )
         if self.ignored:
-            out.append(f"{self.path.name}: ignored its columns {', '.join(self.ignored)}")
+            out.append(f"{name}: ignored {its} columns {', '.join(self.ignored)}")
         return out
