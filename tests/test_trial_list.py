@@ -4,6 +4,8 @@ refuses, and the same join for C3D files."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from c3d_writer import write_c3d
@@ -13,6 +15,8 @@ from hrc_viz.data.c3d import read_c3d
 from hrc_viz.data.csv_import import ignored_columns, read_csv
 from hrc_viz.data.format import DatasetError, load
 from hrc_viz.data.trial_list import TrialList, trial_id
+
+FIXTURES = Path(__file__).parent / "data" / "c3d"
 
 TARGETS = ("left", "right", "top", "bottom")
 
@@ -147,6 +151,129 @@ def test_one_psychopy_data_file_per_person_counting_trials_from_0(tmp_path):
     with pytest.raises(DatasetError, match=r"a.csv and .*b.csv have different columns "
                        r"\(label,subject,trajectory and label,trajectory\)"):  # fmt: skip
         TrialList([tmp_path / "a.csv", tmp_path / "b.csv"])
+
+
+def _session(recordings, rest: int = 15):
+    """The recordings of one person as one continuous session at 50 Hz, each after ``rest``
+    samples of the hand still at its start, t in ms from 1000: the session's rows, and each
+    reach's rows with its first and last t."""
+    rows, spans = [], []
+    t = 1000.0
+    for _, _, _, reach in recordings:
+        for _ in range(rest):
+            rows.append((t, *reach[0, 1:]))
+            t += 20.0
+        first = t
+        for sample in reach:
+            rows.append((t, *sample[1:]))
+            t += 20.0
+        spans.append((first, t - 20.0))
+    return rows, spans
+
+
+def _write_rows(path, header: str, rows) -> None:
+    lines = [f"{t:.0f},{x:.5f},{y:.5f},{z:.5f}" for t, x, y, z in rows]
+    path.write_text(header + "\n" + "\n".join(lines) + "\n")
+
+
+def test_a_continuous_session_is_cut_at_the_times_its_trial_log_gives(tmp_path):
+    """A session recorded whole (t in ms), with a trial log giving each trial's onset and
+    offset in the same clock: each trial is the rows from its start to its end, read exactly
+    as those rows written with their labels, and the rest between is left out and counted;
+    without an end column a trial runs to the next one's start."""
+    recordings = _recordings(seed=9, people=1, per_person=5)
+    rows, spans = _session(recordings)
+    motion = tmp_path / "stream.csv"
+    _write_rows(motion, "t,x,y,z", rows)
+    log = tmp_path / "log.csv"
+    log.write_text("onset,offset,target\n" + "".join(
+        f"{a:.0f},{b + 10:.0f},{g}\n" for (a, b), (_, _, g, _) in zip(spans, recordings)))  # fmt: skip
+    columns = {"start": "onset", "end": "offset", "label": "target"}
+    reference = tmp_path / "reference.csv"
+    body = ["trajectory,t,x,y,z,label"]
+    for k, ((a, b), (_, _, g, _)) in enumerate(zip(spans, recordings)):
+        body += [f"{k},{t:.0f},{x:.5f},{y:.5f},{z:.5f},{g}" for t, x, y, z in rows if a <= t <= b]
+    reference.write_text("\n".join(body) + "\n")
+    notes: list[str] = []
+    ds = read_csv(motion, 50.0, t_unit="ms", notes=notes, trial_list=TrialList(log, columns))
+    want = read_csv(reference, 50.0, t_unit="ms")
+    assert len(ds) == 5 and [ds.class_names[k] for k in ds.labels] == [
+        g for _, _, g, _ in recordings
+    ]
+    for k in range(5):
+        np.testing.assert_array_equal(ds.trajectory(k), want.trajectory(k))
+    assert notes[0] == (
+        "log.csv: cut the motion files into 5 trials at its trials' times (start and end), and "
+        "gave each its label; left out 75 rows outside every trial"
+    )
+    # without an end, each trial runs to the next start, the last to the file's end
+    log.write_text("onset,target\n" + "".join(
+        f"{a:.0f},{g}\n" for (a, _), (_, _, g, _) in zip(spans, recordings)))  # fmt: skip
+    ds = read_csv(
+        motion,
+        50.0,
+        t_unit="ms",
+        trial_list=TrialList(log, {"start": "onset", "label": "target"}),
+    )
+    ends = [a for a, _ in spans[1:]] + [rows[-1][0] + 20]
+    assert [len(ds.trajectory(k)) for k in range(5)] == [
+        round((e - a) / 20) for (a, _), e in zip(spans, ends)
+    ]
+    # the times' refusals: overlapping trials, an end before the start, a time not a number
+    for text, match in [
+        ("onset,offset,target\n1000,1500,a\n1400,1800,b\n", r"log.csv line 3 \(--trial-list\): "
+         r"its trial starts at 1400, before the trial of .*log.csv line 2 ends \(1500\)"),
+        ("onset,offset,target\n1000,900,a\n", r"line 2 \(--trial-list\): ends at 900, not after "
+         r"it starts \(1000\)"),
+        ("onset,offset,target\nsoon,1500,a\n", r"line 2 \(--trial-list\): start 'soon' is "
+         r"neither a number nor a clock time, as .*stream.csv's t is read"),
+    ]:  # fmt: skip
+        log.write_text(text)
+        with pytest.raises(DatasetError, match=match):
+            read_csv(motion, 50.0, t_unit="ms", trial_list=TrialList(log, columns))
+    log.write_text("onset,offset,target\n1000,1500,a\n")
+    second = tmp_path / "stream2.csv"
+    second.write_text(motion.read_text())
+    with pytest.raises(DatasetError, match=r"gives its trials' times \(start\) and no file: with "
+                       r"2 motion files, give each trial's file there"):  # fmt: skip
+        read_csv([motion, second], 50.0, t_unit="ms", trial_list=TrialList(log, columns))
+    second.write_text("trajectory,t,x,y,z\n1,1000,0,0,0\n1,1020,0,0,0\n")
+    with pytest.raises(DatasetError, match=r"stream2.csv: the trial list .* cuts a session at "
+                       r"its trials' times \(start\), and this file has a trajectory column"):  # fmt: skip
+        read_csv(second, 50.0, t_unit="ms", trial_list=TrialList(log, columns))
+    with pytest.raises(DatasetError, match=r"gives its trials' times \(start\): import-c3d cuts"):
+        read_c3d(
+            FIXTURES / "reach_float.c3d", 50.0, "RFIN", None, trial_list=TrialList(log, columns)
+        )
+
+
+def test_sessions_of_several_people_are_cut_at_each_persons_trial_times(tmp_path):
+    """Two people's sessions, one file each, and one log naming each trial's file, its person
+    and its times as clock times: each person's trials from their own file, read exactly as
+    the reference of their rows."""
+    recordings = _recordings(seed=10, people=2, per_person=3)
+    log_rows = ["file,participant,onset,offset,target"]
+    body = ["trajectory,subject,t,x,y,z,label"]
+    files = []
+    for person in (1, 2):
+        mine = [r for r in recordings if r[0] == person]
+        rows, spans = _session(mine)
+        path = tmp_path / f"P{person}_stream.csv"
+        clock = lambda ms: f"2026-12-01T10:{int(ms // 60000):02d}:{ms % 60000 / 1000:06.3f}"  # noqa: E731
+        path.write_text("time,x,y,z\n" + "".join(
+            f"{clock(t)},{x:.5f},{y:.5f},{z:.5f}\n" for t, x, y, z in rows))  # fmt: skip
+        files.append(path)
+        for (a, b), (_, trial, g, _) in zip(spans, mine):
+            log_rows.append(f"P{person}_stream.csv,P0{person},{clock(a)},{clock(b + 10)},{g}")
+            body += [f"{trial},P0{person},{t / 1000:.3f},{x:.5f},{y:.5f},{z:.5f},{g}"
+                     for t, x, y, z in rows if a <= t <= b]  # fmt: skip
+    log = tmp_path / "log.csv"
+    log.write_text("\n".join(log_rows[:1] + log_rows[:0:-1]) + "\n")  # in another order
+    reference = tmp_path / "reference.csv"
+    reference.write_text("\n".join(body) + "\n")
+    columns = {"subject": "participant", "start": "onset", "end": "offset", "label": "target"}
+    ds = read_csv(files, 50.0, columns={"t": "time"}, trial_list=TrialList(log, columns))
+    _same(ds, read_csv(reference, 50.0))
 
 
 def test_a_folder_of_one_file_per_trial_takes_label_and_person_from_a_list_of_file_names(tmp_path):

@@ -181,7 +181,8 @@ def _trial_list_arguments(p) -> None:
         "trial log), or several (one per person), or a folder of them: each trial's label, and "
         "subject where the motion files do not say who, by file (the motion file's name, with "
         "or without its suffix), by trajectory id, or both (and by subject where the motion "
-        "files give one); its other columns are ignored, and its rows that name no trial",
+        "files give one); or a session recorded whole cut at each trial's start (and end) in "
+        "the clock of t; its other columns are ignored, and its rows that name no trial",
     )
     p.add_argument(
         "--trial-list-offset",
@@ -194,8 +195,9 @@ def _trial_list_arguments(p) -> None:
     p.add_argument(
         "--trial-list-columns",
         metavar="FORMAT=YOURS,...",
-        help="the trial list's names for its columns file, trajectory, subject and label, e.g. "
-        "trajectory=trial,label=target,subject=participant (those not given keep their names)",
+        help="the trial list's names for its columns file, trajectory, subject, label, start and "
+        "end, e.g. trajectory=trial,label=target,subject=participant or start=onset,end=offset "
+        "(those not given keep their names)",
     )
 
 

@@ -453,6 +453,12 @@ def read_c3d(
     paths = csv_files(path, C3D_SUFFIXES)
     pattern = _name_pattern(name_pattern)
     if trial_list is not None:
+        if trial_list.timed:
+            raise DatasetError(
+                f"the trial list {trial_list.name} gives its trials' times (start): import-c3d "
+                "cuts a session at the events its file marks (--cut-at), and a list by file, "
+                "or by file and trial number"
+            )
         if pattern is not None and "label" in pattern.groupindex:
             raise DatasetError(
                 "--name-pattern reads the label from the files' names and --trial-list gives "

@@ -293,6 +293,17 @@ def read_csv(
             "--trials-by finds trials without ids, which --trial-list cannot name: give the "
             "files a trajectory column, or one file per trial"
         )
+    if (
+        trial_list is not None
+        and trial_list.timed
+        and len(paths) > 1
+        and ("file" not in trial_list.has)
+    ):
+        raise DatasetError(
+            f"the trial list {trial_list.name} gives its trials' times (start) and no file: "
+            f"with {len(paths)} motion files, give each trial's file there (a file column), or "
+            "import one session at a time"
+        )
     listed_files = trial_list.files(paths) if trial_list is not None else {}
     read = _Read()
     delimiters: dict[str, list[Path]] = {}
@@ -744,7 +755,24 @@ def _read_file(
             if unnamed:
                 read.unnamed[path] = unnamed
         comma = delimiter == ";"
+
+        def parse(text: str, where: str) -> float:
+            """A trial list's time, read as this file's t is."""
+            try:
+                return _time(text, where, comma, units, read)
+            except DatasetError:
+                raise DatasetError(
+                    f"{where} {text!r} is neither a number nor a clock time, as {path}'s t is read"
+                ) from None
+
         whole = "trajectory" not in header
+        timed = listed is not None and listed.timed
+        if timed and not whole:
+            raise DatasetError(
+                f"{path}: the trial list {listed.name} cuts a session at its trials' times "
+                "(start), and this file has a trajectory column: a list of times reads a file "
+                "that is one recording, and a list of ids (trajectory) one of several"
+            )
         motion_subject = "subject" in header or "subject" in named
         read.motion_subject |= motion_subject
         with_subject = motion_subject or (
@@ -802,12 +830,18 @@ def _read_file(
             if traj is not None and not traj:
                 raise DatasetError(f"{where}: empty trajectory id{hint}")
             origin = f"{path} (its name)" if "subject" in named else where
+            t = _time(field["t"], where, comma, units, read)
             if listed is not None:  # --trial-list: the label (and who) from the list's row
                 if motion_subject and not field["subject"]:
                     raise DatasetError(f"{where}: empty subject (who made the recording){hint}")
-                trial = listed.trial(
-                    listed_file, field["subject"] if motion_subject else None, traj, where
-                )
+                who = field["subject"] if motion_subject else None
+                if timed:  # the trial whose times hold t, or none: left out, and counted
+                    trial = listed.timed_trial(listed_file, who, t, parse, (comma, units), where)
+                    if trial is None:
+                        continue
+                    traj = trial.trajectory or f"{trial.source.name} line {trial.line}"
+                else:
+                    trial = listed.trial(listed_file, who, traj, where)
                 field["label"] = trial.label
                 if listed.gives_subject(motion_subject):
                     field["subject"] = trial.subject
@@ -815,7 +849,6 @@ def _read_file(
             label = field["label"]
             if not label:
                 raise DatasetError(f"{where}: empty label{hint}")
-            t = _time(field["t"], where, comma, units, read)
             xyz = [
                 _number(field[name], name, where, allow_missing=True, decimal_comma=comma)
                 for name in "xyz"
@@ -893,7 +926,7 @@ def _read_file(
         )
         said = " and ".join(f"{raw[i].strip()} is {v}" for i, v in chosen)
         raise DatasetError(f"{path}: no row where {said} (--where); {values}")
-    return delimiter, with_subject, whole and not by, stated
+    return delimiter, with_subject, whole and not by and not timed, stated
 
 
 def _person_trajectory(

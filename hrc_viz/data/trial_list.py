@@ -20,6 +20,11 @@ import joins the two: each recording of the motion files takes its ``label`` (an
   are one trial); file names whatever the case, ``\\`` read as ``/`` (a list written on
   Windows), and from the end of the path: a list's ``P01/trial1`` is
   ``data/P01/trial1.csv``.
+* A session recorded whole (a motion file with no trajectory column) is cut at the trials'
+  times where the list gives them: ``start`` and, optionally, ``end`` (without it, a trial runs
+  to the next one's start), in the clock and unit of the motion file's ``t`` (a number in
+  ``--t-unit``, or a clock time).  Its rows outside every trial are left out, and counted.
+  ``file`` and ``subject`` then say whose session a trial is in, and ``trajectory`` names it.
 * Several lists (an experiment program's data file per person), or a folder of them, are one
   list.  An offset is added to its integer ids where they count from 0 (PsychoPy's
   ``trials.thisN``) and the motion files' from 1.  A row that names no trial (its file and
@@ -32,7 +37,9 @@ import joins the two: each recording of the motion files takes its ``label`` (an
 
 from __future__ import annotations
 
+import bisect
 import math
+from collections.abc import Callable, Hashable
 from pathlib import Path
 from typing import NamedTuple
 
@@ -40,8 +47,9 @@ from hrc_viz.data.csv_import import _delimiter, _reader, _to_header, csv_files, 
 from hrc_viz.data.format import DatasetError
 
 # this format's columns of a trial list: what names a trial, and what it gives
-COLUMNS = ("file", "trajectory", "subject", "label")
+COLUMNS = ("file", "trajectory", "subject", "label", "start", "end")
 KEYS = ("file", "trajectory")
+NAMING = ("file", "trajectory", "start")  # a row with none of them names no trial
 
 
 class Trial(NamedTuple):
@@ -54,6 +62,8 @@ class Trial(NamedTuple):
     file: str | None
     trajectory: str | None
     subject: str | None
+    start: str | None = None
+    end: str | None = None
 
     @property
     def at(self) -> str:
@@ -166,6 +176,10 @@ class TrialList:
         if not self.trials:
             its = "its header" if len(self.paths) == 1 else "their headers"
             raise DatasetError(f"{self.name}: no trials after {its} (--trial-list)")
+        # start (and end): the list cuts each motion file at its trials' times
+        self.timed = "start" in self.has
+        self.outside = 0  # rows of the motion files outside every trial (left out)
+        self._spans: dict[tuple, tuple[list[float], list[float], list[Trial]]] = {}
         self._index: dict[tuple[bool, str, str, str], list[Trial]] = {}
         for trial in self.trials:
             for by_subject in (True, False) if "subject" in self.has else (False,):
@@ -175,8 +189,10 @@ class TrialList:
                     trial_id(trial.subject) if by_subject else "",
                     trial_id(trial.trajectory, offset) if trial.trajectory is not None else "",
                 )
+                if self.timed:  # a file's (and a person's) trials, told apart by their times
+                    key = key[:3]
                 same = self._index.setdefault(key, [])
-                if same and (by_subject or "subject" not in self.has):
+                if same and (by_subject or "subject" not in self.has) and not self.timed:
                     raise DatasetError(
                         f"{trial.at} (--trial-list): lists the trial of "
                         f"{same[0].at if same[0].source != trial.source else f'line {same[0].line}'} again "
@@ -207,21 +223,21 @@ class TrialList:
                         f"{where}: expected {len(header)} fields, as its header has, got {len(row)}"
                     )
                 field = {name: row[i].strip() for name, i in at.items()}
-                if not any(field.get(k) for k in KEYS):  # a practice loop's row, a note
+                if not any(field.get(k) for k in NAMING):  # a practice loop's row, a note
                     self.unnamed.append(Trial(source, number, "", None, None, None))
                     continue
                 for name, value in field.items():
                     if value:
                         above[name] = value
-                    elif fill_down and name in above and name not in KEYS:
+                    elif fill_down and name in above and name not in NAMING + ("end",):
                         field[name] = above[name]
                     else:
                         hint = (
                             ": no row above it has one (--fill-down)"
-                            if fill_down and name not in KEYS
+                            if fill_down and name not in NAMING + ("end",)
                             else ": each row of the list is one trial, named by all of "
-                            f"{', '.join(k for k in KEYS if k in at)}"
-                            if name in KEYS
+                            f"{', '.join(k for k in NAMING + ('end',) if k in at)}"
+                            if name in NAMING + ("end",)
                             else " (where a spreadsheet gives it on a trial's first row only, "
                             "--fill-down takes it from the row above)"
                         )
@@ -234,6 +250,8 @@ class TrialList:
                         field.get("file"),
                         field.get("trajectory"),
                         field.get("subject"),
+                        field.get("start"),
+                        field.get("end"),
                     )
                 )
         return frozenset(at)
@@ -260,11 +278,14 @@ class TrialList:
                 )
         if len(set(at.values())) < len(at):
             raise DatasetError(f"{where}: one column is given for two of the list's")
-        if "label" not in at or not any(k in at for k in KEYS):
+        if "end" in at and "start" not in at:
+            raise DatasetError(f"{where}: a column end needs a column start (the trial's times)")
+        if "label" not in at or not any(k in at for k in NAMING):
             lacking = "label" if "label" not in at else "file or trajectory (which trial a row is)"
             raise DatasetError(
                 f"{where}: no column {lacking}; a trial list names label and file or trajectory "
-                f"(and optionally subject), or gives them with --trial-list-columns, e.g. "
+                f"(or start, the trial's time), and optionally subject, or gives them with "
+                "--trial-list-columns, e.g. "
                 f"label=target,trajectory=trial; the header has {','.join(h.strip() for h in header)}"
             )
         return at
@@ -368,12 +389,85 @@ class TrialList:
         self.used.add((found[0].source, found[0].line))
         return found[0]
 
+    def timed_trial(
+        self,
+        file: str | None,
+        subject: str | None,
+        t: float,
+        parse: Callable[[str, str], float],
+        kind: Hashable,
+        where: str,
+    ) -> Trial | None:
+        """The list's trial whose times hold ``t``, a row of ``file`` (as :meth:`files` gives
+        it) by ``subject`` (None where the motion files do not say who), or None where no
+        trial does (the row is left out, and counted).  A trial runs from its ``start`` to its
+        ``end``, or without that column to the next trial's start (the last one to the file's
+        end).  ``parse`` reads a time as the motion file's ``t`` is read (its unit, or a clock
+        time), and ``kind`` says how it reads (the times are read once for each kind)."""
+        by_subject = subject is not None and "subject" in self.has
+        key = (
+            by_subject,
+            file if "file" in self.has else "",
+            trial_id(subject) if by_subject else "",
+        )
+        if (key, kind) not in self._spans:
+            self._spans[(key, kind)] = self._times(self._index.get(key, []), parse)
+        starts, ends, trials = self._spans[(key, kind)]
+        if not trials:
+            whose = f"subject {subject!r}" if by_subject else "this file"
+            raise DatasetError(f"{where}: the trial list {self.name} has no trials of {whose}")
+        k = bisect.bisect_right(starts, t) - 1
+        if k < 0 or t >= ends[k]:
+            self.outside += 1
+            return None
+        self.used.add((trials[k].source, trials[k].line))
+        return trials[k]
+
+    @staticmethod
+    def _times(
+        trials: list[Trial], parse: Callable[[str, str], float]
+    ) -> tuple[list[float], list[float], list[Trial]]:
+        """``trials``' starts and ends, in the order of their starts (an end missing: the
+        next start), checked: each ends after it starts, and none begins before the one
+        before it ends."""
+        spans = []
+        for trial in trials:
+            where = f"{trial.at} (--trial-list)"
+            start = parse(trial.start, f"{where}: start")
+            end = parse(trial.end, f"{where}: end") if trial.end is not None else None
+            if end is not None and not end > start:
+                raise DatasetError(
+                    f"{where}: ends at {trial.end}, not after it starts ({trial.start})"
+                )
+            spans.append((start, end, trial))
+        spans.sort(key=lambda span: span[0])
+        starts = [a for a, _, _ in spans]
+        ends = [
+            b if b is not None else (starts[k + 1] if k + 1 < len(spans) else math.inf)
+            for k, (_, b, _) in enumerate(spans)
+        ]
+        for k in range(1, len(spans)):
+            if starts[k] < ends[k - 1] or starts[k] == starts[k - 1]:
+                raise DatasetError(
+                    f"{spans[k][2].at} (--trial-list): its trial starts at {spans[k][2].start}, "
+                    f"before the trial of {spans[k - 1][2].at} ends ({spans[k - 1][2].end})"
+                )
+        return starts, ends, [trial for _, _, trial in spans]
+
     def notes(self, motion_subject: bool) -> list[str]:
         """What the list gave, what of it no recording took, and the columns it ignored."""
         gave = "label and subject" if self.gives_subject(motion_subject) else "label"
         name = self.paths[0].name if len(self.paths) == 1 else self.name
         its = "its" if len(self.paths) == 1 else "their"
         note = f"{name}: gave each recording its {gave}"
+        if self.timed:
+            times = "start and end" if "end" in self.has else "start"
+            note = (
+                f"{name}: cut the motion files into {len(self.used)} trials at {its} trials' "
+                f"times ({times}), and gave each its {gave}"
+            )
+            if self.outside:
+                note += f"; left out {self.outside} rows outside every trial"
         if self.offset:
             note += f", their ids {self.offset:+d} (--trial-list-offset)"
         unused = [t for t in self.trials if (t.source, t.line) not in self.used]
@@ -386,7 +480,7 @@ class TrialList:
         if self.unnamed:
             out.append(
                 f"{name}: left out {len(self.unnamed)} row{'s' if len(self.unnamed) > 1 else ''} "
-                f"naming no trial (no {' or '.join(k for k in KEYS if k in self.has)}; another "
+                f"naming no trial (no {' or '.join(k for k in NAMING if k in self.has)}; another "
                 f"loop's rows, or notes: {_places(self.unnamed, short=True)})"
             )
         if self.ignored:
