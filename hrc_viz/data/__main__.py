@@ -1,8 +1,10 @@
-"""CLI: ``python -m hrc_viz.data {generate,import-csv,import-c3d,merge,augment,subset,info,trim,to-cell,demo,drags}``.
+"""CLI: ``python -m hrc_viz.data {generate,import-csv,import-c3d,import-xdf,merge,augment,subset,info,trim,
+to-cell,demo,drags}``.
 
 generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{train,val,test}.npz, reference.json
 import-csv  IN.csv --out OUT.npz  (or import) your recordings (trajectory,t,x,y,z,label[,subject]), resampled
 import-c3d  IN.c3d --out OUT.npz --marker M --name-pattern RE [--cut-at E]   motion-capture C3D files, one reach each
+import-xdf  IN.xdf --out OUT.npz --stream S --channels X,Y,Z --cut-at START[,STOP]   LSL recordings (LabRecorder)
 merge       A.npz B.npz ... --out OUT.npz   dataset files (e.g. perception track's, one reach each) as one
 augment     IN.npz --out OUT.npz --to N [--seed S] [--plot PNG]   any dataset grown to N by DMP copies
 subset      IN.npz --out OUT.npz --subjects S.. [--per-subject N --seed S]   some people, N recordings each
@@ -385,6 +387,71 @@ def main(argv: list[str] | None = None) -> int:
     )
     _trial_list_arguments(c3d)
     _longest_argument(c3d)
+    xdf = sub.add_parser(
+        "import-xdf",
+        help="convert Lab Streaming Layer recordings (LabRecorder's XDF files) to the dataset format",
+        description="The hand is three channels (--channels) of a numeric stream (--stream: a "
+        "motion-capture system's or a hand tracker's LSL stream), in the unit its description "
+        "gives (or --unit), its time stamps in the recorder's clock (each stream's clock "
+        "offsets applied). Each file is one reach, or with --cut-at the trials a string stream's "
+        "markers mark (--markers: an experiment program's), from each START marker to the next "
+        "or to its STOP. The target comes from the START marker's text, with (?P<label>...) in "
+        "START, from the file's path (--name-pattern), or from a list of the trials "
+        "(--trial-list). Without --stream or --channels where they are needed, the error lists "
+        "the file's streams or the stream's channels.",
+    )
+    xdf.add_argument(
+        "xdf", nargs="+", metavar="IN.xdf", help="an XDF file, or several, or a folder of them"
+    )
+    xdf.add_argument("--out", required=True, metavar="OUT.npz")
+    xdf.add_argument(
+        "--stream",
+        metavar="NAME",
+        help="the stream the hand is in: its name or type, or #ID (default: the file's only "
+        "numeric stream)",
+    )
+    xdf.add_argument(
+        "--channels",
+        metavar="X,Y,Z",
+        help="the hand's x, y, z channels, by their labels (Hand_X,Hand_Y,Hand_Z) or positions "
+        "(#1,#2,#3) (default: the stream's three, where it has three)",
+    )
+    xdf.add_argument(
+        "--markers",
+        metavar="NAME",
+        help="the marker stream --cut-at reads: its name or type, or #ID (default: the file's only "
+        "string stream)",
+    )
+    xdf.add_argument(
+        "--cut-at",
+        metavar="START[,STOP]",
+        help="cut the session at its markers: regular expressions matching a whole marker text, "
+        "each trial from a START marker to the next, or to the first STOP after it; "
+        "(?P<label>...) in START reads the trial's target from the marker, e.g. "
+        "'trial_start_(?P<label>[0-9]+),trial_end'",
+    )
+    xdf.add_argument(
+        "--name-pattern",
+        metavar="REGEX",
+        help="read each file's label and/or subject from its path, with the named groups "
+        "(?P<label>...) and (?P<subject>...)",
+    )
+    xdf.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")
+    xdf.add_argument("--class-names", help="comma-separated class names, in class-index order")
+    xdf.add_argument(
+        "--first-label",
+        type=int,
+        default=0,
+        metavar="N",
+        help="integer labels count from N (default 0; 1 for labels 1..N, named as written)",
+    )
+    xdf.add_argument(
+        "--unit",
+        choices=LENGTH_UNITS,
+        help="unit of the hand's channels, where the stream's description gives none",
+    )
+    _trial_list_arguments(xdf)
+    _longest_argument(xdf)
     mer = sub.add_parser(
         "merge",
         help="join dataset files into one (e.g. perception track's, one reach each)",
@@ -609,6 +676,28 @@ def main(argv: list[str] | None = None) -> int:
                 _trial_list(args),
             )
             _report_import(ds, args.out, csv_files(args.c3d, C3D_SUFFIXES), notes, _cell(cfg))
+        elif args.command == "import-xdf":
+            from hrc_viz.data.csv_import import csv_files
+            from hrc_viz.data.xdf import XDF_SUFFIXES, read_xdf
+
+            names = args.class_names.split(",") if args.class_names else None
+            notes = []
+            ds = read_xdf(
+                args.xdf,
+                args.rate or cfg.camera.rate_hz,
+                args.stream,
+                args.channels,
+                args.markers,
+                args.cut_at,
+                args.name_pattern,
+                _trial_list(args),
+                names,
+                args.first_label,
+                args.unit,
+                notes,
+                args.longest,
+            )
+            _report_import(ds, args.out, csv_files(args.xdf, XDF_SUFFIXES), notes, _cell(cfg))
         elif args.command == "merge":
             resolved = [Path(name).resolve() for name in args.inputs]
             twice = next((n for n, r in zip(args.inputs, resolved) if resolved.count(r) > 1), None)
