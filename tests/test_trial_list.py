@@ -42,6 +42,16 @@ def _lines(rows) -> list[str]:
     return [f"{t:.3f},{x:.5f},{y:.5f},{z:.5f}" for t, x, y, z in rows]
 
 
+def _motion(path, recordings, header: str = "subject,trajectory", person: str = "P{:02d}"):
+    """The recordings' samples without their targets, a row per sample: ``header``'s two
+    columns (the person, written as ``person`` formats it, and the trial), then t, x, y, z."""
+    body = [f"{header},t,x,y,z"]
+    for who, trial, _, rows in recordings:
+        body += [f"{person.format(who)},{trial},{line}" for line in _lines(rows)]
+    path.write_text("\n".join(body) + "\n")
+    return path
+
+
 def _reference(tmp_path, recordings):
     """The same recordings in one file with their labels and people in columns."""
     path = tmp_path / "reference.csv"
@@ -71,11 +81,7 @@ def test_a_session_file_takes_labels_from_its_trial_log_by_person_and_trial(tmp_
     its own and a trial that was not recorded: read exactly as the file with the labels in it,
     and the note says what the list gave, what it left, and what it ignored."""
     recordings = _recordings()
-    motion = tmp_path / "session.csv"
-    body = ["participant,trial,t,x,y,z"]
-    for person, trial, _, rows in recordings:
-        body += [f"P{person:02d},{trial},{line}" for line in _lines(rows)]
-    motion.write_text("\n".join(body) + "\n")
+    motion = _motion(tmp_path / "session.csv", recordings, "participant,trial")
     log = tmp_path / "trials.csv"
     rows = ["participant;trials.thisN;target;rt;condition"]
     order = np.random.default_rng(0).permutation(len(recordings))
@@ -112,11 +118,7 @@ def test_one_psychopy_data_file_per_person_counting_trials_from_0(tmp_path):
     as the file with the labels in it, and the practice rows are left out and counted; without
     it, the refusal names the offset."""
     recordings = _recordings(seed=6, people=2, per_person=4)
-    motion = tmp_path / "session.csv"
-    body = ["subject,trajectory,t,x,y,z"]
-    for person, trial, _, rows in recordings:
-        body += [f"P{person:02d},{trial},{line}" for line in _lines(rows)]
-    motion.write_text("\n".join(body) + "\n")
+    motion = _motion(tmp_path / "session.csv", recordings)
     logs = tmp_path / "psychopy"
     logs.mkdir()
     for person in (1, 2):
@@ -410,11 +412,7 @@ def test_c3d_files_and_a_sessions_trials_take_their_labels_from_a_trial_list(tmp
 
 def test_the_cli_reads_a_trial_list_as_the_readme_shows(tmp_path, capsys):
     recordings = _recordings(seed=8, people=2, per_person=3)
-    motion = tmp_path / "motion.csv"
-    body = ["subject,trajectory,t,x,y,z"]
-    for person, trial, _, rows in recordings:
-        body += [f"{person},{trial},{line}" for line in _lines(rows)]
-    motion.write_text("\n".join(body) + "\n")
+    motion = _motion(tmp_path / "motion.csv", recordings, person="{}")
     log = tmp_path / "trials.csv"
     log.write_text("participant,trial,target\n" + "".join(
         f"{p},{t},{g}\n" for p, t, g, _ in recordings))  # fmt: skip

@@ -5,6 +5,8 @@ and what is refused."""
 
 from __future__ import annotations
 
+import gzip
+
 import numpy as np
 import pytest
 from xdf_writer import DTYPES, XdfStream, write_xdf
@@ -53,6 +55,13 @@ def test_every_channel_format_and_its_time_stamps_read_as_written(tmp_path, fmt)
             deduced[k] = deduced[k - 1] + 1 / 50.0
     np.testing.assert_array_equal(numbers.stamps, deduced)
     assert [w[0] for w in words.values] == texts and rec.cut_short_at is None
+
+
+def test_x_y_z_channels_of_one_name_are_found_for_the_hint():
+    from hrc_viz.data.xdf import _triples
+
+    labels = ["Frame", "RFIN.x", "RFIN.y", "RFIN.z", "hand X", "hand Y", "hand Z", "Wrist_X"]
+    assert _triples(labels) == [("RFIN.x", "RFIN.y", "RFIN.z"), ("hand X", "hand Y", "hand Z")]
 
 
 def test_clock_offsets_move_a_stream_into_the_recorders_clock():
@@ -201,7 +210,8 @@ def test_what_an_xdf_import_refuses_names_the_problem(tmp_path):
          r"'Mocap' \(type MoCap, 6 float32 channels, at 120 Hz, \d+ samples\); #2 "
          r"'PsychoPyMarkers' \(type Markers, 1 string channel, irregular"),
         ({"stream": "Mocap", "cut_at": label}, r"stream 'Mocap' has 6 channels; give the hand's "
-         r"x, y, z with --channels X,Y,Z \(labels or #positions\): #1 Hand_X, #2 Hand_Y"),
+         r"x, y, z with --channels X,Y,Z \(labels or #positions\), e.g. --channels "
+         r"Hand_X,Hand_Y,Hand_Z: #1 Hand_X, #2 Hand_Y"),
         ({"stream": "Mocap", "channels": "Hand_X,Hand_Y,Wrist_Z", "cut_at": label},
          r"no channel labelled 'Wrist_Z' \(--channels\)"),
         ({"stream": "PsychoPyMarkers", "channels": hand, "cut_at": label},
@@ -218,6 +228,14 @@ def test_what_an_xdf_import_refuses_names_the_problem(tmp_path):
     ]:  # fmt: skip
         with pytest.raises(DatasetError, match=match):
             read_xdf(path, 30.0, **kwargs)
+    # compressed (.xdfz), as pyxdf reads it too
+    (tmp_path / "P04_session.xdfz").write_bytes(gzip.compress(path.read_bytes()))
+    for name in ("P04_session.xdf", "P04_session.xdfz"):
+        ds = read_xdf(tmp_path / name, 30.0, "Mocap", hand, None, label)
+        assert [ds.class_names[k] for k in ds.labels] == ["left"]
+    (tmp_path / "damaged.xdfz").write_bytes(gzip.compress(path.read_bytes())[:-30])
+    with pytest.raises(DatasetError, match=r"damaged.xdfz: compressed with gzip, and damaged"):
+        read_xdf(tmp_path / "damaged.xdfz", 30.0, cut_at=label)
     (tmp_path / "not.xdf").write_bytes(b"XDG:....")
     with pytest.raises(DatasetError, match=r"not.xdf is not an XDF file"):
         read_xdf(tmp_path / "not.xdf", 30.0, cut_at=label)

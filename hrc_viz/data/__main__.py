@@ -401,7 +401,10 @@ def main(argv: list[str] | None = None) -> int:
         "the file's streams or the stream's channels.",
     )
     xdf.add_argument(
-        "xdf", nargs="+", metavar="IN.xdf", help="an XDF file, or several, or a folder of them"
+        "xdf",
+        nargs="+",
+        metavar="IN.xdf",
+        help="an XDF file (also compressed, .xdfz), or several, or a folder of them",
     )
     xdf.add_argument("--out", required=True, metavar="OUT.npz")
     xdf.add_argument(

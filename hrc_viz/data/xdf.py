@@ -31,10 +31,12 @@ bytes (``Length`` counts the tag and the content), a 16-bit tag, and for tags 2,
 
 from __future__ import annotations
 
+import gzip
 import math
 import re
 import struct
 import xml.etree.ElementTree as ElementTree
+import zlib
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -61,7 +63,7 @@ if TYPE_CHECKING:
     from hrc_viz.data.trial_list import TrialList
 
 MAGIC = b"XDF:"
-XDF_SUFFIXES = (".xdf",)
+XDF_SUFFIXES = (".xdf", ".xdfz")
 FORMATS = {
     "int8": "<i1",
     "int16": "<i2",
@@ -197,6 +199,11 @@ def read_recording(path: str | Path) -> Recording:
         raw = path.read_bytes()
     except OSError as exc:
         raise DatasetError(f"{path}: cannot be read ({exc.strerror})") from None
+    if raw.startswith(b"\x1f\x8b"):  # .xdfz, .xdf.gz: an XDF file compressed with gzip
+        try:
+            raw = gzip.decompress(raw)
+        except (OSError, EOFError, zlib.error) as exc:
+            raise DatasetError(f"{path}: compressed with gzip, and damaged ({exc})") from None
     if not raw.startswith(MAGIC):
         raise DatasetError(f"{path} is not an XDF file (it does not begin with 'XDF:')")
     data = memoryview(raw)
@@ -312,6 +319,16 @@ def _pick(recording: Recording, wanted: str | None, numeric: bool, what: str) ->
     return found[0]
 
 
+def _triples(labels: list[str]) -> list[tuple[str, str, str]]:
+    """The labels that come as x, y, z of one name (``Hand_X``, ``Hand_Y``, ``Hand_Z``;
+    ``RFIN.x``; ``hand x``), in the order of their first."""
+    found: dict[str, dict[str, str]] = {}
+    for label in labels:
+        if m := re.fullmatch(r"(.*?)[\s._:-]*([xyzXYZ])", label.strip()):
+            found.setdefault(m[1].casefold(), {}).setdefault(m[2].lower(), label)
+    return [(d["x"], d["y"], d["z"]) for d in found.values() if len(d) == 3]
+
+
 def _channels(stream: Stream, wanted: str | None, where: str) -> list[int]:
     """The positions of the hand's x, y, z channels: named (a label, whatever the case) or
     ``#k`` (1-based) in ``wanted``, or the stream's three channels where it has three."""
@@ -321,9 +338,11 @@ def _channels(stream: Stream, wanted: str | None, where: str) -> list[int]:
     if wanted is None:
         if stream.channels == 3:
             return [0, 1, 2]
+        triples = _triples(stream.labels)
+        example = f", e.g. --channels {','.join(triples[0])}" if triples else ""
         raise DatasetError(
             f"{where}: stream {stream.name!r} has {stream.channels} channels; give the hand's "
-            f"x, y, z with --channels X,Y,Z (labels or #positions): {listed}{more}"
+            f"x, y, z with --channels X,Y,Z (labels or #positions){example}: {listed}{more}"
         )
     names = [c.strip() for c in wanted.split(",")]
     if len(names) != 3:
