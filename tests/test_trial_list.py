@@ -243,7 +243,8 @@ def test_a_continuous_session_is_cut_at_the_times_its_trial_log_gives(tmp_path):
     with pytest.raises(DatasetError, match=r"stream2.csv: the trial list .* cuts a session at "
                        r"its trials' times \(start\), and this file has a trajectory column"):  # fmt: skip
         read_csv(second, 50.0, t_unit="ms", trial_list=TrialList(log, columns))
-    with pytest.raises(DatasetError, match=r"gives its trials' times \(start\): import-c3d cuts"):
+    with pytest.raises(DatasetError, match=r"gives its trials' times \(start\): a C3D file is cut "
+                       r"at the events it marks \(--cut-at\)"):  # fmt: skip
         read_c3d(
             FIXTURES / "reach_float.c3d", 50.0, "RFIN", None, trial_list=TrialList(log, columns)
         )
@@ -391,7 +392,7 @@ def test_c3d_files_and_a_sessions_trials_take_their_labels_from_a_trial_list(tmp
         np.testing.assert_allclose(ds.trajectory(k), traj[a:b], atol=1e-5)
     assert "log.csv: gave each recording its label" in notes
     with pytest.raises(DatasetError, match=r"names trials by trajectory id, and a C3D file is one "
-                       r"trial unless cut at its events \(--cut-at\)"):  # fmt: skip
+                       r"trial unless cut at the events it marks \(--cut-at\)"):  # fmt: skip
         read_c3d(path, 30.0, "RFIN", None, trial_list=TrialList(log))
     # one file per trial, its label and person from the list by file name
     xyz = np.linspace([0, 0, 0], [300, 100, 0], 20)[:, None]
@@ -405,9 +406,14 @@ def test_c3d_files_and_a_sessions_trials_take_their_labels_from_a_trial_list(tmp
     with pytest.raises(DatasetError, match=r"does not say which target .* or a list of the "
                        r"trials that gives each file's label \(--trial-list\)"):  # fmt: skip
         read_c3d(tmp_path / "takes", 50.0, "RFIN", r"a(?P<subject>[0-9])")
-    log.write_text("trajectory,label\n1,left\n")
-    with pytest.raises(DatasetError, match=r"log.csv has no file column: a C3D file's trials"):
-        read_c3d(path, 30.0, "RFIN", None, cut_at="Start", trial_list=TrialList(log))
+    # one session and a list of its trials' numbers alone; with two files, whose trial 1?
+    log.write_text("trajectory,label\n" + "".join(f"{k + 1},{TARGETS[c]}\n" for k, c in
+                                                  enumerate(order)))  # fmt: skip
+    ds = read_c3d(path, 30.0, "RFIN", None, cut_at="Start,Stop", trial_list=TrialList(log))
+    assert [ds.class_names[k] for k in ds.labels] == [TARGETS[c] for c in order]
+    with pytest.raises(DatasetError, match=r"log.csv has no file column: with 2 C3D files, each "
+                       r"trial is named by its file"):  # fmt: skip
+        read_c3d(tmp_path / "takes", 30.0, "RFIN", None, cut_at="Start", trial_list=TrialList(log))
 
 
 def test_the_cli_reads_a_trial_list_as_the_readme_shows(tmp_path, capsys):

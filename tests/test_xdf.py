@@ -236,6 +236,11 @@ def test_what_an_xdf_import_refuses_names_the_problem(tmp_path):
     (tmp_path / "damaged.xdfz").write_bytes(gzip.compress(path.read_bytes())[:-30])
     with pytest.raises(DatasetError, match=r"damaged.xdfz: compressed with gzip, and damaged"):
         read_xdf(tmp_path / "damaged.xdfz", 30.0, cut_at=label)
+    log = tmp_path / "log.csv"
+    log.write_text("trajectory,label\n1,left\n")
+    with pytest.raises(DatasetError, match=r"names trials by trajectory id, and an XDF file is one "
+                       r"trial unless cut at its markers \(--cut-at\)"):  # fmt: skip
+        read_xdf(path, 30.0, "Mocap", hand, trial_list=TrialList(log))
     (tmp_path / "not.xdf").write_bytes(b"XDG:....")
     with pytest.raises(DatasetError, match=r"not.xdf is not an XDF file"):
         read_xdf(tmp_path / "not.xdf", 30.0, cut_at=label)

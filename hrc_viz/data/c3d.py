@@ -453,28 +453,12 @@ def read_c3d(
     paths = csv_files(path, C3D_SUFFIXES)
     pattern = _name_pattern(name_pattern)
     if trial_list is not None:
-        if trial_list.timed:
-            raise DatasetError(
-                f"the trial list {trial_list.name} gives its trials' times (start): import-c3d "
-                "cuts a session at the events its file marks (--cut-at), and a list by file, "
-                "or by file and trial number"
-            )
         if pattern is not None and "label" in pattern.groupindex:
             raise DatasetError(
                 "--name-pattern reads the label from the files' names and --trial-list gives "
                 "it: drop one"
             )
-        if "trajectory" in trial_list.has and cut_at is None:
-            raise DatasetError(
-                f"the trial list {trial_list.name} names trials by trajectory id, and a C3D "
-                "file is one trial unless cut at its events (--cut-at), its trials then "
-                "numbered from 1"
-            )
-        if "file" not in trial_list.has:
-            raise DatasetError(
-                f"the trial list {trial_list.name} has no file column: a C3D file's trials "
-                "are named by the file"
-            )
+        trial_list.check_takes("C3D", "the events it marks", cut_at is not None, len(paths))
     elif pattern is None or "label" not in pattern.groupindex:
         raise DatasetError(
             "a C3D file does not say which target its reach went to: give --name-pattern with "
@@ -554,7 +538,7 @@ def read_c3d(
             trajectories.append(resampled)
             if trial_list is not None:  # the label (and who, where the name does not say)
                 trial = trial_list.trial(
-                    listed_files[file],
+                    listed_files.get(file, ""),
                     named.get("subject"),
                     str(k + 1) if cut_at is not None else None,
                     what,

@@ -300,6 +300,30 @@ class TrialList:
         files do not say who (``motion_subject``); where they do, it names the trial instead."""
         return "subject" in self.has and not motion_subject
 
+    def check_takes(self, kind: str, cuts_at: str, cut: bool, files: int) -> None:
+        """Refuse what this list cannot say of ``files`` files of ``kind`` (C3D, XDF), each one
+        take, cut into trials at ``cuts_at`` where ``cut`` (``--cut-at``): times (the takes
+        are cut at what they mark), trial ids without a cut, and no file column for several
+        files (which file's trial 1 would a row be?)."""
+        a = "an" if kind[0] in "AEFHILMNORSX" else "a"  # as the letters are said: an XDF
+        if self.timed:
+            raise DatasetError(
+                f"the trial list {self.name} gives its trials' times (start): {a} {kind} file is "
+                f"cut at {cuts_at} (--cut-at), and named in a list by file, or by file and "
+                "trial number"
+            )
+        if "trajectory" in self.has and not cut:
+            raise DatasetError(
+                f"the trial list {self.name} names trials by trajectory id, and {a} {kind} file "
+                f"is one trial unless cut at {cuts_at} (--cut-at), its trials then numbered "
+                "from 1"
+            )
+        if "file" not in self.has and files > 1:
+            raise DatasetError(
+                f"the trial list {self.name} has no file column: with {files} {kind} files, "
+                "each trial is named by its file (and its number in the file)"
+            )
+
     def files(self, paths: list[Path]) -> dict[Path, str]:
         """Each motion file's name as the list writes it (as compared), where the list names trials
         by file: the list's name that names the file best (:func:`_matches`).  A file no name

@@ -493,17 +493,8 @@ def read_xdf(
             "'trial_start_(?P<label>[0-9]+)'), --name-pattern with (?P<label>...), or "
             "--trial-list" + (f"; {' and '.join(givers)} both give it" if givers else "")
         )
-    if trial_list is not None and trial_list.timed:
-        raise DatasetError(
-            f"the trial list {trial_list.name} gives its trials' times (start): import-xdf cuts "
-            "a session at its marker stream (--cut-at), and a list by file, or by file and "
-            "trial number"
-        )
-    if trial_list is not None and "trajectory" in trial_list.has and cut_at is None:
-        raise DatasetError(
-            f"the trial list {trial_list.name} names trials by trajectory id, and an XDF file "
-            "is one trial unless cut at its markers (--cut-at), its trials then numbered from 1"
-        )
+    if trial_list is not None:
+        trial_list.check_takes("XDF", "its markers", cut_at is not None, len(paths))
     listed_files = trial_list.files(paths) if trial_list is not None else {}
     trajectories, labels, subjects = [], [], []
     first_seen: dict[str, str] = {}
