@@ -173,6 +173,19 @@ def _longest_argument(p) -> None:
     )
 
 
+def _rate_and_class_arguments(p) -> None:
+    """The imports' --rate, --class-names and --first-label."""
+    p.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")
+    p.add_argument("--class-names", help="comma-separated class names, in class-index order")
+    p.add_argument(
+        "--first-label",
+        type=int,
+        default=0,
+        metavar="N",
+        help="integer labels count from N (default 0; 1 for labels 1..N, named as written)",
+    )
+
+
 def _trial_list_arguments(p) -> None:
     """import-csv's and import-c3d's --trial-list and --trial-list-columns."""
     p.add_argument(
@@ -254,8 +267,7 @@ def main(argv: list[str] | None = None) -> int:
         help="a CSV file, or several, or a folder (its .csv, .tsv and .trc files, subfolders included)",
     )
     imp.add_argument("--out", required=True, metavar="OUT.npz")
-    imp.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")
-    imp.add_argument("--class-names", help="comma-separated class names, in class-index order")
+    _rate_and_class_arguments(imp)
     imp.add_argument(
         "--columns",
         metavar="FORMAT=YOURS,...",
@@ -279,13 +291,6 @@ def main(argv: list[str] | None = None) -> int:
         help="read each file's label and/or subject from its path, with the named groups "
         "(?P<label>...) and (?P<subject>...): e.g. 'P(?P<subject>[0-9]+)_T(?P<label>[0-9]+)' "
         "reads P03_T2_rep1.csv as person 3, label 2 (searched in the path as given or found)",
-    )
-    imp.add_argument(
-        "--first-label",
-        type=int,
-        default=0,
-        metavar="N",
-        help="integer labels count from N (default 0; 1 for labels 1..N, named as written)",
     )
     imp.add_argument("--t-unit", choices=TIME_UNITS, default="s", help="unit of t (default s)")
     imp.add_argument(
@@ -361,15 +366,7 @@ def main(argv: list[str] | None = None) -> int:
         "(?P<label>...) and (?P<subject>...): e.g. 'P(?P<subject>[0-9]+)_T(?P<label>[0-9]+)' "
         "reads P03_T2_rep1.c3d as person 3, label 2",
     )
-    c3d.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")
-    c3d.add_argument("--class-names", help="comma-separated class names, in class-index order")
-    c3d.add_argument(
-        "--first-label",
-        type=int,
-        default=0,
-        metavar="N",
-        help="integer labels count from N (default 0; 1 for labels 1..N, named as written)",
-    )
+    _rate_and_class_arguments(c3d)
     c3d.add_argument(
         "--unit",
         choices=LENGTH_UNITS,
@@ -439,15 +436,7 @@ def main(argv: list[str] | None = None) -> int:
         help="read each file's label and/or subject from its path, with the named groups "
         "(?P<label>...) and (?P<subject>...)",
     )
-    xdf.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")
-    xdf.add_argument("--class-names", help="comma-separated class names, in class-index order")
-    xdf.add_argument(
-        "--first-label",
-        type=int,
-        default=0,
-        metavar="N",
-        help="integer labels count from N (default 0; 1 for labels 1..N, named as written)",
-    )
+    _rate_and_class_arguments(xdf)
     xdf.add_argument(
         "--unit",
         choices=LENGTH_UNITS,
