@@ -64,6 +64,16 @@ def test_x_y_z_channels_of_one_name_are_found_for_the_hint():
     assert _triples(labels) == [("RFIN.x", "RFIN.y", "RFIN.z"), ("hand X", "hand Y", "hand Z")]
 
 
+def test_cut_at_parts_start_and_stop_at_a_comma_outside_brackets():
+    from hrc_viz.data.xdf import cut_patterns
+
+    start, stop = cut_patterns(r"trial_start_(?P<label>[a-z,]{1,8}),trial_end")
+    assert start.pattern == r"trial_start_(?P<label>[a-z,]{1,8})" and stop.pattern == "trial_end"
+    assert cut_patterns("trial_start")[1] is None
+    with pytest.raises(DatasetError, match="--cut-at takes START or START,STOP"):
+        cut_patterns("a,b,c")
+
+
 def test_clock_offsets_move_a_stream_into_the_recorders_clock():
     """A drifting offset is a line; a measurement the network delayed is left out."""
     t = np.linspace(0, 600, 61)

@@ -129,8 +129,8 @@ class TrialList:
     an empty label or subject the value of the row above (a spreadsheet's merged cells).
     ``offset`` is added to the list's trial ids that are integers: PsychoPy's ``trials.thisN``
     counts from 0 where a motion-capture system numbers its takes from 1 (``offset=1``).  A
-    row that names no trial (its file and trajectory empty: a practice loop's row, a note)
-    is left out, and counted in :meth:`notes`."""
+    row that names no trial (its file, trajectory and start empty: a practice loop's row, a
+    note) is left out, and counted in :meth:`notes`."""
 
     def __init__(
         self,
@@ -180,7 +180,9 @@ class TrialList:
         self.timed = "start" in self.has
         self.outside = 0  # rows of the motion files outside every trial (left out)
         self._spans: dict[tuple, tuple[list[float], list[float], list[Trial]]] = {}
-        self._index: dict[tuple[bool, str, str, str], list[Trial]] = {}
+        # the trials by what names them: (by subject, file, subject, id), or without the id
+        # where the list gives times
+        self._index: dict[tuple, list[Trial]] = {}
         for trial in self.trials:
             for by_subject in (True, False) if "subject" in self.has else (False,):
                 key = (

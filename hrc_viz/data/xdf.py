@@ -383,11 +383,30 @@ def _unit(stream: Stream, columns: list[int], unit: str | None, where: str) -> s
     return unit
 
 
+def _top_level_split(text: str) -> list[str]:
+    """``text`` split at its commas outside ``()``, ``[]`` and ``{}`` (and not escaped)."""
+    parts, depth, escaped, start = [], 0, False, 0
+    for k, char in enumerate(text):
+        if escaped:
+            escaped = False
+        elif char == "\\":
+            escaped = True
+        elif char in "([{":
+            depth += 1
+        elif char in ")]}":
+            depth = max(0, depth - 1)
+        elif char == "," and depth == 0:
+            parts.append(text[start:k])
+            start = k + 1
+    return parts + [text[start:]]
+
+
 def cut_patterns(cut_at: str) -> tuple[re.Pattern, re.Pattern | None]:
     """``--cut-at``'s START and STOP (None where it gives none), compiled: regular expressions
     that match a whole marker text; START's groups ``label`` and ``subject`` label a trial.
-    Named groups other than those are refused, as a misspelt one would label nothing."""
-    parts = [p.strip() for p in cut_at.split(",")]
+    Named groups other than those are refused, as a misspelt one would label nothing.  The
+    comma that parts them is one outside brackets (``[a-z]{1,8}`` keeps its own)."""
+    parts = [p.strip() for p in _top_level_split(cut_at)]
     if len(parts) not in (1, 2) or not all(parts):
         raise DatasetError(f"--cut-at takes START or START,STOP, got {cut_at!r}")
     try:
@@ -408,7 +427,7 @@ def _cuts(markers: Stream, times: np.ndarray, cut_at: str, where: str):
     marker (:func:`cut_patterns`) to the next, or with ``START,STOP`` to the first STOP after
     it (before the next START); and how many STARTs had no STOP."""
     start_re, stop_re = cut_patterns(cut_at)
-    texts = [sample[0] for sample in markers.values]
+    texts = [sample[0].strip() for sample in markers.values]
     order = np.argsort(times, kind="stable")
     starts = [(times[k], m) for k in order if (m := start_re.fullmatch(texts[k]))]
     stops = [times[k] for k in order if stop_re is not None and stop_re.fullmatch(texts[k])]
