@@ -40,6 +40,7 @@ from hrc_viz.data.csv_import import (
     _subject_ids,
     csv_files,
     resample,
+    seen_span,
     zeros_as_missing,
     zeros_note,
 )
@@ -511,13 +512,9 @@ def read_c3d(
                 else f"{file}: trial {k + 1} (frames {a + points.first_frame}-"
                 f"{b - 1 + points.first_frame}), {marker_name}"
             )
-            seen = np.flatnonzero(np.all(np.isfinite(hand), axis=1))
-            if len(seen) < 2:
-                raise DatasetError(
-                    f"{what} is seen in {len(seen)} of {len(hand)} frames; a reach needs 2"
-                )
-            trimmed += seen[0] > 0 or seen[-1] < len(hand) - 1
-            hand = hand[seen[0] : seen[-1] + 1]
+            span = seen_span(hand, what)
+            trimmed += span.start > 0 or span.stop < len(hand)
+            hand = hand[span]
             t = np.arange(len(hand)) / points.rate_hz
             if t[-1] > longest_s:
                 cut = (

@@ -1657,6 +1657,16 @@ def _classes(
     return list(names), {name: i for i, name in enumerate(names)}
 
 
+def seen_span(xyz: np.ndarray, what: str, of: str = "frames") -> slice:
+    """The samples of ``xyz`` from the first the hand is seen in to the last (those before and
+    after are no part of the reach: a motion-capture take or stream begins and ends as it
+    will); refused, naming ``what``, where it is seen in fewer than 2 of them."""
+    seen = np.flatnonzero(np.all(np.isfinite(xyz), axis=1))
+    if len(seen) < 2:
+        raise DatasetError(f"{what} is seen in {len(seen)} of {len(xyz)} {of}; a reach needs 2")
+    return slice(int(seen[0]), int(seen[-1]) + 1)
+
+
 def zeros_as_missing(positions: np.ndarray) -> tuple[np.ndarray, int]:
     """``positions`` (n, 3) in m with each run of samples at exactly (0, 0, 0) missing (NaN)
     where the hand was far from there at the valid samples just before and after the run

@@ -54,6 +54,7 @@ from hrc_viz.data.csv_import import (
     _subject_ids,
     csv_files,
     resample,
+    seen_span,
     zeros_as_missing,
     zeros_note,
 )
@@ -527,13 +528,14 @@ def read_xdf(
         scale = LENGTH_UNITS[_unit(hand, columns, unit, str(file))]
         if not len(hand.stamps):
             raise DatasetError(f"{file}: stream {hand.name!r} has no samples")
-        xyz = np.asarray(hand.values, dtype=float)[:, columns] * scale
-        xyz, made = zeros_as_missing(xyz)
-        zeros[0] += made
-        zeros[1] += made > 0
         times = synced(hand)
         order = np.argsort(times, kind="stable")  # a stream's chunks are in order; be sure
-        times, xyz = times[order], xyz[order]
+        times = times[order]
+        xyz, made = zeros_as_missing(
+            np.asarray(hand.values, dtype=float)[order][:, columns] * scale
+        )
+        zeros[0] += made
+        zeros[1] += made > 0
         line = (
             f"{file.name}: the hand from channels "
             f"{', '.join(hand.labels[k] or f'#{k + 1}' for k in columns)} of stream {hand.name!r}"
@@ -571,13 +573,9 @@ def read_xdf(
                     f"{times[-1]:.3f} s): are the streams' clocks apart, their clock offsets "
                     "lost?"
                 )
-            seen = np.flatnonzero(np.all(np.isfinite(reach), axis=1))
-            if len(seen) < 2:
-                raise DatasetError(
-                    f"{what}: the hand is seen in {len(seen)} samples; a reach needs 2"
-                )
-            trimmed += seen[0] > 0 or seen[-1] < len(reach) - 1
-            t, reach = t[seen[0] : seen[-1] + 1], reach[seen[0] : seen[-1] + 1]
+            span = seen_span(reach, f"{what}: the hand", "samples")
+            trimmed += span.start > 0 or span.stop < len(reach)
+            t, reach = t[span], reach[span]
             if t[-1] - t[0] > longest_s:
                 hint = " or cut at its markers with --cut-at START" if cut_at is None else ""
                 raise DatasetError(
@@ -632,7 +630,7 @@ def read_xdf(
                     "the next start, left out"
                     if unstopped
                     else ""
-                )  # fmt: skip
+                )
             )
         if trial_list is not None:
             by_name = pattern is not None and "subject" in pattern.groupindex
