@@ -269,5 +269,11 @@ def test_the_cli_imports_an_xdf_session_as_the_readme_shows(tmp_path, capsys):
     ds = load(out)
     assert [ds.class_names[k] for k in ds.labels] == ["right", "left", "top"]
     assert ds.subject.tolist() == [2, 2, 2]
+    # people named in the start markers (P01-like), their note said once
+    notes: list[str] = []
+    ds = read_xdf(path, 30.0, "Mocap", "Hand_X,Hand_Y,Hand_Z", None,
+                  r"trial_start_(?P<label>.+),trial_end", r"(?P<subject>P[0-9]+)_", notes=notes)  # fmt: skip
+    assert ds.subject.tolist() == [2, 2, 2]
+    assert sum("subject names read as person ids" in n for n in notes) == 1
     assert main(argv[:5] + ["Kinect"] + argv[6:]) != 0  # a stream not in it: the error lists them
     assert "it holds #1 'Mocap'" in capsys.readouterr().err

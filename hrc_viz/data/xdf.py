@@ -611,7 +611,8 @@ def read_xdf(
         raise DatasetError("some trials say who made them and others do not: give every one")
     source = str(paths[0]) if len(paths) == 1 else f"the {len(paths)} files"
     names, index = _classes(labels, class_names, source, first_label, notes)
-    subject = [_subject_ids(first_seen, notes)[s] for s in subjects] if subjects else None
+    ids = _subject_ids(first_seen, notes) if subjects else {}
+    subject = [ids[s] for s in subjects] if subjects else None
     if notes is not None:
         notes.extend(said)
         if zeros[0]:
