@@ -84,7 +84,7 @@ def test_clock_offsets_move_a_stream_into_the_recorders_clock():
     assert clock_line([(5.0, 0.25)]) == (0.25, 0.0) and clock_line([]) == (0.0, 0.0)
 
 
-def _session(tmp_path, rng, order, name="P04_session.xdf", offset=-3.2, no_end=None):
+def _session(tmp_path, rng, order, name="P04_session.xdf", offset=-3.2, no_end=None, apart=False):
     """A mocap stream at 120 Hz (jittered stamps; hand, elbow in mm; the hand lost for a few
     frames, and once streamed as 0, 0, 0) and a marker stream from another computer, whose
     clock plus ``offset`` is the recorder's: ``trial_start_<target>`` at each reach's first
@@ -113,6 +113,9 @@ def _session(tmp_path, rng, order, name="P04_session.xdf", offset=-3.2, no_end=N
     for k, (c, (a, b)) in enumerate(zip(order, spans)):
         marks += [f"trial_start_{TARGETS[c]}", "trial_end", "fixation"]
         mark_t += [t[a] - 1e-5 - offset, t[b] + 1e-5 - offset, t[b] + 0.1 - offset]
+        if apart:  # the target in a marker of its own, just after a bare start
+            marks[-3:-2] = ["trial_start", f"target_{TARGETS[c]}"]
+            mark_t[-3:-2] = [mark_t[-3], mark_t[-3] + 0.05]
         if k == no_end:  # the experiment program missed this trial's end marker
             del marks[-2], mark_t[-2]
     mocap = XdfStream(1, "Mocap", "MoCap", "float32", 120.0, values, t, labels, ["millimeters"] * 6,
@@ -180,6 +183,32 @@ def test_a_session_is_cut_at_its_markers_in_the_recorders_clock(tmp_path):
         read_xdf(path, 30.0, "Mocap", "#1,#2,#3", None, r"trial_start_(?P<label>\w+),never")
     ds_to_next = read_xdf(path, 30.0, "Mocap", "#1,#2,#3", None, r"trial_start_(?P<label>\w+)")
     assert len(ds_to_next) == 5 and len(ds_to_next.trajectory(0)) > len(ds.trajectory(0))
+
+
+def test_a_target_in_a_marker_of_its_own_inside_each_trial_labels_it(tmp_path):
+    """A program that sends trial_start, then target_<slot>: --label-marker reads the target
+    from the first marker inside each trial that matches, the same trials as a start marker
+    that carries it; a trial without one is refused with the markers it has."""
+    order = [1, 0, 2]
+    together, _, _ = _session(tmp_path, np.random.default_rng(9), order, name="P01_a.xdf")
+    apart, _, _ = _session(tmp_path, np.random.default_rng(9), order, name="P01_b.xdf", apart=True)
+    hand = "Hand_X,Hand_Y,Hand_Z"
+    want = read_xdf(together, 30.0, "Mocap", hand, None, r"trial_start_(?P<label>\w+),trial_end")
+    got = read_xdf(apart, 30.0, "Mocap", hand, None, "trial_start,trial_end",
+                   label_marker=r"target_(?P<label>\w+)")  # fmt: skip
+    assert [got.class_names[k] for k in got.labels] == [TARGETS[c] for c in order]
+    for k in range(3):
+        np.testing.assert_array_equal(got.trajectory(k), want.trajectory(k))
+    with pytest.raises(DatasetError, match=r"trial 1 \(from .*\): no marker of stream "
+                       r"'PsychoPyMarkers' inside it matches --label-marker 'goal_\(\?P<label>.\+\)'"
+                       r"; its markers there: 'trial_start', 'target_right'$"):  # fmt: skip
+        read_xdf(apart, 30.0, "Mocap", hand, None, "trial_start,trial_end",
+                 label_marker="goal_(?P<label>.+)")  # fmt: skip
+    with pytest.raises(DatasetError, match=r"--label-marker both give it"):
+        read_xdf(together, 30.0, "Mocap", hand, None, r"trial_start_(?P<label>\w+)",
+                 label_marker="target_(?P<label>.+)")  # fmt: skip
+    with pytest.raises(DatasetError, match=r"--label-marker 'target_.+' must read the target"):
+        read_xdf(apart, 30.0, "Mocap", hand, None, "trial_start", label_marker="target_.+")
 
 
 def test_files_of_one_trial_each_by_name_or_trial_list_and_a_file_cut_short(tmp_path):

@@ -431,6 +431,13 @@ def main(argv: list[str] | None = None) -> int:
         "'trial_start_(?P<label>[0-9]+),trial_end'",
     )
     xdf.add_argument(
+        "--label-marker",
+        metavar="REGEX",
+        help="read each trial's target from a marker of its own inside the trial, the first "
+        "that matches from its start to its end, with (?P<label>...) (and (?P<subject>...)): "
+        "e.g. 'target_(?P<label>[0-9]+)' where the program sends trial_start, then target_3",
+    )
+    xdf.add_argument(
         "--name-pattern",
         metavar="REGEX",
         help="read each file's label and/or subject from its path, with the named groups "
@@ -688,6 +695,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.unit,
                 notes,
                 args.longest,
+                args.label_marker,
             )
             _report_import(ds, args.out, csv_files(args.xdf, XDF_SUFFIXES), notes, _cell(cfg))
         elif args.command == "merge":

@@ -423,6 +423,39 @@ def cut_patterns(cut_at: str) -> tuple[re.Pattern, re.Pattern | None]:
     return compiled[0], compiled[1] if len(compiled) == 2 else None
 
 
+def _label_marker(text: str | None) -> re.Pattern | None:
+    """``--label-marker`` compiled: a regular expression for a whole marker, with the group
+    ``label`` and, optionally, ``subject``, and no others."""
+    if text is None:
+        return None
+    try:
+        pattern = re.compile(text)
+    except re.error as exc:
+        raise DatasetError(f"--label-marker {text!r} is not a regular expression: {exc}") from None
+    groups = set(pattern.groupindex)
+    if "label" not in groups or groups - {"label", "subject"}:
+        raise DatasetError(
+            f"--label-marker {text!r} must read the target with (?P<label>...) (and may read who "
+            "with (?P<subject>...)), e.g. 'target_(?P<label>[0-9]+)'"
+        )
+    return pattern
+
+
+def _carried(pattern: re.Pattern, markers: Stream, t0: float, t1: float, what: str) -> dict:
+    """The groups of the first marker from ``t0`` to ``t1`` that ``pattern`` matches (whole),
+    refused where none does."""
+    times = synced(markers)
+    order = np.argsort(times, kind="stable")
+    for k in order:
+        if t0 <= times[k] < t1 and (found := pattern.fullmatch(markers.values[k][0].strip())):
+            return {g: v for g, v in found.groupdict().items() if v}
+    inside = [markers.values[k][0] for k in order if t0 <= times[k] < t1][:6]
+    raise DatasetError(
+        f"{what}: no marker of stream {markers.name!r} inside it matches --label-marker "
+        f"{pattern.pattern!r}; its markers there: {', '.join(map(repr, inside)) or 'none'}"
+    )
+
+
 def _cuts(markers: Stream, times: np.ndarray, cut_at: str, where: str):
     """The trials the markers mark: ``(start, end, start marker's match)``, each from a START
     marker (:func:`cut_patterns`) to the next, or with ``START,STOP`` to the first STOP after
@@ -473,6 +506,7 @@ def read_xdf(
     unit: str | None = None,
     notes: list[str] | None = None,
     longest_s: float = LONGEST_S,
+    label_marker: str | None = None,
 ) -> Dataset:
     """XDF files (or folders of them) as a :class:`Dataset` at ``rate_hz``: the hand's x, y, z
     from channels ``channels`` of the numeric stream ``stream`` (:func:`_pick`,
@@ -483,7 +517,10 @@ def read_xdf(
     A trial's label (and person) comes from the named groups ``label`` and ``subject`` of
     ``cut_at``'s START expression (``start_(?P<label>[0-9]+)`` for a marker ``start_3``), or
     from each file's path (``name_pattern``), or from ``trial_list`` (by file, and with
-    ``cut_at`` by the trial's number in its file, from 1): one of them gives the label.
+    ``cut_at`` by the trial's number in its file, from 1), or from ``label_marker``, a
+    regular expression with those groups for a marker of its own inside the trial (the
+    first that matches from its start to its end: ``target_(?P<label>.+)`` where a program
+    sends ``trial_start`` and then ``target_3``): one of them gives the label.
     Samples where a channel is NaN, or the hand is at exactly 0, 0, 0 beside far samples (as
     a tracker streams a marker it lost), are missing; those before the hand is first seen and
     after it is last seen in a recording are left out.
@@ -497,10 +534,12 @@ def read_xdf(
     paths = csv_files(path, XDF_SUFFIXES)
     pattern = _name_pattern(name_pattern)
     start_groups = set(cut_patterns(cut_at)[0].groupindex) if cut_at is not None else set()
+    carrier = _label_marker(label_marker)
     givers = [
         g
         for g, gives in [
             ("the --cut-at START expression's (?P<label>...)", "label" in start_groups),
+            ("--label-marker", carrier is not None),
             ("--name-pattern", pattern is not None and "label" in pattern.groupindex),
             ("--trial-list", trial_list is not None),
         ]
@@ -510,7 +549,8 @@ def read_xdf(
         raise DatasetError(
             "an XDF recording does not say which target each reach went to: give it with one of "
             "--cut-at 'START(?P<label>...)' (from the start marker's text, e.g. "
-            "'trial_start_(?P<label>[0-9]+)'), --name-pattern with (?P<label>...), or "
+            "'trial_start_(?P<label>[0-9]+)'), --label-marker 'target_(?P<label>...)' (from a "
+            "marker of its own inside each trial), --name-pattern with (?P<label>...), or "
             "--trial-list" + (f"; {' and '.join(givers)} both give it" if givers else "")
         )
     if trial_list is not None:
@@ -519,6 +559,10 @@ def read_xdf(
     trajectories, labels, subjects = [], [], []
     first_seen: dict[str, str] = {}
     zeros, trimmed, unstopped, outside = [0, 0], 0, 0, 0
+
+    def marks_of(recording: Recording) -> Stream:
+        return _pick(recording, markers, False, "marker stream")
+
     said: list[str] = []
     for file in paths:
         recording = read_recording(file)
@@ -541,10 +585,12 @@ def read_xdf(
             f"{', '.join(hand.labels[k] or f'#{k + 1}' for k in columns)} of stream {hand.name!r}"
         )
         moved = [hand]
+        if carrier is not None and cut_at is None:
+            moved.append(marks_of(recording))
         if cut_at is None:
             spans = [(times[0], math.inf, None)]
         else:
-            marks = _pick(recording, markers, False, "marker stream")
+            marks = marks_of(recording)
             spans, missed = _cuts(marks, synced(marks), cut_at, str(file))
             unstopped += missed
             inside = np.zeros(len(times), bool)
@@ -589,6 +635,9 @@ def read_xdf(
             fields = dict(named)
             if match is not None:
                 fields.update({g: v for g, v in match.groupdict().items() if v})
+            if carrier is not None:  # the first marker of its own inside the trial
+                since = t0 if cut_at is not None else -math.inf  # a file's own: any of its markers
+                fields.update(_carried(carrier, marks_of(recording), since, t1, what))
             if trial_list is not None:
                 trial = trial_list.trial(
                     listed_files.get(file, ""),
@@ -635,7 +684,8 @@ def read_xdf(
             )
         if trial_list is not None:
             by_name = pattern is not None and "subject" in pattern.groupindex
-            notes.extend(trial_list.notes(by_name or "subject" in start_groups))
+            carried = carrier is not None and "subject" in carrier.groupindex
+            notes.extend(trial_list.notes(by_name or "subject" in start_groups or carried))
     try:
         return from_trajectories(
             trajectories, [index[label] for label in labels], names, rate_hz, subject=subject
