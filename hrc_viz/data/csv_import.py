@@ -558,20 +558,29 @@ def csv_files(
 NAME_FIELDS = ("label", "subject")
 
 
-def _name_pattern(text: str | None) -> re.Pattern | None:
-    """``--name-pattern`` compiled and checked: named groups are among :data:`NAME_FIELDS`."""
+def _name_pattern(
+    text: str | None, option: str = "--name-pattern", label: bool = False
+) -> re.Pattern | None:
+    """``--name-pattern`` compiled and checked: named groups are among :data:`NAME_FIELDS`,
+    and with ``label`` one of them is ``label`` (``option`` names the option, for the errors:
+    import-xdf's ``--label-marker`` reads a marker so)."""
     if text is None:
         return None
     try:
         pattern = re.compile(text)
     except re.error as exc:
-        raise DatasetError(f"--name-pattern {text!r} is not a regular expression: {exc}") from None
+        raise DatasetError(f"{option} {text!r} is not a regular expression: {exc}") from None
     groups = list(pattern.groupindex)
     wrong = [g for g in groups if g not in NAME_FIELDS]
-    if wrong or not groups:
-        got = f"; it has (?P<{wrong[0]}>...)" if wrong else ""
+    got = f"; it has (?P<{wrong[0]}>...)" if wrong else ""
+    if label and (wrong or "label" not in groups):
         raise DatasetError(
-            f"--name-pattern {text!r} must name what it reads with (?P<label>...) and/or "
+            f"{option} {text!r} must read the target with (?P<label>...) (and may read who "
+            f"with (?P<subject>...)){got}, e.g. 'target_(?P<label>[0-9]+)'"
+        )
+    if wrong or not groups:
+        raise DatasetError(
+            f"{option} {text!r} must name what it reads with (?P<label>...) and/or "
             f"(?P<subject>...){got}, e.g. P(?P<subject>[0-9]+)_T(?P<label>[0-9]+)"
         )
     return pattern

@@ -423,24 +423,6 @@ def cut_patterns(cut_at: str) -> tuple[re.Pattern, re.Pattern | None]:
     return compiled[0], compiled[1] if len(compiled) == 2 else None
 
 
-def _label_marker(text: str | None) -> re.Pattern | None:
-    """``--label-marker`` compiled: a regular expression for a whole marker, with the group
-    ``label`` and, optionally, ``subject``, and no others."""
-    if text is None:
-        return None
-    try:
-        pattern = re.compile(text)
-    except re.error as exc:
-        raise DatasetError(f"--label-marker {text!r} is not a regular expression: {exc}") from None
-    groups = set(pattern.groupindex)
-    if "label" not in groups or groups - {"label", "subject"}:
-        raise DatasetError(
-            f"--label-marker {text!r} must read the target with (?P<label>...) (and may read who "
-            "with (?P<subject>...)), e.g. 'target_(?P<label>[0-9]+)'"
-        )
-    return pattern
-
-
 def _carried(pattern: re.Pattern, markers: Stream, t0: float, t1: float, what: str) -> dict:
     """The groups of the first marker from ``t0`` to ``t1`` that ``pattern`` matches (whole),
     refused where none does."""
@@ -534,7 +516,7 @@ def read_xdf(
     paths = csv_files(path, XDF_SUFFIXES)
     pattern = _name_pattern(name_pattern)
     start_groups = set(cut_patterns(cut_at)[0].groupindex) if cut_at is not None else set()
-    carrier = _label_marker(label_marker)
+    carrier = _name_pattern(label_marker, "--label-marker", label=True)
     givers = [
         g
         for g, gives in [
