@@ -116,6 +116,9 @@ def _session(tmp_path, rng, order, name="P04_session.xdf", offset=-3.2, no_end=N
         if apart:  # the target in a marker of its own, just after a bare start
             marks[-3:-2] = ["trial_start", f"target_{TARGETS[c]}"]
             mark_t[-3:-2] = [mark_t[-3], mark_t[-3] + 0.05]
+            if k == 0:  # and, in the first trial, a later one that names another target
+                marks.insert(-2, "target_bottom")
+                mark_t.insert(-2, mark_t[-4] + 0.5)
         if k == no_end:  # the experiment program missed this trial's end marker
             del marks[-2], mark_t[-2]
     mocap = XdfStream(1, "Mocap", "MoCap", "float32", 120.0, values, t, labels, ["millimeters"] * 6,
@@ -188,7 +191,8 @@ def test_a_session_is_cut_at_its_markers_in_the_recorders_clock(tmp_path):
 def test_a_target_in_a_marker_of_its_own_inside_each_trial_labels_it(tmp_path):
     """A program that sends trial_start, then target_<slot>: --label-marker reads the target
     from the first marker inside each trial that matches, the same trials as a start marker
-    that carries it; a trial without one is refused with the markers it has."""
+    that carries it (the first trial's later target_bottom does not change it); a trial
+    without one is refused with the markers it has."""
     order = [1, 0, 2]
     together, _, _ = _session(tmp_path, np.random.default_rng(9), order, name="P01_a.xdf")
     apart, _, _ = _session(tmp_path, np.random.default_rng(9), order, name="P01_b.xdf", apart=True)
@@ -201,7 +205,7 @@ def test_a_target_in_a_marker_of_its_own_inside_each_trial_labels_it(tmp_path):
         np.testing.assert_array_equal(got.trajectory(k), want.trajectory(k))
     with pytest.raises(DatasetError, match=r"trial 1 \(from .*\): no marker of stream "
                        r"'PsychoPyMarkers' inside it matches --label-marker 'goal_\(\?P<label>.\+\)'"
-                       r"; its markers there: 'trial_start', 'target_right'$"):  # fmt: skip
+                       r"; its markers there: 'trial_start', 'target_right', 'target_bottom'$"):  # fmt: skip
         read_xdf(apart, 30.0, "Mocap", hand, None, "trial_start,trial_end",
                  label_marker="goal_(?P<label>.+)")  # fmt: skip
     with pytest.raises(DatasetError, match=r"--label-marker both give it"):
