@@ -423,10 +423,11 @@ def cut_patterns(cut_at: str) -> tuple[re.Pattern, re.Pattern | None]:
     return compiled[0], compiled[1] if len(compiled) == 2 else None
 
 
-def _carried(pattern: re.Pattern, markers: Stream, t0: float, t1: float, what: str) -> dict:
+def _carried(
+    pattern: re.Pattern, markers: Stream, times: np.ndarray, t0: float, t1: float, what: str
+) -> dict:
     """The groups of the first marker from ``t0`` to ``t1`` that ``pattern`` matches (whole),
-    refused where none does."""
-    times = synced(markers)
+    refused where none does (``times``: the markers' times in the recorder's clock)."""
     order = np.argsort(times, kind="stable")
     for k in order:
         if t0 <= times[k] < t1 and (found := pattern.fullmatch(markers.values[k][0].strip())):
@@ -542,9 +543,6 @@ def read_xdf(
     first_seen: dict[str, str] = {}
     zeros, trimmed, unstopped, outside = [0, 0], 0, 0, 0
 
-    def marks_of(recording: Recording) -> Stream:
-        return _pick(recording, markers, False, "marker stream")
-
     said: list[str] = []
     for file in paths:
         recording = read_recording(file)
@@ -567,20 +565,20 @@ def read_xdf(
             f"{', '.join(hand.labels[k] or f'#{k + 1}' for k in columns)} of stream {hand.name!r}"
         )
         moved = [hand]
-        if carrier is not None and cut_at is None:
-            moved.append(marks_of(recording))
+        if cut_at is not None or carrier is not None:
+            marks = _pick(recording, markers, False, "marker stream")
+            mark_times = synced(marks)
+            moved.append(marks)
         if cut_at is None:
             spans = [(times[0], math.inf, None)]
         else:
-            marks = marks_of(recording)
-            spans, missed = _cuts(marks, synced(marks), cut_at, str(file))
+            spans, missed = _cuts(marks, mark_times, cut_at, str(file))
             unstopped += missed
             inside = np.zeros(len(times), bool)
             for t0, t1, _ in spans:
                 inside |= (times >= t0) & (times < t1)
             outside += int((~inside).sum())
             line += f", cut at {len(spans)} markers of stream {marks.name!r}"
-            moved.append(marks)
         clocks = [f"{s.name!r} {_moved(s):+.4f} s" for s in moved if s.offsets]
         if clocks:
             line += f"; clocks moved into the recorder's: {', '.join(clocks)}"
@@ -619,7 +617,7 @@ def read_xdf(
                 fields.update({g: v for g, v in match.groupdict().items() if v})
             if carrier is not None:  # the first marker of its own inside the trial
                 since = t0 if cut_at is not None else -math.inf  # a file's own: any of its markers
-                fields.update(_carried(carrier, marks_of(recording), since, t1, what))
+                fields.update(_carried(carrier, marks, mark_times, since, t1, what))
             if trial_list is not None:
                 trial = trial_list.trial(
                     listed_files.get(file, ""),
@@ -666,8 +664,7 @@ def read_xdf(
             )
         if trial_list is not None:
             by_name = pattern is not None and "subject" in pattern.groupindex
-            carried = carrier is not None and "subject" in carrier.groupindex
-            notes.extend(trial_list.notes(by_name or "subject" in start_groups or carried))
+            notes.extend(trial_list.notes(by_name or "subject" in start_groups))
     try:
         return from_trajectories(
             trajectories, [index[label] for label in labels], names, rate_hz, subject=subject
