@@ -45,6 +45,7 @@ robot:                           # the simulated Franka Panda (example-robot-dat
     reach_tolerance: 0.005       # m, IK error above which a target is out of reach: error and stop
     connect_timeout: 3.0         # s, wait for the robot's FCI port before giving up
     state_timeout: 2.0           # s, no new robot state for this long: connection lost, stop (a backstop: a real robot stops itself within ms of lost packets)
+    hold_after: 0.01             # s of robot time with no new target: the watchdog holds the last one at rest (the tracker would keep its velocity, and the arm run on)
 
 supervisor:                      # the loop of Figure 2 (hrc_viz/supervisor.py)
   prediction_confidence: 0.5     # 1, a new predicted slot needs at least this probability ... (also a slider in the web app's Model panel)

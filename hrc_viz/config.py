@@ -155,6 +155,7 @@ class FrankyConfig:
     reach_tolerance: float = spec("m", gt=0.0, le=0.1)
     connect_timeout: float = spec("s", gt=0.0, le=60.0)
     state_timeout: float = spec("s", gt=0.0, le=10.0)
+    hold_after: float = spec("s", gt=0.0, le=1.0)
 
 
 @dataclass(frozen=True)

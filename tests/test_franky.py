@@ -132,6 +132,31 @@ def test_a_replayed_worker_for_20_s_the_measured_tcp_follows_the_dmp(sim):
     )
 
 
+def test_a_loop_that_stops_commanding_leaves_the_arm_held_at_its_last_target(sim):
+    """The loop stops at the taught motion's fastest step (0.52 m/s) for 0.3 s.  The tracker would
+    keep that target's velocity and the arm rest about 40 mm past it (the bench's baseline row);
+    the watchdog holds the target at rest after hold_after, and the arm comes back to it.  With
+    the watchdog's hold_after at 1 s (never within the pause) this fails at 40 mm (tried)."""
+    _, y, o = MOTIONS.to_slot[0].rollout(1.0 / CFG.control.rate_hz)
+    fastest = int(np.argmax(np.linalg.norm(np.diff(y, axis=0), axis=1))) + 1
+    robot = FrankyRobot(sim.host, CFG, Pose(y[0], o[0]))
+    try:
+        for k in range(fastest + 1):
+            robot.command(Pose(y[k], o[k]))
+        time.sleep(0.3)  # (wall time: franky-sim's clock runs no faster than it)
+        rested = float(np.linalg.norm(robot.state().tcp.position - y[fastest]))
+        assert rested < 0.005, f"{rested * 1e3:.1f} mm past the last target"
+        assert robot.holds == 1
+        # and the loop goes on from there: from rest, at 0.5 m/s at once, the arm swings about
+        # its targets (up to 25 mm behind, then 22 mm ahead on franky-sim) for about 0.5 s
+        for k in range(fastest + 1, fastest + 700):
+            robot.command(Pose(y[k], o[k]))
+        error = float(np.linalg.norm(robot.state().tcp.position - y[fastest + 699]))
+        assert error < 0.005 and robot.fault is None and robot.holds == 1, error
+    finally:
+        robot.close()
+
+
 def test_the_hand_within_d_u_keeps_the_measured_tcp_below_1_cm_per_s(sim):
     """Held near the TCP from the start, then put there mid-motion; moved away, the robot goes on."""
     d_u = CFG.safety.d_u

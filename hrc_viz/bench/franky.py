@@ -10,13 +10,19 @@
   controller's and the link's delay together, on the robot's own clock.
 * **run-on after a pause**: the loop stops commanding for 0.5 s at the
   taught motion's fastest step; the measured TCP's distance from the last
-  target then, in mm and in seconds of travel at that target's speed.  The
-  tracker keeps the last target's velocity, so a late loop lets the arm run
-  on; its spring stops it ahead of the target (README, Driving a Franka).
+  target, the largest during the pause and at its end, in mm and in seconds
+  of travel at that target's speed.  The tracker keeps the last target's
+  velocity, so a late loop lets the arm run on; without the watchdog
+  (``hold_after`` of 1 s, the baseline) its spring stops it ahead of the
+  target, and with it (config.yaml's ``hold_after``) the arm is held at the
+  last target (README, Driving a Franka).
+* **watchdog holds while streaming**: how often the watchdog held a target
+  while the taught motion streamed with no pause (0 where the loop kept up).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import statistics
 import sys
@@ -59,6 +65,7 @@ def franky_rows() -> list[Row]:
                 cycles.append(time.perf_counter() - t0)
             robot_s = robot.state().time - t_robot
             wall_s = time.perf_counter() - t_wall
+            streamed_holds = robot.holds
             latencies = []
             for sign in (1.0, -1.0) * 5:
                 robot.hold(0.3)  # settle
@@ -74,13 +81,24 @@ def franky_rows() -> list[Row]:
                         break
             speed = np.linalg.norm(np.diff(y, axis=0), axis=1) / dt
             fastest = int(np.argmax(speed)) + 1
-            robot.reset(start)
-            for k in range(fastest + 1):
-                robot.command(Pose(y[k], o[k]))
-            time.sleep(0.5)  # the pause: no command
-            ran = float(np.linalg.norm(robot.state().tcp.position - y[fastest]))
+            watched = robot.fcfg
+            ran = {}  # hold_after -> (largest distance from the last target, at the end), m
+            for hold_after in (1.0, watched.hold_after):  # without the watchdog, then with it
+                robot.fcfg = dataclasses.replace(watched, hold_after=hold_after)
+                robot.reset(start)
+                for k in range(fastest + 1):
+                    robot.command(Pose(y[k], o[k]))
+                seen, end = [], time.perf_counter() + 0.5
+                while time.perf_counter() < end:  # the pause: no command
+                    seen.append(float(np.linalg.norm(robot.state().tcp.position - y[fastest])))
+                    time.sleep(0.002)
+                ran[hold_after] = (max(seen), seen[-1])
+            robot.fcfg = watched
         finally:
             robot.close()
+    off, on = ran[1.0], ran[watched.hold_after]
+    after = f"after a 0.5 s pause at {speed.max():.2f} m/s"
+    with_it = f"with the watchdog (hold_after {watched.hold_after * 1e3:g} ms)"
     return [
         Row(
             "franky command cycle (IK + send + one robot ms), median",
@@ -99,13 +117,30 @@ def franky_rows() -> list[Row]:
             "ms",
         ),
         Row(
-            f"franky run-on past the last target after a 0.5 s pause at {speed.max():.2f} m/s",
-            ran * 1e3,
+            f"franky run-on past the last target {after}, without the watchdog (its end)",
+            off[1] * 1e3,
             "mm",
         ),
         Row(
-            "franky run-on after the pause, as time at the target's speed",
-            ran / speed.max() * 1e3,
+            f"franky run-on {after}, largest, {with_it}",
+            on[0] * 1e3,
+            "mm",
+            baseline=off[0] * 1e3,
+            ratio=off[0] / on[0],
+        ),
+        Row(
+            f"franky distance from the last target at the pause's end, {with_it}", on[1] * 1e3, "mm"
+        ),
+        Row(
+            f"franky run-on, largest, as time at the target's speed, {with_it}",
+            on[0] / speed.max() * 1e3,
             "ms",
+            baseline=off[0] / speed.max() * 1e3,
+        ),
+        Row(
+            f"franky watchdog holds while streaming the taught motion ({len(y)} commands)",
+            streamed_holds,
+            "holds",
+            "0",
         ),
     ]

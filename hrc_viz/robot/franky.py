@@ -18,6 +18,14 @@ torque loop runs in franky's own thread):
   the supervisor runs at the robot's pace, not the wall clock's (franky-sim
   runs slower than real time on a small machine).  ``state().time`` is the
   robot's time since streaming began (the end of the move to the start).
+* **A late loop is held.**  The tracker keeps each target's joint velocity
+  until the next target comes, so a loop that comes late lets the arm run on
+  at that velocity.  A watchdog thread holds the last target at rest (its
+  velocity set to zero) once ``hold_after`` s of robot time pass without a
+  new one: the arm stops at the last target instead of ahead of it, and
+  the next command goes on from there.  ``holds`` counts how often it did.
+  It is a Python thread of the supervisor's process: it does not help where
+  that whole process stalls (every thread of it late on a busy machine).
 * **Measured state.**  ``state()`` gives the measured joints, the TCP from
   them (forward kinematics of the project's model) and the distance to the
   last target: the supervisor's speed scaling and the web app's arm use what
@@ -49,6 +57,7 @@ from __future__ import annotations
 import functools
 import os
 import socket
+import threading
 import time
 from pathlib import Path
 
@@ -61,6 +70,7 @@ from hrc_viz.robot.panda import Panda
 
 SCHEME = "franky://"
 FCI_PORT = 1337  # libfranka's command port on the robot
+WATCH_POLL = 5e-4  # s (wall): how often the watchdog looks whether the loop is late
 
 
 class RobotError(RuntimeError):
@@ -146,6 +156,13 @@ class FrankyRobot(RobotInterface):
         self.ik = IKSolver(self.panda, cfg.robot)
         self.fault: RobotError | None = None
         self.commands = 0
+        self.holds = 0  # targets the watchdog held at rest, the loop coming late
+        self._scheduling = thread_scheduling() if hasattr(os, "sched_getscheduler") else None
+        self._lock = threading.Lock()  # one thread at a time sends a target
+        self._moving = False  # whether the last target sent has a velocity
+        self._sent_at = 0.0  # the robot's time at the last target sent
+        self._sends = 0  # targets sent (a hold's included)
+        self._watch_stop: threading.Event | None = None
         self._franky = _import_franky()
         self._robot = None
         self._tracker = None
@@ -234,6 +251,11 @@ class FrankyRobot(RobotInterface):
         except Exception as exc:
             self._fail(f"starting the joint impedance tracker failed: {type(exc).__name__}: {exc}")
         self._last_time = self._t0 = self._robot_time()
+        self._moving = False
+        self._watch_stop = threading.Event()
+        threading.Thread(
+            target=self._watch, args=(self._watch_stop,), name="franky watchdog", daemon=True
+        ).start()
 
     @keeps_scheduling
     def close(self) -> None:
@@ -283,10 +305,60 @@ class FrankyRobot(RobotInterface):
         return float(self._read_state().time.to_sec())
 
     def _send(self, q: np.ndarray, dq: np.ndarray) -> None:
-        try:
-            self._tracker.set_target(q, dq)
-        except Exception as exc:
-            self._fail(f"sending a target failed: {type(exc).__name__}: {exc}")
+        with self._lock:
+            self._alive()  # (the watchdog may have stopped the robot since the last check)
+            try:
+                self._tracker.set_target(q, dq)
+            except Exception as exc:
+                self._fail(f"sending a target failed: {type(exc).__name__}: {exc}")
+            self._sent_at = self._last_time  # the robot's time when the loop went on to it
+            self._sends += 1
+            self._moving = bool(np.any(dq))
+
+    def _watch(self, stop: threading.Event) -> None:
+        """The watchdog's thread: hold the last target at rest once the loop is ``hold_after``
+        s of robot time late with it (the tracker would go on at its velocity); a state it
+        cannot read or a hold it cannot send stops the robot, as the loop's own would."""
+        if self._scheduling is not None and thread_scheduling() != self._scheduling:
+            # started from a call into franky, which may run with libfranka's priority
+            os.sched_setscheduler(0, self._scheduling[0], os.sched_param(self._scheduling[1]))
+        while not stop.wait(WATCH_POLL):
+            with self._lock:  # the last target's time and number, read together
+                if not self._moving:
+                    continue
+                sent, sends = self._sent_at, self._sends
+            try:
+                late = self._robot.state.time.to_sec() - sent
+            except Exception as exc:
+                with self._lock:
+                    self._watch_failed(
+                        stop, f"reading the robot's state failed: {type(exc).__name__}: {exc}"
+                    )
+                return
+            if late < self.fcfg.hold_after:
+                continue
+            with self._lock:
+                if stop.is_set():
+                    return
+                if self._sends != sends or not self._moving:
+                    continue  # a new target came meanwhile
+                try:
+                    self._tracker.set_target(self._q_cmd, np.zeros(7))
+                except Exception as exc:
+                    self._watch_failed(
+                        stop, f"sending a target failed: {type(exc).__name__}: {exc}"
+                    )
+                    return
+                self._moving = False
+                self.holds += 1
+
+    def _watch_failed(self, stop: threading.Event, what: str) -> None:
+        """Stop the robot from the watchdog's thread (holding the lock); the loop's next call
+        raises the fault, in the words the loop's own check would have used."""
+        if stop.is_set() or self.fault is not None:
+            return
+        self.fault = RobotError(f"Franka at {self.host}: {what}; the robot is stopped")
+        self._stop_tracker()
 
     def _wait(self, period: float) -> None:
         """Return once the robot's clock has run ``period`` s past the last wait's end."""
@@ -334,6 +406,8 @@ class FrankyRobot(RobotInterface):
         raise self.fault
 
     def _stop_tracker(self) -> None:
+        if self._watch_stop is not None:
+            self._watch_stop.set()
         tracker, self._tracker = self._tracker, None
         if tracker is None or self._robot is None:
             return

@@ -501,7 +501,9 @@ class WebApp:
             return ""
         if robot.fault is not None:
             return f"  \nrobot connection: {robot.label}: **stopped**: {robot.fault}"
-        return f"  \nrobot connection: {robot.label}: connected, {robot.commands} commands"
+        held = getattr(robot, "holds", 0)  # the watchdog's holds of a late loop's target
+        late = f", {held} held at rest (the loop came late)" if held else ""
+        return f"  \nrobot connection: {robot.label}: connected, {robot.commands} commands{late}"
 
     def serve_forever(self) -> None:
         self.loop.start()
