@@ -8,6 +8,7 @@ from c3d_writer import write_c3d
 
 from hrc_viz.data.csv_import import column_map, ignored_columns, read_csv, where_map
 from hrc_viz.data.format import DatasetError
+from hrc_viz.data.trial_list import TrialList
 
 HEADER = "trajectory,t,x,y,z,label\n"
 
@@ -1037,9 +1038,9 @@ def test_a_qualisys_tsv_that_lists_events_is_read_whole_and_says_what_cuts_at_th
         columns=column_map("t=Frame,x=X,y=Y,z=Z"), name_pattern=r"T(?P<label>\d)_",
     )  # fmt: skip
     assert ds.lengths.tolist() == [10]
-    assert "T3_c.tsv's lines before its header list events (Start (2), Stop (1)), which this " \
-        "import does not cut at: a take's C3D export carries them, and import-c3d --cut-at " \
-        "NAME cuts it at them; trim --split cuts a session at the hand's rests" in notes  # fmt: skip
+    assert "T3_c.tsv's lines before its header list events (Start (2), Stop (1)), read whole: " \
+        "--cut-at START[,STOP] cuts it into the trials they mark; trim --split cuts a session " \
+        "at the hand's rests" in notes  # fmt: skip
     (tmp_path / "T3_c.tsv").write_text("\n".join(tsv[:2] + tsv[5:]) + "\n")
     notes = []
     read_csv(
@@ -1055,6 +1056,118 @@ def test_a_qualisys_tsv_that_lists_events_is_read_whole_and_says_what_cuts_at_th
         with pytest.raises(DatasetError, match=r"Line 3 is a Qualisys TSV's MARKER_NAMES, and its "
                            r"rows follow with no names of their own .*or as C3D \(import-c3d\)"):  # fmt: skip
             read_csv(tmp_path / "T3_c.tsv", 50.0, unit="mm", header_line=line)
+
+
+QTM_HEAD = [
+    "NO_OF_FRAMES\t60", "NO_OF_CAMERAS\t8", "NO_OF_MARKERS\t1", "FREQUENCY\t50",
+    "NO_OF_ANALOG\t0", "ANALOG_FREQUENCY\t0", "DESCRIPTION\t--",
+    "TIME_STAMP\t2026-12-01, 10:00:00.000\t12.5", "DATA_INCLUDED\t3D",
+]  # fmt: skip
+
+
+def _qtm_session(path, events: list[tuple[str, int]], frames: int = 60) -> list[tuple]:
+    """A Qualisys TSV of one session at 50 Hz, ``events`` (name, frame) listed before its
+    header as QTM writes them (the frame, and its time from frame 1); its rows (frame, x, y, z
+    in mm) returned."""
+    rows = [(f, 10.0 * f + 3.0 * (f % 7), 400.0 - 2.0 * f, 300.0 + 0.5 * f * f / 10) for f in
+            range(1, frames + 1)]  # fmt: skip
+    lines = QTM_HEAD + [f"EVENT\t{n}\t{f}\t{(f - 1) / 50:.3f}" for n, f in events]
+    lines += [
+        "MARKER_NAMES\tRFIN",
+        "TRAJECTORY_TYPES\tMeasured",
+        "Frame\tTime\tRFIN X\tRFIN Y\tRFIN Z",
+    ]
+    lines += [f"{f}\t{(f - 1) / 50:.3f}\t{x:.3f}\t{y:.3f}\t{z:.3f}" for f, x, y, z in rows]
+    path.write_text("\n".join(lines) + "\n")
+    return rows
+
+
+def _trials_csv(path, rows, spans: list[tuple[int, int, str]]) -> None:
+    """The rows of frames ``a..b`` (both kept) of each span as a CSV with its own trajectory
+    and label: what a cut must read."""
+    out = ["trajectory,t,x,y,z,label"]
+    for k, (a, b, label) in enumerate(spans, 1):
+        out += [f"{k},{f / 50},{x / 1e3},{y / 1e3},{z / 1e3},{label}" for f, x, y, z in rows
+                if a <= f <= b]  # fmt: skip
+    path.write_text("\n".join(out) + "\n")
+
+
+def test_a_qualisys_session_is_cut_at_its_events_by_frame_or_by_time(tmp_path):
+    """A QTM session's Start and Stop events cut it into the trials they mark, each from its
+    Start's frame to its Stop's, both kept, read the same by the Frame column and by the Time
+    column, and exactly as a file of those rows with a trajectory column; their labels from
+    the file's name, or from a trial list by their number in the file.  START alone runs each
+    trial to the next START.  An event outside the rows (a cropped export) is left out and
+    counted."""
+    tsv = tmp_path / "P02_left.tsv"
+    rows = _qtm_session(
+        tsv, [("Start", 5), ("Stop", 20), ("start", 31), ("Stop", 52), ("Stop", 80)]
+    )
+    ref = tmp_path / "ref.csv"
+    _trials_csv(ref, rows, [(5, 20, "left"), (31, 52, "left")])
+    expected = read_csv(ref, 50.0)
+    read = dict(header_line=17, unit="mm", cut_at="Start,Stop", name_pattern=r"_(?P<label>[a-z]+)")
+    for t in ("Frame", "Time"):
+        notes: list[str] = []
+        ds = read_csv(tsv, 50.0, notes=notes, columns=column_map(f"t={t},x=RFIN X,y=RFIN Y,"
+                      "z=RFIN Z"), **read)  # fmt: skip
+        assert ds.lengths.tolist() == expected.lengths.tolist() == [16, 22]
+        np.testing.assert_allclose(ds.positions, expected.positions, atol=1e-12)
+        kind = "frames" if t == "Frame" else "times"
+        assert f"cut P02_left.tsv into 2 trials at its events ('Start' to 'Stop', at their " \
+            f"{kind}); left out 22 rows outside every trial; left out 1 event outside its " \
+            "rows" in notes  # fmt: skip
+        assert not any("read whole" in n for n in notes)
+    columns = column_map("t=Frame,x=RFIN X,y=RFIN Y,z=RFIN Z")
+    log = tmp_path / "log.csv"
+    log.write_text("trial,target\n2,right\n1,left\n")
+    listed = TrialList(log, {"trajectory": "trial", "label": "target"})
+    ds = read_csv(tsv, 50.0, columns=columns, header_line=17, unit="mm", cut_at="Start,Stop",
+                  trial_list=listed)  # fmt: skip
+    assert [ds.class_names[c] for c in ds.labels] == ["left", "right"]
+    np.testing.assert_allclose(ds.positions, expected.positions, atol=1e-12)
+    _trials_csv(ref, rows, [(5, 30, "left"), (31, 60, "left")])  # START alone: to the next
+    ds = read_csv(tsv, 50.0, columns=columns, **{**read, "cut_at": "START"})
+    np.testing.assert_allclose(ds.positions, read_csv(ref, 50.0).positions, atol=1e-12)
+    assert ds.lengths.tolist() == [26, 30]
+
+
+def test_a_qualisys_cut_that_cannot_be_made_is_refused_naming_why(tmp_path):
+    tsv = tmp_path / "P02_left.tsv"
+    _qtm_session(tsv, [("Start", 5), ("Stop", 20), ("Start", 31), ("Start", 40), ("Stop", 52)])
+    read = dict(columns=column_map("t=Frame,x=RFIN X,y=RFIN Y,z=RFIN Z"), unit="mm",
+                name_pattern=r"_(?P<label>[a-z]+)", header_line=17)  # fmt: skip
+    with pytest.raises(DatasetError, match=r"P02_left.tsv line 12: the 'Start' event has no "
+                       r"'Stop' after it before the next 'Start'"):  # fmt: skip
+        read_csv(tsv, 50.0, cut_at="Start,Stop", **read)
+    with pytest.raises(DatasetError, match=r"no event 'Go' \(--cut-at\) is listed; its events: "
+                       r"Start \(3\), Stop \(2\)"):  # fmt: skip
+        read_csv(tsv, 50.0, cut_at="Go", **read)
+    with pytest.raises(DatasetError, match=r"lists none before its header line: is --header-line"):
+        _qtm_session(tmp_path / "P03_left.tsv", [])  # exported without its events
+        read_csv(tmp_path / "P03_left.tsv", 50.0, cut_at="Start", **{**read, "header_line": 12})
+    with pytest.raises(DatasetError, match=r"--cut-at takes START or START,STOP"):
+        read_csv(tsv, 50.0, cut_at="Start,Stop,End", **read)
+    with pytest.raises(DatasetError, match=r"--cut-at cuts a session at the events .*--trials-by"):
+        read_csv(tsv, 50.0, cut_at="Start", trials_by="time", **read)
+    text = tsv.read_text().replace("EVENT\tStop\t20\t0.380", "EVENT\tStop\t\t")
+    tsv.write_text(text)
+    with pytest.raises(DatasetError, match=r"line 11: the event 'Stop' has no frame \(got ''\)"):
+        read_csv(tsv, 50.0, cut_at="Start,Stop", **read)
+    log = tmp_path / "log.csv"
+    log.write_text("trial,target\n1,left\n2,right\n")
+    listed = TrialList(log, {"trajectory": "trial", "label": "target"})
+    tsv.write_text(text.replace("EVENT\tStop\t\t", "EVENT\tStop\t20\t0.380"))
+    (tmp_path / "P03_left.tsv").write_text(tsv.read_text())
+    with pytest.raises(DatasetError, match=r"log.csv has no file column: with 2 session files, each "
+                       r"trial is named by its file \(and its number in the file\)"):  # fmt: skip
+        read_csv([tsv, tmp_path / "P03_left.tsv"], 50.0, cut_at="Start", trial_list=listed,
+                 **{k: v for k, v in read.items() if k != "name_pattern"})  # fmt: skip
+    csv = tmp_path / "ab.csv"
+    csv.write_text("trajectory,t,x,y,z,label\n1,0,0,0,0,a\n1,0.1,0,0,1,a\n")
+    with pytest.raises(DatasetError, match=r"ab.csv: --cut-at cuts a file that is one session, "
+                       r"and this one has a trajectory column"):  # fmt: skip
+        read_csv(csv, 50.0, cut_at="Start")
 
 
 def test_a_spreadsheets_encodings_read_as_utf_8_does(tmp_path):

@@ -3,6 +3,7 @@ to-cell,demo,drags}``.
 
 generate    --out DIR --seed S    recordings, their xy figure, split_{1..5}/{train,val,test}.npz, reference.json
 import-csv  IN.csv --out OUT.npz  (or import) your recordings (trajectory,t,x,y,z,label[,subject]), resampled
+            [--cut-at START[,STOP]]  a session (a Qualisys TSV) cut at the events listed before its header
 import-c3d  IN.c3d --out OUT.npz --marker M --name-pattern RE [--cut-at E]   motion-capture C3D files, one reach each
 import-xdf  IN.xdf --out OUT.npz --stream S --channels X,Y,Z --cut-at START[,STOP]   LSL recordings (LabRecorder)
 merge       A.npz B.npz ... --out OUT.npz   dataset files (e.g. perception track's, one reach each) as one
@@ -334,6 +335,15 @@ def main(argv: list[str] | None = None) -> int:
         "spreadsheet's merged cells give it on a trial's first row only); a note counts the rows "
         "filled. t, x, y, z are never filled",
     )
+    imp.add_argument(
+        "--cut-at",
+        metavar="START[,STOP]",
+        help="cut each file, one session, into the trials the events its lines before the header "
+        "list mark (a Qualisys TSV's EVENT lines: name, frame, time; --header-line the column "
+        "header's): START alone from each START event to the next, START,STOP from each START "
+        "to its STOP. The trials are numbered from 1 in their file (a trial list's trajectory), "
+        "with the file's label and subject, or the trial list's",
+    )
     _trial_list_arguments(imp)
     _longest_argument(imp)
     c3d = sub.add_parser(
@@ -640,6 +650,7 @@ def main(argv: list[str] | None = None) -> int:
                 where_map(args.where),
                 args.fill_down,
                 _trial_list(args),
+                args.cut_at,
             )
             ignored = (
                 ignored_columns(

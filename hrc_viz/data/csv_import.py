@@ -49,6 +49,7 @@
 
 from __future__ import annotations
 
+import bisect
 import csv
 import datetime
 import math
@@ -189,6 +190,7 @@ def read_csv(
     keep: dict[str, str] | None = None,
     fill_down: bool = False,
     trial_list: TrialList | None = None,
+    cut_at: str | None = None,
 ) -> Dataset:
     """Read and resample a CSV of recordings, or several, into a :class:`Dataset` at ``rate_hz``.
 
@@ -229,6 +231,12 @@ def read_csv(
     trajectory id, or both (and by subject where the files give one); the files then have no
     label column.  A line in ``notes`` says what the list gave and counts its trials that no
     recording took.
+
+    ``cut_at`` (``START`` or ``START,STOP``, ``--cut-at``) cuts each file, one session, into the
+    trials the events its lines before the header list mark (a Qualisys TSV's ``EVENT`` lines:
+    a name, a frame and a time): :func:`_cut_at_events`.  Each trial is a recording numbered
+    from 1 in its file, the number a trial list's ``trajectory`` names it by; its label and
+    subject are the file's (a column, ``name_pattern``) or the trial list's.
 
     ``header_line`` is the header's line (1-based): a motion-capture export's own lines
     before it are skipped.  A row right after it that gives the columns' units instead of
@@ -293,6 +301,15 @@ def read_csv(
             "--trials-by finds trials without ids, which --trial-list cannot name: give the "
             "files a trajectory column, or one file per trial"
         )
+    if cut_at is not None:
+        cut_names = _cut_names(cut_at)
+        if by:
+            raise DatasetError(
+                "--cut-at cuts a session at the events its file lists, --trials-by where its "
+                "label or t changes: give one"
+            )
+        if trial_list is not None:  # (a list of times cuts a session itself: not beside it)
+            trial_list.check_takes("session", "the events it lists", True, len(paths))
     if (
         trial_list is not None
         and trial_list.timed
@@ -310,8 +327,10 @@ def read_csv(
     with_subject: dict[bool, Path] = {}
     whole_files: list[Path] = []
     stated: dict[Path, Stated] = {}
+    cut_notes: list[str] = []
     for file in paths:
         named = _from_name(pattern, file) if pattern is not None else {}
+        listed = (trial_list, listed_files.get(file, "")) if trial_list is not None else None
         delimiter, has_subject, whole, stated[file] = _read_file(
             file,
             columns,
@@ -323,8 +342,22 @@ def read_csv(
             rest,
             keep,
             fill_down,
-            (trial_list, listed_files.get(file, "")) if trial_list is not None else None,
+            listed if cut_at is None else None,  # (with --cut-at, its trials are listed after)
+            cut_at is not None and trial_list is not None,
         )
+        if cut_at is not None:
+            at_frames = frame_hz is not None or (
+                t_unit == "s" and file in _frames_at_stated_rate(read.samples, stated)
+            )
+            cut_notes.append(
+                _cut_at_events(read, file, cut_names, at_frames, TIME_UNITS[t_unit], listed)
+            )
+            if at_frames and frame_hz is None:
+                read.frames_cut.add(file)
+            has_subject = has_subject or (
+                trial_list is not None and trial_list.gives_subject(has_subject)
+            )
+            whole = False
         delimiters.setdefault(delimiter, []).append(file)
         with_subject.setdefault(has_subject, file)
         if whole:
@@ -367,12 +400,15 @@ def read_csv(
                 "names (subjects, labels, columns) as that code page writes them"
             )
         for file, marked in read.events.items():
+            if cut_at is not None:
+                continue
             listed = ", ".join(f"{name} ({n})" for name, n in marked.items())
             notes.append(
-                f"{file.name}'s lines before its header list events ({listed}), which this "
-                "import does not cut at: a take's C3D export carries them, and import-c3d "
-                "--cut-at NAME cuts it at them; trim --split cuts a session at the hand's rests"
+                f"{file.name}'s lines before its header list events ({listed}), read whole: "
+                "--cut-at START[,STOP] cuts it into the trials they mark; trim --split cuts a "
+                "session at the hand's rests"
             )
+        notes.extend(cut_notes)
         for file, (line, section) in read.sections.items():
             notes.append(
                 f"{file.name}: read up to line {line}, where its {section!r} section begins "
@@ -416,7 +452,9 @@ def read_csv(
         raise DatasetError(f"{source}: no samples after the header{between}")
     t_scales = {file: t_scale for file in paths}
     if frame_hz is None and t_unit == "s":  # frame numbers at the rate the file's lines give
-        at_rate = _frames_at_stated_rate(samples, stated)
+        at_rate = sorted(
+            set(_frames_at_stated_rate(samples, stated)) | read.frames_cut, key=paths.index
+        )
         t_scales.update({file: 1.0 / stated[file].rate_hz for file in at_rate})
         if notes is not None and at_rate:
             notes.append(_stated_rate_note(at_rate, stated))
@@ -627,6 +665,9 @@ class _Read:
         self.repeated = 0  # rows that repeat the sample before them, t and x, y, z (left out)
         self.clock = ""  # the kind of clock time t was read as, and its first, "" where none was
         self.events: dict[Path, dict[str, int]] = {}  # EVENT lines before a header, by name
+        # and each one's name, frame and time as written, and its line
+        self.event_lines: dict[Path, list[tuple[str, str, str, int]]] = {}
+        self.frames_cut: set[Path] = set()  # files --cut-at cut at their events' frames
         self.encodings: dict[Path, str] = {}  # files read in an 8-bit code page, not UTF
         self.where_kept = 0  # rows --where keeps
         self.where_left = 0  # and those it leaves out
@@ -702,6 +743,7 @@ def _read_file(
     keep: dict[str, str] | None = None,
     fill_down: bool = False,
     trials: tuple[TrialList, str] | None = None,
+    label_later: bool = False,
 ) -> tuple[str, bool, bool, Stated]:
     """Read one file's rows into ``read``: its delimiter, whether it says who made its
     recordings, whether it has no trajectory column (the file is one recording), and what
@@ -714,9 +756,12 @@ def _read_file(
     ``rest`` are :func:`read_csv`'s ``trials_by`` (as :func:`_trials_by` reads it) and
     ``rest_labels``, ``keep`` and ``fill_down`` its own; ``trials`` its ``trial_list``, with
     this file's name as the list writes it (:meth:`~hrc_viz.data.trial_list.TrialList.files`).
+    With ``label_later`` (``--cut-at`` beside a trial list) the file needs no label: its rows
+    are read as one recording of label :data:`LABEL_LATER`, and the list names its trials
+    once they are cut (:func:`_cut_at_events`).
     """
     listed, listed_file = trials if trials is not None else (None, "")
-    given = {"label"} if listed is not None else set()
+    given = {"label"} if listed is not None or label_later else set()
     encoding = text_encoding(path)
     if encoding not in ("utf-8-sig", "utf-16"):
         read.encodings[path] = encoding
@@ -728,10 +773,14 @@ def _read_file(
             )
         stated = _stated(before)
         _check_stated(stated, f"{path}", units)
-        for fields in map(_fields, before):  # Qualisys: EVENT, its name, frame and time
+        for line, fields in enumerate(
+            map(_fields, before), 1
+        ):  # Qualisys: EVENT, name, frame, time
             if len(fields) >= 2 and fields[0] == "EVENT":
                 marked = read.events.setdefault(path, {})
                 marked[fields[1]] = marked.get(fields[1], 0) + 1
+                frame, at_s = (fields[2:4] + ["", ""])[:2]
+                read.event_lines.setdefault(path, []).append((fields[1], frame, at_s, line))
         delimiter = sep or _delimiter(fh)
         reader = _reader(fh, delimiter)
         skipped = header_line - 1
@@ -835,6 +884,8 @@ def _read_file(
                 read.filled[name] = read.filled.get(name, 0) + 1
             data = True
             field.update(named)
+            if label_later:
+                field.setdefault("label", LABEL_LATER)
             traj = None if whole else field["trajectory"]
             if traj is not None and not traj:
                 raise DatasetError(f"{where}: empty trajectory id{hint}")
@@ -1069,6 +1120,140 @@ LENGTH_WORDS = {
 }
 # A Vicon Nexus export: a section's name on a line of its own, then its rate on the next
 VICON_SECTIONS = ("trajectories", "model outputs", "devices", "joints", "segments")
+
+
+LABEL_LATER = "\x00later"  # a cut session's label until the trial list names its trials
+
+
+def _cut_names(cut_at: str) -> tuple[str, str | None]:
+    """``--cut-at``'s START and STOP (None where only START is given): event names."""
+    names = [n.strip() for n in cut_at.split(",")]
+    if len(names) not in (1, 2) or not all(names):
+        raise DatasetError(f"--cut-at takes START or START,STOP (event names), got {cut_at!r}")
+    return names[0], names[1] if len(names) == 2 else None
+
+
+def _cut_at_events(
+    read: _Read,
+    path: Path,
+    names: tuple[str, str | None],
+    at_frames: bool,
+    t_scale: float,
+    trials: tuple[TrialList, str] | None,
+) -> str:
+    """Cut the recording ``path`` was read as (one session, no trajectory column) into the
+    trials its events mark, in ``read``; a note of what was cut.
+
+    The events are the lines before its header (a Qualisys TSV's ``EVENT``, its name, frame
+    and time), by name whatever the case.  Where ``t`` counts frames (``at_frames``), an event
+    is at its frame, else at its time in s (``t`` read in units of ``t_scale`` s): QTM numbers
+    both as its Frame and Time columns do.  ``START`` alone: a trial from each START to the
+    next (the last to the session's end); ``START,STOP``: from each START to the first STOP
+    after it (its last sample the last at or before the STOP), a START whose STOP does not
+    come before the next START refused.  The rows outside every trial and the events outside
+    the rows are left out and counted.  The trials are numbered from 1: with a trial list
+    (``trials``, the list and this file's name as it writes it), the list's row of each
+    number gives its label, and its subject where the file does not say who."""
+    start, stop = names
+    keys = [k for k in read.samples if k[0] == path]
+    if keys != [(path, None)]:
+        raise DatasetError(
+            f"{path}: --cut-at cuts a file that is one session, and this one has a trajectory "
+            "column: its rows are several recordings already"
+        )
+    lines = read.event_lines.get(path, [])
+    if not lines:
+        raise DatasetError(
+            f"{path}: --cut-at cuts at the events its lines before the header list (a Qualisys "
+            "TSV's EVENT lines), and it lists none before its header line: is --header-line the "
+            "column header's (the line after them)?"
+        )
+    if read.clock and not at_frames:
+        raise DatasetError(
+            f"{path}: t is read as clock times, and its events' times count s from the take's "
+            "start: give t as the Frame or Time column (--columns t=Frame)"
+        )
+    key = (path, None)
+    rows = read.samples.pop(key)
+    label = read.labels.pop(key)
+    subject = read.subjects.pop(key, None)
+    t = [row[0] for row in rows]
+    kind = "frame" if at_frames else "time"
+    outside = 0
+
+    def at(name: str) -> list[tuple[float, int]]:
+        """The instants (in t's units) and lines of the events called ``name`` within the rows."""
+        nonlocal outside
+        found = []
+        for event, frame, at_s, line in lines:
+            if event.strip().lower() != name.lower():
+                continue
+            text = frame if at_frames else at_s
+            try:
+                instant = float(text) if at_frames else float(text) / t_scale
+            except ValueError:
+                raise DatasetError(
+                    f"{path} line {line}: the event {event!r} has no {kind} (got {text!r}); an "
+                    "EVENT line is its name, frame and time"
+                ) from None
+            if t[0] - 1e-9 <= instant <= t[-1] + 1e-9:
+                found.append((instant, line))
+            else:
+                outside += 1
+        if not found:
+            listed = ", ".join(f"{n} ({c})" for n, c in read.events[path].items())
+            where = "lies outside its rows" if outside else "is listed"
+            raise DatasetError(
+                f"{path}: no event {name!r} (--cut-at) {where}; its events: {listed}"
+            )
+        return sorted(found)
+
+    starts = at(start)
+    stops = at(stop) if stop is not None else []
+    spans = []
+    for k, (a, line) in enumerate(starts):
+        nxt = starts[k + 1][0] if k + 1 < len(starts) else math.inf
+        if stop is None:  # to the next START's sample (not its own), or to the end
+            spans.append((a, nxt, False))
+            continue
+        after = [b for b, _ in stops if a < b <= nxt]
+        if not after:
+            raise DatasetError(
+                f"{path} line {line}: the {start!r} event has no {stop!r} after it before the "
+                f"next {start!r}: is a {stop!r} missing, or are they the other way round?"
+            )
+        spans.append((a, after[0], True))  # the STOP's sample is the trial's last
+    kept = 0
+    listed, listed_file = trials if trials is not None else (None, "")
+    for number, (a, b, with_end) in enumerate(spans, 1):
+        first = bisect.bisect_left(t, a - 1e-9)
+        end = bisect.bisect_right(t, b + 1e-9) if with_end else bisect.bisect_left(t, b - 1e-9)
+        trial_key = (path, f"trial {number}")
+        read.samples[trial_key] = rows[first:end]
+        kept += end - first
+        if listed is None:
+            read.labels[trial_key] = label
+            if subject is not None:
+                read.subjects[trial_key] = subject
+            continue
+        where = f"{path}: trial {number} (its {start!r} event at line {starts[number - 1][1]})"
+        trial = listed.trial(listed_file, subject, str(number), where)
+        read.labels[trial_key] = trial.label
+        if listed.gives_subject(subject is not None):
+            read.first_seen.setdefault(trial.subject, trial.at)
+            read.subjects[trial_key] = trial.subject
+        elif subject is not None:
+            read.subjects[trial_key] = subject
+    how = f"{start!r} to {stop!r}" if stop is not None else f"each {start!r} to the next"
+    note = (
+        f"cut {path.name} into {len(spans)} trial{'s' * (len(spans) != 1)} at its events "
+        f"({how}, at their {kind}s)"
+    )
+    if len(rows) > kept:
+        note += f"; left out {len(rows) - kept} rows outside every trial"
+    if outside:
+        note += f"; left out {outside} event{'s' * (outside != 1)} outside its rows"
+    return note
 
 
 def _fields(line: str) -> list[str]:
