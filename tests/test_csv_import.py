@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 from c3d_writer import write_c3d
 
-from hrc_viz.data.csv_import import column_map, ignored_columns, read_csv, where_map
+from hrc_viz.data.c3d import read_c3d
+from hrc_viz.data.csv_import import (
+    column_map,
+    ignored_columns,
+    read_csv,
+    spikes_as_missing,
+    where_map,
+)
 from hrc_viz.data.format import DatasetError
 from hrc_viz.data.trial_list import TrialList
 
@@ -1168,6 +1175,86 @@ def test_a_qualisys_cut_that_cannot_be_made_is_refused_naming_why(tmp_path):
     with pytest.raises(DatasetError, match=r"ab.csv: --cut-at cuts a file that is one session, "
                        r"and this one has a trajectory column"):  # fmt: skip
         read_csv(csv, 50.0, cut_at="Start")
+
+
+def _reach(rate: float, seconds: float, length: float = 0.4, noise: float = 5e-4, seed: int = 0):
+    """A minimum-jerk reach of ``length`` m in ``seconds`` at ``rate`` Hz, with 0.5 mm of
+    sensor noise, between 0.2 s of rest at each end: times and positions (m)."""
+    t = np.arange(0.0, seconds + 0.4, 1.0 / rate)
+    s = np.clip((t - 0.2) / seconds, 0.0, 1.0)
+    s = 10 * s**3 - 15 * s**4 + 6 * s**5
+    xyz = np.column_stack([length * s, 0.25 * length * np.sin(np.pi * s), 0.1 * length * s])
+    return t, xyz + np.random.default_rng(seed).normal(0.0, noise, xyz.shape)
+
+
+def test_spikes_are_read_as_missing_and_a_hands_own_motion_is_kept():
+    """A sample, or two, far off the hand's path and back faster than a hand can move (a marker
+    swapped for a frame, a ghost) is missing; a reach of a person's, the fastest too, keeps every
+    sample, at 30 to 240 Hz; so do a longer excursion, the first and last samples, and a spike's
+    neighbours.  Each of these makes the test fail (each tried): runs found from the line through
+    a sample's neighbours instead of their median (a spike's neighbours go too); the run that
+    needs the largest acceleration taken first instead of the one farthest off; no sample
+    looked at beside those off the median; spikes a sample apart looked at apart; d / T**2 for
+    the acceleration."""
+    for rate in (30.0, 100.0, 240.0):
+        for seconds in (0.6, 0.3):  # 0.3 s: 2.5 m/s and 26 m/s^2 at their peaks, a fast reach
+            t, xyz = _reach(rate, seconds)
+            assert spikes_as_missing(t, xyz)[1] == 0, (rate, seconds)
+    t, xyz = _reach(100.0, 0.8)
+    spiked = xyz.copy()
+    spiked[10] += [0.05, 0.0, 0.0]  # at rest: a ghost 5 cm away
+    spiked[30:32] += [0.0, 0.04, 0.0]  # in motion: two samples 4 cm off
+    spiked[49:52] = np.nan  # lost for 3 samples, then off for one
+    spiked[52] += [0.0, 0.0, -0.06]
+    spiked[70:73] += [0.05, 0.0, 0.0]  # three samples: not a spike (kept)
+    spiked[0] += [0.05, 0.0, 0.0]  # the first sample: no neighbour before it (kept)
+    out, made = spikes_as_missing(t, spiked)
+    gone = np.flatnonzero(np.isnan(out[:, 0]) & ~np.isnan(spiked[:, 0]))
+    assert gone.tolist() == [10, 30, 31, 52] and made == 4
+    np.testing.assert_array_equal(out[~np.isnan(out[:, 0])], spiked[~np.isnan(out[:, 0])])
+    t, xyz = _reach(100.0, 0.6)
+    spiked = xyz.copy()
+    spiked[40] += [0.0, 0.06, 0.0]  # two spikes with one sample between them
+    spiked[42] += [0.0, -0.09, 0.03]
+    out, made = spikes_as_missing(t, spiked)
+    assert np.flatnonzero(np.isnan(out[:, 0])).tolist() == [40, 42]
+    t, xyz = _reach(60.0, 0.6)
+    for back in (0.06, 0.08):  # two samples back along the hand's way, at its fastest
+        spiked = xyz.copy()
+        spiked[30:32] -= [back, 0.0, 0.0]
+        out, made = spikes_as_missing(t, spiked)
+        assert np.flatnonzero(np.isnan(out[:, 0])).tolist() == [30, 31], back
+    t, xyz = _reach(30.0, 0.8)
+    spiked = xyz.copy()
+    spiked[12] += [0.0, 0.05, 0.0]  # at 30 Hz: 5 cm for a sample needs 180 m/s^2 (missing)
+    spiked[20:22] += [0.0, 0.05, 0.0]  # two samples 5 cm off: 80 m/s^2, a hand's (kept)
+    out, made = spikes_as_missing(t, spiked)
+    assert np.flatnonzero(np.isnan(out[:, 0])).tolist() == [12] and made == 1
+
+
+def test_an_import_reads_spikes_as_missing_and_says_so_unless_kept(tmp_path):
+    t, xyz = _reach(100.0, 0.6)
+    xyz[40] += [0.08, 0.0, 0.0]
+    rows = ["trajectory,t,x,y,z,label"] + [f"1,{a:.4f},{x:.6f},{y:.6f},{z:.6f},left" for a, (x, y, z)
+                                           in zip(t, xyz)]  # fmt: skip
+    (tmp_path / "a.csv").write_text("\n".join(rows) + "\n")
+    notes: list[str] = []
+    ds = read_csv(tmp_path / "a.csv", 100.0, notes=notes)
+    assert np.flatnonzero(np.isnan(ds.positions[:, 0])).tolist() == [40]
+    assert "read 1 sample in 1 recording as missing spikes: each lay over 2 cm off the hand's " \
+        "path for at most 2 samples, which would take over 150 m/s^2 there and back (no hand; a " \
+        "marker swapped or a ghost); --keep-spikes keeps them" in notes  # fmt: skip
+    notes = []
+    kept = read_csv(tmp_path / "a.csv", 100.0, notes=notes, keep_spikes=True)
+    assert not np.isnan(kept.positions).any() and not any("spike" in n for n in notes)
+    points = np.stack([xyz * 1e3, xyz * 1e3 + 50.0], axis=1)  # two markers, in mm
+    write_c3d(tmp_path / "T1_a.c3d", points, ["RFIN", "RWRA"], rate=100.0)
+    notes = []
+    ds = read_c3d(tmp_path / "T1_a.c3d", 100.0, "RFIN", r"T(?P<label>\d)_", notes=notes)
+    assert np.flatnonzero(np.isnan(ds.positions[:, 0])).tolist() == [40]
+    assert any(n.startswith("read 1 sample in 1 marker as missing spikes") for n in notes), notes
+    kept = read_c3d(tmp_path / "T1_a.c3d", 100.0, "RFIN", r"T(?P<label>\d)_", keep_spikes=True)
+    assert not np.isnan(kept.positions).any()
 
 
 def test_a_spreadsheets_encodings_read_as_utf_8_does(tmp_path):

@@ -784,8 +784,8 @@ def test_a_session_csv_labelled_by_trial_and_rest_is_imported_trial_by_trial_and
     raw, cut = tmp_path / "raw.npz", tmp_path / "cut.npz"
     args = ["--rate", "30", "--class-names", ",".join(demo.class_names)]
     proc = cli("import", str(tmp_path / "s.csv"), "--out", str(raw), *args,
-               "--trials-by", "label,time", "--rest-label", "rest")  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
+               "--trials-by", "label,time", "--rest-label", "rest", "--keep-spikes")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr  # (kept: the demo's depth outliers, compared below)
     assert "s.csv: read as 12 trials, a new one where the label changes or t starts again" in (
         proc.stdout
     )

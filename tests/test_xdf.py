@@ -310,3 +310,22 @@ def test_the_cli_imports_an_xdf_session_as_the_readme_shows(tmp_path, capsys):
     assert sum("subject names read as person ids" in n for n in notes) == 1
     assert main(argv[:5] + ["Kinect"] + argv[6:]) != 0  # a stream not in it: the error lists them
     assert "it holds #1 'Mocap'" in capsys.readouterr().err
+
+
+def test_a_streams_spikes_are_read_as_missing_unless_kept(tmp_path):
+    """A sample of the hand 8 cm off its path and back (a marker swapped for a frame) is
+    missing, and a note counts it; with keep_spikes it is kept."""
+    t = np.arange(0.0, 1.0, 0.01)
+    s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    xyz = np.column_stack([400 * s, 100 * np.sin(np.pi * s), 40 * s])  # mm
+    xyz[40] += [80.0, 0.0, 0.0]
+    labels, units = ["Hand_X", "Hand_Y", "Hand_Z"], ["millimeters"] * 3
+    path = write_xdf(tmp_path / "T1_reach.xdf", [
+        XdfStream(1, "Mocap", "MoCap", "float32", 100.0, xyz, 2000.0 + t, labels, units),
+    ])  # fmt: skip
+    read = (path, 100.0, "Mocap", "Hand_X,Hand_Y,Hand_Z", None, None, r"T(?P<label>\d)_")
+    notes: list[str] = []
+    ds = read_xdf(*read, notes=notes)
+    assert np.flatnonzero(np.isnan(ds.positions[:, 0])).tolist() == [40]
+    assert any(n.startswith("read 1 sample in 1 stream as missing spikes") for n in notes), notes
+    assert not np.isnan(read_xdf(*read, keep_spikes=True).positions).any()

@@ -32,7 +32,14 @@ import numpy as np
 
 from hrc_viz.cli import run_command
 from hrc_viz.config import ConfigError, load_config
-from hrc_viz.data.csv_import import LENGTH_UNITS, LONGEST_S, REST_KEPT_S, TIME_UNITS
+from hrc_viz.data.csv_import import (
+    LENGTH_UNITS,
+    LONGEST_S,
+    REST_KEPT_S,
+    SPIKE_ACCEL,
+    SPIKE_M,
+    TIME_UNITS,
+)
 from hrc_viz.data.format import FRACTIONS, Dataset, DatasetError, empty_classes, load, merge
 
 
@@ -175,7 +182,14 @@ def _longest_argument(p) -> None:
 
 
 def _rate_and_class_arguments(p) -> None:
-    """The imports' --rate, --class-names and --first-label."""
+    """The imports' --rate, --class-names, --first-label and --keep-spikes."""
+    p.add_argument(
+        "--keep-spikes",
+        action="store_true",
+        help="keep the samples read as spikes (by default missing, and counted in a note: a "
+        f"sample or two over {SPIKE_M * 100:g} cm off the hand's path and back, which would take "
+        f"over {SPIKE_ACCEL:g} m/s^2, as a marker swapped or a ghost gives)",
+    )
     p.add_argument("--rate", type=float, help="resampling rate in Hz (default: camera.rate_hz)")
     p.add_argument("--class-names", help="comma-separated class names, in class-index order")
     p.add_argument(
@@ -651,6 +665,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.fill_down,
                 _trial_list(args),
                 args.cut_at,
+                args.keep_spikes,
             )
             ignored = (
                 ignored_columns(
@@ -684,6 +699,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.longest,
                 args.cut_at,
                 _trial_list(args),
+                args.keep_spikes,
             )
             _report_import(ds, args.out, csv_files(args.c3d, C3D_SUFFIXES), notes, _cell(cfg))
         elif args.command == "import-xdf":
@@ -707,6 +723,7 @@ def main(argv: list[str] | None = None) -> int:
                 notes,
                 args.longest,
                 args.label_marker,
+                args.keep_spikes,
             )
             _report_import(ds, args.out, csv_files(args.xdf, XDF_SUFFIXES), notes, _cell(cfg))
         elif args.command == "merge":

@@ -41,6 +41,8 @@ from hrc_viz.data.csv_import import (
     csv_files,
     resample,
     seen_span,
+    spikes_as_missing,
+    spikes_note,
     zeros_as_missing,
     zeros_note,
 )
@@ -422,6 +424,7 @@ def read_c3d(
     longest_s: float = LONGEST_S,
     cut_at: str | None = None,
     trial_list: TrialList | None = None,
+    keep_spikes: bool = False,
 ) -> Dataset:
     """C3D files (or folders of them, subfolders included, in sorted order), one reach each,
     as a :class:`Dataset` at ``rate_hz``.
@@ -473,6 +476,7 @@ def read_c3d(
     marked: list[Event] = []  # the events of the files, where cut_at is not given
     in_header = 0  # of those files, how many mark them in the header (no EVENT group)
     zeros = [0, 0]  # samples at (0, 0, 0) read as missing, and the markers of files they were in
+    spikes = [0, 0]  # and spikes, likewise
     outside = 0
     listed_files = trial_list.files(paths) if trial_list is not None else {}
     for file in paths:
@@ -492,9 +496,13 @@ def read_c3d(
         each = []  # each marker in m, its samples at (0, 0, 0) beside far ones missing
         for c in columns:
             xyz, made = zeros_as_missing(points.xyz[:, c, :] * scale)
-            each.append(xyz)
             zeros[0] += made
             zeros[1] += made > 0
+            if not keep_spikes:  # (and its spikes: a marker swapped for a frame, a ghost)
+                xyz, made = spikes_as_missing(np.arange(len(xyz)) / points.rate_hz, xyz)
+                spikes[0] += made
+                spikes[1] += made > 0
+            each.append(xyz)
         whole = np.mean(each, axis=0)
         marker_name = f"marker {', '.join(points.labels[c] for c in columns)}"
         if cut_at is None:
@@ -557,6 +565,8 @@ def read_c3d(
         subject = [ids[s] for s in subjects]
     if notes is not None and zeros[0]:
         notes.append(zeros_note(*zeros, of="marker"))
+    if notes is not None and spikes[0]:
+        notes.append(spikes_note(*spikes, of="marker"))
     if notes is not None and trial_list is not None:
         notes.extend(trial_list.notes(pattern is not None and "subject" in pattern.groupindex))
     if notes is not None and trimmed:

@@ -191,6 +191,7 @@ def read_csv(
     fill_down: bool = False,
     trial_list: TrialList | None = None,
     cut_at: str | None = None,
+    keep_spikes: bool = False,
 ) -> Dataset:
     """Read and resample a CSV of recordings, or several, into a :class:`Dataset` at ``rate_hz``.
 
@@ -237,6 +238,10 @@ def read_csv(
     a name, a frame and a time): :func:`_cut_at_events`.  Each trial is a recording numbered
     from 1 in its file, the number a trial list's ``trajectory`` names it by; its label and
     subject are the file's (a column, ``name_pattern``) or the trial list's.
+
+    Each recording's spikes (:func:`spikes_as_missing`: a sample or two that leave the
+    hand's path and come back faster than a hand can) are read as missing, and a line in
+    ``notes`` counts them, unless ``keep_spikes``.
 
     ``header_line`` is the header's line (1-based): a motion-capture export's own lines
     before it are skipped.  A row right after it that gives the columns' units instead of
@@ -473,12 +478,17 @@ def read_csv(
     names, index = _classes(list(read.labels.values()), class_names, source, first_label, notes)
     trajectories, label_ids = [], []
     zeros = [0, 0]  # samples at (0, 0, 0) read as missing, and the recordings they were in
+    spikes = [0, 0]  # and spikes, likewise
     for key, rows in samples.items():
         what = _recording(key)
         arr = np.array(rows) * ([t_scales[key[0]]] + [LENGTH_UNITS[unit]] * 3)
         arr[:, 1:], made = zeros_as_missing(arr[:, 1:])
         zeros[0] += made
         zeros[1] += made > 0
+        if not keep_spikes:
+            arr[:, 1:], made = spikes_as_missing(arr[:, 0], arr[:, 1:])
+            spikes[0] += made
+            spikes[1] += made > 0
         if len(arr) < 2:
             raise DatasetError(f"{what} has only {len(arr)} sample; need at least 2")
         if (lasts := arr[-1, 0] - arr[0, 0]) > longest_s:
@@ -503,6 +513,8 @@ def read_csv(
         label_ids.append(index[read.labels[key]])
     if notes is not None and zeros[0]:
         notes.append(zeros_note(*zeros))
+    if notes is not None and spikes[0]:
+        notes.append(spikes_note(*spikes))
     subject = [ids[read.subjects[key]] for key in samples] if has_subject else None
     try:
         return from_trajectories(trajectories, label_ids, names, rate_hz, subject=subject)
@@ -1895,6 +1907,92 @@ def zeros_as_missing(positions: np.ndarray) -> tuple[np.ndarray, int]:
             out[a:b] = np.nan
             made += int(b - a)
     return out, made
+
+
+SPIKE_M = 0.02  # m: a sample this far off its neighbours' path, and ...
+SPIKE_ACCEL = 150.0  # m/s^2 (15 g): ... that would take a hand this to leave it and come back
+SPIKE_RUN = 2  # samples: the longest run of them read as one spike
+SPIKE_WINDOW = 12  # samples: the most looked at together (spikes a few samples apart)
+
+
+def spikes_as_missing(times: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, int]:
+    """``positions`` (n, 3) in m at ``times`` (s) with each spike missing (NaN), and how many
+    samples that made missing.
+
+    A spike is a run of up to :data:`SPIKE_RUN` samples that lie over :data:`SPIKE_M` off the
+    straight path between the valid samples before and after it, so far for so short a time
+    that going there and back would take an acceleration over :data:`SPIKE_ACCEL` (``16 d /
+    T**2`` for a distance ``d`` there and back in ``T``): no hand does that, a marker that
+    jumped to another (a swap) or a ghost marker does.  A smooth path of acceleration ``a``
+    lies ``a T**2 / 8`` off that line, so it reads as ``2 a``: a reach at 75 m/s^2, far beyond
+    a person's, is kept.  The runs looked at are those of samples over :data:`SPIKE_M` from
+    the median of the 5 valid samples around them (axis by axis), and a sample either side
+    (a spike along the hand's way moves less from that median): a median a run of two cannot
+    move, so that a spike's neighbours, which lie off the line through it, are not taken for
+    one.  Of the runs there, the one farthest off its line goes first, and the rest are looked
+    at again without it.  The first and last samples, with no neighbour on one side, are kept;
+    a longer run (the hand itself, or a marker swapped for longer) is kept."""
+    valid = np.flatnonzero(np.all(np.isfinite(positions), axis=1))
+    n = len(valid)
+    if n < 3:
+        return positions, 0
+    where, t = positions[valid], times[valid]
+    padded = np.concatenate([where[:1].repeat(2, 0), where, where[-1:].repeat(2, 0)])
+    around = np.median(np.lib.stride_tricks.sliding_window_view(padded, 5, axis=0), axis=-1)
+    far = np.linalg.norm(where - around, axis=1) > SPIKE_M
+    near = far.copy()  # and a sample either side
+    near[1:] |= far[:-1]
+    near[:-1] |= far[1:]
+    near[[0, -1]] = False
+    gone = np.zeros(n, dtype=bool)
+    i = 1
+    while i < n - 1:
+        j = i
+        while j < n - 1 and near[j]:
+            j += 1
+        runs = np.diff(np.flatnonzero(np.diff(np.r_[0, far[i:j], 0]))) if j > i else []
+        if j > i and max(runs[::2]) <= SPIKE_RUN + 2 and j - i <= SPIKE_WINDOW:
+            _spikes_in(where, t, i, j, gone)  # (a longer run is the hand's own motion)
+        i = j + 1
+    out = positions.copy()
+    out[valid[gone]] = np.nan
+    return out, int(gone.sum())
+
+
+def _spikes_in(where: np.ndarray, t: np.ndarray, i: int, j: int, gone: np.ndarray) -> None:
+    """Mark in ``gone`` the spikes among samples ``i..j-1`` (valid samples at ``t``), worst first:
+    each the run of up to :data:`SPIKE_RUN` of them that needs the largest acceleration (over
+    :data:`SPIKE_ACCEL`) to leave the line between its nearest samples not yet gone and come
+    back, until none does."""
+    while True:
+        worst, run = SPIKE_M, None
+        left = [k for k in range(i - 1, j + 1) if not gone[k]]
+        for x in range(1, len(left) - 1):
+            for length in range(1, SPIKE_RUN + 1):
+                if x + length >= len(left) or left[x + length - 1] >= j:
+                    break
+                a, b = left[x - 1], left[x + length]
+                inner = left[x : x + length]
+                share = ((t[inner] - t[a]) / (t[b] - t[a]))[:, None]
+                path = where[a] + (where[b] - where[a]) * share
+                d = float(np.linalg.norm(where[inner] - path, axis=1).min())
+                need = 16.0 * d / (t[b] - t[a]) ** 2
+                if d > worst and need > SPIKE_ACCEL:
+                    worst, run = d, inner
+        if run is None:
+            return
+        gone[run] = True
+
+
+def spikes_note(made: int, recordings: int, of: str = "recording") -> str:
+    """The import's line for the samples :func:`spikes_as_missing` made missing."""
+    return (
+        f"read {made} sample{'s' if made > 1 else ''} in {recordings} {of}"
+        f"{'s' if recordings > 1 else ''} as missing spikes: each lay over {SPIKE_M * 100:g} cm "
+        f"off the hand's path for at most {SPIKE_RUN} samples, which would take over "
+        f"{SPIKE_ACCEL:g} m/s^2 there and back (no hand; a marker swapped or a ghost); "
+        "--keep-spikes keeps them"
+    )
 
 
 def zeros_note(made: int, recordings: int, of: str = "recording") -> str:

@@ -55,6 +55,8 @@ from hrc_viz.data.csv_import import (
     csv_files,
     resample,
     seen_span,
+    spikes_as_missing,
+    spikes_note,
     zeros_as_missing,
     zeros_note,
 )
@@ -490,6 +492,7 @@ def read_xdf(
     notes: list[str] | None = None,
     longest_s: float = LONGEST_S,
     label_marker: str | None = None,
+    keep_spikes: bool = False,
 ) -> Dataset:
     """XDF files (or folders of them) as a :class:`Dataset` at ``rate_hz``: the hand's x, y, z
     from channels ``channels`` of the numeric stream ``stream`` (:func:`_pick`,
@@ -542,6 +545,7 @@ def read_xdf(
     trajectories, labels, subjects = [], [], []
     first_seen: dict[str, str] = {}
     zeros, trimmed, unstopped, outside = [0, 0], 0, 0, 0
+    spikes = [0, 0]  # spikes read as missing, and the streams of files they were in
 
     said: list[str] = []
     for file in paths:
@@ -560,6 +564,10 @@ def read_xdf(
         )
         zeros[0] += made
         zeros[1] += made > 0
+        if not keep_spikes:  # a marker swapped for a sample or two, a ghost
+            xyz, made = spikes_as_missing(times, xyz)
+            spikes[0] += made
+            spikes[1] += made > 0
         line = (
             f"{file.name}: the hand from channels "
             f"{', '.join(hand.labels[k] or f'#{k + 1}' for k in columns)} of stream {hand.name!r}"
@@ -646,6 +654,8 @@ def read_xdf(
         notes.extend(said)
         if zeros[0]:
             notes.append(zeros_note(*zeros, of="stream"))
+        if spikes[0]:
+            notes.append(spikes_note(*spikes, of="stream"))
         if trimmed:
             notes.append(
                 f"{trimmed} of the {len(trajectories)} recordings begin or end with samples where "
