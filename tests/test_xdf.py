@@ -84,7 +84,8 @@ def test_clock_offsets_move_a_stream_into_the_recorders_clock():
     assert clock_line([(5.0, 0.25)]) == (0.25, 0.0) and clock_line([]) == (0.0, 0.0)
 
 
-def _session(tmp_path, rng, order, name="P04_session.xdf", offset=-3.2, no_end=None, apart=False):
+def _session(tmp_path, rng, order, name="P04_session.xdf", offset=-3.2, no_end=None, apart=False,
+             reset=False):  # fmt: skip
     """A mocap stream at 120 Hz (jittered stamps; hand, elbow in mm; the hand lost for a few
     frames, and once streamed as 0, 0, 0) and a marker stream from another computer, whose
     clock plus ``offset`` is the recorder's: ``trial_start_<target>`` at each reach's first
@@ -121,12 +122,19 @@ def _session(tmp_path, rng, order, name="P04_session.xdf", offset=-3.2, no_end=N
                 mark_t.insert(-2, mark_t[-4] + 0.5)
         if k == no_end:  # the experiment program missed this trial's end marker
             del marks[-2], mark_t[-2]
-    mocap = XdfStream(1, "Mocap", "MoCap", "float32", 120.0, values, t, labels, ["millimeters"] * 6,
-                      offsets=[(52000.0, 0.0), (52100.0, 0.0)])  # fmt: skip
+    mocap_offsets = [(52000.0, 0.0), (52100.0, 0.0)]
+    stamps = t.copy()
+    if reset:  # the mocap computer restarts between reaches 2 and 3: its clock begins at 7 s
+        r, shift = spans[2][0] - 20, 52000.0 - 7.0
+        stamps[r:] -= shift
+        mocap_offsets = [(52000.0, 0.0), (t[r - 1], 0.0), (t[r] - shift + 0.5, shift),
+                         (t[-1] - shift, shift)]  # fmt: skip
+    mocap = XdfStream(1, "Mocap", "MoCap", "float32", 120.0, values, stamps, labels,
+                      ["millimeters"] * 6, offsets=mocap_offsets)  # fmt: skip
     markers = XdfStream(2, "PsychoPyMarkers", "Markers", "string", 0.0, marks, np.array(mark_t),
                         offsets=[(52000.0, offset), (52050.0, offset), (52100.0, offset)])  # fmt: skip
     path = write_xdf(tmp_path / name, [mocap, markers])
-    stamps = read_recording(path).streams[1].stamps  # the float32 values as stored
+    stamps = synced(read_recording(path).streams[1])  # as stored, in the recorder's clock
     stored = read_recording(path).streams[1].values[:, :3].astype(float)
     return path, np.column_stack([stamps, stored]), spans
 
@@ -329,3 +337,31 @@ def test_a_streams_spikes_are_read_as_missing_unless_kept(tmp_path):
     assert np.flatnonzero(np.isnan(ds.positions[:, 0])).tolist() == [40]
     assert any(n.startswith("read 1 sample in 1 stream as missing spikes") for n in notes), notes
     assert not np.isnan(read_xdf(*read, keep_spikes=True).positions).any()
+
+
+def test_a_stream_whose_clock_began_again_is_moved_part_by_part(tmp_path):
+    """The mocap computer restarts mid-session (its time stamps go back from 52,0xx s to 7 s,
+    and its clock offsets with them): each part is moved by its own offsets, and the session
+    cuts into the same reaches, to 1e-9, as the one without the restart.  Moved by one line
+    through all the offsets, the import fails: the first trial finds no samples of the hand
+    between its markers (tried).  Offsets that do not begin again with the samples are
+    refused."""
+    order = [0, 2, 1, 1, 0]
+    read = ("Mocap", "Hand_X,Hand_Y,Hand_Z", None, r"trial_start_(?P<label>\w+),trial_end")
+    path, rows, spans = _session(tmp_path, np.random.default_rng(5), order)
+    plain = read_xdf(path, 30.0, *read)
+    path, rows, spans = _session(
+        tmp_path, np.random.default_rng(5), order, name="r.xdf", reset=True
+    )
+    notes: list[str] = []
+    ds = read_xdf(path, 30.0, *read, notes=notes)
+    assert ds.lengths.tolist() == plain.lengths.tolist()
+    np.testing.assert_allclose(ds.positions, plain.positions, atol=1e-9, equal_nan=True)
+    assert any("'Mocap' +0.0000 s, then +51993.0000 s (its clock began again 1 time(s))" in n
+               for n in notes), notes  # fmt: skip
+    rec = read_recording(path)
+    rec.streams[1].offsets = rec.streams[1].offsets[:2]  # none measured after the restart
+    with pytest.raises(DatasetError, match=r"stream 'Mocap''s time stamps begin again 1 time\(s\) "
+                       r"\(its computer's clock was reset, e.g. restarted\), and its clock offsets "
+                       r"0 time\(s\)"):  # fmt: skip
+        synced(rec.streams[1])

@@ -24,7 +24,9 @@ bytes (``Length`` counts the tag and the content), a 16-bit tag, and for tags 2,
   the offset is the recorder's.  Each stream's time stamps are moved into the recorder's
   clock by a straight line fitted to its offsets (:func:`clock_line`), as the reference
   importer does (its fit is robust; here offsets farther than 5 median deviations from the
-  median are left out).
+  median are left out).  Where a stream's time stamps go back (its computer's clock began
+  again: a restart), each part between is moved by the offsets measured in it
+  (:func:`synced`).
 * A file cut short (a recorder that stopped mid-chunk) is read up to its last whole chunk,
   and a note says so.
 """
@@ -76,6 +78,7 @@ FORMATS = {
     "double64": "<f8",
 }
 OUTLIER_MADS = 5.0  # clock offsets this many median deviations from their median: left out
+RESET_S = 1.0  # s: a stream's time stamps going back this far: its computer's clock began again
 
 
 @dataclass
@@ -273,16 +276,50 @@ def clock_line(offsets: list[tuple[float, float]]) -> tuple[float, float]:
     return float(a - b * t[0]), float(b)
 
 
+def clock_parts(times: np.ndarray) -> list[slice]:
+    """The runs of ``times`` (a stream's time stamps, or its clock offsets' times, in the
+    order recorded) between the places where they go back by over :data:`RESET_S`: where its
+    computer's clock began again (a restart), as LSL's clock counts from the computer's start."""
+    back = np.flatnonzero(np.diff(times) < -RESET_S) + 1
+    edges = [0, *back.tolist(), len(times)]
+    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
+
+
 def synced(stream: Stream) -> np.ndarray:
-    """``stream``'s time stamps in the recorder's clock (:func:`clock_line`)."""
-    a, b = clock_line(stream.offsets)
-    return stream.stamps + a + b * stream.stamps
+    """``stream``'s time stamps in the recorder's clock (:func:`clock_line`).  Where its clock
+    began again (:func:`clock_parts`), each part of its samples is moved by the offsets of the
+    same part of its offsets (the offsets are measured in the stream's clock, so they begin
+    again with it); a stream with more parts of samples than of offsets is refused."""
+    parts = clock_parts(stream.stamps)
+    if len(parts) == 1 or not stream.offsets:
+        a, b = clock_line(stream.offsets)
+        return stream.stamps + a + b * stream.stamps
+    offsets = np.array(stream.offsets, dtype=float)
+    measured = clock_parts(offsets[:, 0])
+    if len(measured) != len(parts):
+        raise DatasetError(
+            f"stream {stream.name!r}'s time stamps begin again {len(parts) - 1} time(s) (its "
+            f"computer's clock was reset, e.g. restarted), and its clock offsets "
+            f"{len(measured) - 1} time(s): which offsets move which samples cannot be told; "
+            "import the recording's parts one at a time, or read it with pyxdf"
+        )
+    out = np.empty_like(stream.stamps)
+    for part, offs in zip(parts, measured):
+        a, b = clock_line([tuple(row) for row in offsets[offs]])
+        out[part] = stream.stamps[part] + a + b * stream.stamps[part]
+    return out
 
 
-def _moved(stream: Stream) -> float:
-    """How far :func:`synced` moves ``stream``'s first time stamp, in s."""
-    a, b = clock_line(stream.offsets)
-    return a + b * (stream.stamps[0] if len(stream.stamps) else 0.0)
+def _moved(stream: Stream) -> str:
+    """How far :func:`synced` moves ``stream``'s first time stamp (and that of each part after
+    its clock began again), in s."""
+    if not len(stream.stamps):
+        return f"{clock_line(stream.offsets)[0]:+.4f} s"
+    moved = synced(stream) - stream.stamps
+    parts = clock_parts(stream.stamps)
+    said = ", then ".join(f"{moved[p.start]:+.4f} s" for p in parts)
+    again = f" (its clock began again {len(parts) - 1} time(s))" if len(parts) > 1 else ""
+    return said + again
 
 
 def _pick(recording: Recording, wanted: str | None, numeric: bool, what: str) -> Stream:
@@ -587,7 +624,7 @@ def read_xdf(
                 inside |= (times >= t0) & (times < t1)
             outside += int((~inside).sum())
             line += f", cut at {len(spans)} markers of stream {marks.name!r}"
-        clocks = [f"{s.name!r} {_moved(s):+.4f} s" for s in moved if s.offsets]
+        clocks = [f"{s.name!r} {_moved(s)}" for s in moved if s.offsets]
         if clocks:
             line += f"; clocks moved into the recorder's: {', '.join(clocks)}"
         said.append(line)
