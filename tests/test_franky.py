@@ -332,3 +332,17 @@ def test_the_fr3_drawn_in_the_browser_has_the_panda_models_kinematics():
     assert len(meshes) == len(fr3.visual_model.geometryObjects) and all(
         len(m.mesh.faces) > 0 for m in meshes
     )
+
+
+def test_the_status_says_how_often_the_watchdog_held_a_late_loops_target():
+    from types import SimpleNamespace
+
+    from hrc_viz.ui.web import WebApp
+
+    robot = SimpleNamespace(label="franky://10.0.0.2", fault=None, commands=1200, holds=0)
+    app = SimpleNamespace(loop=SimpleNamespace(robot=robot))
+    assert WebApp._robot_line(app).endswith("franky://10.0.0.2: connected, 1200 commands")
+    robot.holds = 3
+    assert WebApp._robot_line(app).endswith(
+        "connected, 1200 commands, 3 held at rest (the loop came late)"
+    )
