@@ -352,7 +352,7 @@ def read_csv(
         )
         if cut_at is not None:
             at_frames = frame_hz is not None or (
-                t_unit == "s" and file in _frames_at_stated_rate(read.samples, stated)
+                t_unit == "s" and bool(_frames_at_stated_rate(read.samples, {file: stated[file]}))
             )
             cut_notes.append(
                 _cut_at_events(read, file, cut_names, at_frames, TIME_UNITS[t_unit], listed)
@@ -785,9 +785,8 @@ def _read_file(
             )
         stated = _stated(before)
         _check_stated(stated, f"{path}", units)
-        for line, fields in enumerate(
-            map(_fields, before), 1
-        ):  # Qualisys: EVENT, name, frame, time
+        # Qualisys: EVENT, its name, frame and time
+        for line, fields in enumerate(map(_fields, before), 1):
             if len(fields) >= 2 and fields[0] == "EVENT":
                 marked = read.events.setdefault(path, {})
                 marked[fields[1]] = marked.get(fields[1], 0) + 1
@@ -1950,8 +1949,9 @@ def spikes_as_missing(times: np.ndarray, positions: np.ndarray) -> tuple[np.ndar
         j = i
         while j < n - 1 and near[j]:
             j += 1
-        runs = np.diff(np.flatnonzero(np.diff(np.r_[0, far[i:j], 0]))) if j > i else []
-        if j > i and max(runs[::2]) <= SPIKE_RUN + 2 and j - i <= SPIKE_WINDOW:
+        edges = np.flatnonzero(np.diff(np.r_[0, far[i:j], 0]))  # where runs of far ones begin, end
+        longest = int(np.max(edges[1::2] - edges[::2])) if j > i else 0
+        if j > i and longest <= SPIKE_RUN + 2 and j - i <= SPIKE_WINDOW:
             _spikes_in(where, t, i, j, gone)  # (a longer run is the hand's own motion)
         i = j + 1
     out = positions.copy()
@@ -1961,9 +1961,9 @@ def spikes_as_missing(times: np.ndarray, positions: np.ndarray) -> tuple[np.ndar
 
 def _spikes_in(where: np.ndarray, t: np.ndarray, i: int, j: int, gone: np.ndarray) -> None:
     """Mark in ``gone`` the spikes among samples ``i..j-1`` (valid samples at ``t``), worst first:
-    each the run of up to :data:`SPIKE_RUN` of them that needs the largest acceleration (over
-    :data:`SPIKE_ACCEL`) to leave the line between its nearest samples not yet gone and come
-    back, until none does."""
+    each the run of up to :data:`SPIKE_RUN` of them farthest (over :data:`SPIKE_M`) off the line
+    between its nearest samples not yet gone, of those that would need over
+    :data:`SPIKE_ACCEL` to leave it and come back, until there is none."""
     while True:
         worst, run = SPIKE_M, None
         left = [k for k in range(i - 1, j + 1) if not gone[k]]
