@@ -1257,6 +1257,49 @@ def test_an_import_reads_spikes_as_missing_and_says_so_unless_kept(tmp_path):
     assert not np.isnan(kept.positions).any()
 
 
+def test_a_file_without_a_header_reads_its_columns_by_position(tmp_path):
+    """MATLAB's csvwrite writes no header: with --no-header and each column by its position, the
+    rows read exactly as the same file with a header, its first row kept; the columns not given
+    are the ignored ones, by position.  A QTM take exported without its column header, its rows
+    holding their frame after MARKER_NAMES, reads at its FREQUENCY as with the header.  Without
+    positions it is refused, and a header line of numbers names --no-header.  Reading the first
+    row as a header (dropped) makes the test fail (tried)."""
+    rows = [f"{k // 12 + 1},{(k % 12) / 50:.2f},{0.01 * k:.4f},{0.002 * k * k:.4f},0.3,"
+            f"{2 - k // 12},{k}" for k in range(24)]  # fmt: skip
+    (tmp_path / "named.csv").write_text("trajectory,t,x,y,z,label,n\n" + "\n".join(rows) + "\n")
+    (tmp_path / "bare.csv").write_text("\n".join(rows) + "\n")
+    columns = column_map("trajectory=#1,t=#2,x=#3,y=#4,z=#5,label=#6")
+    named = read_csv(tmp_path / "named.csv", 50.0, columns=column_map("t=t,x=x,y=y,z=z"))
+    bare = read_csv(tmp_path / "bare.csv", 50.0, columns=columns, no_header=True)
+    assert bare.lengths.tolist() == named.lengths.tolist() == [12, 12]
+    np.testing.assert_array_equal(bare.positions, named.positions)
+    assert bare.labels.tolist() == named.labels.tolist()
+    assert ignored_columns(tmp_path / "bare.csv", columns, no_header=True) == ["#7"]
+    with pytest.raises(DatasetError, match=r"--no-header: a file without a header names no "
+                       r"columns; give each by its position"):  # fmt: skip
+        read_csv(tmp_path / "bare.csv", 50.0, no_header=True)
+    with pytest.raises(DatasetError, match=r"--no-header: t=time names a column"):
+        read_csv(tmp_path / "bare.csv", 50.0, no_header=True, columns=column_map("t=time,x=#3"))
+    with pytest.raises(DatasetError, match=r"Line 1 holds numbers, not names: a file without a "
+                       r"header is read with --no-header"):  # fmt: skip
+        read_csv(tmp_path / "bare.csv", 50.0)
+    tsv = QTM_HEAD + ["MARKER_NAMES\tRFIN", "Frame\tTime\tRFIN X\tRFIN Y\tRFIN Z"]
+    tsv += [f"{f}\t{(f - 1) / 50:.3f}\t{3.0 * f}\t{400.0 - f * f / 5}\t300" for f in range(1, 21)]
+    (tmp_path / "T1_with.tsv").write_text("\n".join(tsv) + "\n")
+    (tmp_path / "T1_bare.tsv").write_text("\n".join(tsv[:10] + tsv[11:]) + "\n")
+    read = dict(unit="mm", name_pattern=r"T(?P<label>\d)_")
+    notes: list[str] = []
+    ds = read_csv(tmp_path / "T1_bare.tsv", 50.0, header_line=11, no_header=True, notes=notes,
+                  columns=column_map("t=#1,x=#3,y=#4,z=#5"), **read)  # fmt: skip
+    want = read_csv(tmp_path / "T1_with.tsv", 50.0, header_line=11,
+                    columns=column_map("t=Frame,x=RFIN X,y=RFIN Y,z=RFIN Z"), **read)  # fmt: skip
+    np.testing.assert_array_equal(ds.positions, want.positions)
+    assert "t read as frame numbers at 50 Hz, the rate line 4 of T1_bare.tsv gives" in notes
+    with pytest.raises(DatasetError, match=r"rows that hold their frame or time read by "
+                       r"position: --no-header --header-line 11 --columns t=#1"):  # fmt: skip
+        read_csv(tmp_path / "T1_bare.tsv", 50.0, header_line=10, **read)
+
+
 def test_a_spreadsheets_encodings_read_as_utf_8_does(tmp_path):
     """Windows-1252 (a spreadsheet's CSV on Windows) and UTF-16 with its mark (its Unicode text,
     tab-separated) give what UTF-8 gives, accents in names included; the 8-bit one is noted.

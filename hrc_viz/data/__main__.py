@@ -301,6 +301,13 @@ def main(argv: list[str] | None = None) -> int:
         "is checked against --unit, --t-unit and --frame-rate, and skipped",
     )
     imp.add_argument(
+        "--no-header",
+        action="store_true",
+        help="the files have no header (MATLAB's csvwrite or dlmwrite, an export with its header "
+        "switched off): --header-line is their first row of samples, and --columns gives each "
+        "column by its position, e.g. --columns trajectory=#1,t=#2,x=#3,y=#4,z=#5,label=#6",
+    )
+    imp.add_argument(
         "--name-pattern",
         metavar="REGEX",
         help="read each file's label and/or subject from its path, with the named groups "
@@ -666,6 +673,7 @@ def main(argv: list[str] | None = None) -> int:
                 _trial_list(args),
                 args.cut_at,
                 args.keep_spikes,
+                args.no_header,
             )
             ignored = (
                 ignored_columns(
@@ -675,6 +683,7 @@ def main(argv: list[str] | None = None) -> int:
                     args.header_line,
                     where_map(args.where),
                     args.trial_list is not None,
+                    args.no_header,
                 )
                 if columns is not None
                 else []

@@ -52,6 +52,7 @@ from __future__ import annotations
 import bisect
 import csv
 import datetime
+import itertools
 import math
 import re
 from collections import Counter
@@ -192,6 +193,7 @@ def read_csv(
     trial_list: TrialList | None = None,
     cut_at: str | None = None,
     keep_spikes: bool = False,
+    no_header: bool = False,
 ) -> Dataset:
     """Read and resample a CSV of recordings, or several, into a :class:`Dataset` at ``rate_hz``.
 
@@ -243,6 +245,10 @@ def read_csv(
     hand's path and come back faster than a hand can) are read as missing, and a line in
     ``notes`` counts them, unless ``keep_spikes``.
 
+    With ``no_header`` (``--no-header``) the files have no header (MATLAB's ``csvwrite`` and
+    ``dlmwrite``, an export with its header switched off): ``header_line`` is then their first
+    row of samples, and ``columns`` gives each column by its position (``t=#2``).
+
     ``header_line`` is the header's line (1-based): a motion-capture export's own lines
     before it are skipped.  A row right after it that gives the columns' units instead of
     numbers (``,,mm,mm,mm``) is skipped where they are the units the file is read in, and
@@ -288,6 +294,8 @@ def read_csv(
         )
     if header_line < 1:
         raise DatasetError(f"the header's line counts from 1, got {header_line}")
+    if no_header:
+        _positions_only(columns)
     pattern = _name_pattern(name_pattern)
     by = _trials_by(trials_by)
     rest = set(rest_labels or ())
@@ -349,6 +357,7 @@ def read_csv(
             fill_down,
             listed if cut_at is None else None,  # (with --cut-at, its trials are listed after)
             cut_at is not None and trial_list is not None,
+            no_header,
         )
         if cut_at is not None:
             at_frames = frame_hz is not None or (
@@ -756,6 +765,7 @@ def _read_file(
     fill_down: bool = False,
     trials: tuple[TrialList, str] | None = None,
     label_later: bool = False,
+    no_header: bool = False,
 ) -> tuple[str, bool, bool, Stated]:
     """Read one file's rows into ``read``: its delimiter, whether it says who made its
     recordings, whether it has no trajectory column (the file is one recording), and what
@@ -770,7 +780,8 @@ def _read_file(
     this file's name as the list writes it (:meth:`~hrc_viz.data.trial_list.TrialList.files`).
     With ``label_later`` (``--cut-at`` beside a trial list) the file needs no label: its rows
     are read as one recording of label :data:`LABEL_LATER`, and the list names its trials
-    once they are cut (:func:`_cut_at_events`).
+    once they are cut (:func:`_cut_at_events`).  With ``no_header`` the file has no header: line
+    ``header_line`` is its first row, and its columns are named by position (``#1``, ``#2``...).
     """
     listed, listed_file = trials if trials is not None else (None, "")
     given = {"label"} if listed is not None or label_later else set()
@@ -796,6 +807,10 @@ def _read_file(
         reader = _reader(fh, delimiter)
         skipped = header_line - 1
         raw = next(reader, None)
+        rows = reader
+        if no_header and raw is not None:  # the first row is samples: its columns by position
+            rows = itertools.chain([raw], reader)
+            raw = [f"#{k + 1}" for k in range(len(raw))]
         chosen = _where_columns(raw, f"{path} line {header_line}", keep or {})
         try:
             header = _columns(
@@ -808,6 +823,11 @@ def _read_file(
             )
         except DatasetError as exc:
             hint = _header_hint(path, header_line, columns, set(named) | given)
+            if not hint and raw and all(_is_number(c.strip(), delimiter == ";") for c in raw):
+                hint = (
+                    f". Line {header_line} holds numbers, not names: a file without a header is "
+                    "read with --no-header, each column by its position (--columns t=#1,x=#2,...)"
+                )
             raise DatasetError(f"{exc}{hint}") from None
         said = {
             name: suffix[1]
@@ -851,7 +871,7 @@ def _read_file(
         filled = [name for name in FILLED if fill_down and name in header]  # --fill-down's
         above: dict[str, str] = {}  # their last values in this file, for --fill-down
         hint = ": no row above it in the file has one (--fill-down)" if fill_down else FILL_DOWN
-        for row in reader:
+        for row in rows:
             where = f"{path} line {reader.line_num + skipped}"
             if not row or all(not c.strip() for c in row):
                 continue
@@ -1371,7 +1391,9 @@ def _header_hint(
                 return (
                     f". Line {number - 1} is a Qualisys TSV's MARKER_NAMES, and its rows follow "
                     "with no names of their own (exported without the column header): export "
-                    "the take from QTM with the column header, or as C3D (import-c3d)"
+                    "the take from QTM with the column header, or as C3D (import-c3d); rows "
+                    f"that hold their frame or time read by position: --no-header --header-line "
+                    f"{number} --columns t=#1,x=#3,y=#4,z=#5"
                 )
             after_names = bool(fields) and fields[0] == "marker_names"
             fields += [b[0] for f in fields if (b := _unit_suffix(f))]  # t of 't [s]'
@@ -1650,6 +1672,26 @@ def _mapped(
 
 
 POSITION = re.compile(r"#[0-9]+")  # --columns x=#3: the header's third column
+
+
+def _positions_only(columns: dict[str, str] | None) -> None:
+    """``--no-header``'s check: ``--columns`` gives each column it reads by its position."""
+    example = "--columns t=#1,x=#2,y=#3,z=#4,label=#5"
+    if not columns:
+        raise DatasetError(
+            f"--no-header: a file without a header names no columns; give each by its position, "
+            f"e.g. {example}"
+        )
+    named = [
+        f"{ours}={theirs}" for ours, theirs in columns.items() if not POSITION.fullmatch(theirs)
+    ]
+    if named:
+        raise DatasetError(
+            f"--no-header: {', '.join(named)} names a column, and a file without a header has "
+            f"none; give it by its position, e.g. {example}"
+        )
+
+
 UNIT_SUFFIX = re.compile(r"(?P<base>.*?\S)\s*[\[(](?P<unit>[^\])]*)[\])]")  # x (mm), t [s]
 
 
@@ -1722,6 +1764,7 @@ def ignored_columns(
     header_line: int = 1,
     keep: dict[str, str] | None = None,
     listed: bool = False,
+    no_header: bool = False,
 ) -> list[str]:
     """The headers' columns that ``read_csv(..., columns=mapping)`` ignores, as the files name
     them (each once, in the order first met); a column without a name by its position, ``#1``.
@@ -1733,6 +1776,8 @@ def ignored_columns(
         with file.open(newline="", encoding=text_encoding(file)) as fh:
             line, _, sep = _to_header(fh, header_line)
             header = next(_reader(fh, sep or _delimiter(fh)), None)
+        if no_header and header is not None:  # (its first row: columns by position)
+            header = [f"#{k + 1}" for k in range(len(header))]
         named = set(_from_name(pattern, file)) if pattern is not None else set()
         columns = _columns(
             header, f"{file} line {line}", mapping, named, listed={"label"} if listed else set()
