@@ -1230,6 +1230,9 @@ def test_spikes_are_read_as_missing_and_a_hands_own_motion_is_kept():
     spiked[20:22] += [0.0, 0.05, 0.0]  # two samples 5 cm off: 80 m/s^2, a hand's (kept)
     out, made = spikes_as_missing(t, spiked)
     assert np.flatnonzero(np.isnan(out[:, 0])).tolist() == [12] and made == 1
+    t[11:14] = t[11]  # time stamps repeated (a stream's bad stamps): no division by no time
+    with np.errstate(all="raise"):
+        spikes_as_missing(t, spiked)
 
 
 def test_an_import_reads_spikes_as_missing_and_says_so_unless_kept(tmp_path):
@@ -1298,6 +1301,50 @@ def test_a_file_without_a_header_reads_its_columns_by_position(tmp_path):
     with pytest.raises(DatasetError, match=r"rows that hold their frame or time read by "
                        r"position: --no-header --header-line 11 --columns t=#1"):  # fmt: skip
         read_csv(tmp_path / "T1_bare.tsv", 50.0, header_line=10, **read)
+
+
+def test_a_qualisys_tsv_without_frame_or_time_reads_each_row_as_the_next_frame(tmp_path):
+    """QTM's TSV export without its time data has no Frame or Time column: at the FREQUENCY its
+    lines give, each row is the next frame, and the take reads, and cuts at its events, exactly
+    as with its Frame column; with its column header left out too (--no-header), the same.  A
+    file of 8 rows, too short to tell frames by, still reads them so.  NO_OF_FRAMES other than
+    the rows is refused (a frame left out would move the rest); so is --t-unit.  The 8-row file
+    read as seconds (each row a frame only where t looks like frames) fails the test (tried)."""
+    tsv = tmp_path / "P02_left.tsv"
+    _qtm_session(tsv, [("Start", 5), ("Stop", 20), ("Start", 31), ("Stop", 52)])
+    lines = tsv.read_text().splitlines()
+    plain = lines[:15] + ["RFIN X\tRFIN Y\tRFIN Z"] + ["\t".join(r.split("\t")[2:]) for r in
+                                                        lines[16:]]  # fmt: skip
+    (tmp_path / "P02_plain.tsv").write_text("\n".join(plain) + "\n")
+    (tmp_path / "P02_bare.tsv").write_text("\n".join(plain[:15] + plain[16:]) + "\n")
+    read = dict(header_line=16, unit="mm", name_pattern=r"_(?P<label>[a-z]+)")
+    framed = column_map("t=Frame,x=RFIN X,y=RFIN Y,z=RFIN Z")
+    named = column_map("x=RFIN X,y=RFIN Y,z=RFIN Z")
+    for cut in (None, "Start,Stop"):
+        want = read_csv(tsv, 50.0, columns=framed, cut_at=cut, **read)
+        notes: list[str] = []
+        ds = read_csv(tmp_path / "P02_plain.tsv", 50.0, columns=named, cut_at=cut, notes=notes,
+                      **read)  # fmt: skip
+        np.testing.assert_array_equal(ds.positions, want.positions)
+        assert ds.lengths.tolist() == want.lengths.tolist()
+        assert any(n.startswith("P02_plain.tsv has no t column: each row read as the next frame, "
+                                "at 50 Hz, the rate its own lines give") for n in notes)  # fmt: skip
+        bare = read_csv(tmp_path / "P02_bare.tsv", 50.0, no_header=True, cut_at=cut,
+                        columns=column_map("x=#1,y=#2,z=#3"), **read)  # fmt: skip
+        np.testing.assert_array_equal(bare.positions, want.positions)
+    short = plain[:16] + plain[16:24]
+    short[0] = "NO_OF_FRAMES\t8"
+    (tmp_path / "P02_short.tsv").write_text("\n".join(short) + "\n")
+    ds = read_csv(tmp_path / "P02_short.tsv", 50.0, columns=named, **read)
+    assert ds.lengths.tolist() == [8]  # 8 frames at 50 Hz, resampled at 50 Hz
+    (tmp_path / "P02_gap.tsv").write_text("\n".join(plain[:30] + plain[31:]) + "\n")
+    with pytest.raises(DatasetError, match=r"P02_gap.tsv line 1 says it holds 60 frames "
+                       r"\(NO_OF_FRAMES\), and it has 59 rows"):  # fmt: skip
+        read_csv(tmp_path / "P02_gap.tsv", 50.0, columns=named, **read)
+    with pytest.raises(DatasetError, match=r"has no t column, so its rows are read as frames at "
+                       r"50 Hz: leave out --t-unit ms"):  # fmt: skip
+        read_csv(tmp_path / "P02_plain.tsv", 50.0, columns=named, t_unit="ms",
+                 **read)  # fmt: skip
 
 
 def test_a_spreadsheets_encodings_read_as_utf_8_does(tmp_path):

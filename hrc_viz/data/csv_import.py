@@ -361,13 +361,17 @@ def read_csv(
         )
         if cut_at is not None:
             at_frames = frame_hz is not None or (
-                t_unit == "s" and bool(_frames_at_stated_rate(read.samples, {file: stated[file]}))
+                t_unit == "s"
+                and (
+                    file in read.as_frames
+                    or bool(_frames_at_stated_rate(read.samples, {file: stated[file]}))
+                )
             )
             cut_notes.append(
                 _cut_at_events(read, file, cut_names, at_frames, TIME_UNITS[t_unit], listed)
             )
             if at_frames and frame_hz is None:
-                read.frames_cut.add(file)
+                read.as_frames.add(file)
             has_subject = has_subject or (
                 trial_list is not None and trial_list.gives_subject(has_subject)
             )
@@ -423,6 +427,12 @@ def read_csv(
                 "session at the hand's rests"
             )
         notes.extend(cut_notes)
+        for file, rate in read.by_row.items():
+            said = f"{rate:g} Hz, the rate its own lines give" if rate else "--frame-rate"
+            notes.append(
+                f"{file.name} has no t column: each row read as the next frame, at {said} (a "
+                "frame the export left out would shorten the reach: check its frame count)"
+            )
         for file, (line, section) in read.sections.items():
             notes.append(
                 f"{file.name}: read up to line {line}, where its {section!r} section begins "
@@ -467,7 +477,7 @@ def read_csv(
     t_scales = {file: t_scale for file in paths}
     if frame_hz is None and t_unit == "s":  # frame numbers at the rate the file's lines give
         at_rate = sorted(
-            set(_frames_at_stated_rate(samples, stated)) | read.frames_cut, key=paths.index
+            set(_frames_at_stated_rate(samples, stated)) | read.as_frames, key=paths.index
         )
         t_scales.update({file: 1.0 / stated[file].rate_hz for file in at_rate})
         if notes is not None and at_rate:
@@ -688,7 +698,10 @@ class _Read:
         self.events: dict[Path, dict[str, int]] = {}  # EVENT lines before a header, by name
         # and each one's name, frame and time as written, and its line
         self.event_lines: dict[Path, list[tuple[str, str, str, int]]] = {}
-        self.frames_cut: set[Path] = set()  # files --cut-at cut at their events' frames
+        # files whose t counts frames at their own lines' rate whatever their length: cut at
+        # their events' frames (--cut-at), or with no t column (each row a frame)
+        self.as_frames: set[Path] = set()
+        self.by_row: dict[Path, float | None] = {}  # files without t: the rate their lines give
         self.encodings: dict[Path, str] = {}  # files read in an 8-bit code page, not UTF
         self.where_kept = 0  # rows --where keeps
         self.where_left = 0  # and those it leaves out
@@ -797,7 +810,10 @@ def _read_file(
         stated = _stated(before)
         _check_stated(stated, f"{path}", units)
         # Qualisys: EVENT, its name, frame and time
+        counted = None  # and NO_OF_FRAMES: (the frames it says, its line)
         for line, fields in enumerate(map(_fields, before), 1):
+            if len(fields) >= 2 and fields[0] == "NO_OF_FRAMES" and fields[1].isdigit():
+                counted = (int(fields[1]), line)
             if len(fields) >= 2 and fields[0] == "EVENT":
                 marked = read.events.setdefault(path, {})
                 marked[fields[1]] = marked.get(fields[1], 0) + 1
@@ -812,6 +828,7 @@ def _read_file(
             rows = itertools.chain([raw], reader)
             raw = [f"#{k + 1}" for k in range(len(raw))]
         chosen = _where_columns(raw, f"{path} line {header_line}", keep or {})
+        rate = units[2] if units[2] is not None else stated.rate_hz  # each row a frame at it
         try:
             header = _columns(
                 raw,
@@ -820,6 +837,7 @@ def _read_file(
                 set(named),
                 {i for i, _ in chosen},
                 given,
+                {"t"} if rate is not None and (columns is None or "t" not in columns) else set(),
             )
         except DatasetError as exc:
             hint = _header_hint(path, header_line, columns, set(named) | given)
@@ -855,6 +873,17 @@ def _read_file(
                 ) from None
 
         whole = "trajectory" not in header
+        by_row = "t" not in header  # (only where the rate is known: each row the next frame)
+        if by_row:
+            if units[0] != "s":
+                raise DatasetError(
+                    f"{path} has no t column, so its rows are read as frames at {rate:g} Hz: "
+                    f"leave out --t-unit {units[0]}"
+                )
+            read.by_row[path] = None if units[2] is not None else rate
+            if units[2] is None:
+                read.as_frames.add(path)
+            frame = 0
         timed = listed is not None and listed.timed
         if timed and not whole:
             raise DatasetError(
@@ -915,6 +944,9 @@ def _read_file(
                 read.filled[name] = read.filled.get(name, 0) + 1
             data = True
             field.update(named)
+            if by_row:  # the next frame
+                frame += 1
+                field["t"] = str(frame)
             if label_later:
                 field.setdefault("label", LABEL_LATER)
             traj = None if whole else field["trajectory"]
@@ -1010,6 +1042,13 @@ def _read_file(
                         f"{where}: {what} changes subject from {read.subjects[key]!r} to {subject!r}"
                     )
             previous.append((t, *xyz))
+    if by_row and counted is not None and not chosen and frame != counted[0]:
+        raise DatasetError(
+            f"{path} line {counted[1]} says it holds {counted[0]} frames (NO_OF_FRAMES), and it "
+            f"has {frame} rows: with no t column each row is read as the next frame, so the "
+            "rows after a missing one would be read a frame early; export the take with its "
+            "Frame or Time column"
+        )
     if chosen and read.where_kept == kept_before:
         values = "; ".join(
             f"{raw[i].strip()!r} holds {', '.join(repr(v) for v in held[i]) or 'nothing'}"
@@ -1551,6 +1590,7 @@ def _columns(
     named: set[str] = frozenset(),
     chosen: set[int] = frozenset(),
     listed: set[str] = frozenset(),
+    optional: set[str] = frozenset(),
 ) -> list[str | None]:
     """This format's name of each of the header's columns (``None``: ignored), checked.
 
@@ -1561,7 +1601,8 @@ def _columns(
     (``--name-pattern``): not needed as columns, and refused as columns too.  ``chosen``
     are the positions of the columns ``--where`` reads: ignored, not refused, where they are
     not this format's.  ``listed`` are those a trial list gives (``--trial-list``: the label),
-    not needed and refused as ``named`` are.
+    not needed and refused as ``named`` are.  ``optional`` are not needed either, and read
+    where the file has them (``t``, where each row is a frame at a known rate).
     """
     expected = (
         f"{','.join(NEEDED)} (and trajectory where a file holds more than one recording, and "
@@ -1577,11 +1618,11 @@ def _columns(
             f"({expected})"
         )
     if mapping is not None:
-        found = _mapped(columns, where, mapping, set(named) | set(listed))
+        found = _mapped(columns, where, mapping, set(named) | set(listed) | set(optional))
     else:
         ours = [c if i not in chosen or c in HEADER + OPTIONAL_COLUMNS else "" for i, c in
                 enumerate(columns)]  # fmt: skip
-        found = _unmapped(ours, where, set(named) | set(listed), expected)
+        found = _unmapped(ours, where, set(named) | set(listed) | set(optional), expected)
     if twice := next((name for name in listed if name in found), None):
         raise DatasetError(
             f"{where}: {twice} is both a column of the file and a column of the trial list "
@@ -1779,8 +1820,13 @@ def ignored_columns(
         if no_header and header is not None:  # (its first row: columns by position)
             header = [f"#{k + 1}" for k in range(len(header))]
         named = set(_from_name(pattern, file)) if pattern is not None else set()
-        columns = _columns(
-            header, f"{file} line {line}", mapping, named, listed={"label"} if listed else set()
+        columns = _columns(  # (t optional: read_csv has said whether the file needs one)
+            header,
+            f"{file} line {line}",
+            mapping,
+            named,
+            listed={"label"} if listed else set(),
+            optional={"t"},
         )
         chosen = {i for i, _ in _where_columns(header, f"{file} line {line}", keep or {})}
         ignored += [
@@ -2017,6 +2063,8 @@ def _spikes_in(where: np.ndarray, t: np.ndarray, i: int, j: int, gone: np.ndarra
                 if x + length >= len(left) or left[x + length - 1] >= j:
                     break
                 a, b = left[x - 1], left[x + length]
+                if t[b] <= t[a]:  # (time stamps repeated: no speed to tell a spike by)
+                    continue
                 inner = left[x : x + length]
                 share = ((t[inner] - t[a]) / (t[b] - t[a]))[:, None]
                 path = where[a] + (where[b] - where[a]) * share
