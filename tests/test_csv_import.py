@@ -1341,6 +1341,11 @@ def test_a_qualisys_tsv_without_frame_or_time_reads_each_row_as_the_next_frame(t
     with pytest.raises(DatasetError, match=r"P02_gap.tsv line 1 says it holds 60 frames "
                        r"\(NO_OF_FRAMES\), and it has 59 rows"):  # fmt: skip
         read_csv(tmp_path / "P02_gap.tsv", 50.0, columns=named, **read)
+    (tmp_path / "pos.csv").write_text("x,y,z,label\n" + "0.1,0.2,0.3,a\n" * 12)
+    with pytest.raises(DatasetError, match=r"missing t\. Where each row is one frame, give their "
+                       r"rate: --frame-rate HZ"):  # fmt: skip
+        read_csv(tmp_path / "pos.csv", 50.0)
+    assert read_csv(tmp_path / "pos.csv", 50.0, frame_hz=50.0).lengths.tolist() == [12]
     with pytest.raises(DatasetError, match=r"has no t column, so its rows are read as frames at "
                        r"50 Hz: leave out --t-unit ms"):  # fmt: skip
         read_csv(tmp_path / "P02_plain.tsv", 50.0, columns=named, t_unit="ms",

@@ -846,6 +846,8 @@ def _read_file(
                     f". Line {header_line} holds numbers, not names: a file without a header is "
                     "read with --no-header, each column by its position (--columns t=#1,x=#2,...)"
                 )
+            elif rate is None and re.search(r"missing t\b|for t\b", str(exc)):
+                hint += ". Where each row is one frame, give their rate: --frame-rate HZ"
             raise DatasetError(f"{exc}{hint}") from None
         said = {
             name: suffix[1]
