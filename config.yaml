@@ -46,6 +46,7 @@ robot:                           # the simulated Franka Panda (example-robot-dat
     connect_timeout: 3.0         # s, wait for the robot's FCI port before giving up
     state_timeout: 2.0           # s, no new robot state for this long: connection lost, stop (a backstop: a real robot stops itself within ms of lost packets)
     hold_after: 0.01             # s of robot time with no new target: the watchdog holds the last one at rest (the tracker would keep its velocity, and the arm run on)
+    speed_stop: 1.0              # 1, a joint faster than this share of its speed limit (FR3: 2.62 rad/s for joints 1-4) stops the robot (a real FR3's reflex does at its limits; franky-sim has none)
 
 supervisor:                      # the loop of Figure 2 (hrc_viz/supervisor.py)
   prediction_confidence: 0.5     # 1, a new predicted slot needs at least this probability ... (also a slider in the web app's Model panel)
@@ -63,6 +64,7 @@ supervisor:                      # the loop of Figure 2 (hrc_viz/supervisor.py)
     stop_after: 1.0              # s, hand missing this long: the robot stops
     safe_speed: 0.3              # 1, k_tau cap while slowed
     resume_time: 0.5             # s, once the hand is back the cap rises from 0 to 1 over this time (smooth restart)
+  resume_after_hold: 0.3         # s, after the robot held a late loop's target at rest (robot.franky.hold_after), k_tau is 0 until the arm rests there (arrive_tolerance, arrive_speed), then its cap rises from 0 to 1 over this time
   worker:                        # the replayed worker (dataset replay, collaboration benchmark)
     place_time: 0.5              # s, the hand rests at the slot after a reach
     return_time: 1.2             # s, from the slot back to the start area

@@ -127,6 +127,7 @@ class SupervisorConfig:
     policy: PolicyName = spec()
     slot_separation: float = spec("m", ge=0.0)
     lost_tracking: LostTrackingConfig = spec()
+    resume_after_hold: float = spec("s", ge=0.0, le=10.0)
     worker: WorkerConfig = spec()
 
 
@@ -156,6 +157,7 @@ class FrankyConfig:
     connect_timeout: float = spec("s", gt=0.0, le=60.0)
     state_timeout: float = spec("s", gt=0.0, le=10.0)
     hold_after: float = spec("s", gt=0.0, le=1.0)
+    speed_stop: float = spec("1 (share of each joint's speed limit)", gt=0.0, le=1.0)
 
 
 @dataclass(frozen=True)

@@ -148,11 +148,78 @@ def test_a_loop_that_stops_commanding_leaves_the_arm_held_at_its_last_target(sim
         assert rested < 0.005, f"{rested * 1e3:.1f} mm past the last target"
         assert robot.holds == 1
         # and the loop goes on from there: from rest, at 0.5 m/s at once, the arm swings about
-        # its targets (up to 25 mm behind, then 22 mm ahead on franky-sim) for about 0.5 s
+        # its targets (up to 25 mm behind, then 22 mm ahead on franky-sim) for about 0.5 s; the
+        # supervisor instead waits for the arm to rest and eases in (the test after this one)
         for k in range(fastest + 1, fastest + 700):
             robot.command(Pose(y[k], o[k]))
         error = float(np.linalg.norm(robot.state().tcp.position - y[fastest + 699]))
         assert error < 0.005 and robot.fault is None and robot.holds == 1, error
+    finally:
+        robot.close()
+
+
+def test_after_a_hold_the_supervisor_waits_for_the_arm_to_rest_then_eases_it_back_in(sim):
+    """The supervisor's loop stops for 0.1 s on its way to a slot, at over 0.45 m/s.  The
+    watchdog holds the target, and the arm, stopped from full speed, swings about it for about
+    0.4 s.  The supervisor keeps k_tau at 0 until it rests there, then raises it over
+    resume_after_hold.  Given its targets at full speed at once instead, the arm was thrown off
+    its motion in 4 of 4 runs here (up to 1.1 m off, joints at 6-28 rad/s), and in 1 of 3 when
+    the supervisor waited for the arm to rest but did not ease in (152 mm, 4.8 rad/s; README,
+    Driving a Franka).  Now it stays within 20 mm of its targets (5-9 mm in the README's runs),
+    its joints within the FR3's speed limits; at resume_after_hold 0 this fails (tried)."""
+    robot = FrankyRobot(sim.host, CFG, START)
+    try:
+        limits = robot.panda.velocity_limit
+        sup = Supervisor(CFG, robot=robot, motions=MOTIONS)
+        away = START.position + np.array([0.0, 0.0, 0.6])  # far above: full speed
+        while not (sup.phase is RobotPhase.TO_SLOT and sup.cycle.tcp_speed(sup.k_tau) > 0.45):
+            sup.tick(away, PERIOD)
+        errors, joint_speeds, command = [], [], robot.command
+
+        def recorded(pose: Pose) -> None:
+            command(pose)
+            errors.append(float(np.linalg.norm(robot.state().tcp.position - pose.position)))
+            joint_speeds.append(np.abs(np.array(robot._robot.state.dq)) / limits)
+
+        robot.command = recorded
+        time.sleep(0.1)  # (wall time: franky-sim's clock runs no faster than it)
+        assert robot.holds == 1
+        end = robot.state().time + 1.5
+        while robot.state().time < end and sup.phase is RobotPhase.TO_SLOT:
+            sup.tick(away, PERIOD)
+    finally:
+        robot.close()
+    kinds = [e.kind for e in sup.events]
+    assert kinds.count("robot_held") == 1 and kinds.count("robot_resumed") == 1, kinds[-6:]
+    assert len(errors) > 500 and robot.fault is None, len(errors)
+    assert max(errors) < 0.02, f"{max(errors) * 1e3:.1f} mm from its target after the hold"
+    fastest = float(np.max(joint_speeds))
+    assert fastest < 1.0, f"a joint at {fastest:.2f} of its speed limit after the hold"
+
+
+def test_a_joint_faster_than_its_limit_is_a_robot_error_and_a_stop(sim):
+    """With speed_stop at 0.05 (0.13 rad/s for joints 1-4), the taught motion's joints go faster
+    than it within its first half: a RobotError names the joint and its speed, the tracker is
+    stopped, and every later call raises the same.  At 1.0 the same motion streams through
+    (the other tests), so the check can pass and fail."""
+    import dataclasses
+
+    fcfg = dataclasses.replace(CFG.robot.franky, speed_stop=0.05)
+    _, y, o = MOTIONS.to_slot[0].rollout(1.0 / CFG.control.rate_hz)
+    robot = FrankyRobot(sim.host, CFG, Pose(y[0], o[0]), fcfg=fcfg)
+    try:
+        with pytest.raises(
+            RobotError, match=r"joint \d moved at \d+\.\d\d rad/s, faster than"
+        ) as err:
+            for k in range(len(y) // 2):
+                robot.command(Pose(y[k], o[k]))
+        assert "0.05 x its speed limit" in str(err.value) and "the robot is stopped" in str(
+            err.value
+        )
+        assert robot._tracker is None and robot.fault is err.value
+        with pytest.raises(RobotError) as again:
+            robot.state()
+        assert again.value is err.value
     finally:
         robot.close()
 
@@ -342,9 +409,14 @@ def test_the_status_says_how_often_the_watchdog_held_a_late_loops_target():
     from hrc_viz.ui.web import WebApp
 
     robot = SimpleNamespace(label="franky://10.0.0.2", fault=None, commands=1200, holds=0)
-    app = SimpleNamespace(loop=SimpleNamespace(robot=robot))
+    sup = SimpleNamespace(waiting_after_hold=None)
+    app = SimpleNamespace(loop=SimpleNamespace(robot=robot, supervisor=sup))
     assert WebApp._robot_line(app).endswith("franky://10.0.0.2: connected, 1200 commands")
     robot.holds = 3
     assert WebApp._robot_line(app).endswith(
         "connected, 1200 commands, 3 held at rest (the loop came late)"
+    )
+    sup.waiting_after_hold = 0.2  # the supervisor waits for the arm to rest at the held target
+    assert WebApp._robot_line(app).endswith(
+        "3 held at rest (the loop came late); stopped 0.2 s until the arm rests at its target"
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import math
 import subprocess
 import sys
 
@@ -17,6 +18,7 @@ from hrc_viz.config import default_config
 from hrc_viz.data import load
 from hrc_viz.policy import Occupant
 from hrc_viz.robot import Pose, SimulatedPanda, taught_motions
+from hrc_viz.robot.interface import RobotState
 from hrc_viz.sources import VirtualHand, WorkerReplay
 from hrc_viz.supervisor import OracleIntent, RobotPhase, Supervisor, event_lines, run, summary
 
@@ -430,6 +432,90 @@ def test_the_simulated_panda_follows_the_supervisor():
     assert state.position_error < 1e-3 and state.orientation_error < np.radians(1)
     np.testing.assert_allclose(state.tcp.position, sup.dmp_state.y, atol=1e-3)
     assert sup.view().joints.shape == (7,)
+
+
+class HoldingPanda(SimulatedPanda):
+    """A simulated Panda whose own watchdog holds its target at rest once, after command ``at``
+    (franky's, when the loop comes late), and which then swings about it for ``swing`` s of its
+    clock (20 mm, 4 Hz: through the target at 0.5 m/s); it counts what the supervisor sends."""
+
+    def __init__(self, at: int, swing: float = 0.0):
+        super().__init__(CFG, Pose(motions().pick_position, motions().pick_orientation))
+        self.at, self.swing, self.commands, self.held_for = at, swing, 0, 0.0
+        self.held_at: float | None = None
+
+    def command(self, pose: Pose) -> None:
+        super().command(pose)
+        self.commands += 1
+        if self.commands == self.at:
+            self.holds += 1
+            self.held_at = self._time
+
+    def hold(self, period: float) -> None:
+        super().hold(period)
+        self.held_for += period
+
+    def swinging(self) -> float:
+        """The offset (m, along x) of the swing now."""
+        since = self._time - self.held_at if self.held_at is not None else math.inf
+        return 0.02 * math.cos(2 * math.pi * 4.0 * since) if since < self.swing else 0.0
+
+    def state(self) -> RobotState:
+        st = super().state()
+        off = self.swinging()
+        tcp = Pose(st.tcp.position + np.array([off, 0.0, 0.0]), st.tcp.orientation)
+        return RobotState(st.time, st.q, tcp, st.position_error + abs(off), st.orientation_error)
+
+
+def test_after_the_robot_held_a_late_loops_target_the_speed_eases_back_in():
+    """The robot holds its target at rest 7 steps into a sample (of 33): the sample's other
+    targets are not sent (they would start the arm from rest at full speed at once), the DMP
+    stays where the 7th left it, and k_tau is 0 until the arm rests at the target, then rises
+    to 1 over resume_after_hold.  With resume_after_hold at 0 it is back at 1 at once."""
+    far = np.array([-0.5, -0.6, 0.3])  # far from the robot: full speed but for the hold
+    hand = VirtualHand(far, RATE)
+    shipped, swing = CFG.supervisor.resume_after_hold, 0.4
+    assert shipped > 0.0
+    for ramp_s in (shipped, 0.0):
+        cfg = dataclasses.replace(
+            CFG, supervisor=dataclasses.replace(CFG.supervisor, resume_after_hold=ramp_s)
+        )
+        robot = HoldingPanda(at=10**9, swing=swing)
+        sup = supervisor(cfg=cfg, robot=robot)
+        run_more(sup, hand, 0.7)
+        assert sup.phase is RobotPhase.TO_SLOT and sup.k_tau == 1.0
+        before, steps = sup.dmp_state, int(round(PERIOD * CFG.control.rate_hz))
+        robot.at, robot.held_for = robot.commands + 7, 0.0
+        sup.tick(hand.read(0.0), PERIOD)
+        assert robot.commands == robot.at and robot.holds == 1
+        assert robot.held_for == pytest.approx((steps - 7) / CFG.control.rate_hz)
+        expected, _, _ = sup.cycle.dmp.advance(before, 1.0 / CFG.control.rate_hz, 7)
+        np.testing.assert_allclose(sup.dmp_state.y, expected.y, atol=1e-12)
+        assert [e.kind for e in sup.events].count("robot_held") == 0  # seen on the next sample
+        ks, swings, waits = [], [], []
+        for _ in range(int(round((swing + ramp_s) * RATE)) + 4):
+            sup.tick(hand.read(0.0), PERIOD)
+            ks.append(sup.k_tau)
+            swings.append(robot.swinging())
+            waits.append(sup.waiting_after_hold)
+        held = [e for e in sup.events if e.kind == "robot_held"]
+        assert len(held) == 1 and held[0].holds == 1 and held[0].to_dict()["holds"] == 1
+        ks, swings = np.array(ks), np.array(swings)
+        # stopped while the arm swings, through the target too (a sample within 5 mm of it)
+        assert np.any(np.abs(swings[swings != 0.0]) < CFG.supervisor.arrive_tolerance)
+        # the state a sample sees is the last one's, and the arm's speed is over a sample: k_tau
+        # is 0 for two samples after the swing's last one
+        waited = int(np.flatnonzero(swings != 0.0)[-1]) + 2
+        assert np.all(ks[: waited + 1] == 0.0), ks[: waited + 1]
+        (resumed,) = [e for e in sup.events if e.kind == "robot_resumed"]
+        assert resumed.after == pytest.approx(waited * PERIOD, abs=1e-4)
+        assert waits[waited] == pytest.approx(resumed.after) and waits[waited + 1] is None
+        assert ks[-1] == 1.0
+        if ramp_s > 0.0:  # from 0 by PERIOD / ramp_s a sample: no jump back to full speed
+            rising = np.diff(ks[waited:])[: int(ramp_s * RATE) - 1]
+            np.testing.assert_allclose(rising, PERIOD / ramp_s)
+        else:
+            assert ks[waited + 1] == 1.0
 
 
 def test_bad_period_is_refused():

@@ -18,11 +18,20 @@
   last target (README, Driving a Franka).
 * **watchdog holds while streaming**: how often the watchdog held a target
   while the taught motion streamed with no pause (0 where the loop kept up).
+* **the supervisor after a pause**: the supervisor's loop (hand far away,
+  full speed) stops for 0.1 s on its way to a slot at over 0.45 m/s, then
+  goes on for 1.5 s; :data:`PAUSED_RUNS` runs each.  The largest distance of
+  the measured TCP from the target of each command after the pause, the
+  fastest joint as a share of its speed limit, and how long the supervisor
+  kept k_tau at 0 for the arm to come to rest (``robot_resumed``).  With the
+  watchdog the supervisor waits for the arm to rest and eases back in
+  (README, Driving a Franka); the baseline is without the watchdog.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import statistics
 import sys
@@ -33,6 +42,8 @@ import numpy as np
 from hrc_viz.bench import Row, bench
 from hrc_viz.config import default_config
 from hrc_viz.robot import Pose, taught_motions
+
+PAUSED_RUNS = 3
 
 
 @bench("franky")
@@ -96,7 +107,14 @@ def franky_rows() -> list[Row]:
             robot.fcfg = watched
         finally:
             robot.close()
+        paused = {}  # hold_after -> [(largest distance m, fastest joint share, s at rest, fault)]
+        for _ in range(PAUSED_RUNS):
+            for hold_after in (1.0, watched.hold_after):
+                run = _paused_supervisor(sim.host, cfg, start, hold_after)
+                paused.setdefault(hold_after, []).append(run)
     off, on = ran[1.0], ran[watched.hold_after]
+    p_off, p_on = (np.array(paused[h]) for h in (1.0, watched.hold_after))
+    sup_after = "through the supervisor, after a 0.1 s pause at over 0.45 m/s"
     after = f"after a 0.5 s pause at {speed.max():.2f} m/s"
     with_it = f"with the watchdog (hold_after {watched.hold_after * 1e3:g} ms)"
     return [
@@ -143,4 +161,81 @@ def franky_rows() -> list[Row]:
             "holds",
             "0",
         ),
+        Row(
+            f"franky {sup_after}: largest distance from the target, largest of "
+            f"{PAUSED_RUNS} runs, {with_it}, easing back in",
+            np.nanmax(p_on[:, 0]) * 1e3,
+            "mm",
+            baseline=np.nanmax(p_off[:, 0]) * 1e3,
+            ratio=np.nanmax(p_off[:, 0]) / np.nanmax(p_on[:, 0]),
+        ),
+        Row(
+            f"franky {sup_after}: fastest joint, share of its speed limit, largest of "
+            f"{PAUSED_RUNS} runs, {with_it}",
+            np.nanmax(p_on[:, 1]),
+            "1",
+            "< 1",
+            baseline=np.nanmax(p_off[:, 1]),
+        ),
+        Row(
+            f"franky {sup_after}: k_tau held at 0 for the arm to rest, median of {PAUSED_RUNS} runs",
+            statistics.median(p_on[:, 2]) * 1e3,
+            "ms",
+        ),
+        Row(
+            f"franky {sup_after}: runs the arm had not come to rest 1.5 s after the pause "
+            f"(no command since), of {PAUSED_RUNS}",
+            int(np.isinf(p_on[:, 2]).sum()),
+            "runs",
+            "0",
+        ),
+        Row(
+            f"franky {sup_after}: runs stopped on a fault (a joint too fast), of {PAUSED_RUNS}, "
+            f"{with_it}",
+            int(p_on[:, 3].sum()),
+            "runs",
+            "0",
+            baseline=int(p_off[:, 3].sum()),
+        ),
     ]
+
+
+def _paused_supervisor(host: str, cfg, start: Pose, hold_after: float) -> tuple:
+    """One run of the paused supervisor (module docstring) on a new connection: the largest
+    distance (m) from the targets after the pause, the fastest joint's share of its limit, the
+    time (s) at k_tau 0 (inf: not at rest 1.5 s on), and whether the robot stopped on a fault."""
+    from hrc_viz.robot.franky import FrankyRobot, RobotError
+    from hrc_viz.supervisor import Supervisor
+    from hrc_viz.supervisor.robot_cycle import RobotPhase
+
+    fcfg = dataclasses.replace(cfg.robot.franky, hold_after=hold_after)
+    robot = FrankyRobot(host, cfg, start, fcfg=fcfg)
+    sup = Supervisor(cfg, robot=robot, motions=taught_motions(cfg))
+    period = 1.0 / cfg.camera.rate_hz
+    away = start.position + np.array([0.0, 0.0, 0.6])  # far above the cell: full speed
+    limits = robot.panda.velocity_limit
+    errors, shares, command, fault = [], [], robot.command, None
+
+    def recorded(pose: Pose) -> None:
+        command(pose)
+        errors.append(float(np.linalg.norm(robot.state().tcp.position - pose.position)))
+        shares.append(float(np.max(np.abs(np.array(robot._robot.state.dq)) / limits)))
+
+    try:
+        while not (sup.phase is RobotPhase.TO_SLOT and sup.cycle.tcp_speed(sup.k_tau) > 0.45):
+            sup.tick(away, period)
+        robot.command = recorded
+        time.sleep(0.1)  # the pause (wall time: franky-sim's clock runs no faster)
+        end = robot.state().time + 1.5
+        while robot.state().time < end and sup.phase is RobotPhase.TO_SLOT:
+            sup.tick(away, period)
+    except RobotError as exc:
+        fault = exc
+        print(f"  franky: the paused supervisor's run stopped: {exc}", file=sys.stderr, flush=True)
+    finally:
+        robot.close()
+    rested = [e.after for e in sup.events if e.kind == "robot_resumed"]
+    at_rest = rested[0] if rested else (math.inf if robot.holds else 0.0)
+    if not errors:
+        return math.nan, math.nan, at_rest, fault is not None
+    return max(errors), max(shares), at_rest, fault is not None

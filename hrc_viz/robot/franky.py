@@ -23,9 +23,18 @@ torque loop runs in franky's own thread):
   at that velocity.  A watchdog thread holds the last target at rest (its
   velocity set to zero) once ``hold_after`` s of robot time pass without a
   new one: the arm stops at the last target instead of ahead of it, and
-  the next command goes on from there.  ``holds`` counts how often it did.
+  the next command goes on from there.  ``holds`` counts how often it did;
+  the supervisor, seeing it, waits for the arm to rest at the target before
+  it eases the motion back in (new targets at full speed into the swing of
+  the stop threw the arm off its motion on franky-sim: README).
   It is a Python thread of the supervisor's process: it does not help where
   that whole process stalls (every thread of it late on a busy machine).
+* **A joint faster than its limit stops the robot.**  The watchdog, reading
+  the state every :data:`WATCH_POLL`, and the loop's wait for the robot's
+  clock stop it once a joint moves faster than ``speed_stop`` times its
+  speed limit (the FR3's: 2.62 rad/s for joints 1-4).  A real FR3's own
+  reflex does so at its limits; franky-sim has none, and after a hold it
+  once threw the arm about at up to 28 rad/s without a word (README).
 * **Measured state.**  ``state()`` gives the measured joints, the TCP from
   them (forward kinematics of the project's model) and the distance to the
   last target: the supervisor's speed scaling and the web app's arm use what
@@ -154,6 +163,7 @@ class FrankyRobot(RobotInterface):
         self.rate_hz = cfg.control.rate_hz
         self.panda = panda or fr3_model(cfg)
         self.ik = IKSolver(self.panda, cfg.robot)
+        self._too_fast = self.panda.velocity_limit * self.fcfg.speed_stop  # rad/s: a stop
         self.fault: RobotError | None = None
         self.commands = 0
         self.holds = 0  # targets the watchdog held at rest, the loop coming late
@@ -302,7 +312,21 @@ class FrankyRobot(RobotInterface):
             )
 
     def _robot_time(self) -> float:
-        return float(self._read_state().time.to_sec())
+        st = self._read_state()
+        self._check_speed(st, self._fail)
+        return float(st.time.to_sec())
+
+    def _check_speed(self, st, fail) -> None:
+        """``fail`` (what stops the robot from this thread) where a joint of the state ``st``
+        moves faster than ``speed_stop`` times its limit."""
+        dq = np.abs(np.asarray(st.dq, dtype=float))
+        over = np.flatnonzero(dq > self._too_fast)
+        if over.size:
+            j = int(over[np.argmax(dq[over] / self._too_fast[over])])
+            fail(
+                f"joint {j + 1} moved at {dq[j]:.2f} rad/s, faster than "
+                f"{self._too_fast[j]:.2f} rad/s ({self.fcfg.speed_stop:g} x its speed limit)"
+            )
 
     def _send(self, q: np.ndarray, dq: np.ndarray) -> None:
         with self._lock:
@@ -324,18 +348,23 @@ class FrankyRobot(RobotInterface):
             os.sched_setscheduler(0, self._scheduling[0], os.sched_param(self._scheduling[1]))
         while not stop.wait(WATCH_POLL):
             with self._lock:  # the last target's time and number, read together
-                if not self._moving:
-                    continue
-                sent, sends = self._sent_at, self._sends
+                moving, sent, sends = self._moving, self._sent_at, self._sends
             try:
-                late = self._robot.state.time.to_sec() - sent
+                st = self._robot.state
+                now = st.time.to_sec()
             except Exception as exc:
                 with self._lock:
                     self._watch_failed(
                         stop, f"reading the robot's state failed: {type(exc).__name__}: {exc}"
                     )
                 return
-            if late < self.fcfg.hold_after:
+            faults: list[str] = []
+            self._check_speed(st, faults.append)
+            if faults:
+                with self._lock:
+                    self._watch_failed(stop, faults[0])
+                return
+            if not moving or now - sent < self.fcfg.hold_after:
                 continue
             with self._lock:
                 if stop.is_set():

@@ -42,6 +42,10 @@ class RobotInterface(ABC):
     """A robot that follows Cartesian TCP poses, one per control period ``1 / rate_hz``."""
 
     rate_hz: float
+    # times the robot held a late loop's last target at rest on its own (franky's watchdog): the
+    # supervisor then eases its speed back in (``supervisor.resume_after_hold``); 0 for a robot
+    # that never does
+    holds: int = 0
 
     @abstractmethod
     def command(self, pose: Pose) -> None:

@@ -22,6 +22,9 @@ others stay ``None`` and are left out of the JSON line::
 | new_casting_model | ``completed`` models so far |
 | motions_refitted | - |
 | model_unfit | ``model_hz``, ``hand_hz``: the model learnt at another rate and is not used |
+| robot_held | ``holds`` so far: the robot held a late loop's target at rest; k_tau is 0 until it rests there |
+| robot_resumed | ``after`` s at k_tau 0 since robot_held: the arm rests at its target |
+| | (k_tau's cap then rises over ``resume_after_hold``) |
 | frames_dropped, frames_kept | ``share`` of a camera's frames at ``hand_hz`` dropped in 2 s (10 %; under 5 %) |
 | | ``unmade_share`` (frames_dropped): those of them the camera did not make (below its rate) |
 """
@@ -56,6 +59,8 @@ class EventKind(StrEnum):
     MODEL_UNFIT = "model_unfit"
     FRAMES_DROPPED = "frames_dropped"
     FRAMES_KEPT = "frames_kept"
+    ROBOT_HELD = "robot_held"
+    ROBOT_RESUMED = "robot_resumed"
 
 
 # payload field -> its JSON key, in the order the JSON line writes them
@@ -78,6 +83,7 @@ _JSON_KEYS = {
     "hand_hz": "hand_hz",
     "share": "share",
     "unmade_share": "unmade_share",
+    "holds": "holds",
 }
 
 
@@ -105,6 +111,7 @@ class Event:
     hand_hz: float | None = None
     share: float | None = None
     unmade_share: float | None = None
+    holds: int | None = None
 
     def to_dict(self) -> dict:
         """The JSON object: ``t``, ``event`` (the kind's name), then the fields this kind sets."""

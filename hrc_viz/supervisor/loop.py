@@ -21,7 +21,14 @@ in order (each step is one part of this package):
 5. **Policy** (:class:`~hrc_viz.supervisor.robot_cycle.RobotCycle`): the
    robot's goal re-chosen; a smooth switch (eqs. 10-12) or a retreat.
 6. **Speed**: k_tau = min(safety factor from the hand-TCP distance
-   (``hrc_viz.safety``), the tracking cap).
+   (``hrc_viz.safety``), the tracking cap, the cap after a hold).  Once the
+   robot held a late loop's target at rest on its own
+   (``RobotInterface.holds``, franky's watchdog), the cap is 0 until the arm
+   has come to rest at that target (within ``arrive_tolerance``, slower than
+   ``arrive_speed``), then rises linearly to 1 over ``resume_after_hold``.
+   Stopped from full speed, the arm swings about the target for a while;
+   new targets at full speed into that swing, on franky-sim, threw it off
+   its motion, faster than its joints may go (README, Driving a Franka).
 7. **Robot**: the DMP advanced at k_tau over the control steps of the
    sample; the cycle's next phase; the safety figures over every step.
 
@@ -117,6 +124,9 @@ class Supervisor:
         self.t = 0.0
         self._sample_t = 0.0  # the last hand sample's time (t is then one period further)
         self.k_tau = 1.0
+        self.held_cap = 1.0  # k_tau's cap after the robot held a late loop's target at rest
+        self._settling: float | None = None  # s since a hold while the arm comes to rest
+        self._tcp_before = self.cycle.tcp[0].copy()  # the TCP a sample ago, for its speed
         self.distance = math.inf
         self._slowed = False
         self.adapting = False
@@ -158,6 +168,7 @@ class Supervisor:
             self.log.now = self.metrics.time = self.t
             return
         self.cycle.decide(self.intent.human_slot, self.intent.p)
+        self._after_hold(period)
         self.k_tau = self._speed()
         self._run_robot(period)
         self.t += period
@@ -188,14 +199,36 @@ class Supervisor:
         if self.detector.phase is Phase.ACTIVE:
             self.intent.update(c)
 
+    def _after_hold(self, period: float) -> None:
+        """The cap after a hold: 0 from the sample after the robot held a late loop's target at
+        rest until the arm rests there, then rising by ``period / resume_after_hold`` a sample."""
+        tcp = self.cycle.tcp[0].copy()
+        speed = float(np.linalg.norm(tcp - self._tcp_before)) / period
+        self._tcp_before = tcp
+        if self.cycle.robot_held():
+            self.held_cap, self._settling = 0.0, 0.0
+            self.log.add(EventKind.ROBOT_HELD, holds=self.robot.holds)
+            return
+        if self._settling is not None:
+            sup = self.cfg.supervisor
+            off = self.robot.state().position_error
+            if off > sup.arrive_tolerance or speed > sup.arrive_speed:
+                self._settling += period
+                return
+            self.log.add(EventKind.ROBOT_RESUMED, after=round(self._settling, 4))
+            self._settling = None
+        ramp = self.cfg.supervisor.resume_after_hold
+        self.held_cap = min(1.0, self.held_cap + (period / ramp if ramp > 0 else math.inf))
+
     def _speed(self) -> float:
-        """k_tau: the safety factor from the hand-TCP distance, capped by the tracking fail-safe."""
+        """k_tau: the safety factor from the hand-TCP distance, capped by the tracking fail-safe
+        and by the cap after a hold."""
         hand = self.tracking.hand
         if hand is not None:
             self.distance = float(np.linalg.norm(hand - self.cycle.tcp[0]))
         speed = self.cycle.tcp_speed(self.k_tau)
         k_safe = speed_factor(self.distance, speed, self.safety) if hand is not None else 1.0
-        k = min(k_safe, self.tracking.cap)
+        k = min(k_safe, self.tracking.cap, self.held_cap)
         if (k < 1.0) != self._slowed:
             self._slowed = k < 1.0
             kind = EventKind.SLOW_DOWN if self._slowed else EventKind.FULL_SPEED
@@ -219,6 +252,12 @@ class Supervisor:
         cycle.progress(self.intent.human_slot, self.intent.p)
 
     # ------------------------------------------------------------------ what others read
+
+    @property
+    def waiting_after_hold(self) -> float | None:
+        """Seconds the robot has stood since it held a late loop's target, while the arm comes
+        to rest there (k_tau 0); ``None`` when it is not waiting."""
+        return self._settling
 
     @property
     def events(self) -> list[Event]:

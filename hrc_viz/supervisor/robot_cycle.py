@@ -14,7 +14,12 @@ robot has placed is a conflict: the part goes back with it.
 
 Without a :class:`~hrc_viz.robot.interface.RobotInterface` the TCP is the
 DMP's pose (ideal tracking); with one, every 1 kHz control step commands it
-and the TCP is the pose it reports.
+and the TCP is the pose it reports.  A robot that held a late loop's target
+at rest on its own (``RobotInterface.holds``, franky's watchdog) gets no more
+of that sample's targets: they would restart the arm from rest at full speed
+at once.  The DMP stays where the robot was last sent, the robot holds for
+the rest of the period, and :meth:`RobotCycle.robot_held` tells the
+supervisor, which eases the speed back in.
 """
 
 from __future__ import annotations
@@ -74,6 +79,7 @@ class RobotCycle:
         self._timer = 0.0
         self._hovered = 0.0  # s above the current goal in HOVERING
         self._next_motions: TaughtMotions | None = None
+        self._holds_seen = robot.holds if robot is not None else 0
         self.phase = RobotPhase.PICKING
         self._set_phase(RobotPhase.PICKING)
 
@@ -90,6 +96,13 @@ class RobotCycle:
         if not self.moving:
             return 0.0
         return float(np.linalg.norm(self.state.v)) * k_tau / self.dmp.tau_
+
+    def robot_held(self) -> int:
+        """How often the robot held a late loop's target at rest since the last call (0 without one)."""
+        if self.robot is None:
+            return 0
+        held, self._holds_seen = self.robot.holds - self._holds_seen, self.robot.holds
+        return held
 
     def decide(self, human_slot: int | None, p: np.ndarray | None = None) -> None:
         """The slot policy, once per hand sample: switch, retreat, place, or start when a slot has come free."""
@@ -116,11 +129,16 @@ class RobotCycle:
         n = max(1, int(round(period / dt)))
         positions = None
         if self.phase in MOVING and k_tau > 0.0:
+            before = self.state
             self.state, positions, orientations = self.dmp.advance(
                 self.state, dt, n, tau_scale=k_tau
             )
             if self.robot is not None:
-                for y, q in zip(positions, orientations):
+                for i, (y, q) in enumerate(zip(positions, orientations)):
+                    if self.robot.holds != self._holds_seen:
+                        positions = self._held_at(before, dt, i, k_tau)
+                        self.robot.hold((n - i) * dt)
+                        break
                     self.robot.command(Pose(y, q))
                 tcp = self.robot.state().tcp
                 self.tcp = (tcp.position, tcp.orientation)
@@ -173,6 +191,15 @@ class RobotCycle:
         return positions
 
     # ------------------------------------------------------------------ steps
+
+    def _held_at(self, before: DMPState, dt: float, sent: int, k_tau: float) -> np.ndarray | None:
+        """The robot held its target at rest after ``sent`` of this sample's steps: the DMP
+        goes back to where the last one sent left it; the path it went through (or ``None``)."""
+        if sent == 0:
+            self.state = before
+            return None
+        self.state, positions, _ = self.dmp.advance(before, dt, sent, tau_scale=k_tau)
+        return positions
 
     def _switch(self, dmp: CartesianDMP, phase: RobotPhase) -> None:
         self.state = switch_state(self.state, self.dmp, dmp)

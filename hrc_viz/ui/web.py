@@ -503,6 +503,9 @@ class WebApp:
             return f"  \nrobot connection: {robot.label}: **stopped**: {robot.fault}"
         held = getattr(robot, "holds", 0)  # the watchdog's holds of a late loop's target
         late = f", {held} held at rest (the loop came late)" if held else ""
+        waiting = self.loop.supervisor.waiting_after_hold
+        if waiting is not None:
+            late += f"; stopped {waiting:.1f} s until the arm rests at its target"
         return f"  \nrobot connection: {robot.label}: connected, {robot.commands} commands{late}"
 
     def serve_forever(self) -> None:
