@@ -418,5 +418,6 @@ def test_the_status_says_how_often_the_watchdog_held_a_late_loops_target():
     )
     sup.waiting_after_hold = 0.2  # the supervisor waits for the arm to rest at the held target
     assert WebApp._robot_line(app).endswith(
-        "3 held at rest (the loop came late); stopped 0.2 s until the arm rests at its target"
+        "3 held at rest (the loop came late); waiting 0.2 s for the arm to rest at its target"
     )
+    assert "stopped" not in WebApp._robot_line(app)  # the word of a fault (the browser test's)

@@ -505,7 +505,7 @@ class WebApp:
         late = f", {held} held at rest (the loop came late)" if held else ""
         waiting = self.loop.supervisor.waiting_after_hold
         if waiting is not None:
-            late += f"; stopped {waiting:.1f} s until the arm rests at its target"
+            late += f"; waiting {waiting:.1f} s for the arm to rest at its target"
         return f"  \nrobot connection: {robot.label}: connected, {robot.commands} commands{late}"
 
     def serve_forever(self) -> None:
