@@ -30,11 +30,11 @@ torque loop runs in franky's own thread):
   It is a Python thread of the supervisor's process: it does not help where
   that whole process stalls (every thread of it late on a busy machine).
 * **A joint faster than its limit stops the robot.**  The watchdog, reading
-  the state every :data:`WATCH_POLL`, and the loop's wait for the robot's
-  clock stop it once a joint moves faster than ``speed_stop`` times its
-  speed limit (the FR3's: 2.62 rad/s for joints 1-4).  A real FR3's own
-  reflex does so at its limits; franky-sim has none, and after a hold it
-  once threw the arm about at up to 28 rad/s without a word (README).
+  the state every :data:`WATCH_POLL` while streaming, stops it once a joint
+  moves faster than ``speed_stop`` times its speed limit (the FR3's:
+  2.62 rad/s for joints 1-4); the loop's next call raises the fault.  A real
+  FR3's own reflex does so at its limits; franky-sim has none, and after a
+  hold it threw the arm about at over 20 rad/s without a word (README).
 * **Measured state.**  ``state()`` gives the measured joints, the TCP from
   them (forward kinematics of the project's model) and the distance to the
   last target: the supervisor's speed scaling and the web app's arm use what
@@ -312,13 +312,11 @@ class FrankyRobot(RobotInterface):
             )
 
     def _robot_time(self) -> float:
-        st = self._read_state()
-        self._check_speed(st, self._fail)
-        return float(st.time.to_sec())
+        return float(self._read_state().time.to_sec())
 
     def _check_speed(self, st, fail) -> None:
-        """``fail`` (what stops the robot from this thread) where a joint of the state ``st``
-        moves faster than ``speed_stop`` times its limit."""
+        """``fail(what)`` where a joint of the state ``st`` moves faster than ``speed_stop``
+        times its limit (the watchdog's check, on every poll)."""
         dq = np.abs(np.asarray(st.dq, dtype=float))
         over = np.flatnonzero(dq > self._too_fast)
         if over.size:
