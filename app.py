@@ -171,6 +171,12 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    import torch
+
+    # The loop's models see one sample at a time: torch's second thread only waits on the first
+    # (the shipped LSTM's update took 8 ms, 38 ms at the 90th percentile, with two threads on
+    # this 2-core machine; 4.7 and 5.4 ms with one), and a Franka's stream waits on the loop
+    torch.set_num_threads(1)
     cfg = load_config(args.config)
     n_slots = len(cfg.workcell.slots)
     replay = load(args.replay or DEMO)

@@ -47,6 +47,7 @@ robot:                           # the simulated Franka Panda (example-robot-dat
     state_timeout: 2.0           # s, no new robot state for this long: connection lost, stop (a backstop: a real robot stops itself within ms of lost packets)
     hold_after: 0.01             # s of robot time with no new target: the watchdog holds the last one at rest (the tracker would keep its velocity, and the arm run on)
     speed_stop: 1.0              # 1, a joint faster than this share of its speed limit (FR3: 2.62 rad/s for joints 1-4) stops the robot (a real FR3's reflex does at its limits; franky-sim has none)
+    lead: 0.05                   # s, targets are queued this far ahead of the arm: the loop's work between hand samples (the model, a camera's tracker, the page) runs while the arm moves; the arm follows this much later
 
 supervisor:                      # the loop of Figure 2 (hrc_viz/supervisor.py)
   prediction_confidence: 0.5     # 1, a new predicted slot needs at least this probability ... (also a slider in the web app's Model panel)

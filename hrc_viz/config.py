@@ -158,6 +158,7 @@ class FrankyConfig:
     state_timeout: float = spec("s", gt=0.0, le=10.0)
     hold_after: float = spec("s", gt=0.0, le=1.0)
     speed_stop: float = spec("1 (share of each joint's speed limit)", gt=0.0, le=1.0)
+    lead: float = spec("s", ge=0.0, le=0.5)
 
 
 @dataclass(frozen=True)

@@ -96,7 +96,7 @@ def test_a_replayed_worker_for_20_s_the_measured_tcp_follows_the_dmp(sim):
         def recorded(pose: Pose) -> None:
             command(pose)
             measured = robot.state()
-            errors.append(float(np.linalg.norm(measured.tcp.position - pose.position)))
+            errors.append(measured.position_error)  # from the target sent now (queued lead s ago)
             path.append(measured.tcp.position)
             times.append(measured.time)
             step = 0.0 if last[0] is None else np.linalg.norm(pose.position - last[0])
@@ -133,7 +133,7 @@ def test_a_replayed_worker_for_20_s_the_measured_tcp_follows_the_dmp(sim):
 
 
 def test_a_loop_that_stops_commanding_leaves_the_arm_held_at_its_last_target(sim):
-    """The loop stops at the taught motion's fastest step (0.52 m/s) for 0.3 s.  The tracker would
+    """The loop stops at the taught motion's fastest step (0.52 m/s) for 0.6 s.  The tracker would
     keep that target's velocity and the arm rest about 40 mm past it (the bench's baseline row);
     the watchdog holds the target at rest after hold_after, and the arm comes back to it.  With
     the watchdog's hold_after at 1 s (never within the pause) this fails at 40 mm (tried)."""
@@ -143,7 +143,9 @@ def test_a_loop_that_stops_commanding_leaves_the_arm_held_at_its_last_target(sim
     try:
         for k in range(fastest + 1):
             robot.command(Pose(y[k], o[k]))
-        time.sleep(0.3)  # (wall time: franky-sim's clock runs no faster than it)
+        paused = robot.state().time + 0.6  # the queued targets (lead), the hold, the swing
+        while robot.state().time < paused:
+            time.sleep(0.01)
         rested = float(np.linalg.norm(robot.state().tcp.position - y[fastest]))
         assert rested < 0.005, f"{rested * 1e3:.1f} mm past the last target"
         assert robot.holds == 1
@@ -152,7 +154,7 @@ def test_a_loop_that_stops_commanding_leaves_the_arm_held_at_its_last_target(sim
         # supervisor instead waits for the arm to rest and eases in (the test after this one)
         for k in range(fastest + 1, fastest + 700):
             robot.command(Pose(y[k], o[k]))
-        error = float(np.linalg.norm(robot.state().tcp.position - y[fastest + 699]))
+        error = robot.state().position_error  # from the target sent now (queued lead s ago)
         assert error < 0.005 and robot.fault is None and robot.holds == 1, error
     finally:
         robot.close()
@@ -178,7 +180,7 @@ def test_after_a_hold_the_supervisor_waits_for_the_arm_to_rest_then_eases_it_bac
 
         def recorded(pose: Pose) -> None:
             command(pose)
-            errors.append(float(np.linalg.norm(robot.state().tcp.position - pose.position)))
+            errors.append(robot.state().position_error)  # from the target sent now
             joint_speeds.append(np.abs(np.array(robot._robot.state.dq)) / limits)
 
         robot.command = recorded
@@ -222,6 +224,40 @@ def test_a_joint_faster_than_its_limit_is_a_robot_error_and_a_stop(sim):
         assert again.value is err.value
     finally:
         robot.close()
+
+
+def busy(seconds: float) -> None:
+    """Python work holding the interpreter (the worst case for the watchdog's thread), as the
+    intention model's numpy LSTM does between two samples."""
+    end = time.perf_counter() + seconds
+    while time.perf_counter() < end:
+        pass
+
+
+def test_the_loops_work_between_samples_runs_while_the_arm_moves_on_its_queued_targets(sim):
+    """20 ms of work after every sample (the shipped LSTM's update took 24-30 ms here beside
+    franky-sim), on the way to a slot at full speed.  The targets are queued lead (50 ms) ahead,
+    so the arm moves on them meanwhile: no hold, the arm within 1 cm of the target sent.  Sent
+    by the loop itself (lead 0), the watchdog held the arm 7 times in the same second (tried).
+    (At 30 ms the loop, with its 33 IK steps a sample, needed more than a sample's time here:
+    the queue ran dry every 13 samples or so.)"""
+    robot = FrankyRobot(sim.host, CFG, START)
+    try:
+        sup = Supervisor(CFG, robot=robot, motions=MOTIONS)
+        away = START.position + np.array([0.0, 0.0, 0.6])  # far above: full speed
+        while sup.phase is not RobotPhase.TO_SLOT:
+            sup.tick(away, PERIOD)
+        errors, fastest, end = [], 0.0, robot.state().time + 1.0
+        while robot.state().time < end and sup.phase is RobotPhase.TO_SLOT:
+            sup.tick(away, PERIOD)
+            errors.append(robot.state().position_error)
+            fastest = max(fastest, sup.cycle.tcp_speed(sup.k_tau))
+            busy(0.02)
+    finally:
+        robot.close()
+    assert robot.holds == 0 and robot.fault is None, robot.holds
+    assert len(errors) > 20 and fastest > 0.45, (len(errors), fastest)
+    assert max(errors) < 0.01, f"{max(errors) * 1e3:.1f} mm from the target sent"
 
 
 def test_the_hand_within_d_u_keeps_the_measured_tcp_below_1_cm_per_s(sim):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import functools
 import json
@@ -354,6 +355,47 @@ def test_the_robot_stops_short_of_a_hand_on_its_path_and_would_not_without_speed
     blind = supervisor()
     run_more(blind, VirtualHand(on_path, RATE), 6.0)
     assert blind.metrics.min_distance < 0.01 and blind.metrics.max_speed_below_d_u > 0.01
+
+
+class LaggingPanda(SimulatedPanda):
+    """A simulated Panda whose arm follows its commands ``lead`` s late (franky's queue of
+    targets): its TCP is where it was commanded ``lead`` s ago; ``told`` says so to the supervisor."""
+
+    def __init__(self, lead: float, told: bool = True):
+        super().__init__(CFG, Pose(motions().pick_position, motions().pick_orientation))
+        self.lead = lead if told else 0.0
+        n = int(round(lead * self.rate_hz))
+        self._late = collections.deque([super().state().tcp] * (n + 1), maxlen=n + 1)
+
+    def command(self, pose: Pose) -> None:
+        super().command(pose)
+        self._late.append(super().state().tcp)
+
+    def state(self) -> RobotState:
+        st = super().state()
+        return RobotState(st.time, st.q, self._late[0], st.position_error, st.orientation_error)
+
+
+@pytest.mark.parametrize("told", [True, False])
+def test_the_hands_distance_is_reckoned_from_where_a_late_robot_was_sent_as_well(told):
+    """The arm 50 ms behind its commands, at full speed towards the hand: the supervisor's
+    distance is the nearer of the measured TCP and the last position commanded (where the arm
+    gets in 50 ms), which is nearer here; a robot that does not say it is late gets the TCP's."""
+    robot = LaggingPanda(0.05, told)
+    sup = supervisor(robot=robot)
+    run_more(sup, VirtualHand(np.array([-0.5, -0.6, 0.3]), RATE), 0.5)  # far away: full speed
+    while sup.cycle.tcp_speed(sup.k_tau) < 0.3:
+        run_more(sup, VirtualHand(np.array([-0.5, -0.6, 0.3]), RATE), PERIOD)
+    ahead = sup.remaining_path()[40]  # 0.4 s further along its path
+    sup.tick(ahead, PERIOD)
+    tcp, sent = robot.state().tcp.position, sup.cycle.commanded
+    # (the distance is taken before the sample's robot step: from the TCP and command before it)
+    sup.tick(ahead, PERIOD)
+    from_tcp = float(np.linalg.norm(ahead - tcp))
+    from_sent = float(np.linalg.norm(ahead - sent))
+    assert from_sent < from_tcp - 0.01, (from_sent, from_tcp)  # 50 ms at over 0.3 m/s
+    expected = from_sent if told else from_tcp
+    assert sup.distance == pytest.approx(expected, abs=1e-12), (sup.distance, from_sent, from_tcp)
 
 
 def tcp_moved(sup: Supervisor, hand: VirtualHand, seconds: float) -> float:

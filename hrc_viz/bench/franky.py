@@ -1,16 +1,18 @@
 """Benchmark rows of a Franka through franky, against franky-sim (its own process, on the cores the bench leaves free).
 
-* **command cycle**: wall time of one ``FrankyRobot.command`` (IK, send, and
-  the wait for the robot's clock to run one control period): what bounds
-  the supervisor's loop on a robot.
+* **command cycle**: wall time of one ``FrankyRobot.command`` (IK, queue,
+  and the wait until the loop is no more than ``lead`` ahead of the robot's
+  clock): what bounds the supervisor's loop on a robot.
 * **achieved command rate**: commands per second of robot time, and per
   wall second, while streaming a taught motion.
 * **command-to-state latency**: robot time from a 5 mm TCP step command
-  until the measured TCP has moved 0.5 mm (10 %) towards it: the
-  controller's and the link's delay together, on the robot's own clock.
+  until the measured TCP has moved 0.5 mm (10 %) towards it: the queue's
+  ``lead``, the controller's and the link's delay together, on the robot's
+  own clock.
 * **run-on after a pause**: the loop stops commanding for 0.5 s at the
   taught motion's fastest step; the measured TCP's distance from the last
-  target, the largest during the pause and at its end, in mm and in seconds
+  target sent (the queue's ``lead`` is sent first), the largest during the
+  pause and at its end, in mm and in seconds
   of travel at that target's speed.  The tracker keeps the last target's
   velocity, so a late loop lets the arm run on; without the watchdog
   (``hold_after`` of 1 s, the baseline) its spring stops it ahead of the
@@ -18,6 +20,12 @@
   last target (README, Driving a Franka).
 * **watchdog holds while streaming**: how often the watchdog held a target
   while the taught motion streamed with no pause (0 where the loop kept up).
+* **the loop's work between samples**: the supervisor's loop (hand far away)
+  on its way to a slot, with :data:`WORK` s of Python work after every hand
+  sample (the shipped LSTM's update took 24-30 ms beside franky-sim here),
+  for 1 s of robot time: the watchdog's holds, with the targets queued
+  ``lead`` ahead (config.yaml) and, the baseline, sent by the loop itself
+  (``lead`` 0), :data:`PAUSED_RUNS` runs each.
 * **the supervisor after a pause**: the supervisor's loop (hand far away,
   full speed) stops for 0.1 s on its way to a slot at over 0.45 m/s, then
   goes on for 1.5 s; :data:`PAUSED_RUNS` runs each.  The largest distance of
@@ -44,6 +52,7 @@ from hrc_viz.config import default_config
 from hrc_viz.robot import Pose, taught_motions
 
 PAUSED_RUNS = 3
+WORK = 0.02  # s of Python work after each hand sample (the model's, the page's)
 
 
 @bench("franky")
@@ -101,25 +110,29 @@ def franky_rows() -> list[Row]:
                     robot.command(Pose(y[k], o[k]))
                 seen, end = [], time.perf_counter() + 0.5
                 while time.perf_counter() < end:  # the pause: no command
-                    seen.append(float(np.linalg.norm(robot.state().tcp.position - y[fastest])))
+                    seen.append(robot.state().position_error)  # from the target sent
                     time.sleep(0.002)
                 ran[hold_after] = (max(seen), seen[-1])
             robot.fcfg = watched
         finally:
             robot.close()
         paused = {}  # hold_after -> [(largest distance m, fastest joint share, s at rest, fault)]
+        working = {}  # lead -> [holds]
         for _ in range(PAUSED_RUNS):
             for hold_after in (1.0, watched.hold_after):
                 run = _paused_supervisor(sim.host, cfg, start, hold_after)
                 paused.setdefault(hold_after, []).append(run)
+            for lead in (0.0, watched.lead):
+                working.setdefault(lead, []).append(_working_supervisor(sim.host, cfg, start, lead))
     off, on = ran[1.0], ran[watched.hold_after]
     p_off, p_on = (np.array(paused[h]) for h in (1.0, watched.hold_after))
     sup_after = "through the supervisor, after a 0.1 s pause at over 0.45 m/s"
+    w_off, w_on = working[0.0], working[watched.lead]
     after = f"after a 0.5 s pause at {speed.max():.2f} m/s"
     with_it = f"with the watchdog (hold_after {watched.hold_after * 1e3:g} ms)"
     return [
         Row(
-            "franky command cycle (IK + send + one robot ms), median",
+            "franky command cycle (IK, queue, and the wait for the robot's clock), median",
             statistics.median(cycles) * 1e3,
             "ms",
         ),
@@ -160,6 +173,15 @@ def franky_rows() -> list[Row]:
             streamed_holds,
             "holds",
             "0",
+        ),
+        Row(
+            f"franky supervisor with {WORK * 1e3:g} ms of work after each sample, 1 s on its way "
+            f"to a slot: watchdog holds, largest of {PAUSED_RUNS} runs, targets queued "
+            f"{watched.lead * 1e3:g} ms ahead (baseline: sent by the loop, lead 0)",
+            max(w_on),
+            "holds",
+            "0",
+            baseline=max(w_off),
         ),
         Row(
             f"franky {sup_after}: largest distance from the target, largest of "
@@ -218,7 +240,7 @@ def _paused_supervisor(host: str, cfg, start: Pose, hold_after: float) -> tuple:
 
     def recorded(pose: Pose) -> None:
         command(pose)
-        errors.append(float(np.linalg.norm(robot.state().tcp.position - pose.position)))
+        errors.append(robot.state().position_error)  # from the target sent
         shares.append(float(np.max(np.abs(np.array(robot._robot.state.dq)) / limits)))
 
     try:
@@ -239,3 +261,29 @@ def _paused_supervisor(host: str, cfg, start: Pose, hold_after: float) -> tuple:
     if not errors:
         return math.nan, math.nan, at_rest, fault is not None
     return max(errors), max(shares), at_rest, fault is not None
+
+
+def _working_supervisor(host: str, cfg, start: Pose, lead: float) -> int:
+    """The watchdog's holds in 1 s of the supervisor's loop on its way to a slot with
+    :data:`WORK` s of Python work after every hand sample (module docstring), targets queued
+    ``lead`` s ahead, on a new connection."""
+    from hrc_viz.robot.franky import FrankyRobot
+    from hrc_viz.supervisor import Supervisor
+    from hrc_viz.supervisor.robot_cycle import RobotPhase
+
+    robot = FrankyRobot(host, cfg, start, fcfg=dataclasses.replace(cfg.robot.franky, lead=lead))
+    sup = Supervisor(cfg, robot=robot, motions=taught_motions(cfg))
+    period = 1.0 / cfg.camera.rate_hz
+    away = start.position + np.array([0.0, 0.0, 0.6])  # far above the cell: full speed
+    try:
+        while sup.phase is not RobotPhase.TO_SLOT:
+            sup.tick(away, period)
+        end = robot.state().time + 1.0
+        while robot.state().time < end and sup.phase is RobotPhase.TO_SLOT:
+            sup.tick(away, period)
+            busy = time.perf_counter() + WORK
+            while time.perf_counter() < busy:  # Python work, holding the interpreter
+                pass
+    finally:
+        robot.close()
+    return robot.holds

@@ -13,17 +13,28 @@ torque loop runs in franky's own thread):
   and the workcell base placement stay the project's: no frame of franky's
   is involved.  A target the IK cannot reach within ``reach_tolerance`` is a
   :class:`RobotError` and a stop.
-* **The robot's clock.**  ``command`` and ``hold`` return when the robot's
-  own ``state.time`` has advanced by one control period (or ``period``), so
-  the supervisor runs at the robot's pace, not the wall clock's (franky-sim
-  runs slower than real time on a small machine).  ``state().time`` is the
-  robot's time since streaming began (the end of the move to the start).
+* **Targets are queued ``lead`` s ahead of the arm.**  Each target is due
+  one control period after the one before; the watchdog's thread sends each
+  at its time on the robot's clock.  ``command`` and ``hold`` return once the
+  loop is no more than ``lead`` s of robot time ahead of the arm, so the
+  supervisor runs at the robot's pace, not the wall clock's (franky-sim runs
+  slower than real time on a small machine), and its work between two hand
+  samples (the intention model, a camera's hand tracker, the page) runs
+  while the arm moves on the queued targets.  Without the queue every
+  sample's work was a pause in the 1 kHz stream: with the shipped LSTM the
+  watchdog held the arm on every other sample while the worker reached
+  (README).  The arm follows the supervisor ``lead`` s late; the supervisor
+  reckons the hand's distance from the last target it queued as well as
+  from the measured TCP.  ``state().time`` is the robot's time since
+  streaming began (the end of the move to the start), and
+  ``state().position_error`` the distance to the target being sent now.
 * **A late loop is held.**  The tracker keeps each target's joint velocity
-  until the next target comes, so a loop that comes late lets the arm run on
-  at that velocity.  A watchdog thread holds the last target at rest (its
-  velocity set to zero) once ``hold_after`` s of robot time pass without a
-  new one: the arm stops at the last target instead of ahead of it, and
-  the next command goes on from there.  ``holds`` counts how often it did;
+  until the next target comes, so a loop whose queue runs dry lets the arm
+  run on at that velocity.  The watchdog holds the last target at rest (its
+  velocity set to zero) once ``hold_after`` s of robot time pass after it
+  was due with no new one: the arm stops at the last target instead of
+  ahead of it, and the next command goes on from there, queued ``lead``
+  s ahead again.  ``holds`` counts how often it did;
   the supervisor, seeing it, waits for the arm to rest at the target before
   it eases the motion back in (new targets at full speed into the swing of
   the stop threw the arm off its motion on franky-sim: README).
@@ -63,6 +74,7 @@ it).  franky-sim (``make sim``) speaks the same network protocol on loopback.
 
 from __future__ import annotations
 
+import collections
 import functools
 import os
 import socket
@@ -79,7 +91,8 @@ from hrc_viz.robot.panda import Panda
 
 SCHEME = "franky://"
 FCI_PORT = 1337  # libfranka's command port on the robot
-WATCH_POLL = 5e-4  # s (wall): how often the watchdog looks whether the loop is late
+WATCH_POLL = 5e-4  # s (wall): how often the watchdog sends the targets due, looks for a late loop
+CLOCK_TICK = 1e-3  # s: the robot's clock counts in ms
 
 
 class RobotError(RuntimeError):
@@ -167,11 +180,16 @@ class FrankyRobot(RobotInterface):
         self.fault: RobotError | None = None
         self.commands = 0
         self.holds = 0  # targets the watchdog held at rest, the loop coming late
+        self.lead = self.fcfg.lead
         self._scheduling = thread_scheduling() if hasattr(os, "sched_getscheduler") else None
-        self._lock = threading.Lock()  # one thread at a time sends a target
+        self._lock = threading.RLock()  # the queue, and one thread at a time sends a target
+        # targets not yet sent: (robot time due, joints, joint velocities, TCP position)
+        self._queue: collections.deque = collections.deque()
+        self._due = 0.0  # the robot's time at which the next target queued is due
         self._moving = False  # whether the last target sent has a velocity
-        self._sent_at = 0.0  # the robot's time at the last target sent
-        self._sends = 0  # targets sent (a hold's included)
+        self._sent_at = 0.0  # the robot's time the last target sent was due at
+        self._sent_q = np.zeros(7)  # the last target sent, and its TCP position
+        self._sent_position = np.zeros(3)
         self._watch_stop: threading.Event | None = None
         self._franky = _import_franky()
         self._robot = None
@@ -207,17 +225,17 @@ class FrankyRobot(RobotInterface):
             )
         dq = (result.q - self._q_cmd) / dt
         self._q_cmd = result.q
-        self._cmd_position = pose.position
-        self._send(result.q, dq)
+        self._cmd_position = np.asarray(pose.position, float)
+        self._enqueue(result.q, dq, self._cmd_position, dt)
         self.commands += 1
-        self._wait(dt)
+        self._wait_until(self._due - self.fcfg.lead)
 
     @keeps_scheduling
     def hold(self, period: float) -> None:
-        """Keep the last target for ``period`` s of robot time."""
+        """Keep the last target for ``period`` s of robot time (queued as a target at rest)."""
         self._alive()
-        self._send(self._q_cmd, np.zeros(7))
-        self._wait(period)
+        self._enqueue(self._q_cmd, np.zeros(7), self._cmd_position, period)
+        self._wait_until(self._due - self.fcfg.lead)
 
     @keeps_scheduling
     def state(self) -> RobotState:
@@ -225,7 +243,8 @@ class FrankyRobot(RobotInterface):
         st = self._read_state()
         q = np.array(st.q, dtype=float)
         position, orientation = self.panda.tcp_pose(q)
-        error = float(np.linalg.norm(position - self._cmd_position))
+        with self._lock:
+            error = float(np.linalg.norm(position - self._sent_position))
         return RobotState(self._robot_time() - self._t0, q, Pose(position, orientation), error, 0.0)
 
     @keeps_scheduling
@@ -249,8 +268,9 @@ class FrankyRobot(RobotInterface):
             )
         except Exception as exc:
             self._fail(f"moving to the start pose failed: {type(exc).__name__}: {exc}")
-        self._q_cmd = solved.q
-        self._cmd_position = np.asarray(start.position, float)
+        self._q_cmd = self._sent_q = solved.q
+        self._cmd_position = self._sent_position = np.asarray(start.position, float)
+        self._queue.clear()
         settle = time.perf_counter() + 2.0  # the arm comes to rest before streaming starts
         while time.perf_counter() < settle and np.abs(self._read_state().dq).max() > 0.005:
             time.sleep(0.01)
@@ -260,7 +280,7 @@ class FrankyRobot(RobotInterface):
             )
         except Exception as exc:
             self._fail(f"starting the joint impedance tracker failed: {type(exc).__name__}: {exc}")
-        self._last_time = self._t0 = self._robot_time()
+        self._due = self._sent_at = self._t0 = self._robot_time()
         self._moving = False
         self._watch_stop = threading.Event()
         threading.Thread(
@@ -326,27 +346,55 @@ class FrankyRobot(RobotInterface):
                 f"{self._too_fast[j]:.2f} rad/s ({self.fcfg.speed_stop:g} x its speed limit)"
             )
 
-    def _send(self, q: np.ndarray, dq: np.ndarray) -> None:
+    def _enqueue(self, q: np.ndarray, dq: np.ndarray, position: np.ndarray, length: float) -> None:
+        """Queue a target for ``length`` s of robot time, due after the one before; a loop
+        that came late (the queue ran dry) queues it ``lead`` s ahead again.  A target due
+        now goes out from this thread at once (all of them at ``lead`` 0)."""
+        now = self._robot_time()
         with self._lock:
             self._alive()  # (the watchdog may have stopped the robot since the last check)
+            on_time = self._due >= now or (
+                self._moving and now - self._due < self.fcfg.hold_after
+            )  # (late, but not yet held: the arm ran on along the path; catch up with it)
+            due = self._due if on_time else now + self.fcfg.lead
+            self._due = due + length
+            if self._queue or due > now + CLOCK_TICK / 2:
+                self._queue.append((due, q, dq, position))
+                return
             try:
-                self._tracker.set_target(q, dq)
+                self._send_now(due, q, dq, position)
             except Exception as exc:
                 self._fail(f"sending a target failed: {type(exc).__name__}: {exc}")
-            self._sent_at = self._last_time  # the robot's time when the loop went on to it
-            self._sends += 1
-            self._moving = bool(np.any(dq))
+
+    def _send_now(self, due: float, q: np.ndarray, dq: np.ndarray, position: np.ndarray) -> None:
+        """Give the tracker a target (holding the lock); franky's errors are the caller's."""
+        self._tracker.set_target(q, dq)
+        self._sent_at, self._sent_q, self._sent_position = due, q, position
+        self._moving = bool(np.any(dq))
+
+    def _send_due(self, now: float) -> None:
+        """The watchdog's turn (holding the lock): send the latest target due by ``now`` (those
+        due before it are late, and passed over); with none queued, hold a moving target at rest
+        once it is ``hold_after`` s old."""
+        latest = None
+        while self._queue and self._queue[0][0] <= now + CLOCK_TICK / 2:
+            latest = self._queue.popleft()
+        if latest is not None:
+            self._send_now(*latest)
+        elif self._moving and not self._queue and now - self._sent_at >= self.fcfg.hold_after:
+            self._tracker.set_target(self._sent_q, np.zeros(7))
+            self._moving = False
+            self.holds += 1
 
     def _watch(self, stop: threading.Event) -> None:
-        """The watchdog's thread: hold the last target at rest once the loop is ``hold_after``
-        s of robot time late with it (the tracker would go on at its velocity); a state it
-        cannot read or a hold it cannot send stops the robot, as the loop's own would."""
+        """The watchdog's thread: send each queued target at its time, and hold the last one
+        at rest once the queue has run dry for ``hold_after`` s of robot time (the tracker
+        would go on at its velocity); a state it cannot read, a joint too fast or a target it
+        cannot send stops the robot, as the loop's own would."""
         if self._scheduling is not None and thread_scheduling() != self._scheduling:
             # started from a call into franky, which may run with libfranka's priority
             os.sched_setscheduler(0, self._scheduling[0], os.sched_param(self._scheduling[1]))
         while not stop.wait(WATCH_POLL):
-            with self._lock:  # the last target's time and number, read together
-                moving, sent, sends = self._moving, self._sent_at, self._sends
             try:
                 st = self._robot.state
                 now = st.time.to_sec()
@@ -362,22 +410,16 @@ class FrankyRobot(RobotInterface):
                 with self._lock:
                     self._watch_failed(stop, faults[0])
                 return
-            if not moving or now - sent < self.fcfg.hold_after:
-                continue
             with self._lock:
-                if stop.is_set():
+                if stop.is_set() or self._tracker is None:
                     return
-                if self._sends != sends or not self._moving:
-                    continue  # a new target came meanwhile
                 try:
-                    self._tracker.set_target(self._q_cmd, np.zeros(7))
+                    self._send_due(now)
                 except Exception as exc:
                     self._watch_failed(
                         stop, f"sending a target failed: {type(exc).__name__}: {exc}"
                     )
                     return
-                self._moving = False
-                self.holds += 1
 
     def _watch_failed(self, stop: threading.Event, what: str) -> None:
         """Stop the robot from the watchdog's thread (holding the lock); the loop's next call
@@ -387,17 +429,17 @@ class FrankyRobot(RobotInterface):
         self.fault = RobotError(f"Franka at {self.host}: {what}; the robot is stopped")
         self._stop_tracker()
 
-    def _wait(self, period: float) -> None:
-        """Return once the robot's clock has run ``period`` s past the last wait's end."""
-        target = self._last_time + period - 5e-4  # the clock ticks in ms
+    def _wait_until(self, when: float) -> None:
+        """Return once the robot's clock has reached ``when`` (at once where it has)."""
+        target = when - CLOCK_TICK / 2
         deadline = time.perf_counter() + self.fcfg.state_timeout
         last_seen = None
         while True:
+            self._alive()  # (the watchdog may have stopped the robot: its fault, in its words)
             if not self._in_control():
                 self._fail(self._why_stopped())
             now = self._robot_time()
             if now >= target:
-                self._last_time = max(now, self._last_time + period)
                 return
             if now != last_seen:
                 last_seen = now
@@ -435,7 +477,9 @@ class FrankyRobot(RobotInterface):
     def _stop_tracker(self) -> None:
         if self._watch_stop is not None:
             self._watch_stop.set()
-        tracker, self._tracker = self._tracker, None
+        with self._lock:
+            tracker, self._tracker = self._tracker, None
+            self._queue.clear()
         if tracker is None or self._robot is None:
             return
         try:

@@ -46,6 +46,9 @@ class RobotInterface(ABC):
     # supervisor then eases its speed back in (``supervisor.resume_after_hold``); 0 for a robot
     # that never does
     holds: int = 0
+    # s the arm follows its commands late (franky's queue of targets, ``robot.franky.lead``): the
+    # supervisor then reckons the hand's distance from the last command as well as from the TCP
+    lead: float = 0.0
 
     @abstractmethod
     def command(self, pose: Pose) -> None:

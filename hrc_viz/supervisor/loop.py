@@ -226,6 +226,9 @@ class Supervisor:
         hand = self.tracking.hand
         if hand is not None:
             self.distance = float(np.linalg.norm(hand - self.cycle.tcp[0]))
+            if self.robot is not None and self.robot.lead > 0.0:  # the arm gets there still
+                ahead = float(np.linalg.norm(hand - self.cycle.commanded))
+                self.distance = min(self.distance, ahead)
         speed = self.cycle.tcp_speed(self.k_tau)
         k_safe = speed_factor(self.distance, speed, self.safety) if hand is not None else 1.0
         k = min(k_safe, self.tracking.cap, self.held_cap)

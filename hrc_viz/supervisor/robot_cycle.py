@@ -76,6 +76,9 @@ class RobotCycle:
         self.state: DMPState | None = None
         self.plan_version = 0  # changes whenever the planned motion (DMP or phase) does
         self.tcp = (motions.pick_position.copy(), motions.pick_orientation.copy())
+        self.commanded = self.tcp[
+            0
+        ]  # the last position commanded (a queueing robot's arm gets there later)
         self._timer = 0.0
         self._hovered = 0.0  # s above the current goal in HOVERING
         self._next_motions: TaughtMotions | None = None
@@ -140,6 +143,7 @@ class RobotCycle:
                         self.robot.hold((n - i) * dt)
                         break
                     self.robot.command(Pose(y, q))
+                    self.commanded = y
                 tcp = self.robot.state().tcp
                 self.tcp = (tcp.position, tcp.orientation)
             else:
