@@ -161,10 +161,10 @@ def test_a_loop_that_stops_commanding_leaves_the_arm_held_at_its_last_target(sim
 
 
 def test_after_a_hold_the_supervisor_waits_for_the_arm_to_rest_then_eases_it_back_in(sim):
-    """The supervisor's loop stops for 0.1 s on its way to a slot, at over 0.45 m/s.  The
-    watchdog holds the target, and the arm, stopped from full speed, swings about it for about
-    0.4 s.  The supervisor keeps k_tau at 0 until it rests there, then raises it over
-    resume_after_hold.  Given its targets at full speed at once instead, the arm was thrown off
+    """The supervisor's loop stops on its way to a slot, at over 0.45 m/s, for 0.1 s of robot
+    time beyond its queued targets.  The watchdog holds the target, and the arm, stopped from
+    full speed, swings about it for about 0.4 s.  The supervisor keeps k_tau at 0 until it
+    rests there, then raises it over resume_after_hold.  Given its targets at full speed at once instead, the arm was thrown off
     its motion in 4 of 4 runs here (up to 1.1 m off, joints at 6-28 rad/s), and in 1 of 3 when
     the supervisor waited for the arm to rest but did not ease in (152 mm, 4.8 rad/s; README,
     Driving a Franka).  Now it stays within 20 mm of its targets (5-9 mm in the README's runs),
@@ -184,7 +184,9 @@ def test_after_a_hold_the_supervisor_waits_for_the_arm_to_rest_then_eases_it_bac
             joint_speeds.append(np.abs(np.array(robot._robot.state.dq)) / limits)
 
         robot.command = recorded
-        time.sleep(0.1)  # (wall time: franky-sim's clock runs no faster than it)
+        pause = robot.state().time + robot.lead + 0.1  # the queued targets, then 0.1 s
+        while robot.state().time < pause:
+            time.sleep(0.005)
         assert robot.holds == 1
         end = robot.state().time + 1.5
         while robot.state().time < end and sup.phase is RobotPhase.TO_SLOT:

@@ -27,9 +27,10 @@
   ``lead`` ahead (config.yaml) and, the baseline, sent by the loop itself
   (``lead`` 0), :data:`PAUSED_RUNS` runs each.
 * **the supervisor after a pause**: the supervisor's loop (hand far away,
-  full speed) stops for 0.1 s on its way to a slot at over 0.45 m/s, then
-  goes on for 1.5 s; :data:`PAUSED_RUNS` runs each.  The largest distance of
-  the measured TCP from the target of each command after the pause, the
+  full speed) stops on its way to a slot at over 0.45 m/s, for 0.1 s of robot
+  time beyond its queued targets, then goes on for 1.5 s; :data:`PAUSED_RUNS`
+  runs each.  The largest distance of the measured TCP from the target sent
+  at each command after the pause, the
   fastest joint as a share of its speed limit, and how long the supervisor
   kept k_tau at 0 for the arm to come to rest (``robot_resumed``).  With the
   watchdog the supervisor waits for the arm to rest and eases back in
@@ -247,7 +248,9 @@ def _paused_supervisor(host: str, cfg, start: Pose, hold_after: float) -> tuple:
         while not (sup.phase is RobotPhase.TO_SLOT and sup.cycle.tcp_speed(sup.k_tau) > 0.45):
             sup.tick(away, period)
         robot.command = recorded
-        time.sleep(0.1)  # the pause (wall time: franky-sim's clock runs no faster)
+        pause = robot.state().time + robot.lead + 0.1  # the queued targets, then 0.1 s
+        while robot.state().time < pause:  # the pause, on the robot's clock
+            time.sleep(0.005)
         end = robot.state().time + 1.5
         while robot.state().time < end and sup.phase is RobotPhase.TO_SLOT:
             sup.tick(away, period)
