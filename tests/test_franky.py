@@ -160,15 +160,45 @@ def test_a_loop_that_stops_commanding_leaves_the_arm_held_at_its_last_target(sim
         robot.close()
 
 
+def test_a_late_loop_holds_the_arm_itself_where_the_watchdog_was_kept_from_it(sim):
+    """The watchdog's thread kept from running (stopped here; on a busy machine, starved) while
+    the loop is 50 ms late at the taught motion's fastest step: the loop's next command holds
+    the last target sent at rest itself and drops its own, which would start the arm again at
+    full speed; the arm rests at the held target.  (lead 0: the loop sends its targets itself,
+    with no watchdog to send the queue.)  Without the loop's own hold the arm went on, no hold
+    counted, and this fails (tried)."""
+    import dataclasses
+
+    fcfg = dataclasses.replace(CFG.robot.franky, lead=0.0)
+    _, y, o = MOTIONS.to_slot[0].rollout(1.0 / CFG.control.rate_hz)
+    fastest = int(np.argmax(np.linalg.norm(np.diff(y, axis=0), axis=1))) + 1
+    robot = FrankyRobot(sim.host, CFG, Pose(y[0], o[0]), fcfg=fcfg)
+    try:
+        for k in range(fastest + 1):
+            robot.command(Pose(y[k], o[k]))
+        robot._watch_stop.set()  # the watchdog's thread ends within a poll
+        late = robot.state().time + 0.05
+        while robot.state().time < late:
+            time.sleep(0.002)
+        robot.command(Pose(y[fastest + 1], o[fastest + 1]))
+        assert robot.holds == 1
+        robot.hold(0.6)  # what the supervisor does after a hold, on the robot's clock
+        rested = float(np.linalg.norm(robot.state().tcp.position - y[fastest]))
+        assert rested < 0.005 and robot.state().position_error < 0.005, rested
+    finally:
+        robot.close()
+
+
 def test_after_a_hold_the_supervisor_waits_for_the_arm_to_rest_then_eases_it_back_in(sim):
     """The supervisor's loop stops on its way to a slot, at over 0.45 m/s, for 0.1 s of robot
     time beyond its queued targets.  The watchdog holds the target, and the arm, stopped from
     full speed, swings about it for about 0.4 s.  The supervisor keeps k_tau at 0 until it
-    rests there, then raises it over resume_after_hold.  Given its targets at full speed at once instead, the arm was thrown off
-    its motion in 4 of 4 runs here (up to 1.1 m off, joints at 6-28 rad/s), and in 1 of 3 when
-    the supervisor waited for the arm to rest but did not ease in (152 mm, 4.8 rad/s; README,
-    Driving a Franka).  Now it stays within 20 mm of its targets (5-9 mm in the README's runs),
-    its joints within the FR3's speed limits; at resume_after_hold 0 this fails (tried)."""
+    rests there, then raises it over resume_after_hold.  Given its targets at full speed at
+    once instead, the arm was thrown off its motion in 4 of 4 runs here (up to 1.1 m off,
+    joints at 6-28 rad/s), and in 1 of 3 when the supervisor waited for the arm to rest but
+    did not ease in (152 mm, 4.8 rad/s; README, Driving a Franka).  Now it stays within 20 mm
+    of its targets (5-9 mm in the README's runs), its joints within the FR3's speed limits; at
+    resume_after_hold 0 this fails (tried)."""
     robot = FrankyRobot(sim.host, CFG, START)
     try:
         limits = robot.panda.velocity_limit

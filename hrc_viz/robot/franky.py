@@ -356,6 +356,13 @@ class FrankyRobot(RobotInterface):
             on_time = self._due >= now or (
                 self._moving and now - self._due < self.fcfg.hold_after
             )  # (late, but not yet held: the arm ran on along the path; catch up with it)
+            if not on_time and self._moving:  # the watchdog was kept from holding: hold here,
+                try:  # and drop the target (it would restart the arm from rest)
+                    self._hold_now()
+                except Exception as exc:
+                    self._fail(f"holding the target failed: {type(exc).__name__}: {exc}")
+                if np.any(dq):
+                    return
             due = self._due if on_time else now + self.fcfg.lead
             self._due = due + length
             if self._queue or due > now + CLOCK_TICK / 2:
@@ -374,17 +381,25 @@ class FrankyRobot(RobotInterface):
 
     def _send_due(self, now: float) -> None:
         """The watchdog's turn (holding the lock): send the latest target due by ``now`` (those
-        due before it are late, and passed over); with none queued, hold a moving target at rest
+        due before it are late, and passed over); with none due, hold a moving target at rest
         once it is ``hold_after`` s old."""
         latest = None
         while self._queue and self._queue[0][0] <= now + CLOCK_TICK / 2:
             latest = self._queue.popleft()
         if latest is not None:
             self._send_now(*latest)
-        elif self._moving and not self._queue and now - self._sent_at >= self.fcfg.hold_after:
-            self._tracker.set_target(self._sent_q, np.zeros(7))
-            self._moving = False
-            self.holds += 1
+        elif self._moving and now - self._sent_at >= self.fcfg.hold_after:
+            self._hold_now()
+
+    def _hold_now(self) -> None:
+        """Hold the last target sent at rest (holding the lock): targets still queued are
+        dropped (queued before the hold, they would restart the arm from rest at full speed),
+        and the next commands go on from the held target."""
+        self._tracker.set_target(self._sent_q, np.zeros(7))
+        self._queue.clear()
+        self._moving = False
+        self._q_cmd, self._cmd_position = self._sent_q, self._sent_position
+        self.holds += 1
 
     def _watch(self, stop: threading.Event) -> None:
         """The watchdog's thread: send each queued target at its time, and hold the last one

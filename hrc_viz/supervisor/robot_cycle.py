@@ -76,9 +76,8 @@ class RobotCycle:
         self.state: DMPState | None = None
         self.plan_version = 0  # changes whenever the planned motion (DMP or phase) does
         self.tcp = (motions.pick_position.copy(), motions.pick_orientation.copy())
-        self.commanded = self.tcp[
-            0
-        ]  # the last position commanded (a queueing robot's arm gets there later)
+        # the last position commanded (a robot that queues its targets gets there later)
+        self.commanded = self.tcp[0].copy()
         self._timer = 0.0
         self._hovered = 0.0  # s above the current goal in HOVERING
         self._next_motions: TaughtMotions | None = None
