@@ -243,8 +243,7 @@ class FrankyRobot(RobotInterface):
         st = self._read_state()
         q = np.array(st.q, dtype=float)
         position, orientation = self.panda.tcp_pose(q)
-        with self._lock:
-            error = float(np.linalg.norm(position - self._sent_position))
+        error = float(np.linalg.norm(position - self._sent_position))  # (one reference, read once)
         return RobotState(self._robot_time() - self._t0, q, Pose(position, orientation), error, 0.0)
 
     @keeps_scheduling
@@ -270,7 +269,6 @@ class FrankyRobot(RobotInterface):
             self._fail(f"moving to the start pose failed: {type(exc).__name__}: {exc}")
         self._q_cmd = self._sent_q = solved.q
         self._cmd_position = self._sent_position = np.asarray(start.position, float)
-        self._queue.clear()
         settle = time.perf_counter() + 2.0  # the arm comes to rest before streaming starts
         while time.perf_counter() < settle and np.abs(self._read_state().dq).max() > 0.005:
             time.sleep(0.01)
@@ -403,7 +401,7 @@ class FrankyRobot(RobotInterface):
 
     def _watch(self, stop: threading.Event) -> None:
         """The watchdog's thread: send each queued target at its time, and hold the last one
-        at rest once the queue has run dry for ``hold_after`` s of robot time (the tracker
+        at rest once nothing has come due for ``hold_after`` s of robot time (the tracker
         would go on at its velocity); a state it cannot read, a joint too fast or a target it
         cannot send stops the robot, as the loop's own would."""
         if self._scheduling is not None and thread_scheduling() != self._scheduling:
