@@ -25,7 +25,10 @@ torque loop runs in franky's own thread):
   watchdog held the arm on every other sample while the worker reached
   (README).  The arm follows the supervisor ``lead`` s late; the supervisor
   reckons the hand's distance from the last target it queued as well as
-  from the measured TCP.  ``state().time`` is the robot's time since
+  from the measured TCP.  The queue is played at the supervisor's k_tau now
+  (``set_speed_scale``, :class:`~hrc_viz.robot.target_queue.TargetQueue`):
+  a hand that comes near slows the arm on the targets already queued, in
+  the sample it is seen in, not ``lead`` s later.  ``state().time`` is the robot's time since
   streaming began (the end of the move to the start), and
   ``state().position_error`` the distance to the target being sent now.
 * **A late loop is held.**  The tracker keeps each target's joint velocity
@@ -74,7 +77,6 @@ it).  franky-sim (``make sim``) speaks the same network protocol on loopback.
 
 from __future__ import annotations
 
-import collections
 import functools
 import os
 import socket
@@ -88,11 +90,11 @@ from hrc_viz.config import FrankyConfig
 from hrc_viz.robot.ik import IKSolver
 from hrc_viz.robot.interface import Pose, RobotInterface, RobotState
 from hrc_viz.robot.panda import Panda
+from hrc_viz.robot.target_queue import CLOCK_TICK, TargetQueue
 
 SCHEME = "franky://"
 FCI_PORT = 1337  # libfranka's command port on the robot
 WATCH_POLL = 5e-4  # s (wall): how often the watchdog sends the targets due, looks for a late loop
-CLOCK_TICK = 1e-3  # s: the robot's clock counts in ms
 
 
 class RobotError(RuntimeError):
@@ -183,13 +185,7 @@ class FrankyRobot(RobotInterface):
         self.lead = self.fcfg.lead
         self._scheduling = thread_scheduling() if hasattr(os, "sched_getscheduler") else None
         self._lock = threading.RLock()  # the queue, and one thread at a time sends a target
-        # targets not yet sent: (robot time due, joints, joint velocities, TCP position)
-        self._queue: collections.deque = collections.deque()
-        self._due = 0.0  # the robot's time at which the next target queued is due
-        self._moving = False  # whether the last target sent has a velocity
-        self._sent_at = 0.0  # the robot's time the last target sent was due at
-        self._sent_q = np.zeros(7)  # the last target sent, and its TCP position
-        self._sent_position = np.zeros(3)
+        self._targets: TargetQueue | None = None  # those sent ahead of the arm (reset)
         self._watch_stop: threading.Event | None = None
         self._franky = _import_franky()
         self._robot = None
@@ -228,14 +224,37 @@ class FrankyRobot(RobotInterface):
         self._cmd_position = np.asarray(pose.position, float)
         self._enqueue(result.q, dq, self._cmd_position, dt)
         self.commands += 1
-        self._wait_until(self._due - self.fcfg.lead)
+        self._wait_until(self._targets.due - self.fcfg.lead)
 
     @keeps_scheduling
     def hold(self, period: float) -> None:
         """Keep the last target for ``period`` s of robot time (queued as a target at rest)."""
         self._alive()
         self._enqueue(self._q_cmd, np.zeros(7), self._cmd_position, period)
-        self._wait_until(self._due - self.fcfg.lead)
+        self._wait_until(self._targets.due - self.fcfg.lead)
+
+    @keeps_scheduling
+    def set_speed_scale(self, k_tau: float) -> None:
+        """The supervisor's k_tau from now on: the targets already queued are played at it too.
+
+        A target made at ``k`` and played at ``k_tau`` lasts ``k / k_tau`` times its length, at
+        ``k_tau / k`` times its joint velocity (the DMP's path at ``k_tau``), from the next poll
+        of the watchdog on (at once for the target at the tracker): a hand that comes near
+        slows the arm on the targets queued ``lead`` s ahead, not ``lead`` s later.  At 0 the
+        arm stands on the target it is at.  The loop keeps to the robot's clock, so while the
+        queue is played slower it grows, and once faster, its targets made at a lower k_tau
+        pass quicker until it is ``lead`` s long again."""
+        self._alive()
+        k_tau = float(k_tau)
+        if not 0.0 <= k_tau <= 1.0:  # (NaN too) a speed the supervisor cannot mean: stop
+            self._fail(f"k_tau {k_tau!r} is outside 0..1")
+        now = self._robot_time()
+        with self._lock:
+            self._alive()
+            try:
+                self._targets.set_speed(now, k_tau)
+            except Exception as exc:
+                self._fail(f"sending a target failed: {type(exc).__name__}: {exc}")
 
     @keeps_scheduling
     def state(self) -> RobotState:
@@ -243,7 +262,8 @@ class FrankyRobot(RobotInterface):
         st = self._read_state()
         q = np.array(st.q, dtype=float)
         position, orientation = self.panda.tcp_pose(q)
-        error = float(np.linalg.norm(position - self._sent_position))  # (one reference, read once)
+        sent = self._targets.sent_position  # (the target at the tracker, read once)
+        error = float(np.linalg.norm(position - sent))
         return RobotState(self._robot_time() - self._t0, q, Pose(position, orientation), error, 0.0)
 
     @keeps_scheduling
@@ -267,8 +287,8 @@ class FrankyRobot(RobotInterface):
             )
         except Exception as exc:
             self._fail(f"moving to the start pose failed: {type(exc).__name__}: {exc}")
-        self._q_cmd = self._sent_q = solved.q
-        self._cmd_position = self._sent_position = np.asarray(start.position, float)
+        self._q_cmd = solved.q
+        self._cmd_position = np.asarray(start.position, float)
         settle = time.perf_counter() + 2.0  # the arm comes to rest before streaming starts
         while time.perf_counter() < settle and np.abs(self._read_state().dq).max() > 0.005:
             time.sleep(0.01)
@@ -278,8 +298,10 @@ class FrankyRobot(RobotInterface):
             )
         except Exception as exc:
             self._fail(f"starting the joint impedance tracker failed: {type(exc).__name__}: {exc}")
-        self._due = self._sent_at = self._t0 = self._robot_time()
-        self._moving = False
+        self._t0 = self._robot_time()
+        self._targets = TargetQueue(
+            self._send, solved.q, self._cmd_position, self._t0, self.fcfg.lead, self.fcfg.hold_after
+        )
         self._watch_stop = threading.Event()
         threading.Thread(
             target=self._watch, args=(self._watch_stop,), name="franky watchdog", daemon=True
@@ -345,58 +367,34 @@ class FrankyRobot(RobotInterface):
             )
 
     def _enqueue(self, q: np.ndarray, dq: np.ndarray, position: np.ndarray, length: float) -> None:
-        """Queue a target for ``length`` s of robot time, due after the one before; a loop
-        that came late (the queue ran dry) queues it ``lead`` s ahead again.  A target due
+        """Queue a target for ``length`` s of robot time (:class:`TargetQueue`): a target due
         now goes out from this thread at once (all of them at ``lead`` 0)."""
         now = self._robot_time()
         with self._lock:
             self._alive()  # (the watchdog may have stopped the robot since the last check)
-            on_time = self._due >= now or (
-                self._moving and now - self._due < self.fcfg.hold_after
-            )  # (late, but not yet held: the arm ran on along the path; catch up with it)
-            if not on_time and self._moving:  # the watchdog was kept from holding: hold here,
-                try:  # and drop the target (it would restart the arm from rest)
-                    self._hold_now()
-                except Exception as exc:
-                    self._fail(f"holding the target failed: {type(exc).__name__}: {exc}")
-                if np.any(dq):
-                    return
-            due = self._due if on_time else now + self.fcfg.lead
-            self._due = due + length
-            if self._queue or due > now + CLOCK_TICK / 2:
-                self._queue.append((due, q, dq, position))
-                return
             try:
-                self._send_now(due, q, dq, position)
+                self._targets.play(now)  # (where the watchdog was kept from it)
+                if self._targets.late(now):
+                    # the watchdog was kept from holding: hold here, and drop the target (it
+                    # would restart the arm from rest)
+                    self._hold_now(now)
+                    if np.any(dq):
+                        return
+                self._targets.enqueue(now, q, dq, position, length)
+            except RobotError:
+                raise
             except Exception as exc:
                 self._fail(f"sending a target failed: {type(exc).__name__}: {exc}")
 
-    def _send_now(self, due: float, q: np.ndarray, dq: np.ndarray, position: np.ndarray) -> None:
-        """Give the tracker a target (holding the lock); franky's errors are the caller's."""
+    def _send(self, q: np.ndarray, dq: np.ndarray) -> None:
+        """Give the tracker a target (the queue's, holding the lock); franky's errors are the caller's."""
         self._tracker.set_target(q, dq)
-        self._sent_at, self._sent_q, self._sent_position = due, q, position
-        self._moving = bool(np.any(dq))
 
-    def _send_due(self, now: float) -> None:
-        """The watchdog's turn (holding the lock): send the latest target due by ``now`` (those
-        due before it are late, and passed over); with none due, hold a moving target at rest
-        once it is ``hold_after`` s old."""
-        latest = None
-        while self._queue and self._queue[0][0] <= now + CLOCK_TICK / 2:
-            latest = self._queue.popleft()
-        if latest is not None:
-            self._send_now(*latest)
-        elif self._moving and now - self._sent_at >= self.fcfg.hold_after:
-            self._hold_now()
-
-    def _hold_now(self) -> None:
-        """Hold the last target sent at rest (holding the lock): targets still queued are
-        dropped (queued before the hold, they would restart the arm from rest at full speed),
-        and the next commands go on from the held target."""
-        self._tracker.set_target(self._sent_q, np.zeros(7))
-        self._queue.clear()
-        self._moving = False
-        self._q_cmd, self._cmd_position = self._sent_q, self._sent_position
+    def _hold_now(self, now: float) -> None:
+        """Hold the target at the tracker at rest (holding the lock): the targets still queued
+        are dropped, and the next commands go on from the held target."""
+        self._targets.hold(now)
+        self._q_cmd, self._cmd_position = self._targets.sent_q, self._targets.sent_position
         self.holds += 1
 
     def _watch(self, stop: threading.Event) -> None:
@@ -427,7 +425,9 @@ class FrankyRobot(RobotInterface):
                 if stop.is_set() or self._tracker is None:
                     return
                 try:
-                    self._send_due(now)
+                    self._targets.play(now)
+                    if self._targets.late(now):
+                        self._hold_now(now)
                 except Exception as exc:
                     self._watch_failed(
                         stop, f"sending a target failed: {type(exc).__name__}: {exc}"
@@ -492,7 +492,8 @@ class FrankyRobot(RobotInterface):
             self._watch_stop.set()
         with self._lock:
             tracker, self._tracker = self._tracker, None
-            self._queue.clear()
+            if self._targets is not None:
+                self._targets.clear()
         if tracker is None or self._robot is None:
             return
         try:

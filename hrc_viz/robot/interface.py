@@ -62,6 +62,13 @@ class RobotInterface(ABC):
     def hold(self, period: float) -> None:
         """Keep the last commanded pose for ``period`` s (a robot with its own clock waits here)."""
 
+    def set_speed_scale(self, k_tau: float) -> None:
+        """The supervisor's k_tau (0..1) for the commands from now on, once a hand sample.  A robot
+        that follows its commands late (``lead`` > 0) plays those it has not yet reached at it
+        too, so that a slow-down acts at once (franky's queue); one that does not has nothing
+        to do."""
+        return None
+
     def close(self) -> None:
         """Stop moving and let the robot go (a simulated robot has nothing to stop)."""
         return None

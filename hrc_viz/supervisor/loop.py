@@ -170,6 +170,8 @@ class Supervisor:
         self.cycle.decide(self.intent.human_slot, self.intent.p)
         self._after_hold(period)
         self.k_tau = self._speed()
+        if self.robot is not None:  # (its queued targets slow with it)
+            self.robot.set_speed_scale(self.k_tau)
         self._run_robot(period)
         self.t += period
         self.log.now = self.metrics.time = self.t
