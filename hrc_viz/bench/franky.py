@@ -35,6 +35,13 @@
   kept k_tau at 0 for the arm to come to rest (``robot_resumed``).  With the
   watchdog the supervisor waits for the arm to rest and eases back in
   (README, Driving a Franka); the baseline is without the watchdog.
+* **a hand within d_u**: the supervisor's loop on its way to a slot at over
+  0.45 m/s; the hand appears within d_u beside the TCP and stays.  How far
+  the measured TCP goes on from where it was when the supervisor gave the
+  robot that sample's k_tau (the largest over 1 s), with the queued targets played at the supervisor's k_tau now
+  and, the baseline, at the pace they were made at (``set_speed_scale``
+  not given),
+  :data:`PAUSED_RUNS` runs each.
 """
 
 from __future__ import annotations
@@ -119,18 +126,24 @@ def franky_rows() -> list[Row]:
             robot.close()
         paused = {}  # hold_after -> [(largest distance m, fastest joint share, s at rest, fault)]
         working = {}  # lead -> [holds]
+        stopping = {}  # played as made -> [(m on after the hand came, m/s when it came)]
         for _ in range(PAUSED_RUNS):
             for hold_after in (1.0, watched.hold_after):
                 run = _paused_supervisor(sim.host, cfg, start, hold_after)
                 paused.setdefault(hold_after, []).append(run)
             for lead in (0.0, watched.lead):
                 working.setdefault(lead, []).append(_working_supervisor(sim.host, cfg, start, lead))
+            for played_as_made in (False, True):
+                stopping.setdefault(played_as_made, []).append(
+                    _stopping_supervisor(sim.host, cfg, start, played_as_made)
+                )
     off, on = ran[1.0], ran[watched.hold_after]
     p_off, p_on = (np.array(paused[h]) for h in (1.0, watched.hold_after))
     sup_after = "through the supervisor, after a 0.1 s pause at over 0.45 m/s"
     w_off, w_on = working[0.0], working[watched.lead]
     after = f"after a 0.5 s pause at {speed.max():.2f} m/s"
     with_it = f"with the watchdog (hold_after {watched.hold_after * 1e3:g} ms)"
+    s_now, s_made = (np.array(stopping[b]) for b in (False, True))
     return [
         Row(
             "franky command cycle (IK, queue, and the wait for the robot's clock), median",
@@ -220,6 +233,22 @@ def franky_rows() -> list[Row]:
             "0",
             baseline=int(p_off[:, 3].sum()),
         ),
+        Row(
+            f"franky a hand within d_u at {s_now[:, 1].min():.2f}-{s_now[:, 1].max():.2f} m/s: "
+            f"how far the measured TCP went on, largest of {PAUSED_RUNS} runs, the queue played "
+            "at k_tau now (baseline: at the pace it was made at)",
+            s_now[:, 0].max() * 1e3,
+            "mm",
+            baseline=s_made[:, 0].max() * 1e3,
+            ratio=s_made[:, 0].max() / s_now[:, 0].max(),
+        ),
+        Row(
+            f"franky a hand within d_u: runs with a watchdog hold, of {PAUSED_RUNS} (each way)",
+            int((s_now[:, 2] > 0).sum()),
+            "runs",
+            "0",
+            baseline=int((s_made[:, 2] > 0).sum()),
+        ),
     ]
 
 
@@ -264,6 +293,53 @@ def _paused_supervisor(host: str, cfg, start: Pose, hold_after: float) -> tuple:
     if not errors:
         return math.nan, math.nan, at_rest, fault is not None
     return max(errors), max(shares), at_rest, fault is not None
+
+
+def _stopping_supervisor(host: str, cfg, start: Pose, played_as_made: bool) -> tuple:
+    """One run of the hand within d_u (module docstring) on a new connection: how far (m) the
+    measured TCP went on from where it was when the supervisor gave the robot that sample's
+    k_tau, its speed (m/s) just before, and the watchdog's holds."""
+    from hrc_viz.robot.franky import FrankyRobot
+    from hrc_viz.supervisor import Supervisor
+    from hrc_viz.supervisor.robot_cycle import RobotPhase
+
+    class PlayedAsMade(FrankyRobot):
+        """The queue played at the pace its targets were made at, whatever the k_tau now."""
+
+        def set_speed_scale(self, k_tau: float) -> None:
+            pass
+
+    robot = (PlayedAsMade if played_as_made else FrankyRobot)(host, cfg, start)
+    sup = Supervisor(cfg, robot=robot, motions=taught_motions(cfg))
+    period = 1.0 / cfg.camera.rate_hz
+    away = start.position + np.array([0.0, 0.0, 0.6])  # far above the cell: full speed
+    try:
+        while not (sup.phase is RobotPhase.TO_SLOT and sup.cycle.tcp_speed(sup.k_tau) > 0.45):
+            sup.tick(away, period)
+        before = robot.state()
+        sup.tick(away, period)
+        after = robot.state()
+        speed = float(np.linalg.norm(after.tcp.position - before.tcp.position))
+        speed /= after.time - before.time
+        given, set_speed = [], robot.set_speed_scale
+
+        def recorded(k_tau: float) -> None:  # where the arm is when the stop reaches the robot
+            if k_tau < 1e-6 and not given:
+                given.append(robot.state())
+            set_speed(k_tau)
+
+        robot.set_speed_scale = recorded
+        hand = sup.tcp + np.array([0.0, 0.0, 0.6 * cfg.safety.d_u])
+        sup.tick(hand, period)
+        at, travel = given[0], 0.0
+        while robot.state().time < at.time + 1.0:
+            sup.tick(hand, period)
+            travel = max(
+                travel, float(np.linalg.norm(robot.state().tcp.position - at.tcp.position))
+            )
+    finally:
+        robot.close()
+    return travel, speed, robot.holds
 
 
 def _working_supervisor(host: str, cfg, start: Pose, lead: float) -> int:
