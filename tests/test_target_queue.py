@@ -20,11 +20,13 @@ STEP = np.array([1.0, 0, 0, 0, 0, 0, 0]) * 1e-3  # rad a target at k_tau 1 moves
 class Cell:
     """A queue, the tracker's record, the robot's clock and the loop's joint position."""
 
-    def __init__(self) -> None:
+    def __init__(self, velocity_limit: np.ndarray | None = None) -> None:
         self.sent: list[tuple[float, np.ndarray, np.ndarray]] = []  # (time, q, dq)
         self.now = 0.0
         self.q = np.zeros(7)
-        self.queue = TargetQueue(self.send, self.q, np.zeros(3), 0.0, LEAD, HOLD_AFTER)
+        self.queue = TargetQueue(
+            self.send, self.q, np.zeros(3), 0.0, LEAD, HOLD_AFTER, velocity_limit
+        )
 
     def send(self, q: np.ndarray, dq: np.ndarray) -> None:
         self.sent.append((self.now, q.copy(), dq.copy()))
@@ -35,14 +37,16 @@ class Cell:
             self.now += 5e-4
             self.queue.play(self.now)
 
-    def loop(self, seconds: float, k_tau: float | None = None) -> None:
+    def loop(self, seconds: float, k_tau: float | None = None, drift: float = 0.0) -> None:
         """The loop for ``seconds`` of the robot's clock: a target a ms at the k_tau now (its DMP
-        moves k_tau times as far), and as the robot does, no further ahead than ``lead``."""
+        moves k_tau times as far, joint 7 ``drift`` rad/s whatever k_tau), and as the robot
+        does, no further ahead than ``lead``."""
         end = self.now + seconds
         while self.now < end - 1e-12:
             if k_tau is not None:
                 self.queue.set_speed(self.now, k_tau)
             step = STEP * self.queue.k
+            step[6] = drift * DT
             self.q = self.q + step
             self.queue.enqueue(self.now, self.q, step / DT, np.zeros(3), DT)
             while self.queue.due - LEAD > self.now + 1e-9:
@@ -131,6 +135,39 @@ def test_after_a_slow_down_the_queue_catches_up_at_the_speed_now_and_no_faster()
     speeds = cell.speeds(back)
     assert max(speeds) <= 1.0 + 1e-9  # the speed k_tau 1 gives, at most
     assert len(cell.queue) == pytest.approx(LEAD / DT, abs=1)  # lead s queued again
+
+
+def test_catching_up_no_joint_goes_faster_than_its_catch_up_share_of_its_limit():
+    """At k_tau 0.001 for 1 s, joint 7 drifts at 0.05 rad/s whatever k_tau (as an IK's pull
+    towards its rest pose at its own pace would), and the queue lags 1 s behind its schedule.
+    Back at 1, the targets made at 0.001 would be played 1000 times their pace, joint 7 at
+    50 rad/s: catching up, no joint is sent faster than 0.8 of its limit (2.62 rad/s here).
+    The time that takes (1 s at 42 times its pace) is not made up: the queue stays 24 ms
+    behind its schedule.  (FrankyRobot runs its IK at k_tau, so that it makes no such drift.)
+    Without the joints' limits given, 50 rad/s is sent (checked)."""
+    limit = np.full(7, 2.62)
+    for limits in (limit, None):
+        cell = Cell(limits)
+        cell.loop(0.2)
+        cell.loop(1.0, k_tau=0.001, drift=0.05)
+        assert cell.queue.lag > 0.9
+        back = cell.now
+        cell.loop(0.2, k_tau=1.0, drift=0.05)
+        fastest = max(float(np.max(np.abs(dq) / limit)) for t, _, dq in cell.sent if t >= back)
+        if limits is None:
+            assert fastest > 10.0, fastest  # 1000 x 0.05 rad/s
+            continue
+        assert fastest <= 0.8 + 1e-9, fastest
+        assert cell.queue.lag == pytest.approx(1.0 * 0.05 / 2.62 / 0.8, abs=2e-3), cell.queue.lag
+
+
+def test_at_k_tau_0_a_target_that_moves_is_not_played_whatever_k_tau_it_was_made_at():
+    cell = Cell()
+    cell.loop(0.2)
+    cell.queue.set_speed(cell.now, 0.0)
+    stood_at = cell.sent[-1][1].copy()
+    cell.loop(0.5, drift=0.05)  # commands at k_tau 0 that move (not the supervisor's)
+    assert cell.sent[-1][1] == pytest.approx(stood_at) and cell.sent[-1][2][6] == 0.0
 
 
 def test_a_late_loop_with_the_arm_moving_is_late_after_hold_after_and_catches_up_before():

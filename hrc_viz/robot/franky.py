@@ -8,7 +8,8 @@ torque loop runs in franky's own thread):
 
 * **Targets.**  Each ``command(pose)`` (one per control period) turns the TCP
   pose into joints with the project's own IK (``hrc_viz.robot.ik``, warm
-  started from the last target) and sends joints plus their velocity.  The
+  started from the last target, its step at the DMP's pace: over
+  ``k_tau * dt``) and sends joints plus their velocity.  The
   FR3's and the Panda's kinematics are the same to the flange, so the TCP
   and the workcell base placement stay the project's: no frame of franky's
   is involved.  A target the IK cannot reach within ``reach_tolerance`` is a
@@ -213,7 +214,13 @@ class FrankyRobot(RobotInterface):
     def command(self, pose: Pose) -> None:
         self._alive()
         dt = 1.0 / self.rate_hz
-        result = self.ik.step(self._q_cmd, pose.position, pose.orientation, dt)
+        # The IK's step at the DMP's pace: its velocity limit and its pull towards the rest pose
+        # over k_tau * dt, so that all of a target's joint motion is made at k_tau, and the
+        # queue plays it at the k_tau now as a whole (TargetQueue; the pull alone, at full
+        # pace while the DMP stood at epsilon, came out 1000 times too fast after a stop).
+        k_tau = self._targets.k if self._targets is not None else 1.0
+        pace = dt * k_tau if k_tau > 0.0 else dt
+        result = self.ik.step(self._q_cmd, pose.position, pose.orientation, pace)
         if result.position_error > self.fcfg.reach_tolerance:
             self._fail(
                 f"target {np.round(pose.position, 3).tolist()} m is out of reach: the IK ends "
@@ -300,7 +307,13 @@ class FrankyRobot(RobotInterface):
             self._fail(f"starting the joint impedance tracker failed: {type(exc).__name__}: {exc}")
         self._t0 = self._robot_time()
         self._targets = TargetQueue(
-            self._send, solved.q, self._cmd_position, self._t0, self.fcfg.lead, self.fcfg.hold_after
+            self._send,
+            solved.q,
+            self._cmd_position,
+            self._t0,
+            self.fcfg.lead,
+            self.fcfg.hold_after,
+            self.panda.velocity_limit,
         )
         self._watch_stop = threading.Event()
         threading.Thread(

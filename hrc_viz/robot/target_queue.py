@@ -19,7 +19,12 @@ tested on a clock of the test's own:
   never played ahead of its schedule: where it lags it (after a slow-down),
   a target made at a lower k_tau than now passes faster until it is on time
   again, so the queue stays ``lead`` s long.  A target at rest has nothing
-  to slow: where the queue lags, it passes at once.
+  to slow: where the queue lags, it passes at once.  Catching up, no joint
+  is sent faster than ``catch_up_share`` of its speed limit (where the
+  limits are given): a joint motion not made at the target's k_tau (an IK
+  that pulls towards its rest pose at its own pace) would otherwise be
+  played up to :data:`RATE_MAX` times too fast.  The time that takes is
+  not made up: the queue stays that much behind its schedule.
 * **Dry.**  ``late(now)`` says that the queue was played to its end
   ``hold_after`` s ago with the arm moving: the robot should hold it.
 
@@ -38,6 +43,7 @@ import numpy as np
 
 CLOCK_TICK = 1e-3  # s: the robot's clock counts in ms
 RATE_MAX = 1e3  # the fastest a moving target is played, as a share of its schedule's pace
+CATCH_UP_SHARE = 0.8  # of a joint's speed limit: the fastest a lagging queue is played to catch up
 STILL = 1e-9  # rad: a target that moves no joint further than this is at rest (queued ones merge)
 
 
@@ -49,8 +55,9 @@ def is_still(dq: np.ndarray, length: float) -> bool:
 
 class Target(NamedTuple):
     """A queued target: joints rad and their velocity rad/s, its TCP position m, when it is due and
-    how long it lasts (s of robot time on the schedule), the k_tau it was made at, and whether it
-    moves no joint (:func:`is_still`)."""
+    how long it lasts (s of robot time on the schedule), the k_tau it was made at, whether it
+    moves no joint (:func:`is_still`), and its fastest joint's share of its speed limit (0
+    where no limits are given)."""
 
     q: np.ndarray
     dq: np.ndarray
@@ -59,6 +66,7 @@ class Target(NamedTuple):
     length: float
     k_tau: float
     still: bool
+    pace: float = 0.0
 
 
 class TargetQueue:
@@ -72,9 +80,13 @@ class TargetQueue:
         now: float,
         lead: float,
         hold_after: float,
+        velocity_limit: np.ndarray | None = None,
+        catch_up_share: float = CATCH_UP_SHARE,
     ) -> None:
         self.send = send
         self.lead, self.hold_after = lead, hold_after
+        self.velocity_limit = None if velocity_limit is None else np.asarray(velocity_limit, float)
+        self.catch_up_share = catch_up_share
         self.k = 1.0  # the supervisor's k_tau now
         self.due = now  # the robot's time at which the next target queued is due
         self.sent_q = np.asarray(q, float)  # the target at the tracker, and its TCP position
@@ -116,7 +128,10 @@ class TargetQueue:
         self.play(now)
         if self._dry_at is not None and not self.moving:
             self.due = now + self.lead
-        target = Target(q, dq, position, self.due, length, self.k, is_still(dq, length))
+        pace = (
+            0.0 if self.velocity_limit is None else float(np.max(np.abs(dq) / self.velocity_limit))
+        )
+        target = Target(q, dq, position, self.due, length, self.k, is_still(dq, length), pace)
         self.due += length
         last = self._queue[-1] if self._queue else None
         if last is not None and target.still and last.still:
@@ -145,9 +160,12 @@ class TargetQueue:
         rest, where the queue lags, passes at once)."""
         if target.still:
             return math.inf
-        if target.k_tau <= 0.0:
-            return RATE_MAX
-        return min(self.k / target.k_tau, RATE_MAX)
+        if self.k <= 0.0:  # nothing that moves is played at k_tau 0
+            return 0.0
+        rate = RATE_MAX if target.k_tau <= 0.0 else min(self.k / target.k_tau, RATE_MAX)
+        if rate > 1.0 and target.pace > 0.0:  # catching up: within the joints' limits
+            rate = min(rate, max(1.0, self.catch_up_share / target.pace))
+        return rate
 
     def play(self, now: float) -> None:
         """Play the queue up to the robot's time ``now``: the tracker gets the last target reached,
