@@ -7,6 +7,7 @@ robot reports (joints -> TCP), never on what was commanded.
 
 from __future__ import annotations
 
+import gc
 import os
 import subprocess
 import sys
@@ -273,6 +274,12 @@ def test_the_loops_work_between_samples_runs_while_the_arm_moves_on_its_queued_t
     by the loop itself (lead 0), the watchdog held the arm 7 times in the same second (tried).
     (At 30 ms the loop, with its 33 IK steps a sample, needed more than a sample's time here:
     the queue ran dry every 13 samples or so.)"""
+    # The earlier tests' robots are collected now, not within the timed second: in this test
+    # process the collector held the interpreter for up to 47 ms (gen 0) and 68 ms (gen 2) at a
+    # time, as long as the queue lasts with this test's work.  Run with the file, this test
+    # failed with one hold in 3 of 10 runs while the queue was reworked (never alone, 5 runs);
+    # the cause was not caught.  The app's whole demo replay ran no full collection at all.
+    gc.collect()
     robot = FrankyRobot(sim.host, CFG, START)
     try:
         sup = Supervisor(CFG, robot=robot, motions=MOTIONS)
