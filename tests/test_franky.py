@@ -339,63 +339,19 @@ def test_the_hand_within_d_u_keeps_the_measured_tcp_below_1_cm_per_s(sim):
     assert len(samples) > 30
 
 
-class PlayedAsMade(FrankyRobot):
-    """The queue played at the pace its targets were made at, whatever the supervisor's k_tau
-    now (the queue before ``set_speed_scale``): the baseline of the test below."""
-
-    def set_speed_scale(self, k_tau: float) -> None:
-        pass
-
-
-def stopping_travel(host: str, robot_class) -> tuple[float, float]:
-    """The supervisor on its way to a slot at over 0.45 m/s; the hand appears within d_u beside
-    the TCP and stays.  Returns how far (m) the measured TCP went on from where it was when the
-    supervisor gave the robot its k_tau of that sample (epsilon), at most over the next 1 s,
-    and the speed (m/s) it had just before.  (Measured from there, not from the sample's start:
-    the Python work of the tick before it, late on a busy machine, is the loop's, not the
-    queue's.)"""
-    robot = robot_class(host, CFG, START)
-    try:
-        sup = Supervisor(CFG, robot=robot, motions=MOTIONS)
-        away = START.position + np.array([0.0, 0.0, 0.6])  # far above: full speed
-        while not (sup.phase is RobotPhase.TO_SLOT and sup.cycle.tcp_speed(sup.k_tau) > 0.45):
-            sup.tick(away, PERIOD)
-        before = robot.state()
-        sup.tick(away, PERIOD)
-        after = robot.state()
-        speed = float(np.linalg.norm(after.tcp.position - before.tcp.position))
-        speed /= after.time - before.time
-        given, set_speed = [], robot.set_speed_scale
-
-        def recorded(k_tau: float) -> None:  # where the arm is when the stop reaches the robot
-            if k_tau < 1e-6 and not given:
-                given.append(robot.state())
-            set_speed(k_tau)
-
-        robot.set_speed_scale = recorded
-        hand = sup.tcp + np.array([0.0, 0.0, 0.6 * CFG.safety.d_u])
-        sup.tick(hand, PERIOD)
-        at, travel = given[0], 0.0
-        while robot.state().time < at.time + 1.0:
-            sup.tick(hand, PERIOD)
-            moved = float(np.linalg.norm(robot.state().tcp.position - at.tcp.position))
-            travel = max(travel, moved)
-        assert sup.k_tau < 1e-6 and robot.fault is None
-    finally:
-        robot.close()
-    return travel, speed
-
-
 def test_a_hand_within_d_u_stops_the_arm_on_the_targets_already_queued(sim):
     """The targets are queued lead (50 ms) ahead; the supervisor's k_tau is played on them too
     (``set_speed_scale``), so the hand that comes within d_u stops the arm from the sample it
     is seen in.  From 0.44 m/s the measured TCP went on 20.6-21.1 mm in 4 runs here (20.4-22.0
     with a busy process beside them): the arm trails its targets by the controller's lag, and
-    brakes from there.  Played at the pace they were made at (:class:`PlayedAsMade`), the
+    brakes from there.  Played at the pace they were made at (``played_as_made``), the
     queued targets ran on at full speed for their 50 ms, the arm went on 43.4-43.6 mm, and this
     fails (tried; the bench runs both).  Not run beside it here: on a busy machine the loop
     comes late, its queue runs short, and how far that one runs on varies (18.9 mm once)."""
-    travel, speed = stopping_travel(sim.host, FrankyRobot)
+    from hrc_viz.bench.franky import stopping_travel
+
+    travel, speed, _, k_tau = stopping_travel(sim.host, CFG, START)
+    assert k_tau < 1e-6, k_tau  # (the hand within d_u: epsilon)
     assert speed > 0.3, speed  # (measured: the arm moved when the hand came)
     assert travel < 0.025, f"{travel * 1e3:.1f} mm on after the hand came within d_u"
 

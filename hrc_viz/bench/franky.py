@@ -135,7 +135,7 @@ def franky_rows() -> list[Row]:
                 working.setdefault(lead, []).append(_working_supervisor(sim.host, cfg, start, lead))
             for played_as_made in (False, True):
                 stopping.setdefault(played_as_made, []).append(
-                    _stopping_supervisor(sim.host, cfg, start, played_as_made)
+                    stopping_travel(sim.host, cfg, start, played_as_made)[:3]
                 )
     off, on = ran[1.0], ran[watched.hold_after]
     p_off, p_on = (np.array(paused[h]) for h in (1.0, watched.hold_after))
@@ -295,10 +295,14 @@ def _paused_supervisor(host: str, cfg, start: Pose, hold_after: float) -> tuple:
     return max(errors), max(shares), at_rest, fault is not None
 
 
-def _stopping_supervisor(host: str, cfg, start: Pose, played_as_made: bool) -> tuple:
-    """One run of the hand within d_u (module docstring) on a new connection: how far (m) the
-    measured TCP went on from where it was when the supervisor gave the robot that sample's
-    k_tau, its speed (m/s) just before, and the watchdog's holds."""
+def stopping_travel(host: str, cfg, start: Pose, played_as_made: bool = False) -> tuple:
+    """One run of the hand within d_u (module docstring; ``tests/test_franky.py`` runs it too) on
+    a new connection: how far (m) the measured TCP went on from where it was when the supervisor
+    gave the robot that sample's k_tau (not from the sample's start: the Python work of the tick
+    before it, late on a busy machine, is the loop's, not the queue's), at most over the next
+    1 s; its speed (m/s) just before; the watchdog's holds; and the supervisor's k_tau at the
+    end.  ``played_as_made``: the queue played at the pace its targets were made at (the
+    robot not given ``set_speed_scale``), the baseline."""
     from hrc_viz.robot.franky import FrankyRobot
     from hrc_viz.supervisor import Supervisor
     from hrc_viz.supervisor.robot_cycle import RobotPhase
@@ -339,7 +343,7 @@ def _stopping_supervisor(host: str, cfg, start: Pose, played_as_made: bool) -> t
             )
     finally:
         robot.close()
-    return travel, speed, robot.holds
+    return travel, speed, robot.holds, sup.k_tau
 
 
 def _working_supervisor(host: str, cfg, start: Pose, lead: float) -> int:
