@@ -29,9 +29,9 @@ torque loop runs in franky's own thread):
   from the measured TCP.  The queue is played at the supervisor's k_tau now
   (``set_speed_scale``, :class:`~hrc_viz.robot.target_queue.TargetQueue`):
   a hand that comes near slows the arm on the targets already queued, in
-  the sample it is seen in, not ``lead`` s later.  ``state().time`` is the robot's time since
-  streaming began (the end of the move to the start), and
-  ``state().position_error`` the distance to the target being sent now.
+  the sample it is seen in, not ``lead`` s later.  ``state().time`` is the
+  robot's time since streaming began (the end of the move to the start),
+  and ``state().position_error`` the distance to the target being sent now.
 * **A late loop is held.**  The tracker keeps each target's joint velocity
   until the next target comes, so a loop whose queue runs dry lets the arm
   run on at that velocity.  The watchdog holds the last target at rest (its
@@ -217,7 +217,8 @@ class FrankyRobot(RobotInterface):
         # The IK's step at the DMP's pace: its velocity limit and its pull towards the rest pose
         # over k_tau * dt, so that all of a target's joint motion is made at k_tau, and the
         # queue plays it at the k_tau now as a whole (TargetQueue; the pull alone, at full
-        # pace while the DMP stood at epsilon, came out 1000 times too fast after a stop).
+        # pace while the DMP stood at epsilon, would be played up to 1000 times too fast after
+        # a stop: tests/test_target_queue.py).
         k_tau = self._targets.k if self._targets is not None else 1.0
         pace = dt * k_tau if k_tau > 0.0 else dt
         result = self.ik.step(self._q_cmd, pose.position, pose.orientation, pace)
