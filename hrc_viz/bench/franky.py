@@ -38,10 +38,10 @@
 * **a hand within d_u**: the supervisor's loop on its way to a slot at over
   0.45 m/s; the hand appears within d_u beside the TCP and stays.  How far
   the measured TCP goes on from where it was when the supervisor gave the
-  robot that sample's k_tau (the largest over 1 s), with the queued targets played at the supervisor's k_tau now
-  and, the baseline, at the pace they were made at (``set_speed_scale``
-  not given),
-  :data:`PAUSED_RUNS` runs each.
+  robot that sample's k_tau (the largest over 1 s), with the queued targets
+  played at the supervisor's k_tau now and, the baseline, at the pace they
+  were made at (``set_speed_scale`` not given), :data:`PAUSED_RUNS` runs
+  each.
 """
 
 from __future__ import annotations
@@ -126,7 +126,7 @@ def franky_rows() -> list[Row]:
             robot.close()
         paused = {}  # hold_after -> [(largest distance m, fastest joint share, s at rest, fault)]
         working = {}  # lead -> [holds]
-        stopping = {}  # played as made -> [(m on after the hand came, m/s when it came)]
+        stopping = {}  # played as made -> [(m on after the hand came, m/s before, holds)]
         for _ in range(PAUSED_RUNS):
             for hold_after in (1.0, watched.hold_after):
                 run = _paused_supervisor(sim.host, cfg, start, hold_after)

@@ -47,10 +47,10 @@ CATCH_UP_SHARE = 0.8  # of a joint's speed limit: the fastest a lagging queue is
 STILL = 1e-9  # rad: a target that moves no joint further than this is at rest (queued ones merge)
 
 
-def is_still(dq: np.ndarray, length: float) -> bool:
-    """Whether a target at joint velocities ``dq`` moves no joint further than :data:`STILL`
-    over its ``length`` s."""
-    return float(np.abs(dq).max()) * length <= STILL
+def is_still(speeds: np.ndarray, length: float) -> bool:
+    """Whether a target at joint speeds ``speeds`` (rad/s, magnitudes) moves no joint further
+    than :data:`STILL` over its ``length`` s."""
+    return float(speeds.max()) * length <= STILL
 
 
 class Target(NamedTuple):
@@ -128,10 +128,9 @@ class TargetQueue:
         self.play(now)
         if self._dry_at is not None and not self.moving:
             self.due = now + self.lead
-        pace = (
-            0.0 if self.velocity_limit is None else float(np.max(np.abs(dq) / self.velocity_limit))
-        )
-        target = Target(q, dq, position, self.due, length, self.k, is_still(dq, length), pace)
+        speeds = np.abs(dq)  # (once: each command, 1 kHz)
+        pace = 0.0 if self.velocity_limit is None else float(np.max(speeds / self.velocity_limit))
+        target = Target(q, dq, position, self.due, length, self.k, is_still(speeds, length), pace)
         self.due += length
         last = self._queue[-1] if self._queue else None
         if last is not None and target.still and last.still:
