@@ -66,6 +66,7 @@ supervisor:                      # the loop of Figure 2 (hrc_viz/supervisor.py)
     safe_speed: 0.3              # 1, k_tau cap while slowed
     resume_time: 0.5             # s, once the hand is back the cap rises from 0 to 1 over this time (smooth restart)
   resume_after_hold: 0.3         # s, after the robot held a late loop's target at rest (robot.franky.hold_after), k_tau is 0 until the arm rests there (arrive_tolerance, arrive_speed), then its cap rises from 0 to 1 over this time
+  speed_up_time: 0.2             # s, k_tau rises from 0 to 1 over at least this time, whatever its cause (a hand that leaves at once, a dragged one: the DMP's speed would step from 0 to full in one control step); it falls at once. 0: no limit (the paper's)
   worker:                        # the replayed worker (dataset replay, collaboration benchmark)
     place_time: 0.5              # s, the hand rests at the slot after a reach
     return_time: 1.2             # s, from the slot back to the start area

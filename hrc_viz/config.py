@@ -128,6 +128,7 @@ class SupervisorConfig:
     slot_separation: float = spec("m", ge=0.0)
     lost_tracking: LostTrackingConfig = spec()
     resume_after_hold: float = spec("s", ge=0.0, le=10.0)
+    speed_up_time: float = spec("s", ge=0.0, le=10.0)
     worker: WorkerConfig = spec()
 
 

@@ -513,14 +513,18 @@ def test_after_the_robot_held_a_late_loops_target_the_speed_eases_back_in():
     """The robot holds its target at rest 7 steps into a sample (of 33): the sample's other
     targets are not sent (they would start the arm from rest at full speed at once), the DMP
     stays where the 7th left it, and k_tau is 0 until the arm rests at the target, then rises
-    to 1 over resume_after_hold.  With resume_after_hold at 0 it is back at 1 at once."""
+    to 1 over resume_after_hold.  With resume_after_hold at 0 it is back at 1 at once
+    (speed_up_time, which would ease it in too, is 0 here: the next test)."""
     far = np.array([-0.5, -0.6, 0.3])  # far from the robot: full speed but for the hold
     hand = VirtualHand(far, RATE)
     shipped, swing = CFG.supervisor.resume_after_hold, 0.4
     assert shipped > 0.0
     for ramp_s in (shipped, 0.0):
         cfg = dataclasses.replace(
-            CFG, supervisor=dataclasses.replace(CFG.supervisor, resume_after_hold=ramp_s)
+            CFG,
+            supervisor=dataclasses.replace(
+                CFG.supervisor, resume_after_hold=ramp_s, speed_up_time=0.0
+            ),
         )
         robot = HoldingPanda(at=10**9, swing=swing)
         sup = supervisor(cfg=cfg, robot=robot)
@@ -558,6 +562,65 @@ def test_after_the_robot_held_a_late_loops_target_the_speed_eases_back_in():
             np.testing.assert_allclose(rising, PERIOD / ramp_s)
         else:
             assert ks[waited + 1] == 1.0
+
+
+class RecordingPanda(SimulatedPanda):
+    """A simulated Panda that keeps the TCP position of every command, one a control step."""
+
+    def __init__(self):
+        super().__init__(CFG, Pose(motions().pick_position, motions().pick_orientation))
+        self.sent: list[np.ndarray] = []
+
+    def command(self, pose: Pose) -> None:
+        super().command(pose)
+        self.sent.append(np.array(pose.position, float))
+
+
+def test_a_hand_that_leaves_at_once_eases_the_robot_back_to_full_speed():
+    """The hand within d_u beside the TCP on its way to a slot for 0.5 s, then far away at once
+    (a dragged hand): k_tau falls to epsilon in that sample, then rises by PERIOD /
+    speed_up_time a sample, so the commanded TCP's speed steps by at most that share of full
+    speed in a control step (at most 0.17 of the fastest the DMP goes).  With speed_up_time 0 (the paper's k_tau,
+    the distance's alone) it steps from rest to full speed in one control step: checked here."""
+    far = np.array([-0.5, -0.6, 0.3])  # far from the robot: full speed
+    shipped = CFG.supervisor.speed_up_time
+    assert shipped > 0.0
+    for up in (shipped, 0.0):
+        cfg = dataclasses.replace(
+            CFG, supervisor=dataclasses.replace(CFG.supervisor, speed_up_time=up)
+        )
+        robot = RecordingPanda()
+        sup = supervisor(cfg=cfg, robot=robot)
+        hand = VirtualHand(far, RATE)
+        for _ in range(int(3 * RATE)):  # on its way to a slot, near its fastest
+            sup.tick(hand.read(0.0), PERIOD)
+            if sup.phase is RobotPhase.TO_SLOT and sup.cycle.tcp_speed(1.0) > 0.4:
+                break
+        assert sup.phase is RobotPhase.TO_SLOT and sup.k_tau == 1.0
+        full = sup.cycle.tcp_speed(1.0)
+        assert full > 0.4
+        hand.set(sup.tcp + np.array([0.0, 0.0, 0.6 * CFG.safety.d_u]))
+        sup.tick(hand.read(0.0), PERIOD)
+        assert sup.k_tau < 1e-6  # falls at once
+        run_more(sup, hand, 0.5)
+        hand.set(far)
+        first, ks = len(robot.sent) - 1, []
+        for _ in range(int(round(0.5 * RATE))):
+            sup.tick(hand.read(0.0), PERIOD)
+            ks.append(sup.k_tau)
+        assert sup.phase is RobotPhase.TO_SLOT and ks[-1] == 1.0
+        sent = np.array(robot.sent[first:])  # from where it stood
+        speed = np.linalg.norm(np.diff(sent, axis=0), axis=1) * CFG.control.rate_hz
+        steps = np.abs(np.diff(speed, prepend=0.0))  # from rest
+        if up > 0.0:
+            rise = PERIOD / up
+            assert ks[0] == pytest.approx(rise)
+            assert np.all(np.diff(ks) <= rise + 1e-12)
+            assert ks[int(math.ceil(up * RATE - 1e-9)) - 2] < 1.0  # not full speed before
+            top = speed.max()  # at k_tau 1, later on the DMP's path
+            assert steps.max() < 1.05 * rise * top, (steps.max(), rise * top)
+        else:
+            assert ks[0] == 1.0 and steps.max() > 0.9 * full
 
 
 def test_bad_period_is_refused():

@@ -42,6 +42,12 @@
   played at the supervisor's k_tau now and, the baseline, at the pace they
   were made at (``set_speed_scale`` not given), :data:`PAUSED_RUNS` runs
   each.
+* **a hand that leaves at once**: as above, the hand within d_u for 1 s of
+  robot time, then far away in one sample (a dragged hand).  In the second
+  after, the largest distance of the measured TCP from the target sent and
+  the fastest joint as a share of its speed limit, with k_tau rising over
+  ``supervisor.speed_up_time`` (config.yaml) and, the baseline, back to 1 at
+  once (``speed_up_time`` 0, the paper's), :data:`PAUSED_RUNS` runs each.
 """
 
 from __future__ import annotations
@@ -127,6 +133,8 @@ def franky_rows() -> list[Row]:
         paused = {}  # hold_after -> [(largest distance m, fastest joint share, s at rest, fault)]
         working = {}  # lead -> [holds]
         stopping = {}  # played as made -> [(m on after the hand came, m/s before, holds)]
+        restarts = {}  # speed_up_time -> [(m from the target, fastest joint share, holds, fault)]
+        eased = cfg.supervisor.speed_up_time
         for _ in range(PAUSED_RUNS):
             for hold_after in (1.0, watched.hold_after):
                 run = _paused_supervisor(sim.host, cfg, start, hold_after)
@@ -137,6 +145,11 @@ def franky_rows() -> list[Row]:
                 stopping.setdefault(played_as_made, []).append(
                     stopping_travel(sim.host, cfg, start, played_as_made)[:3]
                 )
+            for up in (0.0, eased):  # k_tau back at once (the paper's), then eased in
+                up_cfg = dataclasses.replace(
+                    cfg, supervisor=dataclasses.replace(cfg.supervisor, speed_up_time=up)
+                )
+                restarts.setdefault(up, []).append(restart_after_stop(sim.host, up_cfg, start)[:4])
     off, on = ran[1.0], ran[watched.hold_after]
     p_off, p_on = (np.array(paused[h]) for h in (1.0, watched.hold_after))
     sup_after = "through the supervisor, after a 0.1 s pause at over 0.45 m/s"
@@ -144,6 +157,9 @@ def franky_rows() -> list[Row]:
     after = f"after a 0.5 s pause at {speed.max():.2f} m/s"
     with_it = f"with the watchdog (hold_after {watched.hold_after * 1e3:g} ms)"
     s_now, s_made = (np.array(stopping[b]) for b in (False, True))
+    r_on, r_off = (np.array(restarts[u], float) for u in (eased, 0.0))
+    restart = "after a hand within d_u for 1 s leaves at once (at over 0.45 m/s before)"
+    easing = f"k_tau rising over speed_up_time {eased:g} s (baseline: at once)"
     return [
         Row(
             "franky command cycle (IK, queue, and the wait for the robot's clock), median",
@@ -249,6 +265,29 @@ def franky_rows() -> list[Row]:
             "0",
             baseline=int((s_made[:, 2] > 0).sum()),
         ),
+        Row(
+            f"franky {restart}: largest distance of the measured TCP from the target in the "
+            f"second after, largest of {PAUSED_RUNS} runs, {easing}",
+            np.nanmax(r_on[:, 0]) * 1e3,
+            "mm",
+            baseline=np.nanmax(r_off[:, 0]) * 1e3,
+            ratio=np.nanmax(r_off[:, 0]) / np.nanmax(r_on[:, 0]),
+        ),
+        Row(
+            f"franky {restart}: fastest joint, share of its speed limit, largest of "
+            f"{PAUSED_RUNS} runs, {easing}",
+            np.nanmax(r_on[:, 1]),
+            "1",
+            "< 1",
+            baseline=np.nanmax(r_off[:, 1]),
+        ),
+        Row(
+            f"franky {restart}: runs with a watchdog hold or a fault, of {PAUSED_RUNS}, {easing}",
+            int(((r_on[:, 2] > 0) | (r_on[:, 3] > 0)).sum()),
+            "runs",
+            "0",
+            baseline=int(((r_off[:, 2] > 0) | (r_off[:, 3] > 0)).sum()),
+        ),
     ]
 
 
@@ -344,6 +383,45 @@ def stopping_travel(host: str, cfg, start: Pose, played_as_made: bool = False) -
     finally:
         robot.close()
     return travel, speed, robot.holds, sup.k_tau
+
+
+def restart_after_stop(host: str, cfg, start: Pose, stop: float = 1.0) -> tuple:
+    """One run of the hand that leaves at once (module docstring; ``tests/test_franky.py`` runs
+    it too) on a new connection: the supervisor on its way to a slot at over 0.45 m/s, the hand
+    within d_u beside the TCP for ``stop`` s of robot time, then far away in one sample.  Over
+    the next 1 s: the largest distance (m) of the measured TCP from the target sent, the fastest
+    joint's share of its speed limit, the watchdog's holds, whether the robot stopped on a
+    fault, and the supervisor's k_tau at the end."""
+    from hrc_viz.robot.franky import FrankyRobot, RobotError
+    from hrc_viz.supervisor import Supervisor
+    from hrc_viz.supervisor.robot_cycle import RobotPhase
+
+    robot = FrankyRobot(host, cfg, start)
+    sup = Supervisor(cfg, robot=robot, motions=taught_motions(cfg))
+    period = 1.0 / cfg.camera.rate_hz
+    away = start.position + np.array([0.0, 0.0, 0.6])  # far above the cell: full speed
+    limits = robot.panda.velocity_limit
+    errors, shares, fault = [], [], None
+    try:
+        while not (sup.phase is RobotPhase.TO_SLOT and sup.cycle.tcp_speed(sup.k_tau) > 0.45):
+            sup.tick(away, period)
+        hand = sup.tcp + np.array([0.0, 0.0, 0.6 * cfg.safety.d_u])
+        end = robot.state().time + stop
+        while robot.state().time < end:
+            sup.tick(hand, period)
+        end = robot.state().time + 1.0
+        while robot.state().time < end:
+            sup.tick(away, period)
+            errors.append(robot.state().position_error)  # from the target sent
+            shares.append(float(np.max(np.abs(np.array(robot._robot.state.dq)) / limits)))
+    except RobotError as exc:
+        fault = exc
+        print(f"  franky: the restart's run stopped: {exc}", file=sys.stderr, flush=True)
+    finally:
+        robot.close()
+    if not errors:
+        return math.nan, math.nan, robot.holds, fault is not None, sup.k_tau
+    return max(errors), max(shares), robot.holds, fault is not None, sup.k_tau
 
 
 def _working_supervisor(host: str, cfg, start: Pose, lead: float) -> int:

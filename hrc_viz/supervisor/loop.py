@@ -29,6 +29,11 @@ in order (each step is one part of this package):
    Stopped from full speed, the arm swings about the target for a while;
    new targets at full speed into that swing, on franky-sim, threw it off
    its motion, faster than its joints may go (README, Driving a Franka).
+   Whatever its cause, k_tau rises by at most ``period / speed_up_time`` a
+   sample (from 0 to 1 over at least ``speed_up_time``; it falls at once):
+   the DMP's velocity changes as fast as k_tau does, so a hand that leaves
+   at once (a dragged one) would step the TCP from rest to full speed in one
+   control step.
 7. **Robot**: the DMP advanced at k_tau over the control steps of the
    sample; the cycle's next phase; the safety figures over every step.
 
@@ -169,7 +174,7 @@ class Supervisor:
             return
         self.cycle.decide(self.intent.human_slot, self.intent.p)
         self._after_hold(period)
-        self.k_tau = self._speed()
+        self.k_tau = self._speed(period)
         if self.robot is not None:  # (its queued targets slow with it)
             self.robot.set_speed_scale(self.k_tau)
         self._run_robot(period)
@@ -222,9 +227,9 @@ class Supervisor:
         ramp = self.cfg.supervisor.resume_after_hold
         self.held_cap = min(1.0, self.held_cap + (period / ramp if ramp > 0 else math.inf))
 
-    def _speed(self) -> float:
+    def _speed(self, period: float) -> float:
         """k_tau: the safety factor from the hand-TCP distance, capped by the tracking fail-safe
-        and by the cap after a hold."""
+        and by the cap after a hold, rising by at most ``period / speed_up_time`` a sample."""
         hand = self.tracking.hand
         if hand is not None:
             self.distance = float(np.linalg.norm(hand - self.cycle.tcp[0]))
@@ -234,6 +239,9 @@ class Supervisor:
         speed = self.cycle.tcp_speed(self.k_tau)
         k_safe = speed_factor(self.distance, speed, self.safety) if hand is not None else 1.0
         k = min(k_safe, self.tracking.cap, self.held_cap)
+        up = self.cfg.supervisor.speed_up_time
+        if up > 0.0:  # falls at once, rises no faster than this
+            k = min(k, self.k_tau + period / up)
         if (k < 1.0) != self._slowed:
             self._slowed = k < 1.0
             kind = EventKind.SLOW_DOWN if self._slowed else EventKind.FULL_SPEED
