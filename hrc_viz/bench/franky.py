@@ -213,21 +213,11 @@ def franky_rows() -> list[Row]:
             "0",
             baseline=max(w_off),
         ),
-        Row(
-            f"franky {sup_after}: largest distance from the target, largest of "
-            f"{PAUSED_RUNS} runs, {with_it}, easing back in",
-            np.nanmax(p_on[:, 0]) * 1e3,
-            "mm",
-            baseline=np.nanmax(p_off[:, 0]) * 1e3,
-            ratio=np.nanmax(p_off[:, 0]) / np.nanmax(p_on[:, 0]),
-        ),
-        Row(
-            f"franky {sup_after}: fastest joint, share of its speed limit, largest of "
-            f"{PAUSED_RUNS} runs, {with_it}",
-            np.nanmax(p_on[:, 1]),
-            "1",
-            "< 1",
-            baseline=np.nanmax(p_off[:, 1]),
+        *_following_rows(
+            f"{sup_after}: largest distance from the target",
+            f"{with_it}, easing back in",
+            p_on,
+            p_off,
         ),
         Row(
             f"franky {sup_after}: k_tau held at 0 for the arm to rest, median of {PAUSED_RUNS} runs",
@@ -265,21 +255,11 @@ def franky_rows() -> list[Row]:
             "0",
             baseline=int((s_made[:, 2] > 0).sum()),
         ),
-        Row(
-            f"franky {restart}: largest distance of the measured TCP from the target in the "
-            f"second after, largest of {PAUSED_RUNS} runs, {easing}",
-            np.nanmax(r_on[:, 0]) * 1e3,
-            "mm",
-            baseline=np.nanmax(r_off[:, 0]) * 1e3,
-            ratio=np.nanmax(r_off[:, 0]) / np.nanmax(r_on[:, 0]),
-        ),
-        Row(
-            f"franky {restart}: fastest joint, share of its speed limit, largest of "
-            f"{PAUSED_RUNS} runs, {easing}",
-            np.nanmax(r_on[:, 1]),
-            "1",
-            "< 1",
-            baseline=np.nanmax(r_off[:, 1]),
+        *_following_rows(
+            f"{restart}: largest distance of the measured TCP from the target in the second after",
+            easing,
+            r_on,
+            r_off,
         ),
         Row(
             f"franky {restart}: runs with a watchdog hold or a fault, of {PAUSED_RUNS}, {easing}",
@@ -287,6 +267,28 @@ def franky_rows() -> list[Row]:
             "runs",
             "0",
             baseline=int(((r_off[:, 2] > 0) | (r_off[:, 3] > 0)).sum()),
+        ),
+    ]
+
+
+def _following_rows(what: str, how: str, on: np.ndarray, off: np.ndarray) -> list[Row]:
+    """How the arm followed its targets in runs (rows: largest distance m, fastest joint's share
+    of its limit) done ``how`` against the baseline's: the largest of each, two rows."""
+    distance, fastest = what, what.split(":")[0] + ": fastest joint, share of its speed limit"
+    return [
+        Row(
+            f"franky {distance}, largest of {PAUSED_RUNS} runs, {how}",
+            np.nanmax(on[:, 0]) * 1e3,
+            "mm",
+            baseline=np.nanmax(off[:, 0]) * 1e3,
+            ratio=np.nanmax(off[:, 0]) / np.nanmax(on[:, 0]),
+        ),
+        Row(
+            f"franky {fastest}, largest of {PAUSED_RUNS} runs, {how}",
+            np.nanmax(on[:, 1]),
+            "1",
+            "< 1",
+            baseline=np.nanmax(off[:, 1]),
         ),
     ]
 
