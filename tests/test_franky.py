@@ -359,9 +359,9 @@ def test_a_hand_within_d_u_stops_the_arm_on_the_targets_already_queued(sim):
 def test_a_hand_that_leaves_at_once_restarts_the_arm_without_a_jump(sim):
     """The hand within d_u beside the TCP for 1 s at 0.45 m/s, then far away in one sample (a
     dragged hand).  k_tau rises over speed_up_time (0.2 s), so in the second after, the arm
-    stays within 7.1-7.7 mm of its targets, its fastest joint at 0.51 of its limit (3 runs;
-    the whole taught motion without a stop: 4.0-4.4 mm, 0.48).  With k_tau back at once
-    (``speed_up_time: 0``, the paper's) the targets start at full speed from rest: 22.3-22.8 mm
+    stays within 7.5-7.8 mm of its targets, its fastest joint at 0.52 of its limit (3 runs;
+    the whole taught motion without a stop: 4.5 mm, 0.48-0.49).  With k_tau back at once
+    (``speed_up_time: 0``, the paper's) the targets start at full speed from rest: 22.5-23.2 mm
     and 0.86-0.87 of the limit (3 runs), and this fails (tried; the bench runs both)."""
     from hrc_viz.bench.franky import restart_after_stop
 

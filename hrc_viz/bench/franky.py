@@ -293,6 +293,21 @@ def _following_rows(what: str, how: str, on: np.ndarray, off: np.ndarray) -> lis
     ]
 
 
+def _following(robot) -> tuple[list[float], list[float]]:
+    """From now on, at each of ``robot``'s commands: the measured TCP's distance (m) from the
+    target sent and the fastest joint's share of its speed limit, in the two lists returned."""
+    errors, shares, command = [], [], robot.command
+    limits = robot.panda.velocity_limit
+
+    def recorded(pose: Pose) -> None:
+        command(pose)
+        errors.append(robot.state().position_error)  # from the target sent
+        shares.append(float(np.max(np.abs(np.array(robot._robot.state.dq)) / limits)))
+
+    robot.command = recorded
+    return errors, shares
+
+
 def _paused_supervisor(host: str, cfg, start: Pose, hold_after: float) -> tuple:
     """One run of the paused supervisor (module docstring) on a new connection: the largest
     distance (m) from the targets after the pause, the fastest joint's share of its limit, the
@@ -306,18 +321,11 @@ def _paused_supervisor(host: str, cfg, start: Pose, hold_after: float) -> tuple:
     sup = Supervisor(cfg, robot=robot, motions=taught_motions(cfg))
     period = 1.0 / cfg.camera.rate_hz
     away = start.position + np.array([0.0, 0.0, 0.6])  # far above the cell: full speed
-    limits = robot.panda.velocity_limit
-    errors, shares, command, fault = [], [], robot.command, None
-
-    def recorded(pose: Pose) -> None:
-        command(pose)
-        errors.append(robot.state().position_error)  # from the target sent
-        shares.append(float(np.max(np.abs(np.array(robot._robot.state.dq)) / limits)))
-
+    errors, shares, fault = [], [], None
     try:
         while not (sup.phase is RobotPhase.TO_SLOT and sup.cycle.tcp_speed(sup.k_tau) > 0.45):
             sup.tick(away, period)
-        robot.command = recorded
+        errors, shares = _following(robot)
         pause = robot.state().time + robot.lead + 0.1  # the queued targets, then 0.1 s
         while robot.state().time < pause:  # the pause, on the robot's clock
             time.sleep(0.005)
@@ -391,9 +399,9 @@ def restart_after_stop(host: str, cfg, start: Pose, stop: float = 1.0) -> tuple:
     """One run of the hand that leaves at once (module docstring; ``tests/test_franky.py`` runs
     it too) on a new connection: the supervisor on its way to a slot at over 0.45 m/s, the hand
     within d_u beside the TCP for ``stop`` s of robot time, then far away in one sample.  Over
-    the next 1 s: the largest distance (m) of the measured TCP from the target sent, the fastest
-    joint's share of its speed limit, the watchdog's holds, whether the robot stopped on a
-    fault, and the supervisor's k_tau at the end."""
+    the next 1 s, at each command: the largest distance (m) of the measured TCP from the target
+    sent and the fastest joint's share of its speed limit; then the watchdog's holds, whether
+    the robot stopped on a fault, and the supervisor's k_tau at the end."""
     from hrc_viz.robot.franky import FrankyRobot, RobotError
     from hrc_viz.supervisor import Supervisor
     from hrc_viz.supervisor.robot_cycle import RobotPhase
@@ -402,7 +410,6 @@ def restart_after_stop(host: str, cfg, start: Pose, stop: float = 1.0) -> tuple:
     sup = Supervisor(cfg, robot=robot, motions=taught_motions(cfg))
     period = 1.0 / cfg.camera.rate_hz
     away = start.position + np.array([0.0, 0.0, 0.6])  # far above the cell: full speed
-    limits = robot.panda.velocity_limit
     errors, shares, fault = [], [], None
     try:
         while not (sup.phase is RobotPhase.TO_SLOT and sup.cycle.tcp_speed(sup.k_tau) > 0.45):
@@ -411,11 +418,10 @@ def restart_after_stop(host: str, cfg, start: Pose, stop: float = 1.0) -> tuple:
         end = robot.state().time + stop
         while robot.state().time < end:
             sup.tick(hand, period)
+        errors, shares = _following(robot)
         end = robot.state().time + 1.0
         while robot.state().time < end:
             sup.tick(away, period)
-            errors.append(robot.state().position_error)  # from the target sent
-            shares.append(float(np.max(np.abs(np.array(robot._robot.state.dq)) / limits)))
     except RobotError as exc:
         fault = exc
         print(f"  franky: the restart's run stopped: {exc}", file=sys.stderr, flush=True)
