@@ -308,6 +308,18 @@ def _following(robot) -> tuple[list[float], list[float]]:
     return errors, shares
 
 
+def _to_full_speed(sup, start: Pose) -> tuple[float, np.ndarray]:
+    """Ticks ``sup`` with the hand far above the cell (full speed) until it is on its way to a
+    slot at over 0.45 m/s; returns the hand's sample period (s) and that hand's position."""
+    from hrc_viz.supervisor.robot_cycle import RobotPhase
+
+    period = 1.0 / sup.cfg.camera.rate_hz
+    away = start.position + np.array([0.0, 0.0, 0.6])
+    while not (sup.phase is RobotPhase.TO_SLOT and sup.cycle.tcp_speed(sup.k_tau) > 0.45):
+        sup.tick(away, period)
+    return period, away
+
+
 def _paused_supervisor(host: str, cfg, start: Pose, hold_after: float) -> tuple:
     """One run of the paused supervisor (module docstring) on a new connection: the largest
     distance (m) from the targets after the pause, the fastest joint's share of its limit, the
@@ -319,12 +331,9 @@ def _paused_supervisor(host: str, cfg, start: Pose, hold_after: float) -> tuple:
     fcfg = dataclasses.replace(cfg.robot.franky, hold_after=hold_after)
     robot = FrankyRobot(host, cfg, start, fcfg=fcfg)
     sup = Supervisor(cfg, robot=robot, motions=taught_motions(cfg))
-    period = 1.0 / cfg.camera.rate_hz
-    away = start.position + np.array([0.0, 0.0, 0.6])  # far above the cell: full speed
     errors, shares, fault = [], [], None
     try:
-        while not (sup.phase is RobotPhase.TO_SLOT and sup.cycle.tcp_speed(sup.k_tau) > 0.45):
-            sup.tick(away, period)
+        period, away = _to_full_speed(sup, start)
         errors, shares = _following(robot)
         pause = robot.state().time + robot.lead + 0.1  # the queued targets, then 0.1 s
         while robot.state().time < pause:  # the pause, on the robot's clock
@@ -354,7 +363,6 @@ def stopping_travel(host: str, cfg, start: Pose, played_as_made: bool = False) -
     robot not given ``set_speed_scale``), the baseline."""
     from hrc_viz.robot.franky import FrankyRobot
     from hrc_viz.supervisor import Supervisor
-    from hrc_viz.supervisor.robot_cycle import RobotPhase
 
     class PlayedAsMade(FrankyRobot):
         """The queue played at the pace its targets were made at, whatever the k_tau now."""
@@ -364,11 +372,8 @@ def stopping_travel(host: str, cfg, start: Pose, played_as_made: bool = False) -
 
     robot = (PlayedAsMade if played_as_made else FrankyRobot)(host, cfg, start)
     sup = Supervisor(cfg, robot=robot, motions=taught_motions(cfg))
-    period = 1.0 / cfg.camera.rate_hz
-    away = start.position + np.array([0.0, 0.0, 0.6])  # far above the cell: full speed
     try:
-        while not (sup.phase is RobotPhase.TO_SLOT and sup.cycle.tcp_speed(sup.k_tau) > 0.45):
-            sup.tick(away, period)
+        period, away = _to_full_speed(sup, start)
         before = robot.state()
         sup.tick(away, period)
         after = robot.state()
@@ -404,16 +409,12 @@ def restart_after_stop(host: str, cfg, start: Pose, stop: float = 1.0) -> tuple:
     the robot stopped on a fault, and the supervisor's k_tau at the end."""
     from hrc_viz.robot.franky import FrankyRobot, RobotError
     from hrc_viz.supervisor import Supervisor
-    from hrc_viz.supervisor.robot_cycle import RobotPhase
 
     robot = FrankyRobot(host, cfg, start)
     sup = Supervisor(cfg, robot=robot, motions=taught_motions(cfg))
-    period = 1.0 / cfg.camera.rate_hz
-    away = start.position + np.array([0.0, 0.0, 0.6])  # far above the cell: full speed
     errors, shares, fault = [], [], None
     try:
-        while not (sup.phase is RobotPhase.TO_SLOT and sup.cycle.tcp_speed(sup.k_tau) > 0.45):
-            sup.tick(away, period)
+        period, away = _to_full_speed(sup, start)
         hand = sup.tcp + np.array([0.0, 0.0, 0.6 * cfg.safety.d_u])
         end = robot.state().time + stop
         while robot.state().time < end:
