@@ -412,20 +412,20 @@ def restart_after_stop(host: str, cfg, start: Pose, stop: float = 1.0) -> tuple:
 
     robot = FrankyRobot(host, cfg, start)
     sup = Supervisor(cfg, robot=robot, motions=taught_motions(cfg))
-    errors, shares, fault = [], [], None
+    errors, shares, fault, stage = [], [], None, "on its way to full speed"
     try:
         period, away = _to_full_speed(sup, start)
         hand = sup.tcp + np.array([0.0, 0.0, 0.6 * cfg.safety.d_u])
-        end = robot.state().time + stop
+        end, stage = robot.state().time + stop, "with the hand within d_u"
         while robot.state().time < end:
             sup.tick(hand, period)
         errors, shares = _following(robot)
-        end = robot.state().time + 1.0
+        end, stage = robot.state().time + 1.0, "after the hand left"
         while robot.state().time < end:
             sup.tick(away, period)
     except RobotError as exc:
         fault = exc
-        print(f"  franky: the restart's run stopped: {exc}", file=sys.stderr, flush=True)
+        print(f"  franky: the restart's run stopped {stage}: {exc}", file=sys.stderr, flush=True)
     finally:
         robot.close()
     if not errors:
