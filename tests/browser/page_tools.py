@@ -82,8 +82,9 @@ def wait_until(condition, timeout: float, what, poll: float = 0.1):
         time.sleep(poll)
 
 
-def make_app(models=None, lighting: str | None = "plain", **kwargs):
-    """The app as app.py makes it, lit by ``app.lighting = lighting`` (None: the shipped config's).
+def make_app(models=None, lighting: str | None = "plain", cfg=None, **kwargs):
+    """The app as app.py makes it, lit by ``app.lighting = lighting`` (None: the shipped config's),
+    with the config ``cfg`` (None: the shipped one).
 
     ``plain`` unless a test says otherwise: in software WebGL it draws about three times the
     frames of the shipped environment light, and every click, key and check of the page waits on
@@ -96,7 +97,7 @@ def make_app(models=None, lighting: str | None = "plain", **kwargs):
     from hrc_viz.intent.shipped import shipped_models
     from hrc_viz.ui.web import WebApp
 
-    cfg = load_config()
+    cfg = cfg if cfg is not None else load_config()
     if lighting is not None:
         cfg = dataclasses.replace(cfg, app=dataclasses.replace(cfg.app, lighting=lighting))
     models = models or shipped_models()  # what app.py offers; each loaded only when chosen

@@ -2,7 +2,13 @@
 
 On this 2-core machine the software-rendered browser starves the simulator,
 so this test checks what the page says, not how well the arm tracks
-(``tests/test_franky.py`` does that without a browser).
+(``tests/test_franky.py`` does that without a browser).  Starved, the loop
+comes late, the watchdog holds the arm, and franky-sim's arm swings after a
+hold (README, Driving a Franka).  At the taught motion's full speed a joint
+reached its speed limit in 3 of 27 runs here (0.22-1.03 of it) and the speed
+check stopped the arm, twice before the page had shown it connected.  So the
+arm moves here once the page is up, at half the taught motion's speed: the
+fastest joint at 0.07-0.18 of its limit in 12 runs, with 0-4 holds a run.
 """
 
 from __future__ import annotations
@@ -43,19 +49,22 @@ def test_the_page_shows_the_franka_connected_moving_and_then_stopped(tmp_path):
     from hrc_viz.robot.franky import FrankyRobot
     from hrc_viz.robot.franky_sim import SimProcess
 
-    cfg = load_config()
+    cfg = load_config()  # the taught motion over twice its time: half its joint speeds
+    cfg = dataclasses.replace(
+        cfg, robot=dataclasses.replace(cfg.robot, taught_duration=2 * cfg.robot.taught_duration)
+    )
     slow = dataclasses.replace(cfg.robot.franky, state_timeout=5.0)  # a starved simulator is slow
     motions = taught_motions(cfg)
     with SimProcess(log=tmp_path / "sim.log") as sim:
         robot = FrankyRobot(
             sim.host, cfg, Pose(motions.pick_position, motions.pick_orientation), fcfg=slow
         )
-        web = make_app(robot=robot)
+        web = make_app(robot=robot, cfg=cfg)
         try:
-            web.loop.start()
             with sync_playwright() as p:
                 browser = launch(p)
                 page = open_page(browser, web)
+                web.loop.start()  # once the page is up (the docstring)
                 label = f"franky://{sim.host}: connected"
                 wait_until(lambda: label in status_text(page), 30, lambda: status_text(page))
                 wait_until(lambda: (shown_time(page) or 0.0) > 1.0, 60, lambda: status_text(page))
