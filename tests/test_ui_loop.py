@@ -48,6 +48,9 @@ def test_slider_commands_reach_the_supervisor_and_bad_values_are_reported_not_fa
     loop.send("safety", 0.1, 0.2)  # d_u >= d_s: refused with a message, the old values stay
     drain_and_tick(loop)
     assert loop.supervisor.safety.d_s == 0.4 and "d_u" in loop.state.message
+    loop.send("reset")  # and by a reset (the replay's own restart, a seek): the slider shows them
+    drain_and_tick(loop)
+    assert (loop.supervisor.safety.d_s, loop.supervisor.safety.d_u) == (0.4, 0.08)
     loop.send("dmp", 6.0, 150.0)
     drain_and_tick(loop)
     assert loop.cfg.dmp.alpha_x == 6.0 and loop.motions.to_slot[0].K_p == 150.0

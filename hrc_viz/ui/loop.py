@@ -198,7 +198,9 @@ class AppLoop:
         st, sup = self.state, self.supervisor
         if command == "safety":
             d_s, d_u = args
-            sup.set_safety(dataclasses.replace(sup.safety, d_s=float(d_s), d_u=float(d_u)))
+            safety = dataclasses.replace(sup.safety, d_s=float(d_s), d_u=float(d_u))
+            sup.set_safety(safety)
+            self.cfg = dataclasses.replace(self.cfg, safety=safety)  # kept by a reset or seek
         elif command == "dmp":
             alpha_x, k_p = args
             dmp = dataclasses.replace(self.cfg.dmp, alpha_x=float(alpha_x), K_p=float(k_p))
