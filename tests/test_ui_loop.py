@@ -209,6 +209,38 @@ def test_the_threshold_command_decides_what_the_robot_is_told_and_survives_a_res
     )
 
 
+def test_the_speed_up_command_sets_how_fast_k_tau_rises_after_a_stop_and_survives_a_reset():
+    loop = make_loop()
+    loop.send("mode", "virtual hand")
+    loop.send("speed_up", 0.5)
+    loop.send("reset")
+    drain_and_tick(loop)
+    sup = loop.supervisor
+    assert sup.cfg.supervisor.speed_up_time == 0.5  # kept by the reset
+    loop.send("hand", sup.cycle.tcp[0])  # on the TCP: the robot stops in the sample
+    drain_and_tick(loop)
+    assert sup.k_tau < 1e-3
+    far = np.array(CFG.workcell.start_area.center)  # over d_s from the robot at pick
+    loop.send("hand", far)
+    ks = []
+    for _ in range(4):
+        drain_and_tick(loop)
+        ks.append(sup.k_tau)
+    period = 1.0 / CFG.camera.rate_hz
+    assert np.diff([0.0, *ks]) == pytest.approx(period / 0.5, abs=1e-3)  # 0.2 s would be 3x
+    loop.send("speed_up", 0.0)  # 0: back at once, the paper's
+    loop.send("hand", sup.cycle.tcp[0])
+    drain_and_tick(loop)
+    loop.send("hand", far)
+    drain_and_tick(loop)
+    assert sup.k_tau == 1.0
+    for bad in (-0.1, float("nan"), 11.0):
+        loop.send("speed_up", bad)
+        loop.apply_commands()
+        assert f"a speed-up time is 0 to 10 s; got {bad}" in loop.state.message
+        assert sup.cfg.supervisor.speed_up_time == 0.0 == loop.cfg.supervisor.speed_up_time
+
+
 def test_the_slot_policy_command_changes_the_supervisors_policy_and_survives_a_reset():
     loop = make_loop()
     assert loop.supervisor.policy.name == CFG.supervisor.policy

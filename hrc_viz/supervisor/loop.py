@@ -43,6 +43,7 @@ lines by :func:`event_lines`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -386,6 +387,14 @@ class Supervisor:
         if not safety.d_u < safety.d_s:
             raise ValueError(f"d_u = {safety.d_u} m must be smaller than d_s = {safety.d_s} m")
         self.safety = safety
+
+    def set_speed_up_time(self, seconds: float) -> None:
+        """The least time k_tau takes to rise from 0 to 1 (``supervisor.speed_up_time``; 0: at
+        once, the paper's), from the next hand sample on (UI: Speed-up time)."""
+        if not 0.0 <= seconds <= 10.0:  # NaN too
+            raise ValueError(f"a speed-up time is 0 to 10 s; got {seconds}")
+        sup = dataclasses.replace(self.cfg.supervisor, speed_up_time=float(seconds))
+        self.cfg = dataclasses.replace(self.cfg, supervisor=sup)
 
 
 def run(supervisor: Supervisor, source: HandSource, duration: float) -> Supervisor:

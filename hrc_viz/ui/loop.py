@@ -201,6 +201,11 @@ class AppLoop:
             safety = dataclasses.replace(sup.safety, d_s=float(d_s), d_u=float(d_u))
             sup.set_safety(safety)
             self.cfg = dataclasses.replace(self.cfg, safety=safety)  # kept by a reset or seek
+        elif command == "speed_up":
+            up = float(args[0])
+            sup.set_speed_up_time(up)
+            sup_cfg = dataclasses.replace(self.cfg.supervisor, speed_up_time=up)
+            self.cfg = dataclasses.replace(self.cfg, supervisor=sup_cfg)  # kept by a reset or seek
         elif command == "dmp":
             alpha_x, k_p = args
             dmp = dataclasses.replace(self.cfg.dmp, alpha_x=float(alpha_x), K_p=float(k_p))

@@ -289,6 +289,16 @@ class WebApp:
                 cfg.safety.d_u,
                 hint="stop below this distance; kept below d_s",
             )
+            up = cfg.supervisor.speed_up_time
+            speed_up = gui.add_slider(
+                "Speed-up time (s)",
+                0.0,
+                max(1.0, up),
+                0.05,
+                up,
+                hint="k_tau rises from 0 to 1 over at least this time, once the hand leaves "
+                "(supervisor.speed_up_time); it falls at once. 0: back at once, the paper's",
+            )
         with gui.add_folder("Robot DMPs"):
             alpha = gui.add_slider(
                 "alpha_x",
@@ -377,6 +387,7 @@ class WebApp:
         policy.on_update(lambda _e: loop.send("policy", policy.value))
         threshold.on_update(lambda _e: loop.send("confidence", threshold.value))
         adapt.on_update(lambda _e: loop.send("adapt", adapt.value))
+        speed_up.on_update(lambda _e: loop.send("speed_up", speed_up.value))
 
         @self.d_s.on_update
         def _(_e) -> None:

@@ -64,11 +64,11 @@ def test_page_loads_connects_and_shows_the_panels(browser, web):
                   "Adapt to this worker"):  # fmt: skip
         assert page.get_by_text(label, exact=True).count() >= 1, label
     assert page.get_by_text("Intention model", exact=True).count() == 1
-    # replay time, speed, reach speed, d_s, d_u, alpha_x, K_p, prediction threshold
-    assert page.get_by_role("slider").count() == 8
+    # replay time, speed, reach speed, d_s, d_u, speed-up time, alpha_x, K_p, prediction threshold
+    assert page.get_by_role("slider").count() == 9
 
 
-def test_the_d_s_slider_follows_the_keyboard_and_changes_the_supervisor(browser, web):
+def test_the_safety_sliders_follow_the_keyboard_and_change_the_supervisor(browser, web):
     web.loop.start()
     page = open_page(browser, web)
     thumb = page.get_by_role("slider").nth(3)
@@ -86,6 +86,18 @@ def test_the_d_s_slider_follows_the_keyboard_and_changes_the_supervisor(browser,
         lambda: web.loop.supervisor.safety.d_s == pytest.approx(before + 0.03),
         15,
         "the supervisor to take the new d_s",
+    )
+    # the speed-up time, two sliders on: four steps of 0.05 down to 0, back at once (the paper's)
+    thumb = page.get_by_role("slider").nth(5)
+    up = web.cfg.supervisor.speed_up_time
+    assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(up)
+    thumb.focus()
+    for _ in range(round(up / 0.05)):
+        page.keyboard.press("ArrowLeft")
+    wait_until(
+        lambda: web.loop.supervisor.cfg.supervisor.speed_up_time == 0.0,
+        15,
+        "the supervisor to take the speed-up time 0",
     )
 
 
@@ -128,7 +140,7 @@ def test_the_slot_policy_dropdown_picks_the_robots_policy(browser, web):
     wait_until(uses_lstm_people, 15, "the supervisor to use lstm-people")
     assert web.loop.state.model == "lstm-people"
     # In the same panel, the prediction threshold: two key presses, two steps of 0.01
-    thumb = page.get_by_role("slider").nth(7)
+    thumb = page.get_by_role("slider").nth(8)
     assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(0.5)
     thumb.focus()
     for _ in range(2):
