@@ -6,9 +6,11 @@ so this test checks what the page says, not how well the arm tracks
 comes late, the watchdog holds the arm, and franky-sim's arm swings after a
 hold (README, Driving a Franka).  At the taught motion's full speed a joint
 reached its speed limit in 3 of 27 runs here (0.22-1.03 of it) and the speed
-check stopped the arm, twice before the page had shown it connected.  So the
-arm moves here once the page is up, at half the taught motion's speed: the
-fastest joint at 0.07-0.18 of its limit in 12 runs, with 0-4 holds a run.
+check stopped the arm.  Two of them, with the loop started before the
+browser, failed the test, as one CI run did (stopped before the page showed
+it connected).  So the arm moves here once the page is up, at half the taught
+motion's speed: the fastest joint at 0.07-0.18 of its limit in 12 runs, with
+0-4 holds a run.
 """
 
 from __future__ import annotations
