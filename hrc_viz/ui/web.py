@@ -296,8 +296,9 @@ class WebApp:
                 max(1.0, up),
                 0.05,
                 up,
-                hint="k_tau rises from 0 to 1 over at least this time, once the hand leaves "
-                "(supervisor.speed_up_time); it falls at once. 0: back at once, the paper's",
+                hint="k_tau rises from 0 to 1 over at least this time after a slow-down or stop "
+                "(the hand, lost tracking, a hold; supervisor.speed_up_time); it falls at once. "
+                "0: back at once, the paper's",
             )
         with gui.add_folder("Robot DMPs"):
             alpha = gui.add_slider(
