@@ -199,3 +199,67 @@ def test_minimum_jerk_rows_gives_one_row_what_it_gives_many():
     ]
     np.testing.assert_allclose(np.array(one), many, rtol=1e-9, atol=1e-12)
     assert not np.allclose(many, pos + 3.0 * step)  # not all rows fell back to the end-point rule
+
+
+@pytest.mark.parametrize("kind", BASELINES)
+def test_a_streamed_baseline_names_what_it_names_offline_after_every_sample(data, kind):
+    """The supervisor's one-sample-at-a-time rule (``BaselineStream``) against
+    ``predict_sequence`` of the whole prefix: the same class after every sample, with leading
+    and scattered missing samples, on reaches longer than any it was fit on (the curves'
+    padding), and again after a reset."""
+    from hrc_viz.intent.streaming import BaselineStream
+
+    model = baselines.fit(kind, data)
+    stream = BaselineStream(model)
+    test = reaches(5, 2, 60.0, seed=9)
+    rng = np.random.default_rng(1)
+    for j in range(len(test)):
+        traj = np.r_[test.trajectory(j), np.repeat(test.trajectory(j)[-1:], 90, axis=0)]
+        traj[:2] = np.nan
+        traj[2:][rng.random(len(traj) - 2) < 0.1] = np.nan
+        stream.reset()
+        rows = np.array([stream.update(c) for c in traj])
+        assert np.allclose(rows[:2], 1 / 5)  # before the first valid sample: uniform
+        assert (rows[2:].max(axis=1) == 1.0).all() and (rows[2:].sum(axis=1) == 1.0).all()
+        named = np.where(rows.max(axis=1) == 1.0, rows.argmax(axis=1), -1)
+        assert np.array_equal(named, model.predict_sequence(traj)), j
+    stream.reset()
+    assert np.allclose(stream.catch_up(traj[:40]), rows[39])  # catch_up: the same as updates
+
+
+def test_a_baseline_file_opens_as_the_supervisors_model_and_is_refused_where_unfit(tmp_path):
+    """``open_model`` takes a baseline's file as the app and the benchmark do: fit on the demo's
+    cell-frame reaches it runs; another class count, slots in another order and (for the
+    world-frame rules) a lab's frame a metre away are refused, naming the problem."""
+    from hrc_viz.config import load_config
+    from hrc_viz.data import load
+    from hrc_viz.intent.streaming import BaselineStream, StreamingPredictor, open_model
+    from hrc_viz.workcell import Workcell
+
+    cfg = load_config(None)
+    cell = Workcell.from_config(cfg.workcell)
+    demo = load("assets/demo_recordings.npz")
+    for kind in ("minimum-jerk", "end-point-start"):
+        baselines.save(tmp_path / f"{kind}.pt", baselines.fit(kind, demo))
+        stream = open_model(tmp_path / f"{kind}.pt", cell.n_slots, cell)
+        assert isinstance(stream, BaselineStream) and stream.rate_hz == demo.rate_hz
+        reach = demo.trajectory(0)
+        named = [int(np.argmax(stream.update(c))) for c in reach][-1]
+        assert named == baselines.fit(kind, demo).predict_sequence(reach)[-1]
+    assert isinstance(open_model("models/lstm.pt", cell.n_slots, cell), StreamingPredictor)
+
+    with pytest.raises(ValueError, match="predicts 4 classes but the workcell has 5 slots"):
+        open_model(tmp_path / "minimum-jerk.pt", 5)
+    away = type(demo)(**{**demo.__dict__, "positions": demo.positions + np.float32([1, 0, 0])})
+    baselines.save(tmp_path / "lab.pt", baselines.fit("minimum-jerk", away))
+    with pytest.raises(ValueError, match="end points lie around .* from the workcell's middle"):
+        open_model(tmp_path / "lab.pt", cell.n_slots, cell)
+    baselines.save(tmp_path / "lab-start.pt", baselines.fit("minimum-jerk-start", away))
+    assert isinstance(open_model(tmp_path / "lab-start.pt", cell.n_slots, cell), BaselineStream)
+    names = list(demo.class_names)
+    swapped = type(demo)(
+        **{**demo.__dict__, "class_names": np.array([names[1], names[0], *names[2:]])}
+    )
+    baselines.save(tmp_path / "swapped.pt", baselines.fit("end-point-start", swapped))
+    with pytest.raises(ValueError, match=names[1]):
+        open_model(tmp_path / "swapped.pt", cell.n_slots, cell)

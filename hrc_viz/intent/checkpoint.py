@@ -80,12 +80,9 @@ def load(path: str | Path, arch: str | None = None) -> tuple[torch.nn.Module, di
     ckpt = read(path)
     if ckpt["format"] == baselines.FORMAT:
         raise CheckpointError(
-            f"{path}: {_an(str(ckpt.get('kind')))} baseline, not a network: it is evaluated "
-            "(python -m hrc_viz.intent evaluate), not streamed in the app. A rule names one "
-            "class after every sample, always sure, so the supervisor's confidence threshold "
-            "could not hold a wrong one back; the LSTM of the default config carries the "
-            "end-point rule as a soft prior (intent.model.end_point_prior), and where early "
-            "stopping keeps the prior alone it is an end-point rule, with probabilities, in the app"
+            f"{path}: {_an(str(ckpt.get('kind')))} baseline, not a network: "
+            "checkpoint.load_evaluable reads it for evaluate, and "
+            "hrc_viz.intent.streaming.open_model streams it in the app and the benchmark"
         )
     try:
         cfg = ModelConfig.from_dict(ckpt["model_config"])

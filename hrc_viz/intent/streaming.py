@@ -8,7 +8,9 @@ the positions whose features can no longer change (``lookahead`` samples back:
 step and recomputes only the last ``lookahead`` positions from it, 16 LSTM
 steps in all.  With causal or no preprocessing, each update is one LSTM step.
 Transformer and P&F models re-encode the whole prefix with torch at every
-sample, as the seed describes for transformers.
+sample, as the seed describes for transformers.  A fitted baseline
+(:mod:`hrc_viz.intent.baselines`) streams as :class:`BaselineStream`, one
+sample's work per update; :func:`open_model` opens either from its file.
 
 The output equals the network applied to the prefix on its own (tested within
 1e-5 at every step).  NaN policy (as in training): a missing sample repeats
@@ -22,7 +24,7 @@ import torch
 
 from hrc_viz.data.cell_frame import FRAME_M, frame_offset
 from hrc_viz.data.trim import model_start_note, trained_start
-from hrc_viz.intent import checkpoint
+from hrc_viz.intent import baselines, checkpoint
 from hrc_viz.intent.baselines import minimum_jerk_rows
 from hrc_viz.intent.inputs import VELOCITY_WINDOW, Normalizer
 from hrc_viz.intent.models import LSTMNet, ModelConfig, Preprocessing
@@ -381,6 +383,165 @@ class StreamingPredictor:
         x = torch.from_numpy(self.inputs)[None]
         logits = self.model(x, torch.tensor([len(self.inputs)]))[0]
         return torch.softmax(logits, dim=0).numpy().astype(np.float64)
+
+
+class BaselineStream:
+    """A fitted baseline as the supervisor's intention model: ``reset()``, then ``update(c) -> p``.
+
+    ``p`` is 1 for the class the rule names after the samples so far and 0 for the others
+    (uniform before the first valid sample): a rule has no probabilities, so the supervisor's
+    confidence threshold holds none of its slots back, and only the filter's
+    ``prediction_hold_samples`` does (the README's collaboration benchmark measures what that
+    costs).  Each update costs one sample's work, not the prefix's: the nearest-neighbour and
+    class-mean rules keep each reference curve's running sum of squared distances, and the
+    others need the hand now, its first valid sample and where it was ``HORIZON`` s ago.  The
+    class named after every sample is :meth:`Baseline.predict_sequence`'s of the whole prefix
+    (tested, every kind).  Missing samples (NaN) repeat the last valid one, as there."""
+
+    def __init__(self, baseline: baselines.Baseline) -> None:
+        self.baseline = baseline
+        self.kind = baseline.kind
+        self.n_classes = len(baseline.class_names)
+        self.rate_hz = float(baseline.rate_hz)  # the supervisor checks it against the hand's
+        self.k = baselines.horizon_samples(self.rate_hz)
+        ends = np.asarray(baseline.end_points, dtype=float)
+        self.ends = ends
+        if self.kind == "heading":
+            self.unit_ends = ends / np.linalg.norm(ends, axis=1, keepdims=True)
+            self.common = int(np.bincount(baseline.curve_labels, minlength=len(ends)).argmax())
+        self.reset()
+
+    def reset(self) -> None:
+        """Start a new motion."""
+        self.first: np.ndarray | None = None
+        self.last_valid: np.ndarray | None = None
+        self.n = 0  # samples since the first valid one
+        self.window: list[np.ndarray] = []  # the last k + 1 positions the rule reads
+        self.sums = np.zeros(len(self.baseline.curves))
+        self.p = np.full(self.n_classes, 1.0 / self.n_classes)
+
+    def update(self, c: np.ndarray) -> np.ndarray:
+        """Add one hand sample (metres, world frame; NaN if missing) and return p (one-hot)."""
+        c = np.asarray(c, dtype=np.float64)
+        if c.shape != (3,):
+            raise ValueError(f"hand sample must have shape (3,), got {c.shape}")
+        if np.all(np.isfinite(c)):
+            self.last_valid = c
+            if self.first is None:
+                self.first = c
+        elif np.any(np.isfinite(c)):
+            raise ValueError("a hand sample must be all finite or all NaN (missing)")
+        if self.last_valid is None:
+            return self.p.copy()
+        label = self._label(self.last_valid)
+        self.n += 1
+        self.p = np.zeros(self.n_classes)
+        self.p[label] = 1.0
+        return self.p.copy()
+
+    def _label(self, x: np.ndarray) -> int:
+        """The class after sample ``self.n`` (0: the first valid), as ``predict_sequence`` names it."""
+        kind, n, k = self.kind, self.n, self.k
+        rel = x - self.first
+        if kind == "heading":
+            far = float(np.linalg.norm(rel))
+            if not far > 0:
+                return self.common
+            return int(np.argmax(rel[None] @ self.unit_ends.T / max(far, 1e-300)))
+        if kind in ("nearest-neighbour", "class-mean"):
+            curves = self.baseline.curves
+            ref = curves[:, min(n, curves.shape[1] - 1)]  # a curve ended repeats its last sample
+            self.sums += np.sum((ref - rel[None]) ** 2, axis=1)
+            return int(self.baseline.curve_labels[np.argmin(self.sums / (n + 1))])
+        pos = x if kind in ("end-point", "minimum-jerk") else rel
+        self.window = [*self.window[-k:], pos]  # positions n - k .. n (fewer near the start)
+        then = self.window[0]
+        steps = max(n - max(n - k, 0), 1)
+        if kind.startswith("end-point"):
+            ahead = pos + (pos - then) / steps * k
+        else:  # minimum-jerk: the reach's first valid sample is its start
+            start = self.first if kind == "minimum-jerk" else np.zeros(3)
+            step = (pos - then) / steps
+            ahead = minimum_jerk_rows(
+                pos[None], step[None], start[None], np.array([n]), k, k, self.ends
+            )[0]
+        return int(np.argmin(np.linalg.norm(ahead[None] - self.ends, axis=1)))
+
+    def catch_up(self, samples: np.ndarray) -> np.ndarray:
+        """:meth:`update` with each of ``samples`` ``(k, 3)`` in turn; the last ``p``."""
+        for c in np.asarray(samples, dtype=np.float64).reshape(-1, 3):
+            self.update(c)
+        return self.p.copy()
+
+
+def open_model(path, n_slots: int | None = None, workcell=None):
+    """The streaming model in the file at ``path``: a network's :class:`StreamingPredictor` or a
+    fitted baseline's :class:`BaselineStream`, refused as ``StreamingPredictor.from_checkpoint``
+    refuses a network (another class count, another frame, slots in another order)."""
+    ckpt = checkpoint.read(path)
+    if ckpt["format"] != baselines.FORMAT:
+        return StreamingPredictor.from_checkpoint(path, n_slots, workcell)
+    stream = BaselineStream(baselines.from_dict(ckpt))
+    if n_slots is not None and stream.n_classes != n_slots:
+        raise ValueError(
+            f"{path} predicts {stream.n_classes} classes but the workcell has {n_slots} slots"
+        )
+    if workcell is not None and (problem := baseline_frame_problem(stream.baseline, workcell)):
+        raise ValueError(f"{path}: {problem}")
+    if workcell is not None and (
+        problem := slot_order_problem(ckpt["class_names"], workcell.slot_names, str(path), True)
+    ):
+        raise ValueError(problem)
+    return stream
+
+
+def baseline_note(*names: str) -> str:
+    """What a user is told where the baselines ``names`` drive the cell: they are always sure."""
+    if len(names) == 1:
+        head = f"{names[0]} is a rule, not a network: it names one slot after every sample"
+    else:
+        head = f"{', '.join(names)} are rules, not networks: each names one slot after every sample"
+    return (
+        f"note: {head} with p = 1, so the prediction threshold "
+        "(supervisor.prediction_confidence) holds none of those slots back; only "
+        "prediction_hold_samples does (a slot named that many samples in a row)"
+    )
+
+
+def file_baseline_note(path, name: str | None = None) -> str:
+    """:func:`baseline_note` where the file at ``path`` (called ``name``) holds a fitted baseline
+    ("" for a network, or where the file cannot be read: loading it says why)."""
+    try:
+        ckpt = checkpoint.read(path)
+    except checkpoint.CheckpointError:
+        return ""
+    if ckpt["format"] != baselines.FORMAT:
+        return ""
+    name, kind = str(name or path), str(ckpt.get("kind"))
+    return baseline_note(name if name == kind else f"{name} ({kind})")
+
+
+def baseline_frame_problem(baseline: baselines.Baseline, workcell) -> str:
+    """Why a baseline's end points do not fit ``workcell``'s frame ("" where they may).
+
+    The ``end-point`` and ``minimum-jerk`` rules name the class whose mean end point, in the
+    frame the reaches were recorded in, is nearest where the hand is going: fit on a lab's
+    recordings in its own frame, every hand in the cell is far from all of them.  The others
+    read displacements from the reach's start (and so cannot be checked)."""
+    if baseline.kind not in ("end-point", "minimum-jerk"):
+        return ""
+    found = frame_offset(np.asarray(baseline.end_points).mean(axis=0), workcell)
+    if found is None:
+        return ""
+    where, off = found
+    return (
+        f"its classes' end points lie around ({where}) m, {off:.2f} m from the workcell's "
+        f"middle (more than {FRAME_M:g} m): the reaches it was fit on were recorded in another "
+        f"frame, so the {baseline.kind} rule's world end points mean nothing in this cell. Fit "
+        "it on reaches in the workcell's frame (python -m hrc_viz.data to-cell moves a lab's "
+        "recordings at the cell's layout into it), or use its -start kind, which reads "
+        "displacements"
+    )
 
 
 def file_slot_note(path, workcell, name: str | None = None) -> str:
