@@ -124,7 +124,10 @@ def main(argv: list[str] | None = None) -> int:
         "--trajectory", type=int, help="headless: replay only this trajectory index"
     )
     parser.add_argument(
-        "--model", metavar="MODEL.pt", help="intention model (default: intent.model_path in config)"
+        "--model",
+        metavar="MODEL.pt",
+        help="intention model: a network's file or a fitted baseline's (python -m hrc_viz.intent "
+        "train --arch end-point ...; default: intent.model_path in config)",
     )
     parser.add_argument(
         "--no-model",
@@ -316,14 +319,19 @@ def _headless_camera(cfg, args: argparse.Namespace, predictor, host: str | None)
 
 
 def _load_model(path: Path, n_slots: int, cfg):
-    from hrc_viz.intent.streaming import StreamingPredictor, file_slot_note, file_start_note
+    from hrc_viz.intent.streaming import (
+        file_baseline_note,
+        file_slot_note,
+        file_start_note,
+        open_model,
+    )
 
-    try:
-        predictor = StreamingPredictor.from_checkpoint(
-            path, n_slots, Workcell.from_config(cfg.workcell)
-        )
+    try:  # a network, or a fitted baseline (python -m hrc_viz.intent train --arch end-point ...)
+        predictor = open_model(path, n_slots, Workcell.from_config(cfg.workcell))
     except ValueError as exc:
         raise ValueError(f"{exc} (use --no-model to run without intention recognition)") from exc
+    if note := file_baseline_note(path):
+        print(note, flush=True)  # it runs, always sure of the slot it names
     if note := file_start_note(path, cfg.onset.rest_lookback):
         print(note, flush=True)  # it runs, but on reaches that begin unlike those it learnt from
     if note := file_slot_note(path, Workcell.from_config(cfg.workcell)):

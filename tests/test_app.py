@@ -115,6 +115,22 @@ def moved_model(tmp_path, shift, mode=None):
     return path
 
 
+def test_a_fitted_baseline_drives_the_headless_app_and_says_it_is_always_sure(tmp_path):
+    """``train --arch minimum-jerk`` on the demo's reaches, then ``app.py --model`` that file:
+    the rule predicts demo trajectory 0's slot (slot_2) and the robot keeps out of it; the
+    note says the threshold holds none of its slots back."""
+    model = tmp_path / "minimum-jerk.pt"
+    proc = run("-m", "hrc_viz.intent", "train", "--data", "assets/demo_recordings.npz", "--arch",
+               "minimum-jerk", "--out", str(model))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    proc = run("app.py", "--headless", "--model", str(model), "--trajectory", "0")
+    assert proc.returncode == 0, proc.stderr
+    assert f"note: {model} (minimum-jerk) is a rule, not a network" in proc.stdout
+    assert "trajectory 0 (slot_2): predicted slot_2; worker placed in slot_2" in proc.stdout
+    events = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    assert 1 not in [e["slot"] for e in events if e["event"] == "robot_place"]
+
+
 def test_a_model_from_another_frame_is_refused(tmp_path):
     """Trained on a lab's recordings in its own frame, a model names slots at random in the cell."""
     proc = run_cli("app.py", "--headless", "--model", str(moved_model(tmp_path, (1.2, 0.9, 0.4))))

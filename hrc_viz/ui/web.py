@@ -112,7 +112,12 @@ class WebApp:
         camera=None,
         camera_label: str = "",
     ) -> None:
-        from hrc_viz.intent.streaming import StreamingPredictor, file_slot_note, file_start_note
+        from hrc_viz.intent.streaming import (
+            file_baseline_note,
+            file_slot_note,
+            file_start_note,
+            open_model,
+        )
 
         self.cfg = cfg
         self.server = viser.ViserServer(host=cfg.app.host, port=port, label="hrc_viz")
@@ -121,7 +126,7 @@ class WebApp:
         cell = Workcell.from_config(cfg.workcell)
         self.scene = WorkcellScene(self.server, cell)
         predictors = {
-            name: (lambda p=path: StreamingPredictor.from_checkpoint(p, cell.n_slots, cell))
+            name: (lambda p=path: open_model(p, cell.n_slots, cell))
             for name, path in model_files.items()
         }
         predictors["none"] = None
@@ -130,6 +135,7 @@ class WebApp:
             found = (
                 file_start_note(path, cfg.onset.rest_lookback, name),
                 file_slot_note(path, cell, name),
+                file_baseline_note(path, name),
             )
             return "  \n".join(n for n in found if n)
 

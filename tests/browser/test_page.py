@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from page_tools import (
     CHROMIUM,
+    DEMO,
     ON_A_HANG,
     ROOT,
     VIEWPORT,
@@ -181,6 +182,38 @@ def test_a_model_that_learnt_from_reaches_begun_mid_motion_says_so_while_it_is_c
             )
         assert web.loop.state.model == "onset_cut"
         screenshot(page, tmp_path / "note.png")
+    finally:
+        web.loop.stop()
+        web.server.stop()
+
+
+def test_a_fitted_baseline_picked_from_the_menu_says_it_is_a_rule_and_drives_the_cell(
+    browser, tmp_path
+):
+    """``python app.py --model runs/end-point.pt`` puts a rule in the Model menu: picked as a
+    person picks it, the panel says that the threshold holds none of its slots back, and the
+    replayed reach's prediction is a slot at p = 1.00 (a network's is seldom so sure)."""
+    from hrc_viz.data import load
+    from hrc_viz.intent import baselines
+    from hrc_viz.intent.shipped import shipped_models
+
+    baselines.save(tmp_path / "end-point.pt", baselines.fit("end-point", load(ROOT / DEMO)))
+    web = make_app(models={"end-point": tmp_path / "end-point.pt", **shipped_models()})
+    try:
+        web.loop.start()
+        page = open_page(browser, web)
+        page.get_by_label("Intention model").click()
+        page.get_by_role("option", name="end-point", exact=True).click()
+        said = "note: end-point is a rule, not a network"
+        wait_until(lambda: page.get_by_text(said).count() == 1, 30, "the rule's note")
+        from hrc_viz.intent.streaming import BaselineStream
+
+        def the_rules_prediction_shown() -> bool:  # the rule takes over at the next onset
+            in_use = isinstance(web.loop.supervisor.intent.model, BaselineStream)
+            return in_use and "(p = 1.00)" in status_text(page)
+
+        wait_until(the_rules_prediction_shown, 90, "the rule's prediction in the status")
+        screenshot(page, tmp_path / "rule.png")
     finally:
         web.loop.stop()
         web.server.stop()
