@@ -17,8 +17,12 @@ free slot, with the collision slow-down only; its slot policy does not
 matter and is shown as ``fixed``), the shipped ``lstm``, ``transformer``,
 ``pf`` (``models/*.pt``, trained on split 1), ``lstm-people`` (today's default
 config trained on six people of the diverse population), or the ``oracle``
-(the worker's true slot from onset, the upper bound).  The slot policy is one
-of ``hrc_viz.policy``'s.
+(the worker's true slot from onset, the upper bound), or a baseline of
+``hrc_viz.intent.baselines`` (``end-point``, ``minimum-jerk``, ...) fit on a
+training file (``--train``, split 1's by default) and streamed one sample at
+a time (``BaselineStream``): does the network pay off over a simple rule in
+the cell, not only in an accuracy table?  The slot policy is one of
+``hrc_viz.policy``'s.
 
 **What a conflict costs.**  Under both models the robot meets a hand in its
 way as the cell would: speed scaling stops it within d_u and it goes on when
@@ -81,6 +85,7 @@ from tqdm import tqdm
 from hrc_viz.cli import run_command
 from hrc_viz.config import Config, load_config
 from hrc_viz.data import Dataset, DatasetError, load
+from hrc_viz.intent.baselines import BASELINES
 from hrc_viz.intent.shipped import ALL, MODELS_DIR, model_file
 from hrc_viz.onset import Phase
 from hrc_viz.policy import POLICIES, make_policy
@@ -92,7 +97,7 @@ from hrc_viz.supervisor.loop import STAND_STILL
 from hrc_viz.sweep import LOCAL, ray_address
 from hrc_viz.workcell import slot_names_note, slot_order_problem
 
-MODELS = ("none", *ALL, "oracle")
+MODELS = ("none", *ALL, *BASELINES, "oracle")
 WORKERS = ("avoiding", "own-order")
 CONFLICT_MODELS = ("costly", "free")
 FIXED = "fixed"  # the slot policy shown for the model "none" (the fixed plan)
@@ -288,18 +293,46 @@ WORKER_MODELS = {"avoiding": FreeSlotWorker, "own-order": OwnOrderWorker}
 
 
 def intent_model(
-    model: str, source: HandSource, n_slots: int, models_dir: Path = MODELS_DIR
+    model: str,
+    source: HandSource,
+    n_slots: int,
+    models_dir: Path = MODELS_DIR,
+    fitted: dict | None = None,
 ) -> IntentModel | None:
-    """The intention model called ``model``: none, a shipped network from ``models_dir``, or the oracle."""
+    """The intention model called ``model``: none, a shipped network from ``models_dir``, a
+    baseline from ``fitted`` (kind -> :class:`~hrc_viz.intent.baselines.Baseline`, as
+    :func:`fit_baselines` gives), or the oracle."""
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}; choose from {', '.join(MODELS)}")
     if model == "none":
         return None
     if model == "oracle":
         return OracleIntent(source, n_slots)
-    from hrc_viz.intent.streaming import StreamingPredictor
+    from hrc_viz.intent.streaming import BaselineStream, StreamingPredictor
+
+    if model in BASELINES:
+        if not fitted or model not in fitted:
+            raise ValueError(
+                f"the {model} baseline is fit on a training file (--train): none given"
+            )
+        if len(fitted[model].class_names) != n_slots:
+            raise ValueError(
+                f"the {model} baseline names {len(fitted[model].class_names)} classes but the "
+                f"workcell has {n_slots} slots"
+            )
+        return BaselineStream(fitted[model])
 
     return StreamingPredictor.from_checkpoint(model_file(model, models_dir), n_slots)
+
+
+def fit_baselines(models: list[str], train: Dataset | None) -> dict:
+    """The baselines among ``models``, fit on ``train`` (kind -> Baseline; {} where none is named)."""
+    from hrc_viz.intent import baselines
+
+    kinds = [m for m in dict.fromkeys(models) if m in BASELINES]
+    if kinds and train is None:
+        raise ValueError(f"the {kinds[0]} baseline is fit on a training file (--train): none given")
+    return {kind: baselines.fit(kind, train) for kind in kinds}
 
 
 # ---------------------------------------------------------------------- one cell
@@ -312,8 +345,10 @@ def run_cell(
     duration: float,
     models_dir: Path = MODELS_DIR,
     motions: TaughtMotions | None = None,
+    fitted: dict | None = None,
 ) -> CellResult:
-    """One cell for ``duration`` simulated seconds."""
+    """One cell for ``duration`` simulated seconds (``fitted``: the baselines, as
+    :func:`fit_baselines` gives them, where the cell's model is one)."""
     separation = cfg.supervisor.slot_separation
     policy = make_policy("paper" if cell.policy == FIXED else cell.policy, separation)
     sup = Supervisor(cfg, motions=motions, policy=policy)
@@ -322,7 +357,7 @@ def run_cell(
     if cell.conflicts == "costly":
         source.hold = worker.robot_at
     # the model takes over at the worker's first onset, before which no model is asked
-    sup.set_predictor(intent_model(cell.model, source, sup.cell.n_slots, models_dir))
+    sup.set_predictor(intent_model(cell.model, source, sup.cell.n_slots, models_dir, fitted))
     period = 1.0 / source.rate_hz
     n = int(round(duration * source.rate_hz))
     goal, target, worker_idle, robot_idle, blocked_by_worker, moving = (
@@ -419,28 +454,44 @@ def cells_for(
 _WORKER_STATE: dict = {}
 
 
-def _init_worker(config: str | None, test: str, models_dir: str) -> None:
+def _init_worker(config: str | None, test: str, models_dir: str, train: str | None = None) -> None:
     import torch
 
     torch.set_num_threads(1)  # one process per core
     cfg = load_config(config)
     _WORKER_STATE.update(
-        cfg=cfg, test=load(test), motions=taught_motions(cfg), models_dir=Path(models_dir)
+        cfg=cfg,
+        test=load(test),
+        motions=taught_motions(cfg),
+        models_dir=Path(models_dir),
+        train=train,
+        fitted={},  # the baselines, each fit on the training file when a cell first needs it
     )
 
 
 def _run_in_worker(cell: Cell, duration: float) -> dict:
     st = _WORKER_STATE
+    fitted = st["fitted"]
+    if cell.model in BASELINES and cell.model not in fitted:
+        train = None if st["train"] is None else load(st["train"])
+        fitted.update(fit_baselines([cell.model], train))
     return run_cell(
-        st["cfg"], st["test"], cell, duration, st["models_dir"], st["motions"]
+        st["cfg"], st["test"], cell, duration, st["models_dir"], st["motions"], fitted
     ).to_dict()
 
 
-def _ray_cell(config: str | None, test: str, models_dir: str, cell: Cell, duration: float) -> dict:
+def _ray_cell(
+    config: str | None,
+    test: str,
+    models_dir: str,
+    cell: Cell,
+    duration: float,
+    train: str | None = None,
+) -> dict:
     """One cell as a Ray task; a worker process loads the configuration, data and motions once."""
-    if _WORKER_STATE.get("key") != (config, test, models_dir):
-        _init_worker(config, test, models_dir)
-        _WORKER_STATE["key"] = (config, test, models_dir)
+    if _WORKER_STATE.get("key") != (config, test, models_dir, train):
+        _init_worker(config, test, models_dir, train)
+        _WORKER_STATE["key"] = (config, test, models_dir, train)
     return _run_in_worker(cell, duration)
 
 
@@ -453,11 +504,13 @@ def benchmark(
     models_dir: Path = MODELS_DIR,
     jobs: int = 1,
     ray: str | None = None,
+    train: str | None = None,
 ) -> list[CellResult]:
     """Run ``cells`` (those not done yet under ``out_dir/cells``); all their results.
 
     The cells run in ``jobs`` local processes, or as Ray tasks of one CPU each
     with ``ray`` (``"local"`` or a cluster's address, :mod:`hrc_viz.sweep`).
+    A baseline's cells fit it on the file ``train``.
     """
     cell_dir = out_dir / "cells"
     cell_dir.mkdir(parents=True, exist_ok=True)
@@ -468,13 +521,17 @@ def benchmark(
         "config": config_fingerprint(config),
         "format": RESULT_FORMAT,  # cells of an older format lack figures: run them again
     }
+
+    def settings_of(cell: Cell) -> dict:  # a baseline's cell is done only if fit on this file
+        return {**settings, "train": train} if cell.model in BASELINES else settings
+
     results: dict[str, CellResult] = {}
     todo = []
     for cell in cells:
         path = cell_dir / f"{cell.name}.json"
         if path.is_file():
             done = json.loads(path.read_text())
-            if all(done.get(k) == v for k, v in settings.items()):
+            if all(done.get(k) == v for k, v in settings_of(cell).items()):
                 results[cell.name] = CellResult.from_dict(done["result"])
                 continue
         todo.append(cell)
@@ -485,7 +542,7 @@ def benchmark(
 
     def keep(result: CellResult) -> None:
         results[result.cell.name] = result
-        payload = {**settings, "result": result.to_dict()}
+        payload = {**settings_of(result.cell), "result": result.to_dict()}
         (cell_dir / f"{result.cell.name}.json").write_text(json.dumps(payload, indent=1) + "\n")
         bar.update(1)
 
@@ -493,7 +550,7 @@ def benchmark(
         from hrc_viz.sweep import Task, TaskFailure, run_tasks
 
         args = (config, test_path, str(models_dir))
-        tasks = [Task(cell.name, _ray_cell, (*args, cell, duration)) for cell in todo]
+        tasks = [Task(cell.name, _ray_cell, (*args, cell, duration, train)) for cell in todo]
         failures = []
         for outcome in run_tasks(tasks, ray, num_cpus=1, desc="cells on Ray").values():
             if isinstance(outcome, TaskFailure):
@@ -507,13 +564,13 @@ def benchmark(
             max_workers=min(jobs, len(todo)),
             mp_context=get_context("spawn"),
             initializer=_init_worker,
-            initargs=(config, test_path, str(models_dir)),
+            initargs=(config, test_path, str(models_dir), train),
         ) as pool:
             futures = [pool.submit(_run_in_worker, cell, duration) for cell in todo]
             for future in as_completed(futures):
                 keep(CellResult.from_dict(future.result()))
     elif todo:
-        _init_worker(config, test_path, str(models_dir))
+        _init_worker(config, test_path, str(models_dir), train)
         for cell in todo:
             keep(CellResult.from_dict(_run_in_worker(cell, duration)))
     bar.close()
@@ -659,17 +716,34 @@ MARKERS = {
     "transformer": "triangle",
     "pf": "diamond",
     "lstm-people": "down",
+    # the baselines: open shapes, and a cross and a plus
+    "nearest-neighbour": "open-circle",
+    "class-mean": "open-square",
+    "end-point": "open-triangle",
+    "end-point-start": "open-down",
+    "heading": "open-diamond",
+    "minimum-jerk": "cross",
+    "minimum-jerk-start": "plus",
 }
 
 
 def _marker(image: np.ndarray, at: tuple[int, int], shape: str, colour) -> None:
     """A filled marker of about 12 px at ``at``: circle, square, triangle, down (a triangle
-    pointing down) or diamond."""
+    pointing down) or diamond; ``open-`` before one of them draws its outline only; cross
+    (an x) or plus."""
     import cv2
 
     x, y = at
+    if shape in ("cross", "plus"):
+        arms = [((-6, -6), (6, 6)), ((-6, 6), (6, -6))] if shape == "cross" else None
+        arms = arms or [((-7, 0), (7, 0)), ((0, -7), (0, 7))]
+        for (ax, ay), (bx, by) in arms:
+            cv2.line(image, (x + ax, y + ay), (x + bx, y + by), colour, 2, cv2.LINE_AA)
+        return
+    filled = not shape.startswith("open-")
+    shape = shape.removeprefix("open-")
     if shape == "circle":
-        cv2.circle(image, (x, y), 6, colour, -1, cv2.LINE_AA)
+        cv2.circle(image, (x, y), 6, colour, -1 if filled else 2, cv2.LINE_AA)
         return
     corners = {
         "square": [(-5, -5), (5, -5), (5, 5), (-5, 5)],
@@ -678,7 +752,10 @@ def _marker(image: np.ndarray, at: tuple[int, int], shape: str, colour) -> None:
         "diamond": [(0, -7), (7, 0), (0, 7), (-7, 0)],
     }[shape]
     points = np.array([(x + dx, y + dy) for dx, dy in corners], np.int32)
-    cv2.fillPoly(image, [points], colour, cv2.LINE_AA)
+    if filled:
+        cv2.fillPoly(image, [points], colour, cv2.LINE_AA)
+    else:
+        cv2.polylines(image, [points], True, colour, 2, cv2.LINE_AA)
 
 
 def plot(rows: list[dict], path: Path) -> None:
@@ -755,6 +832,24 @@ def write(results: list[CellResult], out_dir: Path, test_name: str) -> str:
     return text
 
 
+def _training_file(path: str, test: Dataset, slots: list[str]) -> Dataset:
+    """The recordings at ``path`` that the benchmark's baselines are fit on, or a clear error:
+    they must have the test file's rate (the rules look ``HORIZON`` s ahead in samples) and
+    the workcell's slots in its order."""
+    try:
+        train = load(path)
+    except DatasetError as exc:
+        if "not found" in str(exc):
+            hint = "make it with: python -m hrc_viz.data generate --out data --seed 0"
+            raise DatasetError(f"{exc} (--train, for the baselines); {hint}") from exc
+        raise
+    if problem := rate_problem(train.rate_hz, test.rate_hz, path):
+        raise ValueError(f"{problem}; the baselines are fit on --train {path}")
+    if problem := slot_order_problem(train.class_names, slots, path, True):
+        raise ValueError(problem)
+    return train
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m hrc_viz.supervisor benchmark [--models ...] [--policies ...] [--workers ...] [--seeds N] ...``."""
     parser = argparse.ArgumentParser(
@@ -772,7 +867,21 @@ def main(argv: list[str] | None = None) -> int:
         help="the worker's recordings (default: split 1's test set from python -m hrc_viz.data generate)",
     )
     bm.add_argument("--duration", type=float, default=300.0, help="simulated s per cell (300)")
-    bm.add_argument("--models", nargs="+", choices=MODELS, default=["none", "lstm", "oracle"])
+    bm.add_argument(
+        "--models",
+        nargs="+",
+        choices=MODELS,
+        default=["none", "lstm", "oracle"],
+        help="intention models: none, the shipped networks, the baselines (fit on --train), "
+        "the oracle (default: none lstm oracle)",
+    )
+    bm.add_argument(
+        "--train",
+        default="data/split_1/train.npz",
+        metavar="FILE",
+        help="the recordings a baseline among --models is fit on (default: split 1's training "
+        "set, on which the shipped networks were trained)",
+    )
     bm.add_argument("--policies", nargs="+", choices=tuple(POLICIES), default=list(POLICIES))
     bm.add_argument("--workers", nargs="+", choices=WORKERS, default=list(WORKERS))
     bm.add_argument(
@@ -814,7 +923,12 @@ def main(argv: list[str] | None = None) -> int:
                 f"{len(cfg.workcell.slots)} slots"
             )
         from hrc_viz.intent.checkpoint import read
-        from hrc_viz.intent.streaming import file_start_note, frame_problem
+        from hrc_viz.intent.streaming import (
+            baseline_frame_problem,
+            baseline_note,
+            file_start_note,
+            frame_problem,
+        )
         from hrc_viz.workcell import Workcell
 
         slots = [slot.name for slot in cfg.workcell.slots]  # the worker's labels are its slots
@@ -826,8 +940,17 @@ def main(argv: list[str] | None = None) -> int:
 
         if problem := hand_frame_problem(test, Workcell.from_config(cfg.workcell), args.test):
             raise ValueError(problem)
+        train = None
+        if any(m in BASELINES for m in args.models):
+            train = _training_file(args.train, test, slots)
+        fitted = fit_baselines(args.models, train)
+        for kind, baseline in fitted.items():
+            if problem := baseline_frame_problem(baseline, Workcell.from_config(cfg.workcell)):
+                raise ValueError(f"{kind} fit on {args.train}: {problem}")
+        if fitted:
+            print(baseline_note(*fitted))
         for model in args.models:  # a missing or unfit model file is refused before any cell runs
-            predictor = intent_model(model, None, test.n_classes, Path(args.models_dir))
+            predictor = intent_model(model, None, test.n_classes, Path(args.models_dir), fitted)
             if model in ALL:  # a network: did it learn from reaches like those the cell gives?
                 path = model_file(model, Path(args.models_dir))
                 if problem := rate_problem(predictor.rate_hz, test.rate_hz, str(path)):
@@ -855,6 +978,7 @@ def main(argv: list[str] | None = None) -> int:
             Path(args.models_dir),
             args.jobs,
             ray_address(args.ray),
+            args.train if fitted else None,
         )
         print(write(results, Path(args.out), args.test))
         print(f"wrote {args.out}/collaboration.md, collaboration.json and collaboration.png")

@@ -175,6 +175,25 @@ def test_a_model_of_another_rate_is_not_used_and_the_log_says_so():
     assert predictions(None)[:2] == ([1, 1], [])  # a model that does not say its rate is used
 
 
+def test_a_fitted_baseline_is_the_supervisors_model_and_names_each_reachs_slot():
+    """The end-point rule fit on the demo's reaches, streamed (``BaselineStream``): the hand
+    goes to slots 1, 2, 3 and the supervisor's last prediction before each placement is its
+    slot (in the reach to slot 3 the rule first names slot 2, nearest where the hand is
+    going at first: at p = 1 the threshold holds none of its slots back)."""
+    from hrc_viz.intent import baselines
+    from hrc_viz.intent.streaming import BaselineStream
+
+    rule = BaselineStream(baselines.fit("end-point", load(DEMO)))
+    sup = supervisor(predictor=rule)
+    path = np.concatenate([hand_path(1), hand_path(2), hand_path(3)])
+    run(sup, VirtualHand.scripted(path, RATE), len(path) / RATE)
+    said = [(e.kind, e.slot) for e in sup.events if e.kind in ("prediction", "human_place")]
+    placed = [j for j, (kind, _) in enumerate(said) if kind == "human_place"]
+    assert [said[j][1] for j in placed] == [1, 2, 3]
+    assert all(said[j - 1] == ("prediction", said[j][1]) for j in placed), said
+    assert not [e for e in sup.events if e.kind == "model_unfit"]  # fit at the hand's 30 Hz
+
+
 def test_the_web_apps_line_on_an_unfit_model_says_when_a_model_picked_since_takes_over():
     """The Model panel's "not used" line stays while the unfit model still has the motion, and
     says that the model picked since takes over at the next reach; then it is gone."""
@@ -743,6 +762,47 @@ def test_collaboration_benchmark_cli_writes_tables_json_and_plot_and_resumes(tmp
     assert (out / "collaboration.md").read_text() == table
     proc = benchmark_cli("--test", str(tmp_path / "no.npz"), timeout=60)
     assert proc.returncode == 2 and "python -m hrc_viz.data generate" in proc.stderr
+
+
+def test_the_benchmark_runs_a_baseline_fit_on_its_training_file_and_refuses_one_it_cannot_fit(
+    tmp_path,
+):
+    """``--models minimum-jerk``: fit on ``--train`` and streamed in every cell; a cell is
+    done only if fit on the same file (another ``--train`` runs it again); a missing training
+    file and one at another rate are refused before any cell runs."""
+    test = tmp_path / "test.npz"
+    load(DEMO).save(test)
+    out = tmp_path / "out"
+
+    def bench(train, timeout: float = 300) -> subprocess.CompletedProcess:
+        return benchmark_cli("--test", str(test), "--train", str(train), "--duration", "20",
+                             "--models", "none", "minimum-jerk", "--policies", "paper",
+                             "--workers", "own-order", "--conflicts", "costly", "--seeds", "1",
+                             "--jobs", "1", "--out", str(out), timeout=timeout)  # fmt: skip
+
+    proc = bench(test)
+    assert proc.returncode == 0, proc.stderr
+    assert "note: minimum-jerk is a rule, not a network" in proc.stdout
+    payload = json.loads((out / "collaboration.json").read_text())
+    groups = {(g["model"], g["policy"]): g["mean"] for g in payload["groups"]}
+    assert set(groups) == {("none", "fixed"), ("minimum-jerk", "paper")}
+    rule, plan = groups["minimum-jerk", "paper"], groups["none", "fixed"]
+    assert rule["robot_ppm"] > 0
+    # the rule acted: the fixed plan never switches for a prediction, the rule's robot did
+    assert rule["switches_per_part"] > plan["switches_per_part"]
+    cell = json.loads(next((out / "cells").glob("*minimum-jerk*.json")).read_text())
+    assert cell["train"] == str(test)
+    load(DEMO).save(tmp_path / "train2.npz")
+    again = bench(tmp_path / "train2.npz")
+    assert again.returncode == 0 and "1/2" in again.stderr  # none's cell read back, the rule's run
+
+    proc = bench(tmp_path / "no.npz", timeout=60)
+    assert proc.returncode == 2 and "(--train, for the baselines)" in proc.stderr
+    assert "python -m hrc_viz.data generate" in proc.stderr
+    dataclasses.replace(load(DEMO), rate_hz=60.0).save(tmp_path / "fast.npz")
+    proc = bench(tmp_path / "fast.npz", timeout=60)
+    assert proc.returncode == 2 and "at 60 Hz, but the hand comes at 30 Hz" in proc.stderr
+    assert "the baselines are fit on --train" in proc.stderr
 
 
 def test_a_hovering_robot_waits_above_a_filled_slot_and_places_once_the_model_is_new():
