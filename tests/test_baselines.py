@@ -225,6 +225,10 @@ def test_a_streamed_baseline_names_what_it_names_offline_after_every_sample(data
         assert np.array_equal(named, model.predict_sequence(traj)), j
     stream.reset()
     assert np.allclose(stream.catch_up(traj[:40]), rows[39])  # catch_up: the same as updates
+    with pytest.raises(ValueError, match=r"shape \(3,\), got \(2,\)"):
+        stream.update(np.zeros(2))
+    with pytest.raises(ValueError, match="all finite or all NaN"):
+        stream.update(np.array([0.1, np.nan, 0.2]))
 
 
 def test_a_baseline_file_opens_as_the_supervisors_model_and_is_refused_where_unfit(tmp_path):

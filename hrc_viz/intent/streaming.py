@@ -233,6 +233,22 @@ class NumpyPrior:
         return out
 
 
+def _take(model, c: np.ndarray) -> bool:
+    """Hand sample ``c`` taken into ``model.last_valid`` and ``model.first`` (a missing one,
+    all NaN, leaves the last valid one); False before any valid sample.  A clear error for a
+    sample that is not ``(3,)`` or only partly missing."""
+    c = np.asarray(c, dtype=np.float64)
+    if c.shape != (3,):
+        raise ValueError(f"hand sample must have shape (3,), got {c.shape}")
+    if np.all(np.isfinite(c)):
+        model.last_valid = c
+        if model.first is None:
+            model.first = c
+    elif np.any(np.isfinite(c)):
+        raise ValueError("a hand sample must be all finite or all NaN (missing)")
+    return model.last_valid is not None
+
+
 class StreamingPredictor:
     """Per-motion predictor: ``reset()`` at onset, ``update(c)`` for each hand sample, returns ``p`` (m,)."""
 
@@ -339,16 +355,7 @@ class StreamingPredictor:
 
     def _append(self, c: np.ndarray) -> bool:
         """One hand sample's inputs appended (a missing one repeats the last valid); False before any valid one."""
-        c = np.asarray(c, dtype=np.float64)
-        if c.shape != (3,):
-            raise ValueError(f"hand sample must have shape (3,), got {c.shape}")
-        if np.all(np.isfinite(c)):
-            self.last_valid = c
-            if self.first is None:
-                self.first = c
-        elif np.any(np.isfinite(c)):
-            raise ValueError("a hand sample must be all finite or all NaN (missing)")
-        if self.last_valid is None:
+        if not _take(self, c):
             return False
         x = self.normalizer.apply(self.last_valid[None], first=self.first, before=self._recent)
         self._recent = np.r_[self._recent, self.last_valid[None]][-VELOCITY_WINDOW:]
@@ -422,16 +429,7 @@ class BaselineStream:
 
     def update(self, c: np.ndarray) -> np.ndarray:
         """Add one hand sample (metres, world frame; NaN if missing) and return p (one-hot)."""
-        c = np.asarray(c, dtype=np.float64)
-        if c.shape != (3,):
-            raise ValueError(f"hand sample must have shape (3,), got {c.shape}")
-        if np.all(np.isfinite(c)):
-            self.last_valid = c
-            if self.first is None:
-                self.first = c
-        elif np.any(np.isfinite(c)):
-            raise ValueError("a hand sample must be all finite or all NaN (missing)")
-        if self.last_valid is None:
+        if not _take(self, c):
             return self.p.copy()
         label = self._label(self.last_valid)
         self.n += 1
