@@ -473,8 +473,9 @@ def _run_in_worker(cell: Cell, duration: float) -> dict:
     st = _WORKER_STATE
     fitted = st["fitted"]
     if cell.model in BASELINES and cell.model not in fitted:
-        train = None if st["train"] is None else load(st["train"])
-        fitted.update(fit_baselines([cell.model], train))
+        if st["train"] is not None and "train_set" not in st:
+            st["train_set"] = load(st["train"])  # once a process, for all its baselines
+        fitted.update(fit_baselines([cell.model], st.get("train_set")))
     return run_cell(
         st["cfg"], st["test"], cell, duration, st["models_dir"], st["motions"], fitted
     ).to_dict()
@@ -735,8 +736,10 @@ def _marker(image: np.ndarray, at: tuple[int, int], shape: str, colour) -> None:
 
     x, y = at
     if shape in ("cross", "plus"):
-        arms = [((-6, -6), (6, 6)), ((-6, 6), (6, -6))] if shape == "cross" else None
-        arms = arms or [((-7, 0), (7, 0)), ((0, -7), (0, 7))]
+        arms = {
+            "cross": [((-6, -6), (6, 6)), ((-6, 6), (6, -6))],
+            "plus": [((-7, 0), (7, 0)), ((0, -7), (0, 7))],
+        }[shape]
         for (ax, ay), (bx, by) in arms:
             cv2.line(image, (x + ax, y + ay), (x + bx, y + by), colour, 2, cv2.LINE_AA)
         return
