@@ -157,8 +157,8 @@ def test_collaboration_cells_on_ray_equal_the_cells_run_here(tmp_path):
     test = tmp_path / "test.npz"
     load(ROOT / "assets" / "demo_recordings.npz").save(test)
     common = ["benchmark", "--test", str(test), "--duration", "20", "--models", "none", "oracle",
-              "--policies", "time", "--workers", "own-order", "--conflicts", "costly",
-              "--seeds", "2"]  # fmt: skip
+              "end-point", "--train", str(test), "--policies", "time", "--workers", "own-order",
+              "--conflicts", "costly", "--seeds", "2"]  # fmt: skip
     env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
     outs = {}
     for name, extra in (("here", ["--jobs", "1"]), ("ray", ["--ray"])):
@@ -172,4 +172,4 @@ def test_collaboration_cells_on_ray_equal_the_cells_run_here(tmp_path):
         outs[name] = {
             json.dumps(c["cell"]): {k: v for k, v in c.items() if k != "wall_s"} for c in cells
         }
-    assert len(outs["here"]) == 4 and outs["here"] == outs["ray"]
+    assert len(outs["here"]) == 6 and outs["here"] == outs["ray"]  # a baseline's cells too
