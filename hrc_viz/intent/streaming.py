@@ -460,9 +460,7 @@ class BaselineStream:
         else:  # minimum-jerk: the reach's first valid sample is its start
             start = self.first if kind == "minimum-jerk" else np.zeros(3)
             step = (pos - then) / steps
-            ahead = minimum_jerk_rows(
-                pos[None], step[None], start[None], np.array([n]), k, k, self.ends
-            )[0]
+            ahead = minimum_jerk_rows(pos, step, start, n, k, k, self.ends)
         return int(np.argmin(np.linalg.norm(ahead[None] - self.ends, axis=1)))
 
     def catch_up(self, samples: np.ndarray) -> np.ndarray:
