@@ -45,6 +45,48 @@ def _streaming_at(
     return median_time(last_update, number=1, repeat=21, warmup=2), stream
 
 
+def _baseline_rows(lstm_t: float) -> list[Row]:
+    """Each baseline streamed (``BaselineStream``): the mean update over a reach of N samples,
+    fit on 890 reaches of 4 classes (split 1's training set's size: the nearest-neighbour rule's
+    work grows with it), beside the paper LSTM's update in the same run (ratio: how many
+    times the rule's that is)."""
+    from hrc_viz.data.format import from_trajectories
+    from hrc_viz.intent import baselines
+    from hrc_viz.intent.streaming import BaselineStream
+
+    rng = np.random.default_rng(2)
+    ends = np.array([[0.5, y, 0.05] for y in (-0.15, -0.05, 0.05, 0.15)])
+    labels = np.arange(890) % 4
+    reaches = [
+        np.linspace(0.0, 1.0, int(n))[:, None] * ends[k] + rng.normal(0.0, 0.003, (int(n), 3))
+        for k, n in zip(labels, rng.integers(60, 120, 890))
+    ]
+    train = from_trajectories(reaches, labels, [f"slot_{k + 1}" for k in range(4)], 30.0)
+    reach = reaches[0] + rng.normal(0.0, 0.003, reaches[0].shape)
+    reach = np.r_[reach, np.repeat(reach[-1:], max(0, N - len(reach)), axis=0)][:N]
+    rows = []
+    for kind in baselines.BASELINES:
+        stream = BaselineStream(baselines.fit(kind, train))
+
+        def one_reach(stream=stream) -> None:
+            stream.reset()
+            for c in reach:
+                stream.update(c)
+
+        t = median_time(one_reach, number=1, repeat=11, warmup=1) / N
+        rows.append(
+            Row(
+                f"intent_stream_baseline_{kind} (mean update, n={N})",
+                t * 1e3,
+                "ms",
+                None,
+                lstm_t * 1e3,
+                lstm_t / t,
+            )
+        )
+    return rows
+
+
 @bench("intent")
 def intent_rows() -> list[Row]:
     torch.set_num_threads(1)
@@ -123,6 +165,7 @@ def intent_rows() -> list[Row]:
             mj_t / prior_t,
         )
     )
+    rows += _baseline_rows(lstm_t)
     tf_t, _ = _streaming_at("transformer", {}, traj, norm)
     rows.append(Row("intent_stream_transformer (re-encode, n=90)", tf_t * 1e3, "ms", None))
     pf_t, _ = _streaming_at("pf", {}, traj, norm)
