@@ -304,16 +304,8 @@ class StreamingPredictor:
         (:func:`frame_problem`)."""
         model, ckpt = checkpoint.load(path)
         predictor = cls(model, ckpt["model_config"], ckpt["normalizer"], float(ckpt["rate_hz"]))
-        if n_slots is not None and predictor.n_classes != n_slots:
-            raise ValueError(
-                f"{path} predicts {predictor.n_classes} classes but the workcell has {n_slots} slots"
-            )
-        if workcell is not None and (problem := frame_problem(ckpt["normalizer"], workcell)):
-            raise ValueError(f"{path}: {problem}")
-        if workcell is not None and (
-            problem := slot_order_problem(ckpt["class_names"], workcell.slot_names, str(path), True)
-        ):
-            raise ValueError(problem)
+        frame = "" if workcell is None else frame_problem(ckpt["normalizer"], workcell)
+        _refuse_unfit(path, predictor.n_classes, ckpt["class_names"], frame, n_slots, workcell)
         return predictor
 
     def reset(self) -> None:
@@ -478,17 +470,26 @@ def open_model(path, n_slots: int | None = None, workcell=None):
     if ckpt["format"] != baselines.FORMAT:
         return StreamingPredictor.from_checkpoint(path, n_slots, workcell)
     stream = BaselineStream(baselines.from_dict(ckpt))
-    if n_slots is not None and stream.n_classes != n_slots:
+    frame = "" if workcell is None else baseline_frame_problem(stream.baseline, workcell)
+    _refuse_unfit(path, stream.n_classes, ckpt["class_names"], frame, n_slots, workcell)
+    return stream
+
+
+def _refuse_unfit(path, n_classes: int, class_names, frame: str, n_slots, workcell) -> None:
+    """A ``ValueError`` for the model file at ``path`` where it does not fit the cell: another
+    class count than ``n_slots``, ``frame`` (its frame problem, "" if none), or ``workcell``'s
+    slots as its classes in another order (each check only where ``n_slots`` or ``workcell``
+    is given)."""
+    if n_slots is not None and n_classes != n_slots:
         raise ValueError(
-            f"{path} predicts {stream.n_classes} classes but the workcell has {n_slots} slots"
+            f"{path} predicts {n_classes} classes but the workcell has {n_slots} slots"
         )
-    if workcell is not None and (problem := baseline_frame_problem(stream.baseline, workcell)):
-        raise ValueError(f"{path}: {problem}")
+    if frame:
+        raise ValueError(f"{path}: {frame}")
     if workcell is not None and (
-        problem := slot_order_problem(ckpt["class_names"], workcell.slot_names, str(path), True)
+        problem := slot_order_problem(class_names, workcell.slot_names, str(path), True)
     ):
         raise ValueError(problem)
-    return stream
 
 
 def baseline_note(*names: str) -> str:
