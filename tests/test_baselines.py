@@ -267,3 +267,85 @@ def test_a_baseline_file_opens_as_the_supervisors_model_and_is_refused_where_unf
     baselines.save(tmp_path / "swapped.pt", baselines.fit("end-point-start", swapped))
     with pytest.raises(ValueError, match=names[1]):
         open_model(tmp_path / "swapped.pt", cell.n_slots, cell)
+
+
+@pytest.mark.parametrize("kind", BASELINES)
+def test_a_streamed_rule_with_probabilities_gives_its_offline_probabilities(data, kind):
+    """``BaselineStream(probabilities=True)``: after every sample, ``Baseline.probabilities`` of
+    the whole prefix (missing samples and all), the rule's own class the likeliest, and not
+    always sure (a rule whose ``p`` stayed one-hot would fail here)."""
+    from hrc_viz.intent.streaming import BaselineStream
+
+    model = baselines.fit(kind, data)
+    stream = BaselineStream(model, probabilities=True)
+    test = reaches(5, 2, 60.0, seed=9)
+    rng = np.random.default_rng(1)
+    unsure = 0
+    for j in range(len(test)):
+        traj = test.trajectory(j).copy()
+        traj[:2] = np.nan
+        traj[2:][rng.random(len(traj) - 2) < 0.1] = np.nan
+        stream.reset()
+        rows = np.array([stream.update(c) for c in traj])
+        offline = model.probabilities(traj)
+        np.testing.assert_allclose(rows, offline, rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(rows.sum(axis=1), 1.0)
+        named = model.predict_sequence(traj)[2:]
+        best = rows[2:].max(axis=1)
+        assert (rows[2:][np.arange(len(named)), named] >= best - 1e-12).all(), j
+        unsure += int((best < 0.9).sum())
+    assert unsure > 0
+
+
+def _cross_entropy(model, ds, scale) -> float:
+    """Mean -log p(true class) over every prefix of ``ds`` with ``softmax((a + b d) scores)``, as
+    ``fit_scale`` counts it (nearest-neighbour without each trajectory's own curve)."""
+    out = []
+    a, b = scale
+    for j, (traj, y) in enumerate(zip(ds.trajectories(), ds.labels)):
+        nn = model.kind == "nearest-neighbour"
+        s, still, _, far = model.scores(traj, exclude=j if nn else None)
+        keep = ~still & np.isfinite(s[:, y])
+        p = baselines.softmax_rows((a + b * far[keep])[:, None] * s[keep])
+        out.append(-np.log(np.maximum(p[:, y], 1e-300)))
+    return float(np.mean(np.concatenate(out)))
+
+
+@pytest.mark.parametrize("kind", BASELINES)
+def test_a_rules_scale_is_the_one_that_fits_its_training_set_best(data, kind):
+    """The fitted ``(a, b)`` gives a lower cross-entropy on the training prefixes than either
+    factor half or twice as large, or than either raised from 0 where it is 0 (by a fifth of
+    the factor at the median distance); and far lower than the best single factor's
+    (``b = 0``) for the rules that read where the hand is going."""
+    model = baselines.fit(kind, data)
+    a, b = model.scale
+    best = _cross_entropy(model, data, (a, b))
+    median = float(np.median(np.concatenate([model.scores(t)[3] for t in data.trajectories()])))
+    typical = a + b * median
+    assert typical > 0
+    tried = [(a * 0.5, b), (a * 2, b), (a, b * 0.5), (a, b * 2)]
+    tried += [(a + 0.2 * typical, b)] if a == 0 else []
+    tried += [(a, b + 0.2 * typical / median)] if b == 0 else []
+    for other in tried:
+        if other != (a, b):
+            assert best < _cross_entropy(model, data, other), other
+    if kind in ("end-point", "end-point-start", "heading", "minimum-jerk"):
+        single = min(_cross_entropy(model, data, (typical * f, 0.0)) for f in (0.25, 0.5, 1, 2, 4))
+        assert best < single - 0.05
+
+
+def test_a_rules_scale_is_saved_and_a_file_without_one_is_refused_probabilities(data, tmp_path):
+    from hrc_viz.intent.streaming import BaselineStream
+
+    model = baselines.fit("end-point", data)
+    baselines.save(tmp_path / "end-point.pt", model)
+    back = baselines.from_dict(checkpoint.read(tmp_path / "end-point.pt"))
+    assert back.scale == pytest.approx(model.scale)
+    traj = data.trajectory(2)
+    np.testing.assert_allclose(back.probabilities(traj), model.probabilities(traj), rtol=1e-5)
+    old = {k: v for k, v in model.as_dict().items() if k != "scale"}  # a file of before
+    before = baselines.from_dict(old)
+    assert np.array_equal(before.predict_sequence(traj), model.predict_sequence(traj))
+    for call in (lambda: before.probabilities(traj), lambda: BaselineStream(before, True)):
+        with pytest.raises(ValueError, match="fit it again, python -m hrc_viz.intent train"):
+            call()

@@ -35,9 +35,29 @@ nothing of the trajectory's total length.
 * ``minimum-jerk-start``: the same on displacements from the reach's first
   valid sample, with each class's mean displacement as its end point.
 
+Each rule's class is the best of a score per class (:meth:`Baseline.scores`):
+minus the squared distance the rule measures (to the end point, or the mean
+squared distance to the reference curve, for nearest-neighbour the nearest of
+the class's), or the cosine (heading).  With probabilities
+(:meth:`Baseline.probabilities`), ``p = softmax((a + b d) scores)``, where ``d``
+is how far (m) the hand has come from the reach's first valid sample: the class
+the rule names is the likeliest, and a rule grows surer as the reach goes on
+(at its first sample, ``d = 0``, it is as sure as ``a`` alone makes it).
+``scale = (a, b)``, both at least 0, is the pair that makes ``p`` fit the
+training set best (least mean cross-entropy over every prefix of every
+training trajectory, :func:`fit_scale`; nearest-neighbour leaves each
+trajectory's own curve out).  One factor alone (``b = 0``) fits far worse: most
+prefixes are early, where the rules are often wrong, so it leaves the rules
+unsure even at a reach's end.  So a rule can drive the cell with the
+supervisor's confidence threshold and Bayes' rule with the worker's habits
+as a network does, instead of always being sure.  Before the hand has moved,
+heading gives the training set's class shares.
+
 ``fit(kind, ds)`` gives a :class:`Baseline`; ``save``/``load`` use a plain
 dict of tensors (``hrc_viz.baseline/1``), so ``evaluate`` reads it from the
-file alone, like a network's checkpoint.
+file alone, like a network's checkpoint (a file written before ``scale`` was
+fit has none: it predicts classes, and is refused where probabilities are
+asked for).
 """
 
 from __future__ import annotations
@@ -202,47 +222,101 @@ class Baseline:
     curve_labels: np.ndarray  # (K,)
     # (m, 3): class mean end points, world (end-point-start, heading: displacements)
     end_points: np.ndarray
+    # (a, b): the softmax's factor a + b d on the scores, d the hand's distance (m) from the
+    # reach's first valid sample, that fits the training set best (None: not fit)
+    scale: tuple[float, float] | None = None
+
+    @property
+    def shares(self) -> np.ndarray:
+        """``(m,)``: each class's share of the reference curves (heading's p before the hand moves)."""
+        counts = np.bincount(self.curve_labels, minlength=len(self.class_names))
+        return counts / counts.sum()
+
+    def scores(self, traj: np.ndarray, exclude: int | None = None):
+        """The rule's score of each class after every sample from the first valid one.
+
+        Returns ``(scores, still, lead, far)``: ``scores`` ``(n - lead, m)``, higher for a
+        likelier class (the rule names the best); ``still`` ``(n - lead,)``, True where the rule
+        has nothing to go on (heading before the hand has moved: it names the class most common
+        in training); ``lead`` the count of missing samples before the first valid one; ``far``
+        ``(n - lead,)`` the hand's distance (m) from its first valid sample.  For
+        nearest-neighbour, ``exclude`` leaves reference curve ``exclude`` out (:func:`fit_scale`
+        scores a training trajectory without its own curve)."""
+        m = len(self.end_points)
+        if self.kind in ("end-point", "minimum-jerk"):
+            x, lead = forward_fill(traj)
+            far = np.linalg.norm(x - x[:1], axis=1)
+        else:
+            x, lead = _relative(traj)
+            far = np.linalg.norm(x, axis=1)
+        n = len(x)
+        still = np.zeros(n, dtype=bool)
+        if n == 0:
+            return np.zeros((0, m)), still, lead, far
+        if self.kind == "heading":
+            ends = self.end_points / np.linalg.norm(self.end_points, axis=1, keepdims=True)
+            cosine = x @ ends.T / np.maximum(far, 1e-300)[:, None]
+            return cosine, ~(far > 0), lead, far
+        if self.kind.startswith(("minimum-jerk", "end-point")):
+            if self.kind.startswith("minimum-jerk"):
+                ahead = minimum_jerk_ahead(x, self.rate_hz, self.end_points)
+            else:
+                k = horizon_samples(self.rate_hz)
+                idx = np.arange(n)
+                back = np.maximum(idx - k, 0)
+                steps = np.maximum(idx - back, 1)[:, None]
+                ahead = x + (x - x[back]) / steps * k  # velocity over the last k samples, k on
+            sq = np.sum((ahead[:, None, :] - self.end_points[None]) ** 2, axis=2)
+            return -sq, still, lead, far
+        mean_sq = self._mean_sq(x)
+        if exclude is not None:
+            mean_sq[exclude] = np.inf
+        out = np.full((n, m), -np.inf)
+        for c in range(m):
+            mine = self.curve_labels == c
+            if mine.any():
+                out[:, c] = -mean_sq[mine].min(axis=0)
+        return out, still, lead, far
+
+    def factor(self, far):
+        """The softmax's factor ``a + b d`` on the scores at distance ``far`` (m) from the start."""
+        a, b = self.scale
+        return a + b * np.asarray(far, dtype=float)
+
+    def _mean_sq(self, x: np.ndarray) -> np.ndarray:
+        """``(K, n)``: each reference curve's mean squared distance to the first 1..n samples
+        of the start-relative prefix ``x``."""
+        n = len(x)
+        ref = _padded(list(self.curves), n) if self.curves.shape[1] < n else self.curves
+        sq = np.sum((ref[:, :n] - x[None]) ** 2, axis=2)
+        return np.cumsum(sq, axis=1) / np.arange(1, n + 1)
 
     def predict_sequence(self, traj: np.ndarray) -> np.ndarray:
-        """Predicted class after every sample of ``traj`` (``-1`` before its first valid sample)."""
+        """Predicted class after every sample of ``traj`` (``-1`` before its first valid sample).
+
+        Nearest-neighbour names the class of the nearest curve, the first of those tied (at
+        the first sample every curve is tied: each starts at its own start)."""
         out = np.full(len(traj), -1)
-        if self.kind == "heading":
+        if self.kind == "nearest-neighbour":
             x, lead = _relative(traj)
-            if len(x) == 0:
-                return out
-            ends = self.end_points / np.linalg.norm(self.end_points, axis=1, keepdims=True)
-            far = np.linalg.norm(x, axis=1, keepdims=True)
-            cosine = x @ ends.T / np.maximum(far, 1e-300)
-            common = int(np.bincount(self.curve_labels, minlength=len(ends)).argmax())
-            out[lead:] = np.where(far[:, 0] > 0, np.argmax(cosine, axis=1), common)
+            if len(x):
+                out[lead:] = self.curve_labels[np.argmin(self._mean_sq(x), axis=0)]
             return out
-        if self.kind.startswith("minimum-jerk"):
-            x, lead = forward_fill(traj) if self.kind == "minimum-jerk" else _relative(traj)
-            if len(x) == 0:
-                return out
-            ahead = minimum_jerk_ahead(x, self.rate_hz, self.end_points)
-            d = np.linalg.norm(ahead[:, None, :] - self.end_points[None], axis=2)
-            out[lead:] = np.argmin(d, axis=1)
-            return out
-        if self.kind.startswith("end-point"):
-            x, lead = forward_fill(traj) if self.kind == "end-point" else _relative(traj)
-            if len(x) == 0:
-                return out
-            k = horizon_samples(self.rate_hz)
-            n = np.arange(len(x))
-            back = np.maximum(n - k, 0)
-            steps = np.maximum(n - back, 1)[:, None]
-            ahead = x + (x - x[back]) / steps * k  # velocity over the last k samples, k samples on
-            d = np.linalg.norm(ahead[:, None, :] - self.end_points[None], axis=2)
-            out[lead:] = np.argmin(d, axis=1)
-            return out
-        x, lead = _relative(traj)
-        if len(x) == 0:
-            return out
-        ref = _padded(list(self.curves), len(x)) if self.curves.shape[1] < len(x) else self.curves
-        sq = np.sum((ref[:, : len(x)] - x[None]) ** 2, axis=2)  # (K, n)
-        mean_sq = np.cumsum(sq, axis=1) / np.arange(1, len(x) + 1)
-        out[lead:] = self.curve_labels[np.argmin(mean_sq, axis=0)]
+        s, still, lead, _ = self.scores(traj)
+        common = int(np.argmax(self.shares))
+        out[lead:] = np.where(still, common, np.argmax(s, axis=1))
+        return out
+
+    def probabilities(self, traj: np.ndarray) -> np.ndarray:
+        """``(n, m)``: p(class) after every sample of ``traj``, ``softmax((a + b d) scores)``
+        (uniform before the first valid sample; heading's class shares before the hand moves)."""
+        if self.scale is None:
+            raise ValueError(unscaled(self.kind))
+        m = len(self.class_names)
+        out = np.full((len(traj), m), 1.0 / m)
+        s, still, lead, far = self.scores(traj)
+        out[lead:] = softmax_rows(self.factor(far)[:, None] * s)
+        out[lead:][still] = self.shares
         return out
 
     def as_dict(self) -> dict:
@@ -254,6 +328,7 @@ class Baseline:
             "curves": torch.from_numpy(np.ascontiguousarray(self.curves, dtype=np.float32)),
             "curve_labels": torch.from_numpy(np.asarray(self.curve_labels, dtype=np.int64)),
             "end_points": torch.from_numpy(np.asarray(self.end_points, dtype=np.float32)),
+            **({} if self.scale is None else {"scale": [float(v) for v in self.scale]}),
         }
 
 
@@ -288,7 +363,87 @@ def fit(kind: str, ds: Dataset) -> Baseline:
         curve_labels = np.arange(ds.n_classes)
     else:
         curves, curve_labels = padded, labels
-    return Baseline(kind, list(ds.class_names), ds.rate_hz, curves, curve_labels, ends)
+    baseline = Baseline(kind, list(ds.class_names), ds.rate_hz, curves, curve_labels, ends)
+    baseline.scale = fit_scale(baseline, ds)
+    return baseline
+
+
+def unscaled(kind: str) -> str:
+    """The refusal of probabilities from a ``kind`` baseline that has no ``scale``."""
+    return (
+        f"this {kind} baseline was fit before the rules had probabilities (its file has no "
+        f"'scale'): fit it again, python -m hrc_viz.intent train --arch {kind} --train FILE --out FILE"
+    )
+
+
+def softmax_rows(z: np.ndarray) -> np.ndarray:
+    """Softmax along the last axis; a row's ``-inf`` entries get 0 (each row has a finite one)."""
+    z = z - z.max(axis=-1, keepdims=True)
+    e = np.exp(z)
+    return e / e.sum(axis=-1, keepdims=True)
+
+
+def fit_scale(baseline: Baseline, ds: Dataset) -> tuple[float, float]:
+    """``(a, b)``, both at least 0, for which ``softmax((a + b d) scores)`` fits ``ds`` best: the
+    least mean cross-entropy of the true class over every prefix of every trajectory (heading's
+    prefixes before the hand moves, and a nearest-neighbour prefix whose class has no other
+    trajectory, say nothing of the scale and are left out).
+
+    With ``z = (a + b d) s``, the mean cross-entropy ``mean(logsumexp(z) - z_true)`` is convex in
+    ``(a, b)`` (the logits are linear in them), so Newton's method with a backtracking line
+    search, holding at 0 a factor whose slope there points below 0, finds its least: the
+    gradient is ``mean((E_p[s] - s_true) (1, d))``, the Hessian ``mean(Var_p[s] (1, d)(1, d)^T)``."""
+    rows, truth, dist = [], [], []
+    nn = baseline.kind == "nearest-neighbour"
+    for j, (traj, y) in enumerate(zip(ds.trajectories(), ds.labels)):
+        s, still, _, far = baseline.scores(traj, exclude=j if nn else None)
+        keep = ~still & np.isfinite(s[:, int(y)])
+        s = s[keep]
+        rows.append(s - s.max(axis=1, keepdims=True))
+        truth.append(np.full(len(s), int(y)))
+        dist.append(far[keep])
+    s, y, d = np.concatenate(rows), np.concatenate(truth), np.concatenate(dist)
+    if not len(s):
+        raise ValueError(f"the {baseline.kind} baseline has no prefix to fit its scale on")
+    s = np.where(np.isfinite(s), s, -1e300)  # a class with no curve: p = 0 at any scale
+    true = s[np.arange(len(s)), y]
+    phi = np.stack([np.ones_like(d), d], axis=1)  # (N, 2): the factor's features
+
+    def loss(theta: np.ndarray) -> float:
+        z = (phi @ theta)[:, None] * s
+        z = z - z.max(axis=1, keepdims=True)
+        return float(np.mean(np.log(np.exp(z).sum(axis=1)) - z[np.arange(len(z)), y]))
+
+    # start: one factor for every prefix, of the scores' typical spread
+    spread = float(np.median(-s.min(axis=1, where=s > -1e299, initial=0.0)))
+    theta = np.array([1.0 / spread if spread > 0 else 1.0, 0.0])
+    f = loss(theta)
+    for _ in range(100):
+        z = (phi @ theta)[:, None] * s
+        p = softmax_rows(z)
+        mean = np.sum(p * np.where(p > 0, s, 0.0), axis=1)
+        var = np.sum(p * np.where(p > 0, (s - mean[:, None]) ** 2, 0.0), axis=1)
+        grad = phi.T @ (mean - true) / len(s)
+        hess = (phi * var[:, None]).T @ phi / len(s)
+        free = ~((theta <= 0) & (grad > 0))  # a factor at 0 that would go below it stays
+        step = np.zeros(2)
+        if free.any():
+            h = hess[np.ix_(free, free)] + 1e-12 * np.eye(int(free.sum()))
+            step[free] = -np.linalg.solve(h, grad[free])
+        t, better = 1.0, False
+        while t > 1e-10:
+            trial = np.maximum(theta + t * step, 0.0)
+            if (ft := loss(trial)) < f - 1e-15:
+                better = True
+                break
+            t *= 0.5
+        if not better:
+            break
+        done = f - ft < 1e-12 * max(1.0, abs(f))
+        theta, f = trial, ft
+        if done:
+            break
+    return float(theta[0]), float(theta[1])
 
 
 def save(path: str | Path, baseline: Baseline) -> None:
@@ -304,4 +459,5 @@ def from_dict(d: dict) -> Baseline:
         d["curves"].numpy().astype(float),
         d["curve_labels"].numpy(),
         d["end_points"].numpy().astype(float),
+        tuple(float(v) for v in d["scale"]) if "scale" in d else None,
     )

@@ -387,27 +387,40 @@ class StreamingPredictor:
 class BaselineStream:
     """A fitted baseline as the supervisor's intention model: ``reset()``, then ``update(c) -> p``.
 
-    ``p`` is 1 for the class the rule names after the samples so far and 0 for the others
-    (uniform before the first valid sample): a rule has no probabilities, so the supervisor's
+    By default ``p`` is 1 for the class the rule names after the samples so far and 0 for the
+    others (uniform before the first valid sample): the rule is always sure, so the supervisor's
     confidence threshold holds none of its slots back, and only the filter's
     ``prediction_hold_samples`` does (the README's collaboration benchmark measures what that
-    costs).  Each update costs one sample's work, not the prefix's: the nearest-neighbour and
-    class-mean rules keep each reference curve's running sum of squared distances, and the
-    others need the hand now, its first valid sample and where it was ``HORIZON`` s ago.  The
-    class named after every sample is :meth:`Baseline.predict_sequence`'s of the whole prefix
+    costs).  With ``probabilities``, ``p`` is :meth:`Baseline.probabilities`' (the softmax of
+    the rule's scores, surer the farther the hand has come, at the scale fit on its training
+    set), so the threshold, the
+    ``confidence`` policy's risk and Bayes' rule with the worker's habits weigh it as they
+    weigh a network's.  Each update costs one sample's work, not the prefix's: the
+    nearest-neighbour and class-mean rules keep each reference curve's running sum of squared
+    distances, and the others need the hand now, its first valid sample and where it was
+    ``HORIZON`` s ago.  The class named after every sample is
+    :meth:`Baseline.predict_sequence`'s of the whole prefix, and ``p`` its ``probabilities``
     (tested, every kind).  Missing samples (NaN) repeat the last valid one, as there."""
 
-    def __init__(self, baseline: baselines.Baseline) -> None:
+    def __init__(self, baseline: baselines.Baseline, probabilities: bool = False) -> None:
+        if probabilities and baseline.scale is None:
+            raise ValueError(baselines.unscaled(baseline.kind))
         self.baseline = baseline
         self.kind = baseline.kind
+        self.probabilities = probabilities
         self.n_classes = len(baseline.class_names)
         self.rate_hz = float(baseline.rate_hz)  # the supervisor checks it against the hand's
         self.k = baselines.horizon_samples(self.rate_hz)
         ends = np.asarray(baseline.end_points, dtype=float)
         self.ends = ends
+        self.shares = baseline.shares
+        self.common = int(np.argmax(self.shares))
         if self.kind == "heading":
             self.unit_ends = ends / np.linalg.norm(ends, axis=1, keepdims=True)
-            self.common = int(np.bincount(baseline.curve_labels, minlength=len(ends)).argmax())
+        # nearest-neighbour's classes: its curves in class order, where each class's begin
+        labels = np.asarray(baseline.curve_labels)
+        self.order = np.argsort(labels, kind="stable")
+        self.classes, self.starts = np.unique(labels[self.order], return_index=True)
         self.reset()
 
     def reset(self) -> None:
@@ -420,29 +433,44 @@ class BaselineStream:
         self.p = np.full(self.n_classes, 1.0 / self.n_classes)
 
     def update(self, c: np.ndarray) -> np.ndarray:
-        """Add one hand sample (metres, world frame; NaN if missing) and return p (one-hot)."""
+        """Add one hand sample (metres, world frame; NaN if missing) and return p."""
         if not _take(self, c):
             return self.p.copy()
-        label = self._label(self.last_valid)
+        label, scores = self._label(self.last_valid)
         self.n += 1
-        self.p = np.zeros(self.n_classes)
-        self.p[label] = 1.0
+        if not self.probabilities:
+            self.p = np.zeros(self.n_classes)
+            self.p[label] = 1.0
+        elif scores is None:  # heading before the hand has moved
+            self.p = self.shares.copy()
+        else:
+            far = float(np.linalg.norm(self.last_valid - self.first))
+            self.p = baselines.softmax_rows(self.baseline.factor(far) * scores)
         return self.p.copy()
 
-    def _label(self, x: np.ndarray) -> int:
-        """The class after sample ``self.n`` (0: the first valid), as ``predict_sequence`` names it."""
+    def _label(self, x: np.ndarray) -> tuple[int, np.ndarray | None]:
+        """The class after sample ``self.n`` (0: the first valid), as ``predict_sequence`` names
+        it, and the rule's scores of the classes (:meth:`Baseline.scores`; None where it has
+        nothing to go on)."""
         kind, n, k = self.kind, self.n, self.k
         rel = x - self.first
         if kind == "heading":
             far = float(np.linalg.norm(rel))
             if not far > 0:
-                return self.common
-            return int(np.argmax(rel[None] @ self.unit_ends.T / max(far, 1e-300)))
+                return self.common, None
+            scores = self.unit_ends @ rel / max(far, 1e-300)
+            return int(np.argmax(scores)), scores
         if kind in ("nearest-neighbour", "class-mean"):
             curves = self.baseline.curves
             ref = curves[:, min(n, curves.shape[1] - 1)]  # a curve ended repeats its last sample
             self.sums += np.sum((ref - rel[None]) ** 2, axis=1)
-            return int(self.baseline.curve_labels[np.argmin(self.sums / (n + 1))])
+            mean_sq = self.sums / (n + 1)
+            label = int(self.baseline.curve_labels[np.argmin(mean_sq)])
+            if not self.probabilities:
+                return label, None
+            scores = np.full(self.n_classes, -np.inf)
+            scores[self.classes] = -np.minimum.reduceat(mean_sq[self.order], self.starts)
+            return label, scores
         pos = x if kind in ("end-point", "minimum-jerk") else rel
         self.window = [*self.window[-k:], pos]  # positions n - k .. n (fewer near the start)
         then = self.window[0]
@@ -453,7 +481,8 @@ class BaselineStream:
             start = self.first if kind == "minimum-jerk" else np.zeros(3)
             step = (pos - then) / steps
             ahead = minimum_jerk_rows(pos, step, start, n, k, k, self.ends)
-        return int(np.argmin(np.linalg.norm(ahead[None] - self.ends, axis=1)))
+        scores = -np.sum((ahead[None] - self.ends) ** 2, axis=1)
+        return int(np.argmax(scores)), scores
 
     def catch_up(self, samples: np.ndarray) -> np.ndarray:
         """:meth:`update` with each of ``samples`` ``(k, 3)`` in turn; the last ``p``."""
@@ -462,14 +491,18 @@ class BaselineStream:
         return self.p.copy()
 
 
-def open_model(path, n_slots: int | None = None, workcell=None):
+def open_model(path, n_slots: int | None = None, workcell=None, probabilities: bool = False):
     """The streaming model in the file at ``path``: a network's :class:`StreamingPredictor` or a
-    fitted baseline's :class:`BaselineStream`, refused as ``StreamingPredictor.from_checkpoint``
-    refuses a network (another class count, another frame, slots in another order)."""
+    fitted baseline's :class:`BaselineStream` (with ``probabilities``, the rule's p; else always
+    sure), refused as ``StreamingPredictor.from_checkpoint`` refuses a network (another class
+    count, another frame, slots in another order)."""
     ckpt = checkpoint.read(path)
     if ckpt["format"] != baselines.FORMAT:
         return StreamingPredictor.from_checkpoint(path, n_slots, workcell)
-    stream = BaselineStream(baselines.from_dict(ckpt))
+    try:
+        stream = BaselineStream(baselines.from_dict(ckpt), probabilities)
+    except ValueError as exc:  # a file fit before the rules had probabilities
+        raise ValueError(f"{path}: {exc} (or set intent.rule_probabilities: false)") from exc
     frame = "" if workcell is None else baseline_frame_problem(stream.baseline, workcell)
     _refuse_unfit(path, stream.n_classes, ckpt["class_names"], frame, n_slots, workcell)
     return stream
@@ -505,9 +538,19 @@ def baseline_note(*names: str) -> str:
     )
 
 
-def file_baseline_note(path, name: str | None = None) -> str:
-    """:func:`baseline_note` where the file at ``path`` (called ``name``) holds a fitted baseline
-    ("" for a network, or where the file cannot be read: loading it says why)."""
+def probabilities_note(name: str) -> str:
+    """What a user is told where the baseline ``name`` drives the cell with probabilities."""
+    return (
+        f"note: {name} is a rule, not a network: its p is the softmax of its scores at the "
+        "scale fit on its training file (intent.rule_probabilities: true), so the prediction "
+        "threshold and the worker's habits weigh it as a network's"
+    )
+
+
+def file_baseline_note(path, name: str | None = None, probabilities: bool = False) -> str:
+    """:func:`baseline_note` (with ``probabilities``, :func:`probabilities_note`) where the file
+    at ``path`` (called ``name``) holds a fitted baseline ("" for a network, or where the file
+    cannot be read: loading it says why)."""
     try:
         ckpt = checkpoint.read(path)
     except checkpoint.CheckpointError:
@@ -515,7 +558,8 @@ def file_baseline_note(path, name: str | None = None) -> str:
     if ckpt["format"] != baselines.FORMAT:
         return ""
     name, kind = str(name or path), str(ckpt.get("kind"))
-    return baseline_note(name if name == kind else f"{name} ({kind})")
+    told = name if name == kind else f"{name} ({kind})"
+    return probabilities_note(told) if probabilities else baseline_note(told)
 
 
 def baseline_frame_problem(baseline: baselines.Baseline, workcell) -> str:
