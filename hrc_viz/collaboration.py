@@ -21,7 +21,11 @@ config trained on six people of the diverse population), or the ``oracle``
 ``hrc_viz.intent.baselines`` (``end-point``, ``minimum-jerk``, ...) fit on a
 training file (``--train``, split 1's by default) and streamed one sample at
 a time (``BaselineStream``): does the network pay off over a simple rule in
-the cell, not only in an accuracy table?  The slot policy is one of
+the cell, not only in an accuracy table?  A rule is always sure (p = 1 for the
+slot it names); with ``+p`` after its name (``end-point+p``) it gives
+probabilities instead, the softmax of its scores at the scale fit on the same
+file, so the confidence threshold and the worker's habits weigh it as they
+weigh a network.  The slot policy is one of
 ``hrc_viz.policy``'s.
 
 **What a conflict costs.**  Under both models the robot meets a hand in its
@@ -97,7 +101,9 @@ from hrc_viz.supervisor.loop import STAND_STILL
 from hrc_viz.sweep import LOCAL, ray_address
 from hrc_viz.workcell import slot_names_note, slot_order_problem
 
-MODELS = ("none", *ALL, *BASELINES, "oracle")
+PROBABILITIES = "+p"  # after a rule's name: streamed with probabilities, not always sure
+RULES = (*BASELINES, *(f"{kind}{PROBABILITIES}" for kind in BASELINES))
+MODELS = ("none", *ALL, *RULES, "oracle")
 WORKERS = ("avoiding", "own-order")
 CONFLICT_MODELS = ("costly", "free")
 FIXED = "fixed"  # the slot policy shown for the model "none" (the fixed plan)
@@ -310,26 +316,31 @@ def intent_model(
         return OracleIntent(source, n_slots)
     from hrc_viz.intent.streaming import BaselineStream, StreamingPredictor
 
-    if model in BASELINES:
-        if not fitted or model not in fitted:
+    if kind := rule_kind(model):
+        if not fitted or kind not in fitted:
+            raise ValueError(f"the {kind} baseline is fit on a training file (--train): none given")
+        if len(fitted[kind].class_names) != n_slots:
             raise ValueError(
-                f"the {model} baseline is fit on a training file (--train): none given"
-            )
-        if len(fitted[model].class_names) != n_slots:
-            raise ValueError(
-                f"the {model} baseline names {len(fitted[model].class_names)} classes but the "
+                f"the {kind} baseline names {len(fitted[kind].class_names)} classes but the "
                 f"workcell has {n_slots} slots"
             )
-        return BaselineStream(fitted[model])
+        return BaselineStream(fitted[kind], probabilities=model.endswith(PROBABILITIES))
 
     return StreamingPredictor.from_checkpoint(model_file(model, models_dir), n_slots)
 
 
+def rule_kind(model: str) -> str | None:
+    """The baseline the model ``model`` streams (``end-point`` for ``end-point+p`` too); None
+    where it is not a rule."""
+    return model.removesuffix(PROBABILITIES) if model in RULES else None
+
+
 def fit_baselines(models: list[str], train: Dataset | None) -> dict:
-    """The baselines among ``models``, fit on ``train`` (kind -> Baseline; {} where none is named)."""
+    """The baselines among ``models``, fit on ``train`` (kind -> Baseline; {} where none is
+    named); a rule named with and without ``+p`` is fit once."""
     from hrc_viz.intent import baselines
 
-    kinds = [m for m in dict.fromkeys(models) if m in BASELINES]
+    kinds = [k for k in dict.fromkeys(rule_kind(m) for m in models) if k]
     if kinds and train is None:
         raise ValueError(f"the {kinds[0]} baseline is fit on a training file (--train): none given")
     return {kind: baselines.fit(kind, train) for kind in kinds}
@@ -472,10 +483,10 @@ def _init_worker(config: str | None, test: str, models_dir: str, train: str | No
 def _run_in_worker(cell: Cell, duration: float) -> dict:
     st = _WORKER_STATE
     fitted = st["fitted"]
-    if cell.model in BASELINES and cell.model not in fitted:
+    if (kind := rule_kind(cell.model)) and kind not in fitted:
         if st["train"] is not None and "train_set" not in st:
             st["train_set"] = load(st["train"])  # once a process, for all its baselines
-        fitted.update(fit_baselines([cell.model], st.get("train_set")))
+        fitted.update(fit_baselines([kind], st.get("train_set")))
     return run_cell(
         st["cfg"], st["test"], cell, duration, st["models_dir"], st["motions"], fitted
     ).to_dict()
@@ -524,7 +535,7 @@ def benchmark(
     }
 
     def settings_of(cell: Cell) -> dict:  # a baseline's cell is done only if fit on this file
-        return {**settings, "train": train} if cell.model in BASELINES else settings
+        return {**settings, "train": train} if rule_kind(cell.model) else settings
 
     results: dict[str, CellResult] = {}
     todo = []
@@ -726,15 +737,20 @@ MARKERS = {
     "minimum-jerk": "cross",
     "minimum-jerk-start": "plus",
 }
+MARKERS.update({f"{k}{PROBABILITIES}": f"{MARKERS[k]}-dot" for k in BASELINES})  # +p: a dot in it
 
 
 def _marker(image: np.ndarray, at: tuple[int, int], shape: str, colour) -> None:
     """A filled marker of about 12 px at ``at``: circle, square, triangle, down (a triangle
     pointing down) or diamond; ``open-`` before one of them draws its outline only; cross
-    (an x) or plus."""
+    (an x) or plus; ``-dot`` after any of them adds a dot in its middle."""
     import cv2
 
     x, y = at
+    if shape.endswith("-dot"):
+        _marker(image, at, shape.removesuffix("-dot"), colour)
+        cv2.circle(image, (x, y), 2, colour, -1, cv2.LINE_AA)
+        return
     if shape in ("cross", "plus"):
         arms = {
             "cross": [((-6, -6), (6, 6)), ((-6, 6), (6, -6))],
@@ -875,8 +891,8 @@ def main(argv: list[str] | None = None) -> int:
         nargs="+",
         choices=MODELS,
         default=["none", "lstm", "oracle"],
-        help="intention models: none, the shipped networks, the baselines (fit on --train), "
-        "the oracle (default: none lstm oracle)",
+        help="intention models: none, the shipped networks, the baselines (fit on --train; "
+        "with +p, end-point+p, with probabilities), the oracle (default: none lstm oracle)",
     )
     bm.add_argument(
         "--train",
@@ -944,14 +960,14 @@ def main(argv: list[str] | None = None) -> int:
         if problem := hand_frame_problem(test, Workcell.from_config(cfg.workcell), args.test):
             raise ValueError(problem)
         train = None
-        if any(m in BASELINES for m in args.models):
+        if any(rule_kind(m) for m in args.models):
             train = _training_file(args.train, test, slots)
         fitted = fit_baselines(args.models, train)
         for kind, baseline in fitted.items():
             if problem := baseline_frame_problem(baseline, Workcell.from_config(cfg.workcell)):
                 raise ValueError(f"{kind} fit on {args.train}: {problem}")
-        if fitted:
-            print(baseline_note(*fitted))
+        if sure := [m for m in dict.fromkeys(args.models) if m in BASELINES]:
+            print(baseline_note(*sure))
         for model in args.models:  # a missing or unfit model file is refused before any cell runs
             predictor = intent_model(model, None, test.n_classes, Path(args.models_dir), fitted)
             if model in ALL:  # a network: did it learn from reaches like those the cell gives?

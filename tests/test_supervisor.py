@@ -194,6 +194,44 @@ def test_a_fitted_baseline_is_the_supervisors_model_and_names_each_reachs_slot()
     assert not [e for e in sup.events if e.kind == "model_unfit"]  # fit at the hand's 30 Hz
 
 
+def test_a_fitted_baseline_with_probabilities_names_each_reachs_slot_less_than_sure():
+    """The same reaches with the rule's probabilities (``BaselineStream(probabilities=True)``,
+    as ``intent.rule_probabilities`` and the benchmark's ``+p`` stream it): the last prediction
+    before each placement is its slot, each at a p between the threshold and 1."""
+    from hrc_viz.intent import baselines
+    from hrc_viz.intent.streaming import BaselineStream
+
+    rule = BaselineStream(baselines.fit("end-point", load(DEMO)), probabilities=True)
+    sup = supervisor(predictor=rule)
+    path = np.concatenate([hand_path(1), hand_path(2), hand_path(3)])
+    run(sup, VirtualHand.scripted(path, RATE), len(path) / RATE)
+    said = [(e.kind, e.slot) for e in sup.events if e.kind in ("prediction", "human_place")]
+    placed = [j for j, (kind, _) in enumerate(said) if kind == "human_place"]
+    assert [said[j][1] for j in placed] == [1, 2, 3]
+    assert all(said[j - 1] == ("prediction", said[j][1]) for j in placed), said
+    told = [e.p for e in sup.events if e.kind == "prediction"]
+    confidence = CFG.supervisor.prediction_confidence
+    assert told and all(confidence <= p < 1.0 for p in told), told
+
+
+def test_the_benchmarks_rule_with_p_is_the_same_fit_streamed_with_its_probabilities():
+    """``end-point+p`` in the benchmark: the baseline fit once for both names, streamed with
+    probabilities under ``+p`` only; a name that is no rule is refused."""
+    from hrc_viz.collaboration import MODELS, fit_baselines, intent_model, rule_kind
+    from hrc_viz.intent.shipped import MODELS_DIR
+
+    fitted = fit_baselines(["none", "end-point", "end-point+p", "lstm"], load(DEMO))
+    assert list(fitted) == ["end-point"]
+    sure = intent_model("end-point", None, 4, MODELS_DIR, fitted)
+    with_p = intent_model("end-point+p", None, 4, MODELS_DIR, fitted)
+    assert not sure.probabilities and with_p.probabilities
+    assert sure.baseline is with_p.baseline
+    assert rule_kind("lstm") is None and rule_kind("minimum-jerk+p") == "minimum-jerk"
+    assert "lstm+p" not in MODELS
+    with pytest.raises(ValueError, match="unknown model 'lstm\\+p'"):
+        intent_model("lstm+p", None, 4, MODELS_DIR, fitted)
+
+
 def test_the_web_apps_line_on_an_unfit_model_says_when_a_model_picked_since_takes_over():
     """The Model panel's "not used" line stays while the unfit model still has the motion, and
     says that the model picked since takes over at the next reach; then it is gone."""
