@@ -327,11 +327,13 @@ def _load_model(path: Path, n_slots: int, cfg):
     )
 
     try:  # a network, or a fitted baseline (python -m hrc_viz.intent train --arch end-point ...)
-        predictor = open_model(path, n_slots, Workcell.from_config(cfg.workcell))
+        predictor = open_model(
+            path, n_slots, Workcell.from_config(cfg.workcell), cfg.intent.rule_probabilities
+        )
     except ValueError as exc:
         raise ValueError(f"{exc} (use --no-model to run without intention recognition)") from exc
-    if note := file_baseline_note(path):
-        print(note, flush=True)  # it runs, always sure of the slot it names
+    if note := file_baseline_note(path, None, cfg.intent.rule_probabilities):
+        print(note, flush=True)  # it runs: always sure of the slot it names, or with its p
     if note := file_start_note(path, cfg.onset.rest_lookback):
         print(note, flush=True)  # it runs, but on reaches that begin unlike those it learnt from
     if note := file_slot_note(path, Workcell.from_config(cfg.workcell)):

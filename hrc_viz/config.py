@@ -312,6 +312,7 @@ class IntentConfig:
     ] = spec()
     prep_mode: PrepMode = spec()
     tf_attention: TfAttention = spec()
+    rule_probabilities: bool = spec()
     adapt: AdaptConfig = spec()
     model: IntentModelConfig = spec()
     train: IntentTrainConfig = spec()

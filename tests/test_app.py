@@ -116,19 +116,52 @@ def moved_model(tmp_path, shift, mode=None):
 
 
 def test_a_fitted_baseline_drives_the_headless_app_and_says_it_is_always_sure(tmp_path):
-    """``train --arch minimum-jerk`` on the demo's reaches, then ``app.py --model`` that file:
-    the rule predicts demo trajectory 0's slot (slot_2) and the robot keeps out of it; the
-    note says the threshold holds none of its slots back."""
+    """``train --arch minimum-jerk`` on the demo's reaches, then ``app.py --model`` that file
+    with ``intent.rule_probabilities: false``: the rule predicts demo trajectory 0's slot
+    (slot_2) and the robot keeps out of it; the note says the threshold holds none of its
+    slots back."""
+    model = tmp_path / "minimum-jerk.pt"
+    proc = run("-m", "hrc_viz.intent", "train", "--data", "assets/demo_recordings.npz", "--arch",
+               "minimum-jerk", "--out", str(model))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    (tmp_path / "sure.yaml").write_text("intent:\n  rule_probabilities: false\n")
+    sure = ("--config", str(tmp_path / "sure.yaml"))
+    proc = run("app.py", "--headless", *sure, "--model", str(model), "--trajectory", "0")
+    assert proc.returncode == 0, proc.stderr
+    assert f"note: {model} (minimum-jerk) is a rule, not a network" in proc.stdout
+    assert "trajectory 0 (slot_2): predicted slot_2; worker placed in slot_2" in proc.stdout
+    events = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    assert 1 not in [e["slot"] for e in events if e["event"] == "robot_place"]
+
+
+def test_a_fitted_baseline_with_probabilities_drives_the_app_and_an_older_file_is_refused(tmp_path):
+    """By default (``intent.rule_probabilities: true``) the rule's p drives the headless app:
+    the note says so, and the robot keeps out of the worker's slot (slot_2 for demo
+    trajectory 0); a rule's file without a scale (written before the rules had
+    probabilities) is refused, naming what to do, and runs always sure with the key false."""
+    import torch
+
     model = tmp_path / "minimum-jerk.pt"
     proc = run("-m", "hrc_viz.intent", "train", "--data", "assets/demo_recordings.npz", "--arch",
                "minimum-jerk", "--out", str(model))  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     proc = run("app.py", "--headless", "--model", str(model), "--trajectory", "0")
     assert proc.returncode == 0, proc.stderr
-    assert f"note: {model} (minimum-jerk) is a rule, not a network" in proc.stdout
+    assert f"note: {model} (minimum-jerk) is a rule, not a network: its p is" in proc.stdout
     assert "trajectory 0 (slot_2): predicted slot_2; worker placed in slot_2" in proc.stdout
     events = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
     assert 1 not in [e["slot"] for e in events if e["event"] == "robot_place"]
+    old = torch.load(model, weights_only=False)
+    del old["scale"]
+    torch.save(old, tmp_path / "old.pt")
+    proc = run("app.py", "--headless", "--model", str(tmp_path / "old.pt"), "--trajectory", "0")
+    assert proc.returncode == 2
+    assert "fit before the rules had probabilities" in proc.stderr
+    assert "intent.rule_probabilities: false" in proc.stderr and "--no-model" in proc.stderr
+    (tmp_path / "sure.yaml").write_text("intent:\n  rule_probabilities: false\n")
+    sure = ("--config", str(tmp_path / "sure.yaml"))
+    proc = run("app.py", "--headless", *sure, "--model", str(tmp_path / "old.pt"))
+    assert proc.returncode == 0, proc.stderr  # always sure, it needs no scale
 
 
 def test_a_model_from_another_frame_is_refused(tmp_path):

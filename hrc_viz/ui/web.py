@@ -125,8 +125,9 @@ class WebApp:
         light(self.server, cfg.app.lighting)
         cell = Workcell.from_config(cfg.workcell)
         self.scene = WorkcellScene(self.server, cell)
+        rules_p = cfg.intent.rule_probabilities  # a fitted baseline: with its p, or always sure
         predictors = {
-            name: (lambda p=path: open_model(p, cell.n_slots, cell))
+            name: (lambda p=path: open_model(p, cell.n_slots, cell, rules_p))
             for name, path in model_files.items()
         }
         predictors["none"] = None
@@ -135,7 +136,7 @@ class WebApp:
             found = (
                 file_start_note(path, cfg.onset.rest_lookback, name),
                 file_slot_note(path, cell, name),
-                file_baseline_note(path, name),
+                file_baseline_note(path, name, rules_p),
             )
             return "  \n".join(n for n in found if n)
 

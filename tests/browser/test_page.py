@@ -187,30 +187,45 @@ def test_a_model_that_learnt_from_reaches_begun_mid_motion_says_so_while_it_is_c
         web.server.stop()
 
 
+@pytest.mark.parametrize("probabilities", [False, True], ids=["sure", "with-p"])
 def test_a_fitted_baseline_picked_from_the_menu_says_it_is_a_rule_and_drives_the_cell(
-    browser, tmp_path
+    browser, tmp_path, probabilities
 ):
     """``python app.py --model runs/end-point.pt`` puts a rule in the Model menu: picked as a
     person picks it, the panel says that the threshold holds none of its slots back, and the
-    replayed reach's prediction is a slot at p = 1.00 (a network's is seldom so sure)."""
+    replayed reach's prediction is a slot at p = 1.00 (a network's is seldom so sure).  With
+    ``intent.rule_probabilities: true`` the panel says its p is a softmax, and the prediction
+    shown is below 1."""
+    import dataclasses
+    import re
+
+    from hrc_viz.config import load_config
     from hrc_viz.data import load
     from hrc_viz.intent import baselines
     from hrc_viz.intent.shipped import shipped_models
 
+    cfg = load_config()
+    cfg = dataclasses.replace(
+        cfg, intent=dataclasses.replace(cfg.intent, rule_probabilities=probabilities)
+    )
     baselines.save(tmp_path / "end-point.pt", baselines.fit("end-point", load(ROOT / DEMO)))
-    web = make_app(models={"end-point": tmp_path / "end-point.pt", **shipped_models()})
+    web = make_app(models={"end-point": tmp_path / "end-point.pt", **shipped_models()}, cfg=cfg)
     try:
         web.loop.start()
         page = open_page(browser, web)
         page.get_by_label("Intention model").click()
         page.get_by_role("option", name="end-point", exact=True).click()
-        said = "note: end-point is a rule, not a network"
-        wait_until(lambda: page.get_by_text(said).count() == 1, 30, "the rule's note")
+        said = "note: end-point is a rule, not a network" + (
+            ": its p is the softmax" if probabilities else ""
+        )
+        wait_until(lambda: page.get_by_text(said, exact=False).count() == 1, 30, "the rule's note")
         from hrc_viz.intent.streaming import BaselineStream
 
         def the_rules_prediction_shown() -> bool:  # the rule takes over at the next onset
-            in_use = isinstance(web.loop.supervisor.intent.model, BaselineStream)
-            return in_use and "(p = 1.00)" in status_text(page)
+            model = web.loop.supervisor.intent.model
+            in_use = isinstance(model, BaselineStream) and model.probabilities == probabilities
+            shown = [float(v) for v in re.findall(r"\(p = ([0-9.]+)\)", status_text(page))]
+            return in_use and any((v < 1.0) == probabilities for v in shown)
 
         wait_until(the_rules_prediction_shown, 90, "the rule's prediction in the status")
         screenshot(page, tmp_path / "rule.png")
