@@ -48,8 +48,8 @@ def _streaming_at(
 def _baseline_rows(lstm_t: float) -> list[Row]:
     """Each baseline streamed (``BaselineStream``): the mean update over a reach of N samples,
     fit on 890 reaches of 4 classes (split 1's training set's size: the nearest-neighbour rule's
-    work grows with it), beside the paper LSTM's update in the same run (ratio: how many
-    times the rule's that is)."""
+    work grows with it), always sure and with probabilities (``+p``), beside the paper LSTM's
+    update in the same run (ratio: how many times the rule's that is)."""
     from hrc_viz.data.format import from_trajectories
     from hrc_viz.intent import baselines
     from hrc_viz.intent.streaming import BaselineStream
@@ -66,24 +66,26 @@ def _baseline_rows(lstm_t: float) -> list[Row]:
     reach = np.r_[reach, np.repeat(reach[-1:], max(0, N - len(reach)), axis=0)][:N]
     rows = []
     for kind in baselines.BASELINES:
-        stream = BaselineStream(baselines.fit(kind, train))
+        fitted = baselines.fit(kind, train)
+        for probabilities, name in ((False, kind), (True, f"{kind}+p")):  # +p: with its p
+            stream = BaselineStream(fitted, probabilities)
 
-        def one_reach(stream=stream) -> None:
-            stream.reset()
-            for c in reach:
-                stream.update(c)
+            def one_reach(stream=stream) -> None:
+                stream.reset()
+                for c in reach:
+                    stream.update(c)
 
-        t = median_time(one_reach, number=1, repeat=11, warmup=1) / N
-        rows.append(
-            Row(
-                f"intent_stream_baseline_{kind} (mean update, n={N})",
-                t * 1e3,
-                "ms",
-                None,
-                lstm_t * 1e3,
-                lstm_t / t,
+            t = median_time(one_reach, number=1, repeat=11, warmup=1) / N
+            rows.append(
+                Row(
+                    f"intent_stream_baseline_{name} (mean update, n={N})",
+                    t * 1e3,
+                    "ms",
+                    None,
+                    lstm_t * 1e3,
+                    lstm_t / t,
+                )
             )
-        )
     return rows
 
 
