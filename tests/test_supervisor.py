@@ -175,15 +175,18 @@ def test_a_model_of_another_rate_is_not_used_and_the_log_says_so():
     assert predictions(None)[:2] == ([1, 1], [])  # a model that does not say its rate is used
 
 
-def test_a_fitted_baseline_is_the_supervisors_model_and_names_each_reachs_slot():
+@pytest.mark.parametrize("probabilities", [False, True], ids=["sure", "with-p"])
+def test_a_fitted_baseline_is_the_supervisors_model_and_names_each_reachs_slot(probabilities):
     """The end-point rule fit on the demo's reaches, streamed (``BaselineStream``): the hand
     goes to slots 1, 2, 3 and the supervisor's last prediction before each placement is its
     slot (in the reach to slot 3 the rule first names slot 2, nearest where the hand is
-    going at first: at p = 1 the threshold holds none of its slots back)."""
+    going at first: at p = 1 the threshold holds none of its slots back).  With its
+    probabilities (as ``intent.rule_probabilities`` and the benchmark's ``+p`` stream it) the
+    same, each prediction at a p between the threshold and 1."""
     from hrc_viz.intent import baselines
     from hrc_viz.intent.streaming import BaselineStream
 
-    rule = BaselineStream(baselines.fit("end-point", load(DEMO)))
+    rule = BaselineStream(baselines.fit("end-point", load(DEMO)), probabilities)
     sup = supervisor(predictor=rule)
     path = np.concatenate([hand_path(1), hand_path(2), hand_path(3)])
     run(sup, VirtualHand.scripted(path, RATE), len(path) / RATE)
@@ -192,26 +195,12 @@ def test_a_fitted_baseline_is_the_supervisors_model_and_names_each_reachs_slot()
     assert [said[j][1] for j in placed] == [1, 2, 3]
     assert all(said[j - 1] == ("prediction", said[j][1]) for j in placed), said
     assert not [e for e in sup.events if e.kind == "model_unfit"]  # fit at the hand's 30 Hz
-
-
-def test_a_fitted_baseline_with_probabilities_names_each_reachs_slot_less_than_sure():
-    """The same reaches with the rule's probabilities (``BaselineStream(probabilities=True)``,
-    as ``intent.rule_probabilities`` and the benchmark's ``+p`` stream it): the last prediction
-    before each placement is its slot, each at a p between the threshold and 1."""
-    from hrc_viz.intent import baselines
-    from hrc_viz.intent.streaming import BaselineStream
-
-    rule = BaselineStream(baselines.fit("end-point", load(DEMO)), probabilities=True)
-    sup = supervisor(predictor=rule)
-    path = np.concatenate([hand_path(1), hand_path(2), hand_path(3)])
-    run(sup, VirtualHand.scripted(path, RATE), len(path) / RATE)
-    said = [(e.kind, e.slot) for e in sup.events if e.kind in ("prediction", "human_place")]
-    placed = [j for j, (kind, _) in enumerate(said) if kind == "human_place"]
-    assert [said[j][1] for j in placed] == [1, 2, 3]
-    assert all(said[j - 1] == ("prediction", said[j][1]) for j in placed), said
     told = [e.p for e in sup.events if e.kind == "prediction"]
     confidence = CFG.supervisor.prediction_confidence
-    assert told and all(confidence <= p < 1.0 for p in told), told
+    if probabilities:
+        assert told and all(confidence <= p < 1.0 for p in told), told
+    else:
+        assert told and all(p == 1.0 for p in told), told
 
 
 def test_the_benchmarks_rule_with_p_is_the_same_fit_streamed_with_its_probabilities():
