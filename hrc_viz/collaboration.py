@@ -737,19 +737,25 @@ MARKERS = {
     "minimum-jerk": "cross",
     "minimum-jerk-start": "plus",
 }
-MARKERS.update({f"{k}{PROBABILITIES}": f"{MARKERS[k]}-dot" for k in BASELINES})  # +p: a dot in it
+# +p: the rule's marker with a dot in it (a ring round the cross and the plus)
+MARKERS.update({f"{k}{PROBABILITIES}": f"{MARKERS[k]}-dot" for k in BASELINES})
 
 
 def _marker(image: np.ndarray, at: tuple[int, int], shape: str, colour) -> None:
     """A filled marker of about 12 px at ``at``: circle, square, triangle, down (a triangle
     pointing down) or diamond; ``open-`` before one of them draws its outline only; cross
-    (an x) or plus; ``-dot`` after any of them adds a dot in its middle."""
+    (an x) or plus; ``-dot`` after any of them adds a dot in its middle (a ring round a
+    cross or a plus, where a dot would vanish in the arms)."""
     import cv2
 
     x, y = at
     if shape.endswith("-dot"):
-        _marker(image, at, shape.removesuffix("-dot"), colour)
-        cv2.circle(image, (x, y), 2, colour, -1, cv2.LINE_AA)
+        shape = shape.removesuffix("-dot")
+        _marker(image, at, shape, colour)
+        if shape in ("cross", "plus"):
+            cv2.circle(image, (x, y), 9, colour, 1, cv2.LINE_AA)
+        else:
+            cv2.circle(image, (x, y), 2, colour, -1, cv2.LINE_AA)
         return
     if shape in ("cross", "plus"):
         arms = {
