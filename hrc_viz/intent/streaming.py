@@ -393,9 +393,8 @@ class BaselineStream:
     ``prediction_hold_samples`` does (the README's collaboration benchmark measures what that
     costs).  With ``probabilities``, ``p`` is :meth:`Baseline.probabilities`' (the softmax of
     the rule's scores, surer the farther the hand has come, at the scale fit on its training
-    set), so the threshold, the
-    ``confidence`` policy's risk and Bayes' rule with the worker's habits weigh it as they
-    weigh a network's.  Each update costs one sample's work, not the prefix's: the
+    set), so the threshold, the ``confidence`` policy's risk and Bayes' rule with the worker's
+    habits weigh it as they weigh a network's.  Each update costs one sample's work, not the prefix's: the
     nearest-neighbour and class-mean rules keep each reference curve's running sum of squared
     distances, and the others need the hand now, its first valid sample and where it was
     ``HORIZON`` s ago.  The class named after every sample is
@@ -417,7 +416,7 @@ class BaselineStream:
         self.common = int(np.argmax(self.shares))
         if self.kind == "heading":
             self.unit_ends = ends / np.linalg.norm(ends, axis=1, keepdims=True)
-        # nearest-neighbour's classes: its curves in class order, where each class's begin
+        # the curve rules' classes: their curves in class order, and where each class begins
         labels = np.asarray(baseline.curve_labels)
         self.order = np.argsort(labels, kind="stable")
         self.classes, self.starts = np.unique(labels[self.order], return_index=True)
