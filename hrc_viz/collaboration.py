@@ -89,7 +89,7 @@ from tqdm import tqdm
 from hrc_viz.cli import run_command
 from hrc_viz.config import Config, load_config
 from hrc_viz.data import Dataset, DatasetError, load
-from hrc_viz.intent.baselines import BASELINES
+from hrc_viz.intent.baselines import BASELINES, SCALE_FIT
 from hrc_viz.intent.shipped import ALL, MODELS_DIR, model_file
 from hrc_viz.onset import Phase
 from hrc_viz.policy import POLICIES, make_policy
@@ -535,7 +535,11 @@ def benchmark(
     }
 
     def settings_of(cell: Cell) -> dict:  # a baseline's cell is done only if fit on this file
-        return {**settings, "train": train} if rule_kind(cell.model) else settings
+        if not rule_kind(cell.model):
+            return settings
+        # and a rule's p only if its scale was fit as it is now
+        scale = {"scale_fit": SCALE_FIT} if cell.model.endswith(PROBABILITIES) else {}
+        return {**settings, "train": train, **scale}
 
     results: dict[str, CellResult] = {}
     todo = []

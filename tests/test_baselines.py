@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from test_data_cli import reaches
@@ -299,25 +301,40 @@ def test_a_streamed_rule_with_probabilities_gives_its_offline_probabilities(data
 
 def _cross_entropy(model, ds, scale) -> float:
     """Mean -log p(true class) over every prefix of ``ds`` with ``softmax((a + b d) scores)``, as
-    ``fit_scale`` counts it (nearest-neighbour without each trajectory's own curve)."""
+    ``fit_scale`` counts it: each person's reaches scored by the rule fit on the other people's
+    (``ds`` names 2+ people, each needed by no class alone), else by ``model`` itself
+    (nearest-neighbour without each trajectory's own curve)."""
     out = []
     a, b = scale
-    for j, (traj, y) in enumerate(zip(ds.trajectories(), ds.labels)):
-        nn = model.kind == "nearest-neighbour"
-        s, still, _, far = model.scores(traj, exclude=j if nn else None)
-        keep = ~still & np.isfinite(s[:, y])
-        p = baselines.softmax_rows((a + b * far[keep])[:, None] * s[keep])
-        out.append(-np.log(np.maximum(p[:, y], 1e-300)))
+    people = [None] if ds.subject is None else sorted(set(ds.subject.tolist()))
+    for person in people:
+        if person is None:
+            rule, idx = model, range(len(ds))
+        else:
+            rule = baselines.references(model.kind, ds.subset(np.flatnonzero(ds.subject != person)))
+            idx = np.flatnonzero(ds.subject == person)
+        for j in idx:
+            traj, y = ds.trajectory(j), int(ds.labels[j])
+            own = person is None and model.kind == "nearest-neighbour"
+            s, still, _, far = rule.scores(traj, exclude=j if own else None)
+            keep = ~still & np.isfinite(s[:, y])
+            p = baselines.softmax_rows((a + b * far[keep])[:, None] * s[keep])
+            out.append(-np.log(np.maximum(p[:, y], 1e-300)))
     return float(np.mean(np.concatenate(out)))
 
 
 @pytest.mark.parametrize("kind", BASELINES)
-def test_a_rules_scale_is_the_one_that_fits_its_training_set_best(data, kind):
-    """The fitted ``(a, b)`` gives a lower cross-entropy on the training prefixes than either
-    factor half or twice as large, or than either raised from 0 where it is 0 (by a fifth of
-    the factor at the median distance); and far lower than the best single factor's
-    (``b = 0``) for the rules that read where the hand is going."""
+@pytest.mark.parametrize("named", [True, False], ids=["people", "no-subject"])
+def test_a_rules_scale_is_the_one_that_fits_best(data, kind, named):
+    """The fitted ``(a, b)`` gives a lower cross-entropy on the prefixes it is fit on (each
+    person's reaches scored by the rule fit on the other people's; without ``subject``, the
+    training reaches themselves) than either factor half or twice as large, or than either
+    raised from 0 where it is 0 (by a fifth of the factor at the median distance); and far lower
+    than the best single factor's (``b = 0``) for the rules that read where the hand is going."""
+    if not named:
+        data = dataclasses.replace(data, subject=None)
     model = baselines.fit(kind, data)
+    assert model.scale_people == (3 if named else 0)
     a, b = model.scale
     best = _cross_entropy(model, data, (a, b))
     median = float(np.median(np.concatenate([model.scores(t)[3] for t in data.trajectories()])))
@@ -349,3 +366,69 @@ def test_a_rules_scale_is_saved_and_a_file_without_one_is_refused_probabilities(
     for call in (lambda: before.probabilities(traj), lambda: BaselineStream(before, True)):
         with pytest.raises(ValueError, match="fit it again, python -m hrc_viz.intent train"):
             call()
+
+
+def _people(n_people: int, per_class: int, seed: int, first: int = 0):
+    """Reaches to 4 targets at 60 Hz by people unlike each other: each starts from a place of
+    their own (4 cm apart), bows their path their own way and moves at their own pace."""
+    from hrc_viz.data.format import from_trajectories
+
+    rng = np.random.default_rng(seed)
+    trajs, labels, subjects = [], [], []
+    for person in range(first, first + n_people):
+        start = rng.normal(0.0, 0.04, 3)
+        bow = rng.normal(0.0, 0.05, 3)
+        pace = rng.uniform(0.7, 1.5)
+        for k in range(4):
+            goal = np.array([0.5, 0.12 * (k - 1.5), 0.0])
+            for _ in range(per_class):
+                n = int(60 * pace * rng.uniform(0.9, 1.1))
+                s = np.linspace(0.0, 1.0, n)[:, None]
+                s = s**2 * (3 - 2 * s)  # smooth start and stop
+                path = start + s * (goal - start) + np.sin(np.pi * s) * bow
+                trajs.append(path + rng.normal(0, 0.002, (n, 3)))
+                labels.append(k)
+                subjects.append(person)
+    names = [f"target_{k}" for k in range(4)]
+    return from_trajectories(trajs, labels, names, 60.0, subject=np.array(subjects))
+
+
+def _mean_cross_entropy(model, ds) -> float:
+    """Mean -log p(true class) of ``model.probabilities`` over every sample of ``ds``."""
+    out = [
+        -np.log(np.maximum(model.probabilities(t)[:, int(y)], 1e-300))
+        for t, y in zip(ds.trajectories(), ds.labels)
+    ]
+    return float(np.mean(np.concatenate(out)))
+
+
+@pytest.mark.parametrize("kind", ["nearest-neighbour", "class-mean"])
+def test_a_rules_scale_fit_across_people_fits_new_people_better(kind):
+    """Fit across people (each scored by the rule fit on the others), a rule's p fits two new
+    people better than fit on the training people's own reaches (the file without ``subject``),
+    where it is too sure: nearest-neighbour's nearest curve is then a reach of the same person
+    (here its cross-entropy on the new people 1.2 against 18; the end-point rules, which
+    average over everyone, change little either way)."""
+    train, new = _people(5, 4, seed=0), _people(2, 4, seed=1, first=5)
+    across = baselines.fit(kind, train)
+    within = baselines.fit(kind, dataclasses.replace(train, subject=None))
+    assert (across.scale_people, within.scale_people) == (5, 0)
+    a, w = _mean_cross_entropy(across, new), _mean_cross_entropy(within, new)
+    assert a < w
+
+
+def test_a_person_a_class_needs_is_not_held_out_and_one_person_is_fit_on_itself(data):
+    """A person without whom a class would have no reach is not held out (the rule fit on the
+    others could not name it); where no one can be, the rule scores its own training reaches."""
+    only = np.flatnonzero((data.labels != 0) | (data.subject == 2))  # class 0: person 2's alone
+    some = data.subset(only)
+    rows = baselines.scale_rows(baselines.references("end-point", some), some)
+    assert rows[3] == 2 and len(rows[0]) == sum(
+        len(some.trajectory(j)) for j in np.flatnonzero(some.subject != 2)
+    )
+    one = data.subset(np.flatnonzero(data.subject == 1))
+    model = baselines.fit("nearest-neighbour", one)
+    assert model.scale_people == 0
+    assert model.scale == pytest.approx(
+        baselines.fit("nearest-neighbour", dataclasses.replace(one, subject=None)).scale
+    )

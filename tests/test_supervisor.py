@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 
 from hrc_viz.config import default_config
 from hrc_viz.data import load
+from hrc_viz.intent.baselines import SCALE_FIT
 from hrc_viz.policy import Occupant
 from hrc_viz.robot import Pose, SimulatedPanda, taught_motions
 from hrc_viz.robot.interface import RobotState
@@ -795,15 +796,16 @@ def test_the_benchmark_runs_a_baseline_fit_on_its_training_file_and_refuses_one_
     tmp_path,
 ):
     """``--models minimum-jerk``: fit on ``--train`` and streamed in every cell; a cell is
-    done only if fit on the same file (another ``--train`` runs it again); a missing training
-    file and one at another rate are refused before any cell runs."""
+    done only if fit on the same file (another ``--train`` runs it again), a ``+p`` cell only
+    if its scale was fit as now; a missing training file and one at another rate are refused
+    before any cell runs."""
     test = tmp_path / "test.npz"
     load(DEMO).save(test)
     out = tmp_path / "out"
 
     def bench(train, timeout: float = 300) -> subprocess.CompletedProcess:
         return benchmark_cli("--test", str(test), "--train", str(train), "--duration", "20",
-                             "--models", "none", "minimum-jerk", "--policies", "paper",
+                             "--models", "none", "minimum-jerk", "minimum-jerk+p", "--policies", "paper",
                              "--workers", "own-order", "--conflicts", "costly", "--seeds", "1",
                              "--jobs", "1", "--out", str(out), timeout=timeout)  # fmt: skip
 
@@ -812,16 +814,28 @@ def test_the_benchmark_runs_a_baseline_fit_on_its_training_file_and_refuses_one_
     assert "note: minimum-jerk is a rule, not a network" in proc.stdout
     payload = json.loads((out / "collaboration.json").read_text())
     groups = {(g["model"], g["policy"]): g["mean"] for g in payload["groups"]}
-    assert set(groups) == {("none", "fixed"), ("minimum-jerk", "paper")}
+    assert set(groups) == {
+        ("none", "fixed"),
+        ("minimum-jerk", "paper"),
+        ("minimum-jerk+p", "paper"),
+    }
     rule, plan = groups["minimum-jerk", "paper"], groups["none", "fixed"]
     assert rule["robot_ppm"] > 0
     # the rule acted: the fixed plan never switches for a prediction, the rule's robot did
     assert rule["switches_per_part"] > plan["switches_per_part"]
-    cell = json.loads(next((out / "cells").glob("*minimum-jerk*.json")).read_text())
-    assert cell["train"] == str(test)
+    cells = {p.name: p for p in (out / "cells").glob("*minimum-jerk*.json")}
+    sure = json.loads(next(p for n, p in cells.items() if "+p" not in n).read_text())
+    with_p = next(p for n, p in cells.items() if "+p" in n)
+    assert sure["train"] == str(test) and "scale_fit" not in sure
+    assert json.loads(with_p.read_text())["scale_fit"] == SCALE_FIT
+    older = json.loads(with_p.read_text())
+    del older["scale_fit"]  # a +p cell of before the scale was fit across people
+    with_p.write_text(json.dumps(older))
+    again = bench(test)
+    assert again.returncode == 0 and "2/3" in again.stderr  # that cell alone run again
     load(DEMO).save(tmp_path / "train2.npz")
     again = bench(tmp_path / "train2.npz")
-    assert again.returncode == 0 and "1/2" in again.stderr  # none's cell read back, the rule's run
+    assert again.returncode == 0 and "1/3" in again.stderr  # none's cell read back, the rules' run
 
     proc = bench(tmp_path / "no.npz", timeout=60)
     assert proc.returncode == 2 and "(--train, for the baselines)" in proc.stderr

@@ -43,12 +43,17 @@ the class's), or the cosine (heading).  With probabilities
 is how far (m) the hand has come from the reach's first valid sample: the class
 the rule names is the likeliest, and a rule grows surer as the reach goes on
 (at its first sample, ``d = 0``, it is as sure as ``a`` alone makes it).
-``scale = (a, b)``, both at least 0, is the pair that makes ``p`` fit the
-training set best (least mean cross-entropy over every prefix of every
-training trajectory, :func:`fit_scale`; nearest-neighbour leaves each
-trajectory's own curve out).  One factor alone (``b = 0``) fits far worse: most
-prefixes are early, where the rules are often wrong, so it leaves the rules
-unsure even at a reach's end.  So a rule can drive the cell with the
+``scale = (a, b)``, both at least 0, is the pair that makes ``p`` fit best
+(least mean cross-entropy over every prefix, :func:`fit_scale`) on reaches
+of people the rule did not see: where the training file names two or more
+people (``subject``), each person's reaches are scored by the rule fit on the
+others', in turn, as the rule will meet a new worker.  Fit on the training
+reaches themselves (a file of one person, or without ``subject``;
+nearest-neighbour leaves each trajectory's own curve out), nearest-neighbour
+was far too sure on new people: their mean cross-entropy worse than a
+uniform guess, each nearest curve being another person's.  One factor alone
+(``b = 0``) fits far worse: most prefixes are early, where the rules are
+often wrong, so it leaves the rules unsure even at a reach's end.  So a rule can drive the cell with the
 supervisor's confidence threshold and Bayes' rule with the worker's habits
 as a network does, instead of always being sure.  Before the hand has moved,
 heading gives the training set's class shares.
@@ -83,6 +88,8 @@ BASELINES = (
     "minimum-jerk-start",
 )
 FORMAT = "hrc_viz.baseline/1"
+# how the scale is fit (:func:`fit_scale`): a run made with rules fit otherwise is not reused
+SCALE_FIT = "across people"
 HORIZON = 0.1  # s, the end-point baseline's look-ahead (and the minimum-jerk rule's window)
 STILL = 0.01  # m: closer than this to its start, the minimum-jerk rule looks HORIZON ahead only
 
@@ -223,8 +230,11 @@ class Baseline:
     # (m, 3): class mean end points, world (end-point-start, heading: displacements)
     end_points: np.ndarray
     # (a, b): the softmax's factor a + b d on the scores, d the hand's distance (m) from the
-    # reach's first valid sample, that fits the training set best (None: not fit)
+    # reach's first valid sample, that fits best (None: not fit)
     scale: tuple[float, float] | None = None
+    # how many people the scale was fit across, each held out in turn (0: on the training
+    # reaches themselves, as every file before the key and a file of one person)
+    scale_people: int = 0
 
     @property
     def shares(self) -> np.ndarray:
@@ -329,11 +339,20 @@ class Baseline:
             "curve_labels": torch.from_numpy(np.asarray(self.curve_labels, dtype=np.int64)),
             "end_points": torch.from_numpy(np.asarray(self.end_points, dtype=np.float32)),
             **({} if self.scale is None else {"scale": [float(v) for v in self.scale]}),
+            **({"scale_people": int(self.scale_people)} if self.scale is not None else {}),
         }
 
 
 def fit(kind: str, ds: Dataset) -> Baseline:
-    """The ``kind`` baseline fit on ``ds`` (any class count and rate)."""
+    """The ``kind`` baseline fit on ``ds`` (any class count and rate), its scale too
+    (:func:`fit_scale`)."""
+    baseline = references(kind, ds)
+    baseline.scale, baseline.scale_people = fit_scale(baseline, ds)
+    return baseline
+
+
+def references(kind: str, ds: Dataset) -> Baseline:
+    """The ``kind`` baseline's curves and end points from ``ds``, without a scale."""
     if kind not in BASELINES:
         raise ValueError(f"baseline must be one of {', '.join(BASELINES)}, got {kind!r}")
     rel = [_relative(t)[0] for t in ds.trajectories()]
@@ -363,9 +382,7 @@ def fit(kind: str, ds: Dataset) -> Baseline:
         curve_labels = np.arange(ds.n_classes)
     else:
         curves, curve_labels = padded, labels
-    baseline = Baseline(kind, list(ds.class_names), ds.rate_hz, curves, curve_labels, ends)
-    baseline.scale = fit_scale(baseline, ds)
-    return baseline
+    return Baseline(kind, list(ds.class_names), ds.rate_hz, curves, curve_labels, ends)
 
 
 def unscaled(kind: str) -> str:
@@ -383,28 +400,60 @@ def softmax_rows(z: np.ndarray) -> np.ndarray:
     return e / e.sum(axis=-1, keepdims=True)
 
 
-def fit_scale(baseline: Baseline, ds: Dataset) -> tuple[float, float]:
-    """``(a, b)``, both at least 0, for which ``softmax((a + b d) scores)`` fits ``ds`` best: the
-    least mean cross-entropy of the true class over every prefix of every trajectory (heading's
-    prefixes before the hand moves, and a nearest-neighbour prefix whose class has no other
-    trajectory, say nothing of the scale and are left out).
+def scale_rows(baseline: Baseline, ds: Dataset):
+    """The prefixes :func:`fit_scale` fits on: ``(scores, truth, far, people)``, each prefix's
+    scores of the classes, its true class and the hand's distance from its start (rows over every
+    prefix of every trajectory), and how many people were held out.
+
+    Where ``ds`` names two or more people, each person's trajectories are scored by the rule fit
+    (:func:`references`) on the other people's, in turn; a person without whom some class would
+    have no trajectory (or heading no heading) is left out, and where none can be held out the
+    rule scores ``ds``'s own trajectories (``people`` 0; nearest-neighbour without each
+    trajectory's own curve).  Heading's prefixes before the hand moves, and a nearest-neighbour
+    prefix whose class has no other curve, say nothing of the scale and are left out."""
+    groups = []  # (rule, trajectories' indices, exclude own curve)
+    people = [] if ds.subject is None else sorted(set(ds.subject.tolist()))
+    if len(people) >= 2:
+        for person in people:
+            mine = np.flatnonzero(ds.subject == person)
+            try:
+                rule = references(baseline.kind, ds.subset(np.flatnonzero(ds.subject != person)))
+            except ValueError:  # a class (or heading) that only this person gives
+                continue
+            groups.append((rule, mine, False))
+    held_out = len(groups)
+    if not groups:
+        groups = [(baseline, np.arange(len(ds)), baseline.kind == "nearest-neighbour")]
+    rows, truth, dist = [], [], []
+    for rule, idx, own in groups:
+        for j in idx:
+            y = int(ds.labels[j])
+            s, still, _, far = rule.scores(ds.trajectory(int(j)), exclude=int(j) if own else None)
+            keep = ~still & np.isfinite(s[:, y])
+            rows.append(s[keep] - s[keep].max(axis=1, keepdims=True))
+            truth.append(np.full(int(keep.sum()), y))
+            dist.append(far[keep])
+    return np.concatenate(rows), np.concatenate(truth), np.concatenate(dist), held_out
+
+
+def fit_scale(baseline: Baseline, ds: Dataset) -> tuple[tuple[float, float], int]:
+    """``(a, b)``, both at least 0, for which ``softmax((a + b d) scores)`` fits best: the least
+    mean cross-entropy of the true class over :func:`scale_rows`' prefixes (each person scored by
+    the rule fit on the others where ``ds`` names two or more); and how many people were held out
+    (0: ``ds``'s own trajectories were scored).
 
     With ``z = (a + b d) s``, the mean cross-entropy ``mean(logsumexp(z) - z_true)`` is convex in
     ``(a, b)`` (the logits are linear in them), so Newton's method with a backtracking line
     search, holding at 0 a factor whose slope there points below 0, finds its least: the
     gradient is ``mean((E_p[s] - s_true) (1, d))``, the Hessian ``mean(Var_p[s] (1, d)(1, d)^T)``."""
-    rows, truth, dist = [], [], []
-    nn = baseline.kind == "nearest-neighbour"
-    for j, (traj, y) in enumerate(zip(ds.trajectories(), ds.labels)):
-        s, still, _, far = baseline.scores(traj, exclude=j if nn else None)
-        keep = ~still & np.isfinite(s[:, int(y)])
-        s = s[keep]
-        rows.append(s - s.max(axis=1, keepdims=True))
-        truth.append(np.full(len(s), int(y)))
-        dist.append(far[keep])
-    s, y, d = np.concatenate(rows), np.concatenate(truth), np.concatenate(dist)
+    s, y, d, people = scale_rows(baseline, ds)
     if not len(s):
         raise ValueError(f"the {baseline.kind} baseline has no prefix to fit its scale on")
+    return _least_cross_entropy(s, y, d), people
+
+
+def _least_cross_entropy(s: np.ndarray, y: np.ndarray, d: np.ndarray) -> tuple[float, float]:
+    """:func:`fit_scale`'s Newton's method on the rows ``s`` (each row's best 0), ``y``, ``d``."""
     s = np.where(np.isfinite(s), s, -1e300)  # a class with no curve: p = 0 at any scale
     true = s[np.arange(len(s)), y]
     phi = np.stack([np.ones_like(d), d], axis=1)  # (N, 2): the factor's features
@@ -460,4 +509,5 @@ def from_dict(d: dict) -> Baseline:
         d["curve_labels"].numpy(),
         d["end_points"].numpy().astype(float),
         tuple(float(v) for v in d["scale"]) if "scale" in d else None,
+        int(d.get("scale_people", 0)),
     )

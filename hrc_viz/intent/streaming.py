@@ -393,10 +393,11 @@ class BaselineStream:
     ``prediction_hold_samples`` does (the README's collaboration benchmark measures what that
     costs).  With ``probabilities``, ``p`` is :meth:`Baseline.probabilities`' (the softmax of
     the rule's scores, surer the farther the hand has come, at the scale fit on its training
-    set), so the threshold, the ``confidence`` policy's risk and Bayes' rule with the worker's
-    habits weigh it as they weigh a network's.  Each update costs one sample's work, not the prefix's: the
-    nearest-neighbour and class-mean rules keep each reference curve's running sum of squared
-    distances, and the others need the hand now, its first valid sample and where it was
+    file, across its people where it names two or more), so the threshold, the ``confidence``
+    policy's risk and Bayes' rule with the worker's habits weigh it as they weigh a network's.
+    Each update costs one sample's work, not the prefix's: the nearest-neighbour and class-mean
+    rules keep each reference curve's running sum of squared distances, and the others need the
+    hand now, its first valid sample and where it was
     ``HORIZON`` s ago.  The class named after every sample is
     :meth:`Baseline.predict_sequence`'s of the whole prefix, and ``p`` its ``probabilities``
     (tested, every kind).  Missing samples (NaN) repeat the last valid one, as there."""
@@ -537,12 +538,20 @@ def baseline_note(*names: str) -> str:
     )
 
 
-def probabilities_note(name: str) -> str:
-    """What a user is told where the baseline ``name`` drives the cell with probabilities."""
+def probabilities_note(name: str, people: int = 0) -> str:
+    """What a user is told where the baseline ``name`` drives the cell with probabilities, its
+    scale fit across ``people`` people (0: on its training reaches themselves)."""
+    fit = (
+        f"fit across the {people} people of its training file (each scored by the rule fit on "
+        "the others, as a new worker will be)"
+        if people
+        else "fit on its training file's own reaches (a file of one person, or without "
+        "subject: on a new worker it may be surer than it is right)"
+    )
     return (
         f"note: {name} is a rule, not a network: its p is the softmax of its scores at the "
-        "scale fit on its training file (intent.rule_probabilities: true), so the prediction "
-        "threshold and the worker's habits weigh it as a network's"
+        f"scale {fit} (intent.rule_probabilities: true), so the prediction threshold and the "
+        "worker's habits weigh it as a network's"
     )
 
 
@@ -558,7 +567,9 @@ def file_baseline_note(path, name: str | None = None, probabilities: bool = Fals
         return ""
     name, kind = str(name or path), str(ckpt.get("kind"))
     told = name if name == kind else f"{name} ({kind})"
-    return probabilities_note(told) if probabilities else baseline_note(told)
+    if not probabilities:
+        return baseline_note(told)
+    return probabilities_note(told, int(ckpt.get("scale_people", 0)))
 
 
 def baseline_frame_problem(baseline: baselines.Baseline, workcell) -> str:

@@ -861,7 +861,8 @@ def _heading_info(model) -> dict:
 def _fit_baseline(train_ds: Dataset, kind: str, out_path: str) -> dict:
     """Fit a baseline on all of ``train_ds`` (no validation needed) and save it; a training log of its own."""
     start = time.perf_counter()
-    baselines.save(out_path, baselines.fit(kind, train_ds))
+    fitted = baselines.fit(kind, train_ds)
+    baselines.save(out_path, fitted)
     seconds = round(time.perf_counter() - start, 2)
     return {
         "arch": kind,
@@ -870,6 +871,8 @@ def _fit_baseline(train_ds: Dataset, kind: str, out_path: str) -> dict:
         "budget": "none (fit)",
         "train_trajectories": len(train_ds),
         "seconds": seconds,
+        "scale": [round(v, 6) for v in fitted.scale],  # its p's (a, b)
+        "scale_people": fitted.scale_people,  # fit across this many people (0: on its own reaches)
         "log": [],
     }
 
