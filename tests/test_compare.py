@@ -42,9 +42,10 @@ def reaches(people, per_class=3, names=("a", "b", "c"), seed=0):
     return from_trajectories(trajs, labels, list(names), 30.0, subject=subject)
 
 
-def cli(tmp_path, *args, supervisor=None):
+def cli(tmp_path, *args, supervisor=None, rules_p=True):
     small = tmp_path / "small.yaml"  # a tiny network: the command, not the network, is tested
     config = {"intent": {"model": {"d_model": 16, "lstm_layers": 1}, "train": {"threads": 1}}}
+    config["intent"]["rule_probabilities"] = rules_p
     small.write_text(yaml.safe_dump(config | ({"supervisor": supervisor} if supervisor else {})))
     return run_cli("hrc_viz.intent", "--config", str(small), "compare", *args)
 
@@ -103,6 +104,30 @@ def test_compare_trains_each_model_once_tables_them_and_refuses_other_settings(t
     assert list(network["told_by_threshold"]) == ["0.5", "0.7", "0.9", "0.999"]
     again = cli(tmp_path, *args)  # back to the shipped filter: evaluated again, the same table
     assert "evaluated with another filter (p >= 0.999" in again.stderr
+    assert (out / "compare.md").read_text() == table
+
+    # The rules as told to the filter: with their p by default, threshold lines of their own;
+    # always sure, re-evaluated (not re-fit), the same at every threshold, and the note says so.
+    assert "a baseline's p is the softmax of its scores" in table and "certainty" not in table
+    assert any(v.startswith("`heading` at p >= 0.9: ") for v in summary["verdict"])
+    fitted = (out / "heading" / "model.pt").stat().st_mtime_ns
+    sure = cli(tmp_path, *args, rules_p=False)
+    assert sure.returncode == 0, sure.stderr
+    said = sure.stderr.replace(str(out) + "/", "")
+    assert "heading: evaluated with the rule with its p, the softmax of its scores " in said
+    assert "(intent.rule_probabilities is now false)" in said
+    assert "lstm-noprep: evaluated" not in said
+    assert (out / "heading" / "model.pt").stat().st_mtime_ns == fitted
+    always = json.loads((out / "compare.json").read_text())
+    assert always["models"]["heading"]["told_by_threshold"] is None
+    assert not any(v.startswith("`heading` at p >= ") for v in always["verdict"])
+    assert "a baseline names its class with certainty" in sure.stdout
+    assert always["models"]["heading"]["accuracy_at"] == summary["models"]["heading"]["accuracy_at"]
+    again = cli(tmp_path, *args)  # with p again: the same table as at first
+    assert (
+        "evaluated with the rule always sure (intent.rule_probabilities is now true)"
+        in again.stderr
+    )
     assert (out / "compare.md").read_text() == table
 
     other = cli(tmp_path, *[a if a != "1" else "2" for a in args])  # --epochs 2

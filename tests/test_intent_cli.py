@@ -19,6 +19,7 @@ import torch
 import yaml
 from conftest import SMALL, notes_besides_start, run_cli
 
+from hrc_viz.config import load_config
 from hrc_viz.data.format import load
 from hrc_viz.intent import baselines
 from hrc_viz.intent.evaluate import metrics, probabilities_any, told
@@ -358,12 +359,15 @@ def test_loso_takes_a_dataset_file_with_or_without_copies_and_refuses_stale_fold
         assert len(fit.curves) == len(others)  # the others' recordings, no copies, nobody else
         test = mine_ds.subset(np.flatnonzero(mine_ds.subject == s))
         want = metrics([fit.predict_sequence(t) for t in test.trajectories()], test.labels)
-        wrong = told(probabilities_any(fit, {}, test), test.labels, 0.5, 2)["wrong"]
+        wrong = told(
+            probabilities_any(fit, {}, test, rule_probabilities=True), test.labels, 0.5, 2
+        )["wrong"]
         row = f"| subject {s} | {len(test)} | " + " | ".join(
             f"{v:.2f}" for v in want["accuracy_at"]
         )
         assert f"{row} | {wrong:.0%} |" in table
     assert f"| **mean** | {len(mine_ds)} |" in table and "no copies" in table
+    assert "told with its p (the softmax of its scores" in table
     # with copies: each fold grows the others' recordings to N (the copies name their people)
     grown = tmp_path / "nn_grown"
     proc = cli("loso", "--data", str(mine), "--out", str(grown), "--arch", "nearest-neighbour",
@@ -434,20 +438,56 @@ def test_train_augments_its_training_set_on_request_and_validates_on_real_record
 
 
 def test_a_baseline_is_trained_and_evaluated_by_the_same_commands(data, tmp_path):
+    """A rule is fit by ``train`` (its p's scale across the file's people) and evaluated by
+    ``evaluate``: by default with its p, as the cell runs it (``intent.rule_probabilities``), so
+    its confidence is below 1 early in the reach and other thresholds tell the robot otherwise;
+    always sure with the key false.  Its accuracy is its own class either way."""
     model = tmp_path / "b.pt"
     proc = cli("train", "--data", str(data / "split_1" / "train.npz"), "--arch", "end-point",
                "--out", str(model))  # fmt: skip
     assert proc.returncode == 0 and "end-point fit on" in proc.stdout, proc.stderr
+    people = len(set(load(data / "split_1" / "train.npz").subject.tolist()))
+    assert f"fit across its {people} people, each scored by the rule fit on the others" in (
+        proc.stdout
+    )
+    log = json.loads(model.with_suffix(".json").read_text())
+    assert log["scale_people"] == people and len(log["scale"]) == 2
+    test = data / "split_1" / "test.npz"
     out = tmp_path / "b.json"
-    proc = cli("evaluate", "--model", str(model), "--data", str(data / "split_1" / "test.npz"),
-               "--json", str(out))  # fmt: skip
+    proc = cli("evaluate", "--model", str(model), "--data", str(test), "--json", str(out))
     assert proc.returncode == 0, proc.stderr
     result = json.loads(out.read_text())
     assert result["arch"] == "end-point" and result["train_budget"] == "none (fit)"
-    assert result["confidence_at"] == [1.0] * 10 and "a baseline names one class" in proc.stdout
+    assert result["rule_probabilities"] and result["scale_people"] == people
     assert result["accuracy_at"][-1] > 0.5  # at the end the hand is at its slot
-    # p is 1 for the named class: another threshold would tell the robot the same, so none is shown
-    assert "told_by_threshold" not in result and "prediction_confidence" not in proc.stdout
+    assert max(result["confidence_at"]) <= 1.0 and result["confidence_at"][0] < 0.9
+    assert "its p is the softmax of its scores" in proc.stdout
+    by = result["told_by_threshold"]
+    assert list(by) == ["0.5", "0.7", "0.9"] and by["0.5"] == result["told"]
+    fit = baselines.from_dict(torch.load(model, weights_only=True))
+    reaches = load(test)
+    expected = told([fit.probabilities(t) for t in reaches.trajectories()], reaches.labels,
+                    0.9, load_config(None).supervisor.prediction_hold_samples)  # fmt: skip
+    assert by["0.9"] == expected
+    # always sure: p is 1 for the named class, so another threshold would tell the same
+    sure_cfg = tmp_path / "sure.yaml"
+    sure_cfg.write_text("intent:\n  rule_probabilities: false\n")
+    sure = tmp_path / "sure.json"
+    proc = cli("--config", str(sure_cfg), "evaluate", "--model", str(model), "--data", str(test),
+               "--json", str(sure))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    always = json.loads(sure.read_text())
+    assert always["confidence_at"] == [1.0] * 10 and not always["rule_probabilities"]
+    assert always["accuracy_at"] == result["accuracy_at"]
+    assert "a baseline always sure names one class" in proc.stdout
+    assert "told_by_threshold" not in always and "prediction_confidence" not in proc.stdout
+    # a rule file of before the scale: refused where its p is asked for, with the fix
+    old = {k: v for k, v in torch.load(model, weights_only=True).items() if k != "scale"}
+    torch.save(old, tmp_path / "old.pt")
+    proc = cli("evaluate", "--model", str(tmp_path / "old.pt"), "--data", str(test),
+               "--json", str(tmp_path / "old.json"))  # fmt: skip
+    assert proc.returncode == 2 and "fit it again, python -m hrc_viz.intent train" in proc.stderr
+    assert "intent.rule_probabilities: false" in proc.stderr
 
 
 def test_a_test_csv_missing_a_class_is_refused_with_the_fix_then_evaluates(tmp_path):

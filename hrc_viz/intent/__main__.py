@@ -157,7 +157,18 @@ def cmd_train(cfg, args) -> None:
     )
     Path(args.out).with_suffix(".json").write_text(json.dumps(info, indent=2) + "\n")
     if not info["log"]:  # a baseline: fit, no epochs
-        print(f"wrote {args.out}: {args.arch} fit on {info['train_trajectories']} trajectories")
+        people = info["scale_people"]
+        how = (
+            f"across its {people} people, each scored by the rule fit on the others"
+            if people
+            else "on its own reaches (no two people named: on a new person it may be surer "
+            "than it is right)"
+        )
+        a, b = info["scale"]
+        print(
+            f"wrote {args.out}: {args.arch} fit on {info['train_trajectories']} trajectories; "
+            f"its p's scale (a, b) = ({a:.4g}, {b:.4g}) fit {how}"
+        )
         return
     last = next(e for e in info["log"] if e["epoch"] == info["best_epoch"])
     prior = info.get("end_point_prior")
@@ -188,10 +199,18 @@ def cmd_evaluate(cfg, args) -> None:
 
     result = evaluate_file(args.model, args.data, args.json, args.plot, cfg, args.thresholds)
     print("accuracy at 10 %..100 %: " + " ".join(f"{a:.2f}" for a in result["accuracy_at"]))
-    if result["arch"] in BASELINES:
-        print("confidence: 1 after every sample (a baseline names one class, it has no p)")
+    if result["arch"] in BASELINES and not result["rule_probabilities"]:
+        print(
+            "confidence: 1 after every sample (a baseline always sure names one class: "
+            "intent.rule_probabilities is false)"
+        )
     else:
         print("confidence at 10 %..100 %: " + " ".join(f"{a:.2f}" for a in result["confidence_at"]))
+        if result["arch"] in BASELINES:
+            print(
+                "  (a baseline: its p is the softmax of its scores, intent.rule_probabilities; "
+                "its class is its own)"
+            )
     s = result["settle"]
     print(
         f"right-and-stays-right after (median, quartiles): {s['median']} ({s['q1']}-{s['q3']}); never: {s['never']:.1%}"
@@ -306,7 +325,7 @@ def cmd_adaptation(cfg, args) -> None:
 
     result = adaptation_curve(
         Path(args.loso), Path(args.data), Path(args.out), args.ks, cfg.intent.adapt,
-        cfg.supervisor, args.compare,
+        cfg.supervisor, args.compare, cfg.intent.rule_probabilities,
     )  # fmt: skip
     print((Path(args.out) / "adaptation.md").read_text(), end="")
     print(f"wrote {args.out}/adaptation.{{json,md,png}} over {len(result['per_subject'])} subjects")

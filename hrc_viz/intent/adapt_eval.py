@@ -15,7 +15,9 @@ would have told the robot a wrong slot at some point (``evaluate``'s
 
 ``--compare DIR`` names another ``loso`` output (a baseline's, e.g.
 ``loso --arch end-point``, or another network's): its fold models are
-scored, unadapted, on the same later reaches, and the table gets their row.
+scored, unadapted, on the same later reaches, and the table gets their row
+(a baseline's with its p where ``intent.rule_probabilities``, as the cell
+would run it).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ import numpy as np
 from hrc_viz.config import AdaptConfig, SupervisorConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.intent import checkpoint
-from hrc_viz.intent.evaluate import classes_of, metrics, probabilities_any, told
+from hrc_viz.intent.evaluate import classes_any, classes_of, metrics, probabilities_any, told
 from hrc_viz.intent.streaming import StreamingPredictor
 
 
@@ -71,14 +73,19 @@ def subject_curve(
 
 
 def compared_curve(
-    model_path: Path, reaches: Dataset, last: int, tell: SupervisorConfig
+    model_path: Path,
+    reaches: Dataset,
+    last: int,
+    tell: SupervisorConfig,
+    rule_probabilities: bool = False,
 ) -> tuple[list[float], dict]:
-    """Accuracy at 10..100 % and ``told`` of the (unadapted) model at ``model_path`` on the reaches after ``last``."""
+    """Accuracy at 10..100 % and ``told`` of the (unadapted) model at ``model_path`` on the
+    reaches after ``last`` (a baseline with its p where ``rule_probabilities``, else always sure)."""
     model, ckpt = checkpoint.load_evaluable(model_path)
     test = reaches.subset(np.arange(last, len(reaches)))
-    probabilities = probabilities_any(model, ckpt, test)
+    probabilities = probabilities_any(model, ckpt, test, rule_probabilities=rule_probabilities)
     return (
-        metrics(classes_of(probabilities), test.labels)["accuracy_at"],
+        metrics(classes_any(model, probabilities, test), test.labels)["accuracy_at"],
         told(probabilities, test.labels, tell.prediction_confidence, tell.prediction_hold_samples),
     )
 
@@ -103,6 +110,7 @@ def adaptation_curve(
     acfg: AdaptConfig,
     tell: SupervisorConfig,
     compare_dir=None,
+    rule_probabilities: bool = False,
 ) -> dict:
     from hrc_viz.intent.report import recordings_file
 
@@ -133,8 +141,9 @@ def adaptation_curve(
         per_subject[s], told_per_subject[s] = subject_curve(predictor, reaches, ks, acfg, tell)
         if compare_dir is not None:
             compared[s], compared_told[s] = compared_curve(
-                compare_dir / path.parent.name / "model.pt", reaches, max(ks), tell
-            )
+                compare_dir / path.parent.name / "model.pt", reaches, max(ks), tell,
+                rule_probabilities,
+            )  # fmt: skip
         print(
             f"subject {s}: "
             + "  ".join(f"k={k}: {per_subject[s][k][3]:.2f}" for k in ks)

@@ -145,7 +145,9 @@ def summarise(
             "settle_median": result["settle"]["median"],
             "never_settles": result["settle"]["never"],
             "told": result.get("told"),  # absent from an evaluation made before evaluate had it
-            "told_by_threshold": result.get("told_by_threshold"),  # networks only
+            # networks, and baselines with their p (intent.rule_probabilities)
+            "told_by_threshold": result.get("told_by_threshold"),
+            "rule_probabilities": result.get("rule_probabilities"),  # baselines only
             "worst_subject_at": result.get("worst_subject_at"),  # a test file of 2+ people
             "n_per_subject": result.get("n_per_subject"),
             "told_wrong_per_subject": result.get("told_wrong_per_subject"),
@@ -240,8 +242,8 @@ def told_lines(told: dict[str, dict | None]) -> list[str]:
 
 
 def threshold_lines(models: dict[str, dict]) -> list[str]:
-    """For each network evaluated at more than one threshold: what the highest would tell the
-    robot, beside the config's."""
+    """For each model evaluated at more than one threshold (a network, or a baseline with its p):
+    what the highest would tell the robot, beside the config's."""
     lines = []
     for arch, m in models.items():
         by, own = m.get("told_by_threshold"), m.get("told")
@@ -297,8 +299,9 @@ def table(summary: dict) -> str:
         f"one of them is {100 / max(n, 1):.1f} points): accuracy after each share of the motion. "
         "*Robot told a wrong slot*: the share of reaches in which the supervisor's filter "
         "(`supervisor.prediction_confidence`, `prediction_hold_samples`) would have named a "
-        "wrong slot at some point (in brackets: the first slot it named was wrong); a baseline "
-        "names its class with certainty, so the filter hears each of its changes.\n"
+        "wrong slot at some point (in brackets: the first slot it named was wrong); "
+        + _rules_told(models)
+        + "\n"
     )
     text += worst_person_table(models)
     if summary["verdict"]:
@@ -314,6 +317,22 @@ def table(summary: dict) -> str:
             "accuracy on people the models trained on says little about a new person "
             "(`python -m hrc_viz.data subset` cuts a file by person).\n"
         )
+    return text
+
+
+def _rules_told(models: dict[str, dict]) -> str:
+    """What :func:`table`'s note says of how the baselines were told to the filter."""
+    p = [a for a, m in models.items() if a in BASELINES and m.get("rule_probabilities")]
+    sure = [a for a in models if a in BASELINES and a not in p]
+    text = ""
+    if p:
+        text += (
+            f"{'a baseline' if len(p) > 1 else 'the baseline'}'s p is the softmax of its scores "
+            "(`intent.rule_probabilities`), so the threshold weighs it as a network's. "
+        )
+    if sure:
+        which = "a baseline" if not p else "an always-sure one (" + ", ".join(sure) + ")"
+        text += f"{which} names its class with certainty, so the filter hears each of its changes."
     return text
 
 

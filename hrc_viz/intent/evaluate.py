@@ -17,13 +17,17 @@
   would have told the robot during each reach: the share of reaches in which
   it named a wrong slot at some point, in which the first slot it named was
   wrong, in which it never named the right one, and the share of the motion
-  after which it first named the right one (quartiles).  A baseline's
-  prediction is a probability of 1 for its class, so it is told whenever the
-  class holds for the samples asked.
-* ``told_by_threshold`` (networks): ``told`` again at other thresholds
+  after which it first named the right one (quartiles).  A baseline's p is
+  what the cell would get from it: with ``intent.rule_probabilities`` (the
+  default) its softmax (:meth:`~hrc_viz.intent.baselines.Baseline.probabilities`),
+  else a probability of 1 for its class, so that it is told whenever the
+  class holds for the samples asked.  Its accuracy is its own class either
+  way (:meth:`~hrc_viz.intent.baselines.Baseline.predict_sequence`).
+* ``told_by_threshold``: ``told`` again at other thresholds
   (:data:`THRESHOLDS` by default), so that one run says which threshold
   keeps a new person's wrong slots from the robot and what it costs in how
-  late the right one is named.  A baseline's is the same at every threshold.
+  late the right one is named (not for an always-sure baseline: the same at
+  every threshold).
 * ``per_subject`` (a file that names two or more people, ``subject``): each
   person's ``accuracy_at``, count of trajectories and share told a wrong slot,
   and ``worst_subject_at``, the person with the lowest accuracy at each cut:
@@ -88,26 +92,42 @@ def predict_all(model, normalizer, ds: Dataset, chunk: int = 16, progress=None) 
     return classes_of(probabilities_all(model, normalizer, ds, chunk, progress))
 
 
-def probabilities_any(model, ckpt: dict, ds: Dataset, progress=None) -> list[np.ndarray]:
-    """:func:`probabilities_all` for a network; for a fitted baseline, a probability of 1 for the class it
-    predicts after each sample (``model, ckpt`` as ``checkpoint.load_evaluable`` gives them)."""
+def probabilities_any(
+    model, ckpt: dict, ds: Dataset, progress=None, rule_probabilities: bool = False
+) -> list[np.ndarray]:
+    """:func:`probabilities_all` for a network; for a fitted baseline, with ``rule_probabilities``
+    its p (:meth:`Baseline.probabilities`; a file fit before the rules had one is refused), else
+    a probability of 1 for the class it predicts after each sample (``model, ckpt`` as
+    ``checkpoint.load_evaluable`` gives them)."""
     if not isinstance(model, Baseline):
         return probabilities_all(model, ckpt["normalizer"], ds, progress=progress)
     out = []
     for traj in ds.trajectories():
-        c = model.predict_sequence(traj)
-        p = np.full((len(c), ds.n_classes), np.nan)
-        p[c >= 0] = np.eye(ds.n_classes)[c[c >= 0]]
+        if rule_probabilities:
+            p = model.probabilities(traj)
+        else:
+            c = model.predict_sequence(traj)
+            p = np.full((len(c), ds.n_classes), np.nan)
+            p[c >= 0] = np.eye(ds.n_classes)[c[c >= 0]]
         out.append(p)
         if progress is not None:
             progress.update(1)
     return out
 
 
+def classes_any(model, probabilities: list[np.ndarray], ds: Dataset) -> list[np.ndarray]:
+    """The class after every sample: a network's likeliest (``-1`` where p is not finite), a
+    fitted baseline's own (:meth:`Baseline.predict_sequence`, which its p's likeliest may not be
+    where p is uniform, as at a reach's first sample)."""
+    if isinstance(model, Baseline):
+        return [model.predict_sequence(t) for t in ds.trajectories()]
+    return classes_of(probabilities)
+
+
 def predict_any(model, ckpt: dict, ds: Dataset, progress=None) -> list[np.ndarray]:
     """:func:`predict_all` for a network, or a fitted baseline's own per-sample predictions
     (``model, ckpt`` as ``checkpoint.load_evaluable`` gives them)."""
-    return classes_of(probabilities_any(model, ckpt, ds, progress))
+    return classes_any(model, probabilities_any(model, ckpt, ds, progress), ds)
 
 
 class _Rows:

@@ -16,11 +16,11 @@ from hrc_viz.data.augment import augment_dataset
 from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.data.plot import CLASS_COLOURS, GREEN, RED, class_colour, plot_xy
 from hrc_viz.intent import checkpoint
-from hrc_viz.intent.baselines import BASELINES, Baseline
+from hrc_viz.intent.baselines import BASELINES, SCALE_FIT, Baseline, unscaled
 from hrc_viz.intent.evaluate import (
     THRESHOLDS,
     by_subject,
-    classes_of,
+    classes_any,
     confidence_at,
     metrics,
     probabilities_any,
@@ -49,8 +49,9 @@ def evaluate_file(
 ) -> dict:
     """Evaluate ``model_path`` on ``data_path``; write every number to ``json_path`` (and a Figure 6-style plot).
 
-    For a network, ``told`` is also given at each of ``thresholds`` and the config's own
-    (``told_by_threshold``)."""
+    ``told`` is also given at each of ``thresholds`` and the config's own
+    (``told_by_threshold``), except for a baseline that is always sure
+    (``intent.rule_probabilities: false``): the same at every threshold."""
     model, ckpt = checkpoint.load_evaluable(model_path)
     ds = load(data_path)
     refuse_unlike(
@@ -62,16 +63,23 @@ def evaluate_file(
         "the model was trained at",
     )
     baseline = isinstance(model, Baseline)
+    rules_p = cfg.intent.rule_probabilities
+    if baseline and rules_p and model.scale is None:
+        raise ValueError(
+            f"{model_path}: {unscaled(model.kind)} (or set intent.rule_probabilities: false)"
+        )
     with tqdm(total=len(ds), desc="evaluate", unit="traj") as bar:
-        probabilities = probabilities_any(model, ckpt, ds, progress=bar)
-    predictions = classes_of(probabilities)
+        probabilities = probabilities_any(model, ckpt, ds, progress=bar, rule_probabilities=rules_p)
+    predictions = classes_any(model, probabilities, ds)
     arch = model.kind if baseline else ckpt["model_config"].arch
     sup = cfg.supervisor
-    # a baseline's p is 1 for its class: every threshold tells the same, so only the config's
+    # an always-sure baseline's p is 1 for its class: every threshold tells the same, so only
+    # the config's
+    sure = baseline and not rules_p
     by = told_by_threshold(
         probabilities,
         ds.labels,
-        [sup.prediction_confidence] + ([] if baseline else list(thresholds)),
+        [sup.prediction_confidence] + ([] if sure else list(thresholds)),
         sup.prediction_hold_samples,
     )
     result = metrics(predictions, ds.labels) | {
@@ -86,8 +94,10 @@ def evaluate_file(
         sup.prediction_confidence,
         sup.prediction_hold_samples,
     )
-    if not baseline:
+    if not sure:
         result["told_by_threshold"] = by
+    if baseline:  # whether its p was the softmax of its scores (else 1 for its class)
+        result |= {"rule_probabilities": rules_p, "scale_people": model.scale_people}
     result |= {
         "model": str(model_path),
         "data": str(data_path),
@@ -507,6 +517,8 @@ def fold_settings(cfg: Config, icfg: IntentConfig, files, arch, epochs, patience
         "train": train,
         "augment_config": dataclasses.asdict(cfg.augment) if size else None,
         "dmp": dataclasses.asdict(cfg.dmp) if size else None,
+        # a baseline's p: fit as now (a fold of a rule fit otherwise is not reused)
+        **({"rule_scale": SCALE_FIT} if arch in BASELINES else {}),
     }
 
 
@@ -547,9 +559,10 @@ def refresh_told(
 ) -> bool:
     """Re-evaluate a reused ``fold`` whose evaluation's filter is not the config's (or predates
     ``told``), so that a table never shows what another ``supervisor.prediction_confidence`` or
-    ``prediction_hold_samples`` would have told the robot; with ``people`` (a test file of two or
-    more people), also one that predates ``per_subject``.  The model is not trained again (the
-    filter shapes no training).  Whether it re-evaluated."""
+    ``prediction_hold_samples`` would have told the robot; a baseline's also where its p was
+    not as ``intent.rule_probabilities`` says (evaluations before the key: always sure); with
+    ``people`` (a test file of two or more people), also one that predates ``per_subject``.
+    The model is not trained again (neither shapes training).  Whether it re-evaluated."""
     result = json.loads((fold / "eval.json").read_text())
     sup = cfg.supervisor
     t = result.get("told")
@@ -557,9 +570,14 @@ def refresh_told(
         sup.prediction_confidence,
         sup.prediction_hold_samples,
     )
-    if same and (not people or "per_subject" in result):
+    rules_p = cfg.intent.rule_probabilities
+    other_p = result.get("arch") in BASELINES and result.get("rule_probabilities", False) != rules_p
+    if same and not other_p and (not people or "per_subject" in result):
         return False
-    if same:
+    if same and other_p:
+        was = "always sure" if rules_p else "with its p, the softmax of its scores"
+        why = f"evaluated with the rule {was} (intent.rule_probabilities is now {str(rules_p).lower()})"
+    elif same:
         why = "evaluated before evaluate gave each person's accuracy"
     else:
         was = "no told" if not t else f"p >= {t['confidence']:g} for {t['hold_samples']} samples"
@@ -654,6 +672,8 @@ def leave_one_subject_out(
         }
         or None,
         "inputs_per_subject": inputs or None,
+        # a baseline: told with its p (the softmax of its scores), or always sure
+        "rule_probabilities": cfg.intent.rule_probabilities if arch in BASELINES else None,
         "per_subject": per_subject,
         "budget": budget,
     }
@@ -727,6 +747,12 @@ def loso_table(summary: dict, recordings: Dataset) -> str:
         )
     grown = f"grown to {summary['augment']} with DMP copies" if summary["augment"] else "no copies"
     note = f"{NAMES[summary['arch']]}, {summary['data']}"
+    if summary.get("rule_probabilities") is not None:
+        note += (
+            ", told with its p (the softmax of its scores)"
+            if summary["rule_probabilities"]
+            else ", always sure (p = 1 for its class)"
+        )
     chosen = summary["inputs_per_subject"]
     if chosen:
         counts = {
