@@ -94,6 +94,7 @@ def test_train_then_evaluate(data, tmp_path):
     assert len(result["accuracy_at"]) == 10 and all(0.0 <= a <= 1.0 for a in result["accuracy_at"])
     assert set(result["settle"]) == {"q1", "median", "q3", "never"}
     assert len(result["confidence_at"]) == 10 and "confidence at 10 %..100 %" in proc.stdout
+    assert result["log_loss"] > 0 and f"{result['log_loss']:.3f} (a uniform guess" in proc.stdout
     told = result["told"]
     assert told["confidence"] == 0.5 and told["hold_samples"] == 2  # the shipped config's filter
     assert 0.0 <= told["first_wrong"] <= told["wrong"] <= 1.0
@@ -469,6 +470,13 @@ def test_a_baseline_is_trained_and_evaluated_by_the_same_commands(data, tmp_path
     expected = told([fit.probabilities(t) for t in reaches.trajectories()], reaches.labels,
                     0.9, load_config(None).supervisor.prediction_hold_samples)  # fmt: skip
     assert by["0.9"] == expected
+    loss = np.mean(np.concatenate([-np.log(np.maximum(fit.probabilities(t)[:, y], 1e-300))
+                                   for t, y in zip(reaches.trajectories(), reaches.labels)]))  # fmt: skip
+    assert result["log_loss"] == pytest.approx(loss, abs=1e-4)
+    assert result["log_loss"] < result["log_loss_uniform"] == round(np.log(reaches.n_classes), 4)
+    assert f"log-loss (mean -log p of the true class, every sample): {result['log_loss']:.3f}" in (
+        proc.stdout
+    )
     # always sure: p is 1 for the named class, so another threshold would tell the same
     sure_cfg = tmp_path / "sure.yaml"
     sure_cfg.write_text("intent:\n  rule_probabilities: false\n")
@@ -478,6 +486,7 @@ def test_a_baseline_is_trained_and_evaluated_by_the_same_commands(data, tmp_path
     assert proc.returncode == 0, proc.stderr
     always = json.loads(sure.read_text())
     assert always["confidence_at"] == [1.0] * 10 and not always["rule_probabilities"]
+    assert always["log_loss"] is None and "log-loss" not in proc.stdout
     assert always["accuracy_at"] == result["accuracy_at"]
     assert "a baseline always sure names one class" in proc.stdout
     assert "told_by_threshold" not in always and "prediction_confidence" not in proc.stdout

@@ -13,6 +13,7 @@ from hrc_viz.data.format import FRACTIONS, load, prefix_length
 from hrc_viz.intent import checkpoint
 from hrc_viz.intent.evaluate import (
     confidence_at,
+    log_loss,
     named_slots,
     probabilities_all,
     told,
@@ -103,3 +104,18 @@ def test_told_is_what_the_supervisor_does_streaming_the_shipped_model(name):
     assert got == streamed
     assert sum(len(g) for g in got) >= len(ds)  # the demo reaches are named: the check is not empty
     np.testing.assert_allclose(confidence_at(batch), np.mean(cuts, axis=0), atol=1e-4)
+
+
+def test_log_loss_is_the_mean_minus_log_p_of_the_true_class_over_every_sample():
+    """By hand: two reaches of 2 and 3 samples; a row not finite (no prediction yet) counts as
+    uniform; a p of 0 counts as the floor, not as infinity; a uniform guess gives log m."""
+    a = np.array([[0.8, 0.1, 0.1], [np.nan, np.nan, np.nan]])
+    b = np.array([[0.2, 0.5, 0.3], [0.0, 1.0, 0.0], [0.1, 0.1, 0.8]])
+    want = -(np.log(0.8) + np.log(1 / 3) + np.log(0.3) + np.log(1e-300) + np.log(0.8)) / 5
+    assert log_loss([a, b], np.array([0, 2])) == pytest.approx(want, abs=1e-4)
+    assert log_loss([np.full((7, 4), 0.25)], np.array([1])) == pytest.approx(np.log(4), abs=1e-4)
+    # over samples, not reaches: the long reach weighs more than a mean of reaches' means
+    per_reach = (
+        -(np.log(0.8) + np.log(1 / 3)) / 2 - (np.log(0.3) + np.log(1e-300) + np.log(0.8)) / 3
+    ) / 2
+    assert abs(log_loss([a, b], np.array([0, 2])) - per_reach) > 1

@@ -211,6 +211,10 @@ def cmd_evaluate(cfg, args) -> None:
                 "  (a baseline: its p is the softmax of its scores, intent.rule_probabilities; "
                 "its class is its own)"
             )
+        print(
+            f"log-loss (mean -log p of the true class, every sample): {result['log_loss']:.3f} "
+            f"(a uniform guess: {result['log_loss_uniform']:.3f})"
+        )
     s = result["settle"]
     print(
         f"right-and-stays-right after (median, quartiles): {s['median']} ({s['q1']}-{s['q3']}); never: {s['never']:.1%}"

@@ -12,6 +12,11 @@
 * ``confidence_at``: the mean probability of the predicted class at the same
   cuts, beside ``accuracy_at``: where it is above the accuracy, the model is
   surer than it is right.
+* ``log_loss``: the mean of ``-log p(true class)`` over every sample of every
+  trajectory (its cross-entropy; a uniform guess gives ``log m``, the
+  ``log_loss_uniform`` beside it): how well the p fit, sure and unsure alike.
+  ``None`` for an always-sure baseline (p = 0 for the true class where it is
+  wrong).
 * ``told``: what the supervisor's filter (:class:`~hrc_viz.supervisor.intent.PredictionFilter`,
   ``supervisor.prediction_confidence`` for ``prediction_hold_samples`` samples)
   would have told the robot during each reach: the share of reaches in which
@@ -222,6 +227,21 @@ def told_by_threshold(
 ) -> dict[str, dict]:
     """``told`` at each of ``thresholds`` (keys as ``f"{c:g}"``, in rising order)."""
     return {f"{c:g}": told(probabilities, labels, c, hold) for c in sorted(set(thresholds))}
+
+
+LOG_FLOOR = 1e-300  # a p of 0 (underflow) counts as this in log_loss
+
+
+def log_loss(probabilities: list[np.ndarray], labels: np.ndarray) -> float:
+    """Mean ``-log p(true class)`` over every sample (rows not finite, before a baseline's first
+    valid sample, as uniform)."""
+    total, count = 0.0, 0
+    for rows, label in zip(probabilities, labels):
+        p = np.asarray(rows, dtype=float)[:, int(label)]
+        p = np.where(np.isfinite(p), p, 1.0 / rows.shape[1])
+        total += float(-np.log(np.maximum(p, LOG_FLOOR)).sum())
+        count += len(p)
+    return round(total / max(count, 1), 4)
 
 
 def confidence_at(probabilities: list[np.ndarray]) -> list[float]:

@@ -22,6 +22,7 @@ from hrc_viz.intent.evaluate import (
     by_subject,
     classes_any,
     confidence_at,
+    log_loss,
     metrics,
     probabilities_any,
     told_by_threshold,
@@ -84,6 +85,8 @@ def evaluate_file(
     )
     result = metrics(predictions, ds.labels) | {
         "confidence_at": confidence_at(probabilities),
+        "log_loss": None if sure else log_loss(probabilities, ds.labels),
+        "log_loss_uniform": round(float(np.log(ds.n_classes)), 4),
         "told": by[f"{sup.prediction_confidence:g}"],
     }
     result |= by_subject(
