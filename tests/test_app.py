@@ -148,6 +148,10 @@ def test_a_fitted_baseline_with_probabilities_drives_the_app_and_an_older_file_i
     proc = run("app.py", "--headless", "--model", str(model), "--trajectory", "0")
     assert proc.returncode == 0, proc.stderr
     assert f"note: {model} (minimum-jerk) is a rule, not a network: its p is" in proc.stdout
+    people = torch.load(model, weights_only=False)["scale_people"]  # the demo's people held out
+    assert people >= 2 and f"fit across {people} people of its training file, each held out" in (
+        proc.stdout
+    )
     assert "trajectory 0 (slot_2): predicted slot_2; worker placed in slot_2" in proc.stdout
     events = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
     assert 1 not in [e["slot"] for e in events if e["event"] == "robot_place"]

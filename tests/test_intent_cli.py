@@ -448,7 +448,7 @@ def test_a_baseline_is_trained_and_evaluated_by_the_same_commands(data, tmp_path
                "--out", str(model))  # fmt: skip
     assert proc.returncode == 0 and "end-point fit on" in proc.stdout, proc.stderr
     people = len(set(load(data / "split_1" / "train.npz").subject.tolist()))
-    assert f"fit across its {people} people, each scored by the rule fit on the others" in (
+    assert f"fit across {people} people, each held out in turn and scored by the rule fit" in (
         proc.stdout
     )
     log = json.loads(model.with_suffix(".json").read_text())

@@ -159,7 +159,7 @@ def cmd_train(cfg, args) -> None:
     if not info["log"]:  # a baseline: fit, no epochs
         people = info["scale_people"]
         how = (
-            f"across its {people} people, each scored by the rule fit on the others"
+            f"across {people} people, each held out in turn and scored by the rule fit on the others"
             if people
             else "on its own reaches (no two people named: on a new person it may be surer "
             "than it is right)"

@@ -542,8 +542,8 @@ def probabilities_note(name: str, people: int = 0) -> str:
     """What a user is told where the baseline ``name`` drives the cell with probabilities, its
     scale fit across ``people`` people (0: on its training reaches themselves)."""
     fit = (
-        f"fit across the {people} people of its training file (each scored by the rule fit on "
-        "the others, as a new worker will be)"
+        f"fit across {people} people of its training file, each held out in turn (scored by "
+        "the rule fit on the others, as a new worker will be)"
         if people
         else "fit on its training file's own reaches (a file of one person, or without "
         "subject: on a new worker it may be surer than it is right)"

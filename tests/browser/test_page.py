@@ -219,6 +219,9 @@ def test_a_fitted_baseline_picked_from_the_menu_says_it_is_a_rule_and_drives_the
             ": its p is the softmax" if probabilities else ""
         )
         wait_until(lambda: page.get_by_text(said, exact=False).count() == 1, 30, "the rule's note")
+        if probabilities:  # the demo names its people: the scale was fit across them
+            across = "people of its training file, each held out in turn"
+            assert page.get_by_text(across, exact=False).count() == 1
         from hrc_viz.intent.streaming import BaselineStream
 
         def the_rules_prediction_shown() -> bool:  # the rule takes over at the next onset
