@@ -48,15 +48,15 @@ the rule names is the likeliest, and a rule grows surer as the reach goes on
 of people the rule did not see: where the training file names two or more
 people (``subject``), each person's reaches are scored by the rule fit on the
 others', in turn, as the rule will meet a new worker.  Fit on the training
-reaches themselves (a file of one person, or without ``subject``;
+reaches themselves (as a file of one person, or without ``subject``, is;
 nearest-neighbour leaves each trajectory's own curve out), nearest-neighbour
-was far too sure on new people: their mean cross-entropy worse than a
-uniform guess, each nearest curve being another person's.  One factor alone
+was far too sure on new people, worse than a uniform guess: in training a
+reach's nearest other curve is often the same person's.  One factor alone
 (``b = 0``) fits far worse: most prefixes are early, where the rules are
-often wrong, so it leaves the rules unsure even at a reach's end.  So a rule can drive the cell with the
-supervisor's confidence threshold and Bayes' rule with the worker's habits
-as a network does, instead of always being sure.  Before the hand has moved,
-heading gives the training set's class shares.
+often wrong, so it leaves the rules unsure even at a reach's end.  So a rule
+can drive the cell with the supervisor's confidence threshold and Bayes' rule
+with the worker's habits as a network does, instead of always being sure.
+Before the hand has moved, heading gives the training set's class shares.
 
 ``fit(kind, ds)`` gives a :class:`Baseline`; ``save``/``load`` use a plain
 dict of tensors (``hrc_viz.baseline/1``), so ``evaluate`` reads it from the
