@@ -129,12 +129,6 @@ def classes_any(model, probabilities: list[np.ndarray], ds: Dataset) -> list[np.
     return classes_of(probabilities)
 
 
-def predict_any(model, ckpt: dict, ds: Dataset, progress=None) -> list[np.ndarray]:
-    """:func:`predict_all` for a network, or a fitted baseline's own per-sample predictions
-    (``model, ckpt`` as ``checkpoint.load_evaluable`` gives them)."""
-    return classes_any(model, probabilities_any(model, ckpt, ds, progress), ds)
-
-
 class _Rows:
     """An :class:`~hrc_viz.supervisor.intent.IntentModel` that gives a reach's p(class) rows in turn."""
 
