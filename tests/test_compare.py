@@ -60,11 +60,19 @@ def test_compare_trains_each_model_once_tables_them_and_refuses_other_settings(t
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "compare.json").read_text())
     assert list(summary["models"]) == ["lstm-noprep", "end-point", "heading"]
+    lowest = min(
+        json.loads((out / a / "eval.json").read_text())["log_loss"] for a in summary["models"]
+    )
     for arch, m in summary["models"].items():  # each row is that model's own evaluation
         own = json.loads((out / arch / "eval.json").read_text())
         assert m["accuracy_at"] == own["accuracy_at"] and m["told"] == own["told"]
-        t = m["told"]
-        assert f"| {t['wrong']:.0%} ({t['first_wrong']:.0%}) |" in proc.stdout
+        t, loss = m["told"], own["log_loss"]
+        shown = f"**{loss:.3f}**" if loss == lowest else f"{loss:.3f}"
+        assert f"| {t['wrong']:.0%} ({t['first_wrong']:.0%}) | {shown} |" in proc.stdout
+    assert (
+        "*Log loss*: the mean -log p of the true class over every sample (a uniform guess: 1.099"
+        in (proc.stdout)
+    )
     told = {a: m["told"]["wrong"] for a, m in summary["models"].items()}
     line = next(v for v in summary["verdict"] if "would be told a wrong slot" in v)
     assert line.startswith(
@@ -122,6 +130,9 @@ def test_compare_trains_each_model_once_tables_them_and_refuses_other_settings(t
     assert always["models"]["heading"]["told_by_threshold"] is None
     assert not any(v.startswith("`heading` at p >= ") for v in always["verdict"])
     assert "a baseline names its class with certainty" in sure.stdout
+    assert always["models"]["heading"]["log_loss"] is None  # p = 0 where it is wrong
+    row = next(r for r in sure.stdout.splitlines() if r.startswith("| baseline: heading"))
+    assert row.endswith("| - |")
     assert always["models"]["heading"]["accuracy_at"] == summary["models"]["heading"]["accuracy_at"]
     again = cli(tmp_path, *args)  # with p again: the same table as at first
     assert (
@@ -361,6 +372,15 @@ def test_compare_tables_the_worst_test_person_and_refreshes_evaluations_without_
     assert again.returncode == 0, again.stderr
     assert "evaluated before evaluate gave each person's accuracy" in again.stderr
     assert again.stdout.startswith((out / "compare.md").read_text()) and again.stdout == proc.stdout
+    own = json.loads((out / "class-mean" / "eval.json").read_text())
+    del own["log_loss"]  # an evaluation made before evaluate gave the log loss
+    (out / "class-mean" / "eval.json").write_text(json.dumps(own))
+    again = cli(tmp_path, *args)
+    assert "class-mean: evaluated before evaluate gave the log loss" in again.stderr.replace(
+        str(out) + "/", ""
+    )
+    assert "end-point: evaluated" not in again.stderr.replace(str(out) + "/", "")
+    assert again.stdout == proc.stdout
 
     reaches([3], seed=1).save(tmp_path / "test.npz")  # one test person: no such table
     proc = cli(tmp_path, *args[:-3], "--out", str(tmp_path / "one"), "--archs", "end-point")

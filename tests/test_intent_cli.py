@@ -22,7 +22,7 @@ from conftest import SMALL, notes_besides_start, run_cli
 from hrc_viz.config import load_config
 from hrc_viz.data.format import load
 from hrc_viz.intent import baselines
-from hrc_viz.intent.evaluate import metrics, probabilities_any, told
+from hrc_viz.intent.evaluate import log_loss, metrics, probabilities_any, told
 from hrc_viz.intent.report import evaluate_file
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -354,20 +354,23 @@ def test_loso_takes_a_dataset_file_with_or_without_copies_and_refuses_stale_fold
     assert proc.returncode == 0, proc.stderr
     table = (out / "loso.md").read_text()
     assert proc.stdout.startswith(table) and "over 3 subjects" in proc.stdout
+    losses = []
     for s in people:
         fit = baselines.from_dict(torch.load(out / f"subject_{s}" / "model.pt", weights_only=True))
         others = mine_ds.subset(np.flatnonzero(mine_ds.subject != s))
         assert len(fit.curves) == len(others)  # the others' recordings, no copies, nobody else
         test = mine_ds.subset(np.flatnonzero(mine_ds.subject == s))
         want = metrics([fit.predict_sequence(t) for t in test.trajectories()], test.labels)
-        wrong = told(
-            probabilities_any(fit, {}, test, rule_probabilities=True), test.labels, 0.5, 2
-        )["wrong"]
+        p = probabilities_any(fit, {}, test, rule_probabilities=True)
+        wrong = told(p, test.labels, 0.5, 2)["wrong"]
         row = f"| subject {s} | {len(test)} | " + " | ".join(
             f"{v:.2f}" for v in want["accuracy_at"]
         )
-        assert f"{row} | {wrong:.0%} |" in table
+        assert f"{row} | {wrong:.0%} | {log_loss(p, test.labels):.3f} |" in table
+        losses.append(log_loss(p, test.labels))
     assert f"| **mean** | {len(mine_ds)} |" in table and "no copies" in table
+    mean_row = next(r for r in table.splitlines() if r.startswith("| **mean** |"))
+    assert mean_row.endswith(f"| {np.mean(losses):.3f} |")
     assert "told with its p (the softmax of its scores" in table
     # with copies: each fold grows the others' recordings to N (the copies name their people)
     grown = tmp_path / "nn_grown"

@@ -17,6 +17,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
 from hrc_viz.config import Config, IntentConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.data.plot import CLASS_COLOURS
@@ -145,6 +147,7 @@ def summarise(
             "settle_median": result["settle"]["median"],
             "never_settles": result["settle"]["never"],
             "told": result.get("told"),  # absent from an evaluation made before evaluate had it
+            "log_loss": result.get("log_loss"),  # None for a rule always sure
             # networks, and baselines with their p (intent.rule_probabilities)
             "told_by_threshold": result.get("told_by_threshold"),
             "rule_probabilities": result.get("rule_probabilities"),  # baselines only
@@ -274,13 +277,15 @@ def table(summary: dict) -> str:
         f"{int(round(f * 100))} %" for f in FRACTIONS
     )
     lines = [
-        header + " | right and stays right after (median) | robot told a wrong slot (first) |",
-        "|" + "---|" * (len(FRACTIONS) + 5),
+        header
+        + " | right and stays right after (median) | robot told a wrong slot (first) | log loss |",
+        "|" + "---|" * (len(FRACTIONS) + 6),
     ]
     best = [
         max((m["accuracy_at"][i] for m in models.values()), default=0)
         for i in range(len(FRACTIONS))
     ]
+    losses = [m["log_loss"] for m in models.values() if m.get("log_loss") is not None]
     for arch, m in models.items():
         cells = " | ".join(
             f"**{v:.2f}**" if v == best[i] else f"{v:.2f}" for i, v in enumerate(m["accuracy_at"])
@@ -289,9 +294,11 @@ def table(summary: dict) -> str:
         settle = "-" if m["settle_median"] is None else f"{m['settle_median']:.2f}"
         t = m.get("told")
         told = "-" if t is None else f"{t['wrong']:.0%} ({t['first_wrong']:.0%})"
+        v = m.get("log_loss")
+        loss = "-" if v is None else (f"**{v:.3f}**" if v == min(losses) else f"{v:.3f}")
         lines.append(
             f"| {NAMES[arch]} | {m['inputs'] or '-'} | {epoch} | {cells} | {settle} "
-            f"(never: {m['never_settles']:.0%}) | {told} |"
+            f"(never: {m['never_settles']:.0%}) | {told} | {loss} |"
         )
     n = summary["test_trajectories"]
     text = "\n".join(lines) + (
@@ -299,9 +306,10 @@ def table(summary: dict) -> str:
         f"one of them is {100 / max(n, 1):.1f} points): accuracy after each share of the motion. "
         "*Robot told a wrong slot*: the share of reaches in which the supervisor's filter "
         "(`supervisor.prediction_confidence`, `prediction_hold_samples`) would have named a "
-        "wrong slot at some point (in brackets: the first slot it named was wrong); "
-        + _rules_told(models)
-        + "\n"
+        "wrong slot at some point (in brackets: the first slot it named was wrong)"
+        + (f"; {rules}" if (rules := _rules_told(models).strip()) else ".")
+        + " *Log loss*: the mean -log p of the true class over every sample (a uniform guess: "
+        f"{np.log(summary['classes']):.3f}; lower: p that fit better, sure and unsure alike).\n"
     )
     text += worst_person_table(models)
     if summary["verdict"]:

@@ -575,9 +575,12 @@ def refresh_told(
     )
     rules_p = cfg.intent.rule_probabilities
     other_p = result.get("arch") in BASELINES and result.get("rule_probabilities", False) != rules_p
-    if same and not other_p and (not people or "per_subject" in result):
+    lossless = "log_loss" not in result  # evaluated before evaluate gave it
+    if same and not other_p and not lossless and (not people or "per_subject" in result):
         return False
-    if same and other_p:
+    if same and lossless:
+        why = "evaluated before evaluate gave the log loss"
+    elif same and other_p:
         was = "always sure" if rules_p else "with its p, the softmax of its scores"
         why = f"evaluated with the rule {was} (intent.rule_probabilities is now {str(rules_p).lower()})"
     elif same:
@@ -641,7 +644,7 @@ def leave_one_subject_out(
     for s in subjects:  # folds of an earlier run: their robot-told share at today's filter
         fold = out_dir / f"subject_{s}"
         refresh_told(fold, fold / "model.pt", fold / "test.npz", cfg)
-    per_subject, settle, inputs, budget, told_wrong = {}, {}, {}, None, {}
+    per_subject, settle, inputs, budget, told_wrong, loss = {}, {}, {}, None, {}, {}
     by_threshold: dict[str, dict] = {}  # threshold -> subject -> share told a wrong slot
     for s in subjects:
         result = json.loads((out_dir / f"subject_{s}" / "eval.json").read_text())
@@ -649,6 +652,7 @@ def leave_one_subject_out(
         settle[s] = result["settle"]["median"]
         # absent from a fold evaluated before evaluate had it
         told_wrong[s] = result["told"]["wrong"] if "told" in result else None
+        loss[s] = result.get("log_loss")  # None for a rule always sure
         for c, t in (result.get("told_by_threshold") or {}).items():  # networks
             by_threshold.setdefault(c, {})[s] = t["wrong"]
         if arch not in BASELINES:
@@ -668,6 +672,7 @@ def leave_one_subject_out(
         "accuracy_at_min": acc.min(axis=0).round(4).tolist(),
         "settle_median_per_subject": settle,
         "told_wrong_per_subject": told_wrong,
+        "log_loss_per_subject": loss,
         "told_confidence": cfg.supervisor.prediction_confidence,
         # the same at other thresholds, where every fold has it
         "told_wrong_by_threshold": {
@@ -720,21 +725,36 @@ def loso_table(summary: dict, recordings: Dataset) -> str:
     """Markdown: one row per held-out subject (with their count of reaches), the mean and the worst."""
     cells = lambda row: " | ".join(f"{v:.2f}" for v in row)  # noqa: E731
     share = lambda v: "-" if v is None else f"{v:.0%}"  # noqa: E731
+    loss = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731
     header = "| held out | reaches | " + " | ".join(f"{int(f * 100)} %" for f in FRACTIONS)
-    lines = [header + " | robot told a wrong slot |", "|" + "---|" * (len(FRACTIONS) + 3)]
+    lines = [
+        header + " | robot told a wrong slot | log loss |",
+        "|" + "---|" * (len(FRACTIONS) + 4),
+    ]
     wrong = summary.get("told_wrong_per_subject") or {}
+    losses = summary.get("log_loss_per_subject") or {}
     for s, row in summary["per_subject"].items():
         lines.append(
             f"| subject {s} | {int(np.sum(recordings.subject == int(s)))} | {cells(row)} "
-            f"| {share(wrong.get(s))} |"
+            f"| {share(wrong.get(s))} | {loss(losses.get(s))} |"
         )
-    known = [v for v in wrong.values() if v is not None]
-    mean = float(np.mean(known)) if known and len(known) == len(wrong) else None
+
+    def mean_worst(values: dict) -> tuple:  # over every person, or (None, None)
+        known = [v for v in values.values() if v is not None]
+        if not known or len(known) < len(summary["per_subject"]):
+            return None, None
+        return float(np.mean(known)), max(known)
+
+    mean, worst = mean_worst(wrong)
+    loss_mean, loss_worst = mean_worst(losses)
     lines.append(
-        f"| **mean** | {len(recordings)} | {cells(summary['accuracy_at_mean'])} | {share(mean)} |"
+        f"| **mean** | {len(recordings)} | {cells(summary['accuracy_at_mean'])} | {share(mean)} "
+        f"| {loss(loss_mean)} |"
     )
-    worst = max(known) if mean is not None else None
-    lines.append(f"| **worst** | | {cells(summary['accuracy_at_min'])} | {share(worst)} |")
+    lines.append(
+        f"| **worst** | | {cells(summary['accuracy_at_min'])} | {share(worst)} "
+        f"| {loss(loss_worst)} |"
+    )
     others = {
         c: list(v.values())
         for c, v in (summary.get("told_wrong_by_threshold") or {}).items()
@@ -769,7 +789,10 @@ def loso_table(summary: dict, recordings: Dataset) -> str:
         "\n".join(lines)
         + f"\n\n{note}; each fold trains on the other subjects' recordings ({grown}). "
         "*Robot told a wrong slot*: the share of the held-out person's reaches in which the "
-        "supervisor's filter would have named a wrong slot at some point (`evaluate`'s `told`).\n"
+        "supervisor's filter would have named a wrong slot at some point (`evaluate`'s `told`). "
+        "*Log loss*: the mean -log p of the true class over every sample of the person's "
+        f"reaches (a uniform guess: {np.log(recordings.n_classes):.3f}; none for a rule always "
+        "sure).\n"
     )
 
 
