@@ -627,3 +627,44 @@ def test_plain_lighting_sends_the_browser_no_environment_map_no_shadows_and_a_sk
     assert lights and all(m.enabled and not m.cast_shadow for m in lights)
     with pytest.raises(ValueError, match="app.lighting must be environment or plain, got 'dim'"):
         light(None, "dim")
+
+
+def test_the_rules_probabilities_switch_remakes_a_rule_with_or_without_its_p_and_survives_a_reset():
+    """The Model panel's *Rules' probabilities*: a fitted rule in use is made again, with its p
+    or always sure, from the next onset on (and after a reset); a network is left as it is."""
+    from hrc_viz.intent import baselines
+    from hrc_viz.intent.streaming import BaselineStream, StreamingPredictor
+
+    rule = baselines.fit("end-point", load(DEMO))
+
+    loop = None
+
+    def probabilities() -> bool:  # as the web app's factories: the loop's config when called
+        return (CFG if loop is None else loop.cfg).intent.rule_probabilities
+
+    predictors = {
+        "end-point": lambda: BaselineStream(rule, probabilities()),
+        "lstm": lambda: StreamingPredictor.from_checkpoint("models/lstm.pt"),
+    }
+    loop = AppLoop(CFG, load(DEMO), DEMO, predictors, model="end-point", with_robot=False)
+
+    def rule_in_use() -> BaselineStream:
+        models = loop.supervisor.intent.models()
+        return models[-1]  # the one queued for the next onset, else the one in use
+
+    assert loop.state.rule_probabilities and rule_in_use().probabilities
+    loop.send("rule_probabilities", False)
+    loop.apply_commands()
+    assert not loop.state.rule_probabilities and not rule_in_use().probabilities
+    loop.send("reset")
+    loop.apply_commands()
+    assert not loop.supervisor.intent.model.probabilities  # kept by a reset
+    loop.send("model", "lstm")
+    loop.apply_commands()
+    network = rule_in_use()
+    loop.send("rule_probabilities", True)
+    loop.apply_commands()
+    assert rule_in_use() is network  # a network is not made again (nor its adaptation lost)
+    loop.send("model", "end-point")
+    loop.apply_commands()
+    assert rule_in_use().probabilities

@@ -58,6 +58,7 @@ class LoopState:
     model: str = "lstm"
     policy: str = "paper"  # the robot's slot policy (hrc_viz.policy)
     adapt: bool = False  # online adaptation of the intention model to this worker
+    rule_probabilities: bool = True  # a fitted rule streams its p (else always sure)
     replay_file: str = ""
     trajectory: int | None = None
     target: int | None = None  # the replayed reach's recorded slot, if any
@@ -104,6 +105,7 @@ class AppLoop:
             replay_file=replay_file,
             policy=cfg.supervisor.policy,
             adapt=cfg.intent.adapt.enabled,
+            rule_probabilities=cfg.intent.rule_probabilities,
         )
         self.predictors = predictors
         self.on_tick = on_tick
@@ -227,6 +229,15 @@ class AppLoop:
         elif command == "model":
             st.model = args[0]
             sup.set_predictor(self._predictor(st.model, self.source))
+        elif command == "rule_probabilities":
+            st.rule_probabilities = bool(args[0])
+            intent = dataclasses.replace(self.cfg.intent, rule_probabilities=st.rule_probabilities)
+            self.cfg = dataclasses.replace(self.cfg, intent=intent)  # the factories read it
+            from hrc_viz.intent.streaming import BaselineStream
+
+            coming = sup.intent.models()[-1:]  # queued for the next onset, else the one in use
+            if coming and isinstance(coming[0], BaselineStream):
+                sup.set_predictor(self._predictor(st.model, self.source))  # a rule made anew
         elif command == "mode":
             if args[0] not in self.modes:
                 raise ValueError(

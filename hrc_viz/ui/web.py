@@ -125,24 +125,31 @@ class WebApp:
         light(self.server, cfg.app.lighting)
         cell = Workcell.from_config(cfg.workcell)
         self.scene = WorkcellScene(self.server, cell)
-        rules_p = cfg.intent.rule_probabilities  # a fitted baseline: with its p, or always sure
+
+        def rules_p() -> bool:  # a fitted baseline: with its p, or always sure (the Model panel)
+            loop = getattr(self, "loop", None)  # None while the loop makes its first model
+            return (cfg if loop is None else loop.cfg).intent.rule_probabilities
+
         predictors = {
-            name: (lambda p=path: open_model(p, cell.n_slots, cell, rules_p))
+            name: (lambda p=path: open_model(p, cell.n_slots, cell, rules_p()))
             for name, path in model_files.items()
         }
         predictors["none"] = None
 
-        def said(name: str, path) -> str:  # what a model file's notes say of it
+        def said(name: str, path, probabilities: bool) -> str:  # what a model file's notes say
             found = (
                 file_start_note(path, cfg.onset.rest_lookback, name),
                 file_slot_note(path, cell, name),
-                file_baseline_note(path, name, rules_p),
+                file_baseline_note(path, name, probabilities),
             )
             return "  \n".join(n for n in found if n)
 
-        self.model_notes = {  # said in the panel while that model is chosen
-            name: note for name, path in model_files.items() if (note := said(name, path))
+        self.model_notes = {  # said in the panel while that model is chosen, rules' p on / off
+            on: {name: note for name, path in model_files.items() if (note := said(name, path, on))}
+            for on in (True, False)
         }
+        # the fitted baselines among the models: the Model panel can switch their p off and on
+        self.rules = [name for name, path in model_files.items() if file_baseline_note(path)]
         self._ticks = 0
         self._shown_path = None
         self.model_choices = (*model_files, "none", "oracle")
@@ -353,7 +360,16 @@ class WebApp:
                 hint="the LSTM's output layer learns from each finished reach (the slot the hand "
                 "went to); off, or a reset: the trained model again",
             )
-        self.message = gui.add_markdown(self.model_notes.get(loop.state.model, ""))
+            if self.rules:  # only where a rule is in the menu
+                rules_p = gui.add_checkbox(
+                    "Rules' probabilities",
+                    loop.state.rule_probabilities,
+                    hint=f"{', '.join(self.rules)}: on, a rule's p is the softmax of its scores, "
+                    "so the prediction threshold holds its early guesses back; off, it is always "
+                    "sure of the slot it names (intent.rule_probabilities)",
+                )
+                rules_p.on_update(lambda _e: loop.send("rule_probabilities", rules_p.value))
+        self.message = gui.add_markdown(self._model_note())
 
         @mode.on_update
         def _(_e) -> None:
@@ -498,11 +514,16 @@ class WebApp:
             for c in range(len(columns)):
                 columns[c][i] = row[c]
         self.plot.data = (np.arange(PLOT_SAMPLES, dtype=float), *columns)
-        note = self.model_notes.get(self.loop.state.model, "")  # while that model is chosen
+        note = self._model_note()  # while that model is chosen
         unfit = self._unfit_line()
         self.message.content = "  \n".join(
             t for t in (message and f"**{message}**", unfit, note) if t
         )
+
+    def _model_note(self) -> str:
+        """The chosen model's notes, as the rules' p are now."""
+        st = self.loop.state
+        return self.model_notes[st.rule_probabilities].get(st.model, "")
 
     def _unfit_line(self) -> str:
         return unfit_line(self.loop.supervisor.intent)

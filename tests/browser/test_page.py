@@ -65,6 +65,7 @@ def test_page_loads_connects_and_shows_the_panels(browser, web):
                   "Adapt to this worker"):  # fmt: skip
         assert page.get_by_text(label, exact=True).count() >= 1, label
     assert page.get_by_text("Intention model", exact=True).count() == 1
+    assert page.get_by_text("Rules' probabilities", exact=True).count() == 0  # no rule in the menu
     # replay time, speed, reach speed, d_s, d_u, speed-up time, alpha_x, K_p, prediction threshold
     assert page.get_by_role("slider").count() == 9
 
@@ -232,6 +233,19 @@ def test_a_fitted_baseline_picked_from_the_menu_says_it_is_a_rule_and_drives_the
 
         wait_until(the_rules_prediction_shown, 90, "the rule's prediction in the status")
         screenshot(page, tmp_path / "rule.png")
+        # the Model panel's checkbox, clicked as a person clicks it, turns the rule's p the other
+        # way: the note says so, and the rule in use from the next onset on
+        page.get_by_text("Rules' probabilities", exact=True).click()
+        other = ": its p is the softmax" if not probabilities else "with p = 1, so the prediction"
+        wait_until(lambda: page.get_by_text(other, exact=False).count() == 1, 30, "the new note")
+
+        def turned() -> bool:
+            coming = web.loop.supervisor.intent.models()[-1]
+            return isinstance(coming, BaselineStream) and coming.probabilities != probabilities
+
+        wait_until(turned, 30, "the rule made again the other way")
+        assert web.loop.state.rule_probabilities != probabilities
+        screenshot(page, tmp_path / "rule_turned.png")
     finally:
         web.loop.stop()
         web.server.stop()
