@@ -668,3 +668,28 @@ def test_the_rules_probabilities_switch_remakes_a_rule_with_or_without_its_p_and
     loop.send("model", "end-point")
     loop.apply_commands()
     assert rule_in_use().probabilities
+
+
+def test_the_rules_probabilities_switch_leaves_a_rule_fit_before_p_as_it_was_and_says_why():
+    """Switched on with a rule file that has no scale, nothing changes but the message."""
+    import dataclasses
+
+    from hrc_viz.intent import baselines
+    from hrc_viz.intent.streaming import BaselineStream
+
+    old = dataclasses.replace(baselines.fit("end-point", load(DEMO)), scale=None)
+    sure = dataclasses.replace(
+        CFG, intent=dataclasses.replace(CFG.intent, rule_probabilities=False)
+    )
+    loop = None
+
+    def make() -> BaselineStream:
+        return BaselineStream(old, (sure if loop is None else loop.cfg).intent.rule_probabilities)
+
+    loop = AppLoop(sure, load(DEMO), DEMO, {"old": make}, model="old", with_robot=False)
+    in_use = loop.supervisor.intent.model
+    loop.send("rule_probabilities", True)
+    loop.apply_commands()
+    assert "fit before the rules had probabilities" in loop.state.message
+    assert not loop.state.rule_probabilities and not loop.cfg.intent.rule_probabilities
+    assert loop.supervisor.intent.models() == [in_use] and not in_use.probabilities

@@ -230,14 +230,20 @@ class AppLoop:
             st.model = args[0]
             sup.set_predictor(self._predictor(st.model, self.source))
         elif command == "rule_probabilities":
-            st.rule_probabilities = bool(args[0])
-            intent = dataclasses.replace(self.cfg.intent, rule_probabilities=st.rule_probabilities)
-            self.cfg = dataclasses.replace(self.cfg, intent=intent)  # the factories read it
             from hrc_viz.intent.streaming import BaselineStream
 
+            on, before = bool(args[0]), self.cfg
+            intent = dataclasses.replace(before.intent, rule_probabilities=on)
+            self.cfg = dataclasses.replace(before, intent=intent)  # the factories read it
             coming = sup.intent.models()[-1:]  # queued for the next onset, else the one in use
             if coming and isinstance(coming[0], BaselineStream):
-                sup.set_predictor(self._predictor(st.model, self.source))  # a rule made anew
+                try:  # a rule made anew (a file fit before the rules had p is refused)
+                    remade = self._predictor(st.model, self.source)
+                except Exception:
+                    self.cfg = before  # nothing changed: the rule in use goes on as it was
+                    raise
+                sup.set_predictor(remade)
+            st.rule_probabilities = on
         elif command == "mode":
             if args[0] not in self.modes:
                 raise ValueError(

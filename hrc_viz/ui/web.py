@@ -136,20 +136,27 @@ class WebApp:
         }
         predictors["none"] = None
 
-        def said(name: str, path, probabilities: bool) -> str:  # what a model file's notes say
-            found = (
+        said = {  # what each model file's notes say, but for a rule's (below)
+            name: (
                 file_start_note(path, cfg.onset.rest_lookback, name),
                 file_slot_note(path, cell, name),
-                file_baseline_note(path, name, probabilities),
             )
-            return "  \n".join(n for n in found if n)
-
+            for name, path in model_files.items()
+        }
+        rule_notes = {  # a fitted baseline's, as its p are on or off ("" for a network)
+            on: {name: file_baseline_note(path, name, on) for name, path in model_files.items()}
+            for on in (True, False)
+        }
         self.model_notes = {  # said in the panel while that model is chosen, rules' p on / off
-            on: {name: note for name, path in model_files.items() if (note := said(name, path, on))}
+            on: {
+                name: note
+                for name in model_files
+                if (note := "  \n".join(n for n in (*said[name], rule_notes[on][name]) if n))
+            }
             for on in (True, False)
         }
         # the fitted baselines among the models: the Model panel can switch their p off and on
-        self.rules = [name for name, path in model_files.items() if file_baseline_note(path)]
+        self.rules = [name for name in model_files if rule_notes[False][name]]
         self._ticks = 0
         self._shown_path = None
         self.model_choices = (*model_files, "none", "oracle")
