@@ -389,7 +389,7 @@ def unscaled(kind: str) -> str:
     """The refusal of probabilities from a ``kind`` baseline that has no ``scale``."""
     return (
         f"this {kind} baseline was fit before the rules had probabilities (its file has no "
-        f"'scale'): fit it again, python -m hrc_viz.intent train --arch {kind} --train FILE --out FILE"
+        f"'scale'): fit it again, python -m hrc_viz.intent train --arch {kind} --data FILE --out FILE"
     )
 
 
