@@ -113,11 +113,12 @@ intent:
   prep_mode: centred             # preprocessing windows: centred (paper, W = 16 samples look-ahead 15) | causal (look back only)
   tf_attention: full             # transformer attention within a prefix: full (paper) | causal (masked, one pass gives every prefix)
   rule_probabilities: true       # a fitted baseline as the app's model (python -m hrc_viz.intent train --arch end-point ...), and as evaluate, compare and loso tell it to the filter: true gives p, the softmax of its scores at the scale fit on its training file, across its people (surer the farther the hand has come), so prediction_confidence and the worker's habits weigh it as a network's: in the collaboration benchmark fewer conflicts after onset in every rule cell than the same rule always sure (README, Rules with probabilities); false: always sure of the slot it names
-  adapt:                         # online adaptation to the worker at hand: the LSTM's output layer learns from each finished reach
+  adapt:                         # online adaptation to the worker at hand: the LSTM's output layer, or a fitted rule's end points, learns from each finished reach
     enabled: false               # also a checkbox in the web app's Model panel
     steps: 5                     # preconditioned gradient steps per finished reach
     lr: 1.0                      # 1, step size (1: a Newton-like step of recursive least squares' scale)
     l2: 0.1                      # 1, pull of the adapted layer towards the trained one (and RLS's prior)
+    rule_prior: 0.5              # reaches, a fitted rule's trained end point of a slot weighs as much as this many of the worker's reaches of it (nearest-neighbour takes the reaches as curves)
   model:                         # networks that new training builds (checkpoints carry their own sizes)
     d_model: 256                 # units, width of the features and of every LSTM / transformer layer (paper)
     lstm_layers: 3               # layers, stacked LSTM layers (paper)

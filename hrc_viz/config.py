@@ -271,12 +271,19 @@ class IntentTrainConfig:
 
 @dataclass(frozen=True)
 class AdaptConfig:
-    """Online adaptation of a streaming LSTM's output layer to the worker at hand (``hrc_viz.intent.adapt``)."""
+    """Online adaptation to the worker at hand (``hrc_viz.intent.adapt``): a streaming LSTM's output
+    layer, or a fitted rule's end points (:func:`hrc_viz.intent.baselines.adapted`)."""
 
     enabled: bool = spec()
     steps: int = spec("gradient steps per finished reach", ge=1, le=1000)
     lr: float = spec("1 (step size)", gt=0.0, le=10.0)
     l2: float = spec("1 (pull towards the trained layer)", ge=0.0, le=1e4)
+    rule_prior: float = spec(
+        "reaches (a fitted rule's trained end point of a slot weighs as much as this many of "
+        "the worker's reaches of it)",
+        ge=0.0,
+        le=1e4,
+    )
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,5 @@
-"""Online adaptation of the streaming LSTM's output layer, and early stopping on held-out people."""
+"""Online adaptation of the streaming LSTM's output layer and of a fitted rule's end points, and
+early stopping on held-out people."""
 
 from __future__ import annotations
 
@@ -80,10 +81,13 @@ def test_a_transformer_says_it_cannot_adapt():
     assert not predictor("transformer").enable_adaptation(ACFG)
 
 
-def test_the_supervisor_teaches_the_model_each_placed_reach_when_switched_on():
+@pytest.mark.parametrize("kind", ["lstm", "end-point"])
+def test_the_supervisor_teaches_the_model_each_placed_reach_when_switched_on(kind):
     from pathlib import Path
 
     from hrc_viz.data import load
+    from hrc_viz.intent import baselines
+    from hrc_viz.intent.streaming import BaselineStream
     from hrc_viz.supervisor import run
     from hrc_viz.supervisor.events import EventKind
     from hrc_viz.supervisor.replay import replay_session
@@ -94,8 +98,12 @@ def test_the_supervisor_teaches_the_model_each_placed_reach_when_switched_on():
     on = dataclasses.replace(
         cfg, intent=dataclasses.replace(cfg.intent, adapt=dataclasses.replace(ACFG, enabled=True))
     )
+    rule = baselines.fit("end-point", demo) if kind == "end-point" else None
     for config, expect in ((cfg, False), (on, True)):
-        model = StreamingPredictor.from_checkpoint(root / "models" / "lstm.pt", 4)
+        if rule is None:
+            model = StreamingPredictor.from_checkpoint(root / "models" / "lstm.pt", 4)
+        else:
+            model = BaselineStream(rule, probabilities=True)
         sup, source = replay_session(config, demo, range(6), model)
         run(sup, source, duration=1e9)
         placed = [
@@ -107,6 +115,8 @@ def test_the_supervisor_teaches_the_model_each_placed_reach_when_switched_on():
         assert sup.adapting is expect
         assert reaches == (len(placed) if expect else 0)
         assert (reaches > 0) is expect
+        if rule is not None and expect:  # it learnt the reaches the worker made, their slots
+            assert not np.allclose(model.baseline.end_points, rule.end_points)
 
 
 def five_people(n: int = 50):
@@ -157,3 +167,100 @@ def test_train_says_what_early_stopping_holds_out():
     assert said.startswith(f"a random {len(val)} trajectories") and "subject column" in said
     assert "from 3 on" in held_out_what(val, "subject", 2)
     assert "val_by: random" in held_out_what(val, "random", 5)
+
+
+# A fitted rule adapts too: its end points move to where this worker's reaches end.
+
+
+def worker(shift: float, rng, per_class: int = 4, n: int = 25):
+    """Minimum-jerk reaches of a worker whose slot k ends ``shift`` m beside the trained
+    person's, in y (the slots 10 cm apart; 2 mm noise: the end-point rules' look-ahead reads
+    the velocity of the last 0.1 s)."""
+    from hrc_viz.safety import minimum_jerk
+
+    s = minimum_jerk(np.linspace(0, 1, n))[:, None]
+    trajs, labels = [], []
+    for j in range(per_class * 4):
+        k = j % 4
+        goal = np.array([0.4, 0.1 * (k - 1.5) + shift, 0.0])
+        trajs.append(s * goal + rng.normal(0, 0.002, (n, 3)))
+        labels.append(k)
+    return trajs, labels
+
+
+def trained_rule(kind: str):
+    from hrc_viz.intent import baselines
+
+    rng = np.random.default_rng(1)
+    trajs, labels = worker(0.0, rng)
+    return baselines.fit(kind, from_trajectories(trajs, labels, list("abcd"), 30.0))
+
+
+def end_accuracy(rule, trajs, labels) -> float:
+    """Share of reaches the rule names right after their last sample."""
+    return float(np.mean([rule.predict_sequence(t)[-1] == y for t, y in zip(trajs, labels)]))
+
+
+@pytest.mark.parametrize("kind", ["end-point", "end-point-start", "heading", "minimum-jerk",
+                                  "nearest-neighbour", "class-mean"])  # fmt: skip
+def test_a_rule_learns_where_a_new_workers_reaches_end_and_wrong_labels_do_not(kind):
+    """A new worker's slots end 6 cm beside the trained person's, more than half their spacing:
+    the trained rule names the next slot.  Two of their reaches per slot move it onto theirs;
+    the same reaches with wrong slots do not."""
+    from hrc_viz.intent import baselines
+    from hrc_viz.intent.streaming import BaselineStream
+
+    rule = trained_rule(kind)
+    rng = np.random.default_rng(2)
+    seen, seen_labels = worker(0.06, rng, per_class=2)
+    later, later_labels = worker(0.06, rng, per_class=4)
+    before = end_accuracy(rule, later, later_labels)
+    assert before <= 0.5, before  # the shift is one the trained rule gets wrong
+    right = baselines.adapted(rule, seen, seen_labels, ACFG.rule_prior)
+    wrong = baselines.adapted(rule, seen, [(y + 1) % 4 for y in seen_labels], ACFG.rule_prior)
+    assert end_accuracy(right, later, later_labels) >= 0.9, end_accuracy(right, later, later_labels)
+    assert end_accuracy(wrong, later, later_labels) <= before
+    # Streamed, as the supervisor teaches it: reach by reach, the same rule (p and class)
+    stream_ = BaselineStream(rule, probabilities=True)
+    assert stream_.enable_adaptation(ACFG)
+    for t, y in zip(seen, seen_labels):
+        stream(stream_, t)
+        assert stream_.learn(y)
+    assert stream_.adapter.reaches == len(seen)
+    for t in later[:4]:
+        assert np.allclose(stream(stream_, t), right.probabilities(t), atol=1e-9)
+    # ... and switched off, the trained rule again
+    stream_.disable_adaptation()
+    assert stream_.adapter is None
+    for t in later[:4]:
+        assert np.allclose(stream(stream_, t), rule.probabilities(t), atol=1e-12)
+
+
+def test_a_rules_adaptation_weighs_the_trained_end_point_as_rule_prior_reaches():
+    from hrc_viz.intent import baselines
+
+    rule = trained_rule("end-point")
+    rng = np.random.default_rng(4)
+    seen, labels = worker(0.06, rng, per_class=1)
+    for prior in (0.0, 1.0, 3.0):
+        ends = baselines.adapted(rule, seen, labels, prior).end_points
+        for t, y in zip(seen, labels):
+            assert np.allclose(ends[y], (prior * rule.end_points[y] + t[-1]) / (prior + 1))
+    # a slot not yet reached keeps its trained end point
+    ends = baselines.adapted(rule, seen[:1], labels[:1], 2.0).end_points
+    assert np.allclose(ends[1:], rule.end_points[1:]) and not np.allclose(
+        ends[0], rule.end_points[0]
+    )
+    with pytest.raises(ValueError, match="label 4 is not one of the rule's 4 classes"):
+        baselines.adapted(rule, seen[:1], [4], 2.0)
+    with pytest.raises(ValueError, match="reach 0 has no valid sample"):
+        baselines.adapted(rule, [np.full((5, 3), np.nan)], [0], 2.0)
+
+
+def test_a_rule_given_a_reach_it_never_saw_a_sample_of_learns_nothing():
+    from hrc_viz.intent.streaming import BaselineStream
+
+    s = BaselineStream(trained_rule("end-point"))
+    assert s.enable_adaptation(ACFG)
+    stream(s, np.full((5, 3), np.nan))
+    assert not s.learn(0) and s.adapter.reaches == 0

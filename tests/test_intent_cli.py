@@ -338,6 +338,22 @@ def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatc
     proc = cli("adaptation", "--loso", str(out), "--data", str(data), "--out",
                str(tmp_path / "adapt"), "--compare", str(tmp_path / "nowhere"))  # fmt: skip
     assert proc.returncode == 2 and "no subject_0/model.pt" in proc.stderr
+    # A rule's fold models adapt too: k = 0 is the compare row above, k = 2 the rule adapted
+    # on each person's first two reaches (its end points moved towards where they ended)
+    proc = cli("adaptation", "--loso", str(rule), "--data", str(data), "--out",
+               str(tmp_path / "adapt_rule"), "--ks", "0", "2")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    ruled = json.loads((tmp_path / "adapt_rule" / "adaptation.json").read_text())
+    assert ruled["name"] == "end-point" and ruled["rule_probabilities"] is True
+    for s in range(3):
+        assert ruled["per_subject"][str(s)]["0"] == compare["per_subject"][str(s)]
+        mine = recordings.subset(np.flatnonzero(recordings.subject == s))
+        fit = baselines.from_dict(torch.load(rule / f"subject_{s}" / "model.pt", weights_only=True))
+        moved = baselines.adapted(fit, mine.trajectories()[:2], mine.labels[:2],
+                                  small_cfg.intent.adapt.rule_prior)  # fmt: skip
+        later = mine.subset(np.arange(2, len(mine)))
+        want = metrics([moved.predict_sequence(t) for t in later.trajectories()], later.labels)
+        assert ruled["per_subject"][str(s)]["2"] == want["accuracy_at"]
 
 
 def test_loso_takes_a_dataset_file_with_or_without_copies_and_refuses_stale_folds(data, tmp_path):

@@ -693,3 +693,26 @@ def test_the_rules_probabilities_switch_leaves_a_rule_fit_before_p_as_it_was_and
     assert "fit before the rules had probabilities" in loop.state.message
     assert not loop.state.rule_probabilities and not loop.cfg.intent.rule_probabilities
     assert loop.supervisor.intent.models() == [in_use] and not in_use.probabilities
+
+
+def test_the_adapt_switch_teaches_a_fitted_rule_each_reach_too():
+    """*Adapt to this worker* with a rule in use: its end points learn each placed reach (no
+    message that it cannot), and a reset returns to the trained rule."""
+    from hrc_viz.intent import baselines
+    from hrc_viz.intent.streaming import BaselineStream
+
+    rule = baselines.fit("end-point", load(DEMO))
+    predictors = {"end-point": lambda: BaselineStream(rule, probabilities=True)}
+    loop = AppLoop(CFG, load(DEMO), DEMO, predictors, model="end-point", with_robot=False)
+    loop.send("adapt", True)
+    loop.apply_commands()
+    assert loop.supervisor.adapting and loop.state.message == ""
+    for _ in range(600):  # 20 s of the demo replay: several reaches placed
+        loop.tick()
+    in_use = loop.supervisor.intent.model
+    assert loop.adapted_reaches() >= 2 and in_use.adapter.reaches == loop.adapted_reaches()
+    assert not np.allclose(in_use.baseline.end_points, rule.end_points)
+    loop.send("reset")
+    loop.apply_commands()
+    assert loop.supervisor.adapting and loop.adapted_reaches() == 0
+    assert np.array_equal(loop.supervisor.intent.model.baseline.end_points, rule.end_points)

@@ -20,6 +20,12 @@ shrinks steps along what past reaches already showed and lets the directions
 that tell slots apart move, and it grows with every reach, so later reaches
 change the layer less, as recursive least squares does.  Only the last layer
 changes; the features stay the trained network's.
+
+A fitted rule (``--arch end-point`` and the others) adapts too: :class:`RuleAdapter` keeps
+the worker's finished reaches and gives the rule they make
+(:func:`hrc_viz.intent.baselines.adapted`): each slot's end point moves from the trained one
+towards the mean of where this person's reaches of it ended, the trained one worth
+``rule_prior`` reaches.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from hrc_viz.config import AdaptConfig
+from hrc_viz.intent import baselines
 from hrc_viz.intent.inputs import gamma
 
 
@@ -82,3 +89,25 @@ class HeadAdapter:
             self.w, self.b = theta[:-1], theta[-1]
         self.reaches += 1
         return first
+
+
+class RuleAdapter:
+    """A fitted rule and the worker's reaches it has learnt from (``reaches``: how many)."""
+
+    def __init__(self, trained: baselines.Baseline, prior: float) -> None:
+        self.trained, self.prior = trained, float(prior)
+        self._reaches: list[np.ndarray] = []
+        self._labels: list[int] = []
+
+    @property
+    def reaches(self) -> int:
+        return len(self._labels)
+
+    def learn(self, traj: np.ndarray, label: int) -> baselines.Baseline:
+        """Add one finished reach ``(n, 3)`` that went to ``label``; the rule adapted on all so far."""
+        rule = baselines.adapted(
+            self.trained, [*self._reaches, traj], [*self._labels, label], self.prior
+        )  # refuses a reach with no valid sample or a label outside the classes, keeping neither
+        self._reaches.append(np.asarray(traj, dtype=float))
+        self._labels.append(int(label))
+        return rule

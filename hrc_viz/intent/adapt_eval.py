@@ -2,7 +2,9 @@
 
 ``python -m hrc_viz.intent adaptation --loso DIR --data DATA --out OUT``
 takes the fold models of ``loso`` (``DIR/subject_S/model.pt``, each trained
-without subject S) and, per subject S, streams S's own recordings in their
+without subject S: an LSTM's, or a fitted rule's, ``loso --arch end-point``,
+told with its p where ``intent.rule_probabilities``) and, per subject S,
+streams S's own recordings in their
 order: the model adapts (``hrc_viz.intent.adapt``) on the first k reaches
 and is scored on the same later reaches for every k (those after the
 largest k), so the rows differ only in what the model has learnt.  ``k = 0``
@@ -32,7 +34,7 @@ from hrc_viz.config import AdaptConfig, SupervisorConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.intent import checkpoint
 from hrc_viz.intent.evaluate import classes_any, classes_of, metrics, probabilities_any, told
-from hrc_viz.intent.streaming import StreamingPredictor
+from hrc_viz.intent.streaming import BaselineStream, StreamingPredictor, open_model
 
 
 def stream(predictor: StreamingPredictor, traj: np.ndarray) -> np.ndarray:
@@ -59,12 +61,18 @@ def subject_curve(
     for k in ks:
         predictor.disable_adaptation()
         if not predictor.enable_adaptation(acfg):
-            raise ValueError("online adaptation needs a streaming LSTM model")
+            raise ValueError(
+                "online adaptation needs a streaming LSTM or a fitted rule, not a transformer"
+            )
         for j in range(k):
             stream(predictor, trajs[j])
             predictor.learn(int(reaches.labels[j]))
         probabilities = [stream(predictor, trajs[j]) for j in test]
-        accuracy[k] = metrics(classes_of(probabilities), labels)["accuracy_at"]
+        if isinstance(predictor, BaselineStream):  # a rule's own class, as evaluate scores it
+            classes = [predictor.baseline.predict_sequence(trajs[j]) for j in test]
+        else:
+            classes = classes_of(probabilities)
+        accuracy[k] = metrics(classes, labels)["accuracy_at"]
         what_told[k] = told(
             probabilities, labels, tell.prediction_confidence, tell.prediction_hold_samples
         )
@@ -137,7 +145,7 @@ def adaptation_curve(
     for path in folds:
         s = int(path.parent.name.split("_")[1])
         reaches = recordings.subset(np.flatnonzero(recordings.subject == s))
-        predictor = StreamingPredictor.from_checkpoint(path, recordings.n_classes)
+        predictor = open_model(path, recordings.n_classes, probabilities=rule_probabilities)
         per_subject[s], told_per_subject[s] = subject_curve(predictor, reaches, ks, acfg, tell)
         if compare_dir is not None:
             compared[s], compared_told[s] = compared_curve(
@@ -172,8 +180,10 @@ def adaptation_curve(
         "test_reaches_per_subject": {
             s: int(np.sum(recordings.subject == s)) - max(ks) for s in per_subject
         },
-        "adapt": {"steps": acfg.steps, "lr": acfg.lr, "l2": acfg.l2},
+        "adapt": {"steps": acfg.steps, "lr": acfg.lr, "l2": acfg.l2, "rule_prior": acfg.rule_prior},
+        "rule_probabilities": bool(rule_probabilities),
         "loso": str(loso_dir),
+        "name": _compare_name(Path(loso_dir)),
     }
     if compare_dir is not None:
         result["compare"] = {

@@ -68,7 +68,7 @@ asked for).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -367,7 +367,7 @@ def references(kind: str, ds: Dataset) -> Baseline:
     missing, _ = empty_classes(ds)
     if missing:
         raise ValueError(no_training_trajectory(ds, missing[0]))
-    world = kind in ("end-point", "minimum-jerk", "nearest-neighbour", "class-mean")
+    world = kind in WORLD
     where = [forward_fill(t)[0] for t in ds.trajectories()] if world else rel
     ends = class_end_points(where, labels, ds.n_classes)
     if kind == "heading":
@@ -383,6 +383,69 @@ def references(kind: str, ds: Dataset) -> Baseline:
     else:
         curves, curve_labels = padded, labels
     return Baseline(kind, list(ds.class_names), ds.rate_hz, curves, curve_labels, ends)
+
+
+WORLD = ("end-point", "minimum-jerk", "nearest-neighbour", "class-mean")  # end points in world xyz
+
+
+def adapted(trained: Baseline, reaches: list[np.ndarray], labels, prior: float) -> Baseline:
+    """``trained`` after this worker's finished ``reaches`` (each ``(n, 3)``, NaN where missing)
+    went to ``labels``: online adaptation of a rule (``intent.adapt``, beside the LSTM's output
+    layer, :mod:`hrc_viz.intent.adapt`).
+
+    Each class's end point (a world point, or a displacement from the reach's start for the
+    ``-start`` rules and heading) becomes ``(prior e0 + sum of this worker's ends) / (prior + k)``
+    over the worker's ``k`` reaches of it, ``e0`` the trained one: the mean of a normal's with
+    ``e0`` worth ``prior`` reaches, so the rule moves to where this person's reaches of a slot
+    end, the more the more of them it has seen, and a class not yet reached keeps ``e0``.
+    Class-mean does the same with each class's mean curve (start-relative, padded with its last
+    sample); nearest-neighbour takes the worker's reaches as reference curves beside the
+    training file's.  The scale stays the trained one, and so do heading's class shares before
+    the hand moves.  A reach with no valid sample is refused, as is a label outside the
+    classes."""
+    m = len(trained.class_names)
+    labels = [int(y) for y in labels]
+    if len(labels) != len(reaches):
+        raise ValueError(f"{len(reaches)} reaches but {len(labels)} labels")
+    bad = next((y for y in labels if not 0 <= y < m), None)
+    if bad is not None:
+        raise ValueError(f"label {bad} is not one of the rule's {m} classes")
+    if not prior >= 0:
+        raise ValueError(f"the prior weight must be at least 0, got {prior}")
+    rel = [_relative(np.asarray(t, dtype=float))[0] for t in reaches]
+    empty = next((j for j, r in enumerate(rel) if not len(r)), None)
+    if empty is not None:
+        raise ValueError(f"reach {empty} has no valid sample")
+    labels = np.asarray(labels, dtype=int)
+    if not len(rel):
+        return trained
+    kind = trained.kind
+    if kind == "nearest-neighbour":
+        longest = max(trained.curves.shape[1], max(len(r) for r in rel))
+        curves = np.concatenate([_padded(list(trained.curves), longest), _padded(rel, longest)])
+        return replace(trained, curves=curves, curve_labels=np.r_[trained.curve_labels, labels])
+    count = np.bincount(labels, minlength=m).astype(float)
+    if kind == "class-mean":
+        longest = max(trained.curves.shape[1], max(len(r) for r in rel))
+        sums = prior * _padded(list(trained.curves), longest)
+        mine = _padded(rel, longest)
+        for c in range(m):
+            sums[c] += mine[labels == c].sum(axis=0)
+        curves = np.where(
+            count[:, None, None] + prior > 0,
+            sums / np.maximum(count + prior, 1e-300)[:, None, None],
+            _padded(list(trained.curves), longest),
+        )
+        return replace(trained, curves=curves)
+    where = [forward_fill(np.asarray(t, dtype=float))[0] for t in reaches] if kind in WORLD else rel
+    ends = np.array(trained.end_points, dtype=float)
+    for c in range(m):
+        mine = [w[-1] for w, y in zip(where, labels) if y == c]
+        if mine:
+            end = (prior * ends[c] + np.sum(mine, axis=0)) / (prior + len(mine))
+            if kind != "heading" or np.linalg.norm(end) > 0:  # else no heading: the trained one
+                ends[c] = end
+    return replace(trained, end_points=ends)
 
 
 def unscaled(kind: str) -> str:

@@ -400,17 +400,28 @@ class BaselineStream:
     hand now, its first valid sample and where it was
     ``HORIZON`` s ago.  The class named after every sample is
     :meth:`Baseline.predict_sequence`'s of the whole prefix, and ``p`` its ``probabilities``
-    (tested, every kind).  Missing samples (NaN) repeat the last valid one, as there."""
+    (tested, every kind).  Missing samples (NaN) repeat the last valid one, as there.
+
+    With :meth:`enable_adaptation` the rule learns the worker at hand from each reach given to
+    :meth:`learn` (:func:`baselines.adapted`: the end points move to where this person's
+    reaches end; nearest-neighbour takes them as curves); :meth:`disable_adaptation` returns to
+    the trained rule."""
 
     def __init__(self, baseline: baselines.Baseline, probabilities: bool = False) -> None:
         if probabilities and baseline.scale is None:
             raise ValueError(baselines.unscaled(baseline.kind))
-        self.baseline = baseline
+        self.trained = baseline
         self.kind = baseline.kind
         self.probabilities = probabilities
         self.n_classes = len(baseline.class_names)
         self.rate_hz = float(baseline.rate_hz)  # the supervisor checks it against the hand's
         self.k = baselines.horizon_samples(self.rate_hz)
+        self.adapter = None  # a RuleAdapter while adapting to the worker at hand
+        self._use(baseline)
+
+    def _use(self, baseline: baselines.Baseline) -> None:
+        """Predict with ``baseline`` (the trained rule or an adapted one) from a fresh motion."""
+        self.baseline = baseline
         ends = np.asarray(baseline.end_points, dtype=float)
         self.ends = ends
         self.shares = baseline.shares
@@ -423,8 +434,32 @@ class BaselineStream:
         self.classes, self.starts = np.unique(labels[self.order], return_index=True)
         self.reset()
 
+    def enable_adaptation(self, acfg) -> bool:
+        """Learn this worker from each reach given to :meth:`learn` (``acfg.rule_prior``: how many
+        of the worker's reaches of a slot its trained end point weighs); True (every rule can)."""
+        from hrc_viz.intent.adapt import RuleAdapter
+
+        if self.adapter is None:
+            self.adapter = RuleAdapter(self.trained, acfg.rule_prior)
+        return True
+
+    def disable_adaptation(self) -> None:
+        """Back to the trained rule (from a fresh motion)."""
+        if self.adapter is not None:
+            self.adapter = None
+            self._use(self.trained)
+
+    def learn(self, label: int) -> bool:
+        """The motion since ``reset`` went to ``label``: learn from it (when adapting); True if it
+        did (not for a motion with no valid sample).  The next motion starts afresh."""
+        if self.adapter is None or self.first is None:
+            return False
+        self._use(self.adapter.learn(np.array(self._reach), int(label)))
+        return True
+
     def reset(self) -> None:
         """Start a new motion."""
+        self._reach: list[np.ndarray] = []  # its samples, kept while adapting (learn)
         self.first: np.ndarray | None = None
         self.last_valid: np.ndarray | None = None
         self.n = 0  # samples since the first valid one
@@ -434,7 +469,10 @@ class BaselineStream:
 
     def update(self, c: np.ndarray) -> np.ndarray:
         """Add one hand sample (metres, world frame; NaN if missing) and return p."""
-        if not _take(self, c):
+        taken = _take(self, c)
+        if self.adapter is not None:
+            self._reach.append(np.array(c, dtype=float))
+        if not taken:
             return self.p.copy()
         label, scores = self._label(self.last_valid)
         self.n += 1

@@ -355,7 +355,8 @@ class Supervisor:
 
     def set_adaptation(self, on: bool) -> bool:
         """Adapt the intention model to this worker from each finished reach (``intent.adapt``), or stop
-        and return to the trained model.  True if the model in use can adapt (a streaming LSTM)."""
+        and return to the trained model.  True if the model in use can adapt (a streaming LSTM or a
+        fitted rule)."""
         self.adapting = bool(on)
         able = False
         for model in self.intent.models():

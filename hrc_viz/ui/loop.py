@@ -225,7 +225,9 @@ class AppLoop:
         elif command == "adapt":
             st.adapt = bool(args[0])
             if not sup.set_adaptation(st.adapt) and st.adapt and st.model not in ("none", "oracle"):
-                raise ValueError(f"the {st.model} model cannot adapt: only a streaming LSTM can")
+                raise ValueError(
+                    f"the {st.model} model cannot adapt: only an LSTM or a fitted rule can"
+                )
         elif command == "model":
             st.model = args[0]
             sup.set_predictor(self._predictor(st.model, self.source))
