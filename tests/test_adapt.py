@@ -257,6 +257,25 @@ def test_a_rules_adaptation_weighs_the_trained_end_point_as_rule_prior_reaches()
         baselines.adapted(rule, [np.full((5, 3), np.nan)], [0], 2.0)
 
 
+def test_a_rule_switched_to_adapt_mid_reach_learns_the_whole_reach():
+    """As in the web app, where *Adapt to this worker* is ticked while the hand moves."""
+    from hrc_viz.intent import baselines
+    from hrc_viz.intent.streaming import BaselineStream
+
+    rule = trained_rule("nearest-neighbour")  # its curve is the whole reach from its start
+    (traj, *_), (label, *_) = worker(0.06, np.random.default_rng(5), per_class=1)
+    s = BaselineStream(rule, probabilities=True)
+    s.reset()
+    for c in traj[:10]:
+        s.update(c)
+    assert s.enable_adaptation(ACFG)
+    for c in traj[10:]:
+        s.update(c)
+    assert s.learn(label)
+    whole = baselines.adapted(rule, [traj], [label], ACFG.rule_prior)
+    assert np.array_equal(s.baseline.curves, whole.curves)
+
+
 def test_a_rule_given_a_reach_it_never_saw_a_sample_of_learns_nothing():
     from hrc_viz.intent.streaming import BaselineStream
 

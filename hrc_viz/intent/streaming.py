@@ -452,14 +452,14 @@ class BaselineStream:
     def learn(self, label: int) -> bool:
         """The motion since ``reset`` went to ``label``: learn from it (when adapting); True if it
         did (not for a motion with no valid sample).  The next motion starts afresh."""
-        if self.adapter is None or self.first is None:
+        if self.adapter is None or self.first is None or not self._reach:
             return False
         self._use(self.adapter.learn(np.array(self._reach), int(label)))
         return True
 
     def reset(self) -> None:
         """Start a new motion."""
-        self._reach: list[np.ndarray] = []  # its samples, kept while adapting (learn)
+        self._reach: list[np.ndarray] = []  # its samples, for learn
         self.first: np.ndarray | None = None
         self.last_valid: np.ndarray | None = None
         self.n = 0  # samples since the first valid one
@@ -470,8 +470,9 @@ class BaselineStream:
     def update(self, c: np.ndarray) -> np.ndarray:
         """Add one hand sample (metres, world frame; NaN if missing) and return p."""
         taken = _take(self, c)
-        if self.adapter is not None:
-            self._reach.append(np.array(c, dtype=float))
+        self._reach.append(
+            np.array(c, dtype=float)
+        )  # the whole motion, should adaptation start in it
         if not taken:
             return self.p.copy()
         label, scores = self._label(self.last_valid)
