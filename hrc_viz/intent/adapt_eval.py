@@ -33,7 +33,7 @@ import numpy as np
 from hrc_viz.config import AdaptConfig, SupervisorConfig
 from hrc_viz.data.format import FRACTIONS, Dataset, load
 from hrc_viz.intent import checkpoint
-from hrc_viz.intent.evaluate import classes_any, classes_of, metrics, probabilities_any, told
+from hrc_viz.intent.evaluate import classes_of, metrics, outputs_any, told
 from hrc_viz.intent.streaming import BaselineStream, StreamingPredictor, open_model
 
 
@@ -91,9 +91,9 @@ def compared_curve(
     reaches after ``last`` (a baseline with its p where ``rule_probabilities``, else always sure)."""
     model, ckpt = checkpoint.load_evaluable(model_path)
     test = reaches.subset(np.arange(last, len(reaches)))
-    probabilities = probabilities_any(model, ckpt, test, rule_probabilities=rule_probabilities)
+    probabilities, classes = outputs_any(model, ckpt, test, rule_probabilities=rule_probabilities)
     return (
-        metrics(classes_any(model, probabilities, test), test.labels)["accuracy_at"],
+        metrics(classes, test.labels)["accuracy_at"],
         told(probabilities, test.labels, tell.prediction_confidence, tell.prediction_hold_samples),
     )
 

@@ -281,12 +281,17 @@ class Baseline:
         mean_sq = self._mean_sq(x)
         if exclude is not None:
             mean_sq[exclude] = np.inf
-        out = np.full((n, m), -np.inf)
-        for c in range(m):
+        return self._curve_scores(mean_sq), still, lead, far
+
+    def _curve_scores(self, mean_sq: np.ndarray) -> np.ndarray:
+        """``(n, m)``: each class's score from the curves' mean squared distances ``(K, n)``,
+        minus the least of its curves' (-inf for a class without a curve)."""
+        out = np.full((mean_sq.shape[1], len(self.end_points)), -np.inf)
+        for c in range(len(self.end_points)):
             mine = self.curve_labels == c
             if mine.any():
                 out[:, c] = -mean_sq[mine].min(axis=0)
-        return out, still, lead, far
+        return out
 
     def factor(self, far):
         """The softmax's factor ``a + b d`` on the scores at distance ``far`` (m) from the start."""
@@ -306,28 +311,36 @@ class Baseline:
 
         Nearest-neighbour names the class of the nearest curve, the first of those tied (at
         the first sample every curve is tied: each starts at its own start)."""
-        out = np.full(len(traj), -1)
-        if self.kind == "nearest-neighbour":
-            x, lead = _relative(traj)
-            if len(x):
-                out[lead:] = self.curve_labels[np.argmin(self._mean_sq(x), axis=0)]
-            return out
-        s, still, lead, _ = self.scores(traj)
-        common = int(np.argmax(self.shares))
-        out[lead:] = np.where(still, common, np.argmax(s, axis=1))
-        return out
+        return self.outputs(traj, probabilities=False)[0]
 
     def probabilities(self, traj: np.ndarray) -> np.ndarray:
         """``(n, m)``: p(class) after every sample of ``traj``, ``softmax((a + b d) scores)``
         (uniform before the first valid sample; heading's class shares before the hand moves)."""
-        if self.scale is None:
+        return self.outputs(traj)[1]
+
+    def outputs(self, traj: np.ndarray, probabilities: bool = True):
+        """:meth:`predict_sequence` and (with ``probabilities``, else None) :meth:`probabilities`
+        of ``traj``, from one pass of :meth:`scores`."""
+        if probabilities and self.scale is None:
             raise ValueError(unscaled(self.kind))
+        classes = np.full(len(traj), -1)
+        if self.kind == "nearest-neighbour":  # the nearest curve's class, the first of those tied
+            x, lead = _relative(traj)
+            far = np.linalg.norm(x, axis=1)
+            still = np.zeros(len(x), dtype=bool)
+            mean_sq = self._mean_sq(x) if len(x) else np.zeros((len(self.curves), 0))
+            classes[lead:] = self.curve_labels[np.argmin(mean_sq, axis=0)] if len(x) else []
+            s = self._curve_scores(mean_sq)
+        else:
+            s, still, lead, far = self.scores(traj)
+            classes[lead:] = np.where(still, int(np.argmax(self.shares)), np.argmax(s, axis=1))
+        if not probabilities:
+            return classes, None
         m = len(self.class_names)
-        out = np.full((len(traj), m), 1.0 / m)
-        s, still, lead, far = self.scores(traj)
-        out[lead:] = softmax_rows(self.factor(far)[:, None] * s)
-        out[lead:][still] = self.shares
-        return out
+        p = np.full((len(traj), m), 1.0 / m)
+        p[lead:] = softmax_rows(self.factor(far)[:, None] * s)
+        p[lead:][still] = self.shares
+        return classes, p
 
     def as_dict(self) -> dict:
         return {

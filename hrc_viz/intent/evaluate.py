@@ -97,36 +97,37 @@ def predict_all(model, normalizer, ds: Dataset, chunk: int = 16, progress=None) 
     return classes_of(probabilities_all(model, normalizer, ds, chunk, progress))
 
 
+def outputs_any(
+    model, ckpt: dict, ds: Dataset, progress=None, rule_probabilities: bool = False
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """p(class) and the class after every sample of every trajectory (``model, ckpt`` as
+    ``checkpoint.load_evaluable`` gives them).  A network's p are :func:`probabilities_all`'s and
+    its class the likeliest (``-1`` where p is not finite).  A fitted baseline's class is its own
+    (:meth:`Baseline.predict_sequence`, which its p's likeliest may not be where p is uniform,
+    as at a reach's first sample), and its p, with ``rule_probabilities``, the softmax of its
+    scores (:meth:`Baseline.probabilities`; a file fit before the rules had one is refused),
+    else 1 for the class it names; both from one pass of its scores (:meth:`Baseline.outputs`)."""
+    if not isinstance(model, Baseline):
+        probabilities = probabilities_all(model, ckpt["normalizer"], ds, progress=progress)
+        return probabilities, classes_of(probabilities)
+    probabilities, classes = [], []
+    for traj in ds.trajectories():
+        c, p = model.outputs(traj, probabilities=rule_probabilities)
+        if p is None:  # always sure: 1 for its class
+            p = np.full((len(c), ds.n_classes), np.nan)
+            p[c >= 0] = np.eye(ds.n_classes)[c[c >= 0]]
+        probabilities.append(p)
+        classes.append(c)
+        if progress is not None:
+            progress.update(1)
+    return probabilities, classes
+
+
 def probabilities_any(
     model, ckpt: dict, ds: Dataset, progress=None, rule_probabilities: bool = False
 ) -> list[np.ndarray]:
-    """:func:`probabilities_all` for a network; for a fitted baseline, with ``rule_probabilities``
-    its p (:meth:`Baseline.probabilities`; a file fit before the rules had one is refused), else
-    a probability of 1 for the class it predicts after each sample (``model, ckpt`` as
-    ``checkpoint.load_evaluable`` gives them)."""
-    if not isinstance(model, Baseline):
-        return probabilities_all(model, ckpt["normalizer"], ds, progress=progress)
-    out = []
-    for traj in ds.trajectories():
-        if rule_probabilities:
-            p = model.probabilities(traj)
-        else:
-            c = model.predict_sequence(traj)
-            p = np.full((len(c), ds.n_classes), np.nan)
-            p[c >= 0] = np.eye(ds.n_classes)[c[c >= 0]]
-        out.append(p)
-        if progress is not None:
-            progress.update(1)
-    return out
-
-
-def classes_any(model, probabilities: list[np.ndarray], ds: Dataset) -> list[np.ndarray]:
-    """The class after every sample: a network's likeliest (``-1`` where p is not finite), a
-    fitted baseline's own (:meth:`Baseline.predict_sequence`, which its p's likeliest may not be
-    where p is uniform, as at a reach's first sample)."""
-    if isinstance(model, Baseline):
-        return [model.predict_sequence(t) for t in ds.trajectories()]
-    return classes_of(probabilities)
+    """:func:`outputs_any`'s p alone."""
+    return outputs_any(model, ckpt, ds, progress, rule_probabilities)[0]
 
 
 class _Rows:

@@ -20,11 +20,10 @@ from hrc_viz.intent.baselines import BASELINES, SCALE_FIT, Baseline, unscaled
 from hrc_viz.intent.evaluate import (
     THRESHOLDS,
     by_subject,
-    classes_any,
     confidence_at,
     log_loss,
     metrics,
-    probabilities_any,
+    outputs_any,
     told_by_threshold,
 )
 from hrc_viz.workcell import Workcell
@@ -70,8 +69,9 @@ def evaluate_file(
             f"{model_path}: {unscaled(model.kind)} (or set intent.rule_probabilities: false)"
         )
     with tqdm(total=len(ds), desc="evaluate", unit="traj") as bar:
-        probabilities = probabilities_any(model, ckpt, ds, progress=bar, rule_probabilities=rules_p)
-    predictions = classes_any(model, probabilities, ds)
+        probabilities, predictions = outputs_any(
+            model, ckpt, ds, progress=bar, rule_probabilities=rules_p
+        )
     arch = model.kind if baseline else ckpt["model_config"].arch
     sup = cfg.supervisor
     # an always-sure baseline's p is 1 for its class: every threshold tells the same, so only
