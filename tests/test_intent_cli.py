@@ -354,6 +354,23 @@ def test_loso_holds_each_subject_out_and_resumes(tmp_path, small_cfg, monkeypatc
         later = mine.subset(np.arange(2, len(mine)))
         want = metrics([moved.predict_sequence(t) for t in later.trajectories()], later.labels)
         assert ruled["per_subject"][str(s)]["2"] == want["accuracy_at"]
+    # Both side by side: each as on its own, in a folder of its own, and one table and plot
+    both = tmp_path / "adapt_both"
+    proc = cli("adaptation", "--loso", str(out), str(rule), "--data", str(data), "--out",
+               str(both), "--ks", "0", "2")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    for name, alone in (("lstm-noprep", result), ("end-point", ruled)):
+        mine = json.loads((both / name / "adaptation.json").read_text())
+        assert mine["per_subject"] == alone["per_subject"], name
+        for k in ("0", "2"):
+            row = f"| {name} | {k} | " + " | ".join(
+                f"{mine['accuracy_at_mean'][k][i]:.2f}" for i in (3, 4, 6, 9)
+            )
+            assert row in (both / "adaptation.md").read_text(), row  # fmt: skip
+    assert cv2.imread(str(both / "adaptation.png")).shape == (400, 720, 3)
+    proc = cli("adaptation", "--loso", str(rule), str(rule), "--data", str(data), "--out",
+               str(both))  # fmt: skip
+    assert proc.returncode == 2 and "two folders named rule" in proc.stderr
 
 
 def test_loso_takes_a_dataset_file_with_or_without_copies_and_refuses_stale_folds(data, tmp_path):

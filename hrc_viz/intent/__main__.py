@@ -5,7 +5,7 @@ train             --data TRAIN.npz [--val VAL.npz] --arch A --out MODEL.pt   (wr
 evaluate          --model MODEL.pt --data TEST.npz --json OUT.json [--plot XY.png] [--thresholds C ...]
 benchmark-splits  --data DIR --out DIR [--epochs N] [--patience N]           (5 architectures x 5 splits, resumable)
 loso              --data DIR|FILE --out DIR --arch A [--epochs N] [--augment N]   (leave one subject out)
-adaptation        --loso DIR --data DIR|FILE --out DIR [--ks 0 5 10 20] [--compare DIR]   (adapt to a new worker)
+adaptation        --loso DIR [DIR ...] --data DIR|FILE --out DIR [--ks 0 5 10 20] [--compare DIR]   (new workers)
 compare           --data TRAIN.npz --test TEST.npz --out DIR [--archs A ...]   (networks beside the baselines)
 """
 
@@ -325,10 +325,21 @@ def cmd_loso(cfg, args) -> None:
 
 
 def cmd_adaptation(cfg, args) -> None:
-    from hrc_viz.intent.adapt_eval import adaptation_curve
+    from hrc_viz.intent.adapt_eval import adaptation_curve, adaptation_models
 
+    if len(args.loso) > 1:  # several models: each in a folder of its own, and one table and plot
+        results = adaptation_models(
+            [Path(d) for d in args.loso], Path(args.data), Path(args.out), args.ks,
+            cfg.intent.adapt, cfg.supervisor, args.compare, cfg.intent.rule_probabilities,
+        )  # fmt: skip
+        print((Path(args.out) / "adaptation.md").read_text(), end="")
+        print(
+            f"wrote {args.out}/adaptation.{{md,png}} and each model's in "
+            + ", ".join(f"{args.out}/{name}/" for name in results)
+        )
+        return
     result = adaptation_curve(
-        Path(args.loso), Path(args.data), Path(args.out), args.ks, cfg.intent.adapt,
+        Path(args.loso[0]), Path(args.data), Path(args.out), args.ks, cfg.intent.adapt,
         cfg.supervisor, args.compare, cfg.intent.rule_probabilities,
     )  # fmt: skip
     print((Path(args.out) / "adaptation.md").read_text(), end="")
@@ -479,7 +490,14 @@ def main(argv: list[str] | None = None) -> int:
         "adaptation",
         help="online adaptation on new workers: accuracy after adapting on k of their reaches",
     )
-    ad.add_argument("--loso", required=True, metavar="DIR", help="output of loso (an LSTM arch)")
+    ad.add_argument(
+        "--loso",
+        required=True,
+        nargs="+",
+        metavar="DIR",
+        help="output of loso (an LSTM's, or a fitted rule's: --arch end-point); several: each "
+        "adapted in OUT/ARCH/, beside one another in OUT/adaptation.md and .png",
+    )
     ad.add_argument("--data", required=True, metavar="PATH", help="the data loso ran on")
     ad.add_argument("--out", required=True, metavar="DIR")
     ad.add_argument("--ks", nargs="+", type=int, default=[0, 5, 10, 20])

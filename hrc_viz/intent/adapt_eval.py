@@ -15,6 +15,10 @@ supervisor's filter (``prediction_confidence``, ``prediction_hold_samples``)
 would have told the robot a wrong slot at some point (``evaluate``'s
 ``told``), mean and worst person.
 
+Several ``--loso`` folders (an LSTM's and rules', say) are each adapted in
+``OUT/ARCH/`` as one is in ``OUT``, and ``OUT/adaptation.md`` and
+``adaptation.png`` put them side by side (:func:`adaptation_models`).
+
 ``--compare DIR`` names another ``loso`` output (a baseline's, e.g.
 ``loso --arch end-point``, or another network's): its fold models are
 scored, unadapted, on the same later reaches, and the table gets their row
@@ -252,4 +256,103 @@ def _plot(ks, mean, worst, path: Path) -> None:
                 (pad, 25), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)  # fmt: skip
     cv2.putText(img, "thick: mean of subjects; thin: worst subject", (pad, 42),
                 cv2.FONT_HERSHEY_SIMPLEX, 0.38, (90, 90, 90), 1, cv2.LINE_AA)  # fmt: skip
+    cv2.imwrite(str(path), img)
+
+
+# several models side by side (``adaptation --loso DIR DIR ...``)
+COLOURS = [(0, 0, 0), (200, 90, 30), (40, 140, 40), (30, 30, 200), (160, 60, 160),
+           (0, 150, 200), (120, 120, 120), (90, 60, 20)]  # fmt: skip
+
+
+def adaptation_models(
+    loso_dirs: list[Path],
+    data_dir: Path,
+    out_dir: Path,
+    ks,
+    acfg: AdaptConfig,
+    tell: SupervisorConfig,
+    compare_dir=None,
+    rule_probabilities: bool = False,
+) -> dict:
+    """:func:`adaptation_curve` for each of several ``loso`` outputs (an LSTM's, rules'), each
+    in ``out_dir/NAME/`` (NAME its arch, or its folder's name where two share one), and
+    ``out_dir/adaptation.md``, a row per model and k (mean accuracy at 40 / 50 / 70 / 100 %, the
+    share of reaches told a wrong slot), and ``adaptation.png``, accuracy at 70 % against k, a
+    line per model.  Returns each model's result by name."""
+    names = [_compare_name(Path(d)) for d in loso_dirs]
+    names = [Path(d).name if names.count(n) > 1 else n for n, d in zip(names, loso_dirs)]
+    twice = next((n for n in names if names.count(n) > 1), None)
+    if twice is not None:
+        raise ValueError(f"--loso: two folders named {twice}: name each model's folder apart")
+    if len(names) > len(COLOURS):
+        raise ValueError(f"--loso: at most {len(COLOURS)} models side by side, got {len(names)}")
+    out_dir = Path(out_dir)
+    results = {}
+    for name, d in zip(names, loso_dirs):
+        print(f"{name} ({d}):")
+        results[name] = adaptation_curve(
+            Path(d), data_dir, out_dir / name, ks, acfg, tell, compare_dir, rule_probabilities
+        )
+    ks = results[names[0]]["ks"]
+    cut = [int(np.argmin(np.abs(FRACTIONS - f))) for f in (0.4, 0.5, 0.7, 1.0)]
+    lines = [
+        "| model | reaches adapted on (k) | 40 % | 50 % | 70 % | 100 % | robot told a wrong slot |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, r in results.items():
+        for k in ks:
+            acc = r["accuracy_at_mean"][k]
+            lines.append(
+                f"| {name} | {k} | " + " | ".join(f"{acc[i]:.2f}" for i in cut)
+                + f" | {r['told_wrong_mean'][k]:.0%} / {r['told_wrong_max'][k]:.0%} |"
+            )  # fmt: skip
+    c = results[names[0]].get("compare")
+    if c is not None:
+        lines.append(
+            f"| {c['name']}, not adapted | | "
+            + " | ".join(f"{c['accuracy_at_mean'][i]:.2f}" for i in cut)
+            + f" | {c['told_wrong_mean']:.0%} / {c['told_wrong_max']:.0%} |"
+        )
+    lines.append(
+        "\nMean accuracy over the people on each person's reaches after the largest k; "
+        "*robot told a wrong slot*: mean / worst person (each model's own table in its folder)."
+    )
+    (out_dir / "adaptation.md").write_text("\n".join(lines) + "\n")
+    _plot_models(
+        ks, {n: r["accuracy_at_mean"] for n, r in results.items()}, out_dir / "adaptation.png"
+    )
+    return results
+
+
+def _plot_models(ks, means: dict, path: Path, at: float = 0.7) -> None:
+    """Mean accuracy at ``at`` of the motion against k, a line per model (the first thick)."""
+    i = int(np.argmin(np.abs(FRACTIONS - at)))
+    w, h, pad, right = 720, 400, 50, 200
+    img = np.full((h, w, 3), 255, np.uint8)
+    x = lambda k: int(pad + (w - pad - right) * k / max(ks[-1], 1))  # noqa: E731
+    y = lambda a: int(h - pad - (h - 2 * pad) * a)  # noqa: E731
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for a in np.linspace(0, 1, 6):
+        cv2.line(img, (pad, y(a)), (w - right, y(a)), (225, 225, 225), 1)
+        cv2.putText(img, f"{a:.1f}", (12, y(a) + 4), font, 0.4, (80, 80, 80), 1)
+    for k in ks:
+        cv2.putText(img, str(k), (x(k) - 5, h - pad + 18), font, 0.4, (80, 80, 80), 1)
+    cv2.putText(img, "reaches adapted on (k)", (x(ks[-1] / 2) - 70, h - 12), font, 0.42,
+                (60, 60, 60), 1, cv2.LINE_AA)  # fmt: skip
+    for j, (name, mean) in enumerate(means.items()):
+        colour, thick = COLOURS[j], 3 if j == 0 else 2
+        pts = [(x(k), y(mean[k][i])) for k in ks]
+        for p, q in zip(pts, pts[1:]):
+            cv2.line(img, p, q, colour, thick, cv2.LINE_AA)
+        for p in pts:
+            cv2.circle(img, p, 4, colour, -1, cv2.LINE_AA)
+        ly = pad + 14 + 22 * j
+        cv2.line(
+            img, (w - right + 15, ly - 4), (w - right + 40, ly - 4), colour, thick, cv2.LINE_AA
+        )
+        cv2.putText(img, name[:22], (w - right + 46, ly), font, 0.42, colour, 1, cv2.LINE_AA)
+    cv2.putText(img, f"accuracy at {at:.0%} of the motion on each person's later reaches",
+                (pad, 22), font, 0.45, (0, 0, 0), 1, cv2.LINE_AA)  # fmt: skip
+    cv2.putText(img, "mean of the people held out, against the reaches adapted on", (pad, 40),
+                font, 0.38, (90, 90, 90), 1, cv2.LINE_AA)  # fmt: skip
     cv2.imwrite(str(path), img)
