@@ -283,3 +283,50 @@ def test_a_rule_given_a_reach_it_never_saw_a_sample_of_learns_nothing():
     assert s.enable_adaptation(ACFG)
     stream(s, np.full((5, 3), np.nan))
     assert not s.learn(0) and s.adapter.reaches == 0
+
+
+def test_a_reach_seen_only_from_mid_way_keeps_each_prefixs_weight():
+    """Switched on mid-reach, the LSTM has head inputs of the later prefixes only: each keeps the
+    weight gamma gives its prefix in the whole reach, not the weight of the first prefixes."""
+    from hrc_viz.intent.adapt import HeadAdapter
+    from hrc_viz.intent.inputs import gamma
+
+    rng = np.random.default_rng(6)
+    w, b, z = rng.normal(0, 0.3, (5, 4)), rng.normal(0, 0.1, 4), rng.normal(0, 1, (8, 5))
+    one = dataclasses.replace(ACFG, steps=1)
+    adapter = HeadAdapter(w, b, one)
+    adapter.learn(z, 2, prefixes=20)  # the reach's prefixes 13..20
+    # one step by hand: theta - lr A^-1 grad, with the whole reach's weights of prefixes 13..20
+    weights = gamma(20, 5.0)[12:]
+    weights = weights / weights.sum()
+    z1 = np.c_[z, np.ones(len(z))]
+    logits = z @ w + b
+    p = np.exp(logits - logits.max(axis=1, keepdims=True))
+    p /= p.sum(axis=1, keepdims=True)
+    grad = z1.T @ ((p - np.eye(4)[2]) * weights[:, None])
+    a = one.l2 * np.eye(6) + (z1 * weights[:, None]).T @ z1
+    theta = np.r_[w, b[None]] - one.lr * np.linalg.solve(a, grad)
+    assert np.allclose(np.r_[adapter.w, adapter.b[None]], theta, atol=1e-12)
+    whole = HeadAdapter(w, b, one)
+    whole.learn(z, 2, prefixes=8)
+    same = HeadAdapter(w, b, one)
+    same.learn(z, 2)
+    assert np.allclose(whole.w, same.w) and not np.allclose(whole.w, adapter.w)
+    with pytest.raises(ValueError, match="8 head inputs but only 5 prefixes"):
+        HeadAdapter(w, b, one).learn(z, 2, prefixes=5)
+    # the streaming LSTM says how many prefixes the reach had
+    p_ = predictor()
+    traj = reach(1, np.random.default_rng(7))
+    p_.reset()
+    for c in traj[:10]:
+        p_.update(c)
+    assert p_.enable_adaptation(ACFG)
+    for c in traj[10:]:
+        p_.update(c)
+    seen = {}
+    learn = p_.adapter.learn
+    p_.adapter.learn = lambda z, label, offset=None, prefixes=None: (
+        seen.update(rows=len(z), prefixes=prefixes) or learn(z, label, offset, prefixes)
+    )
+    assert p_.learn(1)
+    assert seen == {"rows": len(traj) - 10, "prefixes": len(traj)}

@@ -293,7 +293,8 @@ class StreamingPredictor:
         if self.adapter is None or not self._z:
             return False
         offset = np.array(self._offset) if self.prior is not None else None
-        self.adapter.learn(np.array(self._z), int(label), offset)
+        # the reach's prefixes: one a sample from its first valid one; z from where adapting began
+        self.adapter.learn(np.array(self._z), int(label), offset, prefixes=len(self.inputs))
         self._z, self._offset = [], []
         return True
 
