@@ -257,6 +257,16 @@ def test_a_rules_adaptation_weighs_the_trained_end_point_as_rule_prior_reaches()
         baselines.adapted(rule, [np.full((5, 3), np.nan)], [0], 2.0)
 
 
+def switched_on_mid_reach(model, traj, at: int = 10) -> None:
+    """``traj`` streamed from a reset, adaptation switched on after its first ``at`` samples."""
+    model.reset()
+    for c in traj[:at]:
+        model.update(c)
+    assert model.enable_adaptation(ACFG)
+    for c in traj[at:]:
+        model.update(c)
+
+
 def test_a_rule_switched_to_adapt_mid_reach_learns_the_whole_reach():
     """As in the web app, where *Adapt to this worker* is ticked while the hand moves."""
     from hrc_viz.intent import baselines
@@ -265,12 +275,7 @@ def test_a_rule_switched_to_adapt_mid_reach_learns_the_whole_reach():
     rule = trained_rule("nearest-neighbour")  # its curve is the whole reach from its start
     (traj, *_), (label, *_) = worker(0.06, np.random.default_rng(5), per_class=1)
     s = BaselineStream(rule, probabilities=True)
-    s.reset()
-    for c in traj[:10]:
-        s.update(c)
-    assert s.enable_adaptation(ACFG)
-    for c in traj[10:]:
-        s.update(c)
+    switched_on_mid_reach(s, traj)
     assert s.learn(label)
     whole = baselines.adapted(rule, [traj], [label], ACFG.rule_prior)
     assert np.array_equal(s.baseline.curves, whole.curves)
@@ -317,12 +322,7 @@ def test_a_reach_seen_only_from_mid_way_keeps_each_prefixs_weight():
     # the streaming LSTM says how many prefixes the reach had
     p_ = predictor()
     traj = reach(1, np.random.default_rng(7))
-    p_.reset()
-    for c in traj[:10]:
-        p_.update(c)
-    assert p_.enable_adaptation(ACFG)
-    for c in traj[10:]:
-        p_.update(c)
+    switched_on_mid_reach(p_, traj)
     seen = {}
     learn = p_.adapter.learn
     p_.adapter.learn = lambda z, label, offset=None, prefixes=None: (
