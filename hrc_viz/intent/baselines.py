@@ -408,9 +408,10 @@ def adapted(trained: Baseline, reaches: list[np.ndarray], labels, prior: float) 
 
     Each class's end point (a world point, or a displacement from the reach's start for the
     ``-start`` rules and heading) becomes ``(prior e0 + sum of this worker's ends) / (prior + k)``
-    over the worker's ``k`` reaches of it, ``e0`` the trained one: the mean of a normal's with
-    ``e0`` worth ``prior`` reaches, so the rule moves to where this person's reaches of a slot
-    end, the more the more of them it has seen, and a class not yet reached keeps ``e0``.
+    over the worker's ``k`` reaches of it, ``e0`` the trained one: the posterior mean of a normal
+    mean whose prior is ``e0``, worth ``prior`` reaches, so the rule moves to where this person's
+    reaches of a slot end, the more the more of them it has seen, and a class not yet reached
+    keeps ``e0``.
     Class-mean does the same with each class's mean curve (start-relative, padded with its last
     sample); nearest-neighbour takes the worker's reaches as reference curves beside the
     training file's.  The scale stays the trained one, and so do heading's class shares before
