@@ -22,7 +22,7 @@ from conftest import SMALL, notes_besides_start, run_cli
 from hrc_viz.config import load_config
 from hrc_viz.data.format import load
 from hrc_viz.intent import baselines
-from hrc_viz.intent.evaluate import log_loss, metrics, probabilities_any, told
+from hrc_viz.intent.evaluate import log_loss, metrics, outputs_any, told
 from hrc_viz.intent.report import evaluate_file
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -394,7 +394,7 @@ def test_loso_takes_a_dataset_file_with_or_without_copies_and_refuses_stale_fold
         assert len(fit.curves) == len(others)  # the others' recordings, no copies, nobody else
         test = mine_ds.subset(np.flatnonzero(mine_ds.subject == s))
         want = metrics([fit.predict_sequence(t) for t in test.trajectories()], test.labels)
-        p = probabilities_any(fit, {}, test, rule_probabilities=True)
+        p = outputs_any(fit, {}, test, rule_probabilities=True)[0]
         wrong = told(p, test.labels, 0.5, 2)["wrong"]
         row = f"| subject {s} | {len(test)} | " + " | ".join(
             f"{v:.2f}" for v in want["accuracy_at"]

@@ -328,8 +328,8 @@ class Baseline:
             x, lead = _relative(traj)
             far = np.linalg.norm(x, axis=1)
             still = np.zeros(len(x), dtype=bool)
-            mean_sq = self._mean_sq(x) if len(x) else np.zeros((len(self.curves), 0))
-            classes[lead:] = self.curve_labels[np.argmin(mean_sq, axis=0)] if len(x) else []
+            mean_sq = self._mean_sq(x)  # (K, 0) for a reach with no valid sample
+            classes[lead:] = self.curve_labels[np.argmin(mean_sq, axis=0)]
             s = self._curve_scores(mean_sq)
         else:
             s, still, lead, far = self.scores(traj)

@@ -123,13 +123,6 @@ def outputs_any(
     return probabilities, classes
 
 
-def probabilities_any(
-    model, ckpt: dict, ds: Dataset, progress=None, rule_probabilities: bool = False
-) -> list[np.ndarray]:
-    """:func:`outputs_any`'s p alone."""
-    return outputs_any(model, ckpt, ds, progress, rule_probabilities)[0]
-
-
 class _Rows:
     """An :class:`~hrc_viz.supervisor.intent.IntentModel` that gives a reach's p(class) rows in turn."""
 
