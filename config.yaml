@@ -118,7 +118,8 @@ intent:
     steps: 5                     # preconditioned gradient steps per finished reach
     lr: 1.0                      # 1, step size (1: a Newton-like step of recursive least squares' scale)
     l2: 0.1                      # 1, pull of the adapted layer towards the trained one (and RLS's prior)
-    rule_prior: 0.5              # reaches, a fitted rule's trained end point of a slot weighs as much as this many of the worker's reaches of it (nearest-neighbour takes the reaches as curves)
+    rule_prior: 0.5              # reaches, a fitted rule's trained end point of a slot weighs as much as this many of the worker's reaches of it (nearest-neighbour takes the reaches as curves); so does the LSTM end-point prior's
+    prior_end_points: true       # an LSTM with the end-point prior: its end points adapt as the end-point rule's do, beside the output layer
   model:                         # networks that new training builds (checkpoints carry their own sizes)
     d_model: 256                 # units, width of the features and of every LSTM / transformer layer (paper)
     lstm_layers: 3               # layers, stacked LSTM layers (paper)

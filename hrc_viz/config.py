@@ -280,10 +280,11 @@ class AdaptConfig:
     l2: float = spec("1 (pull towards the trained layer)", ge=0.0, le=1e4)
     rule_prior: float = spec(
         "reaches (a fitted rule's trained end point of a slot weighs as much as this many of "
-        "the worker's reaches of it)",
+        "the worker's reaches of it; the LSTM's end-point prior's too)",
         ge=0.0,
         le=1e4,
     )
+    prior_end_points: bool = spec()
 
 
 @dataclass(frozen=True)

@@ -330,3 +330,124 @@ def test_a_reach_seen_only_from_mid_way_keeps_each_prefixs_weight():
     )
     assert p_.learn(1)
     assert seen == {"rows": len(traj) - 10, "prefixes": len(traj)}
+
+
+# An LSTM with the end-point prior adapts the prior's end points too (prior_end_points).
+
+
+def with_prior(kind_of_inputs: str = "velocity") -> StreamingPredictor:
+    """An untrained LSTM with the end-point prior on the trained worker's reaches: its head is
+    zero, so the prior alone decides (the end-point rule's class, tests/test_prior.py)."""
+    from hrc_viz.intent.training import class_end_points
+
+    trajs, labels = worker(0.0, np.random.default_rng(1))
+    ds = from_trajectories(trajs, labels, list("abcd"), 30.0)
+    norm = Normalizer.fit(ds.trajectories(), kind_of_inputs)
+    torch.manual_seed(0)
+    cfg = ModelConfig(arch="lstm-noprep", n_classes=4, d_model=16, input_dim=6,
+                      end_point_prior=True)  # fmt: skip
+    model = build_model(cfg).eval()
+    model.prior.set_geometry(class_end_points(ds, relative=norm.relative), norm.mean, norm.std, 3.0)
+    return StreamingPredictor(model, cfg, norm)
+
+
+def streamed_end_accuracy(p: StreamingPredictor, trajs, labels) -> float:
+    return float(np.mean([np.argmax(stream(p, t)[-1]) == y for t, y in zip(trajs, labels)]))
+
+
+@pytest.mark.parametrize("inputs", ["velocity", "start-velocity"])
+def test_the_lstms_end_point_prior_moves_to_where_a_new_workers_reaches_end(inputs):
+    """The new worker's slots end 6 cm beside the trained person's: the prior names the next
+    slot.  With a step size too small for the output layer to move, two reaches per slot set
+    each slot's end point at the posterior mean of where they ended, and the prior names their
+    slots; wrong slots do not; without ``prior_end_points`` nothing moves."""
+    from hrc_viz.intent import baselines
+
+    rng = np.random.default_rng(2)
+    seen, seen_labels = worker(0.06, rng, per_class=2)
+    later, later_labels = worker(0.06, rng, per_class=2)
+    still = dataclasses.replace(ACFG, lr=1e-9, prior_end_points=True)
+
+    def adapted(acfg, labels):
+        p = with_prior(inputs)
+        assert p.enable_adaptation(acfg)
+        for t, y in zip(seen, labels):
+            stream(p, t)
+            assert p.learn(y)
+        return p
+
+    trained = with_prior(inputs).prior.trained_end_points
+    before = streamed_end_accuracy(with_prior(inputs), later, later_labels)
+    assert before <= 0.5, before
+    right = adapted(still, seen_labels)
+    assert streamed_end_accuracy(right, later, later_labels) >= 0.9
+    # each slot's end point: (rule_prior e0 + the sum of its reaches' ends) / (rule_prior + 2)
+    ends = np.array([t[-1] - (t[0] if inputs.startswith("start") else 0) for t in seen])
+    for c in range(4):
+        mine = ends[np.array(seen_labels) == c]
+        want = (ACFG.rule_prior * trained[c] + mine.sum(axis=0)) / (ACFG.rule_prior + len(mine))
+        assert np.allclose(right.prior.end_points[c], want, atol=1e-5)
+    assert np.allclose(
+        right.prior.end_points,
+        baselines.shrunk_ends(trained, ends, seen_labels, ACFG.rule_prior),
+    )
+    wrong = adapted(still, [(y + 1) % 4 for y in seen_labels])
+    assert streamed_end_accuracy(wrong, later, later_labels) <= before
+    off = adapted(dataclasses.replace(still, prior_end_points=False), seen_labels)
+    assert np.array_equal(off.prior.end_points, trained)
+    assert streamed_end_accuracy(off, later, later_labels) == before
+    right.disable_adaptation()  # switched off: the trained end points again
+    assert np.array_equal(right.prior.end_points, trained)
+    assert streamed_end_accuracy(right, later, later_labels) == before
+
+
+def test_the_output_layer_learns_on_the_prior_that_will_predict_next():
+    """The layer's fixed offsets are the adapted prior's logits of the reach's prefixes, not the
+    ones it was streamed with (those of the end points before the reach)."""
+    (traj, *_), (label, *_) = worker(0.06, np.random.default_rng(3), per_class=1)
+    p = with_prior()
+    assert p.enable_adaptation(ACFG)
+    streamed = stream(p, traj)
+    before = np.array(p._offset)
+    seen = {}
+    learn = p.adapter.learn
+    p.adapter.learn = lambda z, y, offset=None, prefixes=None: (
+        seen.update(offset=offset) or learn(z, y, offset, prefixes)
+    )
+    assert p.learn(label)
+    x = p.inputs
+    want = np.array([p.prior(x[i], x[0], i) for i in range(len(x))])
+    assert np.allclose(seen["offset"], want) and not np.allclose(seen["offset"], before)
+    assert len(streamed) == len(traj)
+    with pytest.raises(ValueError, match="label 4 is not one of the model's 4 classes"):
+        p.learn(4)
+
+
+def test_the_adapted_prior_is_the_trained_one_with_those_end_points_heading_term_too():
+    """Streaming with adapted end points gives the logits the network's own prior gives with
+    them set as its geometry (its heading term's class ways included)."""
+    from hrc_viz.intent.streaming import NumpyPrior
+
+    trajs, labels = worker(0.0, np.random.default_rng(1))
+    ds = from_trajectories(trajs, labels, list("abcd"), 30.0)
+    norm = Normalizer.fit(ds.trajectories(), "start-velocity")
+    cfg = ModelConfig(arch="lstm-noprep", n_classes=4, d_model=16, input_dim=6,
+                      end_point_prior=True, heading_prior=True)  # fmt: skip
+    model = build_model(cfg).eval()
+    rng = np.random.default_rng(8)
+    trained, moved = rng.normal(0, 0.2, (4, 3)), rng.normal(0, 0.2, (4, 3))
+    model.prior.set_geometry(trained, norm.mean, norm.std, 3.0)
+    with torch.no_grad():  # gains and radii of their own, so that both terms weigh
+        model.prior.log_heading_gain.fill_(0.7)
+        model.prior.log_radius.fill_(-2.0)
+    streamed = NumpyPrior(model.prior)
+    streamed.set_end_points(moved)
+    model.prior.set_geometry(moved, norm.mean, norm.std, 3.0)
+    x = norm.apply(trajs[5])
+    with torch.no_grad():
+        want = model.prior(torch.as_tensor(x, dtype=torch.float32)).double().numpy()
+    got = np.array([streamed(row, x[0], i) for i, row in enumerate(x)])
+    assert np.allclose(got, want, atol=1e-4)
+    streamed.set_end_points(streamed.trained_end_points)  # and back: no longer the moved prior's
+    back = np.array([streamed(row, x[0], i) for i, row in enumerate(x)])
+    assert not np.allclose(back, want, atol=1e-2)

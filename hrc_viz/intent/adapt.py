@@ -21,6 +21,11 @@ that tell slots apart move, and it grows with every reach, so later reaches
 change the layer less, as recursive least squares does.  Only the last layer
 changes; the features stay the trained network's.
 
+With the end-point prior and ``prior_end_points`` (the default), the prior's class end
+points adapt first, as the end-point rule's do (:class:`EndPointAdapter`): the reach's
+slot's end point moves towards where this reach ended, and the layer then learns on the
+adapted prior's logits of the reach, the offsets it will predict with next.
+
 A fitted rule (``--arch end-point`` and the others) adapts too: :class:`RuleAdapter` keeps
 the worker's finished reaches and gives the rule they make
 (:func:`hrc_viz.intent.baselines.adapted`): each slot's end point moves from the trained one
@@ -100,6 +105,25 @@ class HeadAdapter:
             self.w, self.b = theta[:-1], theta[-1]
         self.reaches += 1
         return first
+
+
+class EndPointAdapter:
+    """The end-point prior's class end points adapting to the worker, as a rule's do
+    (:func:`~hrc_viz.intent.baselines.shrunk_ends`, the trained ones worth ``prior`` reaches)."""
+
+    def __init__(self, trained: np.ndarray, prior: float) -> None:
+        self.trained, self.prior = np.array(trained, dtype=float), float(prior)
+        self._ends: list[np.ndarray] = []
+        self._labels: list[int] = []
+
+    def learn(self, end: np.ndarray, label: int) -> np.ndarray:
+        """Add where one finished reach that went to ``label`` ended; the end points ``(m, 3)`` now."""
+        end = np.asarray(end, dtype=float).reshape(3)
+        if not np.isfinite(end).all():
+            raise ValueError(f"a reach's end must be finite, got {end}")
+        self._ends.append(end)
+        self._labels.append(int(label))
+        return baselines.shrunk_ends(self.trained, np.array(self._ends), self._labels, self.prior)
 
 
 class RuleAdapter:

@@ -184,7 +184,13 @@ def adaptation_curve(
         "test_reaches_per_subject": {
             s: int(np.sum(recordings.subject == s)) - max(ks) for s in per_subject
         },
-        "adapt": {"steps": acfg.steps, "lr": acfg.lr, "l2": acfg.l2, "rule_prior": acfg.rule_prior},
+        "adapt": {
+            "steps": acfg.steps,
+            "lr": acfg.lr,
+            "l2": acfg.l2,
+            "rule_prior": acfg.rule_prior,
+            "prior_end_points": acfg.prior_end_points,
+        },
         "rule_probabilities": bool(rule_probabilities),
         "loso": str(loso_dir),
         "name": _compare_name(Path(loso_dir)),

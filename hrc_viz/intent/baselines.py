@@ -452,14 +452,26 @@ def adapted(trained: Baseline, reaches: list[np.ndarray], labels, prior: float) 
         )
         return replace(trained, curves=curves)
     where = [forward_fill(np.asarray(t, dtype=float))[0] for t in reaches] if kind in WORLD else rel
-    ends = np.array(trained.end_points, dtype=float)
-    for c in range(m):
-        mine = [w[-1] for w, y in zip(where, labels) if y == c]
-        if mine:
-            end = (prior * ends[c] + np.sum(mine, axis=0)) / (prior + len(mine))
-            if kind != "heading" or np.linalg.norm(end) > 0:  # else no heading: the trained one
-                ends[c] = end
+    ends = shrunk_ends(trained.end_points, np.array([w[-1] for w in where]), labels, prior)
+    if kind == "heading":  # a class whose mean end is at the start has no heading: the trained one
+        ends = np.where((np.linalg.norm(ends, axis=1) > 0)[:, None], ends, trained.end_points)
     return replace(trained, end_points=ends)
+
+
+def shrunk_ends(trained: np.ndarray, ends: np.ndarray, labels, prior: float) -> np.ndarray:
+    """``(m, 3)``: each class's end point after a worker's reaches ended at ``ends`` ``(k, 3)``
+    going to ``labels``: ``(prior e0 + sum of the class's ends) / (prior + k_c)``, ``e0`` the
+    ``trained`` one, kept where the class has no reach (the posterior mean of a normal mean whose
+    prior is ``e0``, worth ``prior`` reaches).  A rule's adaptation (:func:`adapted`) and the
+    LSTM's end-point prior's (``hrc_viz.intent.adapt``) both."""
+    out = np.array(trained, dtype=float)
+    ends = np.asarray(ends, dtype=float).reshape(-1, 3)
+    labels = np.asarray(labels, dtype=int)
+    for c in range(len(out)):
+        mine = ends[labels == c]
+        if len(mine):
+            out[c] = (prior * out[c] + mine.sum(axis=0)) / (prior + len(mine))
+    return out
 
 
 def unscaled(kind: str) -> str:

@@ -200,18 +200,29 @@ class NumpyPrior:
             f64(prior.pos_std),
             f64(prior.vel_std),
         )
+        self.trained_end_points = self.end_points.copy()
         self.lead = float(prior.lead)
         self.minimum_jerk = prior.minimum_jerk
         self.gain = float(prior.log_gain.detach().exp())
         self.radius = float(prior.log_radius.detach().exp())
-        self.heading = None
+        self.heading = None  # (the class ways, gain, radius) with the heading term
+        self.heading_gain = self.heading_radius = None
         if prior.heading:
+            self.heading_gain = float(prior.log_heading_gain.detach().exp())
+            self.heading_radius = float(prior.log_heading_radius.detach().exp())
+        self.set_end_points(self.end_points)
+
+    def set_end_points(self, ends: np.ndarray) -> None:
+        """Use the class end points ``ends`` ``(m, 3)`` (in the prior's frame, :meth:`where`)."""
+        self.end_points = np.array(ends, dtype=np.float64)
+        if self.heading_gain is not None:
             norms = np.maximum(np.linalg.norm(self.end_points, axis=1, keepdims=True), 1e-9)
-            self.heading = (
-                self.end_points / norms,
-                float(prior.log_heading_gain.detach().exp()),
-                float(prior.log_heading_radius.detach().exp()),
-            )
+            self.heading = (self.end_points / norms, self.heading_gain, self.heading_radius)
+
+    def where(self, x: np.ndarray) -> np.ndarray:
+        """The hand at input row ``x`` in the end points' frame (world, or the displacement from
+        the reach's start on displacement inputs): a reach's end, where its last row is ``x``."""
+        return np.asarray(x, np.float64)[:3] * self.pos_std + self.mean
 
     def __call__(self, x: np.ndarray, first: np.ndarray, index: int) -> np.ndarray:
         """The prior's logits for input row ``x``, ``index`` samples after the reach's first row ``first``."""
@@ -272,29 +283,48 @@ class StreamingPredictor:
         self.adapter = (
             None  # a HeadAdapter while adapting to the worker at hand (enable_adaptation)
         )
+        self.ends = None  # and an EndPointAdapter of the prior's end points, where it adapts them
         self.reset()
 
     def enable_adaptation(self, acfg) -> bool:
-        """Adapt the output layer from each reach given to :meth:`learn`; False where the model cannot (not an LSTM)."""
+        """Adapt the output layer from each reach given to :meth:`learn` (and, with
+        ``acfg.prior_end_points``, the end-point prior's end points); False where the model
+        cannot (not an LSTM)."""
         if not self.lstm:
             return False
-        from hrc_viz.intent.adapt import HeadAdapter
+        from hrc_viz.intent.adapt import EndPointAdapter, HeadAdapter
 
         if self.adapter is None:
             self.adapter = HeadAdapter(self.rnn.head[0], self.rnn.head[1], acfg)
+            self.ends = None
+            if self.prior is not None and acfg.prior_end_points:
+                self.ends = EndPointAdapter(self.prior.trained_end_points, acfg.rule_prior)
         return True
 
     def disable_adaptation(self) -> None:
-        """Back to the trained output layer."""
-        self.adapter = None
+        """Back to the trained output layer (and the prior's trained end points)."""
+        self.adapter, self.ends = None, None
+        if self.lstm and self.prior is not None:
+            self.prior.set_end_points(self.prior.trained_end_points)
 
     def learn(self, label: int) -> bool:
         """The motion since ``reset`` went to ``label``: adapt on it (when adapting); True if it did."""
-        if self.adapter is None or not self._z:
+        if self.adapter is None:
+            return False
+        label = int(label)
+        if not 0 <= label < self.n_classes:
+            raise ValueError(f"label {label} is not one of the model's {self.n_classes} classes")
+        if not self._z:
             return False
         offset = np.array(self._offset) if self.prior is not None else None
+        if self.ends is not None:  # the class's end point moves to where this reach ended ...
+            self.prior.set_end_points(self.ends.learn(self.prior.where(self.inputs[-1]), label))
+            n = len(self.inputs)  # ... and the layer learns on the prior that will predict next
+            offset = np.array(
+                [self.prior(self.inputs[i], self.inputs[0], i) for i in range(n - len(self._z), n)]
+            )
         # the reach's prefixes: one a sample from its first valid one; z from where adapting began
-        self.adapter.learn(np.array(self._z), int(label), offset, prefixes=len(self.inputs))
+        self.adapter.learn(np.array(self._z), label, offset, prefixes=len(self.inputs))
         self._z, self._offset = [], []
         return True
 
