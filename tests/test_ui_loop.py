@@ -716,3 +716,41 @@ def test_the_adapt_switch_teaches_a_fitted_rule_each_reach_too():
     loop.apply_commands()
     assert loop.supervisor.adapting and loop.adapted_reaches() == 0
     assert np.array_equal(loop.supervisor.intent.model.baseline.end_points, rule.end_points)
+
+
+def test_the_rules_probabilities_switch_keeps_what_the_rule_learnt_of_this_worker():
+    """Adapting, *Rules' probabilities* makes the rule again with its end points as adapted, and
+    a reach under way at the switch, learnt at its end by the rule in use, is the new one's too."""
+    from hrc_viz.intent import baselines
+    from hrc_viz.intent.streaming import BaselineStream
+
+    rule = baselines.fit("end-point", load(DEMO))
+    loop = None
+
+    def make() -> BaselineStream:
+        return BaselineStream(rule, (CFG if loop is None else loop.cfg).intent.rule_probabilities)
+
+    loop = AppLoop(CFG, load(DEMO), DEMO, {"end-point": make}, model="end-point", with_robot=False)
+    loop.send("adapt", True)
+    loop.apply_commands()
+    for _ in range(600):  # 20 s of the demo replay: several reaches placed
+        loop.tick()
+    old = loop.supervisor.intent.model
+    learnt = old.adapter.reaches
+    assert learnt >= 2
+    while loop.supervisor.intent.p is None:  # into the next reach, then switch
+        loop.tick()
+    loop.send("rule_probabilities", False)
+    loop.apply_commands()
+    new = loop.supervisor.intent.models()[-1]
+    assert new is not old and not new.probabilities and new.adapter is old.adapter
+    assert np.array_equal(new.baseline.end_points, old.baseline.end_points)
+    while loop.supervisor.intent.model is old:  # the reach ends, the new rule takes over
+        loop.tick()
+    assert old.adapter.reaches == learnt + 1 and loop.adapted_reaches() == learnt + 1
+    assert np.array_equal(new.baseline.end_points, old.baseline.end_points)
+    assert not np.allclose(new.baseline.end_points, rule.end_points)
+    # a rule fit on other reaches does not take over this one's adaptation
+    other = BaselineStream(baselines.fit("end-point", load(DEMO).subset(np.arange(8))))
+    with pytest.raises(ValueError, match="cannot take over the adaptation of another rule"):
+        other.take_adaptation(new)

@@ -145,4 +145,9 @@ class RuleAdapter:
         )  # refuses a reach with no valid sample or a label outside the classes, keeping neither
         self._reaches.append(np.asarray(traj, dtype=float))
         self._labels.append(int(label))
+        self._rule = rule
         return rule
+
+    def rule(self) -> baselines.Baseline:
+        """The rule adapted on every reach so far (the trained one before any)."""
+        return self._rule if self._labels else self.trained

@@ -453,6 +453,7 @@ class BaselineStream:
     def _use(self, baseline: baselines.Baseline) -> None:
         """Predict with ``baseline`` (the trained rule or an adapted one) from a fresh motion."""
         self.baseline = baseline
+        self._adapted_on = 0 if self.adapter is None else self.adapter.reaches
         ends = np.asarray(baseline.end_points, dtype=float)
         self.ends = ends
         self.shares = baseline.shares
@@ -488,8 +489,30 @@ class BaselineStream:
         self._use(self.adapter.learn(np.array(self._reach), int(label)))
         return True
 
+    def take_adaptation(self, other: BaselineStream) -> None:
+        """Go on from what ``other``, the same rule told another way (the web app's *Rules'
+        probabilities* switch makes the rule again), has learnt of this worker: the two share
+        its reaches, so one that ``other`` learns after this (the reach under way at the switch)
+        is this stream's too from its next motion.  Nothing where ``other`` is not adapting."""
+        if other.adapter is None:
+            return
+        same = other.kind == self.kind and all(
+            np.array_equal(getattr(other.trained, f), getattr(self.trained, f))
+            for f in ("end_points", "curves", "curve_labels")
+        )
+        if not same:
+            raise ValueError(
+                f"the {self.kind} rule cannot take over the adaptation of another rule "
+                f"({other.kind}, fit on other reaches)"
+            )
+        self.adapter = other.adapter
+        self._use(self.adapter.rule())
+
     def reset(self) -> None:
-        """Start a new motion."""
+        """Start a new motion (with the rule adapted on every reach learnt so far)."""
+        if self.adapter is not None and self.adapter.reaches != self._adapted_on:
+            self._use(self.adapter.rule())  # learnt by the stream this one took over from
+            return  # (_use reset)
         self._reach: list[np.ndarray] = []  # its samples, for learn
         self.first: np.ndarray | None = None
         self.last_valid: np.ndarray | None = None

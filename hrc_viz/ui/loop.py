@@ -241,6 +241,7 @@ class AppLoop:
             if coming and isinstance(coming[0], BaselineStream):
                 try:  # a rule made anew (a file fit before the rules had p is refused)
                     remade = self._predictor(st.model, self.source)
+                    remade.take_adaptation(coming[0])  # what it has learnt of this worker kept
                 except Exception:
                     self.cfg = before  # nothing changed: the rule in use goes on as it was
                     raise
