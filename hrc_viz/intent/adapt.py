@@ -1,4 +1,5 @@
-"""Online adaptation to the worker at hand (beyond the paper): the output layer learns from each finished reach.
+"""Online adaptation to the worker at hand (beyond the paper): the output layer (and the end-point
+prior's end points) learns from each finished reach.
 
 At the end of a reach the supervisor knows which slot the hand went to, so
 the reach is a labelled example of this person.  A streaming LSTM's output

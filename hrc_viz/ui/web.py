@@ -364,8 +364,9 @@ class WebApp:
             adapt = gui.add_checkbox(
                 "Adapt to this worker",
                 loop.state.adapt,
-                hint="the LSTM's output layer, or a rule's end points, learns from each finished "
-                "reach (the slot the hand went to); off, or a reset: the trained model again",
+                hint="the LSTM's output layer and end-point prior, or a rule's end points, learn "
+                "from each finished reach (the slot the hand went to); off, or a reset: the "
+                "trained model again",
             )
             if self.rules:  # only where a rule is in the menu
                 rules_p = gui.add_checkbox(
