@@ -290,9 +290,8 @@ def test_a_rule_given_a_reach_it_never_saw_a_sample_of_learns_nothing():
     assert not s.learn(0) and s.adapter.reaches == 0
 
 
-def test_a_reach_seen_only_from_mid_way_keeps_each_prefixs_weight():
-    """Switched on mid-reach, the LSTM has head inputs of the later prefixes only: each keeps the
-    weight gamma gives its prefix in the whole reach, not the weight of the first prefixes."""
+def test_one_adaptation_step_is_the_preconditioned_gradient_step_by_hand():
+    """theta - lr A^-1 grad of the reach's gamma-weighted cross-entropy, A = l2 I + sum w z z^T."""
     from hrc_viz.intent.adapt import HeadAdapter
     from hrc_viz.intent.inputs import gamma
 
@@ -300,9 +299,8 @@ def test_a_reach_seen_only_from_mid_way_keeps_each_prefixs_weight():
     w, b, z = rng.normal(0, 0.3, (5, 4)), rng.normal(0, 0.1, 4), rng.normal(0, 1, (8, 5))
     one = dataclasses.replace(ACFG, steps=1)
     adapter = HeadAdapter(w, b, one)
-    adapter.learn(z, 2, prefixes=20)  # the reach's prefixes 13..20
-    # one step by hand: theta - lr A^-1 grad, with the whole reach's weights of prefixes 13..20
-    weights = gamma(20, 5.0)[12:]
+    adapter.learn(z, 2)
+    weights = gamma(8, 5.0)
     weights = weights / weights.sum()
     z1 = np.c_[z, np.ones(len(z))]
     logits = z @ w + b
@@ -312,24 +310,49 @@ def test_a_reach_seen_only_from_mid_way_keeps_each_prefixs_weight():
     a = one.l2 * np.eye(6) + (z1 * weights[:, None]).T @ z1
     theta = np.r_[w, b[None]] - one.lr * np.linalg.solve(a, grad)
     assert np.allclose(np.r_[adapter.w, adapter.b[None]], theta, atol=1e-12)
-    whole = HeadAdapter(w, b, one)
-    whole.learn(z, 2, prefixes=8)
-    same = HeadAdapter(w, b, one)
-    same.learn(z, 2)
-    assert np.allclose(whole.w, same.w) and not np.allclose(whole.w, adapter.w)
-    with pytest.raises(ValueError, match="8 head inputs but only 5 prefixes"):
-        HeadAdapter(w, b, one).learn(z, 2, prefixes=5)
-    # the streaming LSTM says how many prefixes the reach had
-    p_ = predictor()
-    traj = reach(1, np.random.default_rng(7))
-    switched_on_mid_reach(p_, traj)
-    seen = {}
-    learn = p_.adapter.learn
-    p_.adapter.learn = lambda z, label, offset=None, prefixes=None: (
-        seen.update(rows=len(z), prefixes=prefixes) or learn(z, label, offset, prefixes)
-    )
-    assert p_.learn(1)
-    assert seen == {"rows": len(traj) - 10, "prefixes": len(traj)}
+    # the step can fail: uniform weights instead of gamma's give another layer
+    flat = np.full(8, 1 / 8)
+    grad_flat = z1.T @ ((p - np.eye(4)[2]) * flat[:, None])
+    a_flat = one.l2 * np.eye(6) + (z1 * flat[:, None]).T @ z1
+    theta_flat = np.r_[w, b[None]] - one.lr * np.linalg.solve(a_flat, grad_flat)
+    assert not np.allclose(theta_flat, theta, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "arch, extra", [("lstm", {}), ("lstm-noprep", {}), ("lstm-noprep", {"end_point_prior": True})]
+)
+def test_an_lstm_switched_to_adapt_mid_reach_learns_the_whole_reach(arch, extra):
+    """As in the web app, where *Adapt to this worker* is ticked while the hand moves (the
+    samples before handed over in one pass, as at onset): the prefixes before the switch are
+    replayed, so the layer (and the prior's end points) after the reach are those of a model
+    adapting from its start, and the predictor streams on as it did."""
+    if extra:
+        model = with_prior()
+        traj = worker(0.06, np.random.default_rng(7), per_class=1)[0][0]
+        fresh = with_prior
+    else:
+        traj = reach(1, np.random.default_rng(7))
+
+        def fresh():
+            return predictor(arch)
+
+        model = fresh()
+    model.reset()
+    model.catch_up(traj[:10])  # one pass, no head inputs kept
+    assert model.enable_adaptation(ACFG)
+    late = [model.update(c) for c in traj[10:]]
+    whole = fresh()
+    assert whole.enable_adaptation(ACFG)
+    early = stream(whole, traj)
+    assert np.allclose(late, early[10:], atol=1e-6)  # the same p either way
+    assert model.learn(1) and whole.learn(1)
+    # (to float32 rounding: the one pass over the first samples rounds as 10 updates do not)
+    assert np.allclose(model.adapter.w, whole.adapter.w, atol=1e-6)
+    assert np.allclose(model.adapter.b, whole.adapter.b, atol=1e-6)
+    assert np.allclose(model.adapter.a, whole.adapter.a, atol=1e-6)
+    if extra:
+        assert np.allclose(model.prior.end_points, whole.prior.end_points, atol=1e-6)
+    assert np.allclose(stream(model, traj), stream(whole, traj), atol=1e-6)
 
 
 # An LSTM with the end-point prior adapts the prior's end points too (prior_end_points).
@@ -411,9 +434,7 @@ def test_the_output_layer_learns_on_the_prior_that_will_predict_next():
     before = np.array(p._offset)
     seen = {}
     learn = p.adapter.learn
-    p.adapter.learn = lambda z, y, offset=None, prefixes=None: (
-        seen.update(offset=offset) or learn(z, y, offset, prefixes)
-    )
+    p.adapter.learn = lambda z, y, offset=None: seen.update(offset=offset) or learn(z, y, offset)
     assert p.learn(label)
     x = p.inputs
     want = np.array([p.prior(x[i], x[0], i) for i in range(len(x))])

@@ -60,30 +60,21 @@ class HeadAdapter:
     def logits(self, z: np.ndarray) -> np.ndarray:
         return z @ self.w + self.b
 
-    def learn(
-        self,
-        z: np.ndarray,
-        label: int,
-        offset: np.ndarray | None = None,
-        prefixes: int | None = None,
-    ) -> float:
-        """Adapt on one reach's head inputs ``z`` (n, d) whose slot was ``label``; returns its loss before.
+    def learn(self, z: np.ndarray, label: int, offset: np.ndarray | None = None) -> float:
+        """Adapt on one reach's head inputs ``z`` (n, d), a row per prefix from its first sample,
+        whose slot was ``label``; returns its loss before.
 
         ``offset`` (n, m): logits added to the layer's at each sample (the end-point prior's), fixed.
-        ``prefixes``: how many prefixes the reach had, ``z`` being its last n (adaptation switched
-        on mid-reach), so that each row keeps its prefix's weight ``gamma``; None: n."""
+        (Switched on mid-reach, the streaming LSTM replays the prefixes before: it gives them all.)"""
         z = np.asarray(z, np.float64)
         if len(z) == 0:
             return float("nan")
-        prefixes = len(z) if prefixes is None else int(prefixes)
-        if prefixes < len(z):
-            raise ValueError(f"{len(z)} head inputs but only {prefixes} prefixes")
         offset = np.zeros((len(z), self.w.shape[1])) if offset is None else np.asarray(offset)
         if offset.shape != (len(z), self.w.shape[1]):
             raise ValueError(
                 f"offset must have shape {(len(z), self.w.shape[1])}, got {offset.shape}"
             )
-        weights = gamma(prefixes, self.alpha)[prefixes - len(z) :]
+        weights = gamma(len(z), self.alpha)
         weights = weights / weights.sum()
         z1 = np.concatenate([z, np.ones((len(z), 1))], axis=1)
         self.a += (z1 * weights[:, None]).T @ z1

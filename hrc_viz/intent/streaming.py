@@ -19,6 +19,8 @@ the last valid one; before the first valid sample ``p`` is uniform.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import torch
 
@@ -314,8 +316,13 @@ class StreamingPredictor:
         label = int(label)
         if not 0 <= label < self.n_classes:
             raise ValueError(f"label {label} is not one of the model's {self.n_classes} classes")
-        if not self._z:
+        if not len(self.inputs):  # no valid sample of the motion: nothing to learn
             return False
+        missing = len(self.inputs) - len(self._z)
+        if missing:  # switched on mid-reach: the prefixes before, replayed
+            zs, offsets = self._head_inputs(missing)
+            self._z = zs + self._z
+            self._offset = (offsets if self.prior is not None else []) + self._offset
         offset = np.array(self._offset) if self.prior is not None else None
         if self.ends is not None:  # the class's end point moves to where this reach ended ...
             self.prior.set_end_points(self.ends.learn(self.prior.where(self.inputs[-1]), label))
@@ -323,8 +330,9 @@ class StreamingPredictor:
             offset = np.array(
                 [self.prior(self.inputs[i], self.inputs[0], i) for i in range(n - len(self._z), n)]
             )
-        # the reach's prefixes: one a sample from its first valid one; z from where adapting began
-        self.adapter.learn(np.array(self._z), label, offset, prefixes=len(self.inputs))
+        self.adapter.learn(
+            np.array(self._z), label, offset
+        )  # a prefix a sample from the first valid
         self._z, self._offset = [], []
         return True
 
@@ -386,6 +394,18 @@ class StreamingPredictor:
         return True
 
     def _lstm_update(self) -> np.ndarray:
+        y, feat, offset = self._lstm_step()
+        if self.adapter is None:
+            return _softmax(self.rnn.logits(y, feat).astype(np.float64) + offset)
+        z = (y + feat).astype(np.float64)
+        self._z.append(z)
+        if self.prior is not None:
+            self._offset.append(offset)
+        return _softmax(self.adapter.logits(z) + offset)
+
+    def _lstm_step(self):
+        """One update's network pass over ``self.inputs``: the last LSTM's output and the head's
+        bypass features at the newest position, and the end-point prior's logits (0 without)."""
         n = len(self.inputs)
         stable_now = max(0, n - self.look)
         start = max(0, self.stable - self.front.left_context)
@@ -400,13 +420,22 @@ class StreamingPredictor:
             y, _, self.state = self.rnn.run(feats, self.state, keep=newly)
         self.stable = stable_now
         offset = 0.0 if self.prior is None else self.prior(self.inputs[-1], self.inputs[0], n - 1)
-        if self.adapter is None:
-            return _softmax(self.rnn.logits(y[-1], feats[-1]).astype(np.float64) + offset)
-        z = (y[-1] + feats[-1]).astype(np.float64)
-        self._z.append(z)
-        if self.prior is not None:
-            self._offset.append(offset)
-        return _softmax(self.adapter.logits(z) + offset)
+        return y[-1], feats[-1], offset
+
+    def _head_inputs(self, count: int) -> tuple[list, list]:
+        """The head inputs and prior logits of the motion's first ``count`` prefixes, as updates
+        from its first sample would have given them (a twin of this predictor replays its
+        inputs; this one is left as it is): adaptation switched on mid-reach learns the whole
+        reach, as a rule does."""
+        twin = copy.copy(self)
+        twin.stable, twin.state = 0, self.rnn.zero_state()
+        zs, offsets = [], []
+        for i in range(count):
+            twin.inputs = self.inputs[: i + 1]
+            y, feat, offset = twin._lstm_step()
+            zs.append((y + feat).astype(np.float64))
+            offsets.append(offset)
+        return zs, offsets
 
     @torch.no_grad()
     def _reencode(self) -> np.ndarray:
