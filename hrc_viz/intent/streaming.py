@@ -285,7 +285,7 @@ class StreamingPredictor:
         self.adapter = (
             None  # a HeadAdapter while adapting to the worker at hand (enable_adaptation)
         )
-        self.ends = None  # and an EndPointAdapter of the prior's end points, where it adapts them
+        self.end_adapter = None  # and one of the prior's end points (EndPointAdapter)
         self.reset()
 
     def enable_adaptation(self, acfg) -> bool:
@@ -298,14 +298,14 @@ class StreamingPredictor:
 
         if self.adapter is None:
             self.adapter = HeadAdapter(self.rnn.head[0], self.rnn.head[1], acfg)
-            self.ends = None
+            self.end_adapter = None
             if self.prior is not None and acfg.prior_end_points:
-                self.ends = EndPointAdapter(self.prior.trained_end_points, acfg.rule_prior)
+                self.end_adapter = EndPointAdapter(self.prior.trained_end_points, acfg.rule_prior)
         return True
 
     def disable_adaptation(self) -> None:
         """Back to the trained output layer (and the prior's trained end points)."""
-        self.adapter, self.ends = None, None
+        self.adapter, self.end_adapter = None, None
         if self.lstm and self.prior is not None:
             self.prior.set_end_points(self.prior.trained_end_points)
 
@@ -324,15 +324,12 @@ class StreamingPredictor:
             self._z = zs + self._z
             self._offset = (offsets if self.prior is not None else []) + self._offset
         offset = np.array(self._offset) if self.prior is not None else None
-        if self.ends is not None:  # the class's end point moves to where this reach ended ...
-            self.prior.set_end_points(self.ends.learn(self.prior.where(self.inputs[-1]), label))
-            n = len(self.inputs)  # ... and the layer learns on the prior that will predict next
-            offset = np.array(
-                [self.prior(self.inputs[i], self.inputs[0], i) for i in range(n - len(self._z), n)]
-            )
-        self.adapter.learn(
-            np.array(self._z), label, offset
-        )  # a prefix a sample from the first valid
+        if self.end_adapter is not None:  # the slot's end point moves to where this reach ended,
+            ends = self.end_adapter.learn(self.prior.where(self.inputs[-1]), label)
+            self.prior.set_end_points(ends)  # and the layer learns on the prior that predicts next
+            x = self.inputs
+            offset = np.array([self.prior(x[i], x[0], i) for i in range(len(x))])
+        self.adapter.learn(np.array(self._z), label, offset)  # a row per prefix
         self._z, self._offset = [], []
         return True
 
