@@ -472,3 +472,26 @@ def test_the_adapted_prior_is_the_trained_one_with_those_end_points_heading_term
     streamed.set_end_points(streamed.trained_end_points)  # and back: no longer the moved prior's
     back = np.array([streamed(row, x[0], i) for i, row in enumerate(x)])
     assert not np.allclose(back, want, atol=1e-2)
+
+
+@pytest.mark.parametrize("kind", ["lstm", "end-point"])
+def test_the_adaptation_curve_goes_on_from_each_k_as_if_adapted_afresh(kind):
+    """``adaptation`` adapts on the first 2, then 2 more, then 4 more reaches, scoring the same
+    later reaches after each: the figures of each k equal those of a model adapted on its first
+    k reaches alone (scoring learns nothing)."""
+    from hrc_viz.config import default_config
+    from hrc_viz.intent.adapt_eval import subject_curve
+    from hrc_viz.intent.streaming import BaselineStream
+
+    trajs, labels = worker(0.06, np.random.default_rng(9), per_class=3)
+    reaches = from_trajectories(trajs, labels, list("abcd"), 30.0)
+    tell = default_config().supervisor
+
+    def model():
+        return with_prior() if kind == "lstm" else BaselineStream(trained_rule(kind), True)
+
+    together = subject_curve(model(), reaches, [0, 2, 4, 8], ACFG, tell)
+    for k in (0, 2, 4, 8):
+        alone = subject_curve(model(), reaches, [k, 8], ACFG, tell)  # 8: the same later reaches
+        assert together[0][k] == alone[0][k] and together[1][k] == alone[1][k], k
+    assert together[0][0] != together[0][8]  # and the curve moves: the test can tell

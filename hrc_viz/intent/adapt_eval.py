@@ -62,15 +62,17 @@ def subject_curve(
     test = range(last, len(reaches))
     labels = reaches.labels[list(test)]
     accuracy, what_told = {}, {}
-    for k in ks:
-        predictor.disable_adaptation()
-        if not predictor.enable_adaptation(acfg):
-            raise ValueError(
-                "online adaptation needs a streaming LSTM or a fitted rule, not a transformer"
-            )
-        for j in range(k):
+    predictor.disable_adaptation()
+    if not predictor.enable_adaptation(acfg):
+        raise ValueError(
+            "online adaptation needs a streaming LSTM or a fitted rule, not a transformer"
+        )
+    learnt = 0  # each k goes on from the one before: scoring the later reaches learns nothing
+    for k in sorted(ks):
+        for j in range(learnt, k):
             stream(predictor, trajs[j])
             predictor.learn(int(reaches.labels[j]))
+        learnt = k
         probabilities = [stream(predictor, trajs[j]) for j in test]
         if isinstance(predictor, BaselineStream):  # a rule's own class, as evaluate scores it
             classes = [predictor.baseline.predict_sequence(trajs[j]) for j in test]
